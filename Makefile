@@ -1,0 +1,154 @@
+# subsfm - plain GNU Makefile. Honours CC, CFLAGS, LDFLAGS, PREFIX, LIBDIR, DESTDIR.
+#
+#   make            static and shared library in build/
+#   make test       install what is missing, build, run the Check and pytest suites
+#   make demo       run the main example
+#   make bench      accuracy and speed benchmarks (bench/)
+#   make check-asan C suites under AddressSanitizer and UBSan
+#   make install / uninstall
+
+CC      ?= cc
+CFLAGS  ?= -O2 -g
+LDFLAGS ?=
+PREFIX  ?= /usr/local
+LIBDIR  ?= $(PREFIX)/lib
+INCLUDEDIR ?= $(PREFIX)/include
+PKGCONFIGDIR ?= $(LIBDIR)/pkgconfig
+DESTDIR ?=
+BUILD   ?= build
+
+# The version lives only in include/subsfm.h.
+version_field = $(shell sed -n 's/^\#define SUBSFM_VERSION_$(1) *\([0-9][0-9]*\).*/\1/p' include/subsfm.h)
+MAJOR := $(call version_field,MAJOR)
+MINOR := $(call version_field,MINOR)
+PATCH := $(call version_field,PATCH)
+VERSION := $(MAJOR).$(MINOR).$(PATCH)
+
+PKG_LIBS := lapacke blas
+DEPS_CFLAGS := $(shell pkg-config --cflags $(PKG_LIBS) 2>/dev/null)
+DEPS_LIBS := $(shell pkg-config --libs $(PKG_LIBS) 2>/dev/null) -lm
+CHECK_CFLAGS := $(shell pkg-config --cflags check 2>/dev/null)
+CHECK_LIBS := $(shell pkg-config --libs check 2>/dev/null)
+
+WARN := -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror
+LIB_CFLAGS := $(WARN) -fPIC -fvisibility=hidden -DSUBSFM_BUILDING_LIBRARY -Iinclude -Isrc $(DEPS_CFLAGS)
+TEST_CFLAGS := $(WARN) -Iinclude -Isrc -Itests/c $(DEPS_CFLAGS) $(CHECK_CFLAGS)
+
+SRCS := $(sort $(wildcard src/*/*.c))
+OBJS := $(patsubst src/%.c,$(BUILD)/obj/%.o,$(SRCS))
+HDRS := include/subsfm.h $(wildcard src/*/*.h)
+STATIC := $(BUILD)/libsubsfm.a
+SONAME := libsubsfm.so.$(MAJOR)
+SHARED := $(BUILD)/libsubsfm.so.$(VERSION)
+CDEF := bindings/python/subsfm/_cdef.h
+
+TEST_SRCS := $(sort $(wildcard tests/c/test_*.c))
+TEST_BINS := $(patsubst tests/c/%.c,$(BUILD)/tests/%,$(TEST_SRCS))
+EXAMPLE_SRCS := $(sort $(wildcard examples/*.c))
+EXAMPLE_BINS := $(patsubst examples/%.c,$(BUILD)/examples/%,$(EXAMPLE_SRCS))
+BENCH_SRCS := $(sort $(wildcard bench/*.c))
+BENCH_BINS := $(patsubst bench/%.c,$(BUILD)/bench/%,$(BENCH_SRCS))
+
+VENV := .venv
+PY := $(VENV)/bin/python
+# Small matrices: a threaded OpenBLAS is 10-200x slower (DESIGN.md).
+RUNENV := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
+
+.PHONY: all lib deps venv test test-c test-python check-symbols check-install demo bench \
+        check-asan examples install uninstall clean
+
+all: lib
+
+lib: $(STATIC) $(BUILD)/libsubsfm.so $(CDEF)
+
+deps:
+	@sh scripts/ensure-deps.sh
+
+venv: deps
+	@sh scripts/ensure-venv.sh $(VENV) bindings/python/requirements.txt
+
+$(BUILD)/obj/%.o: src/%.c $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LIB_CFLAGS) $(CFLAGS) -c $< -o $@
+
+$(STATIC): $(OBJS)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $(OBJS)
+
+$(SHARED): $(OBJS) src/subsfm.map
+	$(CC) -shared -Wl,-soname,$(SONAME) -Wl,--version-script=src/subsfm.map -Wl,-z,defs \
+	  $(CFLAGS) $(LDFLAGS) -o $@ $(OBJS) $(DEPS_LIBS)
+
+$(BUILD)/libsubsfm.so: $(SHARED)
+	ln -sf libsubsfm.so.$(VERSION) $(BUILD)/$(SONAME)
+	ln -sf $(SONAME) $@
+
+$(CDEF): include/subsfm.h scripts/header_to_cdef.sh
+	sh scripts/header_to_cdef.sh include/subsfm.h > $@.tmp && mv $@.tmp $@
+
+$(BUILD)/tests/%: tests/c/%.c tests/c/testutil.h $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(TEST_CFLAGS) $(CFLAGS) $< -o $@ $(STATIC) $(CHECK_LIBS) $(DEPS_LIBS) $(LDFLAGS)
+
+$(BUILD)/examples/%: examples/%.c $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(WARN) -Iinclude $(CFLAGS) $< -o $@ $(STATIC) $(DEPS_LIBS) $(LDFLAGS)
+
+$(BUILD)/bench/%: bench/%.c $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(WARN) -Iinclude -Isrc $(CFLAGS) $< -o $@ $(STATIC) $(DEPS_LIBS) $(LDFLAGS)
+
+examples: $(EXAMPLE_BINS)
+
+test: venv
+	@$(MAKE) --no-print-directory lib
+	@$(MAKE) --no-print-directory test-c check-symbols check-install
+	@$(MAKE) --no-print-directory test-python
+
+test-c: $(TEST_BINS)
+	@fail=0; for t in $(TEST_BINS); do echo "== $$t"; $(RUNENV) CK_DEFAULT_TIMEOUT=120 $$t || fail=1; done; \
+	  if [ $$fail -ne 0 ]; then echo "C tests FAILED"; exit 1; fi
+
+test-python: lib
+	$(RUNENV) SUBSFM_LIBRARY=$(CURDIR)/$(BUILD)/$(SONAME) PYTHONPATH=bindings/python \
+	  $(PY) -m pytest -q tests/python
+
+check-symbols: lib
+	@sh tests/check_symbols.sh $(STATIC) $(SHARED)
+
+check-install: lib
+	@sh tests/check_install.sh "$(MAKE)" "$(CC)"
+
+demo: venv
+	@$(MAKE) --no-print-directory lib examples
+	$(RUNENV) $(BUILD)/examples/demo
+
+bench: venv
+	@$(MAKE) --no-print-directory lib $(BENCH_BINS)
+	@sh bench/run.sh $(BUILD)
+
+check-asan: deps
+	@$(MAKE) --no-print-directory BUILD=build-asan \
+	  CFLAGS="-O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
+	  LDFLAGS="-fsanitize=address,undefined" test-c
+
+install: lib
+	install -d $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(LIBDIR) $(DESTDIR)$(PKGCONFIGDIR)
+	install -m 644 include/subsfm.h $(DESTDIR)$(INCLUDEDIR)/subsfm.h
+	install -m 644 $(STATIC) $(DESTDIR)$(LIBDIR)/libsubsfm.a
+	install -m 755 $(SHARED) $(DESTDIR)$(LIBDIR)/libsubsfm.so.$(VERSION)
+	ln -sf libsubsfm.so.$(VERSION) $(DESTDIR)$(LIBDIR)/$(SONAME)
+	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libsubsfm.so
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|g' \
+	    -e 's|@VERSION@|$(VERSION)|g' -e 's|@REQUIRES@|$(PKG_LIBS)|g' subsfm.pc.in \
+	    > $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
+	chmod 644 $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
+
+uninstall:
+	rm -f $(DESTDIR)$(INCLUDEDIR)/subsfm.h $(DESTDIR)$(LIBDIR)/libsubsfm.a \
+	      $(DESTDIR)$(LIBDIR)/libsubsfm.so.$(VERSION) $(DESTDIR)$(LIBDIR)/$(SONAME) \
+	      $(DESTDIR)$(LIBDIR)/libsubsfm.so $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
+
+clean:
+	rm -rf $(BUILD) build-asan $(CDEF)

@@ -1,0 +1,18 @@
+"""subsfm: multi-frame structure-from-motion solvers (Python shim over the C library).
+
+Arrays in, arrays out: every function takes numpy arrays (anything
+numpy.ascontiguousarray turns into float64 of the documented shape) and
+returns new numpy arrays. A C status that is an error raises subsfm.Error
+carrying `.status` and the library's text."""
+from ._lib import Error, ffi, lib, status_string
+
+__version__ = ffi.string(lib.subsfm_version_string()).decode()
+version_number = lib.subsfm_version_number()
+
+# ---- eval (error measures and scene generators) ----
+
+# ---- smallbase (paper 000) ----
+
+# ---- projective (paper 001) ----
+
+# ---- refine ----

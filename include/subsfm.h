@@ -1,0 +1,229 @@
+/*
+ * subsfm.h - the one public header of subsfm, multi-frame structure from motion.
+ *
+ * What is not in this header is not API. Everything here is stable within a
+ * major version: functions and constants are only added, structs that may grow
+ * carry their own size as their first field and are only extended at the end.
+ *
+ * Conventions (they hold for every function below)
+ * ------------------------------------------------
+ * Arrays.  Every array is dense, row-major (C order) and documented with its
+ *   shape, for example x[nf][np][2]: point p of frame i is x[(i*np + p)*2 + k].
+ *   A C-contiguous float64 numpy array passes without a copy.
+ * Calibrated camera model (paper 000, equation (1)).  Frame 0 is the reference.
+ *   A point with depth Z_p in frame 0 and normalised coordinates
+ *   x_p = (x_p, y_p, 1) projects into frame i as
+ *       lambda x_p^i = R^i (x_p - T^i / Z_p),
+ *   so X_p = Z_p x_p is the point in frame-0 coordinates, R^i rotates frame-0
+ *   coordinates into frame i, and T^i is the centre of camera i in frame-0
+ *   coordinates. R^0 = I and T^0 = 0. Image coordinates are normalised
+ *   (K^-1 applied: focal length 1, principal point 0).
+ * Projective camera model (paper 001).  Pixel coordinates u[m][n][2];
+ *   lambda_ij (u_ij, 1)^T = P_i X_j with P[m][3][4] and X[4][n].
+ * Units.  Angles in the error measures are degrees; pixels only where a
+ *   parameter says so; T and Z share one global scale.
+ * Status.  Every function that can fail returns a subsfm_status. Negative
+ *   values are errors: the outputs are left untouched. Positive values are
+ *   qualified successes: the outputs are fully written and the code says what
+ *   to be careful about. subsfm_status_string() names every code.
+ * Workspace.  Solvers never allocate. Each has a *_workspace_size() query; the
+ *   caller passes a buffer of at least that many bytes, aligned to
+ *   SUBSFM_WORKSPACE_ALIGNMENT bytes (what malloc returns on every common
+ *   platform). A short buffer gets SUBSFM_ERR_WORKSPACE_TOO_SMALL and a
+ *   misaligned one SUBSFM_ERR_WORKSPACE_MISALIGNED. The caller owns the buffer;
+ *   the library keeps no pointer into it after a call returns, except a
+ *   stream state, which lives in its buffer by design.
+ * Threads.  No global or static mutable state: any number of threads may call
+ *   any function at once, each with its own workspace.
+ * Determinism.  The same input and options give the same output bits; random
+ *   draws come from a seed in the options.
+ */
+#ifndef SUBSFM_H
+#define SUBSFM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- Version: the single source; the Makefile reads the soname from here. -- */
+#define SUBSFM_VERSION_MAJOR 0
+#define SUBSFM_VERSION_MINOR 1
+#define SUBSFM_VERSION_PATCH 0
+/* MAJOR*10000 + MINOR*100 + PATCH, written out so that every parser reads it. */
+#define SUBSFM_VERSION_NUMBER 100
+
+/* Alignment in bytes that every workspace and state buffer must have. */
+#define SUBSFM_WORKSPACE_ALIGNMENT 16
+
+#if defined(SUBSFM_BUILDING_LIBRARY) && defined(__GNUC__)
+#define SUBSFM_API __attribute__((visibility("default")))
+#else
+#define SUBSFM_API
+#endif
+
+/* ---- Status codes: explicit values, never renumbered or reused. ------------ */
+typedef enum subsfm_status {
+    SUBSFM_OK = 0,
+    /* Qualified successes (> 0): outputs are fully written. */
+    SUBSFM_ROTATION_ONLY = 1,      /* translation too small to measure: R valid, T and Z undetermined */
+    SUBSFM_NOT_CONVERGED = 2,      /* iteration limit reached: outputs hold the best iterate */
+    /* Errors (< 0): outputs are untouched. */
+    SUBSFM_ERR_NULL_POINTER = -1,  /* a required pointer argument is NULL */
+    SUBSFM_ERR_BAD_SIZE = -2,      /* a count (frames, points, ...) is out of range */
+    SUBSFM_ERR_BAD_OPTION = -3,    /* an option value is out of range */
+    SUBSFM_ERR_BAD_STRUCT_SIZE = -4, /* a struct's size field is not one this library knows */
+    SUBSFM_ERR_WORKSPACE_TOO_SMALL = -5,
+    SUBSFM_ERR_WORKSPACE_MISALIGNED = -6,
+    SUBSFM_ERR_SIZE_OVERFLOW = -7, /* the sizes asked for do not fit in size_t */
+    SUBSFM_ERR_NONFINITE = -8,     /* NaN or Inf in the input */
+    SUBSFM_ERR_POINT_AT_INFINITY = -9, /* a point has zero or negative depth, or its image is at infinity */
+    SUBSFM_ERR_DUPLICATE_POINTS = -10, /* two tracks are the same point */
+    SUBSFM_ERR_NO_MOTION = -11,    /* the frames are identical: nothing to solve */
+    SUBSFM_ERR_DEGENERATE = -12,   /* the geometry does not determine the answer */
+    SUBSFM_ERR_RANK_DEFICIENT = -13, /* a matrix that must have full rank does not */
+    SUBSFM_ERR_NO_CONVERGENCE = -14, /* an iteration diverged or produced no usable estimate */
+    SUBSFM_ERR_LAPACK = -15,       /* a LAPACK routine reported a numerical failure */
+    SUBSFM_ERR_STREAM_FULL = -16,  /* a stream already holds its capacity of frames */
+    SUBSFM_ERR_STREAM_TOO_SHORT = -17, /* a stream holds too few frames for this request */
+    SUBSFM_ERR_BAD_STATE = -18,    /* a state buffer was not initialised by this library or is corrupt */
+    SUBSFM_ERR_INTERNAL = -19      /* a bug in subsfm: please report it */
+} subsfm_status;
+
+/** Text naming a status code: a static string, never NULL. Unknown codes get
+ *  "unknown subsfm status". */
+SUBSFM_API const char *subsfm_status_string(int status);
+
+/** SUBSFM_VERSION_NUMBER of the library actually linked. */
+SUBSFM_API int subsfm_version_number(void);
+
+/** "MAJOR.MINOR.PATCH" of the library actually linked: a static string. */
+SUBSFM_API const char *subsfm_version_string(void);
+
+/* ==== eval: error measures and scene generators ============================ */
+/* (section owned by src/eval) */
+
+/** Motion types of a small-baseline window (paper 000, section 3.4). Shared by
+ *  the scene generator and the solvers. */
+typedef enum subsfm_motion {
+    SUBSFM_MOTION_AUTO = 0,     /* solvers: detect from the singular values of HD */
+    SUBSFM_MOTION_GENERAL = 1,  /* camera centres span 3-D: rank(T) = 3 */
+    SUBSFM_MOTION_PLANAR = 2,   /* camera centres in a plane through frame 0: rank(T) = 2 */
+    SUBSFM_MOTION_LINEAR = 3,   /* camera centres on a line through frame 0: rank(T) = 1 */
+    SUBSFM_MOTION_ROTATION = 4  /* no measurable translation (solver output only) */
+} subsfm_motion;
+
+/* -- Error measures of paper 000, section 4, in degrees. They are computed
+ *    from atan2 of sine and cosine parts, so they stay accurate near zero
+ *    (the printed acos forms cannot resolve angles below about 1e-6 degree). */
+
+/** Angle of R_true R_est^T, in degrees: acos((trace - 1) / 2) of the paper.
+ *  R_true[3][3], R_est[3][3]. SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_NONFINITE. */
+SUBSFM_API subsfm_status subsfm_rotation_error(double *err_deg, const double *R_true,
+                                               const double *R_est);
+
+/** Mean rotation error over frames 1..nf-1 (frame 0 is the identity in both).
+ *  R_true[nf][3][3], R_est[nf][3][3]; nf >= 2 else SUBSFM_ERR_BAD_SIZE. */
+SUBSFM_API subsfm_status subsfm_rotation_error_mean(double *mean_deg, const double *R_true,
+                                                    const double *R_est, int nf);
+
+/** Angle in degrees between two vectors of length n (the paper's translation
+ *  and depth errors are this angle). A zero vector gives SUBSFM_ERR_DEGENERATE. */
+SUBSFM_API subsfm_status subsfm_vector_angle_error(double *err_deg, const double *v_true,
+                                                   const double *v_est, size_t n);
+
+/** Translation error: the angle between the stacked translations of frames
+ *  1..nf-1 (a vector of 3(nf-1) entries), which is invariant to the global
+ *  scale. T_true[nf][3], T_est[nf][3]. */
+SUBSFM_API subsfm_status subsfm_translation_error(double *err_deg, const double *T_true,
+                                                  const double *T_est, int nf);
+
+/** Depth error: the angle between Z_true[np] and Z_est[np]. */
+SUBSFM_API subsfm_status subsfm_depth_error(double *err_deg, const double *Z_true,
+                                            const double *Z_est, int np);
+
+/** Plane-normal error, invariant to the sign of either normal: the angle in
+ *  [0, 90] degrees between the lines spanned by n_true[3] and n_est[3]. */
+SUBSFM_API subsfm_status subsfm_normal_error(double *err_deg, const double *n_true,
+                                             const double *n_est);
+
+/** The outlier rule of paper 000, section 4.1: trial t is an outlier when its
+ *  error in any parameter k exceeds the mean of that parameter over all trials
+ *  by `k_sigma` (the paper: 8) standard deviations. errors[ntrials][nparams];
+ *  is_outlier[ntrials] receives 0 or 1 (may be NULL); *n_outliers the count.
+ *  Non-finite errors count as outliers and are left out of mean and deviation. */
+SUBSFM_API subsfm_status subsfm_outliers(int *is_outlier, int *n_outliers, const double *errors,
+                                         int ntrials, int nparams, double k_sigma);
+
+/* -- Scene generator of paper 000, Table 1 and Fig. 2. */
+
+/** Options of subsfm_sb_scene_generate(). Fill with subsfm_sb_scene_options_init(). */
+typedef struct subsfm_sb_scene_options {
+    size_t struct_size;       /* sizeof(subsfm_sb_scene_options), set by init */
+    int np;                   /* points, >= 1 (Table 1: 20) */
+    int nf;                   /* frames including the reference, >= 2 (Table 1: 8) */
+    int motion;               /* SUBSFM_MOTION_GENERAL, _PLANAR or _LINEAR (default GENERAL) */
+    double fov_deg;           /* full field of view in degrees, in (0, 180) (90) */
+    double depth_min;         /* depth range in units of focal length (100) */
+    double depth_max;         /* (400) */
+    double tau_min;           /* tau = T_max / Z_min drawn uniformly in [tau_min, tau_max] (0.1) */
+    double tau_max;           /* (0.2) */
+    double max_rotation_deg;  /* each R^i: uniform axis, angle uniform in [0, max] (10) */
+    double image_size_px;     /* image width in pixels: f = (size / 2) / tan(fov / 2) (500) */
+    double noise_px;          /* std of Gaussian pixel noise added to every coordinate,
+                                 frame 0 included (0) */
+    uint64_t seed;            /* seed of every draw (0) */
+} subsfm_sb_scene_options;
+
+SUBSFM_API void subsfm_sb_scene_options_init(subsfm_sb_scene_options *opts);
+
+/** Draws one scene with ground truth. Points are uniform in the truncated
+ *  pyramid of the field of view between depth_min and depth_max (frame 0);
+ *  translations span exactly 1, 2 or 3 dimensions for linear, planar or
+ *  general motion (planar: a uniformly random plane normal); they are scaled
+ *  so that max_i |T^i| / min_p Z_p = tau. Every point is in front of every
+ *  camera (scenes that fail this are redrawn).
+ *  Outputs (all caller-owned, fully written on success, untouched on error):
+ *    x[nf][np][2]  normalised image coordinates with noise noise_px / f
+ *    R[nf][3][3], T[nf][3] (R[0] = I, T[0] = 0), Z[np] (true depths, frame 0)
+ *    normal[3]     unit normal of the plane of motion (planar; for linear, a
+ *                  unit vector perpendicular to the line; for general, zero);
+ *                  may be NULL
+ *    tau_out       the tau drawn; may be NULL
+ *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
+ *  SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_DEGENERATE (no
+ *  scene with all points visible after many redraws). Cost O(nf np). */
+SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *T, double *Z,
+                                                  double *normal, double *tau_out,
+                                                  const subsfm_sb_scene_options *opts);
+
+/* ==== end eval ============================================================= */
+
+
+
+/* ==== smallbase: small-baseline calibrated SfM (paper 000) ================= */
+/* (section owned by src/smallbase) */
+
+/* ==== end smallbase ======================================================== */
+
+
+
+/* ==== projective: iterative projective factorization (paper 001) =========== */
+/* (section owned by src/projective) */
+
+/* ==== end projective ======================================================= */
+
+
+
+/* ==== refine: re-projection error minimisation ============================= */
+/* (section owned by src/refine) */
+
+/* ==== end refine =========================================================== */
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SUBSFM_H */

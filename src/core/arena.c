@@ -1,0 +1,90 @@
+/* arena.c - aligned slices of a caller-owned buffer, and size arithmetic. */
+#include "core.h"
+#include <math.h>
+
+size_t sf_size_mul(size_t a, size_t b, int *overflow)
+{
+    if (a != 0 && b > SIZE_MAX / a) { *overflow = 1; return 0; }
+    return a * b;
+}
+
+size_t sf_size_add(size_t a, size_t b, int *overflow)
+{
+    if (b > SIZE_MAX - a) { *overflow = 1; return 0; }
+    return a + b;
+}
+
+size_t sf_size_mul3(size_t a, size_t b, size_t c, int *overflow)
+{
+    return sf_size_mul(sf_size_mul(a, b, overflow), c, overflow);
+}
+
+void sf_arena_measure(sf_arena *a)
+{
+    a->base = NULL;
+    a->capacity = SIZE_MAX;
+    a->used = 0;
+    a->overflow = 0;
+    a->exhausted = 0;
+}
+
+void sf_arena_init(sf_arena *a, void *base, size_t capacity)
+{
+    a->base = (unsigned char *)base;
+    a->capacity = capacity;
+    a->used = 0;
+    a->overflow = 0;
+    a->exhausted = 0;
+}
+
+static size_t round_up_to_alignment(size_t n, int *overflow)
+{
+    const size_t mask = (size_t)SUBSFM_WORKSPACE_ALIGNMENT - 1;
+    return sf_size_add(n, mask, overflow) & ~mask;
+}
+
+void *sf_arena_bytes(sf_arena *a, size_t count, size_t elem_size)
+{
+    size_t bytes = round_up_to_alignment(sf_size_mul(count, elem_size, &a->overflow), &a->overflow);
+    size_t start = a->used;
+    size_t end = sf_size_add(start, bytes, &a->overflow);
+    if (a->overflow) return NULL;
+    if (end > a->capacity) { a->exhausted = 1; return NULL; }
+    a->used = end;
+    if (a->base == NULL || count == 0) return NULL;
+    return a->base + start;
+}
+
+double *sf_arena_doubles(sf_arena *a, size_t count)
+{
+    return (double *)sf_arena_bytes(a, count, sizeof(double));
+}
+
+int *sf_arena_ints(sf_arena *a, size_t count)
+{
+    return (int *)sf_arena_bytes(a, count, sizeof(int));
+}
+
+size_t sf_arena_total(const sf_arena *a)
+{
+    if (a->overflow) return SIZE_MAX;
+    /* Never report 0: a zero-byte buffer would make every caller special-case it. */
+    return a->used == 0 ? SUBSFM_WORKSPACE_ALIGNMENT : a->used;
+}
+
+subsfm_status sf_workspace_check(const void *buf, size_t size, size_t needed)
+{
+    if (needed == SIZE_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
+    if (buf == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if (((uintptr_t)buf % SUBSFM_WORKSPACE_ALIGNMENT) != 0) return SUBSFM_ERR_WORKSPACE_MISALIGNED;
+    if (size < needed) return SUBSFM_ERR_WORKSPACE_TOO_SMALL;
+    return SUBSFM_OK;
+}
+
+int sf_all_finite(const double *v, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; ++i)
+        if (!isfinite(v[i])) return 0;
+    return 1;
+}

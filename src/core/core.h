@@ -1,0 +1,88 @@
+/*
+ * core.h - internal services shared by every capability: the workspace arena,
+ * overflow-checked size arithmetic, input checks, the seeded RNG, the LAPACK
+ * layer and small 3-vector / 3x3 helpers. Nothing here is exported.
+ */
+#ifndef SUBSFM_CORE_H
+#define SUBSFM_CORE_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "subsfm.h"
+
+#if defined(__GNUC__)
+#define SF_INTERNAL __attribute__((visibility("hidden")))
+#else
+#define SF_INTERNAL
+#endif
+
+/* ---- Overflow-checked size arithmetic ------------------------------------ */
+/* Each returns a*b or a+b, or sets *overflow and returns 0. *overflow is only
+ * ever set, never cleared, so a chain of calls needs one check at its end. */
+SF_INTERNAL size_t sf_size_mul(size_t a, size_t b, int *overflow);
+SF_INTERNAL size_t sf_size_add(size_t a, size_t b, int *overflow);
+SF_INTERNAL size_t sf_size_mul3(size_t a, size_t b, size_t c, int *overflow);
+
+/* ---- Workspace arena ------------------------------------------------------
+ * An arena hands out slices of one caller buffer, each aligned to
+ * SUBSFM_WORKSPACE_ALIGNMENT bytes relative to a base that must itself be so
+ * aligned. With base == NULL the arena only measures: every request returns
+ * NULL and advances `used`, so that one layout function serves both the size
+ * query and the solver (STYLE.md, Memory). */
+typedef struct sf_arena {
+    unsigned char *base;   /* NULL while measuring */
+    size_t capacity;       /* bytes available at base */
+    size_t used;           /* bytes handed out so far, padding included */
+    int overflow;          /* set when a request does not fit in size_t */
+    int exhausted;         /* set when a request does not fit in capacity */
+} sf_arena;
+
+SF_INTERNAL void sf_arena_measure(sf_arena *a);
+SF_INTERNAL void sf_arena_init(sf_arena *a, void *base, size_t capacity);
+SF_INTERNAL void *sf_arena_bytes(sf_arena *a, size_t count, size_t elem_size);
+SF_INTERNAL double *sf_arena_doubles(sf_arena *a, size_t count);
+SF_INTERNAL int *sf_arena_ints(sf_arena *a, size_t count);
+/* Bytes a measuring arena has counted, or SIZE_MAX after an overflow. */
+SF_INTERNAL size_t sf_arena_total(const sf_arena *a);
+/* SUBSFM_OK, or the status for an unusable buffer: NULL, misaligned, shorter
+ * than `needed`, or `needed` itself SIZE_MAX (overflow). */
+SF_INTERNAL subsfm_status sf_workspace_check(const void *buf, size_t size, size_t needed);
+
+/* ---- Input checks ---------------------------------------------------------- */
+/* 1 when all n values are finite. */
+SF_INTERNAL int sf_all_finite(const double *v, size_t n);
+
+/* ---- Seeded random numbers --------------------------------------------------
+ * xoshiro256** (Blackman and Vigna) seeded through splitmix64: the same seed
+ * gives the same sequence on every platform. Normal deviates use the
+ * Box-Muller transform, one deviate per two uniforms (no cached state). */
+typedef struct sf_rng { uint64_t s[4]; } sf_rng;
+SF_INTERNAL void sf_rng_seed(sf_rng *r, uint64_t seed);
+SF_INTERNAL uint64_t sf_rng_next(sf_rng *r);
+SF_INTERNAL double sf_rng_uniform(sf_rng *r);            /* in [0, 1) */
+SF_INTERNAL double sf_rng_uniform_in(sf_rng *r, double lo, double hi);
+SF_INTERNAL double sf_rng_normal(sf_rng *r);             /* N(0, 1) */
+SF_INTERNAL void sf_rng_unit_vector3(sf_rng *r, double v[3]); /* uniform on S^2 */
+
+/* ---- 3-vectors and 3x3 matrices (row-major double[9]) ---------------------- */
+SF_INTERNAL double sf_dot3(const double a[3], const double b[3]);
+SF_INTERNAL double sf_norm3(const double a[3]);
+SF_INTERNAL void sf_cross3(double out[3], const double a[3], const double b[3]);
+SF_INTERNAL void sf_mat3_identity(double m[9]);
+SF_INTERNAL void sf_mat3_mul(double out[9], const double a[9], const double b[9]);    /* a b */
+SF_INTERNAL void sf_mat3_mul_at_b(double out[9], const double a[9], const double b[9]); /* a^T b */
+SF_INTERNAL void sf_mat3_mul_a_bt(double out[9], const double a[9], const double b[9]); /* a b^T */
+SF_INTERNAL void sf_mat3_apply(double out[3], const double m[9], const double v[3]);   /* m v */
+SF_INTERNAL void sf_mat3_apply_t(double out[3], const double m[9], const double v[3]); /* m^T v */
+SF_INTERNAL double sf_mat3_det(const double m[9]);
+/* exp([w]_x): the rotation by angle |w| about w (Rodrigues). */
+SF_INTERNAL void sf_rotation_exp(double R[9], const double w[3]);
+/* w with exp([w]_x) = R, |w| in [0, pi]; accurate near 0 and near pi. */
+SF_INTERNAL void sf_rotation_log(double w[3], const double R[9]);
+/* Angle of the rotation R in radians, from atan2(|sin|, cos): accurate near 0. */
+SF_INTERNAL double sf_rotation_angle(const double R[9]);
+/* The rotation nearest to M in the Frobenius norm (orthogonal Procrustes with
+ * det = +1), from the SVD of M. Returns SUBSFM_ERR_LAPACK on SVD failure. */
+SF_INTERNAL subsfm_status sf_nearest_rotation(double R[9], const double M[9]);
+
+#endif /* SUBSFM_CORE_H */

@@ -1,0 +1,218 @@
+/* linalg.c - the LAPACK layer: argument checks, workspace queries, info mapping.
+ * Only column-major LAPACKE_*_work entry points: they neither allocate nor print. */
+#include "linalg.h"
+#include <lapacke.h>
+#include <cblas.h>
+#include <limits.h>
+
+/* The library passes int where LAPACK wants lapack_int. */
+typedef char sf_lapack_int_is_int[(sizeof(lapack_int) == sizeof(int)) ? 1 : -1];
+
+static int max_int(int a, int b) { return a > b ? a : b; }
+static int min_int(int a, int b) { return a < b ? a : b; }
+
+static subsfm_status status_from_info(lapack_int info)
+{
+    if (info == 0) return SUBSFM_OK;
+    return info < 0 ? SUBSFM_ERR_INTERNAL : SUBSFM_ERR_LAPACK;
+}
+
+/* A workspace length from a LAPACK query, never below the documented minimum. */
+static subsfm_status lwork_from_query(double query, int minimum, lapack_int info, size_t *lwork)
+{
+    double q = query;
+    if (info != 0) return status_from_info(info);
+    if (!(q >= 0.0) || q > (double)INT_MAX) return SUBSFM_ERR_INTERNAL;
+    *lwork = (size_t)q < (size_t)minimum ? (size_t)minimum : (size_t)q;
+    return SUBSFM_OK;
+}
+
+static int lwork_ok(size_t lwork, int minimum) { return lwork >= (size_t)minimum && lwork <= (size_t)INT_MAX; }
+
+static int is_job(char c, const char *allowed)
+{
+    for (; *allowed; ++allowed)
+        if (c == *allowed) return 1;
+    return 0;
+}
+
+static int svd_min_lwork(int m, int n)
+{
+    int mn = min_int(m, n);
+    return max_int(1, max_int(3 * mn + max_int(m, n), 5 * mn));
+}
+
+subsfm_status sf_svd_lwork(char jobu, char jobvt, int m, int n, size_t *lwork)
+{
+    double q = 0.0, dummy = 0.0;
+    lapack_int info;
+    if (m < 0 || n < 0 || !is_job(jobu, "ASON") || !is_job(jobvt, "ASON") || (jobu == 'O' && jobvt == 'O'))
+        return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0) { *lwork = 1; return SUBSFM_OK; }
+    info = LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, jobu, jobvt, m, n, &dummy, m, &dummy, &dummy, m,
+                               &dummy, n, &q, -1);
+    return lwork_from_query(q, svd_min_lwork(m, n), info, lwork);
+}
+
+subsfm_status sf_svd(char jobu, char jobvt, int m, int n, double *a, int lda, double *s, double *u,
+                     int ldu, double *vt, int ldvt, double *work, size_t lwork)
+{
+    int mn = min_int(m, n);
+    int ucols_ok, vt_ok;
+    if (m < 0 || n < 0 || !is_job(jobu, "ASON") || !is_job(jobvt, "ASON") || (jobu == 'O' && jobvt == 'O'))
+        return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0) return SUBSFM_OK;
+    ucols_ok = (jobu == 'N' || jobu == 'O') || (u != NULL && ldu >= max_int(1, m));
+    vt_ok = (jobvt == 'N' || jobvt == 'O') ||
+            (vt != NULL && ldvt >= max_int(1, jobvt == 'A' ? n : mn));
+    if (a == NULL || s == NULL || work == NULL || lda < max_int(1, m) || !ucols_ok || !vt_ok ||
+        !lwork_ok(lwork, svd_min_lwork(m, n)))
+        return SUBSFM_ERR_INTERNAL;
+    {
+        double du = 0.0, dv = 0.0;
+        if (u == NULL) { u = &du; ldu = max_int(1, m); }
+        if (vt == NULL) { vt = &dv; ldvt = max_int(1, n); }
+        return status_from_info(LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, jobu, jobvt, m, n, a, lda, s,
+                                                    u, ldu, vt, ldvt, work, (lapack_int)lwork));
+    }
+}
+
+subsfm_status sf_qr_lwork(int m, int n, size_t *lwork)
+{
+    double q = 0.0, dummy = 0.0;
+    lapack_int info;
+    if (m < 0 || n < 0) return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0) { *lwork = 1; return SUBSFM_OK; }
+    info = LAPACKE_dgeqrf_work(LAPACK_COL_MAJOR, m, n, &dummy, m, &dummy, &q, -1);
+    return lwork_from_query(q, max_int(1, n), info, lwork);
+}
+
+subsfm_status sf_qr(int m, int n, double *a, int lda, double *tau, double *work, size_t lwork)
+{
+    if (m < 0 || n < 0) return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0) return SUBSFM_OK;
+    if (a == NULL || tau == NULL || work == NULL || lda < max_int(1, m) || !lwork_ok(lwork, max_int(1, n)))
+        return SUBSFM_ERR_INTERNAL;
+    return status_from_info(LAPACKE_dgeqrf_work(LAPACK_COL_MAJOR, m, n, a, lda, tau, work, (lapack_int)lwork));
+}
+
+static int qr_apply_args_ok(char side, char trans, int m, int n, int k)
+{
+    int nq = side == 'L' ? m : n;
+    return (side == 'L' || side == 'R') && (trans == 'N' || trans == 'T') && m >= 0 && n >= 0 &&
+           k >= 0 && k <= nq;
+}
+
+subsfm_status sf_qr_apply_lwork(char side, char trans, int m, int n, int k, size_t *lwork)
+{
+    double q = 0.0, dummy = 0.0;
+    lapack_int info;
+    int nq;
+    if (!qr_apply_args_ok(side, trans, m, n, k)) return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0 || k == 0) { *lwork = 1; return SUBSFM_OK; }
+    nq = side == 'L' ? m : n;
+    info = LAPACKE_dormqr_work(LAPACK_COL_MAJOR, side, trans, m, n, k, &dummy, nq, &dummy, &dummy, m, &q, -1);
+    return lwork_from_query(q, max_int(1, side == 'L' ? n : m), info, lwork);
+}
+
+subsfm_status sf_qr_apply(char side, char trans, int m, int n, int k, const double *a, int lda,
+                          const double *tau, double *c, int ldc, double *work, size_t lwork)
+{
+    int nq;
+    if (!qr_apply_args_ok(side, trans, m, n, k)) return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0 || k == 0) return SUBSFM_OK;
+    nq = side == 'L' ? m : n;
+    if (a == NULL || tau == NULL || c == NULL || work == NULL || lda < max_int(1, nq) ||
+        ldc < max_int(1, m) || !lwork_ok(lwork, max_int(1, side == 'L' ? n : m)))
+        return SUBSFM_ERR_INTERNAL;
+    /* dormqr does not write a (it restores what it touches), hence the cast. */
+    return status_from_info(LAPACKE_dormqr_work(LAPACK_COL_MAJOR, side, trans, m, n, k, (double *)a, lda,
+                                                tau, c, ldc, work, (lapack_int)lwork));
+}
+
+subsfm_status sf_sym_eig_lwork(char jobz, int n, size_t *lwork)
+{
+    double q = 0.0, dummy = 0.0;
+    lapack_int info;
+    if (n < 0 || (jobz != 'N' && jobz != 'V')) return SUBSFM_ERR_INTERNAL;
+    if (n == 0) { *lwork = 1; return SUBSFM_OK; }
+    info = LAPACKE_dsyev_work(LAPACK_COL_MAJOR, jobz, 'U', n, &dummy, n, &dummy, &q, -1);
+    return lwork_from_query(q, max_int(1, 3 * n - 1), info, lwork);
+}
+
+subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w, double *work, size_t lwork)
+{
+    if (n < 0 || (jobz != 'N' && jobz != 'V')) return SUBSFM_ERR_INTERNAL;
+    if (n == 0) return SUBSFM_OK;
+    if (a == NULL || w == NULL || work == NULL || lda < max_int(1, n) || !lwork_ok(lwork, max_int(1, 3 * n - 1)))
+        return SUBSFM_ERR_INTERNAL;
+    return status_from_info(LAPACKE_dsyev_work(LAPACK_COL_MAJOR, jobz, 'U', n, a, lda, w, work, (lapack_int)lwork));
+}
+
+static int lstsq_min_lwork(int m, int n, int nrhs)
+{
+    int mn = min_int(m, n);
+    return max_int(1, mn + max_int(mn, nrhs));
+}
+
+subsfm_status sf_lstsq_lwork(int m, int n, int nrhs, size_t *lwork)
+{
+    double q = 0.0, dummy = 0.0;
+    lapack_int info;
+    if (m < 0 || n < 0 || nrhs < 0) return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0 || nrhs == 0) { *lwork = 1; return SUBSFM_OK; }
+    info = LAPACKE_dgels_work(LAPACK_COL_MAJOR, 'N', m, n, nrhs, &dummy, m, &dummy, max_int(m, n), &q, -1);
+    return lwork_from_query(q, lstsq_min_lwork(m, n, nrhs), info, lwork);
+}
+
+subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, int ldb, double *work, size_t lwork)
+{
+    lapack_int info;
+    if (m < 0 || n < 0 || nrhs < 0) return SUBSFM_ERR_INTERNAL;
+    if (m == 0 || n == 0 || nrhs == 0) return SUBSFM_OK;
+    if (a == NULL || b == NULL || work == NULL || lda < max_int(1, m) || ldb < max_int(1, max_int(m, n)) ||
+        !lwork_ok(lwork, lstsq_min_lwork(m, n, nrhs)))
+        return SUBSFM_ERR_INTERNAL;
+    info = LAPACKE_dgels_work(LAPACK_COL_MAJOR, 'N', m, n, nrhs, a, lda, b, ldb, work, (lapack_int)lwork);
+    if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
+    return status_from_info(info);
+}
+
+subsfm_status sf_cholesky(int n, double *a, int lda)
+{
+    lapack_int info;
+    if (n < 0) return SUBSFM_ERR_INTERNAL;
+    if (n == 0) return SUBSFM_OK;
+    if (a == NULL || lda < max_int(1, n)) return SUBSFM_ERR_INTERNAL;
+    info = LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', n, a, lda);
+    if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
+    return status_from_info(info);
+}
+
+subsfm_status sf_cholesky_solve(int n, int nrhs, const double *a, int lda, double *b, int ldb)
+{
+    if (n < 0 || nrhs < 0) return SUBSFM_ERR_INTERNAL;
+    if (n == 0 || nrhs == 0) return SUBSFM_OK;
+    if (a == NULL || b == NULL || lda < max_int(1, n) || ldb < max_int(1, n)) return SUBSFM_ERR_INTERNAL;
+    return status_from_info(LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, nrhs, a, lda, b, ldb));
+}
+
+subsfm_status sf_lu_solve(int n, int nrhs, double *a, int lda, int *ipiv, double *b, int ldb)
+{
+    lapack_int info;
+    if (n < 0 || nrhs < 0) return SUBSFM_ERR_INTERNAL;
+    if (n == 0 || nrhs == 0) return SUBSFM_OK;
+    if (a == NULL || b == NULL || ipiv == NULL || lda < max_int(1, n) || ldb < max_int(1, n))
+        return SUBSFM_ERR_INTERNAL;
+    info = LAPACKE_dgesv_work(LAPACK_COL_MAJOR, n, nrhs, a, lda, ipiv, b, ldb);
+    if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
+    return status_from_info(info);
+}
+
+void sf_gemm(char transa, char transb, int m, int n, int k, double alpha, const double *a, int lda,
+             const double *b, int ldb, double beta, double *c, int ldc)
+{
+    if (m <= 0 || n <= 0) return;
+    cblas_dgemm(CblasColMajor, transa == 'T' ? CblasTrans : CblasNoTrans,
+                transb == 'T' ? CblasTrans : CblasNoTrans, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+}

@@ -1,0 +1,73 @@
+/*
+ * linalg.h - the LAPACK layer. Matrices here are column-major with a leading
+ * dimension, as LAPACK wants them. Only column-major LAPACKE_*_work entry
+ * points are called: they neither allocate nor print. Every function validates
+ * its arguments before LAPACK sees them (the reference xerbla stops the
+ * process) and maps them to SUBSFM_ERR_INTERNAL, since a bad argument here is
+ * a bug of the caller inside subsfm; info > 0 becomes SUBSFM_ERR_LAPACK.
+ *
+ * Workspace: each routine that needs scratch has a *_lwork query that asks
+ * LAPACK itself (lwork = -1) and returns the number of doubles; the caller's
+ * layout function reserves them from its arena.
+ */
+#ifndef SUBSFM_LINALG_H
+#define SUBSFM_LINALG_H
+
+#include "core.h"
+
+/* SVD A = U diag(s) V^T of the m x n matrix a (dgesvd; a is destroyed).
+ * jobu, jobvt as dgesvd: 'A', 'S', 'O' or 'N'. s has min(m, n) entries,
+ * descending. */
+SF_INTERNAL subsfm_status sf_svd_lwork(char jobu, char jobvt, int m, int n, size_t *lwork);
+SF_INTERNAL subsfm_status sf_svd(char jobu, char jobvt, int m, int n, double *a, int lda,
+                                 double *s, double *u, int ldu, double *vt, int ldvt,
+                                 double *work, size_t lwork);
+
+/* Householder QR of the m x n matrix a, m >= n (dgeqrf): R in the upper
+ * triangle, the reflectors below it and in tau[min(m,n)]. */
+SF_INTERNAL subsfm_status sf_qr_lwork(int m, int n, size_t *lwork);
+SF_INTERNAL subsfm_status sf_qr(int m, int n, double *a, int lda, double *tau,
+                                double *work, size_t lwork);
+
+/* C := op(Q) C or C op(Q) with Q = H(1)...H(k) from sf_qr (dormqr), without
+ * forming Q. side 'L' or 'R', trans 'N' or 'T'; c is m x n. `a` holds the k
+ * reflectors, of length m (side 'L') or n (side 'R'). */
+SF_INTERNAL subsfm_status sf_qr_apply_lwork(char side, char trans, int m, int n, int k,
+                                            size_t *lwork);
+SF_INTERNAL subsfm_status sf_qr_apply(char side, char trans, int m, int n, int k,
+                                      const double *a, int lda, const double *tau,
+                                      double *c, int ldc, double *work, size_t lwork);
+
+/* Eigen-decomposition of the symmetric n x n matrix a (dsyev, upper triangle
+ * used): eigenvalues w[n] ascending; with jobz 'V' the eigenvectors replace a,
+ * column j for w[j]. */
+SF_INTERNAL subsfm_status sf_sym_eig_lwork(char jobz, int n, size_t *lwork);
+SF_INTERNAL subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w,
+                                     double *work, size_t lwork);
+
+/* Least squares min ||A X - B|| for the full-rank m x n matrix a (dgels,
+ * trans 'N'); b is max(m,n) x nrhs and holds X in its first n rows on exit.
+ * A rank-deficient a gives SUBSFM_ERR_RANK_DEFICIENT. */
+SF_INTERNAL subsfm_status sf_lstsq_lwork(int m, int n, int nrhs, size_t *lwork);
+SF_INTERNAL subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda,
+                                   double *b, int ldb, double *work, size_t lwork);
+
+/* Cholesky factorisation of the symmetric positive definite n x n matrix a
+ * (dpotrf, lower) and solution of A X = B with it (dpotrs). A matrix that is
+ * not positive definite gives SUBSFM_ERR_RANK_DEFICIENT. */
+SF_INTERNAL subsfm_status sf_cholesky(int n, double *a, int lda);
+SF_INTERNAL subsfm_status sf_cholesky_solve(int n, int nrhs, const double *a, int lda,
+                                            double *b, int ldb);
+
+/* Solve the general n x n system A X = B by LU with partial pivoting (dgesv);
+ * ipiv has n entries. A singular a gives SUBSFM_ERR_RANK_DEFICIENT. */
+SF_INTERNAL subsfm_status sf_lu_solve(int n, int nrhs, double *a, int lda, int *ipiv,
+                                      double *b, int ldb);
+
+/* C := alpha op(A) op(B) + beta C, column-major (cblas_dgemm). transa/transb
+ * 'N' or 'T'; C is m x n, the inner dimension k. */
+SF_INTERNAL void sf_gemm(char transa, char transb, int m, int n, int k, double alpha,
+                         const double *a, int lda, const double *b, int ldb,
+                         double beta, double *c, int ldc);
+
+#endif /* SUBSFM_LINALG_H */

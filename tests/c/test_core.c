@@ -1,0 +1,238 @@
+/* test_core.c - Check suite for src/core: status texts, version, arena,
+ * workspace checks, RNG determinism, rotations and the LAPACK layer. */
+#include "testutil.h"
+#include "core/core.h"
+#include "core/linalg.h"
+#include <stdint.h>
+
+START_TEST(version_macro_matches_runtime)
+{
+    char expect[32];
+    ck_assert_int_eq(subsfm_version_number(), SUBSFM_VERSION_NUMBER);
+    ck_assert_int_eq(SUBSFM_VERSION_NUMBER,
+                     SUBSFM_VERSION_MAJOR * 10000 + SUBSFM_VERSION_MINOR * 100 + SUBSFM_VERSION_PATCH);
+    snprintf(expect, sizeof expect, "%d.%d.%d", SUBSFM_VERSION_MAJOR, SUBSFM_VERSION_MINOR, SUBSFM_VERSION_PATCH);
+    ck_assert_str_eq(subsfm_version_string(), expect);
+}
+END_TEST
+
+START_TEST(every_status_has_a_distinct_text)
+{
+    const char *unknown = subsfm_status_string(12345);
+    int a, b;
+    ck_assert_ptr_nonnull(unknown);
+    ck_assert_str_eq(unknown, "unknown subsfm status");
+    ck_assert_str_eq(subsfm_status_string(-1000), unknown);
+    for (a = SUBSFM_ERR_INTERNAL; a <= SUBSFM_NOT_CONVERGED; ++a) {
+        const char *ta = subsfm_status_string(a);
+        ck_assert_ptr_nonnull(ta);
+        ck_assert_str_ne(ta, unknown);
+        for (b = a + 1; b <= SUBSFM_NOT_CONVERGED; ++b) ck_assert_str_ne(ta, subsfm_status_string(b));
+    }
+    ck_assert_str_eq(subsfm_status_string(SUBSFM_OK), "ok");
+}
+END_TEST
+
+START_TEST(arena_measures_and_aligns)
+{
+    sf_arena a;
+    double buf[64];
+    double *p, *q;
+    int *r;
+    sf_arena_measure(&a);
+    ck_assert_ptr_null(sf_arena_doubles(&a, 3));
+    ck_assert_ptr_null(sf_arena_ints(&a, 5));
+    ck_assert_uint_eq(sf_arena_total(&a), 32 + 32);
+    /* a real arena hands out aligned, disjoint slices in the measured size */
+    sf_arena_init(&a, buf, 64);
+    p = sf_arena_doubles(&a, 3);
+    r = sf_arena_ints(&a, 5);
+    ck_assert_ptr_eq(p, buf);
+    ck_assert_ptr_eq((void *)r, (void *)((unsigned char *)buf + 32));
+    ck_assert_uint_eq(a.used, 64);
+    ck_assert_int_eq(a.exhausted, 0);
+    q = sf_arena_doubles(&a, 1);
+    ck_assert_ptr_null(q);
+    ck_assert_int_eq(a.exhausted, 1);
+}
+END_TEST
+
+START_TEST(arena_detects_overflow)
+{
+    sf_arena a;
+    int ov = 0;
+    sf_arena_measure(&a);
+    sf_arena_doubles(&a, SIZE_MAX / 4);
+    ck_assert_int_eq(a.overflow, 1);
+    ck_assert_uint_eq(sf_arena_total(&a), SIZE_MAX);
+    ck_assert_uint_eq(sf_size_mul(SIZE_MAX / 2, 3, &ov), 0);
+    ck_assert_int_eq(ov, 1);
+    ov = 0;
+    ck_assert_uint_eq(sf_size_add(SIZE_MAX, 1, &ov), 0);
+    ck_assert_int_eq(ov, 1);
+    ov = 0;
+    ck_assert_uint_eq(sf_size_mul3(7, 11, 13, &ov), 1001);
+    ck_assert_int_eq(ov, 0);
+}
+END_TEST
+
+START_TEST(workspace_check_statuses)
+{
+    tu_buffer b = tu_alloc(256, 0), mis = tu_alloc(256, 8);
+    ck_assert_int_eq(sf_workspace_check(b.ptr, 256, 256), SUBSFM_OK);
+    ck_assert_int_eq(sf_workspace_check(b.ptr, 255, 256), SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    ck_assert_int_eq(sf_workspace_check(mis.ptr, 256, 256), SUBSFM_ERR_WORKSPACE_MISALIGNED);
+    ck_assert_int_eq(sf_workspace_check(NULL, 256, 256), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(sf_workspace_check(b.ptr, 256, SIZE_MAX), SUBSFM_ERR_SIZE_OVERFLOW);
+    tu_free(&b);
+    tu_free(&mis);
+}
+END_TEST
+
+START_TEST(rng_is_deterministic_and_plausible)
+{
+    sf_rng r1, r2;
+    double sum = 0.0, sum2 = 0.0, v[3];
+    int i;
+    sf_rng_seed(&r1, 42);
+    sf_rng_seed(&r2, 42);
+    for (i = 0; i < 100; ++i) ck_assert(sf_rng_next(&r1) == sf_rng_next(&r2));
+    sf_rng_seed(&r2, 43);
+    ck_assert(sf_rng_next(&r1) != sf_rng_next(&r2));
+    for (i = 0; i < 20000; ++i) {
+        double u = sf_rng_uniform(&r1);
+        ck_assert(u >= 0.0 && u < 1.0);
+    }
+    for (i = 0; i < 20000; ++i) {
+        double z = sf_rng_normal(&r1);
+        sum += z;
+        sum2 += z * z;
+    }
+    ck_assert_double_lt(fabs(sum / 20000.0), 0.03);
+    ck_assert_double_lt(fabs(sum2 / 20000.0 - 1.0), 0.05);
+    sf_rng_unit_vector3(&r1, v);
+    ck_assert_double_eq_tol(sf_norm3(v), 1.0, 1e-15);
+}
+END_TEST
+
+START_TEST(rotation_exp_log_round_trip)
+{
+    const double ws[][3] = { { 0.3, -0.2, 0.1 }, { 1e-9, 2e-9, -1e-9 }, { 0.0, 0.0, 0.0 },
+                             { 3.1, 0.2, -0.1 }, { 0.0, 3.14159265358979, 0.0 } };
+    size_t k;
+    for (k = 0; k < sizeof ws / sizeof ws[0]; ++k) {
+        double R[9], w[3], RtR[9], I[9];
+        sf_rotation_exp(R, ws[k]);
+        sf_mat3_mul_at_b(RtR, R, R);
+        sf_mat3_identity(I);
+        ck_assert_double_lt(tu_max_abs_diff(RtR, I, 9), 1e-14);
+        ck_assert_double_eq_tol(sf_mat3_det(R), 1.0, 1e-14);
+        sf_rotation_log(w, R);
+        ck_assert_double_lt(tu_max_abs_diff(w, ws[k], 3), 1e-9);
+        ck_assert_double_eq_tol(sf_rotation_angle(R), sf_norm3(ws[k]), 1e-12);
+    }
+    {
+        /* accuracy near zero: a 1e-10 rad rotation is resolved to 1e-6 relative */
+        double w[3] = { 1e-10, 0, 0 }, R[9];
+        sf_rotation_exp(R, w);
+        ck_assert_double_eq_tol(sf_rotation_angle(R), 1e-10, 1e-16);
+    }
+}
+END_TEST
+
+START_TEST(nearest_rotation_projects)
+{
+    double w[3] = { 0.4, -0.7, 0.2 }, R[9], M[9], Q[9];
+    int i;
+    sf_rotation_exp(R, w);
+    for (i = 0; i < 9; ++i) M[i] = 2.5 * R[i];
+    ck_assert_int_eq(sf_nearest_rotation(Q, M), SUBSFM_OK);
+    ck_assert_double_lt(tu_max_abs_diff(Q, R, 9), 1e-14);
+    /* a reflection is mapped to a proper rotation */
+    for (i = 0; i < 9; ++i) M[i] = R[i];
+    M[6] = -M[6]; M[7] = -M[7]; M[8] = -M[8];
+    ck_assert_int_eq(sf_nearest_rotation(Q, M), SUBSFM_OK);
+    ck_assert_double_eq_tol(sf_mat3_det(Q), 1.0, 1e-14);
+}
+END_TEST
+
+START_TEST(svd_and_qr_through_the_arena)
+{
+    /* A = [1 2; 3 4; 5 6] column-major; singular values known in closed form */
+    double A[6] = { 1, 3, 5, 2, 4, 6 }, s[2], u[6], vt[4];
+    size_t lw = 0, lq = 0, la = 0;
+    double work[512], tau[2], C[3], QR[6];
+    int i;
+    ck_assert_int_eq(sf_svd_lwork('S', 'A', 3, 2, &lw), SUBSFM_OK);
+    ck_assert(lw >= 12 && lw <= 512);
+    ck_assert_int_eq(sf_svd('S', 'A', 3, 2, A, 3, s, u, 3, vt, 2, work, lw), SUBSFM_OK);
+    ck_assert_double_eq_tol(s[0] * s[0] + s[1] * s[1], 91.0, 1e-12);
+    ck_assert_double_eq_tol(s[0] * s[1], sqrt(24.0), 1e-12); /* det(A^T A) = 24 */
+    /* too small a workspace is refused before LAPACK sees it */
+    ck_assert_int_eq(sf_svd('S', 'A', 3, 2, A, 3, s, u, 3, vt, 2, work, 3), SUBSFM_ERR_INTERNAL);
+    ck_assert_int_eq(sf_svd('S', 'A', 3, 2, A, 2, s, u, 3, vt, 2, work, lw), SUBSFM_ERR_INTERNAL);
+    /* QR: Q^T applied to A's first column gives (r11, 0, 0) */
+    for (i = 0; i < 6; ++i) QR[i] = (double[]){ 1, 3, 5, 2, 4, 6 }[i];
+    ck_assert_int_eq(sf_qr_lwork(3, 2, &lq), SUBSFM_OK);
+    ck_assert_int_eq(sf_qr(3, 2, QR, 3, tau, work, lq), SUBSFM_OK);
+    C[0] = 1; C[1] = 3; C[2] = 5;
+    ck_assert_int_eq(sf_qr_apply_lwork('L', 'T', 3, 1, 2, &la), SUBSFM_OK);
+    ck_assert_int_eq(sf_qr_apply('L', 'T', 3, 1, 2, QR, 3, tau, C, 3, work, la), SUBSFM_OK);
+    ck_assert_double_eq_tol(fabs(C[0]), sqrt(35.0), 1e-12);
+    ck_assert_double_lt(fabs(C[1]) + fabs(C[2]), 1e-12);
+}
+END_TEST
+
+START_TEST(eig_lstsq_cholesky_lu)
+{
+    double S[4] = { 2, 1, 1, 2 }, w[2], work[256];
+    size_t lw = 0;
+    double A[6] = { 1, 1, 1, 0, 1, 2 }, b[3] = { 1, 2, 3 };
+    double P[4] = { 4, 2, 2, 3 }, rhs[2] = { 2, 1 }, G[4] = { 0, 1, 1, 0 }, g[2] = { 3, 5 };
+    int ipiv[2];
+    ck_assert_int_eq(sf_sym_eig_lwork('V', 2, &lw), SUBSFM_OK);
+    ck_assert_int_eq(sf_sym_eig('V', 2, S, 2, w, work, lw), SUBSFM_OK);
+    ck_assert_double_eq_tol(w[0], 1.0, 1e-14);
+    ck_assert_double_eq_tol(w[1], 3.0, 1e-14);
+    /* fit y = c0 + c1 t through (0,1), (1,2), (2,3): c = (1, 1) */
+    ck_assert_int_eq(sf_lstsq_lwork(3, 2, 1, &lw), SUBSFM_OK);
+    ck_assert_int_eq(sf_lstsq(3, 2, 1, A, 3, b, 3, work, lw), SUBSFM_OK);
+    ck_assert_double_eq_tol(b[0], 1.0, 1e-14);
+    ck_assert_double_eq_tol(b[1], 1.0, 1e-14);
+    ck_assert_int_eq(sf_cholesky(2, P, 2), SUBSFM_OK);
+    ck_assert_int_eq(sf_cholesky_solve(2, 1, P, 2, rhs, 2), SUBSFM_OK);
+    ck_assert_double_eq_tol(4 * rhs[0] + 2 * rhs[1], 2.0, 1e-14);
+    ck_assert_double_eq_tol(2 * rhs[0] + 3 * rhs[1], 1.0, 1e-14);
+    {
+        double N[4] = { 1, 2, 2, 1 };
+        ck_assert_int_eq(sf_cholesky(2, N, 2), SUBSFM_ERR_RANK_DEFICIENT);
+    }
+    ck_assert_int_eq(sf_lu_solve(2, 1, G, 2, ipiv, g, 2), SUBSFM_OK);
+    ck_assert_double_eq_tol(g[0], 5.0, 1e-14);
+    ck_assert_double_eq_tol(g[1], 3.0, 1e-14);
+    {
+        double Z[4] = { 1, 2, 2, 4 }, z[2] = { 1, 1 };
+        ck_assert_int_eq(sf_lu_solve(2, 1, Z, 2, ipiv, z, 2), SUBSFM_ERR_RANK_DEFICIENT);
+    }
+}
+END_TEST
+
+static Suite *core_suite(void)
+{
+    Suite *s = suite_create("core");
+    TCase *tc = tcase_create("core");
+    tcase_add_test(tc, version_macro_matches_runtime);
+    tcase_add_test(tc, every_status_has_a_distinct_text);
+    tcase_add_test(tc, arena_measures_and_aligns);
+    tcase_add_test(tc, arena_detects_overflow);
+    tcase_add_test(tc, workspace_check_statuses);
+    tcase_add_test(tc, rng_is_deterministic_and_plausible);
+    tcase_add_test(tc, rotation_exp_log_round_trip);
+    tcase_add_test(tc, nearest_rotation_projects);
+    tcase_add_test(tc, svd_and_qr_through_the_arena);
+    tcase_add_test(tc, eig_lstsq_cholesky_lu);
+    suite_add_tcase(s, tc);
+    return s;
+}
+
+int main(void) { return tu_run_suite(core_suite()); }
