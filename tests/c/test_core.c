@@ -3,6 +3,9 @@
 #include "testutil.h"
 #include "core/core.h"
 #include "core/linalg.h"
+#ifndef SUBSFM_ASAN
+#include "alloc_count.h"
+#endif
 #include <stdint.h>
 
 START_TEST(version_macro_matches_runtime)
@@ -217,6 +220,37 @@ START_TEST(eig_lstsq_cholesky_lu)
 }
 END_TEST
 
+#ifndef SUBSFM_ASAN
+START_TEST(lapack_layer_allocates_nothing)
+{
+    /* The allocation counter sees the process's mallocs: prove it works, then
+     * that an SVD and a QR through the layer (after a warm-up) make none. */
+    double A[12], s[3], u[12], vt[9], work[512], tau[3];
+    size_t lw = 0;
+    int i, round;
+    void *p;
+    ac_reset();
+    p = malloc(16);
+    free(p);
+    ck_assert_int_eq(ac_count(), 1);
+    ck_assert_int_eq(sf_svd_lwork('S', 'S', 4, 3, &lw), SUBSFM_OK);
+    /* No Check assertion between ac_reset() and ac_count(): Check allocates. */
+    for (round = 0; round < 2; ++round) {
+        subsfm_status st_svd, st_qr;
+        long count;
+        for (i = 0; i < 12; ++i) A[i] = sin(1.0 + i * i);
+        ac_reset();
+        st_svd = sf_svd('S', 'S', 4, 3, A, 4, s, u, 4, vt, 3, work, lw);
+        st_qr = sf_qr(4, 3, u, 4, tau, work, 512);
+        count = ac_count();
+        ck_assert_int_eq(st_svd, SUBSFM_OK);
+        ck_assert_int_eq(st_qr, SUBSFM_OK);
+        if (round == 1) ck_assert_int_eq(count, 0);
+    }
+}
+END_TEST
+#endif
+
 static Suite *core_suite(void)
 {
     Suite *s = suite_create("core");
@@ -231,6 +265,9 @@ static Suite *core_suite(void)
     tcase_add_test(tc, nearest_rotation_projects);
     tcase_add_test(tc, svd_and_qr_through_the_arena);
     tcase_add_test(tc, eig_lstsq_cholesky_lu);
+#ifndef SUBSFM_ASAN
+    tcase_add_test(tc, lapack_layer_allocates_nothing);
+#endif
     suite_add_tcase(s, tc);
     return s;
 }
