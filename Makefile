@@ -87,7 +87,7 @@ $(BUILD)/libsubsfm.so: $(SHARED)
 $(CDEF): include/subsfm.h scripts/header_to_cdef.sh
 	sh scripts/header_to_cdef.sh include/subsfm.h > $@.tmp && mv $@.tmp $@
 
-$(BUILD)/tests/%: tests/c/%.c tests/c/testutil.h $(STATIC)
+$(BUILD)/tests/%: tests/c/%.c $(wildcard tests/c/*.h) $(STATIC)
 	@mkdir -p $(dir $@)
 	$(CC) $(TEST_CFLAGS) $(CFLAGS) $< -o $@ $(STATIC) $(CHECK_LIBS) $(DEPS_LIBS) $(LDFLAGS)
 
