@@ -1,6 +1,7 @@
 /* arena.c - aligned slices of a caller-owned buffer, and size arithmetic. */
 #include "core.h"
 #include <math.h>
+#include <string.h>
 
 size_t sf_size_mul(size_t a, size_t b, int *overflow)
 {
@@ -87,4 +88,18 @@ int sf_all_finite(const double *v, size_t n)
     for (i = 0; i < n; ++i)
         if (!isfinite(v[i])) return 0;
     return 1;
+}
+
+subsfm_status sf_options_adopt(void *out, const void *defaults, size_t current_size,
+                               const void *caller, size_t first_size)
+{
+    size_t caller_size;
+    if (caller == NULL) return SUBSFM_ERR_NULL_POINTER;
+    memcpy(&caller_size, caller, sizeof caller_size);
+    if (caller_size < first_size || caller_size > current_size || caller_size < sizeof(size_t))
+        return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    memcpy(out, defaults, current_size);
+    memcpy(out, caller, caller_size);
+    memcpy(out, &current_size, sizeof current_size);
+    return SUBSFM_OK;
 }

@@ -48,6 +48,17 @@ SF_INTERNAL size_t sf_arena_total(const sf_arena *a);
  * than `needed`, or `needed` itself SIZE_MAX (overflow). */
 SF_INTERNAL subsfm_status sf_workspace_check(const void *buf, size_t size, size_t needed);
 
+/* ---- Options structs that only grow ---------------------------------------
+ * `defaults` holds the current layout (current_size bytes) filled by the
+ * *_init() function; `caller` is the caller's struct, whose first field is its
+ * struct_size. A caller compiled against an older, shorter layout (struct_size
+ * at least first_size, the size of the first published layout) gets its own
+ * fields and the defaults for the fields it does not know. Writes the merged
+ * struct to `out` (current_size bytes) and returns SUBSFM_OK, or
+ * SUBSFM_ERR_NULL_POINTER / SUBSFM_ERR_BAD_STRUCT_SIZE. */
+SF_INTERNAL subsfm_status sf_options_adopt(void *out, const void *defaults, size_t current_size,
+                                           const void *caller, size_t first_size);
+
 /* ---- Input checks ---------------------------------------------------------- */
 /* 1 when all n values are finite. */
 SF_INTERNAL int sf_all_finite(const double *v, size_t n);

@@ -92,6 +92,31 @@ START_TEST(workspace_check_statuses)
 }
 END_TEST
 
+START_TEST(options_adopt_older_layouts)
+{
+    typedef struct { size_t struct_size; int a; double b; int c; } opts_v2;
+    typedef struct { size_t struct_size; int a; double b; } opts_v1;
+    opts_v2 defaults = { sizeof(opts_v2), 1, 2.0, 3 }, out;
+    opts_v1 old = { sizeof(opts_v1), 10, 20.0 };
+    opts_v2 cur = { sizeof(opts_v2), 10, 20.0, 30 };
+    size_t bogus = 3;
+    ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, &old, sizeof(opts_v1)), SUBSFM_OK);
+    ck_assert_int_eq(out.a, 10);
+    ck_assert_double_eq(out.b, 20.0);
+    ck_assert_int_eq(out.c, 3); /* unknown to the old caller: default */
+    ck_assert_uint_eq(out.struct_size, sizeof(opts_v2));
+    ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, &cur, sizeof(opts_v1)), SUBSFM_OK);
+    ck_assert_int_eq(out.c, 30);
+    ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, &bogus, sizeof(opts_v1)),
+                     SUBSFM_ERR_BAD_STRUCT_SIZE);
+    bogus = sizeof(opts_v2) + 8; /* a newer layout than this library knows */
+    ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, &bogus, sizeof(opts_v1)),
+                     SUBSFM_ERR_BAD_STRUCT_SIZE);
+    ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, NULL, sizeof(opts_v1)),
+                     SUBSFM_ERR_NULL_POINTER);
+}
+END_TEST
+
 START_TEST(rng_is_deterministic_and_plausible)
 {
     sf_rng r1, r2;
@@ -260,6 +285,7 @@ static Suite *core_suite(void)
     tcase_add_test(tc, arena_measures_and_aligns);
     tcase_add_test(tc, arena_detects_overflow);
     tcase_add_test(tc, workspace_check_statuses);
+    tcase_add_test(tc, options_adopt_older_layouts);
     tcase_add_test(tc, rng_is_deterministic_and_plausible);
     tcase_add_test(tc, rotation_exp_log_round_trip);
     tcase_add_test(tc, nearest_rotation_projects);
