@@ -1,0 +1,64 @@
+#!/bin/sh
+# Driver of `make bench`: sh bench/run.sh BUILD_DIR
+#
+# Creates (once) the bench-only Python environment .venv-bench with the pinned packages of
+# bench/requirements.txt (numpy, cffi, pytest as for the shim, plus scipy, matplotlib,
+# opencv-python-headless and poselib: about 520 MB, 20 s from the PyPI cache), then runs
+# every benchmark listed at the end of this file on one core (OPENBLAS_NUM_THREADS=1),
+# with `nice`. Each prints Markdown to stdout; plots go to bench/out/ (not committed).
+#
+# Environment (all optional, passed through make):
+#   SUBSFM_BENCH_ONLY=WORD   run only the benchmarks whose title contains WORD
+#   SUBSFM_BENCH_QUICK=1     benchmarks honour it with few trials (for development)
+#   SUBSFM_DATA=DIR          the real datasets (default: ../shared/data from the checkout)
+set -eu
+cd "$(dirname "$0")/.."
+root=$(pwd)
+build=${1:-build}
+case $build in /*) ;; *) build="$root/$build" ;; esac
+
+sh scripts/ensure-venv.sh .venv-bench bench/requirements.txt
+
+OPENBLAS_NUM_THREADS=1
+OMP_NUM_THREADS=1
+SUBSFM_LIBRARY="$build/libsubsfm.so"
+PYTHONPATH="$root/bindings/python:$root/bench"
+SUBSFM_BENCH_OUT="$root/bench/out"
+export OPENBLAS_NUM_THREADS OMP_NUM_THREADS SUBSFM_LIBRARY PYTHONPATH SUBSFM_BENCH_OUT
+mkdir -p "$SUBSFM_BENCH_OUT"
+
+PY="$root/.venv-bench/bin/python"
+printf '# subsfm benchmarks\n\ncommit %s, %s, %s, OPENBLAS_NUM_THREADS=1\n' \
+  "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)" "$(date -u '+%Y-%m-%d %H:%M UTC')" \
+  "$(sed -n 's/^model name[^:]*: *//p' /proc/cpuinfo 2>/dev/null | head -n 1)"
+BIN="$build/bench"
+failed=""
+
+# bench "TITLE (what it prints)" COMMAND ARGS...
+# Prints a Markdown heading, runs the command under nice, records a failure and goes on.
+bench() {
+  title=$1
+  shift
+  if [ -n "${SUBSFM_BENCH_ONLY:-}" ]; then
+    case $title in *"$SUBSFM_BENCH_ONLY"*) ;; *) return 0 ;; esac
+  fi
+  printf '\n## %s\n\n' "$title"
+  if ! nice -n 10 "$@"; then
+    echo "bench FAILED: $title" >&2
+    failed="$failed
+  $title"
+  fi
+}
+
+# ---------------------------------------------------------------------------------------
+# The benchmarks. One line each: bench "TITLE: what it prints" COMMAND ARGS...
+# Python: "$PY" bench/NAME.py; C: "$BIN/NAME" (bench/NAME.c is built by make bench).
+# Append your lines below; keep each title unique (SUBSFM_BENCH_ONLY selects by it).
+# ---------------------------------------------------------------------------------------
+bench "datasets: frames, tracks and GT reprojection RMS of every real dataset" "$PY" bench/datasets.py
+
+# ---------------------------------------------------------------------------------------
+if [ -n "$failed" ]; then
+  echo "subsfm: these benchmarks failed:$failed" >&2
+  exit 1
+fi
