@@ -117,84 +117,133 @@ typedef enum subsfm_motion {
 
 /* -- Error measures of paper 000, section 4, in degrees. They are computed
  *    from atan2 of sine and cosine parts, so they stay accurate near zero
- *    (the printed acos forms cannot resolve angles below about 1e-6 degree). */
+ *    (the printed acos forms cannot resolve angles below about 1e-6 degree).
+ *    Each writes its result only on SUBSFM_OK. Cost O(size of the input). */
 
-/** Angle of R_true R_est^T, in degrees: acos((trace - 1) / 2) of the paper.
- *  R_true[3][3], R_est[3][3]. SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_NONFINITE. */
+/** Rotation error: the angle of R_true R_est^T in degrees, in [0, 180]; the
+ *  paper's acos((trace(R_true R_est^T) - 1) / 2).
+ *  @param err_deg  out: the angle
+ *  @param R_true   [3][3] true rotation; R_est [3][3] estimate
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_NONFINITE. */
 SUBSFM_API subsfm_status subsfm_rotation_error(double *err_deg, const double *R_true,
                                                const double *R_est);
 
-/** Mean rotation error over frames 1..nf-1 (frame 0 is the identity in both).
- *  R_true[nf][3][3], R_est[nf][3][3]; nf >= 2 else SUBSFM_ERR_BAD_SIZE. */
+/** Mean rotation error over frames 1..nf-1 (frame 0 is the identity in both
+ *  and is not read).
+ *  @param R_true, R_est  [nf][3][3]
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (nf < 2),
+ *  SUBSFM_ERR_NONFINITE. */
 SUBSFM_API subsfm_status subsfm_rotation_error_mean(double *mean_deg, const double *R_true,
                                                     const double *R_est, int nf);
 
-/** Angle in degrees between two vectors of length n (the paper's translation
- *  and depth errors are this angle). A zero vector gives SUBSFM_ERR_DEGENERATE. */
+/** Angle in degrees, in [0, 180], between two vectors of length n: the
+ *  paper's acos(a.b / (|a| |b|)), computed as 2 atan2(|u - v|, |u + v|) for
+ *  the unit vectors u, v. Not invariant to sign: v and -v are 180 degrees
+ *  apart. Any finite scale works (no overflow or underflow in the norms).
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (n = 0),
+ *  SUBSFM_ERR_NONFINITE, SUBSFM_ERR_DEGENERATE (a zero vector). */
 SUBSFM_API subsfm_status subsfm_vector_angle_error(double *err_deg, const double *v_true,
                                                    const double *v_est, size_t n);
 
 /** Translation error: the angle between the stacked translations of frames
  *  1..nf-1 (a vector of 3(nf-1) entries), which is invariant to the global
- *  scale. T_true[nf][3], T_est[nf][3]. */
+ *  scale but not to its sign. T_true[nf][3], T_est[nf][3] (row 0 not read).
+ *  Statuses as subsfm_vector_angle_error; nf < 2 gives SUBSFM_ERR_BAD_SIZE. */
 SUBSFM_API subsfm_status subsfm_translation_error(double *err_deg, const double *T_true,
                                                   const double *T_est, int nf);
 
-/** Depth error: the angle between Z_true[np] and Z_est[np]. */
+/** Depth error: the angle between Z_true[np] and Z_est[np] (not sign
+ *  invariant: depths of the wrong sign are a 180 degree error). Statuses as
+ *  subsfm_vector_angle_error; np < 1 gives SUBSFM_ERR_BAD_SIZE. */
 SUBSFM_API subsfm_status subsfm_depth_error(double *err_deg, const double *Z_true,
                                             const double *Z_est, int np);
 
 /** Plane-normal error, invariant to the sign of either normal: the angle in
- *  [0, 90] degrees between the lines spanned by n_true[3] and n_est[3]. */
+ *  [0, 90] degrees between the lines spanned by n_true[3] and n_est[3].
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_NONFINITE,
+ *  SUBSFM_ERR_DEGENERATE (a zero vector). */
 SUBSFM_API subsfm_status subsfm_normal_error(double *err_deg, const double *n_true,
                                              const double *n_est);
 
+/** Most parameters (columns) subsfm_outliers() accepts. */
+#define SUBSFM_OUTLIERS_MAX_PARAMS 64
+
 /** The outlier rule of paper 000, section 4.1: trial t is an outlier when its
  *  error in any parameter k exceeds the mean of that parameter over all trials
- *  by `k_sigma` (the paper: 8) standard deviations. errors[ntrials][nparams];
- *  is_outlier[ntrials] receives 0 or 1 (may be NULL); *n_outliers the count.
- *  Non-finite errors count as outliers and are left out of mean and deviation. */
+ *  by `k_sigma` (the paper: 8) standard deviations (divisor ntrials).
+ *  Non-finite errors count as outliers and are left out of mean and
+ *  deviation. Note that with n trials no trial exceeds the mean by more than
+ *  sqrt(n - 1) deviations: k_sigma = 8 can flag nothing below 66 trials.
+ *  @param is_outlier  out [ntrials]: 0 or 1; may be NULL
+ *  @param n_outliers  out: the number of outliers
+ *  @param errors      [ntrials][nparams], for example one row of rotation,
+ *                     translation, depth and normal error per trial
+ *  @param ntrials     >= 1; nparams in [1, SUBSFM_OUTLIERS_MAX_PARAMS]
+ *  @param k_sigma     finite, >= 0
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_BAD_OPTION (k_sigma).
+ *  Cost O(ntrials nparams). */
 SUBSFM_API subsfm_status subsfm_outliers(int *is_outlier, int *n_outliers, const double *errors,
                                          int ntrials, int nparams, double k_sigma);
 
 /* -- Scene generator of paper 000, Table 1 and Fig. 2. */
 
-/** Options of subsfm_sb_scene_generate(). Fill with subsfm_sb_scene_options_init(). */
+/** Options of subsfm_sb_scene_generate(). Fill with subsfm_sb_scene_options_init()
+ *  (defaults in parentheses: Table 1 with tau in 0.1-0.2). */
 typedef struct subsfm_sb_scene_options {
     size_t struct_size;       /* sizeof(subsfm_sb_scene_options), set by init */
     int np;                   /* points, >= 1 (Table 1: 20) */
     int nf;                   /* frames including the reference, >= 2 (Table 1: 8) */
     int motion;               /* SUBSFM_MOTION_GENERAL, _PLANAR or _LINEAR (default GENERAL) */
     double fov_deg;           /* full field of view in degrees, in (0, 180) (90) */
-    double depth_min;         /* depth range in units of focal length (100) */
-    double depth_max;         /* (400) */
-    double tau_min;           /* tau = T_max / Z_min drawn uniformly in [tau_min, tau_max] (0.1) */
-    double tau_max;           /* (0.2) */
-    double max_rotation_deg;  /* each R^i: uniform axis, angle uniform in [0, max] (10) */
-    double image_size_px;     /* image width in pixels: f = (size / 2) / tan(fov / 2) (500) */
+    double depth_min;         /* depth range in units of focal length, */
+    double depth_max;         /*   0 < depth_min <= depth_max (100, 400) */
+    double tau_min;           /* tau = T_max / Z_min drawn uniformly in [tau_min, tau_max], */
+    double tau_max;           /*   0 <= tau_min <= tau_max < 1 (0.1, 0.2) */
+    double max_rotation_deg;  /* each R^i: uniform axis, angle uniform in [0, max], max
+                                 in [0, 90] (10) */
+    double image_size_px;     /* image width in pixels, > 0: f = (size / 2) / tan(fov / 2) (500) */
     double noise_px;          /* std of Gaussian pixel noise added to every coordinate,
-                                 frame 0 included (0) */
+                                 frame 0 included, >= 0 (0) */
     uint64_t seed;            /* seed of every draw (0) */
 } subsfm_sb_scene_options;
 
+/** Fills *opts with the defaults above and its struct_size (NULL: no-op). */
 SUBSFM_API void subsfm_sb_scene_options_init(subsfm_sb_scene_options *opts);
 
-/** Draws one scene with ground truth. Points are uniform in the truncated
- *  pyramid of the field of view between depth_min and depth_max (frame 0);
- *  translations span exactly 1, 2 or 3 dimensions for linear, planar or
- *  general motion (planar: a uniformly random plane normal); they are scaled
- *  so that max_i |T^i| / min_p Z_p = tau. Every point is in front of every
- *  camera (scenes that fail this are redrawn).
- *  Outputs (all caller-owned, fully written on success, untouched on error):
- *    x[nf][np][2]  normalised image coordinates with noise noise_px / f
- *    R[nf][3][3], T[nf][3] (R[0] = I, T[0] = 0), Z[np] (true depths, frame 0)
- *    normal[3]     unit normal of the plane of motion (planar; for linear, a
- *                  unit vector perpendicular to the line; for general, zero);
- *                  may be NULL
- *    tau_out       the tau drawn; may be NULL
- *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
- *  SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_DEGENERATE (no
- *  scene with all points visible after many redraws). Cost O(nf np). */
+/** Draws one scene with ground truth (paper 000, section 4.1).
+ *  Points: depth Z_p uniform in [depth_min, depth_max], normalised x_p, y_p
+ *  uniform in [-tan(fov/2), tan(fov/2)] (the truncated pyramid of Fig. 2).
+ *  Translations: i.i.d. isotropic Gaussian in a subspace of dimension 3, 2 or
+ *  1 for general, planar or linear motion (planar: the plane of a uniformly
+ *  random unit normal; linear: a uniformly random line through frame 0), so
+ *  T^1..T^{nf-1} have rank min(dim, nf - 1); then scaled so that
+ *  max_i |T^i| / min_p Z_p = tau, tau uniform in [tau_min, tau_max] (tau = 0
+ *  gives pure rotation). Rotations: uniform axis, angle uniform in
+ *  [0, max_rotation_deg]. Images: equation (1), then noise.
+ *  Every point is in front of every camera with lambda > 1e-3 in
+ *  equation (1); a scene that fails this is redrawn (at most 100 times).
+ *  Deterministic: the same options give the same bits. The noise has its own
+ *  random stream, so the same seed with a different noise_px gives the same
+ *  geometry (R, T, Z, normal, tau and noise-free x).
+ *  @param x       out [nf][np][2] normalised image coordinates, with Gaussian
+ *                 noise of std noise_px / f on every coordinate
+ *  @param R       out [nf][3][3] rotations, R[0] = I
+ *  @param T       out [nf][3] camera centres in frame-0 coordinates, T[0] = 0
+ *  @param Z       out [np] true depths in frame 0
+ *  @param normal  out [3] unit normal of the plane of motion (planar; linear:
+ *                 a unit vector perpendicular to the line; general: zero);
+ *                 may be NULL
+ *  @param tau_out out: the tau drawn; may be NULL
+ *  @param opts    options; struct_size must be sizeof(subsfm_sb_scene_options)
+ *                 (the only layout so far)
+ *  All outputs are caller-owned, fully written on success, untouched on error.
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
+ *  SUBSFM_ERR_BAD_SIZE (np < 1, nf < 2), SUBSFM_ERR_SIZE_OVERFLOW (x does not
+ *  fit in size_t bytes), SUBSFM_ERR_BAD_OPTION (a value out of range or not
+ *  finite), SUBSFM_ERR_DEGENERATE (no scene with all points in front after
+ *  100 draws: only with extreme field of view and rotation).
+ *  Cost O(nf np) per draw. */
 SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *T, double *Z,
                                                   double *normal, double *tau_out,
                                                   const subsfm_sb_scene_options *opts);

@@ -10,6 +10,9 @@ __version__ = ffi.string(lib.subsfm_version_string()).decode()
 version_number = lib.subsfm_version_number()
 
 # ---- eval (error measures and scene generators) ----
+from .eval import (SmallBaselineScene, depth_error, normal_error, outliers, rotation_error,
+                   rotation_error_mean, scene_small_baseline, translation_error,
+                   vector_angle_error)
 
 # ---- smallbase (paper 000) ----
 
