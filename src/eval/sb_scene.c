@@ -22,6 +22,8 @@
 /* The noise has its own stream (seeded from seed ^ this), so that the same
  * seed gives the same geometry with and without noise. */
 #define SB_NOISE_STREAM 0x6e6f6973652d7362ull
+/* struct_size of the first published layout of subsfm_sb_scene_options. */
+#define SB_OPTIONS_FIRST_SIZE sizeof(subsfm_sb_scene_options)
 
 void subsfm_sb_scene_options_init(subsfm_sb_scene_options *opts)
 {
@@ -45,9 +47,6 @@ static subsfm_status check_options(const subsfm_sb_scene_options *o)
 {
     int overflow = 0;
     double v[9];
-    /* Only one layout exists so far; a later, longer one will accept this
-     * size too and give the fields it adds their defaults. */
-    if (o->struct_size != sizeof *o) return SUBSFM_ERR_BAD_STRUCT_SIZE;
     if (o->np < 1 || o->nf < 2) return SUBSFM_ERR_BAD_SIZE;
     sf_size_mul3((size_t)o->nf, (size_t)o->np, 2 * sizeof(double), &overflow);
     if (overflow) return SUBSFM_ERR_SIZE_OVERFLOW;
@@ -225,19 +224,25 @@ subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *T, double *
                                        double *normal, double *tau_out,
                                        const subsfm_sb_scene_options *opts)
 {
+    subsfm_sb_scene_options o, defaults;
     sf_rng g, start;
     subsfm_status st;
     int attempt;
     if (!x || !R || !T || !Z || !opts) return SUBSFM_ERR_NULL_POINTER;
-    st = check_options(opts);
+    /* Only one layout exists so far: a later, longer one will still accept
+     * this size and give the fields it adds their defaults. */
+    subsfm_sb_scene_options_init(&defaults);
+    st = sf_options_adopt(&o, &defaults, sizeof o, opts, SB_OPTIONS_FIRST_SIZE);
+    if (st != SUBSFM_OK) return st;
+    st = check_options(&o);
     if (st != SUBSFM_OK) return st;
 
-    sf_rng_seed(&g, opts->seed);
+    sf_rng_seed(&g, o.seed);
     for (attempt = 0; attempt < SB_MAX_ATTEMPTS; ++attempt) {
         start = g;
-        if (draw_scene(NULL, NULL, NULL, NULL, NULL, NULL, &g, opts)) {
-            draw_scene(x, R, T, Z, normal, tau_out, &start, opts);
-            add_noise(x, opts);
+        if (draw_scene(NULL, NULL, NULL, NULL, NULL, NULL, &g, &o)) {
+            draw_scene(x, R, T, Z, normal, tau_out, &start, &o);
+            add_noise(x, &o);
             return SUBSFM_OK;
         }
     }

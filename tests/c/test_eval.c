@@ -208,14 +208,16 @@ END_TEST
 START_TEST(outliers_on_a_constructed_table)
 {
     enum { NT = 200, NPAR = 3 };
-    static double err[NT][NPAR];
+    static double err[NT][NPAR], copy[NT][NPAR];
     int flags[NT], n = -1, t, k;
     for (t = 0; t < NT; ++t)
         for (k = 0; k < NPAR; ++k) err[t][k] = 1.0 + 0.5 * sin(1.0 + 7.0 * t + 3.0 * k);
     err[17][2] = 1000.0; /* far above mean + 8 std in parameter 2 */
     err[50][0] = NAN;    /* non-finite: an outlier, left out of the statistics */
     err[90][1] = INFINITY;
+    memcpy(copy, err, sizeof err);
     ck_assert_int_eq(subsfm_outliers(flags, &n, &err[0][0], NT, NPAR, 8.0), SUBSFM_OK);
+    ck_assert_int_eq(memcmp(copy, err, sizeof err), 0); /* the caller's table is not modified */
     ck_assert_int_eq(n, 3);
     for (t = 0; t < NT; ++t) ck_assert_int_eq(flags[t], t == 17 || t == 50 || t == 90);
     /* without the flags array: the same count */
