@@ -120,3 +120,13 @@ def test_bad_input():
     with pytest.raises(subsfm.Error) as info:
         subsfm.outliers(np.zeros((4, 2)), k_sigma=-1.0)
     assert info.value.status == subsfm.lib.SUBSFM_ERR_BAD_OPTION
+
+
+def test_scene_arguments_out_of_c_range():
+    with pytest.raises(ValueError, match="seed"):
+        subsfm.scene_small_baseline(seed=-1)
+    with pytest.raises(ValueError, match="np"):
+        subsfm.scene_small_baseline(np=2**40)
+    # a single tau and depth are accepted as degenerate ranges
+    s = subsfm.scene_small_baseline(tau=0.25, depth=200.0, seed=1)
+    assert s.tau == 0.25 and np.all(s.Z == 200.0)
