@@ -56,6 +56,8 @@ bench() {
 # Append your lines below; keep each title unique (SUBSFM_BENCH_ONLY selects by it).
 # ---------------------------------------------------------------------------------------
 bench "datasets: frames, tracks and GT reprojection RMS of every real dataset" "$PY" bench/datasets.py
+bench "optimal: self-check of the least-squares baselines (noise-free recovery, 1 px, real windows)" "$PY" bench/optimal.py
+bench "peers: self-check of OpenCV and PoseLib pairs (noise-free ~0, 1 px, real windows)" "$PY" bench/peers.py
 
 # ---------------------------------------------------------------------------------------
 if [ -n "$failed" ]; then
