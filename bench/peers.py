@@ -4,7 +4,8 @@ of a window of normalised image coordinates and returns it in the subsfm convent
 
     res = peers.opencv_relative_poses(x)     # cv2.findEssentialMat (5-point RANSAC) + recoverPose
     res = peers.poselib_relative_poses(x)    # poselib.estimate_relative_pose (RANSAC + refinement)
-    res.R (nf,3,3), res.T (nf,3) unit directions, res.seconds, res.inliers, res.ok
+    res.R (nf,3,3), res.T (nf,3) unit directions, res.seconds, res.inliers, res.ok,
+    res.Z (np,) depths triangulated from the pair with the largest parallax (up to scale)
 
 Conventions. Both libraries return (R, t) with X_i = R X_0 + t for a point X_0 in camera-0
 coordinates. subsfm's model lambda x^i = R^i (x - T^i / Z) says X_i ~ R^i (X_0 - T^i), so
@@ -32,15 +33,40 @@ import common
 class PeerResult:
     """R (nf,3,3), T (nf,3) unit centre directions (subsfm convention), seconds (wall time
     of the window), inliers (nf,) RANSAC inlier counts (np for frame 0), ok (nf,) bool
-    (False: the library found no pose for that pair; R = I, T = 0 there), method."""
+    (False: the library found no pose for that pair; R = I, T = 0 there), method,
+    Z (np,) depths in frame 0 triangulated from one pair (see pair_depths; not part of the
+    timing), or None if no pair succeeded."""
 
-    def __init__(self, R, T, seconds, inliers, ok, method):
+    def __init__(self, R, T, seconds, inliers, ok, method, x):
         self.R, self.T, self.seconds, self.inliers, self.ok = R, T, seconds, inliers, ok
         self.method = method
+        self.Z = pair_depths(x, R, T, ok)
 
     def __repr__(self):
         return "PeerResult(%s, %d frames, %.2f ms, %d failed pairs)" % (
             self.method, len(self.R), 1e3 * self.seconds, int(np.sum(~self.ok)))
+
+
+def pair_depths(x, R, T, ok):
+    """Depths (np,) in frame 0 from the successful pair (0, k) with the largest median
+    parallax |x^k - proj(R^k x)| (the rotation-compensated displacement): each point's
+    Z minimises |x^k_h x R^k (Z x_h - T^k)|, i.e. Z = (a . b) / (a . a) with
+    a = x^k_h x R^k x_h and b = x^k_h x R^k T^k. In units of |T^k| = 1 (pairs carry their
+    own scales), so compare depths as directions (the paper's depth error). None if no
+    pair succeeded."""
+    nf, n, _ = x.shape
+    xh = np.concatenate([x, np.ones((nf, n, 1))], axis=2)
+    best, best_par = None, -1.0
+    for k in np.flatnonzero(ok[1:]) + 1:
+        y = xh[0] @ R[k].T
+        par = np.median(np.linalg.norm(x[k] - y[:, :2] / y[:, 2:3], axis=1))
+        if par > best_par:
+            best, best_par = k, par
+    if best is None:
+        return None
+    a = np.cross(xh[best], xh[0] @ R[best].T)
+    b = np.cross(xh[best], R[best] @ T[best])
+    return np.sum(a * b, axis=1) / np.sum(a * a, axis=1)
 
 
 def _check_x(x):
@@ -99,7 +125,7 @@ def opencv_relative_poses(x, focal=250.0, threshold_px=1.0, confidence=0.999,
             continue
         R[i], T[i] = to_subsfm(best[1], best[2])
         inliers[i] = int(best[0])
-    return PeerResult(R, T, elapsed, inliers, ok, "opencv")
+    return PeerResult(R, T, elapsed, inliers, ok, "opencv", x)
 
 
 def poselib_relative_poses(x, focal=250.0, threshold_px=1.0, seed=0, ransac=None,
@@ -132,7 +158,7 @@ def poselib_relative_poses(x, focal=250.0, threshold_px=1.0, seed=0, ransac=None
             continue
         R[i], T[i] = to_subsfm(pose.R, pose.t)
         inliers[i] = count
-    return PeerResult(R, T, elapsed, inliers, ok, "poselib")
+    return PeerResult(R, T, elapsed, inliers, ok, "poselib", x)
 
 
 PEERS = {"opencv": opencv_relative_poses, "poselib": poselib_relative_poses}
@@ -155,6 +181,14 @@ def direction_errors(R_true, T_true, res):
     return float(np.mean(rot)), float(np.mean(tr)), int(np.sum(~res.ok[1:]))
 
 
+def peer_errors(R_true, T_true, Z_true, res):
+    """direction_errors plus the depth error (degrees, the angle between Z_true and
+    res.Z; NaN without depths): a dict rotation, translation_per_frame, depth, failed."""
+    rot, tr, failed = direction_errors(R_true, T_true, res)
+    depth = float("nan") if res.Z is None else common.vector_angle_deg(Z_true, res.Z)
+    return {"rotation": rot, "translation_per_frame": tr, "depth": depth, "failed": failed}
+
+
 def self_check(trials=None):
     """Prints a Markdown table; returns False if a noise-free check fails."""
     rng = np.random.default_rng(7)
@@ -164,29 +198,32 @@ def self_check(trials=None):
     for noise in (0.0, 1.0):
         for name, fn in PEERS.items():
             rng = np.random.default_rng(7 + int(10 * noise))  # the same scenes for both peers
-            rot, tr, fails, secs = [], [], 0, []
+            rot, tr, dep, fails, secs = [], [], [], 0, []
             for _ in range(trials):
                 sc = common.synthetic_scene(rng, nf=8, np_=20, tau=(0.1, 0.2),
                                             noise_px=noise)
                 # noise-free: a tiny threshold, else with small parallax a wrong E can fit
                 # every point within 1 px and OpenCV's RANSAC (first best count) keeps it
                 res = fn(sc["x"], focal=sc["focal"], threshold_px=2.0 * noise if noise else 1e-3)
-                r, t, f = direction_errors(sc["R"], sc["T"], res)
-                rot.append(r)
-                tr.append(t)
-                fails += f
+                e = peer_errors(sc["R"], sc["T"], sc["Z"], res)
+                rot.append(e["rotation"])
+                tr.append(e["translation_per_frame"])
+                dep.append(e["depth"])
+                fails += e["failed"]
                 secs.append(res.seconds)
             good = True
             if noise == 0:
-                good = fails == 0 and max(rot) < NOISE_FREE_TOL[name] and max(tr) < 10 * NOISE_FREE_TOL[name]
+                tol = NOISE_FREE_TOL[name]
+                good = fails == 0 and max(rot) < tol and max(tr) < 10 * tol and max(dep) < 10 * tol
                 ok &= good
             rows.append(["%s, 20x8, tau 0.1-0.2, %g px" % (name, noise), trials,
-                         float(np.mean(rot)), float(np.max(rot)), float(np.mean(tr)), fails,
+                         float(np.mean(rot)), float(np.max(rot)), float(np.mean(tr)),
+                         float(np.mean(dep)), fails,
                          1e3 * float(np.median(secs)), "ok" if good else "FAIL"])
     print("Threshold 1e-3 px noise-free, 2 sigma otherwise.\n")
     print(common.markdown_table(["case", "trials", "mean rotation deg", "max rotation deg",
-                                 "mean translation-direction deg", "failed pairs",
-                                 "median ms / window", "check"], rows))
+                                 "mean translation-direction deg", "mean depth deg",
+                                 "failed pairs", "median ms / window", "check"], rows))
     return bool(ok)
 
 
@@ -201,14 +238,16 @@ def real_window():
         f = float(np.mean(w.K[:, 0, 0]))
         for peer, fn in PEERS.items():
             res = fn(w.x, focal=f, threshold_px=1.0)
-            r, t, fails = direction_errors(w.R, w.T, res)
+            e = peer_errors(w.R, w.T, w.Z, res)
             rows.append(["%s %d-%d (%d pts, tau %.2f)" % (name, start, start + nf - 1,
                                                           w.n_points, w.tau),
-                         peer, r, t, fails, 1e3 * res.seconds])
+                         peer, e["rotation"], e["translation_per_frame"], e["depth"],
+                         e["failed"], 1e3 * res.seconds])
     print("\nReal windows (errors against the GT per pair (0, i), threshold 1 px at the mean "
           "focal length):\n")
     print(common.markdown_table(["window", "peer", "mean rotation deg",
-                                 "mean translation-direction deg", "failed pairs", "ms"], rows))
+                                 "mean translation-direction deg", "depth deg",
+                                 "failed pairs", "ms"], rows))
 
 
 if __name__ == "__main__":
