@@ -267,7 +267,166 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
 
 
 /* ==== refine: re-projection error minimisation ============================= */
-/* (section owned by src/refine) */
+/* (section owned by src/refine)
+ *
+ * Levenberg-Marquardt over the cameras and points, with analytic Jacobians,
+ * the point blocks eliminated by the Schur complement and the reduced camera
+ * system solved by Cholesky. Every point must be seen in every frame (the
+ * arrays are dense). Both solvers start from whatever values the caller gives
+ * (any solver's output, or the ground truth for the papers' "optimal"
+ * baseline) and only ever accept steps that lower the cost, so the result is
+ * never worse than the start.
+ *
+ * Calibrated problem (paper 000, section 4, item 2): minimise
+ *     F = sum_i sum_p rho(|| pi(R^i (X_p - T^i)) - x_p^i ||^2),  pi(v) = (v_1, v_2) / v_3,
+ * over R^1..R^{nf-1} (updated as R <- exp([w]_x) R), T^1..T^{nf-1} and the 3-D
+ * points X_p in frame-0 coordinates; frame 0 (R^0 = I, T^0 = 0) is included in
+ * the sum, as in the paper, and is held fixed. Gauge of the global scale: the
+ * translation coordinate of largest magnitude in the start values (over all
+ * frames and axes; with the planar option, the in-plane coordinate of largest
+ * magnitude) is held at its start value, so the result has the scale of the
+ * start. The output depths are Z_p = (X_p)_3.
+ * Planar option: T^i = a^i_1 u_1 + a^i_2 u_2 with (u_1, u_2, n) an orthonormal
+ *   frame; the normal n is a parameter (two degrees of freedom) and every
+ *   camera centre stays in the plane through the centre of frame 0.
+ *
+ * Projective problem (paper 001): minimise the same sum, in pixels, of
+ *     rho(|| pi(P_i X_j) - u_ij ||^2)
+ * over the cameras P_i and the homogeneous points X_j. Gauge: each P_i and X_j
+ * moves on the sphere of its start norm (the result keeps the norms of the
+ * start); P_0 is held fixed, and the remaining 4 degrees of freedom of the
+ * projective ambiguity are fixed by keeping the step of P_1 orthogonal to the
+ * directions e e_k^T, e = P_1 C_0 the image of the centre of camera 0 (the
+ * epipole), so the reduced camera system has exactly 11 m - 15 unknowns.
+ *
+ * Robust loss, applied to each observation's squared residual s = ||r||^2
+ * with the scale c (pixels):
+ *     none:   rho(s) = s
+ *     Huber:  rho(s) = s for s <= c^2, 2 c sqrt(s) - c^2 beyond
+ *     Cauchy: rho(s) = c^2 log(1 + s / c^2)
+ * The normal equations are weighted by rho'(s) (iteratively reweighted
+ * least squares); a step is accepted only if the true robust cost drops. */
+
+/** Robust losses of the refinement. */
+typedef enum subsfm_refine_loss {
+    SUBSFM_LOSS_NONE = 0,
+    SUBSFM_LOSS_HUBER = 1,
+    SUBSFM_LOSS_CAUCHY = 2
+} subsfm_refine_loss;
+
+/** Why the refinement stopped (subsfm_refine_report.termination). */
+typedef enum subsfm_refine_stop {
+    SUBSFM_REFINE_STOP_COST = 1,       /* relative cost decrease below function_tolerance */
+    SUBSFM_REFINE_STOP_STEP = 2,       /* relative step below step_tolerance */
+    SUBSFM_REFINE_STOP_GRADIENT = 3,   /* gradient below gradient_tolerance, or zero cost */
+    SUBSFM_REFINE_STOP_NO_DECREASE = 4,/* no step lowers the cost at any damping: a numerical minimum */
+    SUBSFM_REFINE_STOP_MAX_ITERATIONS = 5
+} subsfm_refine_stop;
+
+/** Options of both refinements. Fill with subsfm_refine_options_init(). */
+typedef struct subsfm_refine_options {
+    size_t struct_size;        /* sizeof(subsfm_refine_options), set by init */
+    int max_iterations;        /* step attempts (accepted or not), >= 0 (100) */
+    double function_tolerance; /* stop when an accepted step lowers the cost by less than
+                                  this fraction of it, >= 0 (1e-12) */
+    double step_tolerance;     /* stop when |step| <= tol (|parameters| + tol), >= 0 (1e-12) */
+    double gradient_tolerance; /* stop when every column of the (weighted) Jacobian makes
+                                  an angle with the residual whose cosine is <= tol, >= 0 (1e-12) */
+    int loss;                  /* subsfm_refine_loss (SUBSFM_LOSS_NONE) */
+    double loss_scale_px;      /* scale c of the robust loss in pixels, > 0 (1) */
+    double focal_px;           /* calibrated only: pixels per normalised unit, used to
+                                  convert loss_scale_px, > 0 (1; the Table 1 scenes: 250) */
+    int planar;                /* calibrated only: 1 keeps the camera centres in a plane (0) */
+    double initial_damping;    /* mu of the first step, relative to diag(J^T J), > 0 (1e-4) */
+} subsfm_refine_options;
+
+SUBSFM_API void subsfm_refine_options_init(subsfm_refine_options *opts);
+
+/** What a refinement did. Fill struct_size with subsfm_refine_report_init();
+ *  the solvers write only the fields that fit in struct_size. */
+typedef struct subsfm_refine_report {
+    size_t struct_size;   /* sizeof(subsfm_refine_report), set by init */
+    double initial_cost;  /* the robust cost sum rho(s) at the start (units: those of the
+                                 residuals squared: normalised for calibrated, pixels^2
+                                 for projective) */
+    double final_cost;    /* the same at the result (<= initial_cost) */
+    int iterations;       /* step attempts made */
+    int accepted;         /* steps accepted */
+    int termination;      /* subsfm_refine_stop */
+} subsfm_refine_report;
+
+SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
+
+/** Bytes of workspace subsfm_refine_solve() needs for nf frames, np points
+ *  and the options (only `planar` matters; NULL means the defaults).
+ *  Statuses: SUBSFM_ERR_NULL_POINTER (size), SUBSFM_ERR_BAD_STRUCT_SIZE,
+ *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer residuals 2 nf np than
+ *  unknowns), SUBSFM_ERR_SIZE_OVERFLOW. */
+SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int np,
+                                                      const subsfm_refine_options *opts);
+
+/** Calibrated refinement (see the top of this section).
+ *  Outputs (caller-owned, fully written on success, untouched on error):
+ *    R_out[nf][3][3], T_out[nf][3], Z_out[np] (= (X_p)_3);
+ *    X_out[np][3] the points in frame-0 coordinates, may be NULL;
+ *    normal_out[3] the unit plane normal (planar option), may be NULL;
+ *    report, may be NULL; cost_history[max_iterations + 1], may be NULL:
+ *      entry 0 the initial cost, entry k the cost after attempt k
+ *      (entries past report->iterations are not written).
+ *  Inputs (never modified; outputs may not alias them):
+ *    x[nf][np][2]  normalised image coordinates, frame 0 included
+ *    R[nf][3][3], T[nf][3]  start cameras; R[0] and T[0] are ignored (taken
+ *                  as I and 0); each R^i is projected to the nearest rotation
+ *    Z[np]         start depths: X_p = Z_p (x_p^0, y_p^0, 1); ignored when X is given
+ *    X[np][3]      start points, may be NULL (then Z is required)
+ *    normal[3]     start plane normal (planar option), may be NULL: then the
+ *                  direction of least spread of T^1..T^{nf-1}
+ *  Statuses: SUBSFM_OK (a tolerance was met or no step lowers the cost),
+ *  SUBSFM_NOT_CONVERGED (max_iterations reached; outputs hold the best
+ *  iterate), SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE (opts or
+ *  report), SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION,
+ *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
+ *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_NONFINITE (input), SUBSFM_ERR_POINT_AT_INFINITY
+ *  (a start point not in front of every camera), SUBSFM_ERR_DEGENERATE (all
+ *  start translations zero: no scale to fix; a zero normal),
+ *  SUBSFM_ERR_LAPACK. Cost per iteration O(nf np c^2 + c^3) with
+ *  c = 6 (nf - 1) the camera unknowns. */
+SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, double *Z_out,
+                                             double *X_out, double *normal_out,
+                                             subsfm_refine_report *report, double *cost_history,
+                                             const double *x, const double *R, const double *T,
+                                             const double *Z, const double *X,
+                                             const double *normal, int nf, int np,
+                                             const subsfm_refine_options *opts, void *workspace,
+                                             size_t workspace_size);
+
+/** Bytes of workspace subsfm_refine_projective_solve() needs for m images
+ *  and n points. opts may be NULL. Statuses: SUBSFM_ERR_NULL_POINTER,
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
+ *  residuals 2 m n than unknowns 11 m - 15 + 3 n), SUBSFM_ERR_SIZE_OVERFLOW. */
+SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
+                                                                 const subsfm_refine_options *opts);
+
+/** Projective refinement (see the top of this section), residuals in pixels.
+ *  Outputs (caller-owned, fully written on success, untouched on error):
+ *    P_out[m][3][4] (P_out[0] = P[0]), X_out[4][n]; report and
+ *    cost_history[max_iterations + 1] as for subsfm_refine_solve(), may be NULL.
+ *  Inputs (never modified): u[m][n][2] pixel coordinates, P[m][3][4] start
+ *    cameras, X[4][n] start homogeneous points.
+ *  Options: loss, loss_scale_px, the tolerances; focal_px and planar are ignored.
+ *  Statuses: SUBSFM_OK, SUBSFM_NOT_CONVERGED, SUBSFM_ERR_NULL_POINTER,
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION,
+ *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
+ *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_NONFINITE, SUBSFM_ERR_POINT_AT_INFINITY
+ *  (a start point projects to infinity in some image), SUBSFM_ERR_DEGENERATE
+ *  (P_0 of rank < 3, cameras 0 and 1 with one centre, a zero P_i or X_j),
+ *  SUBSFM_ERR_LAPACK. Cost per iteration O(m n c^2 + c^3), c = 11 m - 15. */
+SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X_out,
+                                                        subsfm_refine_report *report,
+                                                        double *cost_history, const double *u,
+                                                        const double *P, const double *X, int m,
+                                                        int n, const subsfm_refine_options *opts,
+                                                        void *workspace, size_t workspace_size);
 
 /* ==== end refine =========================================================== */
 

@@ -19,3 +19,4 @@ from .eval import (SmallBaselineScene, depth_error, normal_error, outliers, rota
 # ---- projective (paper 001) ----
 
 # ---- refine ----
+from .refine import Refinement, ProjectiveRefinement, refine, refine_projective  # noqa: E402,F401

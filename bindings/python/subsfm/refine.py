@@ -1,0 +1,166 @@
+"""Re-projection error minimisation (src/refine): Levenberg-Marquardt over
+cameras and points, calibrated (paper 000's "optimal" algorithm) and
+projective (paper 001), with an optional robust loss.
+
+Every function is a thin call into the C library: arrays are checked and
+passed without copies, the workspace comes from the C size query, statuses
+become subsfm.Error. Model, gauge and losses: include/subsfm.h, refine section."""
+import collections
+
+import numpy
+
+from ._lib import as_array, check, dptr, ffi, lib, workspace
+
+LOSSES = {
+    "none": lib.SUBSFM_LOSS_NONE,
+    "huber": lib.SUBSFM_LOSS_HUBER,
+    "cauchy": lib.SUBSFM_LOSS_CAUCHY,
+}
+
+TERMINATIONS = {
+    lib.SUBSFM_REFINE_STOP_COST: "cost",
+    lib.SUBSFM_REFINE_STOP_STEP: "step",
+    lib.SUBSFM_REFINE_STOP_GRADIENT: "gradient",
+    lib.SUBSFM_REFINE_STOP_NO_DECREASE: "no_decrease",
+    lib.SUBSFM_REFINE_STOP_MAX_ITERATIONS: "max_iterations",
+}
+
+Refinement = collections.namedtuple(
+    "Refinement", "R T Z X normal cost initial_cost iterations accepted termination "
+                  "converged history")
+Refinement.__doc__ = """Result of refine().
+
+R (nf, 3, 3), T (nf, 3)  cameras (R[0] = I, T[0] = 0), the scale of the start
+Z (np,), X (np, 3)       depths in frame 0 and the points in frame-0 coordinates
+normal (3,)              unit plane normal (planar=True), else None
+cost, initial_cost       sum of rho(||r||^2) at the result and at the start,
+                         r in normalised units
+iterations, accepted     step attempts made and steps accepted
+termination              "cost", "step", "gradient", "no_decrease" or "max_iterations"
+converged                False only when max_iterations was reached
+history                  (iterations + 1,) cost after each attempt (history=True), else None"""
+
+ProjectiveRefinement = collections.namedtuple(
+    "ProjectiveRefinement", "P X cost initial_cost iterations accepted termination converged "
+                            "history")
+ProjectiveRefinement.__doc__ = """Result of refine_projective().
+
+P (m, 3, 4)   cameras (P[0] is the start's, held fixed; each P_i keeps its norm)
+X (4, n)      homogeneous points (each column keeps its norm)
+cost, ...     as Refinement, r in pixels"""
+
+
+def _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
+             loss_scale_px, focal_px, planar, initial_damping):
+    if loss not in LOSSES:
+        raise ValueError("loss must be one of %s, got %r" % (sorted(LOSSES), loss))
+    opts = ffi.new("subsfm_refine_options *")
+    lib.subsfm_refine_options_init(opts)
+    try:
+        opts.max_iterations = int(max_iterations)
+    except OverflowError as exc:
+        raise ValueError("max_iterations must fit in an int: %s" % exc)
+    opts.function_tolerance = float(function_tolerance)
+    opts.step_tolerance = float(step_tolerance)
+    opts.gradient_tolerance = float(gradient_tolerance)
+    opts.loss = LOSSES[loss]
+    opts.loss_scale_px = float(loss_scale_px)
+    opts.focal_px = float(focal_px)
+    opts.planar = 1 if planar else 0
+    opts.initial_damping = float(initial_damping)
+    return opts
+
+
+def _report():
+    rep = ffi.new("subsfm_refine_report *")
+    lib.subsfm_refine_report_init(rep)
+    return rep
+
+
+def _history(opts, want):
+    if not want:
+        return None, ffi.NULL
+    h = numpy.empty(max(opts.max_iterations, 0) + 1)
+    return h, dptr(h)
+
+
+def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss_scale_px=1.0,
+           focal_px=1.0, max_iterations=100, function_tolerance=1e-12, step_tolerance=1e-12,
+           gradient_tolerance=1e-12, initial_damping=1e-4, history=False):
+    """Minimises the calibrated re-projection error of paper 000 (its
+    "optimal" algorithm) from the start (R, T, Z) or (R, T, X).
+
+    x (nf, np, 2) normalised image coordinates, frame 0 included; R (nf, 3, 3)
+    and T (nf, 3) the start cameras (frame 0 is taken as I, 0); Z (np,) start
+    depths (points on the frame-0 rays) or X (np, 3) start points. planar=True
+    keeps the camera centres in a plane through frame 0's, with the start
+    normal `normal` (3,) or, if None, the direction of least spread of T.
+    loss "none", "huber" or "cauchy" with scale loss_scale_px pixels, converted
+    with focal_px pixels per normalised unit. Returns a Refinement (the
+    outputs are new arrays; the inputs are not modified). Raises ValueError
+    for wrong shapes or an unknown loss and subsfm.Error for statuses the
+    library returns (BAD_SIZE, NONFINITE, POINT_AT_INFINITY, DEGENERATE, ...)."""
+    x = as_array(x, (None, None, 2), "x")
+    nf, np_ = x.shape[0], x.shape[1]
+    R = as_array(R, (nf, 3, 3), "R")
+    T = as_array(T, (nf, 3), "T")
+    if X is None and Z is None:
+        raise ValueError("refine needs start depths Z (np,) or start points X (np, 3)")
+    Xa = as_array(X, (np_, 3), "X") if X is not None else None
+    Za = as_array(Z, (np_,), "Z") if Xa is None else None
+    na = as_array(normal, (3,), "normal") if normal is not None else None
+    opts = _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
+                    loss_scale_px, focal_px, planar, initial_damping)
+    size = ffi.new("size_t *")
+    check(lib.subsfm_refine_workspace_size(size, nf, np_, opts), "refine")
+    buf, ptr = workspace(size[0])
+    R_out = numpy.empty((nf, 3, 3))
+    T_out = numpy.empty((nf, 3))
+    Z_out = numpy.empty(np_)
+    X_out = numpy.empty((np_, 3))
+    n_out = numpy.empty(3)
+    rep = _report()
+    hist, hptr = _history(opts, history)
+    status = check(lib.subsfm_refine_solve(
+        dptr(R_out), dptr(T_out), dptr(Z_out), dptr(X_out), dptr(n_out), rep, hptr, dptr(x),
+        dptr(R), dptr(T), dptr(Za) if Za is not None else ffi.NULL,
+        dptr(Xa) if Xa is not None else ffi.NULL, dptr(na) if na is not None else ffi.NULL,
+        nf, np_, opts, ptr, size[0]), "refine")
+    del buf
+    return Refinement(R_out, T_out, Z_out, X_out, n_out if planar else None, rep.final_cost,
+                      rep.initial_cost, rep.iterations, rep.accepted,
+                      TERMINATIONS.get(rep.termination, "unknown"),
+                      status == lib.SUBSFM_OK,
+                      hist[:rep.iterations + 1].copy() if hist is not None else None)
+
+
+def refine_projective(u, P, X, loss="none", loss_scale_px=1.0, max_iterations=100,
+                      function_tolerance=1e-12, step_tolerance=1e-12, gradient_tolerance=1e-12,
+                      initial_damping=1e-4, history=False):
+    """Minimises the projective re-projection error in pixels from the start
+    cameras P (m, 3, 4) and homogeneous points X (4, n), for the pixel
+    coordinates u (m, n, 2). Gauge: P[0] fixed, each P_i and X_j on the sphere
+    of its start norm, 4 directions of P[1] fixed (include/subsfm.h). loss and
+    loss_scale_px as refine(). Returns a ProjectiveRefinement. Raises
+    ValueError for wrong shapes and subsfm.Error for library statuses."""
+    u = as_array(u, (None, None, 2), "u")
+    m, n = u.shape[0], u.shape[1]
+    P = as_array(P, (m, 3, 4), "P")
+    X = as_array(X, (4, n), "X")
+    opts = _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
+                    loss_scale_px, 1.0, False, initial_damping)
+    size = ffi.new("size_t *")
+    check(lib.subsfm_refine_projective_workspace_size(size, m, n, opts), "refine_projective")
+    buf, ptr = workspace(size[0])
+    P_out = numpy.empty((m, 3, 4))
+    X_out = numpy.empty((4, n))
+    rep = _report()
+    hist, hptr = _history(opts, history)
+    status = check(lib.subsfm_refine_projective_solve(
+        dptr(P_out), dptr(X_out), rep, hptr, dptr(u), dptr(P), dptr(X), m, n, opts, ptr,
+        size[0]), "refine_projective")
+    del buf
+    return ProjectiveRefinement(P_out, X_out, rep.final_cost, rep.initial_cost, rep.iterations,
+                                rep.accepted, TERMINATIONS.get(rep.termination, "unknown"),
+                                status == lib.SUBSFM_OK,
+                                hist[:rep.iterations + 1].copy() if hist is not None else None)

@@ -1,0 +1,412 @@
+/* projective.c - re-projection error minimisation in pixels for uncalibrated
+ * cameras P_i (3x4) and homogeneous points X_j (paper 001's model). Gauge:
+ * include/subsfm.h, refine section.
+ *
+ * Observation (i, j): y = P_i X_j, r = pi(y) - u_ij, P = d pi / dy as in
+ * calibrated.c; dr/dP_i[a][b] = P[:, a] X_j[b], dr/dX_j = P P_i. Each P_i and
+ * X_j moves in the tangent space of the sphere of its norm, with an
+ * orthonormal basis B: the step is B d, followed by renormalisation, whose
+ * first-order effect is nil, so J = (dr/dP) B. Basis of P_1: the complement
+ * of P_1 and of the 4 gauge directions e e_k^T (e = P_1 C_0, C_0 the centre
+ * of camera 0): moving P_1 along e e_k^T is the change of P_1 under the
+ * projective maps H = I + C_0 w^T that leave P_0 fixed (P_0 C_0 = 0). */
+#include "refine.h"
+#include "core/linalg.h"
+#include <math.h>
+
+#define NNZ_P 11
+#define GAUGE_COLS 5 /* vec(P_1) and the 4 vec(e e_k^T) */
+
+typedef struct proj_ctx {
+    int m, n;
+    const double *u;     /* u[m][n][2], the caller's */
+    int *cam_index;      /* [m][11] */
+    double C0[4];        /* centre of camera 0 */
+    double *BP;          /* [m][12][11] bases of the P_i (row-major); frame 0 unused */
+    double *BX;          /* [n][4][3] bases of the X_j */
+    double *gauge;       /* 12 x 5, then 12 x 12 (column-major) */
+    double *Q, *tau, *work;
+    size_t lwork;
+    size_t oX;           /* offset of the points in a state: P[m][12] then X[n][4] */
+} proj_ctx;
+
+typedef struct proj_slices {
+    int *cam_index;
+    double *BP, *BX, *gauge, *Q, *tau, *work;
+    size_t lwork;
+} proj_slices;
+
+static long proj_camera_unknowns(int m) { return 11L * m - 15; }
+
+static void projective_layout(sf_arena *a, int m, int n, proj_slices *s, sf_lm_work *w)
+{
+    size_t l1 = 0, l2 = 0, state_len;
+    int ov = 0;
+    if (sf_qr_lwork(12, GAUGE_COLS, &l1) != SUBSFM_OK ||
+        sf_qr_apply_lwork('L', 'N', 12, 12, GAUGE_COLS, &l2) != SUBSFM_OK)
+        a->overflow = 1;
+    s->lwork = l1 > l2 ? l1 : l2;
+    state_len = sf_size_add(sf_size_mul(12, (size_t)m, &ov), sf_size_mul(4, (size_t)n, &ov), &ov);
+    if (ov) a->overflow = 1;
+    s->cam_index = sf_arena_ints(a, sf_size_mul((size_t)m, NNZ_P, &a->overflow));
+    s->BP = sf_arena_doubles(a, sf_size_mul((size_t)m, 12 * NNZ_P, &a->overflow));
+    s->BX = sf_arena_doubles(a, sf_size_mul((size_t)n, 12, &a->overflow));
+    s->gauge = sf_arena_doubles(a, 12 * GAUGE_COLS);
+    s->Q = sf_arena_doubles(a, 144);
+    s->tau = sf_arena_doubles(a, GAUGE_COLS);
+    s->work = sf_arena_doubles(a, s->lwork);
+    sf_lm_layout(a, m, n, (int)proj_camera_unknowns(m), NNZ_P, state_len, w);
+}
+
+static subsfm_status proj_check_sizes(int m, int n)
+{
+    if (m < 2 || n < 1) return SUBSFM_ERR_BAD_SIZE;
+    if (m > 100000 || n > 100000000 || (double)m * n * 2.0 > 2e9) return SUBSFM_ERR_SIZE_OVERFLOW;
+    if (2L * m * n < proj_camera_unknowns(m) + 3L * n) return SUBSFM_ERR_BAD_SIZE;
+    return SUBSFM_OK;
+}
+
+subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
+                                                      const subsfm_refine_options *opts)
+{
+    subsfm_refine_options o;
+    subsfm_status st;
+    sf_arena a;
+    proj_slices s;
+    sf_lm_work w;
+    if (size == NULL) return SUBSFM_ERR_NULL_POINTER;
+    st = sf_refine_read_options(&o, opts);
+    if (st != SUBSFM_OK) return st;
+    st = proj_check_sizes(m, n);
+    if (st != SUBSFM_OK) return st;
+    sf_arena_measure(&a);
+    projective_layout(&a, m, n, &s, &w);
+    if (a.overflow) return SUBSFM_ERR_SIZE_OVERFLOW;
+    *size = sf_arena_total(&a);
+    return SUBSFM_OK;
+}
+
+static double norm_n(const double *v, int len)
+{
+    double s = 0.0;
+    int k;
+    for (k = 0; k < len; ++k) s += v[k] * v[k];
+    return sqrt(s);
+}
+
+/* B[len][len-1] (row-major): an orthonormal basis of the complement of v,
+ * the columns other than k of the Householder reflector that maps v to the
+ * axis k of its largest entry. */
+static void tangent_basis(double *B, const double *v, int len)
+{
+    double h[12], hh = 0.0, l = norm_n(v, len);
+    int k = 0, r, c, col;
+    for (r = 1; r < len; ++r)
+        if (fabs(v[r]) > fabs(v[k])) k = r;
+    for (r = 0; r < len; ++r) h[r] = v[r] / l;
+    h[k] += h[k] >= 0.0 ? 1.0 : -1.0;
+    for (r = 0; r < len; ++r) hh += h[r] * h[r];
+    for (r = 0; r < len; ++r)
+        for (c = 0, col = 0; c < len; ++c) {
+            if (c == k) continue;
+            B[r * (len - 1) + col] = (r == c ? 1.0 : 0.0) - 2.0 * h[r] * h[c] / hh;
+            ++col;
+        }
+}
+
+/* The basis of P_1: the 7 directions orthogonal to P_1 and to e e_k^T. */
+static subsfm_status gauge_basis_p1(proj_ctx *c, const double *P1)
+{
+    double e[3];
+    int r, k;
+    subsfm_status st;
+    for (r = 0; r < 3; ++r) e[r] = P1[4 * r] * c->C0[0] + P1[4 * r + 1] * c->C0[1] +
+                                   P1[4 * r + 2] * c->C0[2] + P1[4 * r + 3] * c->C0[3];
+    for (k = 0; k < 12 * GAUGE_COLS; ++k) c->gauge[k] = 0.0;
+    for (k = 0; k < 12; ++k) c->gauge[k] = P1[k];
+    for (k = 0; k < 4; ++k)
+        for (r = 0; r < 3; ++r) c->gauge[12 * (1 + k) + 4 * r + k] = e[r];
+    st = sf_qr(12, GAUGE_COLS, c->gauge, 12, c->tau, c->work, c->lwork);
+    if (st != SUBSFM_OK) return st;
+    for (k = 0; k < 144; ++k) c->Q[k] = (k % 13 == 0) ? 1.0 : 0.0;
+    st = sf_qr_apply('L', 'N', 12, 12, GAUGE_COLS, c->gauge, 12, c->tau, c->Q, 12, c->work, c->lwork);
+    if (st != SUBSFM_OK) return st;
+    for (r = 0; r < 12; ++r)
+        for (k = 0; k < NNZ_P; ++k)
+            c->BP[12 * NNZ_P + r * NNZ_P + k] = k < 12 - GAUGE_COLS ? c->Q[12 * (GAUGE_COLS + k) + r] : 0.0;
+    return SUBSFM_OK;
+}
+
+static subsfm_status update_bases(proj_ctx *c, const double *s)
+{
+    int i, j;
+    for (i = 2; i < c->m; ++i) tangent_basis(c->BP + (size_t)i * 12 * NNZ_P, s + 12 * (size_t)i, 12);
+    for (j = 0; j < c->n; ++j) tangent_basis(c->BX + 12 * (size_t)j, s + c->oX + 4 * (size_t)j, 4);
+    return gauge_basis_p1(c, s + 12);
+}
+
+static void project(double y[3], const double *P, const double *X)
+{
+    int r;
+    for (r = 0; r < 3; ++r) y[r] = P[4 * r] * X[0] + P[4 * r + 1] * X[1] + P[4 * r + 2] * X[2] + P[4 * r + 3] * X[3];
+}
+
+/* A projection this close to the line at infinity is not admissible. */
+static int at_infinity(const double y[3], const double *P, const double *X)
+{
+    return !(fabs(y[2]) > 1e-14 * norm_n(P, 12) * norm_n(X, 4));
+}
+
+static int proj_residuals(void *ctx, const double *s, double *r)
+{
+    const proj_ctx *c = (const proj_ctx *)ctx;
+    int i, j;
+    for (i = 0; i < c->m; ++i)
+        for (j = 0; j < c->n; ++j) {
+            size_t k = (size_t)i * c->n + j;
+            const double *P = s + 12 * (size_t)i, *X = s + c->oX + 4 * (size_t)j;
+            double y[3];
+            project(y, P, X);
+            if (at_infinity(y, P, X)) return 1;
+            r[2 * k] = y[0] / y[2] - c->u[2 * k];
+            r[2 * k + 1] = y[1] / y[2] - c->u[2 * k + 1];
+        }
+    return 0;
+}
+
+static subsfm_status proj_linearize(void *ctx, const double *s, double *r, double *Jc, double *Jp)
+{
+    proj_ctx *c = (proj_ctx *)ctx;
+    subsfm_status st;
+    int i, j, a, b, q;
+    if (proj_residuals(ctx, s, r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
+    st = update_bases(c, s);
+    if (st != SUBSFM_OK) return st;
+    for (i = 0; i < c->m; ++i) {
+        const double *P = s + 12 * (size_t)i, *B = c->BP + (size_t)i * 12 * NNZ_P;
+        for (j = 0; j < c->n; ++j) {
+            size_t k = (size_t)i * c->n + j;
+            const double *X = s + c->oX + 4 * (size_t)j, *BX = c->BX + 12 * (size_t)j;
+            double y[3], D[6], dP[24], PP[8], iz;
+            project(y, P, X);
+            iz = 1.0 / y[2];
+            D[0] = iz; D[1] = 0.0; D[2] = -y[0] * iz * iz;
+            D[3] = 0.0; D[4] = iz; D[5] = -y[1] * iz * iz;
+            /* dr/dvec(P) (2 x 12) and dr/dX = D P (2 x 4) */
+            for (a = 0; a < 2; ++a)
+                for (b = 0; b < 12; ++b) dP[12 * a + b] = D[3 * a + b / 4] * X[b % 4];
+            for (a = 0; a < 2; ++a)
+                for (b = 0; b < 4; ++b) PP[4 * a + b] = D[3 * a] * P[b] + D[3 * a + 1] * P[4 + b] + D[3 * a + 2] * P[8 + b];
+            for (a = 0; a < 2; ++a) {
+                for (q = 0; q < NNZ_P; ++q) {
+                    double v = 0.0;
+                    if (i > 0)
+                        for (b = 0; b < 12; ++b) v += dP[12 * a + b] * B[b * NNZ_P + q];
+                    Jc[k * 2 * NNZ_P + (size_t)a * NNZ_P + q] = v;
+                }
+                for (q = 0; q < 3; ++q) {
+                    double v = 0.0;
+                    for (b = 0; b < 4; ++b) v += PP[4 * a + b] * BX[3 * b + q];
+                    Jp[6 * k + 3 * a + q] = v;
+                }
+            }
+        }
+    }
+    return SUBSFM_OK;
+}
+
+/* v <- |v| (v + B d) / |v + B d|: a step on the sphere of v's norm. */
+static double sphere_step(double *out, const double *v, const double *B, const double *d, int len,
+                          int dim)
+{
+    double l = norm_n(v, len), ln, dn = norm_n(d, dim);
+    int r, q;
+    for (r = 0; r < len; ++r) {
+        double t = v[r];
+        for (q = 0; q < dim; ++q) t += B[r * dim + q] * d[q];
+        out[r] = t;
+    }
+    ln = norm_n(out, len);
+    for (r = 0; r < len; ++r) out[r] *= l / ln;
+    return dn / l;
+}
+
+static double proj_retract(void *ctx, double *out, const double *in, const double *dc, const double *dp)
+{
+    const proj_ctx *c = (const proj_ctx *)ctx;
+    double size = 0.0, d[NNZ_P];
+    int i, j, q;
+    for (q = 0; q < 12; ++q) out[q] = in[q];
+    for (i = 1; i < c->m; ++i) {
+        const int *idx = c->cam_index + (size_t)i * NNZ_P;
+        for (q = 0; q < NNZ_P; ++q) d[q] = idx[q] < 0 ? 0.0 : dc[idx[q]];
+        size = fmax(size, sphere_step(out + 12 * (size_t)i, in + 12 * (size_t)i,
+                                      c->BP + (size_t)i * 12 * NNZ_P, d, 12, NNZ_P));
+    }
+    for (j = 0; j < c->n; ++j)
+        size = fmax(size, sphere_step(out + c->oX + 4 * (size_t)j, in + c->oX + 4 * (size_t)j,
+                                      c->BX + 12 * (size_t)j, dp + 3 * (size_t)j, 4, 3));
+    return size;
+}
+
+static double det3_cols(const double *P, int c0, int c1, int c2)
+{
+    return P[c0] * (P[4 + c1] * P[8 + c2] - P[4 + c2] * P[8 + c1]) -
+           P[c1] * (P[4 + c0] * P[8 + c2] - P[4 + c2] * P[8 + c0]) +
+           P[c2] * (P[4 + c0] * P[8 + c1] - P[4 + c1] * P[8 + c0]);
+}
+
+static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj_slices *sl,
+                                      sf_lm_work *w, const double *u, const double *P,
+                                      const double *X, int m, int n)
+{
+    double *s = w->state_a, e[3], p0n, p1n;
+    int i, j, q, next = 0;
+    c->m = m;
+    c->n = n;
+    c->u = u;
+    c->cam_index = sl->cam_index;
+    c->BP = sl->BP;
+    c->BX = sl->BX;
+    c->gauge = sl->gauge;
+    c->Q = sl->Q;
+    c->tau = sl->tau;
+    c->work = sl->work;
+    c->lwork = sl->lwork;
+    c->oX = 12 * (size_t)m;
+    for (i = 0; i < 12 * m; ++i) s[i] = P[i];
+    for (j = 0; j < n; ++j)
+        for (q = 0; q < 4; ++q) s[c->oX + 4 * (size_t)j + q] = X[(size_t)q * n + j];
+    for (i = 0; i < m; ++i)
+        if (!(norm_n(s + 12 * (size_t)i, 12) > 0.0)) return SUBSFM_ERR_DEGENERATE;
+    for (j = 0; j < n; ++j)
+        if (!(norm_n(s + c->oX + 4 * (size_t)j, 4) > 0.0)) return SUBSFM_ERR_DEGENERATE;
+    /* C_0: the signed 3x3 minors of P_0 (P_0 C_0 = 0) */
+    c->C0[0] = det3_cols(P, 1, 2, 3);
+    c->C0[1] = -det3_cols(P, 0, 2, 3);
+    c->C0[2] = det3_cols(P, 0, 1, 3);
+    c->C0[3] = -det3_cols(P, 0, 1, 2);
+    p0n = norm_n(P, 12);
+    p1n = norm_n(P + 12, 12);
+    if (!(norm_n(c->C0, 4) > 1e-12 * p0n * p0n * p0n)) return SUBSFM_ERR_DEGENERATE;
+    project(e, P + 12, c->C0);
+    if (!(sf_norm3(e) > 1e-10 * p1n * norm_n(c->C0, 4))) return SUBSFM_ERR_DEGENERATE;
+    for (q = 0; q < NNZ_P; ++q) c->cam_index[q] = -1;
+    for (i = 1; i < m; ++i)
+        for (q = 0; q < NNZ_P; ++q)
+            c->cam_index[(size_t)i * NNZ_P + q] = (i == 1 && q >= 12 - GAUGE_COLS) ? -1 : next++;
+    pb->nf = m;
+    pb->np = n;
+    pb->nc = (int)proj_camera_unknowns(m);
+    pb->nnz = NNZ_P;
+    pb->cam_index = c->cam_index;
+    pb->state_len = c->oX + 4 * (size_t)n;
+    pb->ctx = c;
+    pb->residuals = proj_residuals;
+    pb->linearize = proj_linearize;
+    pb->retract = proj_retract;
+    if (proj_residuals(c, s, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
+    return SUBSFM_OK;
+}
+
+static subsfm_status proj_bind_workspace(proj_slices *sl, sf_lm_work *w, int m, int n, void *ws,
+                                         size_t ws_size)
+{
+    sf_arena a;
+    subsfm_status st;
+    sf_arena_measure(&a);
+    projective_layout(&a, m, n, sl, w);
+    st = sf_workspace_check(ws, ws_size, sf_arena_total(&a));
+    if (st != SUBSFM_OK) return st;
+    sf_arena_init(&a, ws, ws_size);
+    projective_layout(&a, m, n, sl, w);
+    return a.exhausted || a.overflow ? SUBSFM_ERR_INTERNAL : SUBSFM_OK;
+}
+
+subsfm_status subsfm_refine_projective_solve(double *P_out, double *X_out, subsfm_refine_report *report,
+                                             double *cost_history, const double *u, const double *P,
+                                             const double *X, int m, int n,
+                                             const subsfm_refine_options *opts, void *workspace,
+                                             size_t workspace_size)
+{
+    subsfm_refine_options o;
+    subsfm_status st, run;
+    proj_slices sl;
+    sf_lm_work w;
+    proj_ctx c;
+    sf_lm_problem pb;
+    sf_lm_loss loss;
+    sf_lm_result res;
+    int i, j, q;
+    if (P_out == NULL || X_out == NULL || u == NULL || P == NULL || X == NULL || workspace == NULL)
+        return SUBSFM_ERR_NULL_POINTER;
+    st = sf_refine_read_options(&o, opts);
+    if (st != SUBSFM_OK) return st;
+    st = sf_refine_check_report(report);
+    if (st != SUBSFM_OK) return st;
+    st = proj_check_sizes(m, n);
+    if (st != SUBSFM_OK) return st;
+    st = proj_bind_workspace(&sl, &w, m, n, workspace, workspace_size);
+    if (st != SUBSFM_OK) return st;
+    if (!sf_all_finite(u, 2 * (size_t)m * n) || !sf_all_finite(P, 12 * (size_t)m) ||
+        !sf_all_finite(X, 4 * (size_t)n))
+        return SUBSFM_ERR_NONFINITE;
+    st = projective_setup(&c, &pb, &sl, &w, u, P, X, m, n);
+    if (st != SUBSFM_OK) return st;
+    loss.type = o.loss;
+    loss.c2 = o.loss_scale_px * o.loss_scale_px;
+    run = sf_lm_run(&res, cost_history, &pb, &loss, &o, &w);
+    if (run < 0) return run;
+    for (i = 0; i < 12 * m; ++i) P_out[i] = res.state[i];
+    for (j = 0; j < n; ++j)
+        for (q = 0; q < 4; ++q) X_out[(size_t)q * n + j] = res.state[c.oX + 4 * (size_t)j + q];
+    sf_refine_write_report(report, &res);
+    return run;
+}
+
+subsfm_status sf_refine_projective_probe(double *r, double *J, int *n_unknowns, const double *delta,
+                                         const double *u, const double *P, const double *X, int m,
+                                         int n, void *ws, size_t ws_size)
+{
+    proj_slices sl;
+    sf_lm_work w;
+    proj_ctx c;
+    sf_lm_problem pb;
+    subsfm_status st;
+    int i, j, a, b, nu;
+    if (n_unknowns == NULL || u == NULL || P == NULL || X == NULL) return SUBSFM_ERR_NULL_POINTER;
+    st = proj_check_sizes(m, n);
+    if (st != SUBSFM_OK) return st;
+    nu = (int)proj_camera_unknowns(m) + 3 * n;
+    *n_unknowns = nu;
+    if (r == NULL) return SUBSFM_OK;
+    st = proj_bind_workspace(&sl, &w, m, n, ws, ws_size);
+    if (st != SUBSFM_OK) return st;
+    st = projective_setup(&c, &pb, &sl, &w, u, P, X, m, n);
+    if (st != SUBSFM_OK) return st;
+    st = proj_linearize(&c, w.state_a, w.r, w.Jc, w.Jp);
+    if (st != SUBSFM_OK) return st;
+    if (delta != NULL) {
+        size_t k;
+        proj_retract(&c, w.state_b, w.state_a, delta, delta + pb.nc);
+        for (k = 0; k < pb.state_len; ++k) w.state_a[k] = w.state_b[k];
+        st = proj_linearize(&c, w.state_a, w.r, w.Jc, w.Jp);
+        if (st != SUBSFM_OK) return st;
+    }
+    for (i = 0; i < 2 * m * n; ++i) r[i] = w.r[i];
+    if (J == NULL) return SUBSFM_OK;
+    for (i = 0; i < 2 * m * n * nu; ++i) J[i] = 0.0;
+    for (i = 0; i < m; ++i)
+        for (j = 0; j < n; ++j) {
+            size_t k = (size_t)i * n + j;
+            for (a = 0; a < 2; ++a) {
+                double *row = J + (2 * k + a) * (size_t)nu;
+                for (b = 0; b < NNZ_P; ++b) {
+                    int ib = c.cam_index[(size_t)i * NNZ_P + b];
+                    if (ib >= 0) row[ib] += w.Jc[k * 2 * NNZ_P + (size_t)a * NNZ_P + b];
+                }
+                for (b = 0; b < 3; ++b) row[pb.nc + 3 * j + b] = w.Jp[6 * k + 3 * a + b];
+            }
+        }
+    return SUBSFM_OK;
+}

@@ -1,0 +1,97 @@
+/*
+ * refine.h - internal interface of src/refine: a Levenberg-Marquardt engine
+ * for problems whose residuals come in 2-vectors r_ip, each depending on the
+ * parameters of one camera i (a few entries of the camera vector, listed per
+ * camera) and on the 3 parameters of one point p. The engine eliminates the
+ * point blocks (Schur complement) and solves the reduced camera system by
+ * Cholesky; the calibrated and projective problems supply residuals,
+ * Jacobians and the update of their state.
+ */
+#ifndef SUBSFM_REFINE_INTERNAL_H
+#define SUBSFM_REFINE_INTERNAL_H
+
+#include "core/core.h"
+
+/* Largest number of camera unknowns one observation depends on. */
+#define SF_LM_MAX_CAM_NNZ 11
+
+typedef struct sf_lm_problem {
+    int nf;               /* cameras; observation k = i * np + p */
+    int np;               /* points, 3 unknowns each */
+    int nc;               /* unknowns of the reduced camera system */
+    int nnz;              /* camera unknowns per observation, <= SF_LM_MAX_CAM_NNZ */
+    const int *cam_index; /* [nf][nnz]: index into the camera unknowns, -1 for none */
+    size_t state_len;     /* doubles of one state */
+    void *ctx;
+    /* r[nf*np][2] at state; 0, or nonzero when the state is not admissible
+     * (a point behind a camera or at infinity). */
+    int (*residuals)(void *ctx, const double *state, double *r);
+    /* r, Jc[nf*np][2][nnz] (columns as cam_index of the camera), Jp[nf*np][2][3]
+     * at state; may update ctx (local bases) for the next retract. */
+    subsfm_status (*linearize)(void *ctx, const double *state, double *r, double *Jc,
+                               double *Jp);
+    /* out = in (+) step (camera part dc[nc], point part dp[np][3]) about the
+     * last linearised state; returns a dimensionless size of the step (the
+     * largest relative change of a parameter block). */
+    double (*retract)(void *ctx, double *out, const double *in, const double *dc,
+                      const double *dp);
+} sf_lm_problem;
+
+typedef struct sf_lm_loss {
+    int type;     /* subsfm_refine_loss */
+    double c2;    /* squared scale, in the units of the squared residuals */
+} sf_lm_loss;
+
+/* Slices of the engine's workspace (NULL while measuring). */
+typedef struct sf_lm_work {
+    double *state_a, *state_b;
+    double *r, *r_new, *weight;
+    double *Jc, *Jp;
+    double *U, *S, *W, *A;          /* nc x nc, nc x nc, nc x 3np, nc x 3np (column-major) */
+    double *V, *L;                  /* np x 3 x 3 */
+    double *gc, *gp, *Dc, *Dp, *h;  /* nc, 3np, nc, 3np, 3np */
+    double *dc, *dp, *rhs;          /* nc, 3np, nc */
+} sf_lm_work;
+
+SF_INTERNAL void sf_lm_layout(sf_arena *a, int nf, int np, int nc, int nnz, size_t state_len,
+                              sf_lm_work *w);
+
+typedef struct sf_lm_result {
+    double initial_cost, final_cost;
+    int iterations, accepted, termination;
+    const double *state; /* the buffer holding the result: w->state_a or w->state_b */
+} sf_lm_result;
+
+/* Runs LM from the state in w->state_a. cost_history may be NULL. Returns
+ * SUBSFM_OK or SUBSFM_NOT_CONVERGED (result written), or an error from the
+ * problem's linearize or SUBSFM_ERR_POINT_AT_INFINITY for a start state that
+ * is not admissible. */
+SF_INTERNAL subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history,
+                                    const sf_lm_problem *pb, const sf_lm_loss *loss,
+                                    const subsfm_refine_options *opts, sf_lm_work *w);
+
+/* The options in force: defaults for NULL, a copy otherwise.
+ * SUBSFM_ERR_BAD_STRUCT_SIZE or SUBSFM_ERR_BAD_OPTION on bad input. */
+SF_INTERNAL subsfm_status sf_refine_read_options(subsfm_refine_options *out,
+                                                 const subsfm_refine_options *opts);
+SF_INTERNAL subsfm_status sf_refine_check_report(const subsfm_refine_report *report);
+SF_INTERNAL void sf_refine_write_report(subsfm_refine_report *report, const sf_lm_result *res);
+
+/* Probes for the tests: build the problem exactly as the solver does, move
+ * the start by delta (camera unknowns then point unknowns, n_unknowns in all;
+ * NULL for none) through the problem's own update, and write the residuals
+ * r[nf*np*2] there and, when J is not NULL, the dense Jacobian
+ * J[nf*np*2][n_unknowns] (row-major) at that state. *n_unknowns receives the
+ * count (pass r = NULL to only ask for it). ws as the solver's workspace. */
+SF_INTERNAL subsfm_status sf_refine_calibrated_probe(double *r, double *J, int *n_unknowns,
+                                                     const double *delta, const double *x,
+                                                     const double *R, const double *T,
+                                                     const double *X, const double *normal,
+                                                     int nf, int np, int planar, void *ws,
+                                                     size_t ws_size);
+SF_INTERNAL subsfm_status sf_refine_projective_probe(double *r, double *J, int *n_unknowns,
+                                                     const double *delta, const double *u,
+                                                     const double *P, const double *X, int m,
+                                                     int n, void *ws, size_t ws_size);
+
+#endif /* SUBSFM_REFINE_INTERNAL_H */

@@ -1,0 +1,782 @@
+/* test_refine.c - Check suite for src/refine: calibrated (general and planar)
+ * and projective Levenberg-Marquardt. Scenes are drawn here (Table 1 of paper
+ * 000 for the calibrated ones; random cameras around a point cloud for the
+ * projective ones) so the suite depends on nothing but src/refine and core. */
+#include "testutil.h"
+#include "core/core.h"
+#include "refine/refine.h"
+#ifndef SUBSFM_ASAN
+#include "alloc_count.h"
+#endif
+
+#define PI 3.14159265358979323846
+#define NF 8
+#define NP 20
+#define FOCAL 250.0 /* Table 1: 500 px image, 90 degree field of view */
+
+typedef struct scene {
+    int nf, np;
+    double x[NF * NP * 2], R[NF * 9], T[NF * 3], X[NP * 3], Z[NP], n[3];
+} scene;
+
+/* Paper 000, Table 1: points in the 90-degree pyramid at depths 100-400,
+ * rotations up to 10 degrees, tau = max |T| / min Z; planar motion keeps the
+ * centres in a plane through frame 0 with a random normal. */
+static void draw_scene(scene *s, uint64_t seed, int planar, double tau, double noise_px)
+{
+    sf_rng g;
+    double zmin = 1e300, tmax = 0.0, u[3], v[3], w[3];
+    int i, p, a;
+    sf_rng_seed(&g, seed);
+    s->nf = NF;
+    s->np = NP;
+    for (p = 0; p < NP; ++p) {
+        double z = sf_rng_uniform_in(&g, 100.0, 400.0);
+        s->X[3 * p] = sf_rng_uniform_in(&g, -z, z);
+        s->X[3 * p + 1] = sf_rng_uniform_in(&g, -z, z);
+        s->X[3 * p + 2] = z;
+        s->Z[p] = z;
+        if (z < zmin) zmin = z;
+    }
+    sf_rng_unit_vector3(&g, s->n);
+    sf_rng_unit_vector3(&g, w);
+    sf_cross3(u, s->n, w);
+    tmax = sf_norm3(u);
+    for (a = 0; a < 3; ++a) u[a] /= tmax;
+    tmax = 0.0;
+    sf_cross3(v, s->n, u);
+    sf_mat3_identity(s->R);
+    for (a = 0; a < 3; ++a) s->T[a] = 0.0;
+    for (i = 1; i < NF; ++i) {
+        double axis[3], ang = sf_rng_uniform_in(&g, 0.0, 10.0) * PI / 180.0;
+        sf_rng_unit_vector3(&g, axis);
+        for (a = 0; a < 3; ++a) axis[a] *= ang;
+        sf_rotation_exp(s->R + 9 * i, axis);
+        if (planar) {
+            double c1 = sf_rng_normal(&g), c2 = sf_rng_normal(&g);
+            for (a = 0; a < 3; ++a) s->T[3 * i + a] = c1 * u[a] + c2 * v[a];
+        } else {
+            for (a = 0; a < 3; ++a) s->T[3 * i + a] = sf_rng_normal(&g);
+        }
+        if (sf_norm3(s->T + 3 * i) > tmax) tmax = sf_norm3(s->T + 3 * i);
+    }
+    for (i = 1; i < NF; ++i)
+        for (a = 0; a < 3; ++a) s->T[3 * i + a] *= tau * zmin / tmax;
+    for (i = 0; i < NF; ++i)
+        for (p = 0; p < NP; ++p) {
+            double d[3], Y[3];
+            for (a = 0; a < 3; ++a) d[a] = s->X[3 * p + a] - s->T[3 * i + a];
+            sf_mat3_apply(Y, s->R + 9 * i, d);
+            s->x[2 * (i * NP + p)] = Y[0] / Y[2] + noise_px / FOCAL * sf_rng_normal(&g);
+            s->x[2 * (i * NP + p) + 1] = Y[1] / Y[2] + noise_px / FOCAL * sf_rng_normal(&g);
+        }
+}
+
+/* A start near the truth: rotations off by ~deg_err degrees, translations and
+ * points by a relative rel_err. */
+static void perturb(double *R, double *T, double *X, const scene *s, uint64_t seed, double deg_err,
+                    double rel_err)
+{
+    sf_rng g;
+    int i, p, a;
+    sf_rng_seed(&g, seed);
+    memcpy(R, s->R, sizeof s->R);
+    memcpy(T, s->T, sizeof s->T);
+    memcpy(X, s->X, sizeof s->X);
+    for (i = 1; i < NF; ++i) {
+        double w[3], Rw[9];
+        for (a = 0; a < 3; ++a) w[a] = deg_err * PI / 180.0 * sf_rng_normal(&g);
+        sf_rotation_exp(Rw, w);
+        sf_mat3_mul(R + 9 * i, Rw, s->R + 9 * i);
+        for (a = 0; a < 3; ++a) T[3 * i + a] += rel_err * sf_norm3(s->T + 3 * i) * sf_rng_normal(&g);
+    }
+    for (p = 0; p < NP; ++p)
+        for (a = 0; a < 3; ++a) X[3 * p + a] += rel_err * s->X[3 * p + 2] * sf_rng_normal(&g);
+}
+
+static double rotation_error_deg(const double *Rt, const double *Re, int nf)
+{
+    double m = 0.0, D[9];
+    int i;
+    for (i = 1; i < nf; ++i) {
+        sf_mat3_mul_a_bt(D, Rt + 9 * i, Re + 9 * i);
+        m += sf_rotation_angle(D) * 180.0 / PI;
+    }
+    return m / (nf - 1);
+}
+
+/* Angle between two n-vectors, 2 atan2(|a^ - b^|, |a^ + b^|): accurate near 0. */
+static double angle_deg(const double *a, const double *b, int n)
+{
+    double aa = 0.0, bb = 0.0, dm = 0.0, dp = 0.0;
+    int k;
+    for (k = 0; k < n; ++k) { aa += a[k] * a[k]; bb += b[k] * b[k]; }
+    aa = sqrt(aa);
+    bb = sqrt(bb);
+    for (k = 0; k < n; ++k) {
+        double u = a[k] / aa, v = b[k] / bb;
+        dm += (u - v) * (u - v);
+        dp += (u + v) * (u + v);
+    }
+    return 2.0 * atan2(sqrt(dm), sqrt(dp)) * 180.0 / PI;
+}
+
+typedef struct calib_out {
+    double R[NF * 9], T[NF * 3], Z[NP], X[NP * 3], n[3], hist[1001];
+    subsfm_refine_report rep;
+    int status;
+} calib_out;
+
+static int solve_calibrated(calib_out *o, const double *x, const double *R, const double *T,
+                            const double *X, const double *normal, const subsfm_refine_options *opts)
+{
+    size_t sz = 0;
+    tu_buffer ws;
+    int planar = opts != NULL ? opts->planar : 0;
+    subsfm_refine_options defaults;
+    subsfm_refine_options_init(&defaults);
+    if (opts == NULL) opts = &defaults;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, opts), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    subsfm_refine_report_init(&o->rep);
+    o->status = subsfm_refine_solve(o->R, o->T, o->Z, o->X, o->n, &o->rep, o->hist, x, R, T, NULL, X,
+                                    normal, NF, NP, opts, ws.ptr, sz);
+    (void)planar;
+    tu_free(&ws);
+    return o->status;
+}
+
+static double rms(double cost, int nf, int np) { return sqrt(cost / (2.0 * nf * np)); }
+
+START_TEST(calibrated_noise_free_reaches_machine_precision)
+{
+    scene s;
+    double R[NF * 9], T[NF * 3], X[NP * 3], scale;
+    calib_out o;
+    int i, k;
+    draw_scene(&s, 11, 0, 0.15, 0.0);
+    perturb(R, T, X, &s, 12, 2.0, 0.1);
+    ck_assert_int_eq(solve_calibrated(&o, s.x, R, T, X, NULL, NULL), SUBSFM_OK);
+    ck_assert_double_lt(rms(o.rep.final_cost, NF, NP), 1e-14);
+    ck_assert_double_gt(o.rep.initial_cost, 1e-6);
+    ck_assert_double_lt(rotation_error_deg(s.R, o.R, NF), 1e-9);
+    ck_assert_double_lt(angle_deg(s.T + 3, o.T + 3, 3 * (NF - 1)), 1e-9);
+    ck_assert_double_lt(angle_deg(s.Z, o.Z, NP), 1e-9);
+    /* the result is the truth up to the one global scale */
+    scale = o.Z[0] / s.Z[0];
+    for (k = 0; k < NP; ++k) ck_assert_double_eq_tol(o.Z[k], scale * s.Z[k], 1e-9 * s.Z[k]);
+    for (k = 3; k < 3 * NF; ++k) ck_assert_double_eq_tol(o.T[k], scale * s.T[k], 1e-9 * s.Z[0]);
+    /* frame 0 stays the identity; the cost never rises */
+    for (k = 0; k < 9; ++k) ck_assert(o.R[k] == (k % 4 == 0 ? 1.0 : 0.0));
+    for (i = 0; i < o.rep.iterations; ++i) ck_assert(o.hist[i + 1] <= o.hist[i]);
+    ck_assert(o.hist[0] == o.rep.initial_cost);
+    ck_assert(o.hist[o.rep.iterations] == o.rep.final_cost);
+}
+END_TEST
+
+START_TEST(calibrated_planar_noise_free_reaches_machine_precision)
+{
+    scene s;
+    double R[NF * 9], T[NF * 3], X[NP * 3], n0[3];
+    calib_out o;
+    subsfm_refine_options opts;
+    int i, a;
+    draw_scene(&s, 21, 1, 0.15, 0.0);
+    perturb(R, T, X, &s, 22, 2.0, 0.1);
+    /* a start normal 5 degrees off; the start centres leave the plane too */
+    for (a = 0; a < 3; ++a) n0[a] = s.n[a] + 0.09 * (a == 0 ? 1.0 : -0.5);
+    subsfm_refine_options_init(&opts);
+    opts.planar = 1;
+    ck_assert_int_eq(solve_calibrated(&o, s.x, R, T, X, n0, &opts), SUBSFM_OK);
+    ck_assert_double_lt(rms(o.rep.final_cost, NF, NP), 1e-14);
+    ck_assert_double_lt(rotation_error_deg(s.R, o.R, NF), 1e-9);
+    ck_assert_double_lt(angle_deg(s.T + 3, o.T + 3, 3 * (NF - 1)), 1e-9);
+    ck_assert_double_lt(fmin(angle_deg(s.n, o.n, 3), 180.0 - angle_deg(s.n, o.n, 3)), 1e-9);
+    ck_assert_double_eq_tol(sf_norm3(o.n), 1.0, 1e-14);
+    for (i = 1; i < NF; ++i) ck_assert_double_lt(fabs(sf_dot3(o.n, o.T + 3 * i)), 1e-12 * s.Z[0]);
+    /* without a start normal it takes the direction of least spread of the centres */
+    ck_assert_int_eq(solve_calibrated(&o, s.x, R, T, X, NULL, &opts), SUBSFM_OK);
+    ck_assert_double_lt(rms(o.rep.final_cost, NF, NP), 1e-14);
+}
+END_TEST
+
+/* Starting from Z (points on the frame-0 rays) gives the same as from X = Z x. */
+START_TEST(calibrated_start_from_depths)
+{
+    scene s;
+    double R[NF * 9], T[NF * 3], X[NP * 3], Z[NP];
+    calib_out o1, o2;
+    size_t sz;
+    tu_buffer ws;
+    int p, a;
+    draw_scene(&s, 31, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 32, 1.0, 0.05);
+    for (p = 0; p < NP; ++p) {
+        Z[p] = X[3 * p + 2];
+        for (a = 0; a < 2; ++a) X[3 * p + a] = Z[p] * s.x[2 * p + a];
+    }
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    subsfm_refine_report_init(&o1.rep);
+    ck_assert_int_eq(subsfm_refine_solve(o1.R, o1.T, o1.Z, NULL, NULL, &o1.rep, NULL, s.x, R, T, Z, NULL,
+                                         NULL, NF, NP, NULL, ws.ptr, sz), SUBSFM_OK);
+    tu_free(&ws);
+    ck_assert_int_eq(solve_calibrated(&o2, s.x, R, T, X, NULL, NULL), SUBSFM_OK);
+    ck_assert(o1.rep.final_cost == o2.rep.final_cost);
+    ck_assert(memcmp(o1.Z, o2.Z, sizeof o1.Z) == 0);
+    ck_assert_double_lt(tu_max_abs_diff(o1.R, o2.R, NF * 9), 1e-300);
+    ck_assert_double_lt(o1.rep.final_cost, o1.rep.initial_cost);
+}
+END_TEST
+
+/* Central differences of the residuals through the problem's own update. */
+static double jacobian_mismatch_calibrated(const scene *s, const double *R, const double *T,
+                                           const double *X, const double *normal, int planar)
+{
+    int nu = 0, rows = 2 * NF * NP, j, k;
+    size_t sz;
+    subsfm_refine_options o;
+    tu_buffer ws;
+    double *J, *Jfd, *rp, *rm, *r0, *delta, worst = 0.0, scale = 0.0;
+    subsfm_refine_options_init(&o);
+    o.planar = planar;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    ck_assert_int_eq(sf_refine_calibrated_probe(NULL, NULL, &nu, NULL, s->x, R, T, X, normal, NF, NP,
+                                                planar, ws.ptr, sz), SUBSFM_OK);
+    J = malloc(sizeof(double) * rows * nu);
+    Jfd = malloc(sizeof(double) * rows * nu);
+    rp = malloc(sizeof(double) * rows);
+    rm = malloc(sizeof(double) * rows);
+    r0 = malloc(sizeof(double) * rows);
+    delta = calloc((size_t)nu, sizeof(double));
+    ck_assert_int_eq(sf_refine_calibrated_probe(r0, J, &nu, NULL, s->x, R, T, X, normal, NF, NP, planar,
+                                                ws.ptr, sz), SUBSFM_OK);
+    for (j = 0; j < nu; ++j) {
+        /* steps of ~1e-6 relative: rotations in radians, lengths of ~100 */
+        double h = j < nu - 3 * NP ? 1e-6 : 1e-4;
+        delta[j] = h;
+        ck_assert_int_eq(sf_refine_calibrated_probe(rp, NULL, &nu, delta, s->x, R, T, X, normal, NF, NP,
+                                                    planar, ws.ptr, sz), SUBSFM_OK);
+        delta[j] = -h;
+        ck_assert_int_eq(sf_refine_calibrated_probe(rm, NULL, &nu, delta, s->x, R, T, X, normal, NF, NP,
+                                                    planar, ws.ptr, sz), SUBSFM_OK);
+        delta[j] = 0.0;
+        for (k = 0; k < rows; ++k) Jfd[k * nu + j] = (rp[k] - rm[k]) / (2.0 * h);
+    }
+    for (k = 0; k < rows * nu; ++k) {
+        scale = fmax(scale, fabs(J[k]));
+        worst = fmax(worst, fabs(J[k] - Jfd[k]));
+    }
+    free(J); free(Jfd); free(rp); free(rm); free(r0); free(delta);
+    tu_free(&ws);
+    return worst / scale;
+}
+
+START_TEST(calibrated_jacobians_match_finite_differences)
+{
+    scene s;
+    double R[NF * 9], T[NF * 3], X[NP * 3], n0[3] = { 0.2, 0.9, -0.3 };
+    draw_scene(&s, 41, 0, 0.3, 1.0);
+    perturb(R, T, X, &s, 42, 3.0, 0.1);
+    ck_assert_double_lt(jacobian_mismatch_calibrated(&s, R, T, X, NULL, 0), 1e-7);
+    ck_assert_double_lt(jacobian_mismatch_calibrated(&s, R, T, X, n0, 1), 1e-7);
+}
+END_TEST
+
+/* Robust loss: 10% of the tracks get gross errors of 20-50 px in every
+ * frame. Over several scenes, the errors of the clean parameters with the
+ * Cauchy loss (scale 2 px) stay within 1.5x of those of the run on the
+ * uncorrupted data; without a robust loss they are far worse. */
+START_TEST(robust_loss_resists_corrupted_tracks)
+{
+    const int trials = 12, nbad = NP / 10;
+    double sum_clean[3] = { 0, 0, 0 }, sum_cauchy[3] = { 0, 0, 0 }, sum_huber[3] = { 0, 0, 0 },
+           sum_plain[3] = { 0, 0, 0 };
+    int t, k;
+    for (t = 0; t < trials; ++t) {
+        scene s;
+        sf_rng g;
+        double xb[NF * NP * 2], Zc[NP];
+        calib_out o;
+        subsfm_refine_options opts;
+        int i, p, variant;
+        draw_scene(&s, 100 + t, 0, 0.3, 1.0);
+        memcpy(xb, s.x, sizeof xb);
+        sf_rng_seed(&g, 500 + t);
+        for (p = 0; p < nbad; ++p)
+            for (i = 0; i < NF; ++i) {
+                double mag = sf_rng_uniform_in(&g, 20.0, 50.0) / FOCAL, ang = 2.0 * PI * sf_rng_uniform(&g);
+                xb[2 * (i * NP + p)] += mag * cos(ang);
+                xb[2 * (i * NP + p) + 1] += mag * sin(ang);
+            }
+        for (variant = 0; variant < 4; ++variant) {
+            double *sum = variant == 0 ? sum_clean : variant == 1 ? sum_cauchy : variant == 2 ? sum_huber : sum_plain;
+            subsfm_refine_options_init(&opts);
+            opts.focal_px = FOCAL;
+            opts.loss_scale_px = 2.0;
+            opts.loss = variant == 1 ? SUBSFM_LOSS_CAUCHY : variant == 2 ? SUBSFM_LOSS_HUBER : SUBSFM_LOSS_NONE;
+            ck_assert_int_ge(solve_calibrated(&o, variant == 0 ? s.x : xb, s.R, s.T, s.X, NULL, &opts), 0);
+            for (p = nbad; p < NP; ++p) Zc[p - nbad] = o.Z[p];
+            sum[0] += rotation_error_deg(s.R, o.R, NF);
+            sum[1] += angle_deg(s.T + 3, o.T + 3, 3 * (NF - 1));
+            sum[2] += angle_deg(s.Z + nbad, Zc, NP - nbad);
+        }
+    }
+    for (k = 0; k < 3; ++k) {
+        ck_assert_double_le(sum_cauchy[k], 1.5 * sum_clean[k]);
+        /* Huber bounds the influence of a gross error but does not remove it:
+         * measured about 1.05-1.5x of clean, far better than no robust loss */
+        ck_assert_double_le(sum_huber[k], 0.5 * sum_plain[k]);
+        ck_assert_double_gt(sum_plain[k], 3.0 * sum_clean[k]);
+    }
+}
+END_TEST
+
+START_TEST(calibrated_every_status)
+{
+    scene s;
+    double R[NF * 9], T[NF * 3], X[NP * 3], bad[NF * NP * 2];
+    double Ro[NF * 9], To[NF * 3], Zo[NP];
+    subsfm_refine_options opts;
+    subsfm_refine_report rep;
+    size_t sz = 0, big;
+    tu_buffer ws, mis;
+    draw_scene(&s, 51, 0, 0.2, 0.5);
+    perturb(R, T, X, &s, 52, 2.0, 0.1);
+    subsfm_refine_options_init(&opts);
+    subsfm_refine_report_init(&rep);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    mis = tu_alloc(sz, 8);
+#define SOLVE(x_, R_, T_, X_, opts_, rep_, buf_, size_) \
+    subsfm_refine_solve(Ro, To, Zo, NULL, NULL, rep_, NULL, x_, R_, T_, NULL, X_, NULL, NF, NP, opts_, buf_, size_)
+    /* workspace query */
+    ck_assert_int_eq(subsfm_refine_workspace_size(NULL, NF, NP, NULL), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 1, NP, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, NF, 0, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 2, 4, NULL), SUBSFM_ERR_BAD_SIZE); /* 16 residuals < 17 unknowns */
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 2, 5, NULL), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 1 << 30, 1000, NULL), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 2000, 2000000, NULL), SUBSFM_ERR_SIZE_OVERFLOW);
+    /* NULL pointers */
+    ck_assert_int_eq(SOLVE(NULL, R, T, X, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(SOLVE(s.x, NULL, T, X, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(SOLVE(s.x, R, NULL, X, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(SOLVE(s.x, R, T, NULL, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER); /* no X, no Z */
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, NULL, NULL, NULL, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_refine_solve(NULL, To, Zo, NULL, NULL, NULL, NULL, s.x, R, T, NULL, X, NULL, NF, NP,
+                                         NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
+    /* sizes */
+    ck_assert_int_eq(subsfm_refine_solve(Ro, To, Zo, NULL, NULL, NULL, NULL, s.x, R, T, NULL, X, NULL, 1, NP,
+                                         NULL, ws.ptr, sz), SUBSFM_ERR_BAD_SIZE);
+    /* options and struct sizes */
+    opts.max_iterations = -1;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_OPTION);
+    subsfm_refine_options_init(&opts);
+    opts.loss = 3;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_OPTION);
+    subsfm_refine_options_init(&opts);
+    opts.loss_scale_px = 0.0;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_OPTION);
+    subsfm_refine_options_init(&opts);
+    opts.function_tolerance = NAN;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_OPTION);
+    subsfm_refine_options_init(&opts);
+    opts.planar = 2;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_OPTION);
+    subsfm_refine_options_init(&opts);
+    opts.struct_size = sizeof opts + 8;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, NF, NP, &opts), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    opts.struct_size = 4;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    subsfm_refine_options_init(&opts);
+    rep.struct_size = 3;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, NULL, &rep, ws.ptr, sz), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    subsfm_refine_report_init(&rep);
+    /* workspace one byte short, misaligned */
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, NULL, NULL, ws.ptr, sz - 1), SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, NULL, NULL, mis.ptr, sz), SUBSFM_ERR_WORKSPACE_MISALIGNED);
+    /* non-finite input */
+    memcpy(bad, s.x, sizeof bad);
+    bad[77] = NAN;
+    ck_assert_int_eq(SOLVE(bad, R, T, X, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NONFINITE);
+    {
+        double Xb[NP * 3], Tb[NF * 3];
+        memcpy(Xb, X, sizeof Xb);
+        Xb[5] = INFINITY;
+        ck_assert_int_eq(SOLVE(s.x, R, T, Xb, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NONFINITE);
+        /* a point behind the cameras */
+        memcpy(Xb, X, sizeof Xb);
+        Xb[3 * 4 + 2] = -Xb[3 * 4 + 2];
+        ck_assert_int_eq(SOLVE(s.x, R, T, Xb, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_POINT_AT_INFINITY);
+        /* no translation: no scale to fix */
+        memset(Tb, 0, sizeof Tb);
+        ck_assert_int_eq(SOLVE(s.x, R, Tb, X, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_DEGENERATE);
+    }
+    {
+        /* planar with a zero start normal */
+        double zero_n[3] = { 0, 0, 0 };
+        size_t psz;
+        tu_buffer pws;
+        opts.planar = 1;
+        ck_assert_int_eq(subsfm_refine_workspace_size(&psz, NF, NP, &opts), SUBSFM_OK);
+        pws = tu_alloc(psz, 0);
+        ck_assert_int_eq(subsfm_refine_solve(Ro, To, Zo, NULL, NULL, NULL, NULL, s.x, R, T, NULL, X, zero_n, NF,
+                                             NP, &opts, pws.ptr, psz), SUBSFM_ERR_DEGENERATE);
+        tu_free(&pws);
+        subsfm_refine_options_init(&opts);
+    }
+    /* iteration limit: the best iterate so far, with NOT_CONVERGED */
+    opts.max_iterations = 1;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, &rep, ws.ptr, sz), SUBSFM_NOT_CONVERGED);
+    ck_assert_int_eq(rep.iterations, 1);
+    ck_assert_int_eq(rep.termination, SUBSFM_REFINE_STOP_MAX_ITERATIONS);
+    ck_assert_double_lt(rep.final_cost, rep.initial_cost);
+    opts.max_iterations = 0;
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, &rep, ws.ptr, sz), SUBSFM_NOT_CONVERGED);
+    ck_assert(rep.final_cost == rep.initial_cost);
+    ck_assert_int_eq(rep.iterations, 0);
+    subsfm_refine_options_init(&opts);
+    ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, &rep, ws.ptr, sz), SUBSFM_OK);
+    ck_assert_int_ge(rep.termination, SUBSFM_REFINE_STOP_COST);
+    ck_assert_int_le(rep.termination, SUBSFM_REFINE_STOP_NO_DECREASE);
+#undef SOLVE
+    tu_free(&ws);
+    tu_free(&mis);
+}
+END_TEST
+
+/* Errors leave the outputs untouched; a solve touches neither the inputs nor
+ * the caller's memory past the workspace, and allocates nothing. */
+START_TEST(calibrated_memory_contract)
+{
+    scene s;
+    double R[NF * 9], T[NF * 3], X[NP * 3], R0[NF * 9], T0[NF * 3], X0[NP * 3], x0[NF * NP * 2];
+    double Ro[NF * 9], To[NF * 3], Zo[NP], Xo[NP * 3], no[3], hist[102];
+    subsfm_refine_report rep;
+    size_t sz, k;
+    tu_buffer ws;
+    unsigned char *guard;
+    long allocations;
+    int st;
+    draw_scene(&s, 61, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 62, 2.0, 0.1);
+    memcpy(R0, R, sizeof R); memcpy(T0, T, sizeof T); memcpy(X0, X, sizeof X); memcpy(x0, s.x, sizeof x0);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz + 64, 0);
+    guard = (unsigned char *)ws.ptr + sz;
+    memset(guard, 0xA5, 64);
+    for (k = 0; k < NF * 9; ++k) Ro[k] = -7.0;
+    for (k = 0; k < NP; ++k) Zo[k] = -7.0;
+    /* an error leaves the outputs untouched */
+    ck_assert_int_eq(subsfm_refine_solve(Ro, To, Zo, Xo, no, NULL, NULL, s.x, R, T, NULL, X, NULL, NF, NP, NULL,
+                                         ws.ptr, sz - 1), SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    for (k = 0; k < NF * 9; ++k) ck_assert(Ro[k] == -7.0);
+    for (k = 0; k < NP; ++k) ck_assert(Zo[k] == -7.0);
+    for (k = 0; k < 102; ++k) hist[k] = -1.0;
+    subsfm_refine_report_init(&rep);
+    /* warm-up (OpenBLAS may set itself up on first use), then count */
+    st = subsfm_refine_solve(Ro, To, Zo, Xo, no, &rep, hist, s.x, R, T, NULL, X, NULL, NF, NP, NULL, ws.ptr, sz);
+    ck_assert_int_eq(st, SUBSFM_OK);
+#ifndef SUBSFM_ASAN
+    ac_reset();
+    st = subsfm_refine_solve(Ro, To, Zo, Xo, no, &rep, hist, s.x, R, T, NULL, X, NULL, NF, NP, NULL, ws.ptr, sz);
+    allocations = ac_count();
+    ck_assert_int_eq(st, SUBSFM_OK);
+    ck_assert_int_eq(allocations, 0);
+#else
+    (void)allocations;
+#endif
+    for (k = 0; k < 64; ++k) ck_assert_int_eq(guard[k], 0xA5);
+    ck_assert(memcmp(R, R0, sizeof R) == 0 && memcmp(T, T0, sizeof T) == 0 && memcmp(X, X0, sizeof X) == 0);
+    ck_assert(memcmp(s.x, x0, sizeof x0) == 0);
+    /* history entries past the iterations are not written */
+    ck_assert(hist[rep.iterations + 1] == -1.0);
+    /* the general solve writes a zero normal */
+    ck_assert(no[0] == 0.0 && no[1] == 0.0 && no[2] == 0.0);
+    /* deterministic */
+    {
+        double Ro2[NF * 9];
+        ck_assert_int_eq(subsfm_refine_solve(Ro2, To, Zo, Xo, no, NULL, NULL, s.x, R, T, NULL, X, NULL, NF, NP,
+                                             NULL, ws.ptr, sz), SUBSFM_OK);
+        ck_assert(memcmp(Ro, Ro2, sizeof Ro) == 0);
+    }
+    tu_free(&ws);
+}
+END_TEST
+
+/* ---- projective ------------------------------------------------------------ */
+
+#define PM 6
+#define PN 20
+
+typedef struct pscene {
+    double u[PM * PN * 2], P[PM * 12], X[4 * PN];
+} pscene;
+
+/* Cameras K [R | -R c] (f = 500 px, principal point (320, 240)) around a
+ * cloud of points at distance ~6, pixel noise of noise_px. */
+static void draw_projective(pscene *s, uint64_t seed, double noise_px)
+{
+    sf_rng g;
+    int i, j, a, b;
+    sf_rng_seed(&g, seed);
+    for (j = 0; j < PN; ++j) {
+        for (a = 0; a < 3; ++a) s->X[a * PN + j] = sf_rng_uniform_in(&g, -1.0, 1.0) + (a == 2 ? 6.0 : 0.0);
+        s->X[3 * PN + j] = 1.0;
+    }
+    for (i = 0; i < PM; ++i) {
+        double w[3], R[9], c[3], K[9] = { 500, 0, 320, 0, 500, 240, 0, 0, 1 }, KR[9], t[3];
+        for (a = 0; a < 3; ++a) w[a] = 0.15 * sf_rng_normal(&g);
+        for (a = 0; a < 3; ++a) c[a] = i == 0 ? 0.0 : sf_rng_uniform_in(&g, -1.5, 1.5);
+        sf_rotation_exp(R, w);
+        sf_mat3_mul(KR, K, R);
+        sf_mat3_apply(t, KR, c);
+        for (a = 0; a < 3; ++a) {
+            for (b = 0; b < 3; ++b) s->P[12 * i + 4 * a + b] = KR[3 * a + b];
+            s->P[12 * i + 4 * a + 3] = -t[a];
+        }
+    }
+    for (i = 0; i < PM; ++i)
+        for (j = 0; j < PN; ++j) {
+            double y[3];
+            for (a = 0; a < 3; ++a) {
+                y[a] = 0.0;
+                for (b = 0; b < 4; ++b) y[a] += s->P[12 * i + 4 * a + b] * s->X[b * PN + j];
+            }
+            s->u[2 * (i * PN + j)] = y[0] / y[2] + noise_px * sf_rng_normal(&g);
+            s->u[2 * (i * PN + j) + 1] = y[1] / y[2] + noise_px * sf_rng_normal(&g);
+        }
+}
+
+static void perturb_projective(double *P, double *X, const pscene *s, uint64_t seed, double rel)
+{
+    sf_rng g;
+    int k;
+    sf_rng_seed(&g, seed);
+    memcpy(P, s->P, sizeof s->P);
+    memcpy(X, s->X, sizeof s->X);
+    for (k = 12; k < PM * 12; ++k) P[k] += rel * 500.0 * sf_rng_normal(&g);
+    for (k = 0; k < 4 * PN; ++k) X[k] += rel * 3.0 * sf_rng_normal(&g);
+}
+
+typedef struct proj_out {
+    double P[PM * 12], X[4 * PN], hist[1001];
+    subsfm_refine_report rep;
+} proj_out;
+
+static int solve_projective(proj_out *o, const double *u, const double *P, const double *X,
+                            const subsfm_refine_options *opts)
+{
+    size_t sz = 0;
+    tu_buffer ws;
+    int st;
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, PM, PN, opts), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    subsfm_refine_report_init(&o->rep);
+    st = subsfm_refine_projective_solve(o->P, o->X, &o->rep, o->hist, u, P, X, PM, PN, opts, ws.ptr, sz);
+    tu_free(&ws);
+    return st;
+}
+
+static double norm_of(const double *v, int n, int stride)
+{
+    double s2 = 0.0;
+    int k;
+    for (k = 0; k < n; ++k) s2 += v[k * stride] * v[k * stride];
+    return sqrt(s2);
+}
+
+START_TEST(projective_noise_free_reaches_machine_precision)
+{
+    pscene s;
+    double P[PM * 12], X[4 * PN];
+    proj_out o;
+    int i, j;
+    draw_projective(&s, 71, 0.0);
+    perturb_projective(P, X, &s, 72, 2e-3);
+    ck_assert_int_eq(solve_projective(&o, s.u, P, X, NULL), SUBSFM_OK);
+    ck_assert_double_gt(o.rep.initial_cost, 1.0);
+    ck_assert_double_lt(rms(o.rep.final_cost, PM, PN), 1e-10); /* pixels */
+    /* P_0 held exactly; every P_i and X_j keeps its start norm */
+    ck_assert(memcmp(o.P, P, 12 * sizeof(double)) == 0);
+    for (i = 1; i < PM; ++i) ck_assert_double_eq_tol(norm_of(o.P + 12 * i, 12, 1), norm_of(P + 12 * i, 12, 1), 1e-12 * norm_of(P + 12 * i, 12, 1));
+    for (j = 0; j < PN; ++j) ck_assert_double_eq_tol(norm_of(o.X + j, 4, PN), norm_of(X + j, 4, PN), 1e-12 * norm_of(X + j, 4, PN));
+    for (i = 0; i < o.rep.iterations; ++i) ck_assert(o.hist[i + 1] <= o.hist[i]);
+}
+END_TEST
+
+START_TEST(projective_jacobians_match_finite_differences)
+{
+    pscene s;
+    double P[PM * 12], X[4 * PN], *J, *rp, *rm, *delta, worst = 0.0, scale = 0.0;
+    int nu = 0, rows = 2 * PM * PN, j, k;
+    size_t sz;
+    tu_buffer ws;
+    draw_projective(&s, 81, 1.0);
+    perturb_projective(P, X, &s, 82, 1e-2);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, PM, PN, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    ck_assert_int_eq(sf_refine_projective_probe(NULL, NULL, &nu, NULL, s.u, P, X, PM, PN, ws.ptr, sz), SUBSFM_OK);
+    ck_assert_int_eq(nu, 11 * PM - 15 + 3 * PN);
+    J = malloc(sizeof(double) * rows * nu);
+    rp = malloc(sizeof(double) * rows);
+    rm = malloc(sizeof(double) * rows);
+    delta = calloc((size_t)nu, sizeof(double));
+    ck_assert_int_eq(sf_refine_projective_probe(rp, J, &nu, NULL, s.u, P, X, PM, PN, ws.ptr, sz), SUBSFM_OK);
+    for (k = 0; k < rows * nu; ++k) scale = fmax(scale, fabs(J[k]));
+    for (j = 0; j < nu; ++j) {
+        /* tangent steps of ~1e-8 relative to the norms: |P_i| ~ 1e3, |X_j| ~ 6 */
+        double h = j < 11 * PM - 15 ? 1e-5 : 1e-7;
+        delta[j] = h;
+        ck_assert_int_eq(sf_refine_projective_probe(rp, NULL, &nu, delta, s.u, P, X, PM, PN, ws.ptr, sz), SUBSFM_OK);
+        delta[j] = -h;
+        ck_assert_int_eq(sf_refine_projective_probe(rm, NULL, &nu, delta, s.u, P, X, PM, PN, ws.ptr, sz), SUBSFM_OK);
+        delta[j] = 0.0;
+        for (k = 0; k < rows; ++k) {
+            double fd = (rp[k] - rm[k]) / (2.0 * h), d = fabs(fd - J[k * nu + j]);
+            /* columns have very different scales (cameras ~1e-3, points ~1e2): compare per column */
+            worst = fmax(worst, d / fmax(1e-300, norm_of(J + j, rows, nu)));
+        }
+    }
+    ck_assert_double_lt(worst, 1e-6);
+    ck_assert_double_gt(scale, 0.0);
+    free(J); free(rp); free(rm); free(delta);
+    tu_free(&ws);
+}
+END_TEST
+
+/* From the truth with pixel noise: the minimum lies below the truth's cost,
+ * and sigma-hat = sqrt(F / d) of paper 001 (41), d = 2mn - 3n - 11m + 15,
+ * estimates the noise. */
+START_TEST(projective_noisy_estimates_sigma)
+{
+    double sum = 0.0;
+    int t;
+    for (t = 0; t < 8; ++t) {
+        pscene s;
+        proj_out o;
+        double d = 2.0 * PM * PN - 3.0 * PN - 11.0 * PM + 15.0;
+        draw_projective(&s, 90 + t, 1.0);
+        ck_assert_int_eq(solve_projective(&o, s.u, s.P, s.X, NULL), SUBSFM_OK);
+        ck_assert_double_lt(o.rep.final_cost, o.rep.initial_cost);
+        sum += o.rep.final_cost / d;
+    }
+    ck_assert_double_gt(sqrt(sum / 8), 0.85);
+    ck_assert_double_lt(sqrt(sum / 8), 1.15);
+}
+END_TEST
+
+START_TEST(projective_every_status)
+{
+    pscene s;
+    double P[PM * 12], X[4 * PN], Po[PM * 12], Xo[4 * PN], bad[PM * 12], badX[4 * PN], u0[PM * PN * 2];
+    size_t sz, big;
+    tu_buffer ws, mis;
+    subsfm_refine_options opts;
+    subsfm_refine_report rep;
+    long allocations;
+    int st, k;
+    draw_projective(&s, 101, 0.5);
+    perturb_projective(P, X, &s, 102, 1e-3);
+    memcpy(u0, s.u, sizeof u0);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, PM, PN, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    mis = tu_alloc(sz, 8);
+    subsfm_refine_options_init(&opts);
+    subsfm_refine_report_init(&rep);
+#define PSOLVE(u_, P_, X_, opts_, buf_, size_) \
+    subsfm_refine_projective_solve(Po, Xo, &rep, NULL, u_, P_, X_, PM, PN, opts_, buf_, size_)
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(NULL, PM, PN, NULL), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 1, PN, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 2, 6, NULL), SUBSFM_ERR_BAD_SIZE); /* 24 < 25 */
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 2, 7, NULL), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 1 << 20, 1000, NULL), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(PSOLVE(NULL, P, X, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(PSOLVE(s.u, NULL, X, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(PSOLVE(s.u, P, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(PSOLVE(s.u, P, X, NULL, NULL, sz), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_refine_projective_solve(Po, Xo, NULL, NULL, s.u, P, X, 1, PN, NULL, ws.ptr, sz),
+                     SUBSFM_ERR_BAD_SIZE);
+    opts.initial_damping = 0.0;
+    ck_assert_int_eq(PSOLVE(s.u, P, X, &opts, ws.ptr, sz), SUBSFM_ERR_BAD_OPTION);
+    subsfm_refine_options_init(&opts);
+    opts.struct_size = 1;
+    ck_assert_int_eq(PSOLVE(s.u, P, X, &opts, ws.ptr, sz), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    subsfm_refine_options_init(&opts);
+    rep.struct_size = sizeof rep + 1;
+    ck_assert_int_eq(PSOLVE(s.u, P, X, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    subsfm_refine_report_init(&rep);
+    ck_assert_int_eq(PSOLVE(s.u, P, X, NULL, ws.ptr, sz - 1), SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    ck_assert_int_eq(PSOLVE(s.u, P, X, NULL, mis.ptr, sz), SUBSFM_ERR_WORKSPACE_MISALIGNED);
+    memcpy(bad, P, sizeof bad);
+    bad[30] = NAN;
+    ck_assert_int_eq(PSOLVE(s.u, bad, X, NULL, ws.ptr, sz), SUBSFM_ERR_NONFINITE);
+    /* P_0 of rank 2 */
+    memcpy(bad, P, sizeof bad);
+    for (k = 0; k < 4; ++k) bad[8 + k] = bad[k];
+    ck_assert_int_eq(PSOLVE(s.u, bad, X, NULL, ws.ptr, sz), SUBSFM_ERR_DEGENERATE);
+    /* cameras 0 and 1 with one centre */
+    memcpy(bad, P, sizeof bad);
+    for (k = 0; k < 12; ++k) bad[12 + k] = 2.0 * bad[k] + (k % 4 == 0 ? 0.1 : 0.0) * 0.0;
+    ck_assert_int_eq(PSOLVE(s.u, bad, X, NULL, ws.ptr, sz), SUBSFM_ERR_DEGENERATE);
+    /* a zero point */
+    memcpy(badX, X, sizeof badX);
+    for (k = 0; k < 4; ++k) badX[k * PN + 3] = 0.0;
+    ck_assert_int_eq(PSOLVE(s.u, P, badX, NULL, ws.ptr, sz), SUBSFM_ERR_DEGENERATE);
+    /* a point at the centre of camera 0: its image is not defined */
+    memcpy(badX, X, sizeof badX);
+    for (k = 0; k < 4; ++k) badX[k * PN + 5] = k == 3 ? 1.0 : 0.0;
+    ck_assert_int_eq(PSOLVE(s.u, P, badX, NULL, ws.ptr, sz), SUBSFM_ERR_POINT_AT_INFINITY);
+    opts.max_iterations = 2;
+    ck_assert_int_eq(PSOLVE(s.u, P, X, &opts, ws.ptr, sz), SUBSFM_NOT_CONVERGED);
+    subsfm_refine_options_init(&opts);
+    opts.loss = SUBSFM_LOSS_HUBER;
+    ck_assert_int_eq(PSOLVE(s.u, P, X, &opts, ws.ptr, sz), SUBSFM_OK);
+    memcpy(bad, P, sizeof bad);
+    memcpy(badX, X, sizeof badX);
+#ifndef SUBSFM_ASAN
+    ac_reset();
+    st = PSOLVE(s.u, P, X, NULL, ws.ptr, sz);
+    allocations = ac_count();
+    ck_assert_int_eq(st, SUBSFM_OK);
+    ck_assert_int_eq(allocations, 0);
+#else
+    (void)allocations;
+    st = PSOLVE(s.u, P, X, NULL, ws.ptr, sz);
+    ck_assert_int_eq(st, SUBSFM_OK);
+#endif
+    ck_assert(memcmp(bad, P, sizeof bad) == 0 && memcmp(badX, X, sizeof badX) == 0 &&
+              memcmp(u0, s.u, sizeof u0) == 0);
+#undef PSOLVE
+    tu_free(&ws);
+    tu_free(&mis);
+}
+END_TEST
+
+static Suite *refine_suite(void)
+{
+    Suite *s = suite_create("refine");
+    TCase *tc = tcase_create("calibrated");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, calibrated_noise_free_reaches_machine_precision);
+    tcase_add_test(tc, calibrated_planar_noise_free_reaches_machine_precision);
+    tcase_add_test(tc, calibrated_start_from_depths);
+    tcase_add_test(tc, calibrated_jacobians_match_finite_differences);
+    tcase_add_test(tc, robust_loss_resists_corrupted_tracks);
+    tcase_add_test(tc, calibrated_every_status);
+    tcase_add_test(tc, calibrated_memory_contract);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("projective");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, projective_noise_free_reaches_machine_precision);
+    tcase_add_test(tc, projective_jacobians_match_finite_differences);
+    tcase_add_test(tc, projective_noisy_estimates_sigma);
+    tcase_add_test(tc, projective_every_status);
+    suite_add_tcase(s, tc);
+    return s;
+}
+
+int main(void) { return tu_run_suite(refine_suite()); }

@@ -1,0 +1,168 @@
+"""subsfm.refine and subsfm.refine_projective through the public Python API."""
+import numpy as np
+import pytest
+
+import subsfm
+
+
+def _rot(w):
+    th = np.linalg.norm(w)
+    if th == 0:
+        return np.eye(3)
+    k = np.asarray(w) / th
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+
+
+def _scene(seed, nf=8, np_=20, planar=False, noise_px=0.0, f=250.0):
+    g = np.random.default_rng(seed)
+    z = g.uniform(100, 400, np_)
+    X = np.column_stack([g.uniform(-z, z), g.uniform(-z, z), z])
+    R = np.stack([np.eye(3)] + [_rot(g.normal(size=3) * 0.08) for _ in range(nf - 1)])
+    T = np.vstack([np.zeros(3), g.normal(size=(nf - 1, 3))])
+    n = np.array([0.3, -0.2, 0.93])
+    n /= np.linalg.norm(n)
+    if planar:
+        T -= np.outer(T @ n, n)
+    T *= 0.2 * z.min() / np.linalg.norm(T, axis=1).max()
+    Y = np.einsum("iab,ipb->ipa", R, X[None, :, :] - T[:, None, :])
+    x = Y[..., :2] / Y[..., 2:] + g.normal(size=(nf, np_, 2)) * noise_px / f
+    return x, R, T, X, n
+
+
+def _perturb(R, T, X, seed):
+    g = np.random.default_rng(seed)
+    R1 = R.copy()
+    for i in range(1, len(R)):
+        R1[i] = _rot(g.normal(size=3) * 0.02) @ R[i]
+    return R1, T * (1 + 0.05 * g.normal(size=T.shape)), X * (1 + 0.02 * g.normal(size=X.shape))
+
+
+def test_noise_free_calibrated_reaches_machine_precision():
+    x, R, T, X, _ = _scene(1)
+    R1, T1, X1 = _perturb(R, T, X, 2)
+    inputs = [a.copy() for a in (x, R1, T1, X1)]
+    out = subsfm.refine(x, R1, T1, X=X1, history=True)
+    assert out.converged
+    assert np.sqrt(out.cost / x.size) < 1e-14
+    assert out.initial_cost > 1e-6
+    s = out.Z[0] / X[0, 2]
+    np.testing.assert_allclose(out.X, s * X, rtol=1e-9)
+    np.testing.assert_allclose(out.T, s * T, atol=1e-9 * X[0, 2])
+    np.testing.assert_allclose(out.R, R, atol=1e-12)
+    assert out.normal is None
+    assert out.history.shape == (out.iterations + 1,)
+    assert np.all(np.diff(out.history) <= 0)
+    for a, b in zip(inputs, (x, R1, T1, X1)):
+        assert np.array_equal(a, b)
+
+
+def test_start_from_depths_and_planar():
+    x, R, T, X, n = _scene(3, planar=True)
+    R1, T1, X1 = _perturb(R, T, X, 4)
+    out = subsfm.refine(x, R1, T1, Z=X1[:, 2], planar=True)
+    assert np.sqrt(out.cost / x.size) < 1e-14
+    assert abs(abs(out.normal @ n) - 1) < 1e-12
+    assert np.abs(out.T @ out.normal).max() < 1e-10
+
+
+def _angle(a, b):
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    return 2 * np.arctan2(np.linalg.norm(a - b), np.linalg.norm(a + b))
+
+
+def test_robust_loss_ignores_gross_errors():
+    """Two tracks of twenty with 20-50 px errors in every frame: with the
+    Cauchy loss the clean depths and the translations are about as good as
+    without the corruption; without it they are not."""
+    e_clean = e_plain = e_robust = 0.0
+    for seed in range(4):
+        x, R, T, X, _ = _scene(20 + seed, noise_px=1.0)
+        g = np.random.default_rng(seed)
+        xb = x.copy()
+        ang = g.uniform(0, 2 * np.pi, (8, 2))
+        xb[:, :2] += g.uniform(20, 50, (8, 2, 1)) / 250.0 * np.stack([np.cos(ang), np.sin(ang)], -1)
+        err = lambda o: _angle(o.Z[2:], X[2:, 2]) + _angle(o.T[1:].ravel(), T[1:].ravel())
+        e_clean += err(subsfm.refine(x, R, T, X=X))
+        e_plain += err(subsfm.refine(xb, R, T, X=X))
+        e_robust += err(subsfm.refine(xb, R, T, X=X, loss="cauchy", loss_scale_px=2.0, focal_px=250.0))
+    assert e_robust < 1.5 * e_clean
+    assert e_plain > 3 * e_clean
+
+
+def test_calibrated_bad_input():
+    x, R, T, X, _ = _scene(7)
+    with pytest.raises(ValueError, match=r"R must have shape \(8, 3, 3\)"):
+        subsfm.refine(x, R[:3], T, X=X)
+    with pytest.raises(ValueError, match="Z"):
+        subsfm.refine(x, R, T)
+    with pytest.raises(ValueError, match="loss"):
+        subsfm.refine(x, R, T, X=X, loss="l1")
+    xn = x.copy()
+    xn[0, 0, 0] = np.nan
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(xn, R, T, X=X)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_NONFINITE
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(x, R, np.zeros_like(T), X=X)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_DEGENERATE
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(x, R, T, X=-X)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_POINT_AT_INFINITY
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(x, R, T, X=X, loss_scale_px=-1)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_OPTION
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(x[:, :2], R, T, X=X[:2])
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_SIZE
+    R1, T1, X1 = _perturb(R, T, X, 8)
+    out = subsfm.refine(x, R1, T1, X=X1, max_iterations=1)
+    assert not out.converged and out.termination == "max_iterations"
+
+
+def _projective_scene(seed, m=5, n=15, noise_px=0.0):
+    g = np.random.default_rng(seed)
+    X = np.vstack([g.uniform(-1, 1, (3, n)) + np.array([[0], [0], [6]]), np.ones((1, n))])
+    K = np.array([[500, 0, 320], [0, 500, 240], [0, 0, 1.0]])
+    P = []
+    for i in range(m):
+        Ri = _rot(g.normal(size=3) * 0.15)
+        c = np.zeros(3) if i == 0 else g.uniform(-1.5, 1.5, 3)
+        P.append(K @ Ri @ np.hstack([np.eye(3), -c[:, None]]))
+    P = np.array(P)
+    y = np.einsum("iab,bj->ija", P, X)
+    u = y[..., :2] / y[..., 2:] + g.normal(size=(m, n, 2)) * noise_px
+    return u, P, X
+
+
+def test_projective_noise_free_and_contract():
+    u, P, X = _projective_scene(9)
+    g = np.random.default_rng(10)
+    P1 = P + 0.3 * g.normal(size=P.shape)
+    P1[0] = P[0]
+    X1 = X + 0.01 * g.normal(size=X.shape)
+    keep = (u.copy(), P1.copy(), X1.copy())
+    out = subsfm.refine_projective(u, P1, X1, history=True)
+    assert out.converged
+    assert np.sqrt(out.cost / u.size) < 1e-9
+    assert np.array_equal(out.P[0], P1[0])
+    np.testing.assert_allclose(np.linalg.norm(out.X, axis=0), np.linalg.norm(X1, axis=0), rtol=1e-12)
+    y = np.einsum("iab,bj->ija", out.P, out.X)
+    np.testing.assert_allclose(y[..., :2] / y[..., 2:], u, atol=1e-8)
+    assert np.all(np.diff(out.history) <= 0)
+    for a, b in zip(keep, (u, P1, X1)):
+        assert np.array_equal(a, b)
+
+
+def test_projective_bad_input():
+    u, P, X = _projective_scene(11)
+    with pytest.raises(ValueError, match=r"X must have shape \(4, 15\)"):
+        subsfm.refine_projective(u, P, X.T)
+    Pd = P.copy()
+    Pd[1] = 2 * P[0]
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine_projective(u, Pd, X)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_DEGENERATE
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine_projective(u[:, :5], P, X[:, :5])
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_SIZE
