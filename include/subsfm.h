@@ -255,6 +255,170 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
 /* ==== smallbase: small-baseline calibrated SfM (paper 000) ================= */
 /* (section owned by src/smallbase) */
 
+/* Small-baseline calibrated structure from motion: Oliensis' iteration
+ * (paper 000, section 2, Algorithm 1) with the paper's planar and linear
+ * variants and automatic choice of the motion type (section 3.4).
+ *
+ * Usage:
+ *     subsfm_sb_options o;  subsfm_sb_report rep;  size_t bytes;
+ *     subsfm_sb_options_init(&o);            (then change what you need)
+ *     subsfm_sb_report_init(&rep);
+ *     subsfm_sb_workspace_size(&bytes, nf, np, &o);
+ *     buf = aligned buffer of `bytes` bytes (malloc is aligned enough)
+ *     st = subsfm_sb_solve(R, T, Z, &rep, x, nf, np, NULL, &o, buf, bytes);
+ *
+ * Scale.  T and Z share one global scale, which the images cannot fix. The
+ *   outputs are normalised so that the mean of Z over the points is 1 (the
+ *   rule: T and Z are divided by mean_p Z_p).
+ * Sizes.  np >= SUBSFM_SB_MIN_POINTS (8: the translation-direction step of the
+ *   linear methods solves a 9-unknown homogeneous system; the general method
+ *   would need fewer, the common floor keeps the rule simple). nf >= 2 for
+ *   linear motion, >= 3 for planar motion (two translations span the plane),
+ *   >= 4 for general motion (three translations span 3-D); motion detection
+ *   (SUBSFM_MOTION_AUTO) never picks a type the frame count cannot support.
+ */
+#define SUBSFM_SB_MIN_POINTS 8
+
+/** Methods of the translation and depth step (explicit values, never reused). */
+typedef enum subsfm_sb_method {
+    SUBSFM_SB_METHOD_AUTO = 0,          /* the best method for the motion type: general -> GENERAL,
+                                           linear -> LINEAR, planar -> HYBRID (see subsfm_sb_solve) */
+    SUBSFM_SB_METHOD_GENERAL = 1,       /* Oliensis' rank-3 step (Algorithm 1, 3a-3b) + refit */
+    SUBSFM_SB_METHOD_LINEAR = 2,        /* rank 1: direction and depths from the leading singular
+                                           vector, then refit with T^i = m_i t */
+    SUBSFM_SB_METHOD_LINEAR_MOTION = 3, /* the paper's baseline [7] (section 4, item 1): one
+                                           translation direction per leading singular vector
+                                           (3, 2 or 1 of them for general, planar, linear motion) */
+    SUBSFM_SB_METHOD_SINGLE_B = 4,      /* planar (section 3.1), best single b along X, Y or Z */
+    SUBSFM_SB_METHOD_MULTIPLE_B = 5,    /* planar (section 3.1, Algorithm 2) */
+    SUBSFM_SB_METHOD_INTERSECTION = 6,  /* planar (section 3.2, Algorithm 3) */
+    SUBSFM_SB_METHOD_HYBRID = 7         /* planar (section 3.3) */
+} subsfm_sb_method;
+
+/** Options of subsfm_sb_solve(). Fill with subsfm_sb_options_init(). */
+typedef struct subsfm_sb_options {
+    size_t struct_size;          /* sizeof(subsfm_sb_options), set by init */
+    int motion;                  /* subsfm_motion: AUTO (default), GENERAL, PLANAR or LINEAR */
+    int method;                  /* subsfm_sb_method (default AUTO). A method fixes the motion
+                                    type (GENERAL: general, LINEAR: linear, planar methods:
+                                    planar); LINEAR_MOTION works with any type. A method that
+                                    contradicts `motion` is SUBSFM_ERR_BAD_OPTION. */
+    int max_iterations;          /* outer iterations of Algorithm 1, in [1, 100000] (100) */
+    double tolerance;            /* convergence: largest change of a rotation (radians), of T and
+                                    of {1/Z} (relative) between iterations, > 0 (1e-10) */
+    int correct_approximation;   /* 1: rescale the displacements by (1 - T_z/Z) (exact perspective,
+                                    papers/README.md); 0: the paper as printed (default 1) */
+    int whiten;                  /* 1: factor H D W with W = (I + 1 1^T)^(-1/2) (the noise of
+                                    frame 0 is common to every column); 0: H D as printed (1) */
+    int refit_steps;             /* Gauss-Newton steps on the bilinear form of (4) per
+                                    iteration, in [0, 100] (3); 0: the linear step only */
+    double noise_sigma;          /* image noise std in normalised units (pixels / focal length),
+                                    >= 0; 0 = unknown (0). When > 0, a window whose translation
+                                    is below the noise gives SUBSFM_ROTATION_ONLY, and motion
+                                    detection uses it instead of estimating the noise. */
+    double general_threshold;    /* detection: general when s3 > general_threshold * sigma_hat
+                                    (see subsfm_sb_solve), > 0 */
+    double planar_threshold;     /* detection: planar when s2 > planar_threshold * sigma_hat,
+                                    else linear, > 0 */
+    int use_known_normal;        /* planar methods: 1 when known_normal holds the plane normal (0) */
+    double known_normal[3];      /* the plane normal of the camera centres, any length > 0 */
+    int multiple_b_count;        /* multiple-b: number m of b vectors, in [1, 16] (3) */
+    double multiple_b_alpha_deg; /* multiple-b: cone angle alpha around the normal, in (0, 90) (37) */
+    uint64_t seed;               /* seed of the random b's of the multiple-b method (0) */
+} subsfm_sb_options;
+
+/** What subsfm_sb_solve() found besides R, T, Z. Fill with subsfm_sb_report_init();
+ *  the solver writes only the fields inside the caller's struct_size. */
+typedef struct subsfm_sb_report {
+    size_t struct_size;          /* sizeof(subsfm_sb_report), set by init */
+    int motion;                  /* subsfm_motion used: GENERAL, PLANAR, LINEAR or ROTATION */
+    int method;                  /* subsfm_sb_method used */
+    int iterations;              /* outer iterations run */
+    int converged;               /* 1 when the tolerance was met */
+    double singular_values[3];   /* s1 >= s2 >= s3 of H D W (of H D with whiten = 0), normalised
+                                    image units, at the last iteration (0 past nf - 1) */
+    double residual;             /* RMS distance (normalised units) between x_p^i and the
+                                    projection of the solution under (1), frames 1..nf-1 */
+    double normal[3];            /* planar: unit plane normal of the camera centres; else 0 */
+    double noise_level;          /* sigma_hat used by detection (normalised units): noise_sigma,
+                                    or the estimate from s4..s_{nf-1}, or 0 when neither */
+} subsfm_sb_report;
+
+SUBSFM_API void subsfm_sb_options_init(subsfm_sb_options *opts);
+SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
+
+/** Bytes of workspace subsfm_sb_solve() needs for nf frames of np points
+ *  (any method; opts may be NULL for the defaults). About 8 (np + 3 nf)^2 +
+ *  O(np nf) bytes; 20 points x 8 frames fit in 64 KiB.
+ *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
+ *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS),
+ *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
+SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
+                                                  const subsfm_sb_options *opts);
+
+/** Small-baseline SfM of np points tracked over nf frames (frame 0 the
+ *  reference): Algorithm 1 of paper 000 with the translation/depth step of
+ *  the chosen method, iterated until (R, T, {Z}) change by less than the
+ *  tolerance:
+ *    1. R^i from (1) given T and Z (T = 0 at the start, or R_init);
+ *    2. D (2) warped to frame 0, rescaled by (1 - T_z/Z) (correct_approximation);
+ *    3. the SVD of H D W (H Psi = 0, never formed; W whitens the columns);
+ *    4. {Z^-1} and T from the factors by the method, then refit_steps
+ *       safeguarded Gauss-Newton steps on ||H (D - Phi({Z^-1}) T) W||.
+ *  Motion detection (motion = AUTO and method AUTO or LINEAR_MOTION): with
+ *  sigma_hat = noise_sigma or, for nf >= 5, the RMS of s4..s_{nf-1} scaled to
+ *  one entry of H D W, and e = sqrt(2np-3) + sqrt(nf-1), the motion is general
+ *  when s3 > general_threshold sigma_hat e, else planar when
+ *  s2 > planar_threshold sigma_hat e, else linear; it is decided on the
+ *  singular values after the solver for the first guess has converged and
+ *  re-run once when they disagree. Without any noise level (nf < 5 and
+ *  noise_sigma = 0) the paper's ratio rule is used: general when
+ *  s3/s2 >= 0.1, linear when s2/s1 < 0.1.
+ *  Planar motion: until the planar methods are built (SINGLE_B ... HYBRID
+ *  give SUBSFM_ERR_BAD_OPTION), AUTO solves planar motion with
+ *  LINEAR_MOTION on the two leading singular vectors (report->method says so).
+ *
+ *  Outputs (caller-owned; fully written on success and on the positive
+ *  statuses, untouched on error):
+ *    R[nf][3][3]  rotations, R[0] = I (row-major)
+ *    T[nf][3]     camera centres in frame-0 coordinates, T[0] = 0
+ *    Z[np]        positive depths in frame 0; mean(Z) = 1 (T shares the scale)
+ *    report       may be NULL
+ *  Inputs (caller-owned, never modified):
+ *    x[nf][np][2] normalised image coordinates (K^-1 applied)
+ *    R_init       NULL, or R_init[nf][3][3] initial rotations (a gyroscope, the
+ *                 previous window): they replace the T = 0 rotation step of the
+ *                 first iteration. R_init[0] is ignored (frame 0 is the identity).
+ *    opts         NULL for the defaults
+ *    workspace    workspace_size bytes, aligned to SUBSFM_WORKSPACE_ALIGNMENT
+ *  Statuses:
+ *    SUBSFM_OK
+ *    SUBSFM_ROTATION_ONLY      the translation is not measurable: s1 of H D W at the T = 0
+ *                              rotations is below 2 noise_sigma e (or below 1e-10 without
+ *                              noise_sigma). R holds the rotations, T = 0, Z = 1.
+ *    SUBSFM_NOT_CONVERGED      max_iterations reached: the outputs hold the last iterate
+ *    SUBSFM_ERR_NULL_POINTER   R, T, Z, x or workspace NULL
+ *    SUBSFM_ERR_BAD_STRUCT_SIZE opts or report with an unknown struct_size
+ *    SUBSFM_ERR_BAD_SIZE       nf < 2, np < SUBSFM_SB_MIN_POINTS, or too few frames for the
+ *                              forced motion type
+ *    SUBSFM_ERR_BAD_OPTION     an option out of range, a method contradicting `motion`, a
+ *                              planar method not built yet, or R_init not rotations
+ *    SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED, SUBSFM_ERR_SIZE_OVERFLOW
+ *    SUBSFM_ERR_NONFINITE      NaN or Inf in x or R_init
+ *    SUBSFM_ERR_POINT_AT_INFINITY an image coordinate beyond 1e4 (a ray at 90 degrees), or a
+ *                              solution with a non-positive depth
+ *    SUBSFM_ERR_DUPLICATE_POINTS two tracks start at the same frame-0 point (within 1e-12)
+ *    SUBSFM_ERR_NO_MOTION      every frame equals frame 0
+ *    SUBSFM_ERR_DEGENERATE, SUBSFM_ERR_RANK_DEFICIENT  the geometry does not fix the answer
+ *    SUBSFM_ERR_NO_CONVERGENCE the iteration produced no usable estimate
+ *    SUBSFM_ERR_LAPACK
+ *  Cost per iteration O(nf np) for steps 1-3 and O(np^3 + (np + 3 nf)^3) for step 4
+ *  (np x np eigenproblem, dense Gauss-Newton normal equations). */
+SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
+                                         const double *x, int nf, int np, const double *R_init,
+                                         const subsfm_sb_options *opts, void *workspace,
+                                         size_t workspace_size);
+
 /* ==== end smallbase ======================================================== */
 
 

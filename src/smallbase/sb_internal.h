@@ -1,0 +1,280 @@
+/*
+ * sb_internal.h - the numerical steps of the small-baseline solvers (paper 000,
+ * section 2), shared by the general and linear solvers (sb_*.c) and by the
+ * planar methods (planar*.c). Nothing here is exported.
+ *
+ * Notation (paper 000; a column-major matrix "m x n" has leading dimension m):
+ *   np points, nf frames, n = nf - 1 displacement columns (frames 1..nf-1).
+ *   xs[np], ys[np]   frame-0 image coordinates x_p, y_p.
+ *   zeta[np]         inverse depths {Z^-1}.
+ *   2np-vectors      stack the x components (rows 0..np-1) over the y
+ *                    components (rows np..2np-1), as Phi, Psi and D do.
+ *   Phi(zeta)        2np x 3: [-{zeta} 0 {x zeta}; 0 -{zeta} {y zeta}]  (2)
+ *   Psi              2np x 3: rotational flows [-{xy} {1+x^2} -{y}; -{1+y^2} {xy} {x}]
+ *   B(t)             2np x np with Phi(zeta) t = B(t) zeta:
+ *                    [diag(t_z x - t_x); diag(t_z y - t_y)]. In the paper's
+ *                    section 3.1 notation H B(t) = H_t = -t_x H_x - t_y H_y + t_z H_z.
+ *   H                (2np-3) x 2np with H Psi = 0 and H H^T = I: the last 2np-3
+ *                    rows of Q^T for the Householder QR Psi = Q [R; 0]. It is
+ *                    never formed: sf_sb_apply_h / sf_sb_apply_ht apply it with
+ *                    the reflectors (DESIGN.md "Scale").
+ *   P         = H^T H = I - Q1 Q1^T, Q1 (2np x 3) the first three columns of Q.
+ *                    Every least-squares problem "H (...)" of the paper is
+ *                    solved here as "P (...)" in 2np-space: ||H v|| = ||P v||,
+ *                    and the left singular vectors of P D W are H^T times those
+ *                    of H D W (same singular values, same right vectors).
+ *   W         = (I + 1 1^T)^(-1/2), n x n: the column whitening. Every column
+ *                    of D carries the same frame-0 noise, so the noise of a row
+ *                    of D has covariance sigma^2 (I + 1 1^T); D W has white rows.
+ *                    The translations are then found as Tw = T W and T = Tw W^-1.
+ *   A         = P D W (2np x n): the whitened, de-rotated displacement matrix.
+ *   Tw        3 x n: the whitened translations T W.
+ *
+ * What each function computes:
+ *   sf_sb_rotation_step          R^i from (1) given T^i and zeta (T = 0 start): the
+ *                                rotation that best aligns x_p - T^i zeta_p with x_p^i
+ *                                (orthogonal Procrustes on unit rays; exact without
+ *                                noise when T and zeta are exact; always proper).
+ *   sf_sb_displacement_matrix    D (2np x n): warped frame-i points minus frame-0 points.
+ *   sf_sb_correct_displacements  D := D (1 - T_z^i zeta_p): the correction of the
+ *                                small-baseline approximation (2) (papers/README.md).
+ *   sf_sb_whiten_columns         M := M W or M W^-1 (rows of M of length n).
+ *   sf_sb_rotational_flow        Psi.
+ *   sf_sb_annihilator_factor     the Householder QR of Psi and Q1.
+ *   sf_sb_project_rotation_out   V := P V for 2np x k V (O(np k)).
+ *   sf_sb_apply_h, sf_sb_apply_ht  H V (2np -> 2np-3 rows) and H^T V (back).
+ *   sf_sb_h_blocks               H_x, H_y, H_z of section 3.1 ((2np-3) x np each;
+ *                                O(np^2) memory: only for methods that need them).
+ *   sf_sb_factor_displacements   SVD of A: left vectors (2np-space), s, V^T.
+ *   sf_sb_inverse_depths_general Algorithm 1 step 3a: zeta from P Phi(zeta) in span(S).
+ *   sf_sb_flow_translation_direction  the translation direction of one flow field
+ *                                (a left singular vector) from the continuous
+ *                                epipolar constraint: linear, 9 unknowns, np >= 8.
+ *   sf_sb_inverse_depths_given_directions  zeta (and the scales c_j) from
+ *                                P B(t_j) zeta = c_j u_j for k known directions t_j.
+ *   sf_sb_fit_translations       Tw minimising ||A - P Phi(zeta) Tw|| for fixed zeta.
+ *   sf_sb_cost                   ||A - P Phi(zeta) Tw||_F^2, the residual of (4).
+ *   sf_sb_refit                  safeguarded Gauss-Newton (Levenberg-Marquardt) steps on
+ *                                that cost over zeta and Tw (free, or Tw = V M with
+ *                                a free rank-r basis V).
+ *   sf_sb_normalise_scale        the internal gauge: mean(zeta) = 1.
+ *   sf_sb_change                 the convergence measure between two iterates.
+ *   sf_sb_reprojection_rms       RMS image residual of (R, T, zeta) under model (1).
+ *
+ * Statuses: SUBSFM_OK or the status of the failing LAPACK call; the steps that
+ * can meet a degenerate configuration say so below.
+ */
+#ifndef SUBSFM_SB_INTERNAL_H
+#define SUBSFM_SB_INTERNAL_H
+
+#include "core/core.h"
+#include "core/linalg.h"
+
+/* ---- Rotation step ---------------------------------------------------------- */
+
+/* R (row-major 3x3) from (1) for frame `frame` of x[nf][np][2]: maximises
+ * sum_p u_p^T R a_p over rotations, with a_p = (x_p, y_p, 1) - T zeta_p and
+ * u_p = (x_p^i, y_p^i, 1), both normalised. T (3) may be NULL (T = 0; zeta is
+ * then unused and may be NULL). SUBSFM_ERR_DEGENERATE if the rays do not fix a
+ * rotation (fewer than two independent directions). Cost O(np). */
+SF_INTERNAL subsfm_status sf_sb_rotation_step(double R[9], const double *x, int np, int frame,
+                                              const double *T, const double *zeta);
+
+/* The rotation nearest to M (polar factor by scaled Newton iteration, falling
+ * back to the SVD when M is far from a rotation). */
+SF_INTERNAL subsfm_status sf_sb_polar_rotation(double R[9], const double M[9]);
+
+/* ---- Displacements ------------------------------------------------------------ */
+
+/* D (2np x n, column-major, ld 2np) from x[nf][np][2] and R[nf][3][3]: column
+ * i-1 holds d_p^i = [I 0](R^iT x_p^i / (R^iT x_p^i)_z - x_p) (section 2).
+ * SUBSFM_ERR_NO_CONVERGENCE if a warped point falls at or behind infinity
+ * (a rotation estimate turned a ray by 90 degrees or more). */
+SF_INTERNAL subsfm_status sf_sb_displacement_matrix(double *D, const double *x, int np, int nf,
+                                                    const double *R);
+
+/* D := D (1 - T_z^i zeta_p) entrywise: exact perspective gives
+ * d_p^i (1 - T_z^i zeta_p) = Phi(zeta) T^i for exact rotations (papers/README.md,
+ * footnote 1). T is 3 x n column-major (T^1..T^n). */
+SF_INTERNAL void sf_sb_correct_displacements(double *D, int np, int n, const double *T,
+                                             const double *zeta);
+
+/* M := M W (inverse = 0) or M W^-1 (inverse = 1) for a rows x n column-major
+ * matrix M with leading dimension ld; W = (I + 1 1^T)^(-1/2) (n x n) has the
+ * closed form I + a 1 1^T with a = (1/sqrt(n+1) - 1)/n, and W^-1 = I + b 1 1^T
+ * with b = (sqrt(n+1) - 1)/n. Cost O(rows n). */
+SF_INTERNAL void sf_sb_whiten_columns(double *M, int rows, int n, int ld, int inverse);
+
+/* ---- The annihilator H of the rotational flows (3) ------------------------------ */
+
+/* Psi (2np x 3, ld 2np). */
+SF_INTERNAL void sf_sb_rotational_flow(double *psi, const double *xs, const double *ys, int np);
+
+/* Householder QR of Psi: qr (2np x 3) and qtau[3] for sf_sb_apply_h, and Q1
+ * (2np x 3), the orthonormal basis of range(Psi). work[lwork] from
+ * sf_sb_annihilator_lwork. */
+SF_INTERNAL subsfm_status sf_sb_annihilator_lwork(int np, size_t *lwork);
+SF_INTERNAL subsfm_status sf_sb_annihilator_factor(double *qr, double qtau[3], double *q1,
+                                                   const double *xs, const double *ys, int np,
+                                                   double *work, size_t lwork);
+
+/* V := (I - Q1 Q1^T) V for the 2np x k matrix V (ld 2np). Cost O(np k). */
+SF_INTERNAL void sf_sb_project_rotation_out(double *V, int k, const double *q1, int np);
+
+/* out ((2np-3) x k, ld 2np-3) := H in (2np x k, ld 2np); scratch: 2np k doubles
+ * plus the lwork of sf_sb_apply_h_lwork. */
+SF_INTERNAL subsfm_status sf_sb_apply_h_lwork(int np, int k, size_t *lwork);
+SF_INTERNAL subsfm_status sf_sb_apply_h(double *out, const double *in, int k, const double *qr,
+                                        const double qtau[3], int np, double *scratch,
+                                        double *work, size_t lwork);
+/* out (2np x k) := H^T in ((2np-3) x k); the same lwork as sf_sb_apply_h. */
+SF_INTERNAL subsfm_status sf_sb_apply_ht(double *out, const double *in, int k, const double *qr,
+                                         const double qtau[3], int np, double *work, size_t lwork);
+/* H_x = H(:, 1:np), H_y = H(:, np+1:2np), H_z = H_x diag(x) + H_y diag(y), each
+ * (2np-3) x np with ld 2np-3 (section 3.1). scratch: 2np*np doubles. */
+SF_INTERNAL subsfm_status sf_sb_h_blocks(double *Hx, double *Hy, double *Hz, const double *xs,
+                                         const double *ys, const double *qr, const double qtau[3],
+                                         int np, double *scratch, double *work, size_t lwork);
+
+/* ---- Factorization of HD (4) ------------------------------------------------------ */
+
+/* SVD of A (2np x n): S (2np x n, the left singular vectors, already in
+ * 2np-space), s[n] descending (s[j] = 0 for j >= n), Vt (n x n). `a` (2np x n)
+ * is copied into `scratch` (2np n doubles) first, so A is kept. */
+SF_INTERNAL subsfm_status sf_sb_factor_lwork(int np, int n, size_t *lwork);
+SF_INTERNAL subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt,
+                                                     const double *A, int np, int n,
+                                                     double *scratch, double *work, size_t lwork);
+
+/* ---- Translation and depth ----------------------------------------------------------- */
+
+/* Scratch of the np x np eigen-problems below: doubles for (np x np matrix +
+ * np eigenvalues + dsyev work) and a 6 x np helper block. */
+SF_INTERNAL subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles);
+
+/* Algorithm 1 step 3a: zeta (unit norm, sum > 0) minimising
+ * sum_{w=x,y,z} ||(P - S S^T) E_w zeta||^2 with E_x = [I; 0], E_y = [0; I],
+ * E_z = [diag x; diag y]; i.e. H Phi(zeta) = S U solved for zeta and U (U
+ * eliminated: U = S^T Phi(zeta)). S is the 2np x 3 leading block of the left
+ * singular vectors (ld 2np). The smallest eigenvector of an np x np matrix
+ * (diagonal minus rank 18). scratch: sf_sb_depth_scratch(np, 3). */
+SF_INTERNAL subsfm_status sf_sb_inverse_depths_general(double *zeta, const double *S,
+                                                       const double *q1, const double *xs,
+                                                       const double *ys, int np,
+                                                       double *scratch, size_t scratch_doubles);
+
+/* The direction t (unit 3-vector; sign arbitrary) of the translation of the
+ * flow field g (2np, the rotation part arbitrary): for each point
+ * t^T (x_p x g_p) = x_p^T s x_p with s symmetric (the continuous epipolar
+ * constraint); t and s from the smallest right singular vector of the np x 9
+ * system. np >= 9 for a unique answer... np >= 8 suffices generically.
+ * scratch: sf_sb_direction_scratch doubles. */
+SF_INTERNAL subsfm_status sf_sb_direction_scratch(int np, size_t *doubles);
+SF_INTERNAL subsfm_status sf_sb_flow_translation_direction(double t[3], const double *g,
+                                                           const double *xs, const double *ys,
+                                                           int np, double *scratch,
+                                                           size_t scratch_doubles);
+
+/* zeta (unit, sum > 0) and c[k] from P B(t_j) zeta = c_j u_j, j = 1..k, for the
+ * directions t (3 x k, column-major) and the unit vectors u_j = S(:, j)
+ * (2np-space, ld 2np): the smallest eigenvector of
+ * sum_j B(t_j)^T (P - u_j u_j^T) B(t_j). This is the depth step of the linear
+ * motion algorithm ([7], paper 000 section 4 item 1). c may be NULL.
+ * scratch: sf_sb_depth_scratch(np, 4). */
+SF_INTERNAL subsfm_status sf_sb_inverse_depths_given_directions(double *zeta, double *c,
+                                                                const double *t, int k,
+                                                                const double *S,
+                                                                const double *q1,
+                                                                const double *xs,
+                                                                const double *ys, int np,
+                                                                double *scratch,
+                                                                size_t scratch_doubles);
+
+/* Tw (3 x n) minimising ||A - P Phi(zeta) Tw||_F for fixed zeta (3x3 normal
+ * equations). scratch: 6 np doubles. SUBSFM_ERR_RANK_DEFICIENT if P Phi(zeta)
+ * has rank < 3. */
+SF_INTERNAL subsfm_status sf_sb_fit_translations(double *Tw, const double *zeta, const double *A,
+                                                 const double *q1, const double *xs,
+                                                 const double *ys, int np, int n,
+                                                 double *scratch);
+
+/* ||A - P Phi(zeta) Tw||_F^2. scratch: 2np doubles. */
+SF_INTERNAL double sf_sb_cost(const double *zeta, const double *Tw, const double *A,
+                              const double *q1, const double *xs, const double *ys, int np,
+                              int n, double *scratch);
+
+/* Parametrisations of Tw for sf_sb_refit. */
+enum {
+    SF_SB_REFIT_FREE = 0,    /* Tw free (3 x n): general motion */
+    SF_SB_REFIT_BASIS = 1    /* Tw = V M, V 3 x r and M r x n both free (r = 1: linear) */
+};
+
+/* Up to `steps` safeguarded Gauss-Newton steps on sf_sb_cost over zeta and
+ * the parameters of Tw: a step is kept only when it lowers the cost (else the
+ * Levenberg-Marquardt damping grows and the step is retried, up to 6 times).
+ * The gauge (zeta, Tw) -> (c zeta, Tw / c), and for BASIS the GL(r) freedom of
+ * (V, M), are removed by penalties on the components of the step along them.
+ * mode FREE: V unused (NULL), M = Tw (3 x n). mode BASIS: V (3 x r), M (r x n),
+ * Tw = V M on return. zeta, V, M are updated in place; Tw (3 x n) receives the
+ * translations. *cost receives the final cost. scratch: sf_sb_refit_scratch.
+ * Cost per step O(n np q + q^3), q = np + (3r) + r n parameters. */
+SF_INTERNAL subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *doubles);
+SF_INTERNAL subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double *cost,
+                                      int mode, int r, int steps, const double *A,
+                                      const double *q1, const double *xs, const double *ys,
+                                      int np, int n, double *scratch, size_t scratch_doubles);
+
+/* zeta := zeta / mean(zeta), Tw := Tw * mean(zeta) (3 x n). SUBSFM_ERR_DEGENERATE
+ * when mean(zeta) is not positive and finite. */
+SF_INTERNAL subsfm_status sf_sb_normalise_scale(double *zeta, double *Tw, int np, int n);
+
+/* max(largest rotation angle (rad) of R_a^i R_b^iT, |T_a - T_b| / |T_b|,
+ * |zeta_a - zeta_b| / |zeta_b|). R[nf][9] row-major, T 3 x n, zeta np. */
+SF_INTERNAL double sf_sb_change(const double *Ra, const double *Rb, const double *Ta,
+                                const double *Tb, const double *za, const double *zb, int np,
+                                int nf);
+
+/* RMS over frames 1..nf-1 and points of the distance between x_p^i and the
+ * projection of (x_p, 1/zeta_p) by (R^i, T^i) under (1), in normalised units.
+ * Points projecting behind a camera count with a distance of 1e3. */
+SF_INTERNAL double sf_sb_reprojection_rms(const double *x, int np, int nf, const double *R,
+                                          const double *T, const double *zeta);
+
+/* ---- The per-method translation/depth step ---------------------------------------
+ * The driver (sb_solve.c) runs steps 1-3 of Algorithm 1 and calls one method
+ * function per iteration with this state. A method reads A, S, s, Vt (and
+ * may use qr/q1/xs/ys with the functions above), and writes zeta (np, mean 1)
+ * and Tw (3 x n, T W) - and for planar methods `normal`. On entry zeta/Tw
+ * hold the previous iterate when have_estimate is 1 (a candidate start).
+ * `persist` survives across iterations of one solve (zeroed at the start);
+ * `scratch` does not. Return SUBSFM_OK or an error status (the solve stops
+ * with it). */
+typedef struct sf_sb_state {
+    int np, nf, n;                  /* points, frames, n = nf - 1 columns */
+    const double *x;                /* x[nf][np][2] (caller's input) */
+    const double *xs, *ys;          /* frame-0 coordinates */
+    const double *qr, *qtau, *q1;   /* Householder QR of Psi, and Q1 */
+    const double *A;                /* P D W (2np x n) */
+    const double *S, *s, *Vt;       /* SVD of A: S (2np x kmin), s (kmin), Vt (kmin x n) */
+    int kmin;                       /* min(2np, n) */
+    int rank;                       /* 3, 2 or 1: the rank of T for the motion type */
+    int have_estimate;
+    int iteration;                  /* 1-based */
+    double *zeta;                   /* in/out [np] */
+    double *Tw;                     /* in/out [3 n] */
+    double normal[3];               /* out (planar): unit normal */
+    const subsfm_sb_options *opts;  /* the adopted options (full current layout) */
+    double *scratch;
+    size_t scratch_doubles;
+    double *persist;
+    size_t persist_doubles;
+} sf_sb_state;
+
+/* Planar methods (planar.c, issue 4). scratch and persist sizes in doubles for
+ * a method of SUBSFM_SB_METHOD_SINGLE_B .. _HYBRID, and the step itself. The
+ * step may return SUBSFM_ERR_BAD_OPTION for a method it does not build. */
+SF_INTERNAL subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_doubles,
+                                             size_t *persist_doubles);
+SF_INTERNAL subsfm_status sf_sb_planar_step(int method, sf_sb_state *st);
+
+#endif /* SUBSFM_SB_INTERNAL_H */

@@ -1,0 +1,771 @@
+/* sb_solve.c - the small-baseline driver (Algorithm 1 of paper 000 with a
+ * per-method translation/depth step), its options, validation and workspace. */
+#include "smallbase/sb_internal.h"
+#include <math.h>
+#include <string.h>
+
+/* Detection thresholds (multiples of the noise edge sigma_hat e), chosen
+ * from measurements on the Table 1 generator: see bench/bench_smallbase.c
+ * and notes/README-smallbase.md. */
+#define SB_DEFAULT_GENERAL_THRESHOLD 1.0
+#define SB_DEFAULT_PLANAR_THRESHOLD 1.0
+/* SUBSFM_ROTATION_ONLY when s1 is below this multiple of noise_sigma e. */
+#define SB_ROTATION_ONLY_FACTOR 2.0
+#define SB_MAX_COORDINATE 1e4
+
+void subsfm_sb_options_init(subsfm_sb_options *o)
+{
+    if (o == NULL) return;
+    memset(o, 0, sizeof *o);
+    o->struct_size = sizeof *o;
+    o->motion = SUBSFM_MOTION_AUTO;
+    o->method = SUBSFM_SB_METHOD_AUTO;
+    o->max_iterations = 100;
+    o->tolerance = 1e-10;
+    o->correct_approximation = 1;
+    o->whiten = 1;
+    o->refit_steps = 3;
+    o->noise_sigma = 0.0;
+    o->general_threshold = SB_DEFAULT_GENERAL_THRESHOLD;
+    o->planar_threshold = SB_DEFAULT_PLANAR_THRESHOLD;
+    o->use_known_normal = 0;
+    o->multiple_b_count = 3;
+    o->multiple_b_alpha_deg = 37.0;
+    o->seed = 0;
+}
+
+void subsfm_sb_report_init(subsfm_sb_report *r)
+{
+    if (r == NULL) return;
+    memset(r, 0, sizeof *r);
+    r->struct_size = sizeof *r;
+}
+
+/* ---- Options ------------------------------------------------------------------------ */
+
+static subsfm_status adopt_options(subsfm_sb_options *o, const subsfm_sb_options *caller)
+{
+    subsfm_sb_options defaults;
+    subsfm_sb_options_init(&defaults);
+    if (caller == NULL) { *o = defaults; return SUBSFM_OK; }
+    return sf_options_adopt(o, &defaults, sizeof defaults, caller, sizeof defaults);
+}
+
+static int is_planar_method(int m)
+{
+    return m >= SUBSFM_SB_METHOD_SINGLE_B && m <= SUBSFM_SB_METHOD_HYBRID;
+}
+
+/* The motion type a method implies, or AUTO when it works with any. */
+static int motion_of_method(int m)
+{
+    if (m == SUBSFM_SB_METHOD_GENERAL) return SUBSFM_MOTION_GENERAL;
+    if (m == SUBSFM_SB_METHOD_LINEAR) return SUBSFM_MOTION_LINEAR;
+    if (is_planar_method(m)) return SUBSFM_MOTION_PLANAR;
+    return SUBSFM_MOTION_AUTO;
+}
+
+static subsfm_status check_options(const subsfm_sb_options *o)
+{
+    int implied;
+    if (o->motion < SUBSFM_MOTION_AUTO || o->motion > SUBSFM_MOTION_LINEAR) return SUBSFM_ERR_BAD_OPTION;
+    if (o->method < SUBSFM_SB_METHOD_AUTO || o->method > SUBSFM_SB_METHOD_HYBRID) return SUBSFM_ERR_BAD_OPTION;
+    if (o->max_iterations < 1 || o->max_iterations > 100000) return SUBSFM_ERR_BAD_OPTION;
+    if (!(o->tolerance > 0.0) || !isfinite(o->tolerance)) return SUBSFM_ERR_BAD_OPTION;
+    if (o->correct_approximation != 0 && o->correct_approximation != 1) return SUBSFM_ERR_BAD_OPTION;
+    if (o->whiten != 0 && o->whiten != 1) return SUBSFM_ERR_BAD_OPTION;
+    if (o->refit_steps < 0 || o->refit_steps > 100) return SUBSFM_ERR_BAD_OPTION;
+    if (!(o->noise_sigma >= 0.0) || !isfinite(o->noise_sigma)) return SUBSFM_ERR_BAD_OPTION;
+    if (!(o->general_threshold > 0.0) || !isfinite(o->general_threshold)) return SUBSFM_ERR_BAD_OPTION;
+    if (!(o->planar_threshold > 0.0) || !isfinite(o->planar_threshold)) return SUBSFM_ERR_BAD_OPTION;
+    if (o->use_known_normal != 0 && o->use_known_normal != 1) return SUBSFM_ERR_BAD_OPTION;
+    if (o->use_known_normal &&
+        (!sf_all_finite(o->known_normal, 3) || !(sf_norm3(o->known_normal) > 0.0)))
+        return SUBSFM_ERR_BAD_OPTION;
+    if (o->multiple_b_count < 1 || o->multiple_b_count > 16) return SUBSFM_ERR_BAD_OPTION;
+    if (!(o->multiple_b_alpha_deg > 0.0 && o->multiple_b_alpha_deg < 90.0)) return SUBSFM_ERR_BAD_OPTION;
+    implied = motion_of_method(o->method);
+    if (implied != SUBSFM_MOTION_AUTO && o->motion != SUBSFM_MOTION_AUTO && o->motion != implied)
+        return SUBSFM_ERR_BAD_OPTION;
+    return SUBSFM_OK;
+}
+
+static int min_frames(int motion)
+{
+    if (motion == SUBSFM_MOTION_GENERAL) return 4;
+    if (motion == SUBSFM_MOTION_PLANAR) return 3;
+    return 2;
+}
+
+static subsfm_status check_sizes(int nf, int np, const subsfm_sb_options *o)
+{
+    int forced = o->motion != SUBSFM_MOTION_AUTO ? o->motion : motion_of_method(o->method);
+    if (nf < 2 || np < SUBSFM_SB_MIN_POINTS) return SUBSFM_ERR_BAD_SIZE;
+    if (forced != SUBSFM_MOTION_AUTO && nf < min_frames(forced)) return SUBSFM_ERR_BAD_SIZE;
+    /* LAPACK takes int dimensions: the largest matrix is 2np x (nf - 1) and the
+     * normal equations (np + 3 nf)^2. */
+    if (np > 100000000 || nf > 1000000) return SUBSFM_ERR_SIZE_OVERFLOW;
+    return SUBSFM_OK;
+}
+
+/* ---- Workspace layout ------------------------------------------------------------------ */
+
+typedef struct sb_work {
+    double *xs, *ys, *qr, *qtau, *q1;
+    double *R, *R_prev;        /* [nf][9] */
+    double *D, *A, *S, *s, *Vt;
+    double *zeta, *zeta_prev, *Tw, *T, *T_prev;
+    double *scratch;
+    size_t scratch_doubles;
+    double *persist;
+    size_t persist_doubles;
+    int *order;                /* [np], for the duplicate check */
+} sb_work;
+
+static size_t max_size(size_t a, size_t b) { return a > b ? a : b; }
+
+static subsfm_status scratch_need(int np, int nf, size_t *scratch, size_t *persist)
+{
+    const int n = nf - 1, m = 2 * np;
+    size_t need = 0, t = 0, pl_s = 0, pl_p = 0;
+    int r;
+    subsfm_status st = sf_sb_annihilator_lwork(np, &t);
+    if (st != SUBSFM_OK) return st;
+    need = t;
+    st = sf_sb_factor_lwork(np, n, &t);
+    if (st != SUBSFM_OK) return st;
+    need = max_size(need, t + (size_t)m * n);
+    st = sf_sb_depth_scratch(np, 3, &t);
+    if (st != SUBSFM_OK) return st;
+    need = max_size(need, t);
+    st = sf_sb_direction_scratch(np, &t);
+    if (st != SUBSFM_OK) return st;
+    need = max_size(need, t);
+    st = sf_sb_refit_scratch(np, n, SF_SB_REFIT_FREE, 3, &t);
+    if (st != SUBSFM_OK) return st;
+    need = max_size(need, t);
+    for (r = 1; r <= 3; ++r) {
+        st = sf_sb_refit_scratch(np, n, SF_SB_REFIT_BASIS, r, &t);
+        if (st != SUBSFM_OK) return st;
+        need = max_size(need, t);
+    }
+    need = max_size(need, (size_t)6 * np + 3 * (size_t)n);
+    for (r = SUBSFM_SB_METHOD_SINGLE_B; r <= SUBSFM_SB_METHOD_HYBRID; ++r) {
+        size_t a = 0, b = 0;
+        st = sf_sb_planar_sizes(r, np, nf, &a, &b);
+        if (st != SUBSFM_OK) return st;
+        pl_s = max_size(pl_s, a);
+        pl_p = max_size(pl_p, b);
+    }
+    *scratch = max_size(need, pl_s);
+    /* persist: general keeps a candidate (np + 3n); linear its basis t (3),
+     * magnitudes m (n) and a candidate (np + n + 3n + 2np) */
+    *persist = max_size(pl_p, 3 + 5 * (size_t)n + 3 * (size_t)np);
+    return SUBSFM_OK;
+}
+
+static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf)
+{
+    const size_t n = (size_t)nf - 1, m = (size_t)2 * np;
+    const size_t kmin = m < n ? m : n;
+    subsfm_status st = scratch_need(np, nf, &w->scratch_doubles, &w->persist_doubles);
+    if (st != SUBSFM_OK) return st;
+    w->xs = sf_arena_doubles(a, np);
+    w->ys = sf_arena_doubles(a, np);
+    w->qr = sf_arena_doubles(a, 3 * m);
+    w->qtau = sf_arena_doubles(a, 3);
+    w->q1 = sf_arena_doubles(a, 3 * m);
+    w->R = sf_arena_doubles(a, 9 * (size_t)nf);
+    w->R_prev = sf_arena_doubles(a, 9 * (size_t)nf);
+    w->D = sf_arena_doubles(a, m * n);
+    w->A = sf_arena_doubles(a, m * n);
+    w->S = sf_arena_doubles(a, m * kmin);
+    w->s = sf_arena_doubles(a, n > 3 ? n : 3);
+    w->Vt = sf_arena_doubles(a, kmin * n);
+    w->zeta = sf_arena_doubles(a, np);
+    w->zeta_prev = sf_arena_doubles(a, np);
+    w->Tw = sf_arena_doubles(a, 3 * n);
+    w->T = sf_arena_doubles(a, 3 * n);
+    w->T_prev = sf_arena_doubles(a, 3 * n);
+    w->persist = sf_arena_doubles(a, w->persist_doubles);
+    w->scratch = sf_arena_doubles(a, w->scratch_doubles);
+    w->order = sf_arena_ints(a, np);
+    return SUBSFM_OK;
+}
+
+static subsfm_status measure(size_t *bytes, int np, int nf)
+{
+    sf_arena a;
+    sb_work w;
+    subsfm_status st;
+    sf_arena_measure(&a);
+    st = sb_layout(&a, &w, np, nf);
+    if (st != SUBSFM_OK) return st;
+    *bytes = sf_arena_total(&a);
+    return *bytes == SIZE_MAX ? SUBSFM_ERR_SIZE_OVERFLOW : SUBSFM_OK;
+}
+
+subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subsfm_sb_options *opts)
+{
+    subsfm_sb_options o;
+    subsfm_status st;
+    if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
+    st = adopt_options(&o, opts);
+    if (st != SUBSFM_OK) return st;
+    st = check_options(&o);
+    if (st != SUBSFM_OK) return st;
+    st = check_sizes(nf, np, &o);
+    if (st != SUBSFM_OK) return st;
+    return measure(bytes, np, nf);
+}
+
+/* ---- Input checks ----------------------------------------------------------------------- */
+
+static int rotation_ok(const double *R)
+{
+    double RtR[9], I[9];
+    int i;
+    sf_mat3_mul_at_b(RtR, R, R);
+    sf_mat3_identity(I);
+    for (i = 0; i < 9; ++i)
+        if (fabs(RtR[i] - I[i]) > 1e-6) return 0;
+    return sf_mat3_det(R) > 0.0;
+}
+
+/* Heap sort of point indices by frame-0 (x, y). */
+static int point_less(const double *x, int a, int b)
+{
+    if (x[2 * a] != x[2 * b]) return x[2 * a] < x[2 * b];
+    return x[2 * a + 1] < x[2 * b + 1];
+}
+
+static void sift_down(int *o, int start, int end, const double *x)
+{
+    int root = start;
+    while (2 * root + 1 <= end) {
+        int child = 2 * root + 1, swap = root;
+        if (point_less(x, o[swap], o[child])) swap = child;
+        if (child + 1 <= end && point_less(x, o[swap], o[child + 1])) swap = child + 1;
+        if (swap == root) return;
+        { int t = o[root]; o[root] = o[swap]; o[swap] = t; }
+        root = swap;
+    }
+}
+
+static int has_duplicate_points(const double *x, int np, int *order)
+{
+    int i, end;
+    for (i = 0; i < np; ++i) order[i] = i;
+    for (i = np / 2 - 1; i >= 0; --i) sift_down(order, i, np - 1, x);
+    for (end = np - 1; end > 0; --end) {
+        int t = order[end]; order[end] = order[0]; order[0] = t;
+        sift_down(order, 0, end - 1, x);
+    }
+    for (i = 1; i < np; ++i) {
+        int a = order[i - 1], b = order[i];
+        double scale = 1.0 + fabs(x[2 * a]) + fabs(x[2 * a + 1]);
+        if (fabs(x[2 * a] - x[2 * b]) <= 1e-12 * scale) {
+            /* sorted by x first: also scan the run of equal x for equal y */
+            int j;
+            for (j = i; j < np && fabs(x[2 * a] - x[2 * order[j]]) <= 1e-12 * scale; ++j)
+                if (fabs(x[2 * a + 1] - x[2 * order[j] + 1]) <= 1e-12 * scale) return 1;
+        }
+    }
+    return 0;
+}
+
+static subsfm_status check_input(const double *x, int nf, int np, const double *R_init, int *order)
+{
+    const size_t count = (size_t)nf * np * 2;
+    size_t i;
+    int moved = 0, f;
+    if (!sf_all_finite(x, count)) return SUBSFM_ERR_NONFINITE;
+    if (R_init != NULL) {
+        if (!sf_all_finite(R_init, 9 * (size_t)nf)) return SUBSFM_ERR_NONFINITE;
+        for (f = 1; f < nf; ++f)
+            if (!rotation_ok(R_init + 9 * f)) return SUBSFM_ERR_BAD_OPTION;
+    }
+    for (i = 0; i < count; ++i)
+        if (fabs(x[i]) > SB_MAX_COORDINATE) return SUBSFM_ERR_POINT_AT_INFINITY;
+    if (has_duplicate_points(x, np, order)) return SUBSFM_ERR_DUPLICATE_POINTS;
+    for (i = (size_t)np * 2; i < count && !moved; ++i)
+        if (x[i] != x[i % ((size_t)np * 2)]) moved = 1;
+    return moved ? SUBSFM_OK : SUBSFM_ERR_NO_MOTION;
+}
+
+/* ---- Method steps ---------------------------------------------------------------------- */
+
+static double state_cost(sf_sb_state *st, const double *zeta, const double *Tw)
+{
+    return sf_sb_cost(zeta, Tw, st->A, st->q1, st->xs, st->ys, st->np, st->n, st->scratch);
+}
+
+/* Algorithm 1 steps 3a-3b with the refit: zeta from span(S), Tw by least
+ * squares (the paper's T = U^-1 M^T is the same on noise-free data; least
+ * squares is the best Tw for that zeta), then, from the better of this and
+ * the previous iterate, refit_steps safeguarded Gauss-Newton steps. */
+static subsfm_status step_general(sf_sb_state *st)
+{
+    const int np = st->np, n = st->n;
+    double *zeta_new = st->persist, *Tw_new = st->persist + np;
+    double cost_new, cost_old = 0.0, cost;
+    subsfm_status s;
+    s = sf_sb_inverse_depths_general(zeta_new, st->S, st->q1, st->xs, st->ys, np, st->scratch,
+                                     st->scratch_doubles);
+    if (s == SUBSFM_OK) s = sf_sb_fit_translations(Tw_new, zeta_new, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
+    if (s != SUBSFM_OK && !st->have_estimate) return s;
+    cost_new = s == SUBSFM_OK ? state_cost(st, zeta_new, Tw_new) : HUGE_VAL;
+    if (st->have_estimate) {
+        if (sf_sb_fit_translations(st->Tw, st->zeta, st->A, st->q1, st->xs, st->ys, np, n, st->scratch) == SUBSFM_OK)
+            cost_old = state_cost(st, st->zeta, st->Tw);
+        else
+            cost_old = HUGE_VAL;
+    }
+    if (!st->have_estimate || cost_new < cost_old) {
+        memcpy(st->zeta, zeta_new, sizeof(double) * np);
+        memcpy(st->Tw, Tw_new, sizeof(double) * 3 * (size_t)n);
+    }
+    s = sf_sb_refit(st->zeta, NULL, st->Tw, st->Tw, &cost, SF_SB_REFIT_FREE, 3, st->opts->refit_steps,
+                    st->A, st->q1, st->xs, st->ys, np, n, st->scratch, st->scratch_doubles);
+    if (s != SUBSFM_OK) return s;
+    return sf_sb_normalise_scale(st->zeta, st->Tw, np, n);
+}
+
+/* Direction of the leading singular vector as a flow field, depths for it,
+ * magnitudes m by least squares; then the rank-1 refit. The basis t and
+ * magnitudes m persist so that the next iteration can start from them. */
+static subsfm_status step_linear(sf_sb_state *st)
+{
+    const int np = st->np, n = st->n;
+    const size_t m2 = (size_t)2 * np;
+    double *tp = st->persist, *mp = st->persist + 3;
+    double t[3], c, *zeta_new, *m_new, *Tw_new, *f, cost, cost_old = HUGE_VAL, cost_new;
+    int k, p;
+    subsfm_status s;
+    zeta_new = mp + n;
+    m_new = zeta_new + np;
+    Tw_new = m_new + n;
+    f = Tw_new + 3 * (size_t)n;
+    s = sf_sb_flow_translation_direction(t, st->S, st->xs, st->ys, np, st->scratch,
+                                         st->scratch_doubles);
+    if (s == SUBSFM_OK)
+        s = sf_sb_inverse_depths_given_directions(zeta_new, &c, t, 1, st->S, st->q1, st->xs, st->ys, np,
+                                                  st->scratch,
+                                                  st->scratch_doubles);
+    if (s == SUBSFM_OK) {
+        double ff = 0.0;
+        for (p = 0; p < np; ++p) {
+            f[p] = zeta_new[p] * (t[2] * st->xs[p] - t[0]);
+            f[np + p] = zeta_new[p] * (t[2] * st->ys[p] - t[1]);
+        }
+        sf_sb_project_rotation_out(f, 1, st->q1, np);
+        for (p = 0; p < (int)m2; ++p) ff += f[p] * f[p];
+        if (!(ff > 0.0)) s = SUBSFM_ERR_DEGENERATE;
+        for (k = 0; k < n && s == SUBSFM_OK; ++k) {
+            double acc = 0.0;
+            for (p = 0; p < (int)m2; ++p) acc += f[p] * st->A[(size_t)k * m2 + p];
+            m_new[k] = acc / ff;
+            for (p = 0; p < 3; ++p) Tw_new[3 * k + p] = t[p] * m_new[k];
+        }
+    }
+    if (s != SUBSFM_OK && !st->have_estimate) return s;
+    cost_new = s == SUBSFM_OK ? state_cost(st, zeta_new, Tw_new) : HUGE_VAL;
+    if (st->have_estimate) {
+        for (k = 0; k < n; ++k)
+            for (p = 0; p < 3; ++p) st->Tw[3 * k + p] = tp[p] * mp[k];
+        cost_old = state_cost(st, st->zeta, st->Tw);
+    }
+    if (!st->have_estimate || cost_new < cost_old) {
+        memcpy(st->zeta, zeta_new, sizeof(double) * np);
+        memcpy(tp, t, sizeof t);
+        memcpy(mp, m_new, sizeof(double) * n);
+    }
+    s = sf_sb_refit(st->zeta, tp, mp, st->Tw, &cost, SF_SB_REFIT_BASIS, 1, st->opts->refit_steps, st->A,
+                    st->q1, st->xs, st->ys, np, n, st->scratch,
+                    st->scratch_doubles);
+    if (s != SUBSFM_OK) return s;
+    {
+        /* keep |t| = 1 in the persistent basis */
+        double nt = sf_norm3(tp);
+        if (!(nt > 0.0)) return SUBSFM_ERR_DEGENERATE;
+        for (p = 0; p < 3; ++p) tp[p] /= nt;
+        for (k = 0; k < n; ++k) mp[k] *= nt;
+    }
+    s = sf_sb_normalise_scale(st->zeta, st->Tw, np, n);
+    if (s == SUBSFM_OK) /* m follows the normalised Tw = t m^T */
+        for (k = 0; k < n; ++k) mp[k] = st->Tw[3 * k] * tp[0] + st->Tw[3 * k + 1] * tp[1] + st->Tw[3 * k + 2] * tp[2];
+    return s;
+}
+
+/* The paper's linear motion algorithm ([7]; section 4 item 1), on the leading
+ * `rank` singular vectors: a translation direction per singular vector, the
+ * depths from all of them at once, the magnitudes from the scales c_j. The
+ * direction refinement of [7] by further error functions is not done. */
+static subsfm_status step_linear_motion(sf_sb_state *st)
+{
+    const int np = st->np, n = st->n, k = st->rank < st->kmin ? st->rank : st->kmin;
+    double t[9], c[3];
+    int j, col, a;
+    subsfm_status s;
+    for (j = 0; j < k; ++j) {
+        s = sf_sb_flow_translation_direction(t + 3 * j, st->S + (size_t)j * 2 * np, st->xs, st->ys, np,
+                                             st->scratch, st->scratch_doubles);
+        if (s != SUBSFM_OK) return s;
+    }
+    s = sf_sb_inverse_depths_given_directions(st->zeta, c, t, k, st->S, st->q1, st->xs, st->ys, np,
+                                              st->scratch, st->scratch_doubles);
+    if (s != SUBSFM_OK) return s;
+    /* A ~ sum_j s_j u_j v_j^T and P Phi(zeta) t_j = c_j u_j: Tw = sum_j (s_j / c_j) t_j v_j^T */
+    memset(st->Tw, 0, sizeof(double) * 3 * (size_t)n);
+    for (j = 0; j < k; ++j) {
+        if (!(fabs(c[j]) > 0.0)) return SUBSFM_ERR_DEGENERATE;
+        for (col = 0; col < n; ++col)
+            for (a = 0; a < 3; ++a)
+                st->Tw[3 * col + a] += st->s[j] / c[j] * t[3 * j + a] * st->Vt[j + (size_t)col * st->kmin];
+    }
+    return sf_sb_normalise_scale(st->zeta, st->Tw, np, n);
+}
+
+static subsfm_status method_step(int method, sf_sb_state *st)
+{
+    switch (method) {
+    case SUBSFM_SB_METHOD_GENERAL: return step_general(st);
+    case SUBSFM_SB_METHOD_LINEAR: return step_linear(st);
+    case SUBSFM_SB_METHOD_LINEAR_MOTION: return step_linear_motion(st);
+    default: return sf_sb_planar_step(method, st);
+    }
+}
+
+/* ---- Motion type ------------------------------------------------------------------------ */
+
+static int rank_of_motion(int motion)
+{
+    return motion == SUBSFM_MOTION_GENERAL ? 3 : motion == SUBSFM_MOTION_PLANAR ? 2 : 1;
+}
+
+/* sigma_hat: noise_sigma, or the RMS entry of the part of H D W beyond rank
+ * 3 (s4..s_kmin), or 0 when neither is available. */
+static double noise_level(const double *s, int kmin, int np, int n, double noise_sigma)
+{
+    double sum = 0.0, dof;
+    int j;
+    if (noise_sigma > 0.0) return noise_sigma;
+    if (kmin < 4) return 0.0;
+    for (j = 3; j < kmin; ++j) sum += s[j] * s[j];
+    dof = (double)(2 * np - 3 - 3) * (double)(n - 3);
+    return dof > 0.0 ? sqrt(sum / dof) : 0.0;
+}
+
+static int detect_motion(const double *s, int kmin, int np, int n, const subsfm_sb_options *o,
+                         double *sigma_out)
+{
+    double sigma = noise_level(s, kmin, np, n, o->noise_sigma);
+    double edge = sqrt(2.0 * np - 3.0) + sqrt((double)n);
+    int motion;
+    *sigma_out = sigma;
+    if (sigma > 0.0) {
+        if (s[2] > o->general_threshold * sigma * edge) motion = SUBSFM_MOTION_GENERAL;
+        else if (s[1] > o->planar_threshold * sigma * edge) motion = SUBSFM_MOTION_PLANAR;
+        else motion = SUBSFM_MOTION_LINEAR;
+    } else {
+        /* the paper's ratio rule (section 3.4) */
+        if (s[1] > 0.0 && s[2] / s[1] >= 0.1) motion = SUBSFM_MOTION_GENERAL;
+        else if (!(s[0] > 0.0) || s[1] / s[0] < 0.1) motion = SUBSFM_MOTION_LINEAR;
+        else motion = SUBSFM_MOTION_PLANAR;
+    }
+    while (n + 1 < min_frames(motion)) motion = motion == SUBSFM_MOTION_GENERAL ? SUBSFM_MOTION_PLANAR : SUBSFM_MOTION_LINEAR;
+    return motion;
+}
+
+/* The method for a motion type when the caller left it to the library. */
+static int method_for_motion(int motion, int method_opt)
+{
+    if (method_opt != SUBSFM_SB_METHOD_AUTO) return method_opt;
+    if (motion == SUBSFM_MOTION_GENERAL) return SUBSFM_SB_METHOD_GENERAL;
+    if (motion == SUBSFM_MOTION_LINEAR) return SUBSFM_SB_METHOD_LINEAR;
+    /* planar: the hybrid method once planar.c builds it; until then the
+     * linear-motion algorithm on two singular vectors. */
+    {
+        size_t a = 0, b = 0;
+        if (sf_sb_planar_sizes(SUBSFM_SB_METHOD_HYBRID, 8, 3, &a, &b) == SUBSFM_OK && a > 0)
+            return SUBSFM_SB_METHOD_HYBRID;
+    }
+    return SUBSFM_SB_METHOD_LINEAR_MOTION;
+}
+
+/* ---- The iteration ---------------------------------------------------------------------- */
+
+typedef struct sb_problem {
+    const double *x;
+    int nf, np, n, kmin;
+    const double *R_init;
+    subsfm_sb_options o;
+    sb_work w;
+} sb_problem;
+
+static subsfm_status rotations(sb_problem *pb, int use_estimate)
+{
+    sb_work *w = &pb->w;
+    int i;
+    sf_mat3_identity(w->R);
+    for (i = 1; i < pb->nf; ++i) {
+        subsfm_status st = sf_sb_rotation_step(w->R + 9 * i, pb->x, pb->np, i,
+                                               use_estimate ? w->T + 3 * (i - 1) : NULL, w->zeta);
+        if (st != SUBSFM_OK) return st;
+    }
+    return SUBSFM_OK;
+}
+
+/* Steps 2-3: D (corrected), A = P D W and its SVD. */
+static subsfm_status factor_current(sb_problem *pb, int have_estimate)
+{
+    sb_work *w = &pb->w;
+    const int np = pb->np, n = pb->n;
+    size_t lwork = w->scratch_doubles - (size_t)2 * np * n;
+    subsfm_status st = sf_sb_displacement_matrix(w->D, pb->x, np, pb->nf, w->R);
+    if (st != SUBSFM_OK) return st;
+    if (have_estimate && pb->o.correct_approximation) sf_sb_correct_displacements(w->D, np, n, w->T, w->zeta);
+    memcpy(w->A, w->D, sizeof(double) * (size_t)2 * np * n);
+    if (pb->o.whiten) sf_sb_whiten_columns(w->A, 2 * np, n, 2 * np, 0);
+    sf_sb_project_rotation_out(w->A, n, w->q1, np);
+    return sf_sb_factor_displacements(w->S, w->s, w->Vt, w->A, np, n, w->scratch,
+                                      w->scratch + (size_t)2 * np * n, lwork);
+}
+
+static void fill_state(sf_sb_state *st, sb_problem *pb, int rank, int have_estimate, int iteration)
+{
+    sb_work *w = &pb->w;
+    st->np = pb->np;
+    st->nf = pb->nf;
+    st->n = pb->n;
+    st->x = pb->x;
+    st->xs = w->xs;
+    st->ys = w->ys;
+    st->qr = w->qr;
+    st->qtau = w->qtau;
+    st->q1 = w->q1;
+    st->A = w->A;
+    st->S = w->S;
+    st->s = w->s;
+    st->Vt = w->Vt;
+    st->kmin = pb->kmin;
+    st->rank = rank;
+    st->have_estimate = have_estimate;
+    st->iteration = iteration;
+    st->zeta = w->zeta;
+    st->Tw = w->Tw;
+    st->opts = &pb->o;
+    st->scratch = w->scratch;
+    st->scratch_doubles = w->scratch_doubles;
+    st->persist = w->persist;
+    st->persist_doubles = w->persist_doubles;
+}
+
+typedef struct sb_outcome {
+    int iterations, converged;
+    double normal[3];
+} sb_outcome;
+
+/* Algorithm 1 with the given method from the start (T = 0 or R_init). */
+static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome *out)
+{
+    sb_work *w = &pb->w;
+    const int np = pb->np, n = pb->n, nf = pb->nf;
+    sf_sb_state st;
+    subsfm_status s;
+    int it, have = 0;
+    memset(w->persist, 0, sizeof(double) * w->persist_doubles);
+    memset(st.normal, 0, sizeof st.normal);
+    memset(out, 0, sizeof *out);
+    for (it = 1; it <= pb->o.max_iterations; ++it) {
+        double change;
+        if (it == 1 && pb->R_init != NULL) {
+            memcpy(w->R, pb->R_init, sizeof(double) * 9 * (size_t)nf);
+            sf_mat3_identity(w->R);
+        } else {
+            s = rotations(pb, have);
+            if (s != SUBSFM_OK) return s;
+        }
+        s = factor_current(pb, have);
+        if (s != SUBSFM_OK) return s;
+        fill_state(&st, pb, rank_of_motion(motion), have, it);
+        s = method_step(method, &st);
+        if (s != SUBSFM_OK) return s;
+        memcpy(w->T, w->Tw, sizeof(double) * 3 * (size_t)n);
+        if (pb->o.whiten) sf_sb_whiten_columns(w->T, 3, n, 3, 1);
+        out->iterations = it;
+        change = have ? sf_sb_change(w->R, w->R_prev, w->T, w->T_prev, w->zeta, w->zeta_prev, np, nf) : HUGE_VAL;
+        memcpy(w->R_prev, w->R, sizeof(double) * 9 * (size_t)nf);
+        memcpy(w->T_prev, w->T, sizeof(double) * 3 * (size_t)n);
+        memcpy(w->zeta_prev, w->zeta, sizeof(double) * np);
+        have = 1;
+        if (change < pb->o.tolerance) { out->converged = 1; break; }
+    }
+    memcpy(out->normal, st.normal, sizeof st.normal);
+    /* R consistent with the final T and Z (one more rotation step) */
+    return rotations(pb, 1);
+}
+
+static int all_positive_finite(const double *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i)
+        if (!(v[i] > 0.0) || !isfinite(v[i])) return 0;
+    return 1;
+}
+
+static void write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
+{
+    size_t size;
+    if (rep == NULL) return;
+    size = rep->struct_size;
+    memcpy(rep, full, size);
+    rep->struct_size = size;
+}
+
+subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
+                              const double *x, int nf, int np, const double *R_init,
+                              const subsfm_sb_options *opts, void *workspace, size_t workspace_size)
+{
+    sb_problem pb;
+    subsfm_sb_report rep;
+    sf_arena arena;
+    size_t needed = 0;
+    sb_outcome out;
+    subsfm_status st, final_status = SUBSFM_OK;
+    int motion, method, i, p;
+    double sigma = 0.0;
+
+    if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
+    st = adopt_options(&pb.o, opts);
+    if (st != SUBSFM_OK) return st;
+    if (report != NULL && (report->struct_size < sizeof(size_t) || report->struct_size > sizeof rep))
+        return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    st = check_options(&pb.o);
+    if (st != SUBSFM_OK) return st;
+    st = check_sizes(nf, np, &pb.o);
+    if (st != SUBSFM_OK) return st;
+    st = measure(&needed, np, nf);
+    if (st != SUBSFM_OK) return st;
+    st = sf_workspace_check(workspace, workspace_size, needed);
+    if (st != SUBSFM_OK) return st;
+    sf_arena_init(&arena, workspace, workspace_size);
+    st = sb_layout(&arena, &pb.w, np, nf);
+    if (st != SUBSFM_OK) return st;
+    if (arena.exhausted || arena.overflow) return SUBSFM_ERR_INTERNAL;
+    st = check_input(x, nf, np, R_init, pb.w.order);
+    if (st != SUBSFM_OK) return st;
+
+    pb.x = x;
+    pb.nf = nf;
+    pb.np = np;
+    pb.n = nf - 1;
+    pb.kmin = 2 * np < pb.n ? 2 * np : pb.n;
+    pb.R_init = R_init;
+    for (p = 0; p < np; ++p) { pb.w.xs[p] = x[2 * p]; pb.w.ys[p] = x[2 * p + 1]; }
+    {
+        size_t lwork = 0;
+        st = sf_sb_annihilator_lwork(np, &lwork);
+        if (st != SUBSFM_OK) return st;
+        st = sf_sb_annihilator_factor(pb.w.qr, pb.w.qtau, pb.w.q1, pb.w.xs, pb.w.ys, np, pb.w.scratch, lwork);
+        if (st != SUBSFM_OK) return st;
+    }
+
+    /* First factorization at the starting rotations: the rotation-only test
+     * and the first guess of the motion type. */
+    if (R_init != NULL) {
+        memcpy(pb.w.R, R_init, sizeof(double) * 9 * (size_t)nf);
+        sf_mat3_identity(pb.w.R);
+    } else {
+        st = rotations(&pb, 0);
+        if (st != SUBSFM_OK) return st;
+    }
+    st = factor_current(&pb, 0);
+    if (st != SUBSFM_OK) return st;
+    {
+        double edge = sqrt(2.0 * np - 3.0) + sqrt((double)pb.n);
+        double limit = pb.o.noise_sigma > 0.0 ? SB_ROTATION_ONLY_FACTOR * pb.o.noise_sigma * edge : 1e-10;
+        if (!(pb.w.s[0] > limit)) {
+            /* translation not measurable: the T = 0 rotations (from the data, even
+             * when R_init was given), T = 0, Z = 1 */
+            st = rotations(&pb, 0);
+            if (st != SUBSFM_OK) return st;
+            memcpy(R, pb.w.R, sizeof(double) * 9 * (size_t)nf);
+            memset(T, 0, sizeof(double) * 3 * (size_t)nf);
+            for (p = 0; p < np; ++p) Z[p] = 1.0;
+            subsfm_sb_report_init(&rep);
+            rep.motion = SUBSFM_MOTION_ROTATION;
+            rep.method = pb.o.method;
+            for (i = 0; i < 3 && i < pb.kmin; ++i) rep.singular_values[i] = pb.w.s[i];
+            rep.noise_level = pb.o.noise_sigma;
+            rep.residual = 0.0;
+            {
+                double *zt = pb.w.zeta;
+                for (p = 0; p < np; ++p) zt[p] = 1.0;
+                memset(pb.w.T, 0, sizeof(double) * 3 * (size_t)pb.n);
+                rep.residual = sf_sb_reprojection_rms(x, np, nf, pb.w.R, pb.w.T, zt);
+            }
+            write_report(report, &rep);
+            return SUBSFM_ROTATION_ONLY;
+        }
+    }
+
+    motion = pb.o.motion != SUBSFM_MOTION_AUTO ? pb.o.motion : motion_of_method(pb.o.method);
+    if (motion == SUBSFM_MOTION_AUTO) {
+        int guess = detect_motion(pb.w.s, pb.kmin, np, pb.n, &pb.o, &sigma);
+        int again;
+        method = method_for_motion(guess, pb.o.method);
+        st = iterate(&pb, guess, method, &out);
+        if (st == SUBSFM_OK) {
+            st = factor_current(&pb, 1);
+            if (st != SUBSFM_OK) return st;
+        }
+        again = st == SUBSFM_OK ? detect_motion(pb.w.s, pb.kmin, np, pb.n, &pb.o, &sigma) : SUBSFM_MOTION_AUTO;
+        if (again != guess) {
+            /* the converged singular values disagree with the first guess
+             * (or its solver failed): solve once more with the type they show */
+            if (again == SUBSFM_MOTION_AUTO) again = guess == SUBSFM_MOTION_GENERAL ? SUBSFM_MOTION_PLANAR : SUBSFM_MOTION_LINEAR;
+            motion = again;
+            method = method_for_motion(motion, pb.o.method);
+            st = iterate(&pb, motion, method, &out);
+        } else {
+            motion = guess;
+        }
+    } else {
+        method = method_for_motion(motion, pb.o.method);
+        st = iterate(&pb, motion, method, &out);
+    }
+    if (st != SUBSFM_OK) return st;
+    if (!out.converged) final_status = SUBSFM_NOT_CONVERGED;
+
+    /* final factor for the report, from the converged rotations */
+    st = factor_current(&pb, 1);
+    if (st != SUBSFM_OK) return st;
+    if (sigma == 0.0) sigma = noise_level(pb.w.s, pb.kmin, np, pb.n, pb.o.noise_sigma);
+    if (!all_positive_finite(pb.w.zeta, np)) return SUBSFM_ERR_POINT_AT_INFINITY;
+    if (!sf_all_finite(pb.w.T, 3 * (size_t)pb.n) || !sf_all_finite(pb.w.R, 9 * (size_t)nf))
+        return SUBSFM_ERR_NO_CONVERGENCE;
+
+    subsfm_sb_report_init(&rep);
+    rep.motion = motion;
+    rep.method = method;
+    rep.iterations = out.iterations;
+    rep.converged = out.converged;
+    for (i = 0; i < 3 && i < pb.kmin; ++i) rep.singular_values[i] = pb.w.s[i];
+    rep.residual = sf_sb_reprojection_rms(x, np, nf, pb.w.R, pb.w.T, pb.w.zeta);
+    memcpy(rep.normal, out.normal, sizeof rep.normal);
+    rep.noise_level = sigma;
+
+    /* outputs: Z = 1/zeta with mean(Z) = 1, T with the same scale */
+    {
+        double meanZ = 0.0;
+        for (p = 0; p < np; ++p) meanZ += 1.0 / pb.w.zeta[p];
+        meanZ /= np;
+        memcpy(R, pb.w.R, sizeof(double) * 9 * (size_t)nf);
+        T[0] = T[1] = T[2] = 0.0;
+        for (i = 0; i < 3 * pb.n; ++i) T[3 + i] = pb.w.T[i] / meanZ;
+        for (p = 0; p < np; ++p) Z[p] = 1.0 / (pb.w.zeta[p] * meanZ);
+    }
+    write_report(report, &rep);
+    return final_status;
+}

@@ -1,0 +1,755 @@
+/* sb_steps.c - the numerical steps of paper 000 section 2 (see sb_internal.h
+ * for the notation and what each function computes). */
+#include "smallbase/sb_internal.h"
+#include <math.h>
+#include <string.h>
+
+/* ---- Rotation step (1) ---------------------------------------------------------- */
+
+static void mat3_inverse_transpose(double out[9], const double m[9], double det)
+{
+    /* cofactor matrix / det = (m^-1)^T */
+    out[0] = (m[4] * m[8] - m[5] * m[7]) / det;
+    out[1] = (m[5] * m[6] - m[3] * m[8]) / det;
+    out[2] = (m[3] * m[7] - m[4] * m[6]) / det;
+    out[3] = (m[2] * m[7] - m[1] * m[8]) / det;
+    out[4] = (m[0] * m[8] - m[2] * m[6]) / det;
+    out[5] = (m[1] * m[6] - m[0] * m[7]) / det;
+    out[6] = (m[1] * m[5] - m[2] * m[4]) / det;
+    out[7] = (m[2] * m[3] - m[0] * m[5]) / det;
+    out[8] = (m[0] * m[4] - m[1] * m[3]) / det;
+}
+
+static double frob9(const double m[9])
+{
+    double s = 0.0;
+    int i;
+    for (i = 0; i < 9; ++i) s += m[i] * m[i];
+    return sqrt(s);
+}
+
+subsfm_status sf_sb_polar_rotation(double R[9], const double M[9])
+{
+    /* Scaled Newton iteration X <- (g X + (g X)^-T) / 2 (Higham): quadratic
+     * convergence to the orthogonal polar factor, which is the nearest rotation
+     * when det M > 0. Cheaper than a 3x3 SVD; the SVD handles the rest. */
+    double X[9], Y[9], det, scale = frob9(M);
+    int it, i;
+    if (!(scale > 0.0) || !isfinite(scale)) return SUBSFM_ERR_DEGENERATE;
+    for (i = 0; i < 9; ++i) X[i] = M[i] / scale;
+    det = sf_mat3_det(X);
+    if (!(det > 1e-6)) return sf_nearest_rotation(R, M);
+    for (it = 0; it < 30; ++it) {
+        double g, diff = 0.0;
+        det = sf_mat3_det(X);
+        if (!(det > 0.0)) return sf_nearest_rotation(R, M);
+        mat3_inverse_transpose(Y, X, det);
+        g = sqrt(frob9(Y) / frob9(X));
+        for (i = 0; i < 9; ++i) {
+            double nx = 0.5 * (g * X[i] + Y[i] / g);
+            diff += fabs(nx - X[i]);
+            X[i] = nx;
+        }
+        if (diff < 1e-15) break;
+    }
+    if (it == 30) return sf_nearest_rotation(R, M);
+    for (i = 0; i < 9; ++i) R[i] = X[i];
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_sb_rotation_step(double R[9], const double *x, int np, int frame, const double *T,
+                                  const double *zeta)
+{
+    /* (1): R^i (x_p - T^i zeta_p) is parallel to x_p^i. Maximise
+     * sum_p u_p^T R a_p = <R, sum_p u_p a_p^T> (orthogonal Procrustes). */
+    double M[9] = { 0 };
+    int p, a, b;
+    const double *x0 = x, *xi = x + (size_t)frame * np * 2;
+    for (p = 0; p < np; ++p) {
+        double av[3] = { x0[2 * p], x0[2 * p + 1], 1.0 };
+        double uv[3] = { xi[2 * p], xi[2 * p + 1], 1.0 };
+        double na, nu;
+        if (T != NULL)
+            for (a = 0; a < 3; ++a) av[a] -= T[a] * zeta[p];
+        na = sf_norm3(av);
+        nu = sf_norm3(uv);
+        if (!(na > 0.0)) continue;
+        for (a = 0; a < 3; ++a)
+            for (b = 0; b < 3; ++b) M[3 * a + b] += (uv[a] / nu) * (av[b] / na);
+    }
+    return sf_sb_polar_rotation(R, M);
+}
+
+/* ---- Displacements ---------------------------------------------------------------- */
+
+subsfm_status sf_sb_displacement_matrix(double *D, const double *x, int np, int nf, const double *R)
+{
+    int i, p;
+    const size_t ld = (size_t)2 * np;
+    for (i = 1; i < nf; ++i) {
+        const double *Ri = R + 9 * (size_t)i;
+        const double *xi = x + (size_t)i * np * 2;
+        double *col = D + (size_t)(i - 1) * ld;
+        for (p = 0; p < np; ++p) {
+            double u[3] = { xi[2 * p], xi[2 * p + 1], 1.0 }, w[3];
+            sf_mat3_apply_t(w, Ri, u); /* warp to the reference frame: R^T x^i */
+            if (!(w[2] > 1e-12 * sf_norm3(w))) return SUBSFM_ERR_NO_CONVERGENCE;
+            col[p] = w[0] / w[2] - x[2 * p];
+            col[np + p] = w[1] / w[2] - x[2 * p + 1];
+        }
+    }
+    return SUBSFM_OK;
+}
+
+void sf_sb_correct_displacements(double *D, int np, int n, const double *T, const double *zeta)
+{
+    int k, p;
+    const size_t ld = (size_t)2 * np;
+    for (k = 0; k < n; ++k) {
+        double tz = T[3 * k + 2];
+        double *col = D + (size_t)k * ld;
+        for (p = 0; p < np; ++p) {
+            double f = 1.0 - tz * zeta[p];
+            col[p] *= f;
+            col[np + p] *= f;
+        }
+    }
+}
+
+void sf_sb_whiten_columns(double *M, int rows, int n, int ld, int inverse)
+{
+    double c = inverse ? (sqrt(n + 1.0) - 1.0) / n : (1.0 / sqrt(n + 1.0) - 1.0) / n;
+    int r, k;
+    for (r = 0; r < rows; ++r) {
+        double sum = 0.0;
+        for (k = 0; k < n; ++k) sum += M[r + (size_t)k * ld];
+        for (k = 0; k < n; ++k) M[r + (size_t)k * ld] += c * sum;
+    }
+}
+
+/* ---- Annihilator ------------------------------------------------------------------- */
+
+void sf_sb_rotational_flow(double *psi, const double *xs, const double *ys, int np)
+{
+    int p;
+    const size_t ld = (size_t)2 * np;
+    for (p = 0; p < np; ++p) {
+        double x = xs[p], y = ys[p];
+        psi[p] = -x * y;
+        psi[ld + p] = 1.0 + x * x;
+        psi[2 * ld + p] = -y;
+        psi[np + p] = -(1.0 + y * y);
+        psi[ld + np + p] = x * y;
+        psi[2 * ld + np + p] = x;
+    }
+}
+
+subsfm_status sf_sb_annihilator_lwork(int np, size_t *lwork)
+{
+    size_t a = 0, b = 0;
+    subsfm_status st = sf_qr_lwork(2 * np, 3, &a);
+    if (st == SUBSFM_OK) st = sf_qr_apply_lwork('L', 'N', 2 * np, 3, 3, &b);
+    if (st == SUBSFM_OK) *lwork = a > b ? a : b;
+    return st;
+}
+
+subsfm_status sf_sb_annihilator_factor(double *qr, double qtau[3], double *q1, const double *xs,
+                                       const double *ys, int np, double *work, size_t lwork)
+{
+    const int m = 2 * np;
+    subsfm_status st;
+    int j;
+    sf_sb_rotational_flow(qr, xs, ys, np);
+    st = sf_qr(m, 3, qr, m, qtau, work, lwork);
+    if (st != SUBSFM_OK) return st;
+    memset(q1, 0, sizeof(double) * (size_t)m * 3);
+    for (j = 0; j < 3; ++j) q1[j + (size_t)j * m] = 1.0;
+    return sf_qr_apply('L', 'N', m, 3, 3, qr, m, qtau, q1, m, work, lwork);
+}
+
+void sf_sb_project_rotation_out(double *V, int k, const double *q1, int np)
+{
+    const size_t m = (size_t)2 * np;
+    int j, c;
+    size_t r;
+    for (j = 0; j < k; ++j) {
+        double *v = V + (size_t)j * m;
+        double proj[3] = { 0, 0, 0 };
+        for (c = 0; c < 3; ++c) {
+            const double *q = q1 + (size_t)c * m;
+            double s = 0.0;
+            for (r = 0; r < m; ++r) s += q[r] * v[r];
+            proj[c] = s;
+        }
+        for (c = 0; c < 3; ++c) {
+            const double *q = q1 + (size_t)c * m;
+            for (r = 0; r < m; ++r) v[r] -= proj[c] * q[r];
+        }
+    }
+}
+
+subsfm_status sf_sb_apply_h_lwork(int np, int k, size_t *lwork)
+{
+    return sf_qr_apply_lwork('L', 'T', 2 * np, k, 3, lwork);
+}
+
+subsfm_status sf_sb_apply_h(double *out, const double *in, int k, const double *qr,
+                            const double qtau[3], int np, double *scratch, double *work,
+                            size_t lwork)
+{
+    const int m = 2 * np;
+    subsfm_status st;
+    int j;
+    memcpy(scratch, in, sizeof(double) * (size_t)m * k);
+    st = sf_qr_apply('L', 'T', m, k, 3, qr, m, qtau, scratch, m, work, lwork);
+    if (st != SUBSFM_OK) return st;
+    for (j = 0; j < k; ++j)
+        memcpy(out + (size_t)j * (m - 3), scratch + (size_t)j * m + 3, sizeof(double) * (size_t)(m - 3));
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_sb_apply_ht(double *out, const double *in, int k, const double *qr,
+                             const double qtau[3], int np, double *work, size_t lwork)
+{
+    const int m = 2 * np;
+    int j;
+    for (j = 0; j < k; ++j) {
+        double *o = out + (size_t)j * m;
+        o[0] = o[1] = o[2] = 0.0;
+        memcpy(o + 3, in + (size_t)j * (m - 3), sizeof(double) * (size_t)(m - 3));
+    }
+    return sf_qr_apply('L', 'N', m, k, 3, qr, m, qtau, out, m, work, lwork);
+}
+
+subsfm_status sf_sb_h_blocks(double *Hx, double *Hy, double *Hz, const double *xs, const double *ys,
+                             const double *qr, const double qtau[3], int np, double *scratch,
+                             double *work, size_t lwork)
+{
+    /* H_x = H E_x and H_y = H E_y with E_x = [I; 0], E_y = [0; I]: H applied to
+     * the identity's first and last np columns. */
+    const int m = 2 * np, mh = 2 * np - 3;
+    subsfm_status st;
+    int p, r;
+    memset(scratch, 0, sizeof(double) * (size_t)m * np);
+    for (p = 0; p < np; ++p) scratch[p + (size_t)p * m] = 1.0;
+    st = sf_qr_apply('L', 'T', m, np, 3, qr, m, qtau, scratch, m, work, lwork);
+    if (st != SUBSFM_OK) return st;
+    for (p = 0; p < np; ++p) memcpy(Hx + (size_t)p * mh, scratch + (size_t)p * m + 3, sizeof(double) * mh);
+    memset(scratch, 0, sizeof(double) * (size_t)m * np);
+    for (p = 0; p < np; ++p) scratch[np + p + (size_t)p * m] = 1.0;
+    st = sf_qr_apply('L', 'T', m, np, 3, qr, m, qtau, scratch, m, work, lwork);
+    if (st != SUBSFM_OK) return st;
+    for (p = 0; p < np; ++p) memcpy(Hy + (size_t)p * mh, scratch + (size_t)p * m + 3, sizeof(double) * mh);
+    for (p = 0; p < np; ++p)
+        for (r = 0; r < mh; ++r)
+            Hz[r + (size_t)p * mh] = Hx[r + (size_t)p * mh] * xs[p] + Hy[r + (size_t)p * mh] * ys[p];
+    return SUBSFM_OK;
+}
+
+/* ---- Factorization -------------------------------------------------------------- */
+
+subsfm_status sf_sb_factor_lwork(int np, int n, size_t *lwork)
+{
+    return sf_svd_lwork('S', 'S', 2 * np, n, lwork);
+}
+
+subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const double *A, int np,
+                                         int n, double *scratch, double *work, size_t lwork)
+{
+    const int m = 2 * np;
+    const int mn = m < n ? m : n;
+    int j;
+    memcpy(scratch, A, sizeof(double) * (size_t)m * n);
+    for (j = 0; j < n; ++j) s[j] = 0.0;
+    return sf_svd('S', 'S', m, n, scratch, m, s, S, m, Vt, mn, work, lwork);
+}
+
+/* ---- Depths --------------------------------------------------------------------------- */
+
+subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles)
+{
+    size_t lwork = 0;
+    int cols = 18 > 4 * k ? 18 : 4 * k;
+    subsfm_status st = sf_sym_eig_lwork('V', np, &lwork);
+    if (st != SUBSFM_OK) return st;
+    *doubles = (size_t)np * np + (size_t)np + (size_t)np * cols + lwork;
+    return SUBSFM_OK;
+}
+
+/* G = sum_j B(t_j)^T (I - K_j K_j^T) B(t_j) with K_j = [Q1, S(:, s0_j .. s0_j+sc-1)]
+ * (orthonormal columns), then zeta = its smallest eigenvector (unit, sum > 0). */
+static subsfm_status smallest_projected_eigvec(double *zeta, const double *t, int k, const int *s0,
+                                               int sc, const double *S, const double *q1,
+                                               const double *xs, const double *ys, int np,
+                                               double *scratch, size_t scratch_doubles)
+{
+    const size_t m = (size_t)2 * np;
+    const int kc = 3 + sc, cols = k * kc;
+    double *G = scratch, *w = G + (size_t)np * np, *J = w + np, *work;
+    size_t lwork, need;
+    double sum = 0.0, norm = 0.0;
+    int j, c, p;
+    subsfm_status st = sf_sym_eig_lwork('V', np, &need);
+    if (st != SUBSFM_OK) return st;
+    if (scratch_doubles < (size_t)np * np + np + (size_t)np * cols + need) return SUBSFM_ERR_INTERNAL;
+    work = J + (size_t)np * cols;
+    lwork = scratch_doubles - ((size_t)np * np + np + (size_t)np * cols);
+    memset(G, 0, sizeof(double) * (size_t)np * np);
+    for (j = 0; j < k; ++j) {
+        const double *tj = t + 3 * j;
+        for (p = 0; p < np; ++p) {
+            double al = tj[2] * xs[p] - tj[0], be = tj[2] * ys[p] - tj[1];
+            G[p + (size_t)p * np] += al * al + be * be;
+            for (c = 0; c < kc; ++c) {
+                const double *K = c < 3 ? q1 + (size_t)c * m : S + (size_t)(s0[j] + c - 3) * m;
+                J[p + (size_t)(j * kc + c) * np] = al * K[p] + be * K[np + p];
+            }
+        }
+    }
+    sf_gemm('N', 'T', np, np, cols, -1.0, J, np, J, np, 1.0, G, np);
+    st = sf_sym_eig('V', np, G, np, w, work, lwork);
+    if (st != SUBSFM_OK) return st;
+    for (p = 0; p < np; ++p) { sum += G[p]; norm += G[p] * G[p]; }
+    norm = sqrt(norm);
+    if (!(norm > 0.0) || !isfinite(sum)) return SUBSFM_ERR_DEGENERATE;
+    if (sum < 0.0) norm = -norm;
+    for (p = 0; p < np; ++p) zeta[p] = G[p] / norm;
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_sb_inverse_depths_general(double *zeta, const double *S, const double *q1,
+                                           const double *xs, const double *ys, int np,
+                                           double *scratch, size_t scratch_doubles)
+{
+    /* H Phi(zeta) = [-H_x zeta, -H_y zeta, H_z zeta] = S U (Algorithm 1, 3a): with
+     * S orthonormal, U = S^T H Phi(zeta) and the residual of column w is
+     * (I - S S^T) H E_w zeta; in 2np-space (P - S S^T) E_w zeta. E_x, E_y, E_z are
+     * B(t) for t = (-1,0,0), (0,-1,0), (0,0,1). */
+    static const double t[9] = { -1, 0, 0, 0, -1, 0, 0, 0, 1 };
+    static const int s0[3] = { 0, 0, 0 };
+    return smallest_projected_eigvec(zeta, t, 3, s0, 3, S, q1, xs, ys, np, scratch, scratch_doubles);
+}
+
+subsfm_status sf_sb_inverse_depths_given_directions(double *zeta, double *c, const double *t, int k,
+                                                    const double *S, const double *q1,
+                                                    const double *xs, const double *ys, int np,
+                                                    double *scratch, size_t scratch_doubles)
+{
+    int s0[3] = { 0, 1, 2 }, j, p;
+    subsfm_status st;
+    if (k < 1 || k > 3) return SUBSFM_ERR_INTERNAL;
+    st = smallest_projected_eigvec(zeta, t, k, s0, 1, S, q1, xs, ys, np, scratch, scratch_doubles);
+    if (st != SUBSFM_OK || c == NULL) return st;
+    for (j = 0; j < k; ++j) {
+        /* c_j = u_j^T B(t_j) zeta (u_j lies in range(P)) */
+        const double *tj = t + 3 * j, *u = S + (size_t)j * 2 * np;
+        double acc = 0.0;
+        for (p = 0; p < np; ++p)
+            acc += zeta[p] * ((tj[2] * xs[p] - tj[0]) * u[p] + (tj[2] * ys[p] - tj[1]) * u[np + p]);
+        c[j] = acc;
+    }
+    return SUBSFM_OK;
+}
+
+/* ---- Translation direction of one flow field -------------------------------------------- */
+
+subsfm_status sf_sb_direction_scratch(int np, size_t *doubles)
+{
+    size_t lwork = 0;
+    subsfm_status st = sf_svd_lwork('N', 'A', np, 9, &lwork);
+    if (st != SUBSFM_OK) return st;
+    *doubles = (size_t)9 * np + 81 + 9 + lwork;
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_sb_flow_translation_direction(double t[3], const double *g, const double *xs,
+                                               const double *ys, int np, double *scratch,
+                                               size_t scratch_doubles)
+{
+    /* A flow f = zeta (t_z x - t) + omega x x - (omega x x)_z x satisfies
+     * t . (x x f) = x^T [(t . omega) I - sym(t omega^T)] x: linear in t and the
+     * symmetric s (the continuous epipolar constraint). */
+    double *Mx = scratch, *vt = Mx + (size_t)9 * np, *sv = vt + 81, *work = sv + 9;
+    size_t need = 0, lwork;
+    double nt;
+    int p, a;
+    subsfm_status st = sf_sb_direction_scratch(np, &need);
+    if (st != SUBSFM_OK) return st;
+    if (scratch_doubles < need) return SUBSFM_ERR_INTERNAL;
+    lwork = scratch_doubles - ((size_t)9 * np + 90);
+    for (p = 0; p < np; ++p) {
+        double x = xs[p], y = ys[p], fx = g[p], fy = g[np + p];
+        double row[9] = { -fy, fx, x * fy - y * fx, -x * x, -y * y, -1.0, -2.0 * x * y, -2.0 * x, -2.0 * y };
+        for (a = 0; a < 9; ++a) Mx[p + (size_t)a * np] = row[a];
+    }
+    st = sf_svd('N', 'A', np, 9, Mx, np, sv, NULL, 1, vt, 9, work, lwork);
+    if (st != SUBSFM_OK) return st;
+    for (a = 0; a < 3; ++a) t[a] = vt[8 + 9 * a];
+    nt = sf_norm3(t);
+    if (!(nt > 1e-12)) return SUBSFM_ERR_DEGENERATE;
+    for (a = 0; a < 3; ++a) t[a] /= nt;
+    return SUBSFM_OK;
+}
+
+/* ---- Translations for fixed depths, cost ---------------------------------------------------- */
+
+/* Phi(zeta) (2np x 3, ld 2np), then projected: P Phi(zeta). */
+static void projected_phi(double *phi, const double *zeta, const double *q1, const double *xs,
+                          const double *ys, int np)
+{
+    const size_t m = (size_t)2 * np;
+    int p;
+    for (p = 0; p < np; ++p) {
+        phi[p] = -zeta[p];
+        phi[np + p] = 0.0;
+        phi[m + p] = 0.0;
+        phi[m + np + p] = -zeta[p];
+        phi[2 * m + p] = xs[p] * zeta[p];
+        phi[2 * m + np + p] = ys[p] * zeta[p];
+    }
+    sf_sb_project_rotation_out(phi, 3, q1, np);
+}
+
+static double dot(const double *a, const double *b, size_t n)
+{
+    double s = 0.0;
+    size_t i;
+    for (i = 0; i < n; ++i) s += a[i] * b[i];
+    return s;
+}
+
+/* Solve the symmetric positive definite 3x3 system N x = b in place (Cholesky). */
+static int solve_spd3(const double N[9], double *b, int nrhs)
+{
+    double l00, l10, l20, l11, l21, l22;
+    int j;
+    if (!(N[0] > 0.0)) return 0;
+    l00 = sqrt(N[0]);
+    l10 = N[1] / l00;
+    l20 = N[2] / l00;
+    l11 = N[4] - l10 * l10;
+    if (!(l11 > 1e-14 * N[4])) return 0;
+    l11 = sqrt(l11);
+    l21 = (N[5] - l20 * l10) / l11;
+    l22 = N[8] - l20 * l20 - l21 * l21;
+    if (!(l22 > 1e-14 * N[8])) return 0;
+    l22 = sqrt(l22);
+    for (j = 0; j < nrhs; ++j) {
+        double *x = b + 3 * j;
+        double y0 = x[0] / l00, y1 = (x[1] - l10 * y0) / l11, y2 = (x[2] - l20 * y0 - l21 * y1) / l22;
+        x[2] = y2 / l22;
+        x[1] = (y1 - l21 * x[2]) / l11;
+        x[0] = (y0 - l10 * x[1] - l20 * x[2]) / l00;
+    }
+    return 1;
+}
+
+subsfm_status sf_sb_fit_translations(double *Tw, const double *zeta, const double *A, const double *q1,
+                                     const double *xs, const double *ys, int np, int n, double *scratch)
+{
+    const size_t m = (size_t)2 * np;
+    double *phi = scratch, N[9];
+    int a, b, k;
+    projected_phi(phi, zeta, q1, xs, ys, np);
+    for (a = 0; a < 3; ++a)
+        for (b = 0; b < 3; ++b) N[a + 3 * b] = dot(phi + a * m, phi + b * m, m);
+    for (k = 0; k < n; ++k)
+        for (a = 0; a < 3; ++a) Tw[3 * k + a] = dot(phi + a * m, A + (size_t)k * m, m);
+    if (!solve_spd3(N, Tw, n)) return SUBSFM_ERR_RANK_DEFICIENT;
+    return SUBSFM_OK;
+}
+
+double sf_sb_cost(const double *zeta, const double *Tw, const double *A, const double *q1,
+                  const double *xs, const double *ys, int np, int n, double *scratch)
+{
+    const size_t m = (size_t)2 * np;
+    double total = 0.0;
+    int k, p;
+    size_t r;
+    for (k = 0; k < n; ++k) {
+        const double *t = Tw + 3 * k, *ak = A + (size_t)k * m;
+        for (p = 0; p < np; ++p) {
+            scratch[p] = zeta[p] * (t[2] * xs[p] - t[0]);
+            scratch[np + p] = zeta[p] * (t[2] * ys[p] - t[1]);
+        }
+        sf_sb_project_rotation_out(scratch, 1, q1, np);
+        for (r = 0; r < m; ++r) {
+            double d = ak[r] - scratch[r];
+            total += d * d;
+        }
+    }
+    return total;
+}
+
+/* ---- Gauss-Newton refit ------------------------------------------------------------------ */
+
+static int refit_nparams(int np, int n, int mode, int r)
+{
+    return mode == SF_SB_REFIT_FREE ? np + 3 * n : np + 3 * r + r * n;
+}
+
+subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *doubles)
+{
+    size_t q;
+    if ((mode != SF_SB_REFIT_FREE && mode != SF_SB_REFIT_BASIS) || r < 1 || r > 3)
+        return SUBSFM_ERR_INTERNAL;
+    q = (size_t)refit_nparams(np, n, mode, r);
+    /* N, Nw (q x q); g, delta, theta, theta' (q); P Phi (6np); residual (2np);
+     * C, E (3np each); E Dt (12np); Tw' (3n) */
+    *doubles = 2 * q * q + 4 * q + (size_t)np * (6 + 2 + 3 + 3 + 12) + (size_t)3 * n;
+    return SUBSFM_OK;
+}
+
+static void basis_to_tw(double *Tw, const double *V, const double *M, int r, int n)
+{
+    int k, a, b;
+    for (k = 0; k < n; ++k)
+        for (a = 0; a < 3; ++a) {
+            double s = 0.0;
+            for (b = 0; b < r; ++b) s += V[3 * b + a] * M[r * k + b];
+            Tw[3 * k + a] = s;
+        }
+}
+
+/* Tw of a parameter vector theta = [zeta | V | M]. */
+static void theta_to_tw(double *Tw, const double *theta, int np, int n, int mode, int r)
+{
+    if (mode == SF_SB_REFIT_FREE)
+        memcpy(Tw, theta + np, sizeof(double) * 3 * (size_t)n);
+    else
+        basis_to_tw(Tw, theta + np, theta + np + 3 * r, r, n);
+}
+
+/* The local Jacobian dt_k / d theta (3 x qk, column-major) and the global
+ * indices of its columns. Returns qk. */
+static int motion_jacobian(double *Dt, int *idx, const double *theta, int k, int np, int mode, int r)
+{
+    int a, b;
+    if (mode == SF_SB_REFIT_FREE) {
+        memset(Dt, 0, sizeof(double) * 9);
+        for (a = 0; a < 3; ++a) { Dt[a + 3 * a] = 1.0; idx[a] = np + 3 * k + a; }
+        return 3;
+    } else {
+        const double *V = theta + np, *Mk = theta + np + 3 * r + r * k;
+        int qk = 4 * r;
+        memset(Dt, 0, sizeof(double) * 3 * (size_t)qk);
+        for (b = 0; b < r; ++b)
+            for (a = 0; a < 3; ++a) {
+                Dt[a + 3 * (3 * b + a)] = Mk[b]; /* d(V m_k)/dV_ab = m_kb e_a */
+                idx[3 * b + a] = np + 3 * b + a;
+            }
+        for (b = 0; b < r; ++b) {
+            for (a = 0; a < 3; ++a) Dt[a + 3 * (3 * r + b)] = V[3 * b + a];
+            idx[3 * r + b] = np + 3 * r + r * k + b;
+        }
+        return qk;
+    }
+}
+
+/* The normal equations J^T J and J^T r of the cost at theta (Tw its
+ * translations), gauge penalties included. */
+static void refit_normal_equations(double *N, double *g, const double *theta, const double *Tw,
+                                   int q, int mode, int r, const double *A, const double *q1,
+                                   const double *xs, const double *ys, int np, int n,
+                                   double *phi, double *f, double *C, double *E, double *ED)
+{
+    const size_t m = (size_t)2 * np;
+    double PtP[9], Dt[36], mu = 0.0, znorm;
+    int idx[12], k, p, a, b, c, i, j;
+    memset(N, 0, sizeof(double) * (size_t)q * q);
+    memset(g, 0, sizeof(double) * q);
+    projected_phi(phi, theta, q1, xs, ys, np);
+    for (a = 0; a < 3; ++a)
+        for (b = 0; b < 3; ++b) PtP[a + 3 * b] = dot(phi + a * m, phi + b * m, m);
+    for (k = 0; k < n; ++k) {
+        const double *t = Tw + 3 * k, *ak = A + (size_t)k * m;
+        double pr[3];
+        int qk = motion_jacobian(Dt, idx, theta, k, np, mode, r);
+        /* residual r_k = A_k - P B(t_k) zeta */
+        for (p = 0; p < np; ++p) {
+            f[p] = theta[p] * (t[2] * xs[p] - t[0]);
+            f[np + p] = theta[p] * (t[2] * ys[p] - t[1]);
+        }
+        sf_sb_project_rotation_out(f, 1, q1, np);
+        for (i = 0; i < (int)m; ++i) f[i] = ak[i] - f[i];
+        for (p = 0; p < np; ++p) {
+            double al = t[2] * xs[p] - t[0], be = t[2] * ys[p] - t[1];
+            N[p + (size_t)p * q] += al * al + be * be; /* B^T B */
+            g[p] += al * f[p] + be * f[np + p];        /* B^T P r = B^T r */
+            for (c = 0; c < 3; ++c) {
+                C[p + (size_t)c * np] = al * q1[p + c * m] + be * q1[np + p + c * m];   /* (Q1^T B)^T */
+                E[p + (size_t)c * np] = al * phi[p + c * m] + be * phi[np + p + c * m]; /* B^T P Phi */
+            }
+        }
+        sf_gemm('N', 'T', np, np, 3, -1.0, C, np, C, np, 1.0, N, q); /* B^T P B */
+        sf_gemm('N', 'N', np, qk, 3, 1.0, E, np, Dt, 3, 0.0, ED, np);
+        for (j = 0; j < qk; ++j)
+            for (p = 0; p < np; ++p) {
+                N[p + (size_t)idx[j] * q] += ED[p + (size_t)j * np];
+                N[idx[j] + (size_t)p * q] += ED[p + (size_t)j * np];
+            }
+        for (c = 0; c < 3; ++c) pr[c] = dot(phi + c * m, f, m);
+        for (i = 0; i < qk; ++i) {
+            double acc = 0.0;
+            for (a = 0; a < 3; ++a) acc += Dt[a + 3 * i] * pr[a];
+            g[idx[i]] += acc;
+            for (j = 0; j < qk; ++j) {
+                double s = 0.0;
+                for (a = 0; a < 3; ++a)
+                    for (b = 0; b < 3; ++b) s += Dt[a + 3 * i] * PtP[a + 3 * b] * Dt[b + 3 * j];
+                N[idx[i] + (size_t)idx[j] * q] += s;
+            }
+        }
+    }
+    /* gauge penalties: no step component along zeta (the scale shared by zeta
+     * and Tw), nor (BASIS) along V X for an r x r matrix X */
+    for (i = 0; i < q; ++i) mu += N[i + (size_t)i * q];
+    mu /= q;
+    znorm = dot(theta, theta, np);
+    for (i = 0; i < np; ++i)
+        for (j = 0; j < np; ++j) N[i + (size_t)j * q] += mu * theta[i] * theta[j] / znorm;
+    if (mode == SF_SB_REFIT_BASIS) {
+        const double *Vc = theta + np;
+        double vn = dot(Vc, Vc, 3 * (size_t)r);
+        for (b = 0; b < r; ++b)
+            for (a = 0; a < 3; ++a)
+                for (c = 0; c < 3; ++c) {
+                    double s = 0.0;
+                    for (i = 0; i < r; ++i) s += Vc[3 * i + a] * Vc[3 * i + c];
+                    N[np + 3 * b + a + (size_t)(np + 3 * b + c) * q] += mu * s / vn;
+                }
+    }
+}
+
+subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double *cost, int mode, int r,
+                          int steps, const double *A, const double *q1, const double *xs,
+                          const double *ys, int np, int n, double *scratch, size_t scratch_doubles)
+{
+    const int q = refit_nparams(np, n, mode, r);
+    size_t need = 0;
+    double *N, *Nw, *g, *delta, *theta, *theta_n, *phi, *f, *C, *E, *ED, *Tn;
+    double lambda = 0.0, F;
+    int step, i;
+    subsfm_status st = sf_sb_refit_scratch(np, n, mode, r, &need);
+    if (st != SUBSFM_OK) return st;
+    if (scratch_doubles < need) return SUBSFM_ERR_INTERNAL;
+    N = scratch;
+    Nw = N + (size_t)q * q;
+    g = Nw + (size_t)q * q;
+    delta = g + q;
+    theta = delta + q;
+    theta_n = theta + q;
+    phi = theta_n + q;
+    f = phi + 6 * (size_t)np;
+    C = f + 2 * (size_t)np;
+    E = C + 3 * (size_t)np;
+    ED = E + 3 * (size_t)np;
+    Tn = ED + 12 * (size_t)np;
+
+    memcpy(theta, zeta, sizeof(double) * np);
+    if (mode == SF_SB_REFIT_FREE) {
+        memcpy(theta + np, M, sizeof(double) * 3 * (size_t)n);
+    } else {
+        memcpy(theta + np, V, sizeof(double) * 3 * (size_t)r);
+        memcpy(theta + np + 3 * r, M, sizeof(double) * (size_t)r * n);
+    }
+    theta_to_tw(Tw, theta, np, n, mode, r);
+    F = sf_sb_cost(theta, Tw, A, q1, xs, ys, np, n, f);
+    if (!isfinite(F)) return SUBSFM_ERR_NO_CONVERGENCE;
+
+    for (step = 0; step < steps && F > 0.0; ++step) {
+        double Fprev = F;
+        int tries, accepted = 0;
+        refit_normal_equations(N, g, theta, Tw, q, mode, r, A, q1, xs, ys, np, n, phi, f, C, E, ED);
+        for (tries = 0; tries < 7 && !accepted; ++tries) {
+            double Fn;
+            memcpy(Nw, N, sizeof(double) * (size_t)q * q);
+            for (i = 0; i < q; ++i) Nw[i + (size_t)i * q] *= 1.0 + lambda;
+            memcpy(delta, g, sizeof(double) * q);
+            st = sf_cholesky(q, Nw, q);
+            if (st == SUBSFM_OK) st = sf_cholesky_solve(q, 1, Nw, q, delta, q);
+            if (st == SUBSFM_ERR_RANK_DEFICIENT) { lambda = lambda > 0.0 ? lambda * 10.0 : 1e-6; continue; }
+            if (st != SUBSFM_OK) return st;
+            for (i = 0; i < q; ++i) theta_n[i] = theta[i] + delta[i];
+            theta_to_tw(Tn, theta_n, np, n, mode, r);
+            Fn = sf_sb_cost(theta_n, Tn, A, q1, xs, ys, np, n, f);
+            if (Fn < F) { /* the safeguard: keep a step only when it lowers the cost */
+                memcpy(theta, theta_n, sizeof(double) * q);
+                memcpy(Tw, Tn, sizeof(double) * 3 * (size_t)n);
+                F = Fn;
+                accepted = 1;
+                lambda = lambda > 1e-9 ? lambda * 0.1 : 0.0;
+            } else {
+                lambda = lambda > 0.0 ? lambda * 10.0 : 1e-6;
+            }
+        }
+        if (!accepted || Fprev - F <= 1e-14 * Fprev) break;
+    }
+    memcpy(zeta, theta, sizeof(double) * np);
+    if (mode == SF_SB_REFIT_FREE) {
+        memcpy(M, theta + np, sizeof(double) * 3 * (size_t)n);
+    } else {
+        memcpy(V, theta + np, sizeof(double) * 3 * (size_t)r);
+        memcpy(M, theta + np + 3 * r, sizeof(double) * (size_t)r * n);
+    }
+    *cost = F;
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_sb_normalise_scale(double *zeta, double *Tw, int np, int n)
+{
+    double mean = 0.0;
+    int p, k;
+    for (p = 0; p < np; ++p) mean += zeta[p];
+    mean /= np;
+    if (!(mean > 0.0) || !isfinite(mean)) return SUBSFM_ERR_DEGENERATE;
+    for (p = 0; p < np; ++p) zeta[p] /= mean;
+    for (k = 0; k < 3 * n; ++k) Tw[k] *= mean;
+    return SUBSFM_OK;
+}
+
+double sf_sb_change(const double *Ra, const double *Rb, const double *Ta, const double *Tb,
+                    const double *za, const double *zb, int np, int nf)
+{
+    double worst = 0.0, dt = 0.0, nt = 0.0, dz = 0.0, nz = 0.0;
+    int i, k, p;
+    for (i = 1; i < nf; ++i) {
+        double Rd[9], ang;
+        sf_mat3_mul_a_bt(Rd, Ra + 9 * i, Rb + 9 * i);
+        ang = sf_rotation_angle(Rd);
+        if (!(ang <= worst)) worst = ang;
+    }
+    for (k = 0; k < 3 * (nf - 1); ++k) {
+        dt += (Ta[k] - Tb[k]) * (Ta[k] - Tb[k]);
+        nt += Tb[k] * Tb[k];
+    }
+    for (p = 0; p < np; ++p) {
+        dz += (za[p] - zb[p]) * (za[p] - zb[p]);
+        nz += zb[p] * zb[p];
+    }
+    if (nt > 0.0 && !(sqrt(dt / nt) <= worst)) worst = sqrt(dt / nt);
+    if (nz > 0.0 && !(sqrt(dz / nz) <= worst)) worst = sqrt(dz / nz);
+    return worst;
+}
+
+double sf_sb_reprojection_rms(const double *x, int np, int nf, const double *R, const double *T,
+                              const double *zeta)
+{
+    double sum = 0.0;
+    int i, p, a;
+    if (nf < 2) return 0.0;
+    for (i = 1; i < nf; ++i) {
+        const double *xi = x + (size_t)i * np * 2, *Ti = T + 3 * (i - 1);
+        for (p = 0; p < np; ++p) {
+            double v[3] = { x[2 * p], x[2 * p + 1], 1.0 }, w[3];
+            for (a = 0; a < 3; ++a) v[a] -= Ti[a] * zeta[p];
+            sf_mat3_apply(w, R + 9 * i, v);
+            if (!(w[2] > 0.0)) { sum += 1e6; continue; }
+            {
+                double ex = w[0] / w[2] - xi[2 * p], ey = w[1] / w[2] - xi[2 * p + 1];
+                sum += ex * ex + ey * ey;
+            }
+        }
+    }
+    return sqrt(sum / ((double)(nf - 1) * np));
+}
