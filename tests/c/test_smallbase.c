@@ -143,7 +143,6 @@ START_TEST(solve_allocates_nothing_and_touches_only_its_memory)
     tu_buffer big;
     unsigned char *ws;
     int st;
-    long n_alloc = -1;
     subsfm_sb_options_init(&o);
     make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 11);
     memcpy(x_copy, s.x, sizeof x_copy);
@@ -156,8 +155,10 @@ START_TEST(solve_allocates_nothing_and_touches_only_its_memory)
 #ifndef SUBSFM_ASAN
     ac_reset();
     st = subsfm_sb_solve(R, T, Z, NULL, s.x, NF, NP, NULL, &o, ws, bytes);
-    n_alloc = ac_count();
-    ck_assert_int_eq(n_alloc, 0);
+    {
+        long n_alloc = ac_count();
+        ck_assert_int_eq(n_alloc, 0);
+    }
 #endif
     ck_assert_int_ge(st, 0);
     for (i = 0; i < 64; ++i) {
