@@ -424,7 +424,235 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
 
 
 /* ==== projective: iterative projective factorization (paper 001) =========== */
-/* (section owned by src/projective) */
+/* (section owned by src/projective)
+ *
+ * Recipe.  Pixel tracks u[m][n][2] of n points in m images from uncalibrated
+ * cameras. The batch solver alternates (paper 001, section 4):
+ *   1. the sum of projections T = (1/m) sum_i T_i (25)-(26) onto the depth-
+ *      weighted image subspaces Lambda_i D_i, from the thin SVD of the 3m x n
+ *      stack W of their orthonormal bases (T = W^T W / m; T is never formed);
+ *   2. the reconstruction X (4 x n, orthonormal rows) from the four leading
+ *      eigenvectors of T (32) and the proximity measure sigma_5(T) (29);
+ *   3. the depths of every image from X (37)-(38): the smallest eigenvector of
+ *      a diagonal matrix minus a rank-12 one, solved through a 12 x 12 secular
+ *      equation (no n x n matrix);
+ * until the depths stop changing. Cameras P_i = U_i Lambda_i X^+ (section 5.1),
+ * and sigma-hat (41) estimates the image noise from the back-projection error.
+ * The result is independent of affine changes of image coordinates and of the
+ * order of the points; it is a projective reconstruction: P_i A^-1, A X for any
+ * non-singular 4 x 4 A is the same answer.
+ *
+ * Depth gauge.  Each point's depths can be rescaled over all images without
+ * changing the projective reconstruction. The paper iterates without fixing
+ * this freedom; with noise that iteration reaches its best sigma-hat after 3-5
+ * steps and then drifts along the gauge towards a degenerate minimum of
+ * sigma_5 (most depths going to 0). The default therefore balances each
+ * point's depths to unit rms over the images after every update, which gives
+ * a true fixed point with the same sigma-hat.
+ *
+ * Sizes.  m >= 2 images, n >= 6 points and d = 2mn - 3n - 11m + 15 > 0 (the
+ * degrees of freedom of (41)); for m = 2 that is n >= 8.
+ */
+
+/** Depth parametrisation and gauge of the depth update. Explicit values. */
+typedef enum subsfm_proj_depths {
+    SUBSFM_PROJ_DEPTHS_BALANCED = 0, /* relative depths, each point's depths rescaled to unit
+                                        rms over the images after each update (default) */
+    SUBSFM_PROJ_DEPTHS_RELATIVE = 1, /* relative depths as printed: ||Lambda_i|| = 1 per image,
+                                        no gauge fixing (drifts with noise, see above) */
+    SUBSFM_PROJ_DEPTHS_KINETIC = 2   /* kinetic depths (36): each point's depths divided by its
+                                        depth in the first image */
+} subsfm_proj_depths;
+
+/** Most points the dual form accepts: it forms n x n matrices (M of (34) and
+ *  the depth-update matrix of (40)) and eigen-decomposes them, O(n^2) memory
+ *  and O(n^3) time per image and iteration. The primal form has no limit. */
+#define SUBSFM_PROJ_DUAL_MAX_POINTS 1000
+
+/** Options of subsfm_proj_solve(). Fill with subsfm_proj_options_init(). */
+typedef struct subsfm_proj_options {
+    size_t struct_size;   /* sizeof(subsfm_proj_options), set by init */
+    int max_iterations;   /* >= 1 (200) */
+    double tolerance;     /* stop when the largest change of a depth in one iteration,
+                             relative to the rms depth, is below this; in (0, 1) (1e-10) */
+    int depths;           /* a subsfm_proj_depths (SUBSFM_PROJ_DEPTHS_BALANCED) */
+    int dual;             /* 0: primal form; 1: dual affine-shape form (34)-(35), (40),
+                             n <= SUBSFM_PROJ_DUAL_MAX_POINTS (0) */
+} subsfm_proj_options;
+
+SUBSFM_API void subsfm_proj_options_init(subsfm_proj_options *opts);
+
+/** Scalar results of a solve or of a stream. Set struct_size to
+ *  sizeof(subsfm_proj_info) before the call (an older, shorter layout gets only
+ *  its own fields written). */
+typedef struct subsfm_proj_info {
+    size_t struct_size;
+    int iterations;         /* reconstruction steps done (stream: in the last add_frame) */
+    int converged;          /* 1 when the tolerance was met (stream: always 0) */
+    double proximity;       /* sigma_5(T) (29) at the final reconstruction */
+    double proximity_ratio; /* sigma_5(T) / sigma_4(T); near 1 means no 4-D structure */
+    double sigma4;          /* sigma_4(T): below 1e-10 the scene is degenerate */
+    double sigma_hat;       /* (41), pixels */
+    double depth_change;    /* the last relative depth change (see tolerance) */
+} subsfm_proj_info;
+
+/** Workspace bytes subsfm_proj_solve() needs for m images and n points with
+ *  these options (NULL: defaults). O(n m) for the primal form, O(n^2) for the
+ *  dual form.
+ *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
+SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
+                                                    const subsfm_proj_options *opts);
+
+/** Batch projective reconstruction of n points tracked in m images.
+ *  Outputs (caller-owned; fully written on success and on
+ *  SUBSFM_NOT_CONVERGED, untouched on error; each may be NULL except info):
+ *    P[m][3][4]          camera matrices P_i = U_i Lambda_i X^T (X^+ = X^T)
+ *    X[4][n]             reconstruction, orthonormal rows spanning the depth space
+ *    depths[m][n]        the depths lambda_ij of the final update (38), so that
+ *                        depths[i][j] (u_ij, 1)^T ~= P_i X_j
+ *    history[max_iterations]  proximity sigma_5(T) of every reconstruction step;
+ *                        entries past info->iterations are left untouched
+ *    info                iterations, convergence, proximity, sigma-hat (required)
+ *  Inputs: u[m][n][2] pixel coordinates (not modified), m, n (see Sizes above),
+ *    opts (NULL: defaults), work / work_size: workspace of at least
+ *    subsfm_proj_workspace_size() bytes, aligned to SUBSFM_WORKSPACE_ALIGNMENT.
+ *  Statuses: SUBSFM_OK; SUBSFM_NOT_CONVERGED (max_iterations reached: outputs
+ *    hold the last iterate); SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
+ *    SUBSFM_ERR_BAD_STRUCT_SIZE (opts or info), SUBSFM_ERR_BAD_OPTION,
+ *    SUBSFM_ERR_NONFINITE, SUBSFM_ERR_DUPLICATE_POINTS (two tracks equal in every
+ *    image), SUBSFM_ERR_NO_MOTION (all images identical), SUBSFM_ERR_DEGENERATE
+ *    (the points of one image are collinear, or rank(T) < 4: planar scene, pure
+ *    rotation, projectively equivalent images; sigma_4(T) <= 1e-10),
+ *    SUBSFM_ERR_NO_CONVERGENCE (non-finite iterate or back-projection),
+ *    SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
+ *    SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_LAPACK.
+ *  Cost per iteration: primal O(n m^2) (thin SVD of the n x 3m stack) plus
+ *    O(n m) per secular solve; dual O(m n^3). */
+SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *history,
+                                           subsfm_proj_info *info, const double *u, int m, int n,
+                                           const subsfm_proj_options *opts, void *work,
+                                           size_t work_size);
+
+/* -- Recursive stream (section 4). Frames arrive one at a time; after each the
+ *    depths of the latest `window` frames are updated from the current
+ *    reconstruction, then the reconstruction from all frames. The whole state,
+ *    scratch included, lives in one caller buffer: it carries a header (magic,
+ *    layout version, sizes, checksum) so that a buffer that was not initialised
+ *    by subsfm_proj_stream_init(), or was overwritten, gets
+ *    SUBSFM_ERR_BAD_STATE. A call that fails leaves the state as it was. The
+ *    buffer holds no pointers: it may be copied (memcpy) to save a stream. */
+
+/** Options of a stream. Fill with subsfm_proj_stream_options_init(). */
+typedef struct subsfm_proj_stream_options {
+    size_t struct_size;        /* sizeof(subsfm_proj_stream_options), set by init */
+    int window;                /* frames whose depths are updated, >= 1 (10, as in section 5) */
+    int iterations_per_frame;  /* depth/reconstruction steps after each frame, >= 1 (1) */
+    int depths;                /* a subsfm_proj_depths (SUBSFM_PROJ_DEPTHS_BALANCED) */
+} subsfm_proj_stream_options;
+
+SUBSFM_API void subsfm_proj_stream_options_init(subsfm_proj_stream_options *opts);
+
+/** Bytes of a stream state for n points (>= 6) and up to `capacity` frames
+ *  (>= 2). O(n capacity). Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_SIZE_OVERFLOW. */
+SUBSFM_API subsfm_status subsfm_proj_stream_state_size(size_t *bytes, int n, int capacity);
+
+/** Builds an empty stream in state[state_size] (aligned to
+ *  SUBSFM_WORKSPACE_ALIGNMENT, at least subsfm_proj_stream_state_size()
+ *  bytes). opts may be NULL (defaults). Statuses: SUBSFM_ERR_NULL_POINTER,
+ *  SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION,
+ *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
+ *  SUBSFM_ERR_SIZE_OVERFLOW. */
+SUBSFM_API subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n,
+                                                 int capacity,
+                                                 const subsfm_proj_stream_options *opts);
+
+/** Adds frame u[n][2] (pixels; n must be the stream's) and updates depths and
+ *  reconstruction. The first frame is only stored. Statuses: SUBSFM_OK;
+ *  SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE, SUBSFM_ERR_BAD_SIZE (n is not
+ *  the stream's), SUBSFM_ERR_STREAM_FULL, SUBSFM_ERR_NONFINITE,
+ *  SUBSFM_ERR_DUPLICATE_POINTS (two tracks equal in every frame held),
+ *  SUBSFM_ERR_DEGENERATE (collinear points in the frame, or rank(T) < 4 once
+ *  the frames differ), SUBSFM_ERR_NO_CONVERGENCE, SUBSFM_ERR_LAPACK: on every
+ *  error the frame is not added and the state is unchanged. Cost O(n k^2) for k
+ *  frames held, plus O(n window) for the depth updates. */
+SUBSFM_API subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n);
+
+/** Frames held (0 .. capacity). Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE. */
+SUBSFM_API subsfm_status subsfm_proj_stream_frames(int *frames, const void *state);
+
+/** The current result of a stream holding k >= 2 frames: P[k][3][4], X[4][n],
+ *  depths[k][n] (each may be NULL) and info (may be NULL). sigma_hat is 0 while
+ *  d = 2kn - 3n - 11k + 15 <= 0. Statuses: SUBSFM_ERR_NULL_POINTER,
+ *  SUBSFM_ERR_BAD_STATE, SUBSFM_ERR_BAD_STRUCT_SIZE (info),
+ *  SUBSFM_ERR_STREAM_TOO_SHORT (fewer than 2 frames). O(n k). */
+SUBSFM_API subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths,
+                                                   subsfm_proj_info *info, const void *state);
+
+/* -- Scene generator of paper 001, sections 5.1 and 5.2, and the evaluation
+ *    measures of Figs. 3 and 5. */
+
+/** Options of subsfm_proj_scene_generate(). Fill with subsfm_proj_scene_options_init().
+ *  Defaults are the set-up of section 5.1. */
+typedef struct subsfm_proj_scene_options {
+    size_t struct_size;     /* sizeof(subsfm_proj_scene_options), set by init */
+    int n;                  /* points, >= 1 (15) */
+    int m;                  /* images, >= 1 (10) */
+    int slowly_varying;     /* 0: independent random parameters per image (5.1);
+                               1: parameters varying slowly through a few random
+                               Fourier coefficients (5.2) (0) */
+    double box_side;        /* points uniform in a cube of this side centred at 0 (400) */
+    double distance;        /* distance from the camera centre to the cube centre (2000) */
+    double focal_mean, focal_std;   /* f (1000, 100) */
+    double skew_mean, skew_std;     /* s in K = [gamma f, s f, x0; 0, f, y0; 0, 0, 1] (0, 0.2) */
+    double aspect_mean, aspect_std; /* gamma (1, 0.2) */
+    double pp_mean, pp_std;         /* x0 and y0 (0, 10), pixels */
+    double step_deg;        /* slowly varying: rms rotation between images, degrees (2) */
+    double noise_px;        /* std of Gaussian noise added to every coordinate (0) */
+    uint64_t seed;          /* (0) */
+} subsfm_proj_scene_options;
+
+SUBSFM_API void subsfm_proj_scene_options_init(subsfm_proj_scene_options *opts);
+
+/** Draws one scene. Section 5.1: a random rotation of the object per image,
+ *  camera centre at `distance` on the optical axis through the cube centre,
+ *  intrinsics drawn with the given means and deviations. Section 5.2: the
+ *  rotation vector and the five intrinsics are a mean plus three random
+ *  Fourier harmonics over the sequence, scaled so that the rotation changes by
+ *  about step_deg per image and the intrinsics by about 1% of their deviation
+ *  per image (a few pixels of image motion).
+ *  Outputs (caller-owned, fully written on success, untouched on error):
+ *    u[m][n][2] pixel coordinates with noise; P[m][3][4] true cameras (may be
+ *    NULL); X[4][n] true points, last row 1 (may be NULL).
+ *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
+ *  SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION (non-finite or negative
+ *  deviations, distance <= box diagonal / 2, ...). Cost O(m n). */
+SUBSFM_API subsfm_status subsfm_proj_scene_generate(double *u, double *P, double *X,
+                                                    const subsfm_proj_scene_options *opts);
+
+/** Projective-to-Euclidean fit of section 5.1: M (4 x 4) and gamma (n) with
+ *  M X_hat = X_E diag(gamma) in the least-squares sense (||M||_F = 1 fixes the
+ *  scale; the smallest singular vector of the linear system, solved through the
+ *  normal matrix of size 16), then the RMS distance between the Euclidean
+ *  points and the mapped reconstruction dehomogenised.
+ *  X_hat[4][n] reconstruction, X_E[4][n] true points (last row 1); n >= 5.
+ *  Outputs: *rms (units of X_E); M[4][4] (may be NULL); X_fit[3][n] the mapped
+ *  points (may be NULL).
+ *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_NONFINITE,
+ *  SUBSFM_ERR_POINT_AT_INFINITY (a true point's last coordinate is 0, or a
+ *  mapped point lands at infinity), SUBSFM_ERR_DEGENERATE, SUBSFM_ERR_LAPACK.
+ *  Cost O(n). */
+SUBSFM_API subsfm_status subsfm_proj_euclidean_fit(double *rms, double *M, double *X_fit,
+                                                   const double *X_hat, const double *X_E, int n);
+
+/** The projective invariant of section 5.1: the projective map taking the
+ *  first five points of X[4][n] (n >= 6) to (1,0,0,0), (0,1,0,0), (0,0,1,0),
+ *  (0,0,0,1), (1,1,1,1), applied to point 6: *invariant = x6 / z6.
+ *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_NONFINITE,
+ *  SUBSFM_ERR_DEGENERATE (four of the first five points coplanar, or z6 = 0),
+ *  SUBSFM_ERR_LAPACK. */
+SUBSFM_API subsfm_status subsfm_proj_invariant(double *invariant, const double *X, int n);
 
 /* ==== end projective ======================================================= */
 

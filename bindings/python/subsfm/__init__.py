@@ -17,6 +17,8 @@ from .eval import (SmallBaselineScene, depth_error, normal_error, outliers, rota
 # ---- smallbase (paper 000) ----
 
 # ---- projective (paper 001) ----
+from .projective import (ProjectiveResult, ProjectiveStream, euclidean_fit, projective,
+                         projective_invariant, scene_projective)
 
 # ---- refine ----
 from .refine import Refinement, ProjectiveRefinement, refine, refine_projective  # noqa: E402,F401

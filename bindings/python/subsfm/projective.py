@@ -1,0 +1,189 @@
+"""Projective iterative factorization (paper 001): batch solve, recursive
+stream, and the evaluation helpers of its section 5 (scene generator,
+Euclidean fit, five-point invariant). No algorithm lives here."""
+import numpy as np
+
+from . import _lib
+from ._lib import as_array, check, dptr, ffi, lib
+
+_DEPTHS = {"balanced": lib.SUBSFM_PROJ_DEPTHS_BALANCED,
+           "relative": lib.SUBSFM_PROJ_DEPTHS_RELATIVE,
+           "kinetic": lib.SUBSFM_PROJ_DEPTHS_KINETIC}
+
+
+class ProjectiveResult:
+    """Result of projective() or of a ProjectiveStream: `.P` (m,3,4), `.X`
+    (4,n), `.depths` (m,n), `.proximity` (sigma_5 of T), `.proximity_ratio`
+    (sigma_5 / sigma_4), `.history` (proximity per iteration), `.sigma_hat`
+    (pixels, eq. 41), `.iterations`, `.converged`, `.status`."""
+
+    def __init__(self, P, X, depths, info, history, status):
+        self.P = P
+        self.X = X
+        self.depths = depths
+        self.proximity = float(info.proximity)
+        self.proximity_ratio = float(info.proximity_ratio)
+        self.sigma4 = float(info.sigma4)
+        self.sigma_hat = float(info.sigma_hat)
+        self.depth_change = float(info.depth_change)
+        self.iterations = int(info.iterations)
+        self.converged = bool(info.converged)
+        self.history = history
+        self.status = int(status)
+
+    def __repr__(self):
+        return ("ProjectiveResult(m=%d, n=%d, iterations=%d, converged=%s, sigma_hat=%.4g, proximity=%.3g)"
+                % (self.P.shape[0], self.X.shape[1], self.iterations, self.converged, self.sigma_hat,
+                   self.proximity))
+
+
+def _new_info():
+    info = ffi.new("subsfm_proj_info *")
+    info.struct_size = ffi.sizeof("subsfm_proj_info")
+    return info
+
+
+def _depths_code(kinetic, depths):
+    if kinetic:
+        return lib.SUBSFM_PROJ_DEPTHS_KINETIC
+    if depths not in _DEPTHS:
+        raise ValueError("depths must be one of %s, got %r" % (sorted(_DEPTHS), depths))
+    return _DEPTHS[depths]
+
+
+def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False, depths="balanced"):
+    """Projective structure and motion from pixel tracks u of shape (m, n, 2)
+    (m >= 2 images, n >= 6 points, 2mn - 3n - 11m + 15 > 0). `depths`:
+    "balanced" (default: each point's depths balanced to unit rms, a fixed
+    gauge), "relative" (as printed) or "kinetic" (36); kinetic=True is the
+    same as depths="kinetic". dual=True uses the n x n dual form (n <= 1000).
+    Returns a ProjectiveResult; raises subsfm.Error on a C error status and
+    ValueError on a bad shape. A result with .converged False reached
+    max_iterations."""
+    u = as_array(u, (None, None, 2), "u")
+    m, n = u.shape[0], u.shape[1]
+    opts = ffi.new("subsfm_proj_options *")
+    lib.subsfm_proj_options_init(opts)
+    opts.max_iterations = int(max_iterations)
+    opts.tolerance = float(tolerance)
+    opts.depths = _depths_code(kinetic, depths)
+    opts.dual = 1 if dual else 0
+    size = ffi.new("size_t *")
+    check(lib.subsfm_proj_workspace_size(size, m, n, opts), "projective")
+    buf, work = _lib.workspace(size[0])
+    P = np.empty((m, 3, 4))
+    X = np.empty((4, n))
+    lam = np.empty((m, n))
+    hist = np.empty(max(int(max_iterations), 1))
+    info = _new_info()
+    st = check(lib.subsfm_proj_solve(dptr(P), dptr(X), dptr(lam), dptr(hist), info, dptr(u), m, n,
+                                     opts, work, size[0]), "projective")
+    return ProjectiveResult(P, X, lam, info, hist[:info.iterations].copy(), st)
+
+
+class ProjectiveStream:
+    """Recursive projective reconstruction (paper 001, section 4): frames of
+    shape (n, 2) are added one at a time with add_frame(); after each, the
+    depths of the latest `window` frames are updated. The state lives in one
+    aligned buffer owned by this object. Properties (available from 2 frames
+    on): P, X, depths, proximity, proximity_ratio, sigma_hat, frames."""
+
+    def __init__(self, n_points, window=10, capacity=100, iterations_per_frame=1, depths="balanced"):
+        self.n_points = int(n_points)
+        self.capacity = int(capacity)
+        size = ffi.new("size_t *")
+        check(lib.subsfm_proj_stream_state_size(size, self.n_points, self.capacity), "ProjectiveStream")
+        self._buf, self._state = _lib.workspace(size[0])
+        self._size = size[0]
+        opts = ffi.new("subsfm_proj_stream_options *")
+        lib.subsfm_proj_stream_options_init(opts)
+        opts.window = int(window)
+        opts.iterations_per_frame = int(iterations_per_frame)
+        opts.depths = _depths_code(False, depths)
+        check(lib.subsfm_proj_stream_init(self._state, self._size, self.n_points, self.capacity, opts),
+              "ProjectiveStream")
+        self._cached = None
+
+    def add_frame(self, u):
+        """Adds one frame of pixel coordinates, shape (n_points, 2). On error
+        (subsfm.Error or ValueError) the stream is unchanged."""
+        u = as_array(u, (self.n_points, 2), "u")
+        check(lib.subsfm_proj_stream_add_frame(self._state, dptr(u), self.n_points), "add_frame")
+        self._cached = None
+        return self
+
+    @property
+    def frames(self):
+        k = ffi.new("int *")
+        check(lib.subsfm_proj_stream_frames(k, self._state), "frames")
+        return int(k[0])
+
+    def result(self):
+        """The current ProjectiveResult (history holds the last proximity)."""
+        if self._cached is None:
+            k = self.frames
+            P = np.empty((k, 3, 4))
+            X = np.empty((4, self.n_points))
+            lam = np.empty((k, self.n_points))
+            info = _new_info()
+            check(lib.subsfm_proj_stream_result(dptr(P), dptr(X), dptr(lam), info, self._state), "result")
+            self._cached = ProjectiveResult(P, X, lam, info, np.array([info.proximity]), 0)
+        return self._cached
+
+    P = property(lambda self: self.result().P)
+    X = property(lambda self: self.result().X)
+    depths = property(lambda self: self.result().depths)
+    proximity = property(lambda self: self.result().proximity)
+    proximity_ratio = property(lambda self: self.result().proximity_ratio)
+    sigma_hat = property(lambda self: self.result().sigma_hat)
+    iterations = property(lambda self: self.result().iterations)
+
+
+def scene_projective(n=15, m=10, slowly_varying=False, noise_px=0.0, seed=0, **params):
+    """A scene of paper 001, section 5.1 (slowly_varying=False) or 5.2. Extra
+    keyword arguments set the other fields of subsfm_proj_scene_options
+    (box_side, distance, focal_mean, focal_std, skew_mean, skew_std,
+    aspect_mean, aspect_std, pp_mean, pp_std, step_deg). Returns (u (m,n,2),
+    P (m,3,4), X (4,n))."""
+    opts = ffi.new("subsfm_proj_scene_options *")
+    lib.subsfm_proj_scene_options_init(opts)
+    opts.n = int(n)
+    opts.m = int(m)
+    opts.slowly_varying = 1 if slowly_varying else 0
+    opts.noise_px = float(noise_px)
+    opts.seed = int(seed)
+    for key, value in params.items():
+        if key in ("struct_size",) or not hasattr(opts, key):
+            raise TypeError("scene_projective: unknown parameter %r" % key)
+        setattr(opts, key, float(value))
+    if opts.n < 1 or opts.m < 1:
+        check(lib.SUBSFM_ERR_BAD_SIZE, "scene_projective")
+    u = np.empty((opts.m, opts.n, 2))
+    P = np.empty((opts.m, 3, 4))
+    X = np.empty((4, opts.n))
+    check(lib.subsfm_proj_scene_generate(dptr(u), dptr(P), dptr(X), opts), "scene_projective")
+    return u, P, X
+
+
+def euclidean_fit(X_hat, X_true):
+    """Least-squares fit M X_hat = X_true diag(gamma) (paper 001, section 5.1).
+    X_hat, X_true of shape (4, n), X_true with a non-zero last row. Returns
+    (rms, M (4,4), X_fit (3,n))."""
+    X_hat = as_array(X_hat, (4, None), "X_hat")
+    n = X_hat.shape[1]
+    X_true = as_array(X_true, (4, n), "X_true")
+    rms = ffi.new("double *")
+    M = np.empty((4, 4))
+    X_fit = np.empty((3, n))
+    check(lib.subsfm_proj_euclidean_fit(rms, dptr(M), dptr(X_fit), dptr(X_hat), dptr(X_true), n),
+          "euclidean_fit")
+    return float(rms[0]), M, X_fit
+
+
+def projective_invariant(X):
+    """x6 / z6 after mapping the first five points of X (4, n), n >= 6, to the
+    canonical projective basis."""
+    X = as_array(X, (4, None), "X")
+    v = ffi.new("double *")
+    check(lib.subsfm_proj_invariant(v, dptr(X), X.shape[1]), "projective_invariant")
+    return float(v[0])

@@ -1,0 +1,299 @@
+/* proj_stream.c - the recursive algorithm of paper 001, section 4: frames
+ * arrive one at a time; the depths of the latest `window` frames are updated
+ * from the current reconstruction, then the reconstruction from all frames.
+ * The state (header, frames, depths, reconstruction, scratch) lives in one
+ * caller buffer; it holds offsets, never pointers, so it may be copied. */
+#include "projective/proj.h"
+#include "core/linalg.h"
+#include <limits.h>
+#include <math.h>
+#include <string.h>
+
+#define STREAM_MAGIC 0x53465053u /* "SFPS" */
+#define STREAM_LAYOUT_VERSION 1u
+
+typedef struct stream_header {
+    uint32_t magic;
+    uint32_t layout_version;
+    uint64_t state_bytes;     /* bytes the layout needs for (n, capacity) */
+    int32_t n, capacity, window, iterations_per_frame, depths, frames, last_iterations, pad;
+    double proximity, sigma4, sigma_hat, depth_change;
+    uint64_t checksum;        /* FNV-1a of every field above */
+} stream_header;
+
+typedef struct stream_layout {
+    stream_header *h;
+    double *u;        /* capacity x n x 2 frames */
+    double *B;        /* capacity x (n x 3) orthonormal image bases */
+    double *lam;      /* capacity x n depths */
+    double *E;        /* n x 4 reconstruction */
+    double *P;        /* capacity x 12 cameras */
+    /* scratch */
+    double *lam_new, *lam_prev, *E_new, *P_new, *Wt, *Ul, *s, *svd_work;
+    size_t svd_lwork;
+    int *idx;
+    sf_proj_depth_scratch ds;
+} stream_layout;
+
+static subsfm_status stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap)
+{
+    size_t cn = (size_t)cap * n;
+    int kmax = n < 3 * cap ? n : 3 * cap, k;
+    L->h = (stream_header *)sf_arena_bytes(a, 1, sizeof(stream_header));
+    L->u = sf_arena_doubles(a, cn * 2);
+    L->B = sf_arena_doubles(a, cn * 3);
+    L->lam = sf_arena_doubles(a, cn);
+    L->E = sf_arena_doubles(a, (size_t)n * 4);
+    L->P = sf_arena_doubles(a, (size_t)cap * 12);
+    L->lam_new = sf_arena_doubles(a, cn);
+    L->lam_prev = sf_arena_doubles(a, cn);
+    L->E_new = sf_arena_doubles(a, (size_t)n * 4);
+    L->P_new = sf_arena_doubles(a, (size_t)cap * 12);
+    L->Wt = sf_arena_doubles(a, cn * 3);
+    L->Ul = sf_arena_doubles(a, (size_t)n * kmax);
+    L->s = sf_arena_doubles(a, (size_t)kmax);
+    L->idx = sf_arena_ints(a, (size_t)n);
+    sf_proj_depth_layout(a, &L->ds, n);
+    /* the SVD's optimal workspace depends on the shape: the largest over every
+     * frame count the stream will see */
+    L->svd_lwork = 1;
+    for (k = 2; k <= cap; ++k) {
+        size_t lw = 0;
+        subsfm_status st = sf_svd_lwork('S', 'N', n, 3 * k, &lw);
+        if (st != SUBSFM_OK) return st;
+        if (lw > L->svd_lwork) L->svd_lwork = lw;
+    }
+    L->svd_work = sf_arena_doubles(a, L->svd_lwork);
+    return SUBSFM_OK;
+}
+
+static uint64_t header_checksum(const stream_header *h)
+{
+    const unsigned char *p = (const unsigned char *)h;
+    size_t k, len = offsetof(stream_header, checksum);
+    uint64_t x = 1469598103934665603ull;
+    for (k = 0; k < len; ++k) { x ^= p[k]; x *= 1099511628211ull; }
+    return x;
+}
+
+void subsfm_proj_stream_options_init(subsfm_proj_stream_options *opts)
+{
+    if (opts == NULL) return;
+    opts->struct_size = sizeof(*opts);
+    opts->window = 10;
+    opts->iterations_per_frame = 1;
+    opts->depths = SUBSFM_PROJ_DEPTHS_BALANCED;
+}
+
+static subsfm_status stream_sizes_ok(int n, int cap)
+{
+    if (n < 6 || cap < 2) return SUBSFM_ERR_BAD_SIZE;
+    if ((double)n * 12.0 > (double)INT_MAX || 3.0 * cap > (double)INT_MAX / 2) return SUBSFM_ERR_BAD_SIZE;
+    return SUBSFM_OK;
+}
+
+subsfm_status subsfm_proj_stream_state_size(size_t *bytes, int n, int capacity)
+{
+    sf_arena a;
+    stream_layout L;
+    subsfm_status st;
+    if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if ((st = stream_sizes_ok(n, capacity)) != SUBSFM_OK) return st;
+    sf_arena_measure(&a);
+    if ((st = stream_layout_compute(&a, &L, n, capacity)) != SUBSFM_OK) return st;
+    if (sf_arena_total(&a) == SIZE_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
+    *bytes = sf_arena_total(&a);
+    return SUBSFM_OK;
+}
+
+subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n, int capacity,
+                                      const subsfm_proj_stream_options *opts)
+{
+    subsfm_proj_stream_options o;
+    size_t need = 0;
+    sf_arena a;
+    stream_layout L;
+    subsfm_status st;
+    if (state == NULL) return SUBSFM_ERR_NULL_POINTER;
+    subsfm_proj_stream_options_init(&o);
+    if (opts != NULL) {
+        if (opts->struct_size != sizeof(*opts)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
+        o = *opts;
+    }
+    if (o.window < 1 || o.iterations_per_frame < 1 || o.depths < SUBSFM_PROJ_DEPTHS_BALANCED ||
+        o.depths > SUBSFM_PROJ_DEPTHS_KINETIC)
+        return SUBSFM_ERR_BAD_OPTION;
+    if ((st = subsfm_proj_stream_state_size(&need, n, capacity)) != SUBSFM_OK) return st;
+    if ((st = sf_workspace_check(state, state_size, need)) != SUBSFM_OK) return st;
+    sf_arena_init(&a, state, state_size);
+    if ((st = stream_layout_compute(&a, &L, n, capacity)) != SUBSFM_OK) return st;
+    memset(L.h, 0, sizeof *L.h);
+    L.h->magic = STREAM_MAGIC;
+    L.h->layout_version = STREAM_LAYOUT_VERSION;
+    L.h->state_bytes = need;
+    L.h->n = n;
+    L.h->capacity = capacity;
+    L.h->window = o.window;
+    L.h->iterations_per_frame = o.iterations_per_frame;
+    L.h->depths = o.depths;
+    L.h->frames = 0;
+    L.h->checksum = header_checksum(L.h);
+    return SUBSFM_OK;
+}
+
+/* The layout of a state that passes the header checks, or SUBSFM_ERR_BAD_STATE. */
+static subsfm_status open_state(stream_layout *L, const void *state)
+{
+    const stream_header *h = (const stream_header *)state;
+    size_t need = 0;
+    sf_arena a;
+    if (state == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if (((uintptr_t)state % SUBSFM_WORKSPACE_ALIGNMENT) != 0) return SUBSFM_ERR_BAD_STATE;
+    if (h->magic != STREAM_MAGIC || h->layout_version != STREAM_LAYOUT_VERSION ||
+        h->checksum != header_checksum(h))
+        return SUBSFM_ERR_BAD_STATE;
+    if (stream_sizes_ok(h->n, h->capacity) != SUBSFM_OK || h->frames < 0 || h->frames > h->capacity ||
+        h->window < 1 || h->iterations_per_frame < 1 || h->depths < SUBSFM_PROJ_DEPTHS_BALANCED ||
+        h->depths > SUBSFM_PROJ_DEPTHS_KINETIC)
+        return SUBSFM_ERR_BAD_STATE;
+    if (subsfm_proj_stream_state_size(&need, h->n, h->capacity) != SUBSFM_OK || need != h->state_bytes)
+        return SUBSFM_ERR_BAD_STATE;
+    sf_arena_init(&a, (void *)(uintptr_t)state, need);
+    if (stream_layout_compute(&a, L, h->n, h->capacity) != SUBSFM_OK || a.exhausted)
+        return SUBSFM_ERR_BAD_STATE;
+    return SUBSFM_OK;
+}
+
+subsfm_status subsfm_proj_stream_frames(int *frames, const void *state)
+{
+    stream_layout L;
+    subsfm_status st;
+    if (frames == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if ((st = open_state(&L, state)) != SUBSFM_OK) return st;
+    *frames = L.h->frames;
+    return SUBSFM_OK;
+}
+
+/* Reconstruction (26)-(32) from the depths lam_new of k frames into E_new. */
+static subsfm_status stream_reconstruct(const stream_layout *L, int k, int n, double *sig4, double *sig5)
+{
+    int i;
+    subsfm_status st;
+    for (i = 0; i < k; ++i) {
+        st = sf_proj_image_basis(L->Wt + (size_t)i * 3 * n, L->u + (size_t)i * n * 2,
+                                 L->lam_new + (size_t)i * n, n);
+        if (st != SUBSFM_OK) return st;
+    }
+    st = sf_svd('S', 'N', n, 3 * k, L->Wt, n, L->s, L->Ul, n, NULL, 1, L->svd_work, L->svd_lwork);
+    if (st != SUBSFM_OK) return st;
+    memcpy(L->E_new, L->Ul, sizeof(double) * (size_t)n * 4);
+    *sig4 = L->s[3] * L->s[3] / k;
+    *sig5 = L->s[4] * L->s[4] / k;
+    return SUBSFM_OK;
+}
+
+static int frame_equals_all_held(const stream_layout *L, int k, int n)
+{
+    int i;
+    for (i = 0; i < k; ++i)
+        if (memcmp(L->u + (size_t)i * n * 2, L->u + (size_t)k * n * 2, sizeof(double) * (size_t)n * 2) != 0)
+            return 0;
+    return 1;
+}
+
+subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n)
+{
+    stream_layout L;
+    subsfm_status st;
+    stream_header *h;
+    int k, i, j, it, first;
+    size_t kn;
+    double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = 0.0;
+    if (u == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if ((st = open_state(&L, state)) != SUBSFM_OK) return st;
+    h = L.h;
+    if (n != h->n) return SUBSFM_ERR_BAD_SIZE;
+    if (h->frames >= h->capacity) return SUBSFM_ERR_STREAM_FULL;
+    if (!sf_all_finite(u, (size_t)n * 2)) return SUBSFM_ERR_NONFINITE;
+    k = h->frames; /* index of the new frame; slots >= frames are free scratch */
+    kn = (size_t)(k + 1) * n;
+    memcpy(L.u + (size_t)k * n * 2, u, sizeof(double) * (size_t)n * 2);
+    if (sf_proj_has_duplicates(L.u, k + 1, n, L.idx)) return SUBSFM_ERR_DUPLICATE_POINTS;
+    if ((st = sf_proj_image_basis(L.B + (size_t)k * n * 3, u, NULL, n)) != SUBSFM_OK) return st;
+    if (k == 0) {
+        for (j = 0; j < n; ++j) L.lam[j] = 1.0;
+        h->frames = 1;
+        h->checksum = header_checksum(h);
+        return SUBSFM_OK;
+    }
+    if (frame_equals_all_held(&L, k, n)) return SUBSFM_ERR_NO_MOTION;
+    /* work on copies; commit only when everything succeeded */
+    memcpy(L.lam_new, L.lam, sizeof(double) * (size_t)k * n);
+    first = (k == 1);
+    if (first) {
+        /* step 1: q = 1 for the first two images */
+        for (j = 0; j < n; ++j) L.lam_new[(size_t)n + j] = 1.0;
+    } else {
+        /* steps 5-6: the new image's depths from the current reconstruction */
+        st = sf_proj_depth_update(L.lam_new + (size_t)k * n, L.B + (size_t)k * n * 3, L.E, n, &L.ds);
+        if (st != SUBSFM_OK) return st;
+        if ((st = sf_proj_fix_gauge(L.lam_new, k + 1, n, h->depths)) != SUBSFM_OK) return st;
+    }
+    for (it = 0; it < h->iterations_per_frame; ++it) {
+        int lo = (k + 1) - h->window;
+        if (lo < 0) lo = 0;
+        /* steps 2-4 with every frame held */
+        if ((st = stream_reconstruct(&L, k + 1, n, &sig4, &sig5)) != SUBSFM_OK) return st;
+        if (!(sig4 > SF_PROJ_RANK_TOL)) return SUBSFM_ERR_DEGENERATE;
+        /* step 6 over the window of the latest frames */
+        memcpy(L.lam_prev, L.lam_new, sizeof(double) * kn);
+        for (i = lo; i <= k; ++i) {
+            st = sf_proj_depth_update(L.lam_new + (size_t)i * n, L.B + (size_t)i * n * 3, L.E_new, n, &L.ds);
+            if (st != SUBSFM_OK) return st;
+        }
+        if ((st = sf_proj_fix_gauge(L.lam_new, k + 1, n, h->depths)) != SUBSFM_OK) return st;
+        change = sf_proj_relative_change(L.lam_new, L.lam_prev, kn);
+    }
+    if (!sf_all_finite(L.lam_new, kn)) return SUBSFM_ERR_NO_CONVERGENCE;
+    if ((st = sf_proj_cameras(L.P_new, &sse, L.u, L.lam_new, L.E_new, k + 1, n)) != SUBSFM_OK) return st;
+    /* commit */
+    memcpy(L.lam, L.lam_new, sizeof(double) * kn);
+    memcpy(L.E, L.E_new, sizeof(double) * (size_t)n * 4);
+    memcpy(L.P, L.P_new, sizeof(double) * (size_t)(k + 1) * 12);
+    h->frames = k + 1;
+    h->last_iterations = h->iterations_per_frame;
+    h->proximity = sig5;
+    h->sigma4 = sig4;
+    h->sigma_hat = sf_proj_sigma_hat(sse, k + 1, n);
+    h->depth_change = change;
+    h->checksum = header_checksum(h);
+    return SUBSFM_OK;
+}
+
+subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths, subsfm_proj_info *info,
+                                        const void *state)
+{
+    stream_layout L;
+    subsfm_status st;
+    int k, n, c, j;
+    if ((st = open_state(&L, state)) != SUBSFM_OK) return st;
+    if (info != NULL && info->struct_size != sizeof(*info)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    k = L.h->frames;
+    n = L.h->n;
+    if (k < 2) return SUBSFM_ERR_STREAM_TOO_SHORT;
+    if (P) memcpy(P, L.P, sizeof(double) * (size_t)k * 12);
+    if (X)
+        for (c = 0; c < 4; ++c)
+            for (j = 0; j < n; ++j) X[(size_t)c * n + j] = L.E[(size_t)c * n + j];
+    if (depths) memcpy(depths, L.lam, sizeof(double) * (size_t)k * n);
+    if (info) {
+        info->iterations = L.h->last_iterations;
+        info->converged = 0;
+        info->proximity = L.h->proximity;
+        info->proximity_ratio = L.h->proximity / L.h->sigma4;
+        info->sigma4 = L.h->sigma4;
+        info->sigma_hat = L.h->sigma_hat;
+        info->depth_change = L.h->depth_change;
+    }
+    return SUBSFM_OK;
+}
