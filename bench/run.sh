@@ -59,6 +59,9 @@ bench "datasets: frames, tracks and GT reprojection RMS of every real dataset" "
 bench "optimal: self-check of the least-squares baselines (noise-free recovery, 1 px, real windows)" "$PY" bench/optimal.py
 bench "peers: self-check of OpenCV and PoseLib pairs (noise-free ~0, 1 px, real windows)" "$PY" bench/peers.py
 
+bench "refine: subsfm.refine / refine_projective against scipy least_squares (same cost, speed ratio), robust loss" "$PY" bench/bench_refine.py
+bench "refine C: wall time of the refinement in C and its growth with the number of points" "$BIN/bench_refine" ${SUBSFM_BENCH_QUICK:+quick}
+
 # ---------------------------------------------------------------------------------------
 if [ -n "$failed" ]; then
   echo "subsfm: these benchmarks failed:$failed" >&2

@@ -1,0 +1,190 @@
+"""subsfm.refine / subsfm.refine_projective against scipy.optimize.least_squares on the
+same problems (bench/optimal.py: trf, analytic sparse Jacobian, started from the same
+values): the final costs must agree (relative difference below 1e-6) and the speed ratio
+is reported (goal: subsfm at least 20x faster). Then the robust loss with 10% of the
+tracks corrupted by 20-50 px. Prints Markdown. SUBSFM_BENCH_QUICK=1: few trials."""
+import sys
+import time
+
+import numpy as np
+
+import common
+import optimal
+import subsfm
+
+
+def _perturb(rng, R, T, X, deg=0.5, rel=0.05):
+    R2 = R.copy()
+    for i in range(1, len(R)):
+        R2[i] = common.random_rotation(rng, deg) @ R[i]
+    T2 = T * (1.0 + rel * rng.normal(size=T.shape))
+    T2[0] = 0.0
+    return R2, T2, X * (1.0 + rel * rng.normal(size=X.shape))
+
+
+def _time(fn, budget=0.2):
+    """Median seconds of fn() over at least 3 calls and about `budget` seconds."""
+    return common.median_time(fn, repeat=3, min_total=budget)
+
+
+def calibrated_rows(rng, trials):
+    rows, worst = [], 0.0
+    cases = [("20x8, 1 px, GT start (optimal)", 20, 8, 1.0, False),
+             ("20x8, 1 px, perturbed start", 20, 8, 1.0, True),
+             ("100x10, 1 px, perturbed start", 100, 10, 1.0, True),
+             ("500x10, 1 px, perturbed start", 500, 10, 1.0, True)]
+    for name, n, nf, noise, perturb in cases:
+        rel, ts, tq, its, nfev = [], [], [], [], []
+        for _ in range(trials if n <= 100 else max(2, trials // 10)):
+            sc = common.synthetic_scene(rng, nf=nf, np_=n, tau=(0.1, 0.3), noise_px=noise)
+            R0, T0, X0 = (_perturb(rng, sc["R"], sc["T"], sc["X"]) if perturb
+                          else (sc["R"], sc["T"], sc["X"]))
+            ours = subsfm.refine(sc["x"], R0, T0, X=X0)
+            ref = optimal.optimal_calibrated(sc["x"], R0, T0, X0[:, 2], X=X0)
+            F_ref = 2.0 * ref.cost  # scipy reports F / 2
+            rel.append((ours.cost - F_ref) / F_ref)
+            ts.append(_time(lambda: subsfm.refine(sc["x"], R0, T0, X=X0)))
+            tq.append(ref.seconds)
+            its.append(ours.iterations)
+            nfev.append(ref.nfev)
+        r = np.array(rel)
+        worst = max(worst, float(np.max(np.abs(r))))
+        rows.append([name, len(r), float(np.max(np.abs(r))), float(np.mean(r < 0)),
+                     float(np.median(its)), float(np.median(nfev)), np.median(ts) * 1e3,
+                     np.median(tq) * 1e3, np.median(tq) / np.median(ts)])
+    return rows, worst
+
+
+def _projective_scene(rng, m, n, noise_px):
+    # bench/optimal.py's paper-001-like scene: points in a 400-unit box, cameras ~2000 away
+    return optimal._projective_scene(rng, m=m, n=n, noise_px=noise_px)
+
+
+def projective_rows(rng, trials):
+    rows, worst = [], 0.0
+    for name, m, n, perturb in (("30x10, 1 px, GT start", 10, 30, False),
+                                ("30x10, 1 px, perturbed start", 10, 30, True),
+                                ("100x10, 1 px, GT start", 10, 100, False)):
+        rel, ts, tq, sig_ours, sig_ref = [], [], [], [], []
+        for _ in range(trials):
+            u, P, Xh = _projective_scene(rng, m, n, 1.0)
+            X = Xh.T.copy()  # subsfm: X[4][n]
+            if perturb:
+                P = P * (1 + 1e-3 * rng.normal(size=P.shape))
+                X = X * (1 + 1e-3 * rng.normal(size=X.shape))
+            ours = subsfm.refine_projective(u, P, X)
+            ref = optimal.optimal_projective(u, P, X.T)
+            d = 2 * m * n - 3 * n - 11 * m + 15
+            F_ref = ref.sigma_hat ** 2 * d  # F in px^2 without the zero-cost gauge residuals
+            rel.append((ours.cost - F_ref) / F_ref)
+            sig_ours.append(np.sqrt(ours.cost / d))
+            sig_ref.append(ref.sigma_hat)
+            ts.append(_time(lambda: subsfm.refine_projective(u, P, X)))
+            tq.append(ref.seconds)
+        r = np.array(rel)
+        worst = max(worst, float(np.max(np.abs(r))))
+        rows.append([name, len(r), float(np.max(np.abs(r))), float(np.mean(r < 0)),
+                     float(np.mean(sig_ours)), float(np.mean(sig_ref)), np.median(ts) * 1e3,
+                     np.median(tq) * 1e3, np.median(tq) / np.median(ts)])
+    return rows, worst
+
+
+def _angle(a, b):
+    return common.vector_angle_deg(a, b)
+
+
+def robust_rows(rng, trials):
+    """10% of the tracks with 20-50 px errors in every frame (random directions), 1 px
+    noise elsewhere, refined from the ground truth: mean errors of the clean parameters."""
+    sums = {k: np.zeros(3) for k in ("clean data", "corrupted, no loss", "corrupted, Huber 2 px",
+                                     "corrupted, Cauchy 2 px")}
+    for _ in range(trials):
+        sc = common.synthetic_scene(rng, nf=8, np_=20, tau=(0.2, 0.4), noise_px=1.0)
+        nbad = 2
+        xb = sc["x"].copy()
+        mag = rng.uniform(20, 50, (8, nbad)) / sc["focal"]
+        ang = rng.uniform(0, 2 * np.pi, (8, nbad))
+        xb[:, :nbad, 0] += mag * np.cos(ang)
+        xb[:, :nbad, 1] += mag * np.sin(ang)
+        for key, x, kw in (("clean data", sc["x"], {}), ("corrupted, no loss", xb, {}),
+                           ("corrupted, Huber 2 px", xb, dict(loss="huber")),
+                           ("corrupted, Cauchy 2 px", xb, dict(loss="cauchy"))):
+            o = subsfm.refine(x, sc["R"], sc["T"], X=sc["X"], loss_scale_px=2.0,
+                              focal_px=sc["focal"], **kw)
+            sums[key] += [common.rotation_error_deg(sc["R"][1:], o.R[1:]).mean(),
+                          _angle(sc["T"][1:], o.T[1:]), _angle(sc["Z"][nbad:], o.Z[nbad:])]
+    base = sums["clean data"]
+    return [[k, *(v / trials), *(v / base)] for k, v in sums.items()]
+
+
+def real_rows():
+    """Real windows (bench/datasets.py), refined from the ground truth by both."""
+    import datasets
+    if datasets.data_dir() is None:
+        return None, 0.0
+    rows, worst = [], 0.0
+    for name, start, nf in (("corridor", 0, 5), ("model_house", 0, 3), ("wadham_college", 0, 5),
+                            ("merton_college_1", 0, 3)):
+        w = datasets.window(name, start, nf)
+        X0 = w.Z[:, None] * np.hstack([w.model_points()[0], np.ones((w.n_points, 1))])
+        ours = subsfm.refine(w.x, w.R, w.T, X=X0)
+        ref = optimal.optimal_calibrated(w.x, w.R, w.T, w.Z, X=X0)
+        rel = (ours.cost - 2 * ref.cost) / (2 * ref.cost)
+        worst = max(worst, abs(rel))
+        t = _time(lambda: subsfm.refine(w.x, w.R, w.T, X=X0))
+        rows.append(["calibrated %s %d-%d (%d pts)" % (name, start, start + nf - 1, w.n_points),
+                     rel, t * 1e3, ref.seconds * 1e3, ref.seconds / t])
+    for name, start, nf in (("dinosaur", 21, 3), ("dinosaur", 20, 5), ("model_house", 0, 5)):
+        w = datasets.window(name, start, nf)
+        ours = subsfm.refine_projective(w.u, w.P, w.X.T)
+        ref = optimal.optimal_projective(w.u, w.P, w.X)
+        d = 2 * nf * w.n_points - 3 * w.n_points - 11 * nf + 15
+        F_ref = ref.sigma_hat ** 2 * d
+        rel = (ours.cost - F_ref) / F_ref
+        worst = max(worst, abs(rel))
+        t = _time(lambda: subsfm.refine_projective(w.u, w.P, w.X.T))
+        rows.append(["projective %s %d-%d (%d pts)" % (name, start, start + nf - 1, w.n_points),
+                     rel, t * 1e3, ref.seconds * 1e3, ref.seconds / t])
+    return rows, worst
+
+
+def main():
+    rng = np.random.default_rng(2026)
+    trials = common.trials(50, 5)
+    print("Calibrated (paper 000 scenes of bench/common.py, tau 0.1-0.3): subsfm.refine "
+          "against scipy least_squares (trf, analytic Jacobian, dense below 300 "
+          "unknowns, LSMR above), both from the same start. rel dF = (F_subsfm - F_scipy) / "
+          "F_scipy; 'subsfm lower' the fraction of trials where subsfm's cost is lower. "
+          "Times: median wall time of one call from Python (subsfm includes the shim).\n")
+    rows, w1 = calibrated_rows(rng, trials)
+    print(common.markdown_table(["problem", "trials", "max abs rel dF", "subsfm lower",
+                                 "subsfm iterations", "scipy evals", "subsfm ms", "scipy ms",
+                                 "speed ratio"], rows))
+    print("\nProjective (bench/optimal.py's paper-001-like scenes: 400-unit box, cameras "
+          "~2000 away, f ~1000 px): subsfm.refine_projective against scipy bundle "
+          "adjustment (Hartley-normalised, unit-norm constraints as residuals). "
+          "sigma-hat = sqrt(F / d), d = 2mn - 3n - 11m + 15, noise sigma = 1 px.\n")
+    prow, w2 = projective_rows(rng, max(3, trials // 2))
+    print(common.markdown_table(["problem", "trials", "max abs rel dF", "subsfm lower",
+                                 "sigma-hat subsfm", "sigma-hat scipy", "subsfm ms", "scipy ms",
+                                 "speed ratio"], prow))
+    print("\nRobust loss: 20 points x 8 frames, 1 px noise, 2 of 20 tracks (10%) moved by "
+          "20-50 px in every frame; refined from the ground truth. Mean errors over the "
+          "clean parameters (rotation, translation direction, depths of the clean points, "
+          "degrees) and their ratio to the run on uncorrupted data (goal: <= 1.5).\n")
+    print(common.markdown_table(["data / loss", "rotation deg", "translation deg", "depth deg",
+                                 "rotation ratio", "translation ratio", "depth ratio"],
+                                robust_rows(rng, trials)))
+    rrows, w3 = real_rows()
+    if rrows is not None:
+        print("\nReal windows (bench/datasets.py), both refined from the ground truth:\n")
+        print(common.markdown_table(["window", "rel dF", "subsfm ms", "scipy ms", "speed ratio"],
+                                    rrows))
+    ok = w1 < 1e-6 and w2 < 1e-6 and w3 < 1e-6
+    print("\nsame final cost as scipy (max relative difference %.2e calibrated, %.2e "
+          "projective, %.2e real windows): %s" % (w1, w2, w3, "ok" if ok else "FAIL"))
+    return ok
+
+
+if __name__ == "__main__":
+    sys.exit(0 if main() else 1)
