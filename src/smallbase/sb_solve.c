@@ -453,7 +453,8 @@ static double noise_level(const double *s, int kmin, int np, int n, double noise
     if (kmin < 4) return 0.0;
     for (j = 3; j < kmin; ++j) sum += s[j] * s[j];
     dof = (double)(2 * np - 3 - 3) * (double)(n - 3);
-    return dof > 0.0 ? sqrt(sum / dof) : 0.0;
+    /* floor: rounding leaves s3 ~ 1e-13 s1 on noise-free planar data */
+    return dof > 0.0 ? fmax(sqrt(sum / dof), 1e-10 * s[0]) : 0.0;
 }
 
 static int detect_motion(const double *s, int kmin, int np, int n, const subsfm_sb_options *o,
@@ -566,44 +567,72 @@ typedef struct sb_outcome {
     double normal[3];
 } sb_outcome;
 
-/* Algorithm 1 with the given method from the start (T = 0 or R_init). */
+/* After the method step: T from Tw, and the rotations of step 1 of the next
+ * iteration from the new (T, zeta); returns the reprojection residual. */
+static subsfm_status complete_iterate(sb_problem *pb, double *residual)
+{
+    sb_work *w = &pb->w;
+    subsfm_status s;
+    memcpy(w->T, w->Tw, sizeof(double) * 3 * (size_t)pb->n);
+    if (pb->o.whiten) sf_sb_whiten_columns(w->T, 3, pb->n, 3, 1);
+    s = rotations(pb, 1);
+    if (s != SUBSFM_OK) return s;
+    *residual = sf_sb_reprojection_rms(pb->x, pb->np, pb->nf, w->R, w->T, w->zeta);
+    return SUBSFM_OK;
+}
+
+/* Algorithm 1 with the given method from the start (T = 0 or R_init).
+ * Safeguard (not in the paper): the plain iteration can fall into a 2-cycle
+ * or diverge at large tau (about 1% of scenes above tau 0.45). An iterate
+ * whose reprojection residual exceeds twice the previous one is pulled back
+ * halfway towards the previous iterate (up to 6 times) before it is kept. */
 static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome *out)
 {
     sb_work *w = &pb->w;
     const int np = pb->np, n = pb->n, nf = pb->nf;
     sf_sb_state st;
     subsfm_status s;
-    int it, have = 0;
+    double res_prev = HUGE_VAL;
+    int it, have = 0, i;
     memset(w->persist, 0, sizeof(double) * w->persist_doubles);
     memset(st.normal, 0, sizeof st.normal);
     memset(out, 0, sizeof *out);
+    if (pb->R_init != NULL) {
+        memcpy(w->R, pb->R_init, sizeof(double) * 9 * (size_t)nf);
+        sf_mat3_identity(w->R);
+    } else {
+        s = rotations(pb, 0);
+        if (s != SUBSFM_OK) return s;
+    }
     for (it = 1; it <= pb->o.max_iterations; ++it) {
-        double change;
-        if (it == 1 && pb->R_init != NULL) {
-            memcpy(w->R, pb->R_init, sizeof(double) * 9 * (size_t)nf);
-            sf_mat3_identity(w->R);
-        } else {
-            s = rotations(pb, have);
-            if (s != SUBSFM_OK) return s;
-        }
+        double change, res;
+        int half;
         s = factor_current(pb, have);
         if (s != SUBSFM_OK) return s;
         fill_state(&st, pb, rank_of_motion(motion), have, it);
         s = method_step(method, &st);
         if (s != SUBSFM_OK) return s;
-        memcpy(w->T, w->Tw, sizeof(double) * 3 * (size_t)n);
-        if (pb->o.whiten) sf_sb_whiten_columns(w->T, 3, n, 3, 1);
+        s = complete_iterate(pb, &res);
+        if (s != SUBSFM_OK) return s;
+        for (half = 0; have && !(res <= 2.0 * res_prev) && half < 6; ++half) {
+            for (i = 0; i < np; ++i) w->zeta[i] = 0.5 * (w->zeta[i] + w->zeta_prev[i]);
+            for (i = 0; i < 3 * n; ++i) w->T[i] = 0.5 * (w->T[i] + w->T_prev[i]);
+            memcpy(w->Tw, w->T, sizeof(double) * 3 * (size_t)n);
+            if (pb->o.whiten) sf_sb_whiten_columns(w->Tw, 3, n, 3, 0);
+            s = complete_iterate(pb, &res);
+            if (s != SUBSFM_OK) return s;
+        }
         out->iterations = it;
         change = have ? sf_sb_change(w->R, w->R_prev, w->T, w->T_prev, w->zeta, w->zeta_prev, np, nf) : HUGE_VAL;
         memcpy(w->R_prev, w->R, sizeof(double) * 9 * (size_t)nf);
         memcpy(w->T_prev, w->T, sizeof(double) * 3 * (size_t)n);
         memcpy(w->zeta_prev, w->zeta, sizeof(double) * np);
+        res_prev = res;
         have = 1;
         if (change < pb->o.tolerance) { out->converged = 1; break; }
     }
     memcpy(out->normal, st.normal, sizeof st.normal);
-    /* R consistent with the final T and Z (one more rotation step) */
-    return rotations(pb, 1);
+    return SUBSFM_OK;
 }
 
 static int all_positive_finite(const double *v, int n)

@@ -272,7 +272,7 @@ subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles)
     int cols = 18 > 4 * k ? 18 : 4 * k;
     subsfm_status st = sf_sym_eig_lwork('V', np, &lwork);
     if (st != SUBSFM_OK) return st;
-    *doubles = (size_t)np * np + (size_t)np + (size_t)np * cols + lwork;
+    *doubles = 2 * (size_t)np * np + (size_t)np + (size_t)np * cols + lwork;
     return SUBSFM_OK;
 }
 
@@ -285,15 +285,15 @@ static subsfm_status smallest_projected_eigvec(double *zeta, const double *t, in
 {
     const size_t m = (size_t)2 * np;
     const int kc = 3 + sc, cols = k * kc;
-    double *G = scratch, *w = G + (size_t)np * np, *J = w + np, *work;
+    double *G = scratch, *L = G + (size_t)np * np, *w = L + (size_t)np * np, *J = w + np, *work;
     size_t lwork, need;
-    double sum = 0.0, norm = 0.0;
-    int j, c, p;
+    double sum = 0.0, norm = 0.0, trace = 0.0, diff = HUGE_VAL;
+    int j, c, p, it;
     subsfm_status st = sf_sym_eig_lwork('V', np, &need);
     if (st != SUBSFM_OK) return st;
-    if (scratch_doubles < (size_t)np * np + np + (size_t)np * cols + need) return SUBSFM_ERR_INTERNAL;
+    if (scratch_doubles < 2 * (size_t)np * np + np + (size_t)np * cols + need) return SUBSFM_ERR_INTERNAL;
     work = J + (size_t)np * cols;
-    lwork = scratch_doubles - ((size_t)np * np + np + (size_t)np * cols);
+    lwork = scratch_doubles - (2 * (size_t)np * np + np + (size_t)np * cols);
     memset(G, 0, sizeof(double) * (size_t)np * np);
     for (j = 0; j < k; ++j) {
         const double *tj = t + 3 * j;
@@ -307,8 +307,37 @@ static subsfm_status smallest_projected_eigvec(double *zeta, const double *t, in
         }
     }
     sf_gemm('N', 'T', np, np, cols, -1.0, J, np, J, np, 1.0, G, np);
-    st = sf_sym_eig('V', np, G, np, w, work, lwork);
-    if (st != SUBSFM_OK) return st;
+    /* The smallest eigenvector by inverse iteration with a tiny shift (the
+     * smallest eigenvalue is 0 without noise and well separated otherwise):
+     * one Cholesky instead of a full eigen-decomposition; dsyev when it does
+     * not settle. */
+    for (p = 0; p < np; ++p) trace += G[p + (size_t)p * np];
+    memcpy(L, G, sizeof(double) * (size_t)np * np);
+    for (p = 0; p < np; ++p) L[p + (size_t)p * np] += 1e-12 * trace / np + 1e-300;
+    if (trace > 0.0 && sf_cholesky(np, L, np) == SUBSFM_OK) {
+        for (p = 0; p < np; ++p) w[p] = 1.0 / sqrt((double)np);
+        for (it = 0; it < 40 && diff > 1e-14; ++it) {
+            double nv = 0.0, d = 0.0, sgn = 0.0;
+            memcpy(zeta, w, sizeof(double) * np);
+            if (sf_cholesky_solve(np, 1, L, np, zeta, np) != SUBSFM_OK) break;
+            for (p = 0; p < np; ++p) { nv += zeta[p] * zeta[p]; sgn += zeta[p] * w[p]; }
+            nv = sqrt(nv);
+            if (!(nv > 0.0) || !isfinite(nv)) break;
+            if (sgn < 0.0) nv = -nv;
+            for (p = 0; p < np; ++p) {
+                double z = zeta[p] / nv;
+                d += (z - w[p]) * (z - w[p]);
+                w[p] = z;
+            }
+            diff = sqrt(d);
+        }
+    }
+    if (diff <= 1e-10) {
+        memcpy(G, w, sizeof(double) * np);
+    } else {
+        st = sf_sym_eig('V', np, G, np, w, work, lwork);
+        if (st != SUBSFM_OK) return st;
+    }
     for (p = 0; p < np; ++p) { sum += G[p]; norm += G[p] * G[p]; }
     norm = sqrt(norm);
     if (!(norm > 0.0) || !isfinite(sum)) return SUBSFM_ERR_DEGENERATE;
@@ -581,8 +610,12 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
                 E[p + (size_t)c * np] = al * phi[p + c * m] + be * phi[np + p + c * m]; /* B^T P Phi */
             }
         }
-        sf_gemm('N', 'T', np, np, 3, -1.0, C, np, C, np, 1.0, N, q); /* B^T P B */
-        sf_gemm('N', 'N', np, qk, 3, 1.0, E, np, Dt, 3, 0.0, ED, np);
+        for (j = 0; j < np; ++j) /* B^T P B = B^T B - C C^T (plain loops: too small for BLAS) */
+            for (i = 0; i < np; ++i)
+                N[i + (size_t)j * q] -= C[i] * C[j] + C[np + i] * C[np + j] + C[2 * np + i] * C[2 * np + j];
+        for (j = 0; j < qk; ++j)
+            for (p = 0; p < np; ++p)
+                ED[p + (size_t)j * np] = E[p] * Dt[3 * j] + E[np + p] * Dt[3 * j + 1] + E[2 * np + p] * Dt[3 * j + 2];
         for (j = 0; j < qk; ++j)
             for (p = 0; p < np; ++p) {
                 N[p + (size_t)idx[j] * q] += ED[p + (size_t)j * np];
@@ -683,7 +716,7 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
                 lambda = lambda > 0.0 ? lambda * 10.0 : 1e-6;
             }
         }
-        if (!accepted || Fprev - F <= 1e-14 * Fprev) break;
+        if (!accepted || Fprev - F <= 1e-9 * Fprev) break; /* the next step would gain < 1e-18 */
     }
     memcpy(zeta, theta, sizeof(double) * np);
     if (mode == SF_SB_REFIT_FREE) {

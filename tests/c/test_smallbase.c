@@ -3,6 +3,7 @@
  * correction, every status of subsfm_sb_solve, workspace rules, no allocation
  * during a solve, the caller's memory left alone. */
 #include "testutil.h"
+#include <stddef.h>
 #include "smallbase/sb_internal.h"
 #ifndef SUBSFM_ASAN
 #include "alloc_count.h"
@@ -170,6 +171,262 @@ START_TEST(solve_allocates_nothing_and_touches_only_its_memory)
 }
 END_TEST
 
+
+/* One solve with a fresh workspace of the queried size; returns the status. */
+static int solve_status(const double *x, int nf, int np, const double *R_init, const subsfm_sb_options *o)
+{
+    double R[NF * 9 * 2], T[NF * 3 * 2], Z[NP * 2];
+    size_t bytes = 0;
+    tu_buffer ws;
+    int st;
+    subsfm_sb_options d;
+    subsfm_sb_options_init(&d);
+    if (subsfm_sb_workspace_size(&bytes, nf < 2 ? 2 : nf, np < 8 ? 8 : np, &d) != SUBSFM_OK) return -1000;
+    ws = tu_alloc(bytes, 0);
+    st = subsfm_sb_solve(R, T, Z, NULL, x, nf, np, R_init, o, ws.ptr, bytes);
+    tu_free(&ws);
+    return st;
+}
+
+START_TEST(bad_input_statuses)
+{
+    subsfm_sb_options o;
+    scene s;
+    double x[NF * NP * 2], R_init[NF * 9], R[NF * 9], T[NF * 3], Z[NP], Zc[NP];
+    size_t bytes = 0;
+    tu_buffer ws;
+    int i, p;
+    subsfm_sb_options_init(&o);
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.2, 0.3, 0.0, 21);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    /* NULL pointers */
+    ck_assert_int_eq(subsfm_sb_workspace_size(NULL, NF, NP, &o), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_sb_solve(NULL, T, Z, NULL, s.x, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_sb_solve(R, NULL, Z, NULL, s.x, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, NULL, NULL, s.x, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, NULL, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_ERR_NULL_POINTER);
+    /* sizes */
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1, NP, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, SUBSFM_SB_MIN_POINTS - 1, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 2000000000, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(solve_status(s.x, 1, NP, NULL, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(solve_status(s.x, NF, 7, NULL, &o), SUBSFM_ERR_BAD_SIZE);
+    o.motion = SUBSFM_MOTION_GENERAL;
+    ck_assert_int_eq(solve_status(s.x, 3, NP, NULL, &o), SUBSFM_ERR_BAD_SIZE); /* general needs nf >= 4 */
+    /* struct sizes */
+    subsfm_sb_options_init(&o);
+    o.struct_size = 3;
+    ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    o.struct_size = sizeof o + 8;
+    ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    {
+        subsfm_sb_report rep;
+        subsfm_sb_options_init(&o);
+        subsfm_sb_report_init(&rep);
+        rep.struct_size = sizeof rep + 1;
+        ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes),
+                         SUBSFM_ERR_BAD_STRUCT_SIZE);
+    }
+    /* options out of range, one at a time */
+    {
+        int which;
+        for (which = 0; which < 16; ++which) {
+            subsfm_sb_options_init(&o);
+            switch (which) {
+            case 0: o.motion = 7; break;
+            case 1: o.method = 99; break;
+            case 2: o.max_iterations = 0; break;
+            case 3: o.tolerance = 0.0; break;
+            case 4: o.tolerance = NAN; break;
+            case 5: o.correct_approximation = 2; break;
+            case 6: o.whiten = -1; break;
+            case 7: o.refit_steps = 101; break;
+            case 8: o.noise_sigma = -1.0; break;
+            case 9: o.general_threshold = 0.0; break;
+            case 10: o.planar_threshold = INFINITY; break;
+            case 11: o.use_known_normal = 1; break; /* zero normal */
+            case 12: o.multiple_b_count = 0; break;
+            case 13: o.multiple_b_alpha_deg = 90.0; break;
+            case 14: o.method = SUBSFM_SB_METHOD_GENERAL; o.motion = SUBSFM_MOTION_LINEAR; break;
+            default: o.method = SUBSFM_SB_METHOD_LINEAR; o.motion = SUBSFM_MOTION_PLANAR; break;
+            }
+            ck_assert_msg(solve_status(s.x, NF, NP, NULL, &o) == SUBSFM_ERR_BAD_OPTION, "option %d", which);
+            ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+        }
+        subsfm_sb_options_init(&o);
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    }
+    /* R_init: not rotations, non-finite */
+    memcpy(R_init, s.R, sizeof R_init);
+    R_init[9] = 2.0;
+    ck_assert_int_eq(solve_status(s.x, NF, NP, R_init, &o), SUBSFM_ERR_BAD_OPTION);
+    memcpy(R_init, s.R, sizeof R_init);
+    R_init[10] = INFINITY;
+    ck_assert_int_eq(solve_status(s.x, NF, NP, R_init, &o), SUBSFM_ERR_NONFINITE);
+    /* NaN, Inf in x */
+    memcpy(x, s.x, sizeof x);
+    x[55] = NAN;
+    ck_assert_int_eq(solve_status(x, NF, NP, NULL, &o), SUBSFM_ERR_NONFINITE);
+    x[55] = -INFINITY;
+    ck_assert_int_eq(solve_status(x, NF, NP, NULL, &o), SUBSFM_ERR_NONFINITE);
+    /* a point at infinity (a ray at 90 degrees) */
+    memcpy(x, s.x, sizeof x);
+    x[2 * NP * 3 + 5] = 1e7;
+    ck_assert_int_eq(solve_status(x, NF, NP, NULL, &o), SUBSFM_ERR_POINT_AT_INFINITY);
+    /* duplicate points: track 7 repeats track 2 */
+    memcpy(x, s.x, sizeof x);
+    for (i = 0; i < NF; ++i) {
+        x[(i * NP + 7) * 2] = x[(i * NP + 2) * 2];
+        x[(i * NP + 7) * 2 + 1] = x[(i * NP + 2) * 2 + 1];
+    }
+    ck_assert_int_eq(solve_status(x, NF, NP, NULL, &o), SUBSFM_ERR_DUPLICATE_POINTS);
+    /* identical frames */
+    memcpy(x, s.x, sizeof x);
+    for (i = 1; i < NF; ++i) memcpy(x + i * NP * 2, s.x, sizeof(double) * NP * 2);
+    ck_assert_int_eq(solve_status(x, NF, NP, NULL, &o), SUBSFM_ERR_NO_MOTION);
+    /* planar methods are placeholders until planar.c builds them: never a silent answer */
+    {
+        size_t a = 0, b = 0;
+        ck_assert_int_eq(sf_sb_planar_sizes(SUBSFM_SB_METHOD_HYBRID, NP, NF, &a, &b), SUBSFM_OK);
+        if (a == 0) {
+            subsfm_sb_options_init(&o);
+            o.method = SUBSFM_SB_METHOD_HYBRID;
+            ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_ERR_BAD_OPTION);
+        }
+    }
+    /* outputs are untouched on error */
+    subsfm_sb_options_init(&o);
+    for (p = 0; p < NP; ++p) Z[p] = Zc[p] = -7.0;
+    memcpy(x, s.x, sizeof x);
+    x[3] = NAN;
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, x, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_ERR_NONFINITE);
+    ck_assert(memcmp(Z, Zc, sizeof Z) == 0);
+    tu_free(&ws);
+}
+END_TEST
+
+/* Pure rotation: x^i = R^i x projected, no translation. */
+static void rotation_only_scene(scene *s)
+{
+    int i, p;
+    make_scene(s, SUBSFM_MOTION_GENERAL, 0.2, 0.2, 0.0, 5);
+    for (i = 1; i < NF; ++i)
+        for (p = 0; p < NP; ++p) {
+            double v[3] = { s->x[2 * p], s->x[2 * p + 1], 1.0 }, w[3];
+            const double *Ri = s->R + 9 * i;
+            w[0] = Ri[0] * v[0] + Ri[1] * v[1] + Ri[2] * v[2];
+            w[1] = Ri[3] * v[0] + Ri[4] * v[1] + Ri[5] * v[2];
+            w[2] = Ri[6] * v[0] + Ri[7] * v[1] + Ri[8] * v[2];
+            s->x[(i * NP + p) * 2] = w[0] / w[2];
+            s->x[(i * NP + p) * 2 + 1] = w[1] / w[2];
+        }
+}
+
+START_TEST(rotation_only_and_not_converged)
+{
+    subsfm_sb_options o;
+    scene s;
+    solved r;
+    double e;
+    int p;
+    subsfm_sb_options_init(&o);
+    /* noise-free pure rotation: exact rotations, T = 0, Z = 1 */
+    rotation_only_scene(&s);
+    solve(&r, &s, &o, NULL);
+    ck_assert_int_eq(r.status, SUBSFM_ROTATION_ONLY);
+    ck_assert_int_eq(r.rep.motion, SUBSFM_MOTION_ROTATION);
+    ck_assert_int_eq(subsfm_rotation_error_mean(&e, s.R, r.R, NF), SUBSFM_OK);
+    ck_assert(e < 1e-9);
+    for (p = 0; p < NP; ++p) ck_assert_double_eq(r.Z[p], 1.0);
+    ck_assert_double_eq(r.T[3 * NF - 1], 0.0);
+    /* a tiny translation under a stated noise level of 1 px (f = 250) */
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.0005, 0.0005, 1.0, 6);
+    o.noise_sigma = 1.0 / 250.0;
+    solve(&r, &s, &o, NULL);
+    ck_assert_int_eq(r.status, SUBSFM_ROTATION_ONLY);
+    ck_assert_int_eq(subsfm_rotation_error_mean(&e, s.R, r.R, NF), SUBSFM_OK);
+    ck_assert(e < 1.0);
+    /* the same noise level with a measurable translation solves normally */
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.2, 0.3, 1.0, 6);
+    solve(&r, &s, &o, NULL);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    /* iteration limit */
+    subsfm_sb_options_init(&o);
+    o.max_iterations = 2;
+    solve(&r, &s, &o, NULL);
+    ck_assert_int_eq(r.status, SUBSFM_NOT_CONVERGED);
+    ck_assert_int_eq(r.rep.converged, 0);
+    ck_assert_int_eq(r.rep.iterations, 2);
+    ck_assert(isfinite(r.T[5]) && r.Z[0] > 0.0);
+}
+END_TEST
+
+START_TEST(initial_rotations_and_options)
+{
+    subsfm_sb_options o;
+    scene s;
+    solved a, b, c;
+    double e[3], e_off[3];
+    subsfm_sb_options_init(&o);
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.3, 0.4, 0.0, 31);
+    /* exact initial rotations: exact answer (they replace the T = 0 start) */
+    solve(&a, &s, &o, s.R);
+    solve(&b, &s, &o, NULL);
+    ck_assert_int_eq(a.status, SUBSFM_OK);
+    errors(e, &s, &a);
+    ck_assert(max3(e) < 1e-6);
+    /* determinism */
+    solve(&c, &s, &o, NULL);
+    ck_assert(memcmp(b.T, c.T, sizeof b.T) == 0 && memcmp(b.Z, c.Z, sizeof b.Z) == 0);
+    /* without the correction the small-baseline approximation leaves an error
+     * that grows with tau (paper 000 section 4) */
+    o.correct_approximation = 0;
+    solve(&c, &s, &o, NULL);
+    ck_assert_int_ge(c.status, 0);
+    errors(e_off, &s, &c);
+    ck_assert(e_off[1] > 1e-3);
+    /* the paper's linear motion algorithm and the unwhitened factorization are
+     * exact on noise-free data too */
+    subsfm_sb_options_init(&o);
+    o.method = SUBSFM_SB_METHOD_LINEAR_MOTION;
+    o.motion = SUBSFM_MOTION_GENERAL;
+    solve(&c, &s, &o, NULL);
+    ck_assert_int_eq(c.status, SUBSFM_OK);
+    errors(e, &s, &c);
+    ck_assert(max3(e) < 1e-6);
+    subsfm_sb_options_init(&o);
+    o.whiten = 0;
+    o.refit_steps = 0;
+    solve(&c, &s, &o, NULL);
+    ck_assert_int_eq(c.status, SUBSFM_OK);
+    errors(e, &s, &c);
+    ck_assert(max3(e) < 1e-6);
+}
+END_TEST
+
+START_TEST(motion_detection_noise_free)
+{
+    /* AUTO picks the generator's type on noise-free scenes and solves them exactly
+     * (planar through the documented fallback until the planar methods exist) */
+    subsfm_sb_options o;
+    int motion, seed;
+    subsfm_sb_options_init(&o);
+    for (motion = SUBSFM_MOTION_GENERAL; motion <= SUBSFM_MOTION_LINEAR; ++motion)
+        for (seed = 0; seed < 10; ++seed) {
+            scene s;
+            solved r;
+            double e[3];
+            make_scene(&s, motion, 0.1, 0.4, 0.0, 500 + seed);
+            solve(&r, &s, &o, NULL);
+            ck_assert_msg(r.status == SUBSFM_OK, "motion %d seed %d status %d", motion, seed, r.status);
+            ck_assert_msg(r.rep.motion == motion, "motion %d seed %d detected %d", motion, seed, r.rep.motion);
+            errors(e, &s, &r);
+            ck_assert_msg(max3(e) < 1e-6, "motion %d seed %d errors %g %g %g", motion, seed, e[0], e[1], e[2]);
+        }
+}
+END_TEST
+
 static Suite *smallbase_suite(void)
 {
     Suite *s = suite_create("smallbase");
@@ -178,6 +435,10 @@ static Suite *smallbase_suite(void)
     tcase_add_test(tc, general_noise_free_is_exact);
     tcase_add_test(tc, linear_noise_free_is_exact);
     tcase_add_test(tc, workspace_rules);
+    tcase_add_test(tc, bad_input_statuses);
+    tcase_add_test(tc, rotation_only_and_not_converged);
+    tcase_add_test(tc, initial_rotations_and_options);
+    tcase_add_test(tc, motion_detection_noise_free);
     tcase_add_test(tc, solve_allocates_nothing_and_touches_only_its_memory);
     suite_add_tcase(s, tc);
     return s;

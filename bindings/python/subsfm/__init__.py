@@ -15,6 +15,7 @@ from .eval import (SmallBaselineScene, depth_error, normal_error, outliers, rota
                    vector_angle_error)
 
 # ---- smallbase (paper 000) ----
+from .smallbase import SmallBaselineResult, small_baseline  # noqa: E402,F401
 
 # ---- projective (paper 001) ----
 from .projective import (ProjectiveResult, ProjectiveStream, euclidean_fit, projective,

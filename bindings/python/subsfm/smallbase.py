@@ -1,0 +1,128 @@
+"""Small-baseline calibrated structure from motion (paper 000): Oliensis'
+iteration for general motion, the linear-motion solvers, automatic choice of
+the motion type. A thin call into src/smallbase: arrays are checked and passed
+without copies, the workspace comes from the C size query, statuses become
+subsfm.Error (errors) or fields of the result (ROTATION_ONLY, NOT_CONVERGED)."""
+import collections
+
+import numpy
+
+from ._lib import as_array, check, dptr, ffi, lib, workspace
+
+MOTIONS = {
+    "auto": lib.SUBSFM_MOTION_AUTO,
+    "general": lib.SUBSFM_MOTION_GENERAL,
+    "planar": lib.SUBSFM_MOTION_PLANAR,
+    "linear": lib.SUBSFM_MOTION_LINEAR,
+}
+MOTION_NAMES = {
+    lib.SUBSFM_MOTION_GENERAL: "general",
+    lib.SUBSFM_MOTION_PLANAR: "planar",
+    lib.SUBSFM_MOTION_LINEAR: "linear",
+    lib.SUBSFM_MOTION_ROTATION: "rotation",
+}
+METHODS = {
+    "auto": lib.SUBSFM_SB_METHOD_AUTO,
+    "general": lib.SUBSFM_SB_METHOD_GENERAL,
+    "linear": lib.SUBSFM_SB_METHOD_LINEAR,
+    "linear_motion": lib.SUBSFM_SB_METHOD_LINEAR_MOTION,
+    "single_b": lib.SUBSFM_SB_METHOD_SINGLE_B,
+    "multiple_b": lib.SUBSFM_SB_METHOD_MULTIPLE_B,
+    "intersection": lib.SUBSFM_SB_METHOD_INTERSECTION,
+    "hybrid": lib.SUBSFM_SB_METHOD_HYBRID,
+}
+METHOD_NAMES = {v: k for k, v in METHODS.items()}
+
+SmallBaselineResult = collections.namedtuple(
+    "SmallBaselineResult",
+    "R T Z normal motion method singular_values iterations converged residual noise_level status")
+SmallBaselineResult.__doc__ = """The answer of small_baseline().
+
+R (nf, 3, 3)          rotations, R[0] = I
+T (nf, 3)             camera centres in frame-0 coordinates, T[0] = 0; mean(Z) = 1 sets the scale
+Z (np,)               depths in frame 0
+normal                (3,) unit normal of the plane of motion (planar), else None
+motion                "general", "planar", "linear" or "rotation" (translation not measurable:
+                      T = 0 and Z = 1 are placeholders)
+method                the method used ("general", "linear", "linear_motion", ...)
+singular_values (3,)  s1 >= s2 >= s3 of H D W at the last iteration
+iterations, converged outer iterations run, whether the tolerance was met
+residual              RMS reprojection distance in normalised units
+noise_level           the noise level detection used (normalised units; 0 if none)
+status                the C status: 0 ok, 1 ROTATION_ONLY, 2 NOT_CONVERGED"""
+
+
+def _set(opts, name, value, cast):
+    try:
+        setattr(opts, name, cast(value))
+    except (OverflowError, TypeError, ValueError) as exc:
+        raise ValueError("%s: %s" % (name, exc))
+
+
+def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-10,
+                   correct_approximation=True, initial_rotations=None, noise_sigma=None, seed=0,
+                   whiten=True, refit_steps=3, known_normal=None, multiple_b_count=3,
+                   multiple_b_alpha_deg=37.0):
+    """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
+    the reference (subsfm_sb_solve in include/subsfm.h documents every step).
+
+    motion: "auto" (detect), "general", "planar" or "linear". method: None or
+    "auto" (the best for the motion type), "general", "linear",
+    "linear_motion" (the paper's baseline), "single_b", "multiple_b",
+    "intersection", "hybrid". correct_approximation: rescale the displacements
+    by (1 - T_z/Z) (off reproduces the paper as printed). initial_rotations:
+    (nf, 3, 3) rotations replacing the first rotation step. noise_sigma: image
+    noise std in normalised units (pixels / focal length); with it a window
+    whose translation is below the noise comes back as motion "rotation".
+    seed, known_normal, multiple_b_*: the planar methods.
+    Returns a SmallBaselineResult. Raises ValueError for an unknown name or a
+    wrong shape, subsfm.Error for every error status of the library."""
+    xa = as_array(x, (None, None, 2), "x")
+    nf, np_ = xa.shape[0], xa.shape[1]
+    if motion not in MOTIONS:
+        raise ValueError("motion must be one of %s, got %r" % (sorted(MOTIONS), motion))
+    if method is None:
+        method = "auto"
+    if method not in METHODS:
+        raise ValueError("method must be one of %s, got %r" % (sorted(METHODS), method))
+    opts = ffi.new("subsfm_sb_options *")
+    lib.subsfm_sb_options_init(opts)
+    opts.motion = MOTIONS[motion]
+    opts.method = METHODS[method]
+    _set(opts, "max_iterations", max_iterations, int)
+    _set(opts, "tolerance", tolerance, float)
+    opts.correct_approximation = 1 if correct_approximation else 0
+    opts.whiten = 1 if whiten else 0
+    _set(opts, "refit_steps", refit_steps, int)
+    _set(opts, "noise_sigma", 0.0 if noise_sigma is None else noise_sigma, float)
+    _set(opts, "seed", seed, int)
+    _set(opts, "multiple_b_count", multiple_b_count, int)
+    _set(opts, "multiple_b_alpha_deg", multiple_b_alpha_deg, float)
+    if known_normal is not None:
+        n = as_array(known_normal, (3,), "known_normal")
+        opts.use_known_normal = 1
+        for i in range(3):
+            opts.known_normal[i] = n[i]
+    R_init = ffi.NULL
+    if initial_rotations is not None:
+        Ri = as_array(initial_rotations, (nf, 3, 3), "initial_rotations")
+        R_init = dptr(Ri)
+    size = ffi.new("size_t *")
+    check(lib.subsfm_sb_workspace_size(size, nf, np_, opts), "small_baseline")
+    buf, ws = workspace(size[0])
+    R = numpy.empty((max(nf, 1), 3, 3))
+    T = numpy.empty((max(nf, 1), 3))
+    Z = numpy.empty(max(np_, 1))
+    rep = ffi.new("subsfm_sb_report *")
+    lib.subsfm_sb_report_init(rep)
+    status = check(lib.subsfm_sb_solve(dptr(R), dptr(T), dptr(Z), rep, dptr(xa), nf, np_, R_init,
+                                       opts, ws, size[0]), "small_baseline")
+    del buf
+    motion_used = MOTION_NAMES.get(rep.motion, "general")
+    normal = None
+    if motion_used == "planar":
+        normal = numpy.array([rep.normal[i] for i in range(3)])
+    return SmallBaselineResult(
+        R, T, Z, normal, motion_used, METHOD_NAMES.get(rep.method, "auto"),
+        numpy.array([rep.singular_values[i] for i in range(3)]), int(rep.iterations),
+        bool(rep.converged), float(rep.residual), float(rep.noise_level), int(status))
