@@ -148,6 +148,38 @@ def real_rows():
     return rows, worst
 
 
+def paper001_rows(trials):
+    """Paper 001, Tables 1 and 2 (15 points, 10 images; 5.1 random and 5.2 slowly varying
+    cameras): sigma-hat of subsfm.projective (the paper's method), after
+    subsfm.refine_projective from its output, and after refinement from the ground truth."""
+    if not hasattr(subsfm, "projective") or not hasattr(subsfm, "scene_projective"):
+        return None
+    m, n = 10, 15
+    d = 2 * m * n - 3 * n - 11 * m + 15
+    rows = []
+    for slowly in (False, True):
+        for sigma in (0.0, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0):
+            fact, ref, gt, fails, ts = [], [], [], 0, []
+            for seed in range(trials):
+                u, P, X = subsfm.scene_projective(n=n, m=m, slowly_varying=slowly,
+                                                  noise_px=sigma, seed=seed)
+                r = subsfm.projective(u)
+                fact.append(r.sigma_hat)
+                try:
+                    t0 = time.perf_counter()
+                    q = subsfm.refine_projective(u, r.P, r.X)
+                    ts.append(time.perf_counter() - t0)
+                    ref.append(np.sqrt(q.cost / d))
+                except subsfm.Error:
+                    fails += 1
+                gt.append(np.sqrt(subsfm.refine_projective(u, P, X).cost / d))
+            ratio = (lambda v: np.mean(v) / sigma if sigma > 0 else float("nan"))
+            rows.append(["5.2" if slowly else "5.1", sigma, np.mean(fact), np.mean(ref),
+                         np.mean(gt), ratio(fact), ratio(ref), fails,
+                         np.median(ts) * 1e3 if ts else float("nan")])
+    return rows
+
+
 def main():
     rng = np.random.default_rng(2026)
     trials = common.trials(50, 5)
@@ -175,6 +207,17 @@ def main():
     print(common.markdown_table(["data / loss", "rotation deg", "translation deg", "depth deg",
                                  "rotation ratio", "translation ratio", "depth ratio"],
                                 robust_rows(rng, trials)))
+    p1 = paper001_rows(common.trials(100, 5))
+    if p1 is not None:
+        print("\nPaper 001, Tables 1 (5.1) and 2 (5.2): 15 points, 10 images, sigma-hat in px "
+              "(41) of subsfm.projective, after subsfm.refine_projective from its output, and "
+              "after refinement from the ground truth (the optimum); the paper prints about "
+              "1.7 sigma for its method. Goal after refinement: sigma-hat / sigma <= 1.05 for "
+              "sigma >= 0.5.\n")
+        print(common.markdown_table(["experiment", "sigma px", "sigma-hat factorization",
+                                     "sigma-hat refined", "sigma-hat optimum (GT start)",
+                                     "factorization / sigma", "refined / sigma",
+                                     "refine failures", "refine ms"], p1))
     rrows, w3 = real_rows()
     if rrows is not None:
         print("\nReal windows (bench/datasets.py), both refined from the ground truth:\n")
