@@ -721,7 +721,9 @@ typedef struct subsfm_refine_options {
     int max_iterations;        /* step attempts (accepted or not), >= 0 (100) */
     double function_tolerance; /* stop when an accepted step lowers the cost by less than
                                   this fraction of it, >= 0 (1e-12) */
-    double step_tolerance;     /* stop when |step| <= tol (|parameters| + tol), >= 0 (1e-12) */
+    double step_tolerance;     /* stop when the largest relative change of a parameter block
+                                  is <= tol: a rotation's angle (rad), |dT| / max |T|,
+                                  |dX_p| / |X_p|, |dP_i| / |P_i|, |dX_j| / |X_j|, >= 0 (1e-12) */
     double gradient_tolerance; /* stop when every column of the (weighted) Jacobian makes
                                   an angle with the residual whose cosine is <= tol, >= 0 (1e-12) */
     int loss;                  /* subsfm_refine_loss (SUBSFM_LOSS_NONE) */
@@ -750,10 +752,14 @@ typedef struct subsfm_refine_report {
 SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
 
 /** Bytes of workspace subsfm_refine_solve() needs for nf frames, np points
- *  and the options (only `planar` matters; NULL means the defaults).
+ *  and the options (only `planar` matters; NULL means the defaults): about
+ *  (6 c + 30) np + 23 nf np + 2 c^2 doubles, c = 6 nf - 7 the camera
+ *  unknowns (20 points x 8 frames: 0.1 MB; 10^4 x 8: 36 MB).
  *  Statuses: SUBSFM_ERR_NULL_POINTER (size), SUBSFM_ERR_BAD_STRUCT_SIZE,
- *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer residuals 2 nf np than
- *  unknowns), SUBSFM_ERR_SIZE_OVERFLOW. */
+ *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer
+ *  residuals 2 nf np than unknowns 6 (nf - 1) - 1 + 3 np, planar
+ *  5 (nf - 1) + 1 + 3 np), SUBSFM_ERR_SIZE_OVERFLOW (the byte count does not
+ *  fit in size_t, or nf > 10^6 or 2 nf np > 2 10^9, beyond the int indexing). */
 SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int np,
                                                       const subsfm_refine_options *opts);
 
@@ -772,7 +778,8 @@ SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int 
  *    Z[np]         start depths: X_p = Z_p (x_p^0, y_p^0, 1); ignored when X is given
  *    X[np][3]      start points, may be NULL (then Z is required)
  *    normal[3]     start plane normal (planar option), may be NULL: then the
- *                  direction of least spread of T^1..T^{nf-1}
+ *                  direction of least spread of T^1..T^{nf-1}; the start
+ *                  centres are projected onto the plane through T^0 = 0
  *  Statuses: SUBSFM_OK (a tolerance was met or no step lowers the cost),
  *  SUBSFM_NOT_CONVERGED (max_iterations reached; outputs hold the best
  *  iterate), SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE (opts or
@@ -795,7 +802,9 @@ SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, doubl
 /** Bytes of workspace subsfm_refine_projective_solve() needs for m images
  *  and n points. opts may be NULL. Statuses: SUBSFM_ERR_NULL_POINTER,
  *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
- *  residuals 2 m n than unknowns 11 m - 15 + 3 n), SUBSFM_ERR_SIZE_OVERFLOW. */
+ *  residuals 2 m n than unknowns 11 m - 15 + 3 n), SUBSFM_ERR_SIZE_OVERFLOW
+ *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Workspace: about
+ *  (6 c + 30) n + 35 m n + 2 c^2 doubles, c = 11 m - 15. */
 SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
                                                                  const subsfm_refine_options *opts);
 
@@ -819,6 +828,12 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X
                                                         const double *P, const double *X, int m,
                                                         int n, const subsfm_refine_options *opts,
                                                         void *workspace, size_t workspace_size);
+
+/* Both solvers validate every argument and the whole input before they
+ * write anything; cost_history is written as the iterations proceed, so
+ * only an error from inside an iteration (SUBSFM_ERR_LAPACK, which the
+ * solvers' small QR and eigen-decompositions do not produce in practice)
+ * can leave it partly written, with every other output untouched. */
 
 /* ==== end refine =========================================================== */
 
