@@ -316,10 +316,11 @@ typedef struct subsfm_sb_options {
                                     >= 0; 0 = unknown (0). When > 0, a window whose translation
                                     is below the noise gives SUBSFM_ROTATION_ONLY, and motion
                                     detection uses it instead of estimating the noise. */
-    double general_threshold;    /* detection: general when s3 > general_threshold * sigma_hat
-                                    (see subsfm_sb_solve), > 0 */
-    double planar_threshold;     /* detection: planar when s2 > planar_threshold * sigma_hat,
-                                    else linear, > 0 */
+    double general_threshold;    /* detection: general when s3 > general_threshold * sigma_hat * e
+                                    (see subsfm_sb_solve), > 0 (1.2) */
+    double planar_threshold;     /* detection: planar when s2 > planar_threshold * sigma_hat * e,
+                                    else linear, > 0 (1.5). Both defaults are measured on the
+                                    Table 1 generator at 1 px (notes in the README). */
     int use_known_normal;        /* planar methods: 1 when known_normal holds the plane normal (0) */
     double known_normal[3];      /* the plane normal of the camera centres, any length > 0 */
     int multiple_b_count;        /* multiple-b: number m of b vectors, in [1, 16] (3) */

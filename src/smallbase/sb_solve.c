@@ -7,8 +7,8 @@
 /* Detection thresholds (multiples of the noise edge sigma_hat e), chosen
  * from measurements on the Table 1 generator: see bench/bench_smallbase.c
  * and notes/README-smallbase.md. */
-#define SB_DEFAULT_GENERAL_THRESHOLD 1.0
-#define SB_DEFAULT_PLANAR_THRESHOLD 1.0
+#define SB_DEFAULT_GENERAL_THRESHOLD 1.2
+#define SB_DEFAULT_PLANAR_THRESHOLD 1.5
 /* SUBSFM_ROTATION_ONLY when s1 is below this multiple of noise_sigma e. */
 #define SB_ROTATION_ONLY_FACTOR 2.0
 #define SB_MAX_COORDINATE 1e4
