@@ -62,6 +62,9 @@ bench "peers: self-check of OpenCV and PoseLib pairs (noise-free ~0, 1 px, real 
 bench "refine: subsfm.refine / refine_projective against scipy least_squares (same cost, speed ratio), robust loss" "$PY" bench/bench_refine.py
 bench "refine C: wall time of the refinement in C and its growth with the number of points" "$BIN/bench_refine" ${SUBSFM_BENCH_QUICK:+quick}
 
+bench "smallbase: accuracy against noise, against the optimal algorithm, motion detection, correction on/off (paper 000)" "$PY" bench/bench_smallbase.py
+bench "smallbase C: median solve time and workspace, 20 x 8 and 100 x 10" "$BIN/bench_smallbase" ${SUBSFM_BENCH_QUICK:+quick}
+
 # ---------------------------------------------------------------------------------------
 if [ -n "$failed" ]; then
   echo "subsfm: these benchmarks failed:$failed" >&2

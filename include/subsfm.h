@@ -311,7 +311,7 @@ typedef struct subsfm_sb_options {
     int whiten;                  /* 1: factor H D W with W = (I + 1 1^T)^(-1/2) (the noise of
                                     frame 0 is common to every column); 0: H D as printed (1) */
     int refit_steps;             /* Gauss-Newton steps on the bilinear form of (4) per
-                                    iteration, in [0, 100] (3); 0: the linear step only */
+                                    iteration, in [0, 100] (1); 0: the linear step only */
     double noise_sigma;          /* image noise std in normalised units (pixels / focal length),
                                     >= 0; 0 = unknown (0). When > 0, a window whose translation
                                     is below the noise gives SUBSFM_ROTATION_ONLY, and motion

@@ -163,6 +163,14 @@ SF_INTERNAL subsfm_status sf_sb_inverse_depths_general(double *zeta, const doubl
                                                        const double *ys, int np,
                                                        double *scratch, size_t scratch_doubles);
 
+/* The same, with the inverse iteration started from `start` (np; e.g. the
+ * previous iterate; NULL: the constant vector). */
+SF_INTERNAL subsfm_status sf_sb_inverse_depths_general_from(double *zeta, const double *start,
+                                                            const double *S, const double *q1,
+                                                            const double *xs, const double *ys,
+                                                            int np, double *scratch,
+                                                            size_t scratch_doubles);
+
 /* The direction t (unit 3-vector; sign arbitrary) of the translation of the
  * flow field g (2np, the rotation part arbitrary): for each point
  * t^T (x_p x g_p) = x_p^T s x_p with s symmetric (the continuous epipolar

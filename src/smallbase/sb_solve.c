@@ -12,6 +12,8 @@
 /* SUBSFM_ROTATION_ONLY when s1 is below this multiple of noise_sigma e. */
 #define SB_ROTATION_ONLY_FACTOR 2.0
 #define SB_MAX_COORDINATE 1e4
+/* Depth of the Anderson acceleration of the outer iteration. */
+#define SB_DEPTH 2
 
 void subsfm_sb_options_init(subsfm_sb_options *o)
 {
@@ -24,7 +26,7 @@ void subsfm_sb_options_init(subsfm_sb_options *o)
     o->tolerance = 1e-10;
     o->correct_approximation = 1;
     o->whiten = 1;
-    o->refit_steps = 3;
+    o->refit_steps = 1;
     o->noise_sigma = 0.0;
     o->general_threshold = SB_DEFAULT_GENERAL_THRESHOLD;
     o->planar_threshold = SB_DEFAULT_PLANAR_THRESHOLD;
@@ -115,6 +117,7 @@ typedef struct sb_work {
     double *R, *R_prev;        /* [nf][9] */
     double *D, *A, *S, *s, *Vt;
     double *zeta, *zeta_prev, *Tw, *T, *T_prev;
+    double *hist;              /* Anderson history: SB_DEPTH+1 pairs (x, G(x)) of np + 3n */
     double *scratch;
     size_t scratch_doubles;
     double *persist;
@@ -187,6 +190,7 @@ static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf)
     w->Tw = sf_arena_doubles(a, 3 * n);
     w->T = sf_arena_doubles(a, 3 * n);
     w->T_prev = sf_arena_doubles(a, 3 * n);
+    w->hist = sf_arena_doubles(a, 2 * (SB_DEPTH + 1) * ((size_t)np + 3 * n));
     w->persist = sf_arena_doubles(a, w->persist_doubles);
     w->scratch = sf_arena_doubles(a, w->scratch_doubles);
     w->order = sf_arena_ints(a, np);
@@ -310,8 +314,8 @@ static subsfm_status step_general(sf_sb_state *st)
     double *zeta_new = st->persist, *Tw_new = st->persist + np;
     double cost_new, cost_old = 0.0, cost;
     subsfm_status s;
-    s = sf_sb_inverse_depths_general(zeta_new, st->S, st->q1, st->xs, st->ys, np, st->scratch,
-                                     st->scratch_doubles);
+    s = sf_sb_inverse_depths_general_from(zeta_new, st->have_estimate ? st->zeta : NULL, st->S, st->q1,
+                                          st->xs, st->ys, np, st->scratch, st->scratch_doubles);
     if (s == SUBSFM_OK) s = sf_sb_fit_translations(Tw_new, zeta_new, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
     if (s != SUBSFM_OK && !st->have_estimate) return s;
     cost_new = s == SUBSFM_OK ? state_cost(st, zeta_new, Tw_new) : HUGE_VAL;
@@ -581,19 +585,76 @@ static subsfm_status complete_iterate(sb_problem *pb, double *residual)
     return SUBSFM_OK;
 }
 
+/* Anderson acceleration (depth SB_DEPTH) of the fixed-point map x -> G(x) of
+ * the outer iteration, x = (zeta, T): with f_j = G(x_j) - x_j, the next
+ * iterate is G(x_k) - sum_j gamma_j (G_j+1 - G_j), gamma minimising
+ * |f_k - sum_j gamma_j (f_j+1 - f_j)|. hist holds `count` pairs (x_j, G_j),
+ * newest last; the result goes to out. Returns 0 when it declines (too little
+ * history, a singular fit, or a non-positive inverse depth). */
+static int anderson_step(double *out, const double *hist, int count, int dim, int np)
+{
+    const int m = count - 1 < SB_DEPTH ? count - 1 : SB_DEPTH;
+    double Mt[SB_DEPTH * SB_DEPTH], rhs[SB_DEPTH], gamma[SB_DEPTH];
+    const double *xk = hist + (size_t)(count - 1) * 2 * dim, *gk = xk + dim;
+    int a, b, i;
+    if (m < 1) return 0;
+    for (a = 0; a < m; ++a) {
+        /* column a: difference of pairs count-2-a -> count-1-a */
+        const double *x1 = hist + (size_t)(count - 1 - a) * 2 * dim, *g1 = x1 + dim;
+        const double *x0 = hist + (size_t)(count - 2 - a) * 2 * dim, *g0 = x0 + dim;
+        double r = 0.0;
+        for (b = 0; b <= a; ++b) {
+            const double *y1 = hist + (size_t)(count - 1 - b) * 2 * dim, *h1 = y1 + dim;
+            const double *y0 = hist + (size_t)(count - 2 - b) * 2 * dim, *h0 = y0 + dim;
+            double s = 0.0;
+            for (i = 0; i < dim; ++i)
+                s += ((g1[i] - x1[i]) - (g0[i] - x0[i])) * ((h1[i] - y1[i]) - (h0[i] - y0[i]));
+            Mt[a + SB_DEPTH * b] = Mt[b + SB_DEPTH * a] = s;
+        }
+        for (i = 0; i < dim; ++i) r += ((g1[i] - x1[i]) - (g0[i] - x0[i])) * (gk[i] - xk[i]);
+        rhs[a] = r;
+    }
+    if (m == 1) {
+        if (!(Mt[0] > 0.0)) return 0;
+        gamma[0] = rhs[0] / Mt[0];
+    } else {
+        double det = Mt[0] * Mt[1 + SB_DEPTH] - Mt[1] * Mt[SB_DEPTH];
+        if (!(fabs(det) > 1e-12 * Mt[0] * Mt[1 + SB_DEPTH])) return 0;
+        gamma[0] = (rhs[0] * Mt[1 + SB_DEPTH] - Mt[SB_DEPTH] * rhs[1]) / det;
+        gamma[1] = (Mt[0] * rhs[1] - Mt[1] * rhs[0]) / det;
+    }
+    for (i = 0; i < dim; ++i) {
+        double v = gk[i];
+        for (a = 0; a < m; ++a) {
+            const double *g1 = hist + (size_t)(count - 1 - a) * 2 * dim + dim;
+            const double *g0 = hist + (size_t)(count - 2 - a) * 2 * dim + dim;
+            v -= gamma[a] * (g1[i] - g0[i]);
+        }
+        out[i] = v;
+    }
+    for (i = 0; i < np; ++i)
+        if (!(out[i] > 0.0) || !isfinite(out[i])) return 0;
+    for (i = np; i < dim; ++i)
+        if (!isfinite(out[i])) return 0;
+    return 1;
+}
+
 /* Algorithm 1 with the given method from the start (T = 0 or R_init).
- * Safeguard (not in the paper): the plain iteration can fall into a 2-cycle
+ * Safeguards (not in the paper): the plain iteration can fall into a 2-cycle
  * or diverge at large tau (about 1% of scenes above tau 0.45). An iterate
  * whose reprojection residual exceeds twice the previous one is pulled back
- * halfway towards the previous iterate (up to 6 times) before it is kept. */
+ * halfway towards the previous iterate (up to 6 times) before it is kept.
+ * Acceleration: from the third iteration on, Anderson mixing of the last
+ * iterates (kept only when it does not raise the residual above twice the
+ * previous one; else the plain iterate is used and the history restarts). */
 static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome *out)
 {
     sb_work *w = &pb->w;
-    const int np = pb->np, n = pb->n, nf = pb->nf;
+    const int np = pb->np, n = pb->n, nf = pb->nf, dim = np + 3 * n;
     sf_sb_state st;
     subsfm_status s;
     double res_prev = HUGE_VAL;
-    int it, have = 0, i;
+    int it, have = 0, i, count = 0;
     memset(w->persist, 0, sizeof(double) * w->persist_doubles);
     memset(st.normal, 0, sizeof st.normal);
     memset(out, 0, sizeof *out);
@@ -612,8 +673,44 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
         fill_state(&st, pb, rank_of_motion(motion), have, it);
         s = method_step(method, &st);
         if (s != SUBSFM_OK) return s;
-        s = complete_iterate(pb, &res);
+        memcpy(w->T, w->Tw, sizeof(double) * 3 * (size_t)n);
+        if (pb->o.whiten) sf_sb_whiten_columns(w->T, 3, n, 3, 1);
+        if (have) {
+            /* history pair (x_k, G(x_k)) */
+            double *slot;
+            if (count == SB_DEPTH + 1) {
+                memmove(w->hist, w->hist + 2 * (size_t)dim, sizeof(double) * 2 * (size_t)dim * SB_DEPTH);
+                --count;
+            }
+            slot = w->hist + (size_t)count * 2 * dim;
+            memcpy(slot, w->zeta_prev, sizeof(double) * np);
+            memcpy(slot + np, w->T_prev, sizeof(double) * 3 * (size_t)n);
+            memcpy(slot + dim, w->zeta, sizeof(double) * np);
+            memcpy(slot + dim + np, w->T, sizeof(double) * 3 * (size_t)n);
+            ++count;
+            if (anderson_step(w->D, w->hist, count, dim, np)) {
+                /* D is free until the next factor_current: use it as scratch */
+                double mean = 0.0;
+                for (i = 0; i < np; ++i) mean += w->D[i];
+                mean /= np;
+                for (i = 0; i < np; ++i) w->zeta[i] = w->D[i] / mean;
+                for (i = 0; i < 3 * n; ++i) w->T[i] = w->D[np + i] * mean;
+            }
+        }
+        memcpy(w->Tw, w->T, sizeof(double) * 3 * (size_t)n);
+        if (pb->o.whiten) sf_sb_whiten_columns(w->Tw, 3, n, 3, 0);
+        s = rotations(pb, 1);
         if (s != SUBSFM_OK) return s;
+        res = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
+        if (have && !(res <= 2.0 * res_prev) && count > 0) {
+            /* the accelerated iterate is worse: back to the plain one */
+            const double *g = w->hist + (size_t)(count - 1) * 2 * dim + dim;
+            memcpy(w->zeta, g, sizeof(double) * np);
+            memcpy(w->T, g + np, sizeof(double) * 3 * (size_t)n);
+            count = 0;
+            s = complete_iterate(pb, &res);
+            if (s != SUBSFM_OK) return s;
+        }
         for (half = 0; have && !(res <= 2.0 * res_prev) && half < 6; ++half) {
             for (i = 0; i < np; ++i) w->zeta[i] = 0.5 * (w->zeta[i] + w->zeta_prev[i]);
             for (i = 0; i < 3 * n; ++i) w->T[i] = 0.5 * (w->T[i] + w->T_prev[i]);

@@ -278,10 +278,11 @@ subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles)
 
 /* G = sum_j B(t_j)^T (I - K_j K_j^T) B(t_j) with K_j = [Q1, S(:, s0_j .. s0_j+sc-1)]
  * (orthonormal columns), then zeta = its smallest eigenvector (unit, sum > 0). */
-static subsfm_status smallest_projected_eigvec(double *zeta, const double *t, int k, const int *s0,
-                                               int sc, const double *S, const double *q1,
-                                               const double *xs, const double *ys, int np,
-                                               double *scratch, size_t scratch_doubles)
+static subsfm_status smallest_projected_eigvec(double *zeta, const double *start, const double *t,
+                                               int k, const int *s0, int sc, const double *S,
+                                               const double *q1, const double *xs,
+                                               const double *ys, int np, double *scratch,
+                                               size_t scratch_doubles)
 {
     const size_t m = (size_t)2 * np;
     const int kc = 3 + sc, cols = k * kc;
@@ -315,8 +316,12 @@ static subsfm_status smallest_projected_eigvec(double *zeta, const double *t, in
     memcpy(L, G, sizeof(double) * (size_t)np * np);
     for (p = 0; p < np; ++p) L[p + (size_t)p * np] += 1e-12 * trace / np + 1e-300;
     if (trace > 0.0 && sf_cholesky(np, L, np) == SUBSFM_OK) {
-        for (p = 0; p < np; ++p) w[p] = 1.0 / sqrt((double)np);
-        for (it = 0; it < 40 && diff > 1e-14; ++it) {
+        double n0 = 0.0;
+        if (start != NULL)
+            for (p = 0; p < np; ++p) n0 += start[p] * start[p];
+        n0 = sqrt(n0);
+        for (p = 0; p < np; ++p) w[p] = n0 > 0.0 && isfinite(n0) ? start[p] / n0 : 1.0 / sqrt((double)np);
+        for (it = 0; it < 40 && diff > 1e-10; ++it) {
             double nv = 0.0, d = 0.0, sgn = 0.0;
             memcpy(zeta, w, sizeof(double) * np);
             if (sf_cholesky_solve(np, 1, L, np, zeta, np) != SUBSFM_OK) break;
@@ -333,6 +338,7 @@ static subsfm_status smallest_projected_eigvec(double *zeta, const double *t, in
         }
     }
     if (diff <= 1e-10) {
+        /* converged to 1e-10 (the refit and the outer iteration polish further) */
         memcpy(G, w, sizeof(double) * np);
     } else {
         st = sf_sym_eig('V', np, G, np, w, work, lwork);
@@ -350,13 +356,21 @@ subsfm_status sf_sb_inverse_depths_general(double *zeta, const double *S, const 
                                            const double *xs, const double *ys, int np,
                                            double *scratch, size_t scratch_doubles)
 {
+    return sf_sb_inverse_depths_general_from(zeta, NULL, S, q1, xs, ys, np, scratch, scratch_doubles);
+}
+
+subsfm_status sf_sb_inverse_depths_general_from(double *zeta, const double *start, const double *S,
+                                                const double *q1, const double *xs,
+                                                const double *ys, int np, double *scratch,
+                                                size_t scratch_doubles)
+{
     /* H Phi(zeta) = [-H_x zeta, -H_y zeta, H_z zeta] = S U (Algorithm 1, 3a): with
      * S orthonormal, U = S^T H Phi(zeta) and the residual of column w is
      * (I - S S^T) H E_w zeta; in 2np-space (P - S S^T) E_w zeta. E_x, E_y, E_z are
      * B(t) for t = (-1,0,0), (0,-1,0), (0,0,1). */
     static const double t[9] = { -1, 0, 0, 0, -1, 0, 0, 0, 1 };
     static const int s0[3] = { 0, 0, 0 };
-    return smallest_projected_eigvec(zeta, t, 3, s0, 3, S, q1, xs, ys, np, scratch, scratch_doubles);
+    return smallest_projected_eigvec(zeta, start, t, 3, s0, 3, S, q1, xs, ys, np, scratch, scratch_doubles);
 }
 
 subsfm_status sf_sb_inverse_depths_given_directions(double *zeta, double *c, const double *t, int k,
@@ -367,7 +381,7 @@ subsfm_status sf_sb_inverse_depths_given_directions(double *zeta, double *c, con
     int s0[3] = { 0, 1, 2 }, j, p;
     subsfm_status st;
     if (k < 1 || k > 3) return SUBSFM_ERR_INTERNAL;
-    st = smallest_projected_eigvec(zeta, t, k, s0, 1, S, q1, xs, ys, np, scratch, scratch_doubles);
+    st = smallest_projected_eigvec(zeta, NULL, t, k, s0, 1, S, q1, xs, ys, np, scratch, scratch_doubles);
     if (st != SUBSFM_OK || c == NULL) return st;
     for (j = 0; j < k; ++j) {
         /* c_j = u_j^T B(t_j) zeta (u_j lies in range(P)) */

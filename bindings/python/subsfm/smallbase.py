@@ -61,7 +61,7 @@ def _set(opts, name, value, cast):
 
 def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-10,
                    correct_approximation=True, initial_rotations=None, noise_sigma=None, seed=0,
-                   whiten=True, refit_steps=3, known_normal=None, multiple_b_count=3,
+                   whiten=True, refit_steps=1, known_normal=None, multiple_b_count=3,
                    multiple_b_alpha_deg=37.0):
     """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
     the reference (subsfm_sb_solve in include/subsfm.h documents every step).
