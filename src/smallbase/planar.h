@@ -2,21 +2,33 @@
  * planar.h - the planar-motion translation/depth steps of paper 000, section 3
  * (internal). Each step takes the rank-2 structure factor of HD and returns
  * the inverse depths, the plane normal and the 3x2 matrix A with T = A M^T.
+ * sf_sb_planar_sizes() / sf_sb_planar_step() (sb_internal.h) wrap them for
+ * the driver of sb_solve.c.
  *
  * Notation (derived once, checked numerically on noise-free data):
- *   z = {Z^-1};  Phi(z) v = Phi_v z, where Phi_v (2np x np) is diagonal per
- *   block: (Phi_v z)_p = (-v_x + v_z x_p) z_p, (Phi_v z)_{np+p} = (-v_y + v_z y_p) z_p;
- *   H Phi(z) v = H_v z with H_v = -v_x H_x - v_y H_y + v_z H_z (linear in v).
+ *   z = {Z^-1};  Phi(z) v = B(v) z with B(v) (2np x np) diagonal per block:
+ *   (B(v) z)_p = (v_z x_p - v_x) z_p, (B(v) z)_{np+p} = (v_z y_p - v_y) z_p;
+ *   H Phi(z) v = H_v z with H_v = H B(v) = -v_x H_x - v_y H_y + v_z H_z.
  *   Missing equation (9): with V = [a1 + v1 b, a2 + v2 b],
  *       (H_a1 + v1 H_b) z = S U_1,   (H_a2 + v2 H_b) z = S U_2,
- *   under which the printed signs of (6)-(11) agree.
- *   N_b H (N_b annihilates the columns of H_b) is computed without H as the
- *   rows of Q^T beyond np+3, with Q from the Householder QR of [Psi | Phi_b]:
- *   both are orthonormal bases of the complement of range([Psi, Phi_b]).
+ *   under which the printed signs of (6)-(11) agree; b = Z, a1 = X, a2 = Y
+ *   gives (7).
+ *   N_b H (N_b annihilates the columns of H_b) is computed without H: the rows
+ *   of Q^T beyond np+3, with Q from the Householder QR of [Psi | B(b)], are an
+ *   orthonormal basis of the same space (the complement of range([Psi B(b)])).
+ *   [b.(x, y, 1); 0; 0] is an exact null vector of G (8) for any data.
  *
- * Conventions: matrices column-major; S_full is H^T S (2np x 2), i.e. the
- * structure factor of HD mapped back to displacement space, so that the
- * steps do not depend on the basis the caller chose for H.
+ * Departure from the paper, everywhere: the nuisance unknowns U are
+ * eliminated (variable projection: each block's residual is projected off
+ * the columns that multiply U) instead of being kept in the homogeneous
+ * unknown vector, and U is recovered afterwards by least squares. Noise-free
+ * answers are identical; the unit-norm constraint then falls on {Z^-1} alone
+ * (independent of how S is scaled), and the size of every system is np (3np
+ * for (15)) whatever the number m of b's.
+ *
+ * Conventions: matrices column-major; S_full is H^T S (2np x 2), the structure
+ * factor of HD mapped back to displacement space (left singular vectors times
+ * singular values), so that the steps do not depend on the basis of H.
  */
 #ifndef SUBSFM_SMALLBASE_PLANAR_H
 #define SUBSFM_SMALLBASE_PLANAR_H
@@ -24,30 +36,32 @@
 #include "core/core.h"
 
 typedef enum sf_planar_method {
-    SF_PLANAR_SINGLE_B = 0,      /* one b: the current normal (first: best of X, Y, Z) */
+    SF_PLANAR_SINGLE_B = 0,      /* one b: first the best of X, Y, Z, then the current normal */
     SF_PLANAR_MULTIPLE_B = 1,    /* Algorithm 2 */
     SF_PLANAR_INTERSECTION = 2,  /* Algorithm 3 */
     SF_PLANAR_HYBRID = 3,        /* section 3.3: depth from (10), normal and T from (13) */
     SF_PLANAR_KNOWN_NORMAL = 4   /* V fixed by a caller's normal: (5) solved for z and U */
 } sf_planar_method;
 
-/* Fewest points every planar step accepts: (15) has 4np-6 rows for 3np+4
- * unknowns and needs a one-dimensional null space. */
+/* Fewest points every planar step accepts: (15) has 2(2np-3) rows, of rank
+ * at most 2(2np-5) after S is projected out, for 3np unknowns and a
+ * one-dimensional null space: np >= 9. */
 #define SF_PLANAR_MIN_POINTS 9
-/* Most b's of the multiple-b system. */
-#define SF_PLANAR_MAX_B 8
+/* Most b's of the multiple-b system (the public option allows 16). */
+#define SF_PLANAR_MAX_B 16
 
 typedef struct sf_planar_params {
     int method;                  /* sf_planar_method */
-    int m;                       /* number of b's (multiple b, hybrid), 2..SF_PLANAR_MAX_B */
+    int m;                       /* number of b's (multiple b, hybrid), 1..SF_PLANAR_MAX_B */
     double alpha;                /* cone angle of the b's around the normal, radians */
-    double known_normal[3];      /* SF_PLANAR_KNOWN_NORMAL: unit normal */
+    double known_normal[3];      /* SF_PLANAR_KNOWN_NORMAL: the normal (any length > 0) */
 } sf_planar_params;
 
 /* What a planar step carries from one iteration to the next. */
 typedef struct sf_planar_state {
     double normal[3];            /* current unit normal, valid when have_normal */
     int have_normal;
+    int initialised;             /* set by sf_planar_state_init */
     sf_rng rng;                  /* draws of the cone of b's */
 } sf_planar_state;
 
@@ -55,36 +69,42 @@ typedef struct sf_planar_state {
 typedef struct sf_planar_ws {
     int np, kmax, lda_acc;
     size_t lwork;
-    const double *x0;            /* the step's frame-0 coordinates (set by sf_planar_step) */
+    const double *xs, *ys;       /* frame-0 coordinates (set by sf_planar_step) */
+    const double *qr, *qtau;     /* Householder QR of Psi (set by sf_planar_step) */
     double *s_full;              /* copy of S_full (2np x 2) */
-    double *zbest;               /* np: depths kept aside between sub-steps */
-    double *psi, *psi_tau;       /* QR of Psi (2np x 3) */
     double *s_h;                 /* Q_psi^T S_full (2np x 2): rows 3.. are S in H coordinates */
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
-    double *bq, *bq_tau;         /* QR of [Psi | Phi_b] (2np x (np+3)) */
-    double *cbuf;                /* 2np x (2np+2) scratch: [Phi_a1 | Phi_a2 | S_full], H_v blocks */
-    double *vecs;                /* 2np x 8 scratch vectors */
+    double *bq, *bq_tau;         /* QR of [Psi | B(b)] (2np x (np+3)) */
+    double *cbuf;                /* 2np x 2np scratch: [B(a1) | B(a2) | S_full], H */
+    double *vecs;                /* 2np x (3 SF_PLANAR_MAX_B) scratch vectors */
     double *acc, *acc_tau, *sol, *sv; /* row accumulator (lda_acc x kmax), solution, singular values */
     double *ls_a, *ls_b;         /* 2(2np-3) x 3 least squares and its right-hand side */
+    double *zkeep;               /* np: depths kept aside between sub-steps */
+    double *zeta1;               /* np: the extra null vector b.(x, y, 1) of single b */
     double *work;                /* LAPACK scratch, lwork doubles */
 } sf_planar_ws;
 
-/* Reserves every slice a step with these parameters needs. */
-SF_INTERNAL void sf_planar_layout(sf_arena *a, int np, const sf_planar_params *p, sf_planar_ws *ws);
+/* Reserves every slice a step of this method needs for np points (the size
+ * does not depend on m). */
+SF_INTERNAL void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws);
 
 SF_INTERNAL void sf_planar_state_init(sf_planar_state *st, uint64_t seed);
 
 /* One translation/depth step for planar motion.
- *   z[np]     out: inverse depths up to scale, sum(z) > 0
- *   A[6]      out: 3x2 column-major, T = A M^T with M the right factor of HD
- *   normal[3] out: unit plane normal, largest-magnitude component positive
- *   x0[np][2] frame-0 normalised coordinates (row-major)
- *   S_full    2np x 2 column-major: H^T S, the structure factor of HD = S M^T
+ *   z[np]      out: inverse depths, unit norm, sum(z) > 0
+ *   A[6]       out: 3x2 column-major, T = A M^T with M the right factor of HD
+ *   normal[3]  out: unit plane normal, its largest-magnitude component positive
+ *   xs, ys     frame-0 normalised coordinates [np]
+ *   qr, qtau   Householder QR of Psi (sf_sb_annihilator_factor)
+ *   S_full     2np x 2 column-major: H^T S, the structure factor of HD = S M^T
  * Statuses: SUBSFM_OK, SUBSFM_ERR_DEGENERATE (no finite answer: b in the plane,
  * a singular U, a rank-1 S), SUBSFM_ERR_LAPACK, SUBSFM_ERR_INTERNAL. Outputs
- * are written only on SUBSFM_OK. */
-SF_INTERNAL subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const double *x0,
-                                         int np, const double *S_full, const sf_planar_params *p,
-                                         sf_planar_state *st, sf_planar_ws *ws);
+ * are written only on SUBSFM_OK; the state is updated then too. Cost
+ * O(np^3) (O(m np^3) for multiple b), O(np^2) memory. */
+SF_INTERNAL subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const double *xs,
+                                         const double *ys, int np, const double *qr,
+                                         const double *qtau, const double *S_full,
+                                         const sf_planar_params *p, sf_planar_state *st,
+                                         sf_planar_ws *ws);
 
 #endif /* SUBSFM_SMALLBASE_PLANAR_H */

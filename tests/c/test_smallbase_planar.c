@@ -5,6 +5,7 @@
 #include "core/core.h"
 #include "core/linalg.h"
 #include "smallbase/planar.h"
+#include "smallbase/sb_internal.h"
 #include <math.h>
 
 #define NP 20
@@ -94,6 +95,7 @@ static void run_step(int method, uint64_t seed, const double *normal, double tol
 {
     toy_scene s;
     double S_full[2 * NP * 2], S_copy[2 * NP * 2], x_copy[2 * NP], M[(NF - 1) * 2], z[NP], A[6], nrm[3], T[3 * (NF - 1)];
+    double xs[NP], ys[NP], qr[2 * NP * 3], qtau[3], q1[2 * NP * 3], work[1024];
     sf_planar_params prm;
     sf_planar_state st;
     sf_planar_ws ws;
@@ -103,16 +105,18 @@ static void run_step(int method, uint64_t seed, const double *normal, double tol
     int i, k, it;
     toy_scene_draw(&s, seed, 0.15, normal);
     toy_factor(S_full, M, &s);
+    for (i = 0; i < NP; ++i) { xs[i] = s.x0[2 * i]; ys[i] = s.x0[2 * i + 1]; }
+    ck_assert_int_eq(sf_sb_annihilator_factor(qr, qtau, q1, xs, ys, NP, work, 1024), SUBSFM_OK);
     prm.method = method;
     prm.m = 3;
     prm.alpha = 37.0 * 3.14159265358979323846 / 180.0;
     memcpy(prm.known_normal, s.normal, sizeof prm.known_normal);
     sf_arena_measure(&a);
-    sf_planar_layout(&a, NP, &prm, &ws);
+    sf_planar_layout(&a, NP, method, &ws);
     need = sf_arena_total(&a);
     buf = tu_alloc(need, 0);
     sf_arena_init(&a, buf.ptr, need);
-    sf_planar_layout(&a, NP, &prm, &ws);
+    sf_planar_layout(&a, NP, method, &ws);
     ck_assert_int_eq(a.exhausted, 0);
     sf_planar_state_init(&st, 7);
     memcpy(S_copy, S_full, sizeof S_copy);
@@ -120,13 +124,16 @@ static void run_step(int method, uint64_t seed, const double *normal, double tol
     /* two calls: the first starts from no normal, the second from the first's */
     for (it = 0; it < 2; ++it) {
         double err_z, err_t, err_n;
-        ck_assert_int_eq(sf_planar_step(z, A, nrm, s.x0, NP, S_full, &prm, &st, &ws), SUBSFM_OK);
+        ck_assert_int_eq(sf_planar_step(z, A, nrm, xs, ys, NP, qr, qtau, S_full, &prm, &st, &ws), SUBSFM_OK);
         for (i = 0; i < NF - 1; ++i)
             for (k = 0; k < 3; ++k) T[3 * i + k] = A[k] * M[i] + A[3 + k] * M[i + NF - 1];
         err_z = angle_deg(z, s.z, NP);
         err_t = angle_deg(T, s.T, 3 * (NF - 1));
-        err_n = angle_deg(nrm, s.normal, 3);
-        if (err_n > 90.0) err_n = 180.0 - err_n;
+        {
+            double neg[3] = { -nrm[0], -nrm[1], -nrm[2] }, e1 = angle_deg(nrm, s.normal, 3);
+            double e2 = angle_deg(neg, s.normal, 3);
+            err_n = e1 < e2 ? e1 : e2; /* sign-free, accurate near 0 for either sign */
+        }
         ck_assert_msg(err_z < tol_deg && err_t < tol_deg && err_n < tol_deg,
                       "method %d seed %d call %d: z %g T %g normal %g deg", method, (int)seed, it, err_z,
                       err_t, err_n);
