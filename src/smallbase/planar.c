@@ -10,6 +10,9 @@
 #include <math.h>
 #include <string.h>
 
+/* Columns of ws->vecs: single b uses 12 (hv 0-5, q3 6-8, its source 9-11). */
+#define SF_PLANAR_VEC_COLS 12
+
 static const double two_pi = 6.283185307179586476925286766559;
 
 /* ---- small helpers ---------------------------------------------------------- */
@@ -446,18 +449,17 @@ static subsfm_status multiple_b(double A[6], double normal[3], const double *bs,
     if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
     if ((st = make_depths_positive(ws->sol, np)) != SUBSFM_OK) return st;
     /* (11) H_b z v_j = S U_j - H_aj z, with U_j eliminated: v_j minimises
-     * |(I - P_S)(H_b z v_j + H_aj z)|. Columns 3i.. of vecs: H_b z, H_a1 z, H_a2 z. */
-    for (i = 0; i < m; ++i)
-        for (j = 0; j < 3; ++j)
-            flow_vector(ws->vecs + (size_t)(3 * i + j) * n2, basis + 9 * i + 3 * ((j + 2) % 3), ws->sol, ws);
-    if ((st = apply_h(ws, ws->vecs, 3 * m)) != SUBSFM_OK) return st;
+     * |(I - P_S)(H_b z v_j + H_aj z)|. Per b, columns 0..2 of vecs: H_b z, H_a1 z, H_a2 z. */
     for (i = 0; i < m; ++i) {
-        double *hb = ws->vecs + (size_t)(3 * i) * n2 + 3, hh;
+        double *hb = ws->vecs + 3, hh;
+        for (j = 0; j < 3; ++j)
+            flow_vector(ws->vecs + (size_t)j * n2, basis + 9 * i + 3 * ((j + 2) % 3), ws->sol, ws);
+        if ((st = apply_h(ws, ws->vecs, 3)) != SUBSFM_OK) return st;
         project_off(hb, ws->qs, r, 2, r);
         hh = dot_n(hb, hb, r);
         if (!(hh > 0.0)) return SUBSFM_ERR_DEGENERATE;
         for (j = 0; j < 2; ++j) {
-            double *ha = ws->vecs + (size_t)(3 * i + 1 + j) * n2 + 3, v;
+            double *ha = ws->vecs + (size_t)(1 + j) * n2 + 3, v;
             project_off(ha, ws->qs, r, 2, r);
             v = -dot_n(hb, ha, r) / hh;
             if (!isfinite(v)) return SUBSFM_ERR_DEGENERATE;
@@ -641,7 +643,7 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     ws->lda_acc = kmax + r;
     /* Minimal LAPACK scratch (the unblocked paths are as fast at these sizes):
      * dormqr ncols, dgeqrf ncols, dgesvd 5k, dgels mn + max(mn, nrhs), dsyev 8. */
-    lw = (size_t)max_i(max_i(n2 + 2, 3 * SF_PLANAR_MAX_B), max_i(5 * kmax, 8));
+    lw = (size_t)max_i(max_i(n2 + 2, SF_PLANAR_VEC_COLS), max_i(5 * kmax, 8));
     ws->lwork = lw;
     ws->s_full = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->s_h = sf_arena_doubles(a, (size_t)n2 * 2);
@@ -649,7 +651,7 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     ws->bq = sf_arena_doubles(a, (size_t)n2 * (size_t)(np + 3));
     ws->bq_tau = sf_arena_doubles(a, (size_t)np + 3);
     ws->cbuf = sf_arena_doubles(a, (size_t)n2 * (size_t)(n2 + 2));
-    ws->vecs = sf_arena_doubles(a, (size_t)n2 * (3 * SF_PLANAR_MAX_B));
+    ws->vecs = sf_arena_doubles(a, (size_t)n2 * SF_PLANAR_VEC_COLS);
     ws->acc = sf_arena_doubles(a, (size_t)ws->lda_acc * (size_t)kmax);
     ws->acc_tau = sf_arena_doubles(a, (size_t)kmax);
     ws->sol = sf_arena_doubles(a, (size_t)kmax);
@@ -690,16 +692,8 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
         break;
     }
     case SF_PLANAR_SINGLE_B:
-        if (!st->have_normal) {
-            if ((s = best_axis_single_b(An, nrm, ws)) != SUBSFM_OK) return s;
-        } else {
-            /* later iterations: b along the current normal (b^T pi != 0 is then
-             * as far from failing as it can be) */
-            double V[6], vsq;
-            if ((s = single_b(V, &vsq, st->normal, ws)) != SUBSFM_OK) return s;
-            if ((s = translations_for_basis(An, V, ws->sol, ws)) != SUBSFM_OK) return s;
-            sf_cross3(nrm, V, V + 3);
-        }
+        /* every iteration: the best of b = X, Y, Z (Algorithm 2 step 1(c)) */
+        if ((s = best_axis_single_b(An, nrm, ws)) != SUBSFM_OK) return s;
         break;
     case SF_PLANAR_MULTIPLE_B:
     case SF_PLANAR_HYBRID: {
@@ -710,7 +704,16 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
             return s;
         }
         cone_of_b(bs, m, p->alpha, start, &st->rng);
-        if ((s = multiple_b(An, nrm, bs, m, ws)) != SUBSFM_OK) return s;
+        if (m == 1) {
+            /* one b leaves the extra solution of (8) in the null space of (10):
+             * the single-b algorithm with that b resolves it */
+            double V[6], vsq;
+            if ((s = single_b(V, &vsq, bs, ws)) != SUBSFM_OK) return s;
+            if ((s = translations_for_basis(An, V, ws->sol, ws)) != SUBSFM_OK) return s;
+            sf_cross3(nrm, V, V + 3);
+        } else if ((s = multiple_b(An, nrm, bs, m, ws)) != SUBSFM_OK) {
+            return s;
+        }
         if (p->method == SF_PLANAR_HYBRID) {
             /* Section 3.3: keep the depths of the multiple-b step; the normal
              * from (13) and T from (5) with it. */
@@ -825,15 +828,17 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
         }
         basis_times_coefficients(Twc, Vc, Mc, n);
     }
-    if (s != SUBSFM_OK && !st->have_estimate) return s;
+    if (s != SUBSFM_OK && (!st->have_estimate || o->refit_steps == 0)) return s;
     /* The safeguard of the general solver: keep the previous iterate when the
-     * new one fits the current displacements worse. */
+     * new one fits the current displacements worse, and refit from it. Without
+     * the refit (refit_steps = 0, the paper's iteration) a rejected step would
+     * leave the iterate unchanged and look converged, so the new one is taken. */
     cost_new = s == SUBSFM_OK ? sf_sb_cost(zc, Twc, st->A, st->q1, st->xs, st->ys, np, n, st->scratch) : HUGE_VAL;
     if (st->have_estimate) {
         basis_times_coefficients(st->Tw, V, M, n);
         cost_old = sf_sb_cost(st->zeta, st->Tw, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
     }
-    take_new = !st->have_estimate || cost_new < cost_old;
+    take_new = !st->have_estimate || o->refit_steps == 0 || cost_new < cost_old;
     if (take_new) {
         memcpy(st->zeta, zc, sizeof(double) * (size_t)np);
         memcpy(V, Vc, sizeof(double) * 6);

@@ -36,7 +36,7 @@
 #include "core/core.h"
 
 typedef enum sf_planar_method {
-    SF_PLANAR_SINGLE_B = 0,      /* one b: first the best of X, Y, Z, then the current normal */
+    SF_PLANAR_SINGLE_B = 0,      /* one b: the best of X, Y, Z (smallest v1^2 + v2^2) */
     SF_PLANAR_MULTIPLE_B = 1,    /* Algorithm 2 */
     SF_PLANAR_INTERSECTION = 2,  /* Algorithm 3 */
     SF_PLANAR_HYBRID = 3,        /* section 3.3: depth from (10), normal and T from (13) */
@@ -76,7 +76,7 @@ typedef struct sf_planar_ws {
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
     double *bq, *bq_tau;         /* QR of [Psi | B(b)] (2np x (np+3)) */
     double *cbuf;                /* 2np x 2np scratch: [B(a1) | B(a2) | S_full], H */
-    double *vecs;                /* 2np x (3 SF_PLANAR_MAX_B) scratch vectors */
+    double *vecs;                /* 2np x 12 scratch vectors */
     double *acc, *acc_tau, *sol, *sv; /* row accumulator (lda_acc x kmax), solution, singular values */
     double *ls_a, *ls_b;         /* 2(2np-3) x 3 least squares and its right-hand side */
     double *zkeep;               /* np: depths kept aside between sub-steps */

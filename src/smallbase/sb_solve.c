@@ -127,7 +127,9 @@ typedef struct sb_work {
 
 static size_t max_size(size_t a, size_t b) { return a > b ? a : b; }
 
-static subsfm_status scratch_need(int np, int nf, size_t *scratch, size_t *persist)
+/* method_opt: the options' method. The planar part is sized for the methods
+ * it can select: HYBRID (what AUTO uses for planar motion) and method_opt. */
+static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratch, size_t *persist)
 {
     const int n = nf - 1, m = 2 * np;
     size_t need = 0, t = 0, pl_s = 0, pl_p = 0;
@@ -155,6 +157,7 @@ static subsfm_status scratch_need(int np, int nf, size_t *scratch, size_t *persi
     need = max_size(need, (size_t)6 * np + 3 * (size_t)n);
     for (r = SUBSFM_SB_METHOD_SINGLE_B; r <= SUBSFM_SB_METHOD_HYBRID; ++r) {
         size_t a = 0, b = 0;
+        if (r != SUBSFM_SB_METHOD_HYBRID && r != method_opt) continue;
         st = sf_sb_planar_sizes(r, np, nf, &a, &b);
         if (st != SUBSFM_OK) return st;
         pl_s = max_size(pl_s, a);
@@ -167,11 +170,11 @@ static subsfm_status scratch_need(int np, int nf, size_t *scratch, size_t *persi
     return SUBSFM_OK;
 }
 
-static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf)
+static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int method_opt)
 {
     const size_t n = (size_t)nf - 1, m = (size_t)2 * np;
     const size_t kmin = m < n ? m : n;
-    subsfm_status st = scratch_need(np, nf, &w->scratch_doubles, &w->persist_doubles);
+    subsfm_status st = scratch_need(np, nf, method_opt, &w->scratch_doubles, &w->persist_doubles);
     if (st != SUBSFM_OK) return st;
     w->xs = sf_arena_doubles(a, np);
     w->ys = sf_arena_doubles(a, np);
@@ -197,13 +200,13 @@ static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf)
     return SUBSFM_OK;
 }
 
-static subsfm_status measure(size_t *bytes, int np, int nf)
+static subsfm_status measure(size_t *bytes, int np, int nf, int method_opt)
 {
     sf_arena a;
     sb_work w;
     subsfm_status st;
     sf_arena_measure(&a);
-    st = sb_layout(&a, &w, np, nf);
+    st = sb_layout(&a, &w, np, nf, method_opt);
     if (st != SUBSFM_OK) return st;
     *bytes = sf_arena_total(&a);
     return *bytes == SIZE_MAX ? SUBSFM_ERR_SIZE_OVERFLOW : SUBSFM_OK;
@@ -220,7 +223,7 @@ subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subs
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &o);
     if (st != SUBSFM_OK) return st;
-    return measure(bytes, np, nf);
+    return measure(bytes, np, nf, o.method);
 }
 
 /* ---- Input checks ----------------------------------------------------------------------- */
@@ -771,12 +774,12 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &pb.o);
     if (st != SUBSFM_OK) return st;
-    st = measure(&needed, np, nf);
+    st = measure(&needed, np, nf, pb.o.method);
     if (st != SUBSFM_OK) return st;
     st = sf_workspace_check(workspace, workspace_size, needed);
     if (st != SUBSFM_OK) return st;
     sf_arena_init(&arena, workspace, workspace_size);
-    st = sb_layout(&arena, &pb.w, np, nf);
+    st = sb_layout(&arena, &pb.w, np, nf, pb.o.method);
     if (st != SUBSFM_OK) return st;
     if (arena.exhausted || arena.overflow) return SUBSFM_ERR_INTERNAL;
     st = check_input(x, nf, np, R_init, pb.w.order);

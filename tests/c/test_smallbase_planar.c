@@ -7,6 +7,9 @@
 #include "smallbase/planar.h"
 #include "smallbase/sb_internal.h"
 #include <math.h>
+#ifndef SUBSFM_ASAN
+#include "alloc_count.h"
+#endif
 
 #define NP 20
 #define NF 8
@@ -169,12 +172,393 @@ START_TEST(intersection_handles_zero_normal_components)
 }
 END_TEST
 
+
+/* ---- the planar methods through subsfm_sb_solve ----------------------------------- */
+
+typedef struct scene {
+    double x[NF * NP * 2], R[NF * 9], T[NF * 3], Z[NP], normal[3], tau;
+} scene;
+
+static void make_scene(scene *s, int motion, double tau_min, double tau_max, double noise_px,
+                       uint64_t seed)
+{
+    subsfm_sb_scene_options so;
+    subsfm_sb_scene_options_init(&so);
+    so.np = NP;
+    so.nf = NF;
+    so.motion = motion;
+    so.tau_min = tau_min;
+    so.tau_max = tau_max;
+    so.noise_px = noise_px;
+    so.seed = seed;
+    ck_assert_int_eq(subsfm_sb_scene_generate(s->x, s->R, s->T, s->Z, s->normal, &s->tau, &so), SUBSFM_OK);
+}
+
+typedef struct solved {
+    double R[NF * 9], T[NF * 3], Z[NP];
+    subsfm_sb_report rep;
+    int status;
+} solved;
+
+static void solve(solved *out, const double *x, int nf, int np, const subsfm_sb_options *o)
+{
+    size_t bytes = 0;
+    tu_buffer ws;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, nf, np, o), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    subsfm_sb_report_init(&out->rep);
+    out->status = subsfm_sb_solve(out->R, out->T, out->Z, &out->rep, x, nf, np, NULL, o, ws.ptr, bytes);
+    tu_free(&ws);
+}
+
+/* The status of a solve whose workspace is sized for the default options
+ * (so that options the size query rejects reach the solver). */
+static int solve_status_default_size(const double *x, const subsfm_sb_options *o)
+{
+    double R[NF * 9], T[NF * 3], Z[NP];
+    size_t bytes = 0;
+    tu_buffer ws;
+    int st;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, NULL), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    st = subsfm_sb_solve(R, T, Z, NULL, x, NF, NP, NULL, o, ws.ptr, bytes);
+    tu_free(&ws);
+    return st;
+}
+
+/* rotation, translation, depth and normal errors in degrees */
+static double max_error(double e[4], const scene *s, const solved *r)
+{
+    ck_assert_int_eq(subsfm_rotation_error_mean(&e[0], s->R, r->R, NF), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_translation_error(&e[1], s->T, r->T, NF), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_depth_error(&e[2], s->Z, r->Z, NP), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_normal_error(&e[3], s->normal, r->rep.normal), SUBSFM_OK);
+    return fmax(fmax(e[0], e[1]), fmax(e[2], e[3]));
+}
+
+static const int planar_methods[4] = { SUBSFM_SB_METHOD_SINGLE_B, SUBSFM_SB_METHOD_MULTIPLE_B,
+                                       SUBSFM_SB_METHOD_INTERSECTION, SUBSFM_SB_METHOD_HYBRID };
+
+/* The documented sign rule: unit, largest-magnitude component positive. */
+static void assert_normal_convention(const double n[3])
+{
+    int k, kmax = 0;
+    ck_assert_double_eq_tol(sf_norm3(n), 1.0, 1e-12);
+    for (k = 1; k < 3; ++k)
+        if (fabs(n[k]) > fabs(n[kmax])) kmax = k;
+    ck_assert(n[kmax] > 0.0);
+}
+
+START_TEST(planar_methods_noise_free_are_exact)
+{
+    /* paper 000 Table 1 scenes, tau across 0.1-0.6, with the correction and the
+     * default refit: every method recovers R, T, Z and the normal */
+    int mi, seed;
+    for (mi = 0; mi < 4; ++mi)
+        for (seed = 0; seed < 11; ++seed) {
+            subsfm_sb_options o;
+            scene s;
+            solved r;
+            double e[4], tau = 0.1 + 0.05 * seed;
+            subsfm_sb_options_init(&o);
+            o.method = planar_methods[mi];
+            make_scene(&s, SUBSFM_MOTION_PLANAR, tau, tau, 0.0, 500 + seed);
+            solve(&r, s.x, NF, NP, &o);
+            ck_assert_msg(r.status == SUBSFM_OK, "method %d seed %d status %d", o.method, seed, r.status);
+            ck_assert_msg(max_error(e, &s, &r) < 1e-6, "method %d tau %.2f errors %g %g %g %g", o.method,
+                          tau, e[0], e[1], e[2], e[3]);
+            ck_assert_int_eq(r.rep.motion, SUBSFM_MOTION_PLANAR);
+            ck_assert_int_eq(r.rep.method, o.method);
+            ck_assert_int_eq(r.rep.converged, 1);
+            assert_normal_convention(r.rep.normal);
+        }
+}
+END_TEST
+
+START_TEST(paper_iteration_without_refit_is_exact)
+{
+    /* refit_steps = 0: the paper's linear steps alone (with the correction)
+     * still converge to the exact answer at small and medium tau */
+    int mi, seed;
+    for (mi = 1; mi < 4; ++mi)
+        for (seed = 0; seed < 6; ++seed) {
+            subsfm_sb_options o;
+            scene s;
+            solved r;
+            double e[4], tau = 0.1 + 0.05 * seed;
+            subsfm_sb_options_init(&o);
+            o.method = planar_methods[mi];
+            o.refit_steps = 0;
+            make_scene(&s, SUBSFM_MOTION_PLANAR, tau, tau, 0.0, 600 + seed);
+            solve(&r, s.x, NF, NP, &o);
+            ck_assert_msg(r.status == SUBSFM_OK, "method %d seed %d status %d", o.method, seed, r.status);
+            ck_assert_msg(max_error(e, &s, &r) < 1e-6, "method %d tau %.2f errors %g %g %g %g", o.method,
+                          tau, e[0], e[1], e[2], e[3]);
+        }
+}
+END_TEST
+
+START_TEST(known_normal_fixes_the_plane)
+{
+    int seed;
+    for (seed = 0; seed < 6; ++seed) {
+        subsfm_sb_options o;
+        scene s;
+        solved r;
+        double e[4], scaled[3];
+        int k;
+        make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.5, 0.0, 700 + seed);
+        subsfm_sb_options_init(&o);
+        o.method = SUBSFM_SB_METHOD_HYBRID;
+        o.use_known_normal = 1;
+        for (k = 0; k < 3; ++k) o.known_normal[k] = -3.0 * s.normal[k]; /* any length and sign */
+        solve(&r, s.x, NF, NP, &o);
+        ck_assert_int_eq(r.status, SUBSFM_OK);
+        ck_assert(max_error(e, &s, &r) < 1e-6);
+        /* the reported normal is the given one, unit, with the sign rule */
+        for (k = 0; k < 3; ++k) scaled[k] = s.normal[k];
+        assert_normal_convention(r.rep.normal);
+        ck_assert(fabs(fabs(sf_dot3(r.rep.normal, scaled)) - 1.0) < 1e-12);
+    }
+}
+END_TEST
+
+START_TEST(auto_uses_hybrid_for_planar_motion)
+{
+    int seed, planar = 0;
+    for (seed = 0; seed < 10; ++seed) {
+        subsfm_sb_options o;
+        scene s;
+        solved r;
+        double e[4];
+        subsfm_sb_options_init(&o);
+        make_scene(&s, SUBSFM_MOTION_PLANAR, 0.2, 0.3, 0.0, 800 + seed);
+        solve(&r, s.x, NF, NP, &o);
+        ck_assert_int_eq(r.status, SUBSFM_OK);
+        if (r.rep.motion == SUBSFM_MOTION_PLANAR) {
+            ++planar;
+            ck_assert_int_eq(r.rep.method, SUBSFM_SB_METHOD_HYBRID);
+            ck_assert(max_error(e, &s, &r) < 1e-6);
+        }
+    }
+    ck_assert_int_ge(planar, 9);
+}
+END_TEST
+
+START_TEST(planar_methods_on_general_motion)
+{
+    /* section 3.4: on non-planar motion a planar method still answers,
+     * finite, with rotations close to the truth (the third direction is lost) */
+    int mi, seed;
+    for (mi = 0; mi < 4; ++mi)
+        for (seed = 0; seed < 4; ++seed) {
+            subsfm_sb_options o;
+            scene s;
+            solved r;
+            double e;
+            subsfm_sb_options_init(&o);
+            o.method = planar_methods[mi];
+            make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 900 + seed);
+            solve(&r, s.x, NF, NP, &o);
+            ck_assert_msg(r.status >= 0, "method %d seed %d status %d", o.method, seed, r.status);
+            ck_assert(sf_all_finite(r.R, NF * 9) && sf_all_finite(r.T, NF * 3) && sf_all_finite(r.Z, NP));
+            ck_assert_int_eq(subsfm_rotation_error_mean(&e, s.R, r.R, NF), SUBSFM_OK);
+            ck_assert_msg(e < 2.0, "method %d seed %d rotation error %g", o.method, seed, e);
+        }
+}
+END_TEST
+
+START_TEST(degenerate_planar_inputs_never_give_nan)
+{
+    /* collinear translations inside the plane, and pure rotation: a status or
+     * a finite answer, never NaN with a non-negative status */
+    int mi, kind;
+    for (kind = 0; kind < 2; ++kind)
+        for (mi = 0; mi < 4; ++mi) {
+            subsfm_sb_options o;
+            scene s;
+            solved r;
+            subsfm_sb_options_init(&o);
+            o.method = planar_methods[mi];
+            make_scene(&s, SUBSFM_MOTION_LINEAR, 0.2, 0.3, 0.0, 1000 + mi);
+            if (kind == 1) {
+                /* pure rotation: every frame sees the frame-0 rays rotated */
+                int i, p;
+                for (i = 1; i < NF; ++i)
+                    for (p = 0; p < NP; ++p) {
+                        double X[3] = { s.x[2 * p], s.x[2 * p + 1], 1.0 }, Y[3];
+                        sf_mat3_apply(Y, s.R + 9 * i, X);
+                        s.x[(i * NP + p) * 2] = Y[0] / Y[2];
+                        s.x[(i * NP + p) * 2 + 1] = Y[1] / Y[2];
+                    }
+            }
+            solve(&r, s.x, NF, NP, &o);
+            if (r.status >= 0) {
+                ck_assert_msg(sf_all_finite(r.R, NF * 9) && sf_all_finite(r.T, NF * 3) &&
+                                  sf_all_finite(r.Z, NP) && sf_all_finite(r.rep.normal, 3),
+                              "kind %d method %d: NaN with status %d", kind, o.method, r.status);
+            } else {
+                ck_assert_msg(r.status == SUBSFM_ERR_DEGENERATE || r.status == SUBSFM_ERR_RANK_DEFICIENT ||
+                                  r.status == SUBSFM_ERR_NO_CONVERGENCE || r.status == SUBSFM_ERR_NO_MOTION,
+                              "kind %d method %d status %d", kind, o.method, r.status);
+            }
+        }
+}
+END_TEST
+
+START_TEST(planar_sizes_options_and_workspace)
+{
+    subsfm_sb_options o;
+    scene s;
+    solved r;
+    size_t bytes = 0;
+    tu_buffer ws;
+    int mi;
+    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 1.0, 1100);
+    /* hybrid, 20 points x 8 frames: at most 64 KiB */
+    subsfm_sb_options_init(&o);
+    o.method = SUBSFM_SB_METHOD_HYBRID;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ck_assert_uint_le(bytes, 65536);
+    ws = tu_alloc(bytes, 0);
+    ck_assert_int_eq(subsfm_sb_solve(r.R, r.T, r.Z, NULL, s.x, NF, NP, NULL, &o, ws.ptr, bytes - 1),
+                     SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    tu_free(&ws);
+    ws = tu_alloc(bytes, 8);
+    ck_assert_int_eq(subsfm_sb_solve(r.R, r.T, r.Z, NULL, s.x, NF, NP, NULL, &o, ws.ptr, bytes),
+                     SUBSFM_ERR_WORKSPACE_MISALIGNED);
+    tu_free(&ws);
+    for (mi = 0; mi < 4; ++mi) {
+        /* too few points for a planar method; the largest m; m = 1 */
+        o.method = planar_methods[mi];
+        {
+            /* the first 8 points of the scene */
+            double x8[NF * 8 * 2];
+            int i, p, k;
+            for (i = 0; i < NF; ++i)
+                for (p = 0; p < 8; ++p)
+                    for (k = 0; k < 2; ++k) x8[(i * 8 + p) * 2 + k] = s.x[(i * NP + p) * 2 + k];
+            solve(&r, x8, NF, SF_PLANAR_MIN_POINTS - 1, &o);
+            ck_assert_int_eq(r.status, SUBSFM_ERR_BAD_SIZE);
+        }
+        o.multiple_b_count = 16;
+        solve(&r, s.x, NF, NP, &o);
+        ck_assert_int_ge(r.status, 0);
+        o.multiple_b_count = 1;
+        solve(&r, s.x, NF, NP, &o);
+        ck_assert_int_ge(r.status, 0);
+        o.multiple_b_count = 3;
+    }
+    /* options the planar methods read */
+    o.method = SUBSFM_SB_METHOD_MULTIPLE_B;
+    o.multiple_b_count = 17;
+    ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_BAD_OPTION);
+    o.multiple_b_count = 0;
+    ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_BAD_OPTION);
+    o.multiple_b_count = 3;
+    o.multiple_b_alpha_deg = 90.0;
+    ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_BAD_OPTION);
+    o.multiple_b_alpha_deg = 37.0;
+    o.use_known_normal = 1; /* known_normal still zero */
+    ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_BAD_OPTION);
+    o.known_normal[1] = NAN;
+    ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_BAD_OPTION);
+    /* a planar method with a contradicting motion */
+    subsfm_sb_options_init(&o);
+    o.method = SUBSFM_SB_METHOD_HYBRID;
+    o.motion = SUBSFM_MOTION_GENERAL;
+    ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_BAD_OPTION);
+    /* a workspace sized for the defaults is too small for intersection (its
+     * (15) has 3np unknowns) */
+    o.motion = SUBSFM_MOTION_AUTO;
+    o.method = SUBSFM_SB_METHOD_INTERSECTION;
+    ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+}
+END_TEST
+
+START_TEST(planar_solve_allocates_nothing_and_is_deterministic)
+{
+    subsfm_sb_options o;
+    scene s;
+    double x_copy[NF * NP * 2], R[NF * 9], T[NF * 3], Z[NP], R2[NF * 9], T2[NF * 3], Z2[NP];
+    size_t bytes = 0, i;
+    tu_buffer big;
+    unsigned char *ws;
+    int st, mi;
+    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 1.0, 1200);
+    memcpy(x_copy, s.x, sizeof x_copy);
+    for (mi = 0; mi < 4; ++mi) {
+        subsfm_sb_options_init(&o);
+        o.method = planar_methods[mi];
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+        big = tu_alloc(bytes + 128, 0);
+        memset(big.ptr, 0xA5, bytes + 128);
+        ws = (unsigned char *)big.ptr + 64;
+        st = subsfm_sb_solve(R, T, Z, NULL, s.x, NF, NP, NULL, &o, ws, bytes); /* warm-up */
+        ck_assert_int_ge(st, 0);
+#ifndef SUBSFM_ASAN
+        ac_reset();
+        st = subsfm_sb_solve(R2, T2, Z2, NULL, s.x, NF, NP, NULL, &o, ws, bytes);
+        {
+            long n_alloc = ac_count();
+            ck_assert_int_eq(n_alloc, 0);
+        }
+#else
+        st = subsfm_sb_solve(R2, T2, Z2, NULL, s.x, NF, NP, NULL, &o, ws, bytes);
+#endif
+        ck_assert_int_ge(st, 0);
+        /* same input and options: the same bits */
+        ck_assert(memcmp(R, R2, sizeof R) == 0 && memcmp(T, T2, sizeof T) == 0 && memcmp(Z, Z2, sizeof Z) == 0);
+        for (i = 0; i < 64; ++i) {
+            ck_assert_uint_eq(((unsigned char *)big.ptr)[i], 0xA5);
+            ck_assert_uint_eq(ws[bytes + i], 0xA5);
+        }
+        ck_assert(tu_max_abs_diff(x_copy, s.x, NF * NP * 2) == 0.0);
+        tu_free(&big);
+    }
+}
+END_TEST
+
+START_TEST(seed_changes_the_b_but_not_the_noise_free_answer)
+{
+    subsfm_sb_options o;
+    scene s;
+    solved r1, r2;
+    double e[4];
+    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.2, 0.3, 0.0, 1300);
+    subsfm_sb_options_init(&o);
+    o.method = SUBSFM_SB_METHOD_MULTIPLE_B;
+    o.refit_steps = 0;
+    o.seed = 1;
+    solve(&r1, s.x, NF, NP, &o);
+    o.seed = 2;
+    solve(&r2, s.x, NF, NP, &o);
+    ck_assert_int_eq(r1.status, SUBSFM_OK);
+    ck_assert_int_eq(r2.status, SUBSFM_OK);
+    ck_assert(max_error(e, &s, &r1) < 1e-6);
+    ck_assert(max_error(e, &s, &r2) < 1e-6);
+    ck_assert(memcmp(r1.Z, r2.Z, sizeof r1.Z) != 0); /* different b's, different rounding */
+}
+END_TEST
+
 static Suite *planar_suite(void)
 {
     Suite *s = suite_create("smallbase-planar");
     TCase *tc = tcase_create("steps");
     tcase_add_test(tc, steps_recover_exact_planar_data);
     tcase_add_test(tc, intersection_handles_zero_normal_components);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("solver");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, planar_methods_noise_free_are_exact);
+    tcase_add_test(tc, paper_iteration_without_refit_is_exact);
+    tcase_add_test(tc, known_normal_fixes_the_plane);
+    tcase_add_test(tc, auto_uses_hybrid_for_planar_motion);
+    tcase_add_test(tc, planar_methods_on_general_motion);
+    tcase_add_test(tc, degenerate_planar_inputs_never_give_nan);
+    tcase_add_test(tc, planar_sizes_options_and_workspace);
+    tcase_add_test(tc, planar_solve_allocates_nothing_and_is_deterministic);
+    tcase_add_test(tc, seed_changes_the_b_but_not_the_noise_free_answer);
     suite_add_tcase(s, tc);
     return s;
 }
