@@ -55,7 +55,7 @@ PY := $(VENV)/bin/python
 RUNENV := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 
 .PHONY: all lib deps venv test test-c test-python check-symbols check-install demo bench \
-        check-asan examples install uninstall clean
+        check-asan check-abi examples install uninstall clean
 
 all: lib
 
@@ -133,6 +133,11 @@ check-asan: deps
 	  CFLAGS="-O1 -g -DSUBSFM_ASAN -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
 	  LDFLAGS="-fsanitize=address,undefined" test-c
 
+# The shared library of a -g build compared with the committed ABI baseline.
+check-abi: deps
+	@$(MAKE) --no-print-directory BUILD=build-abi CFLAGS="-O2 -g" lib
+	@sh scripts/check-abi.sh build-abi/libsubsfm.so.$(VERSION)
+
 install: lib
 	install -d $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(LIBDIR) $(DESTDIR)$(PKGCONFIGDIR)
 	install -m 644 include/subsfm.h $(DESTDIR)$(INCLUDEDIR)/subsfm.h
@@ -151,4 +156,4 @@ uninstall:
 	      $(DESTDIR)$(LIBDIR)/libsubsfm.so $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
 
 clean:
-	rm -rf $(BUILD) build-asan $(CDEF)
+	rm -rf $(BUILD) build-asan build-abi $(CDEF)
