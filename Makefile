@@ -55,7 +55,7 @@ PY := $(VENV)/bin/python
 RUNENV := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 
 .PHONY: all lib deps venv test test-c test-python check-symbols check-install demo bench \
-        check-asan check-abi examples install uninstall clean
+        check-asan check-abi check-cross examples install uninstall clean
 
 all: lib
 
@@ -132,6 +132,10 @@ check-asan: deps
 	@$(MAKE) --no-print-directory BUILD=build-asan \
 	  CFLAGS="-O1 -g -DSUBSFM_ASAN -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
 	  LDFLAGS="-fsanitize=address,undefined" test-c
+
+# src/ compiled for a Cortex-M7 (compile only: firmware links its own LAPACK).
+check-cross:
+	@sh scripts/check-cross.sh
 
 # The shared library of a -g build compared with the committed ABI baseline.
 check-abi: deps

@@ -204,7 +204,9 @@ subsfm_status sf_lu_solve(int n, int nrhs, double *a, int lda, int *ipiv, double
     if (n == 0 || nrhs == 0) return SUBSFM_OK;
     if (a == NULL || b == NULL || ipiv == NULL || lda < max_int(1, n) || ldb < max_int(1, n))
         return SUBSFM_ERR_INTERNAL;
-    info = LAPACKE_dgesv_work(LAPACK_COL_MAJOR, n, nrhs, a, lda, ipiv, b, ldb);
+    /* lapack_int has the width of int (asserted above) but may be another type
+     * (int32_t is long on newlib targets), hence the cast. */
+    info = LAPACKE_dgesv_work(LAPACK_COL_MAJOR, n, nrhs, a, lda, (lapack_int *)ipiv, b, ldb);
     if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
     return status_from_info(info);
 }

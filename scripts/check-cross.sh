@@ -1,0 +1,47 @@
+#!/bin/sh
+# Firmware check: compiles every file of src/ for a Cortex-M7 with hardware
+# double precision (arm-none-eabi-gcc + newlib, the strict warning set) and
+# prints the code size. Compile only: Debian has no LAPACK for bare metal, so
+# the robot's build links its own. LAPACKE's headers come from the host
+# (they are platform-independent); CBLAS gets a one-function prototype.
+# Installs gcc-arm-none-eabi and libnewlib-arm-none-eabi (without recommends)
+# with apt-get when missing and run as root.
+set -u
+if ! command -v arm-none-eabi-gcc >/dev/null 2>&1 || [ ! -e /usr/include/newlib/math.h ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "check-cross: installing gcc-arm-none-eabi libnewlib-arm-none-eabi (--no-install-recommends)"
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+      gcc-arm-none-eabi libnewlib-arm-none-eabi >/dev/null || exit 1
+  else
+    echo "check-cross: as root run: apt-get install -y --no-install-recommends gcc-arm-none-eabi libnewlib-arm-none-eabi" >&2
+    exit 1
+  fi
+fi
+stage=$(mktemp -d)
+trap 'rm -rf "$stage"' EXIT
+for h in lapacke.h lapack.h lapacke_config.h lapacke_mangling.h; do
+  src=$(ls /usr/include/$h /usr/include/*/$h 2>/dev/null | head -n 1)
+  [ -n "$src" ] || { echo "check-cross: FAIL: $h not found (liblapacke-dev)"; exit 1; }
+  cp "$src" "$stage/$h"
+done
+cat > "$stage/cblas.h" <<'H'
+/* The one CBLAS function subsfm calls, for the compile-only firmware check. */
+enum CBLAS_ORDER { CblasRowMajor = 101, CblasColMajor = 102 };
+enum CBLAS_TRANSPOSE { CblasNoTrans = 111, CblasTrans = 112, CblasConjTrans = 113 };
+void cblas_dgemm(enum CBLAS_ORDER, enum CBLAS_TRANSPOSE, enum CBLAS_TRANSPOSE, int, int, int,
+                 double, const double *, int, const double *, int, double, double *, int);
+H
+flags="-std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror -mcpu=cortex-m7 -mthumb \
+ -mfpu=fpv5-d16 -mfloat-abi=hard -Os -ffunction-sections -fvisibility=hidden \
+ -DSUBSFM_BUILDING_LIBRARY -Iinclude -Isrc -I$stage"
+fail=0
+for f in src/*/*.c; do
+  o="$stage/$(echo "$f" | tr '/' '_').o"
+  arm-none-eabi-gcc $flags -c "$f" -o "$o" || { echo "check-cross: FAIL: $f"; fail=1; }
+done
+[ $fail -eq 0 ] || exit 1
+bad=$(arm-none-eabi-nm -u "$stage"/*.o | awk '{print $NF}' | sort -u | \
+  grep -E '^(malloc|calloc|realloc|free|printf|fprintf|puts|fopen|exit|abort|__assert_func)$')
+if [ -n "$bad" ]; then echo "check-cross: FAIL: objects reference $bad"; exit 1; fi
+text=$(arm-none-eabi-size -t "$stage"/*.o | awk 'END {print $1}')
+echo "check-cross: ok: src/ compiles for Cortex-M7 (-Os, hard double float); code size $text bytes of .text"
