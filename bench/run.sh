@@ -58,6 +58,7 @@ bench() {
 bench "datasets: frames, tracks and GT reprojection RMS of every real dataset" "$PY" bench/datasets.py
 bench "optimal: self-check of the least-squares baselines (noise-free recovery, 1 px, real windows)" "$PY" bench/optimal.py
 bench "peers: self-check of OpenCV and PoseLib pairs (noise-free ~0, 1 px, real windows)" "$PY" bench/peers.py
+bench "projective: paper 001 Tables 1-2, Figs. 2-5 (bench/figures), real data, n = 5000 scale run" "$PY" bench/bench_projective.py
 
 bench "refine: subsfm.refine / refine_projective against scipy least_squares (same cost, speed ratio), robust loss" "$PY" bench/bench_refine.py
 bench "refine C: wall time of the refinement in C and its growth with the number of points" "$BIN/bench_refine" ${SUBSFM_BENCH_QUICK:+quick}

@@ -484,8 +484,9 @@ typedef struct subsfm_proj_options {
 SUBSFM_API void subsfm_proj_options_init(subsfm_proj_options *opts);
 
 /** Scalar results of a solve or of a stream. Set struct_size to
- *  sizeof(subsfm_proj_info) before the call (an older, shorter layout gets only
- *  its own fields written). */
+ *  sizeof(subsfm_proj_info) before the call; other sizes get
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE (later versions that append fields will keep
+ *  accepting this layout and write only its fields). */
 typedef struct subsfm_proj_info {
     size_t struct_size;
     int iterations;         /* reconstruction steps done (stream: in the last add_frame) */
@@ -548,7 +549,9 @@ SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths,
 typedef struct subsfm_proj_stream_options {
     size_t struct_size;        /* sizeof(subsfm_proj_stream_options), set by init */
     int window;                /* frames whose depths are updated, >= 1 (10, as in section 5) */
-    int iterations_per_frame;  /* depth/reconstruction steps after each frame, >= 1 (1) */
+    int iterations_per_frame;  /* depth/reconstruction steps after each frame, >= 1 (2; the
+                                  paper does 1, which leaves short noisy sequences far from
+                                  the batch solution: bench/bench_projective.py) */
     int depths;                /* a subsfm_proj_depths (SUBSFM_PROJ_DEPTHS_BALANCED) */
 } subsfm_proj_stream_options;
 
@@ -584,12 +587,24 @@ SUBSFM_API subsfm_status subsfm_proj_stream_add_frame(void *state, const double 
 SUBSFM_API subsfm_status subsfm_proj_stream_frames(int *frames, const void *state);
 
 /** The current result of a stream holding k >= 2 frames: P[k][3][4], X[4][n],
- *  depths[k][n] (each may be NULL) and info (may be NULL). sigma_hat is 0 while
+ *  depths[k][n] (each may be NULL) and info (may be NULL). As in section 5.1,
+ *  the result's depths are those of step 6 for the current X: the window's
+ *  own, and for the older frames (whose depths the recursion keeps frozen) a
+ *  re-estimate made for the result; P and sigma-hat follow from them, so
+ *  depths[i][j] (u_ij, 1) ~= P_i X_j for every frame. sigma_hat is 0 while
  *  d = 2kn - 3n - 11k + 15 <= 0. Statuses: SUBSFM_ERR_NULL_POINTER,
  *  SUBSFM_ERR_BAD_STATE, SUBSFM_ERR_BAD_STRUCT_SIZE (info),
  *  SUBSFM_ERR_STREAM_TOO_SHORT (fewer than 2 frames). O(n k). */
 SUBSFM_API subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths,
                                                    subsfm_proj_info *info, const void *state);
+
+/** The proximity sigma_5(T) and sigma-hat (41) recorded after each frame of
+ *  a stream holding k >= 2 frames: proximity[k-1] and sigma_hat[k-1] (entry i
+ *  is after frame i + 2 arrived; each may be NULL) - Figs. 2 and 4 of the
+ *  paper. Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE,
+ *  SUBSFM_ERR_STREAM_TOO_SHORT. O(k). */
+SUBSFM_API subsfm_status subsfm_proj_stream_history(double *proximity, double *sigma_hat,
+                                                    const void *state);
 
 /* -- Scene generator of paper 001, sections 5.1 and 5.2, and the evaluation
  *    measures of Figs. 3 and 5. */

@@ -10,7 +10,7 @@
 #include <string.h>
 
 #define STREAM_MAGIC 0x53465053u /* "SFPS" */
-#define STREAM_LAYOUT_VERSION 1u
+#define STREAM_LAYOUT_VERSION 2u
 
 typedef struct stream_header {
     uint32_t magic;
@@ -25,11 +25,13 @@ typedef struct stream_layout {
     stream_header *h;
     double *u;        /* capacity x n x 2 frames */
     double *B;        /* capacity x (n x 3) orthonormal image bases */
-    double *lam;      /* capacity x n depths */
+    double *lam;      /* capacity x n depths the recursion keeps */
+    double *lam_out;  /* capacity x n depths of the result (frames outside the window re-estimated) */
     double *E;        /* n x 4 reconstruction */
     double *P;        /* capacity x 12 cameras */
+    double *trace;    /* capacity x 2: proximity and sigma-hat after frame i (i >= 1) */
     /* scratch */
-    double *lam_new, *lam_prev, *E_new, *P_new, *Wt, *Ul, *s, *svd_work;
+    double *lam_new, *lam_prev, *lam_eval, *E_new, *P_new, *Wt, *Ul, *s, *svd_work;
     size_t svd_lwork;
     int *idx;
     sf_proj_depth_scratch ds;
@@ -43,10 +45,13 @@ static subsfm_status stream_layout_compute(sf_arena *a, stream_layout *L, int n,
     L->u = sf_arena_doubles(a, cn * 2);
     L->B = sf_arena_doubles(a, cn * 3);
     L->lam = sf_arena_doubles(a, cn);
+    L->lam_out = sf_arena_doubles(a, cn);
     L->E = sf_arena_doubles(a, (size_t)n * 4);
     L->P = sf_arena_doubles(a, (size_t)cap * 12);
+    L->trace = sf_arena_doubles(a, (size_t)cap * 2);
     L->lam_new = sf_arena_doubles(a, cn);
     L->lam_prev = sf_arena_doubles(a, cn);
+    L->lam_eval = sf_arena_doubles(a, cn);
     L->E_new = sf_arena_doubles(a, (size_t)n * 4);
     L->P_new = sf_arena_doubles(a, (size_t)cap * 12);
     L->Wt = sf_arena_doubles(a, cn * 3);
@@ -81,7 +86,7 @@ void subsfm_proj_stream_options_init(subsfm_proj_stream_options *opts)
     if (opts == NULL) return;
     opts->struct_size = sizeof(*opts);
     opts->window = 10;
-    opts->iterations_per_frame = 1;
+    opts->iterations_per_frame = 2;
     opts->depths = SUBSFM_PROJ_DEPTHS_BALANCED;
 }
 
@@ -255,9 +260,24 @@ subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n)
         change = sf_proj_relative_change(L.lam_new, L.lam_prev, kn);
     }
     if (!sf_all_finite(L.lam_new, kn)) return SUBSFM_ERR_NO_CONVERGENCE;
-    if ((st = sf_proj_cameras(L.P_new, &sse, L.u, L.lam_new, L.E_new, k + 1, n)) != SUBSFM_OK) return st;
+    /* The result follows section 5.1: depths of every image from the current
+     * reconstruction (step 6), then cameras and sigma-hat. The window's depths
+     * are already that; the frozen frames outside it are re-estimated for the
+     * result only (the recursion keeps its own). */
+    memcpy(L.lam_eval, L.lam_new, sizeof(double) * kn);
+    for (i = 0; i + h->window <= k; ++i) {
+        double *li = L.lam_eval + (size_t)i * n, norm_keep = 0.0, norm_new = 0.0;
+        for (j = 0; j < n; ++j) norm_keep += li[j] * li[j];
+        st = sf_proj_depth_update(li, L.B + (size_t)i * n * 3, L.E_new, n, &L.ds);
+        if (st != SUBSFM_OK) return st;
+        /* keep the image's scale, so that frames keep comparable cameras */
+        for (j = 0; j < n; ++j) norm_new += li[j] * li[j];
+        for (j = 0; j < n; ++j) li[j] *= sqrt(norm_keep / norm_new);
+    }
+    if ((st = sf_proj_cameras(L.P_new, &sse, L.u, L.lam_eval, L.E_new, k + 1, n)) != SUBSFM_OK) return st;
     /* commit */
     memcpy(L.lam, L.lam_new, sizeof(double) * kn);
+    memcpy(L.lam_out, L.lam_eval, sizeof(double) * kn);
     memcpy(L.E, L.E_new, sizeof(double) * (size_t)n * 4);
     memcpy(L.P, L.P_new, sizeof(double) * (size_t)(k + 1) * 12);
     h->frames = k + 1;
@@ -266,6 +286,8 @@ subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n)
     h->sigma4 = sig4;
     h->sigma_hat = sf_proj_sigma_hat(sse, k + 1, n);
     h->depth_change = change;
+    L.trace[2 * k] = sig5;
+    L.trace[2 * k + 1] = h->sigma_hat;
     h->checksum = header_checksum(h);
     return SUBSFM_OK;
 }
@@ -285,7 +307,7 @@ subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths, su
     if (X)
         for (c = 0; c < 4; ++c)
             for (j = 0; j < n; ++j) X[(size_t)c * n + j] = L.E[(size_t)c * n + j];
-    if (depths) memcpy(depths, L.lam, sizeof(double) * (size_t)k * n);
+    if (depths) memcpy(depths, L.lam_out, sizeof(double) * (size_t)k * n);
     if (info) {
         info->iterations = L.h->last_iterations;
         info->converged = 0;
@@ -294,6 +316,20 @@ subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths, su
         info->sigma4 = L.h->sigma4;
         info->sigma_hat = L.h->sigma_hat;
         info->depth_change = L.h->depth_change;
+    }
+    return SUBSFM_OK;
+}
+
+subsfm_status subsfm_proj_stream_history(double *proximity, double *sigma_hat, const void *state)
+{
+    stream_layout L;
+    subsfm_status st;
+    int i;
+    if ((st = open_state(&L, state)) != SUBSFM_OK) return st;
+    if (L.h->frames < 2) return SUBSFM_ERR_STREAM_TOO_SHORT;
+    for (i = 1; i < L.h->frames; ++i) {
+        if (proximity) proximity[i - 1] = L.trace[2 * i];
+        if (sigma_hat) sigma_hat[i - 1] = L.trace[2 * i + 1];
     }
     return SUBSFM_OK;
 }

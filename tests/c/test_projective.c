@@ -511,13 +511,22 @@ START_TEST(stream_matches_batch)
     info.struct_size = sizeof info;
     for (i = 0; i < 20; ++i) {
         ck_assert_int_eq(subsfm_proj_stream_add_frame(st, s.u + i * 15 * 2, 15), SUBSFM_OK);
-        if (i == 0)
+        if (i == 0) {
             ck_assert_int_eq(subsfm_proj_stream_result(P, X, lam, &info, st), SUBSFM_ERR_STREAM_TOO_SHORT);
+            ck_assert_int_eq(subsfm_proj_stream_history(NULL, NULL, st), SUBSFM_ERR_STREAM_TOO_SHORT);
+        }
         else
             ck_assert_int_eq(subsfm_proj_stream_result(P, X, lam, &info, st), SUBSFM_OK);
     }
     ck_assert_int_eq(subsfm_proj_stream_frames(&k, st), SUBSFM_OK);
     ck_assert_int_eq(k, 20);
+    {
+        double prox[20], shat[20];
+        ck_assert_int_eq(subsfm_proj_stream_history(prox, shat, st), SUBSFM_OK);
+        ck_assert_double_eq(prox[18], info.proximity);
+        ck_assert_double_eq(shat[18], info.sigma_hat);
+        ck_assert_double_gt(prox[0], 0.0);
+    }
     solve(&b, s.u, 20, 15, NULL);
     ck_assert_int_eq(b.st, SUBSFM_OK);
     /* the recursive form ends within a few percent of the batch form */
@@ -533,6 +542,9 @@ END_TEST
 START_TEST(stream_noise_free_with_iterations)
 {
     static scene s;
+    static double P[MAXM * 12], X[4 * MAXN], lam[MAXM * MAXN];
+    double worst = 0.0;
+    int j, r, c;
     subsfm_proj_stream_options o;
     subsfm_proj_info info;
     tu_buffer buf;
@@ -540,14 +552,23 @@ START_TEST(stream_noise_free_with_iterations)
     int i;
     make_scene(&s, 12, 15, 1, 0.0, 111);
     subsfm_proj_stream_options_init(&o);
-    o.iterations_per_frame = 40;
-    o.window = 12;
+    o.iterations_per_frame = 60;
+    o.window = 4; /* frames 0..7 leave the window: their result depths are re-estimated */
     st = new_stream(&buf, 15, 12, &o);
     for (i = 0; i < 12; ++i) ck_assert_int_eq(subsfm_proj_stream_add_frame(st, s.u + i * 15 * 2, 15), SUBSFM_OK);
     info.struct_size = sizeof info;
-    ck_assert_int_eq(subsfm_proj_stream_result(NULL, NULL, NULL, &info, st), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_proj_stream_result(P, X, lam, &info, st), SUBSFM_OK);
     ck_assert_double_lt(info.sigma_hat, 1e-8);
-    ck_assert_int_eq(info.iterations, 40);
+    ck_assert_int_eq(info.iterations, 60);
+    /* depths[i][j] (u_ij, 1) = P_i X_j for every frame, inside the window or not */
+    for (i = 0; i < 12; ++i)
+        for (j = 0; j < 15; ++j)
+            for (r = 0; r < 3; ++r) {
+                double px = 0.0, lhs = (r < 2 ? s.u[(i * 15 + j) * 2 + r] : 1.0) * lam[i * 15 + j];
+                for (c = 0; c < 4; ++c) px += P[i * 12 + r * 4 + c] * X[c * 15 + j];
+                worst = fmax(worst, fabs(px - lhs));
+            }
+    ck_assert_double_lt(worst, 1e-8);
     tu_free(&buf);
 }
 END_TEST
@@ -587,6 +608,8 @@ START_TEST(stream_rejects_bad_frames_and_states)
     ck_assert_int_eq(subsfm_proj_stream_frames(&k, other.ptr), SUBSFM_ERR_BAD_STATE);
     ck_assert_int_eq(subsfm_proj_stream_add_frame(other.ptr, s.u, 12), SUBSFM_ERR_BAD_STATE);
     ck_assert_int_eq(subsfm_proj_stream_result(NULL, NULL, NULL, NULL, other.ptr), SUBSFM_ERR_BAD_STATE);
+    ck_assert_int_eq(subsfm_proj_stream_history(NULL, NULL, other.ptr), SUBSFM_ERR_BAD_STATE);
+    ck_assert_int_eq(subsfm_proj_stream_history(NULL, NULL, NULL), SUBSFM_ERR_NULL_POINTER);
     ck_assert_int_eq(subsfm_proj_stream_frames(NULL, other.ptr), SUBSFM_ERR_NULL_POINTER);
     ck_assert_int_eq(subsfm_proj_stream_frames(&k, NULL), SUBSFM_ERR_NULL_POINTER);
 

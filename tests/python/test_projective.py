@@ -143,6 +143,8 @@ def test_stream_matches_batch_and_properties():
     assert s.P.shape == (20, 3, 4) and s.X.shape == (4, 15) and s.depths.shape == (20, 15)
     assert abs(s.sigma_hat / b.sigma_hat - 1) < 0.05
     assert s.proximity > 0 and 0 < s.proximity_ratio < 1
+    assert s.history.shape == (19,) and s.history[-1] == s.proximity
+    assert s.sigma_hat_history[-1] == s.sigma_hat and not s.converged
     with pytest.raises(subsfm.Error) as e:
         s.add_frame(u[0])
     assert e.value.status == subsfm.lib.SUBSFM_ERR_STREAM_FULL

@@ -86,9 +86,12 @@ class ProjectiveStream:
     shape (n, 2) are added one at a time with add_frame(); after each, the
     depths of the latest `window` frames are updated. The state lives in one
     aligned buffer owned by this object. Properties (available from 2 frames
-    on): P, X, depths, proximity, proximity_ratio, sigma_hat, frames."""
+    on): P, X, depths, proximity, proximity_ratio, sigma_hat, iterations (steps
+    in the last add_frame), converged (always False: a stream never stops),
+    history (proximity after each frame from the second on, length frames-1),
+    sigma_hat_history (likewise), and frames."""
 
-    def __init__(self, n_points, window=10, capacity=100, iterations_per_frame=1, depths="balanced"):
+    def __init__(self, n_points, window=10, capacity=100, iterations_per_frame=2, depths="balanced"):
         self.n_points = int(n_points)
         self.capacity = int(capacity)
         size = ffi.new("size_t *")
@@ -119,7 +122,7 @@ class ProjectiveStream:
         return int(k[0])
 
     def result(self):
-        """The current ProjectiveResult (history holds the last proximity)."""
+        """The current ProjectiveResult (history: the proximity after each frame)."""
         if self._cached is None:
             k = self.frames
             P = np.empty((k, 3, 4))
@@ -127,7 +130,11 @@ class ProjectiveStream:
             lam = np.empty((k, self.n_points))
             info = _new_info()
             check(lib.subsfm_proj_stream_result(dptr(P), dptr(X), dptr(lam), info, self._state), "result")
-            self._cached = ProjectiveResult(P, X, lam, info, np.array([info.proximity]), 0)
+            prox = np.empty(k - 1)
+            shat = np.empty(k - 1)
+            check(lib.subsfm_proj_stream_history(dptr(prox), dptr(shat), self._state), "history")
+            self._cached = ProjectiveResult(P, X, lam, info, prox, 0)
+            self._cached.sigma_hat_history = shat
         return self._cached
 
     P = property(lambda self: self.result().P)
@@ -137,6 +144,9 @@ class ProjectiveStream:
     proximity_ratio = property(lambda self: self.result().proximity_ratio)
     sigma_hat = property(lambda self: self.result().sigma_hat)
     iterations = property(lambda self: self.result().iterations)
+    converged = property(lambda self: self.result().converged)
+    history = property(lambda self: self.result().history)
+    sigma_hat_history = property(lambda self: self.result().sigma_hat_history)
 
 
 def scene_projective(n=15, m=10, slowly_varying=False, noise_px=0.0, seed=0, **params):
