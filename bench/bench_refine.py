@@ -28,13 +28,16 @@ def _time(fn, budget=0.2):
 
 
 def calibrated_rows(rng, trials):
+    # scipy's exact (dense) trust-region steps up to 400 unknowns: with LSMR steps the
+    # 100x10 problems (353 unknowns) stop at max_nfev before converging (measured)
+    optimal.DENSE_MAX = 400
     rows, worst = [], 0.0
     cases = [("20x8, 1 px, GT start (optimal)", 20, 8, 1.0, False),
              ("20x8, 1 px, perturbed start", 20, 8, 1.0, True),
              ("100x10, 1 px, perturbed start", 100, 10, 1.0, True),
              ("500x10, 1 px, perturbed start", 500, 10, 1.0, True)]
     for name, n, nf, noise, perturb in cases:
-        rel, ts, tq, its, nfev = [], [], [], [], []
+        rel, ts, tq, its, nfev, conv = [], [], [], [], [], []
         for _ in range(trials if n <= 100 else max(2, trials // 10)):
             sc = common.synthetic_scene(rng, nf=nf, np_=n, tau=(0.1, 0.3), noise_px=noise)
             R0, T0, X0 = (_perturb(rng, sc["R"], sc["T"], sc["X"]) if perturb
@@ -47,10 +50,12 @@ def calibrated_rows(rng, trials):
             tq.append(ref.seconds)
             its.append(ours.iterations)
             nfev.append(ref.nfev)
+            conv.append(ref.status > 0)
         r = np.array(rel)
         worst = max(worst, float(np.max(np.abs(r))))
         rows.append([name, len(r), float(np.max(np.abs(r))), float(np.mean(r < 0)),
-                     float(np.median(its)), float(np.median(nfev)), np.median(ts) * 1e3,
+                     float(np.mean(conv)), float(np.median(its)), float(np.median(nfev)),
+                     np.median(ts) * 1e3,
                      np.median(tq) * 1e3, np.median(tq) / np.median(ts)])
     return rows, worst
 
@@ -184,14 +189,16 @@ def main():
     rng = np.random.default_rng(2026)
     trials = common.trials(50, 5)
     print("Calibrated (paper 000 scenes of bench/common.py, tau 0.1-0.3): subsfm.refine "
-          "against scipy least_squares (trf, analytic Jacobian, dense below 300 "
+          "against scipy least_squares (trf, analytic Jacobian, dense up to 400 "
           "unknowns, LSMR above), both from the same start. rel dF = (F_subsfm - F_scipy) / "
-          "F_scipy; 'subsfm lower' the fraction of trials where subsfm's cost is lower. "
+          "F_scipy; 'subsfm lower' the fraction of trials where subsfm's cost is lower; "
+          "'scipy converged' the fraction where scipy met a tolerance before max_nfev = 200 "
+          "(above 400 unknowns its LSMR steps do not). "
           "Times: median wall time of one call from Python (subsfm includes the shim).\n")
     rows, w1 = calibrated_rows(rng, trials)
     print(common.markdown_table(["problem", "trials", "max abs rel dF", "subsfm lower",
-                                 "subsfm iterations", "scipy evals", "subsfm ms", "scipy ms",
-                                 "speed ratio"], rows))
+                                 "scipy converged", "subsfm iterations", "scipy evals",
+                                 "subsfm ms", "scipy ms", "speed ratio"], rows))
     print("\nProjective (bench/optimal.py's paper-001-like scenes: 400-unit box, cameras "
           "~2000 away, f ~1000 px): subsfm.refine_projective against scipy bundle "
           "adjustment (Hartley-normalised, unit-norm constraints as residuals). "
@@ -207,7 +214,7 @@ def main():
     print(common.markdown_table(["data / loss", "rotation deg", "translation deg", "depth deg",
                                  "rotation ratio", "translation ratio", "depth ratio"],
                                 robust_rows(rng, trials)))
-    p1 = paper001_rows(common.trials(100, 5))
+    p1 = paper001_rows(common.trials(50, 5))
     if p1 is not None:
         print("\nPaper 001, Tables 1 (5.1) and 2 (5.2): 15 points, 10 images, sigma-hat in px "
               "(41) of subsfm.projective, after subsfm.refine_projective from its output, and "
