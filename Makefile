@@ -55,7 +55,7 @@ PY := $(VENV)/bin/python
 RUNENV := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 
 .PHONY: all lib deps venv test test-c test-python check-symbols check-install demo bench \
-        check-asan check-abi check-cross examples install uninstall clean
+        check-asan check-abi check-cross check-fuzz examples install uninstall clean
 
 all: lib
 
@@ -132,6 +132,11 @@ check-asan: deps
 	@$(MAKE) --no-print-directory BUILD=build-asan \
 	  CFLAGS="-O1 -g -DSUBSFM_ASAN -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
 	  LDFLAGS="-fsanitize=address,undefined" test-c
+
+# libFuzzer over the public solvers (tests/fuzz/), with ASan and UBSan.
+FUZZ_SECONDS ?= 60
+check-fuzz: deps
+	@sh scripts/check-fuzz.sh $(FUZZ_SECONDS)
 
 # src/ compiled for a Cortex-M7 (compile only: firmware links its own LAPACK).
 check-cross:

@@ -1,0 +1,36 @@
+#!/bin/sh
+# Builds the library and tests/fuzz/fuzz_entry_points.c with clang's libFuzzer,
+# AddressSanitizer and UBSan, and fuzzes the public solvers for SECONDS seconds
+# from a fixed seed. Any crash, hang (10 s per input), sanitizer report or
+# broken contract (see the harness) fails. Installs clang with apt-get when
+# missing and run as root.
+set -u
+seconds=${1:-60}
+if ! command -v clang >/dev/null 2>&1; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "check-fuzz: installing clang (libFuzzer) with apt-get"
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq clang >/dev/null || exit 1
+  else
+    echo "check-fuzz: as root run: apt-get install -y clang" >&2
+    exit 1
+  fi
+fi
+out=build-fuzz
+mkdir -p "$out/corpus"
+san="-fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all"
+flags="-std=c99 -O1 -g -Iinclude -Isrc $(pkg-config --cflags lapacke blas)"
+libs="$(pkg-config --libs lapacke blas) -lm"
+clang $flags -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all \
+  -DSUBSFM_BUILDING_LIBRARY -c src/*/*.c 2>&1 | grep -v '^$' ; \
+  mv ./*.o "$out/" 2>/dev/null || { echo "check-fuzz: FAIL: library build"; exit 1; }
+clang $flags $san tests/fuzz/fuzz_entry_points.c "$out"/*.o -o "$out/fuzz_entry_points" $libs || \
+  { echo "check-fuzz: FAIL: harness build"; exit 1; }
+echo "check-fuzz: fuzzing the public solvers for $seconds s (seed 1)"
+OPENBLAS_NUM_THREADS=1 "$out/fuzz_entry_points" -seed=1 -max_total_time="$seconds" -timeout=10 \
+  -rss_limit_mb=4096 -max_len=256 -print_final_stats=1 "$out/corpus" > "$out/fuzz.log" 2>&1
+rc=$?
+grep -E 'stat::number_of_executed_units|stat::peak_rss_mb' "$out/fuzz.log"
+if [ $rc -ne 0 ]; then
+  echo "check-fuzz: FAIL (exit $rc):"; grep -v '^#' "$out/fuzz.log" | tail -40; exit 1
+fi
+echo "check-fuzz: ok: no crash, hang, sanitizer report or contract violation"
