@@ -305,7 +305,7 @@ typedef struct subsfm_sb_options {
                                     contradicts `motion` is SUBSFM_ERR_BAD_OPTION. */
     int max_iterations;          /* outer iterations of Algorithm 1, in [1, 100000] (100) */
     double tolerance;            /* convergence: largest change of a rotation (radians), of T and
-                                    of {1/Z} (relative) between iterations, > 0 (1e-10) */
+                                    of {1/Z} (relative) between iterations, > 0 (1e-9) */
     int correct_approximation;   /* 1: rescale the displacements by (1 - T_z/Z) (exact perspective,
                                     papers/README.md); 0: the paper as printed (default 1) */
     int whiten;                  /* 1: factor H D W with W = (I + 1 1^T)^(-1/2) (the noise of

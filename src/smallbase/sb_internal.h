@@ -276,6 +276,7 @@ typedef struct sf_sb_state {
     size_t scratch_doubles;
     double *persist;
     size_t persist_doubles;
+    double last_change;             /* sf_sb_change of the previous iteration (HUGE_VAL at first) */
 } sf_sb_state;
 
 /* Planar methods (planar.c, issue 4). scratch and persist sizes in doubles for

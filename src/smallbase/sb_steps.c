@@ -253,15 +253,125 @@ subsfm_status sf_sb_factor_lwork(int np, int n, size_t *lwork)
     return sf_svd_lwork('S', 'S', 2 * np, n, lwork);
 }
 
+/* Eigen-decomposition of the symmetric n x n matrix G (column-major, destroyed)
+ * by cyclic Jacobi rotations: eigenvalues lam[n], eigenvectors V (n x n,
+ * columns), unsorted. For the small n (frames) of a window. */
+static void jacobi_eigen(double *G, double *lam, double *V, int n)
+{
+    int sweep, p, q, r;
+    for (p = 0; p < n; ++p)
+        for (q = 0; q < n; ++q) V[p + q * n] = p == q ? 1.0 : 0.0;
+    for (sweep = 0; sweep < 60; ++sweep) {
+        double norm2 = 0.0;
+        int rotated = 0;
+        for (p = 0; p < n; ++p)
+            for (q = 0; q < n; ++q) norm2 += G[p + q * n] * G[p + q * n];
+        for (p = 0; p < n - 1; ++p)
+            for (q = p + 1; q < n; ++q) {
+                double apq = G[p + q * n], app, aqq, theta, t, c, sn;
+                /* below rounding of the largest entries: nothing left to rotate */
+                if (!(fabs(apq) > 1e-15 * sqrt(norm2))) continue;
+                rotated = 1;
+                app = G[p + p * n];
+                aqq = G[q + q * n];
+                theta = (aqq - app) / (2.0 * apq);
+                t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+                c = 1.0 / sqrt(t * t + 1.0);
+                sn = t * c;
+                for (r = 0; r < n; ++r) { /* G := G J (columns p, q) */
+                    double grp = G[r + p * n], grq = G[r + q * n];
+                    G[r + p * n] = c * grp - sn * grq;
+                    G[r + q * n] = sn * grp + c * grq;
+                }
+                for (r = 0; r < n; ++r) { /* G := J^T G (rows p, q) */
+                    double gpr = G[p + r * n], gqr = G[q + r * n];
+                    G[p + r * n] = c * gpr - sn * gqr;
+                    G[q + r * n] = sn * gpr + c * gqr;
+                }
+                for (r = 0; r < n; ++r) {
+                    double vrp = V[r + p * n], vrq = V[r + q * n];
+                    V[r + p * n] = c * vrp - sn * vrq;
+                    V[r + q * n] = sn * vrp + c * vrq;
+                }
+            }
+        if (!rotated) break;
+    }
+    for (p = 0; p < n; ++p) lam[p] = G[p + p * n];
+}
+
 subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const double *A, int np,
                                          int n, double *scratch, double *work, size_t lwork)
 {
     const int m = 2 * np;
     const int mn = m < n ? m : n;
-    int j;
-    memcpy(scratch, A, sizeof(double) * (size_t)m * n);
+    int j, c, r, k;
     for (j = 0; j < n; ++j) s[j] = 0.0;
-    return sf_svd('S', 'S', m, n, scratch, m, s, S, m, Vt, mn, work, lwork);
+    if (n > 12 || m < n) {
+        /* many frames: LAPACK's SVD */
+        memcpy(scratch, A, sizeof(double) * (size_t)m * n);
+        return sf_svd('S', 'S', m, n, scratch, m, s, S, m, Vt, mn, work, lwork);
+    }
+    {
+        /* few frames: eigenvectors V of A^T A (n x n, Jacobi), s = sqrt(eigenvalues),
+         * S = A V / s re-orthonormalised (modified Gram-Schmidt, twice). The
+         * leading vectors are as accurate as the SVD's; singular values below
+         * about 1e-8 s1 are not resolved (they only feed the noise estimate). */
+        double *G = scratch, *V = G + n * n, *lam = V + n * n;
+        int order[12];
+        for (j = 0; j < n; ++j)
+            for (c = 0; c <= j; ++c) {
+                const double *aj = A + (size_t)j * m, *ac = A + (size_t)c * m;
+                double acc = 0.0;
+                for (r = 0; r < m; ++r) acc += aj[r] * ac[r];
+                G[j + c * n] = G[c + j * n] = acc;
+            }
+        jacobi_eigen(G, lam, V, n);
+        for (j = 0; j < n; ++j) order[j] = j;
+        for (j = 1; j < n; ++j) /* insertion sort, descending */
+            for (c = j; c > 0 && lam[order[c]] > lam[order[c - 1]]; --c) {
+                int t = order[c]; order[c] = order[c - 1]; order[c - 1] = t;
+            }
+        for (j = 0; j < n; ++j) {
+            const double *v = V + (size_t)order[j] * n;
+            double *sj = S + (size_t)j * m, nrm;
+            int pass;
+            s[j] = lam[order[j]] > 0.0 ? sqrt(lam[order[j]]) : 0.0;
+            for (c = 0; c < n; ++c) Vt[j + (size_t)c * mn] = v[c];
+            for (r = 0; r < m; ++r) {
+                double acc = 0.0;
+                for (c = 0; c < n; ++c) acc += A[r + (size_t)c * m] * v[c];
+                sj[r] = acc;
+            }
+            for (pass = 0; pass < 2; ++pass)
+                for (k = 0; k < j; ++k) {
+                    const double *sk = S + (size_t)k * m;
+                    double d = 0.0;
+                    for (r = 0; r < m; ++r) d += sk[r] * sj[r];
+                    for (r = 0; r < m; ++r) sj[r] -= d * sk[r];
+                }
+            nrm = 0.0;
+            for (r = 0; r < m; ++r) nrm += sj[r] * sj[r];
+            nrm = sqrt(nrm);
+            if (!isfinite(nrm)) return SUBSFM_ERR_NONFINITE;
+            if (!(nrm > 1e-280)) {
+                /* an exactly null direction: any unit vector orthogonal to the others */
+                for (r = 0; r < m; ++r) sj[r] = r == j ? 1.0 : 0.0;
+                for (k = 0; k < j; ++k) {
+                    const double *sk = S + (size_t)k * m;
+                    double d = sk[j];
+                    for (r = 0; r < m; ++r) sj[r] -= d * sk[r];
+                }
+                nrm = 0.0;
+                for (r = 0; r < m; ++r) nrm += sj[r] * sj[r];
+                nrm = sqrt(nrm);
+                s[j] = 0.0;
+            }
+            for (r = 0; r < m; ++r) sj[r] /= nrm;
+        }
+        (void)work;
+        (void)lwork;
+        return SUBSFM_OK;
+    }
 }
 
 /* ---- Depths --------------------------------------------------------------------------- */

@@ -59,7 +59,7 @@ def _set(opts, name, value, cast):
         raise ValueError("%s: %s" % (name, exc))
 
 
-def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-10,
+def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-9,
                    correct_approximation=True, initial_rotations=None, noise_sigma=None, seed=0,
                    whiten=True, refit_steps=1, known_normal=None, multiple_b_count=3,
                    multiple_b_alpha_deg=37.0):
