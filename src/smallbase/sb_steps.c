@@ -250,53 +250,11 @@ subsfm_status sf_sb_h_blocks(double *Hx, double *Hy, double *Hz, const double *x
 
 subsfm_status sf_sb_factor_lwork(int np, int n, size_t *lwork)
 {
-    return sf_svd_lwork('S', 'S', 2 * np, n, lwork);
-}
-
-/* Eigen-decomposition of the symmetric n x n matrix G (column-major, destroyed)
- * by cyclic Jacobi rotations: eigenvalues lam[n], eigenvectors V (n x n,
- * columns), unsorted. For the small n (frames) of a window. */
-static void jacobi_eigen(double *G, double *lam, double *V, int n)
-{
-    int sweep, p, q, r;
-    for (p = 0; p < n; ++p)
-        for (q = 0; q < n; ++q) V[p + q * n] = p == q ? 1.0 : 0.0;
-    for (sweep = 0; sweep < 60; ++sweep) {
-        double norm2 = 0.0;
-        int rotated = 0;
-        for (p = 0; p < n; ++p)
-            for (q = 0; q < n; ++q) norm2 += G[p + q * n] * G[p + q * n];
-        for (p = 0; p < n - 1; ++p)
-            for (q = p + 1; q < n; ++q) {
-                double apq = G[p + q * n], app, aqq, theta, t, c, sn;
-                /* below rounding of the largest entries: nothing left to rotate */
-                if (!(fabs(apq) > 1e-15 * sqrt(norm2))) continue;
-                rotated = 1;
-                app = G[p + p * n];
-                aqq = G[q + q * n];
-                theta = (aqq - app) / (2.0 * apq);
-                t = (theta >= 0.0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
-                c = 1.0 / sqrt(t * t + 1.0);
-                sn = t * c;
-                for (r = 0; r < n; ++r) { /* G := G J (columns p, q) */
-                    double grp = G[r + p * n], grq = G[r + q * n];
-                    G[r + p * n] = c * grp - sn * grq;
-                    G[r + q * n] = sn * grp + c * grq;
-                }
-                for (r = 0; r < n; ++r) { /* G := J^T G (rows p, q) */
-                    double gpr = G[p + r * n], gqr = G[q + r * n];
-                    G[p + r * n] = c * gpr - sn * gqr;
-                    G[q + r * n] = sn * gpr + c * gqr;
-                }
-                for (r = 0; r < n; ++r) {
-                    double vrp = V[r + p * n], vrq = V[r + q * n];
-                    V[r + p * n] = c * vrp - sn * vrq;
-                    V[r + q * n] = sn * vrp + c * vrq;
-                }
-            }
-        if (!rotated) break;
-    }
-    for (p = 0; p < n; ++p) lam[p] = G[p + p * n];
+    size_t a = 0, b = 0;
+    subsfm_status st = sf_svd_lwork('S', 'S', 2 * np, n, &a);
+    if (st == SUBSFM_OK) st = sf_sym_eig_lwork('V', n, &b);
+    if (st == SUBSFM_OK) *lwork = a > b ? a : b;
+    return st;
 }
 
 subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const double *A, int np,
@@ -312,36 +270,29 @@ subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const
         return sf_svd('S', 'S', m, n, scratch, m, s, S, m, Vt, mn, work, lwork);
     }
     {
-        /* few frames: eigenvectors V of A^T A (n x n, Jacobi), s = sqrt(eigenvalues),
+        /* few frames: eigenvectors V of A^T A (n x n, dsyev), s = sqrt(eigenvalues),
          * S = A V / s re-orthonormalised (modified Gram-Schmidt, twice). The
          * leading vectors are as accurate as the SVD's; singular values below
          * about 1e-8 s1 are not resolved (they only feed the noise estimate). */
-        double *G = scratch, *V = G + n * n, *lam = V + n * n;
-        int order[12];
-        for (j = 0; j < n; ++j)
-            for (c = 0; c <= j; ++c) {
-                const double *aj = A + (size_t)j * m, *ac = A + (size_t)c * m;
-                double acc = 0.0;
-                for (r = 0; r < m; ++r) acc += aj[r] * ac[r];
-                G[j + c * n] = G[c + j * n] = acc;
-            }
-        jacobi_eigen(G, lam, V, n);
-        for (j = 0; j < n; ++j) order[j] = j;
-        for (j = 1; j < n; ++j) /* insertion sort, descending */
-            for (c = j; c > 0 && lam[order[c]] > lam[order[c - 1]]; --c) {
-                int t = order[c]; order[c] = order[c - 1]; order[c - 1] = t;
+        double *G = scratch, *V = G, *lam = G + n * n;
+        subsfm_status st;
+        sf_gemm('T', 'N', n, n, m, 1.0, A, m, A, m, 0.0, G, n);
+        st = sf_sym_eig('V', n, G, n, lam, work, lwork);
+        if (st != SUBSFM_OK) return st;
+        /* eigenvalues ascending: column n-1-j of V is the j-th singular direction */
+        sf_gemm('N', 'N', m, n, n, 1.0, A, m, V, n, 0.0, S, m);
+        for (j = 0; j < n / 2; ++j) /* reverse the column order in place */
+            for (r = 0; r < m; ++r) {
+                double t = S[r + (size_t)j * m];
+                S[r + (size_t)j * m] = S[r + (size_t)(n - 1 - j) * m];
+                S[r + (size_t)(n - 1 - j) * m] = t;
             }
         for (j = 0; j < n; ++j) {
-            const double *v = V + (size_t)order[j] * n;
+            const double *v = V + (size_t)(n - 1 - j) * n;
             double *sj = S + (size_t)j * m, nrm;
             int pass;
-            s[j] = lam[order[j]] > 0.0 ? sqrt(lam[order[j]]) : 0.0;
+            s[j] = lam[n - 1 - j] > 0.0 ? sqrt(lam[n - 1 - j]) : 0.0;
             for (c = 0; c < n; ++c) Vt[j + (size_t)c * mn] = v[c];
-            for (r = 0; r < m; ++r) {
-                double acc = 0.0;
-                for (c = 0; c < n; ++c) acc += A[r + (size_t)c * m] * v[c];
-                sj[r] = acc;
-            }
             for (pass = 0; pass < 2; ++pass)
                 for (k = 0; k < j; ++k) {
                     const double *sk = S + (size_t)k * m;
@@ -368,8 +319,6 @@ subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const
             }
             for (r = 0; r < m; ++r) sj[r] /= nrm;
         }
-        (void)work;
-        (void)lwork;
         return SUBSFM_OK;
     }
 }
@@ -778,6 +727,93 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
     }
 }
 
+/* FREE mode: the Gauss-Newton (damped by lambda) step `delta` by the Schur
+ * complement onto zeta. The translation blocks of J^T J are all the same 3x3
+ * matrix A3 = (P Phi)^T (P Phi), so the step needs one np x np Cholesky:
+ *   N_r = diag(|B_k|^2 rows) + gauge - sum_k [C_k C_k^T + F_k F_k^T],
+ *   C_k = B_k^T Q1, F_k = B_k^T P Phi L3^-T (A3 = L3 L3^T),
+ * and delta_t_k = L3^-T (L3^-1 g_k - F_k^T delta_zeta).
+ * work: np^2 + 6 n np + 6 np + 2np + 3n + np doubles. */
+static subsfm_status free_step(double *delta, const double *theta, const double *Tw, double lambda,
+                               const double *A, const double *q1, const double *xs, const double *ys,
+                               int np, int n, double *work)
+{
+    const size_t m = (size_t)2 * np;
+    double *Nr = work, *L = Nr + (size_t)np * np, *phi = L + (size_t)6 * n * np, *f = phi + 6 * (size_t)np;
+    double *gt = f + m, *dz = gt + 3 * (size_t)n;
+    double A3[9], L3[6], mu = 0.0, znorm = 0.0;
+    int k, p, c, a, b;
+    subsfm_status st;
+    projected_phi(phi, theta, q1, xs, ys, np);
+    for (a = 0; a < 3; ++a)
+        for (b = 0; b < 3; ++b) A3[a + 3 * b] = dot(phi + a * m, phi + b * m, m) * (a == b ? 1.0 + lambda : 1.0);
+    /* L3: Cholesky of A3 (lower, packed l00 l10 l20 l11 l21 l22) */
+    if (!(A3[0] > 0.0)) return SUBSFM_ERR_RANK_DEFICIENT;
+    L3[0] = sqrt(A3[0]);
+    L3[1] = A3[1] / L3[0];
+    L3[2] = A3[2] / L3[0];
+    L3[3] = A3[4] - L3[1] * L3[1];
+    if (!(L3[3] > 1e-14 * A3[4])) return SUBSFM_ERR_RANK_DEFICIENT;
+    L3[3] = sqrt(L3[3]);
+    L3[4] = (A3[5] - L3[2] * L3[1]) / L3[3];
+    L3[5] = A3[8] - L3[2] * L3[2] - L3[4] * L3[4];
+    if (!(L3[5] > 1e-14 * A3[8])) return SUBSFM_ERR_RANK_DEFICIENT;
+    L3[5] = sqrt(L3[5]);
+    memset(Nr, 0, sizeof(double) * (size_t)np * np);
+    memset(delta, 0, sizeof(double) * np);
+    for (k = 0; k < n; ++k) {
+        const double *t = Tw + 3 * k, *ak = A + (size_t)k * m;
+        double pr[3], y[3];
+        for (p = 0; p < np; ++p) {
+            f[p] = theta[p] * (t[2] * xs[p] - t[0]);
+            f[np + p] = theta[p] * (t[2] * ys[p] - t[1]);
+        }
+        sf_sb_project_rotation_out(f, 1, q1, np);
+        for (p = 0; p < (int)m; ++p) f[p] = ak[p] - f[p];
+        for (c = 0; c < 3; ++c) pr[c] = dot(phi + c * m, f, m);
+        /* y = L3^-1 g_k, kept for the back substitution */
+        y[0] = pr[0] / L3[0];
+        y[1] = (pr[1] - L3[1] * y[0]) / L3[3];
+        y[2] = (pr[2] - L3[2] * y[0] - L3[4] * y[1]) / L3[5];
+        memcpy(gt + 3 * k, y, sizeof y);
+        for (p = 0; p < np; ++p) {
+            double al = t[2] * xs[p] - t[0], be = t[2] * ys[p] - t[1], e[3], fr[3];
+            Nr[p + (size_t)p * np] += (al * al + be * be) * (1.0 + lambda);
+            delta[p] += al * f[p] + be * f[np + p];
+            for (c = 0; c < 3; ++c) {
+                L[p + (size_t)(3 * k + c) * np] = al * q1[p + c * m] + be * q1[np + p + c * m];
+                e[c] = al * phi[p + c * m] + be * phi[np + p + c * m];
+            }
+            /* F row = e^T L3^-T, i.e. solve L3 fr = e */
+            fr[0] = e[0] / L3[0];
+            fr[1] = (e[1] - L3[1] * fr[0]) / L3[3];
+            fr[2] = (e[2] - L3[2] * fr[0] - L3[4] * fr[1]) / L3[5];
+            for (c = 0; c < 3; ++c) L[p + (size_t)(3 * n + 3 * k + c) * np] = fr[c];
+            delta[p] -= fr[0] * y[0] + fr[1] * y[1] + fr[2] * y[2];
+        }
+    }
+    sf_gemm('N', 'T', np, np, 6 * n, -1.0, L, np, L, np, 1.0, Nr, np);
+    /* gauge: no component of the step along zeta */
+    for (p = 0; p < np; ++p) { mu += Nr[p + (size_t)p * np]; znorm += theta[p] * theta[p]; }
+    mu /= np;
+    for (p = 0; p < np; ++p)
+        for (c = 0; c < np; ++c) Nr[p + (size_t)c * np] += mu * theta[p] * theta[c] / znorm;
+    st = sf_cholesky(np, Nr, np);
+    if (st == SUBSFM_OK) st = sf_cholesky_solve(np, 1, Nr, np, delta, np);
+    if (st != SUBSFM_OK) return st;
+    memcpy(dz, delta, sizeof(double) * np);
+    for (k = 0; k < n; ++k) {
+        double z[3] = { gt[3 * k], gt[3 * k + 1], gt[3 * k + 2] }, *dt = delta + np + 3 * k;
+        for (p = 0; p < np; ++p)
+            for (c = 0; c < 3; ++c) z[c] -= L[p + (size_t)(3 * n + 3 * k + c) * np] * dz[p];
+        /* dt = L3^-T z */
+        dt[2] = z[2] / L3[5];
+        dt[1] = (z[1] - L3[4] * dt[2]) / L3[3];
+        dt[0] = (z[0] - L3[1] * dt[1] - L3[2] * dt[2]) / L3[0];
+    }
+    return SUBSFM_OK;
+}
+
 subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double *cost, int mode, int r,
                           int steps, const double *A, const double *q1, const double *xs,
                           const double *ys, int np, int n, double *scratch, size_t scratch_doubles)
@@ -817,14 +853,19 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
     for (step = 0; step < steps && F > 0.0; ++step) {
         double Fprev = F;
         int tries, accepted = 0;
-        refit_normal_equations(N, g, theta, Tw, q, mode, r, A, q1, xs, ys, np, n, phi, f, C, E, ED);
+        if (mode != SF_SB_REFIT_FREE)
+            refit_normal_equations(N, g, theta, Tw, q, mode, r, A, q1, xs, ys, np, n, phi, f, C, E, ED);
         for (tries = 0; tries < 7 && !accepted; ++tries) {
             double Fn;
-            memcpy(Nw, N, sizeof(double) * (size_t)q * q);
-            for (i = 0; i < q; ++i) Nw[i + (size_t)i * q] *= 1.0 + lambda;
-            memcpy(delta, g, sizeof(double) * q);
-            st = sf_cholesky(q, Nw, q);
-            if (st == SUBSFM_OK) st = sf_cholesky_solve(q, 1, Nw, q, delta, q);
+            if (mode == SF_SB_REFIT_FREE) {
+                st = free_step(delta, theta, Tw, lambda, A, q1, xs, ys, np, n, N);
+            } else {
+                memcpy(Nw, N, sizeof(double) * (size_t)q * q);
+                for (i = 0; i < q; ++i) Nw[i + (size_t)i * q] *= 1.0 + lambda;
+                memcpy(delta, g, sizeof(double) * q);
+                st = sf_cholesky(q, Nw, q);
+                if (st == SUBSFM_OK) st = sf_cholesky_solve(q, 1, Nw, q, delta, q);
+            }
             if (st == SUBSFM_ERR_RANK_DEFICIENT) { lambda = lambda > 0.0 ? lambda * 10.0 : 1e-6; continue; }
             if (st != SUBSFM_OK) return st;
             for (i = 0; i < q; ++i) theta_n[i] = theta[i] + delta[i];
