@@ -183,21 +183,72 @@ static subsfm_status acc_commit(row_acc *acc, int nb, sf_planar_ws *ws)
     return SUBSFM_OK;
 }
 
-/* Unit right singular vector of the smallest singular value of the stacked
- * system into ws->sol[0..k), the singular values into ws->sv.
- * SUBSFM_ERR_DEGENERATE (with ws->sol filled) when a second singular value is
- * zero to working precision: the null space is not one-dimensional. */
-static subsfm_status acc_null_vector(row_acc *acc, sf_planar_ws *ws)
+/* x := R^-1 R^-T x for the upper triangular k x k factor R (ld lda); tiny
+ * diagonal entries are raised to tiny * max|r_ii| (a singular R is the
+ * noise-free case: its null vector is then what the solve amplifies). */
+static void inverse_gram_apply(double *x, const double *R, int lda, int k, double tiny)
 {
-    int i, j, k = acc->k;
+    int i, j;
+    for (i = 0; i < k; ++i) { /* R^T y = x: forward */
+        double s = x[i], d = R[i + (size_t)i * lda];
+        for (j = 0; j < i; ++j) s -= R[j + (size_t)i * lda] * x[j];
+        if (fabs(d) < tiny) d = d < 0.0 ? -tiny : tiny;
+        x[i] = s / d;
+    }
+    for (i = k - 1; i >= 0; --i) { /* R x = y: backward */
+        double s = x[i], d = R[i + (size_t)i * lda];
+        for (j = i + 1; j < k; ++j) s -= R[i + (size_t)j * lda] * x[j];
+        if (fabs(d) < tiny) d = d < 0.0 ? -tiny : tiny;
+        x[i] = s / d;
+    }
+}
+
+/* Unit right singular vector of the smallest singular value of the stacked
+ * system into ws->sol[0..k): inverse iteration on R^T R with the triangular
+ * factor (O(k^2) a step: far cheaper than an SVD at these sizes), from the
+ * vector of ones; an SVD of R when it has not settled after 60 steps.
+ * with_check: also the singular values (ws->sv, by SVD) and
+ * SUBSFM_ERR_DEGENERATE (ws->sol still filled) when a second singular value
+ * is zero to working precision (the null space is not one-dimensional). */
+static subsfm_status acc_null_vector_checked(row_acc *acc, sf_planar_ws *ws, int with_check)
+{
+    int i, j, k = acc->k, it;
+    double rmax = 0.0, *x = ws->sol, *prev = ws->sv;
     subsfm_status st;
     for (j = 0; j < k; ++j)
         for (i = acc->rows; i < k; ++i) acc->a[i + (size_t)j * acc->lda] = 0.0;
+    for (i = 0; i < k; ++i) {
+        double d = fabs(acc->a[i + (size_t)i * acc->lda]);
+        if (d > rmax) rmax = d;
+    }
+    if (!with_check && rmax > 0.0 && isfinite(rmax)) {
+        for (i = 0; i < k; ++i) x[i] = 1.0 / sqrt((double)k);
+        for (it = 0; it < 60; ++it) {
+            double n, diff = 0.0, sgn;
+            memcpy(prev, x, sizeof(double) * (size_t)k);
+            inverse_gram_apply(x, acc->a, acc->lda, k, 1e-300 + 1e-15 * rmax);
+            n = sqrt(dot_n(x, x, k));
+            if (!(n > 0.0) || !isfinite(n)) break;
+            sgn = dot_n(x, prev, k) < 0.0 ? -1.0 : 1.0;
+            for (i = 0; i < k; ++i) {
+                double e;
+                x[i] /= n;
+                e = x[i] - sgn * prev[i];
+                diff += e * e;
+            }
+            if (diff < 1e-28) return SUBSFM_OK;
+        }
+    }
     st = sf_svd('N', 'O', k, k, acc->a, acc->lda, ws->sv, NULL, 1, NULL, 1, ws->work, ws->lwork);
     if (st != SUBSFM_OK) return st;
     for (j = 0; j < k; ++j) ws->sol[j] = acc->a[(k - 1) + (size_t)j * acc->lda];
-    if (!(ws->sv[k - 2] > 1e-12 * ws->sv[0])) return SUBSFM_ERR_DEGENERATE;
+    if (with_check && !(ws->sv[k - 2] > 1e-12 * ws->sv[0])) return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
+}
+
+static subsfm_status acc_null_vector(row_acc *acc, sf_planar_ws *ws)
+{
+    return acc_null_vector_checked(acc, ws, 0);
 }
 
 /* ---- U, A and the normal ----------------------------------------------------- */
@@ -418,10 +469,12 @@ static subsfm_status single_b(double V[6], double *vsq, const double bin[3], sf_
 
 /* m b's on a cone of angle alpha around n, at equally spaced azimuths from a
  * random phase (the paper draws them at random; equal spacing keeps them
- * apart, which the paper asks for). */
-static void cone_of_b(double *bs, int m, double alpha, const double n[3], sf_rng *rng)
+ * apart, which the paper asks for). The phase is drawn once per solve: b's
+ * redrawn at every iteration make the map of the iteration change with each
+ * draw, and under noise it then never meets a tight tolerance. */
+static void cone_of_b(double *bs, int m, double alpha, const double n[3], double phase)
 {
-    double e1[3], e2[3], nn[3], phase = two_pi * sf_rng_uniform(rng);
+    double e1[3], e2[3], nn[3];
     int i, k;
     basis_around(e1, e2, nn, n);
     for (i = 0; i < m; ++i) {
@@ -534,7 +587,7 @@ static subsfm_status intersection_depths(sf_planar_ws *ws)
         }
         if ((st = acc_commit(&acc, r, ws)) != SUBSFM_OK) return st;
     }
-    st = acc_null_vector(&acc, ws);
+    st = acc_null_vector_checked(&acc, ws, 1);
     if (st != SUBSFM_OK && st != SUBSFM_ERR_DEGENERATE) return st;
     memcpy(ws->vecs, ws->sol, sizeof(double) * 3 * (size_t)np);
     if ((st = leading_left_vector(ws->sol, ws->vecs, np, np, ws)) != SUBSFM_OK) return st;
@@ -703,7 +756,11 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
         } else if ((s = best_axis_single_b(An, start, ws)) != SUBSFM_OK) {
             return s;
         }
-        cone_of_b(bs, m, p->alpha, start, &st->rng);
+        if (!st->have_phase) {
+            st->phase = two_pi * sf_rng_uniform(&st->rng);
+            st->have_phase = 1;
+        }
+        cone_of_b(bs, m, p->alpha, start, st->phase);
         if (m == 1) {
             /* one b leaves the extra solution of (8) in the null space of (10):
              * the single-b algorithm with that b resolves it */
@@ -749,7 +806,8 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
 /* ---- the hook into the driver of sb_solve.c (sb_internal.h) ------------------------
  * persist (doubles): the sf_planar_state, then the refit basis V (3x2) and its
  * coefficients M (2 x n) with Tw = V M, then a candidate: zeta (np), V (6),
- * M (2n), Tw (3n). */
+ * M (2n), Tw (3n). Only the state lives across iterations: the previous
+ * iterate comes from the driver (st->zeta, st->Tw). */
 
 static size_t state_doubles(void) { return (sizeof(sf_planar_state) + sizeof(double) - 1) / sizeof(double); }
 
@@ -786,6 +844,25 @@ static void basis_times_coefficients(double *Tw, const double V[6], const double
     int i, k;
     for (i = 0; i < n; ++i)
         for (k = 0; k < 3; ++k) Tw[3 * i + k] = V[k] * M[2 * i] + V[3 + k] * M[2 * i + 1];
+}
+
+/* V (3x2) and M (2 x n) with V M the best rank-2 approximation of Tw (3 x n):
+ * V the two leading eigenvectors of Tw Tw^T, M = V^T Tw. */
+static subsfm_status rank2_basis(double V[6], double *M, const double *Tw, int n)
+{
+    double g[9], w[3], work[16];
+    int i, j, k;
+    subsfm_status s;
+    memset(g, 0, sizeof g);
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < 3; ++j)
+            for (k = 0; k < 3; ++k) g[j + 3 * k] += Tw[3 * i + j] * Tw[3 * i + k];
+    if ((s = sf_sym_eig('V', 3, g, 3, w, work, 16)) != SUBSFM_OK) return s;
+    memcpy(V, g + 6, 3 * sizeof(double)); /* largest eigenvalue first */
+    memcpy(V + 3, g + 3, 3 * sizeof(double));
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < 2; ++j) M[2 * i + j] = sf_dot3(V + 3 * j, Tw + 3 * i);
+    return SUBSFM_OK;
 }
 
 subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
@@ -835,6 +912,10 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
      * leave the iterate unchanged and look converged, so the new one is taken. */
     cost_new = s == SUBSFM_OK ? sf_sb_cost(zc, Twc, st->A, st->q1, st->xs, st->ys, np, n, st->scratch) : HUGE_VAL;
     if (st->have_estimate) {
+        /* the previous iterate as the driver left it (it may have been
+         * accelerated or pulled back): its rank-2 part V M */
+        s = rank2_basis(V, M, st->Tw, n);
+        if (s != SUBSFM_OK) return s;
         basis_times_coefficients(st->Tw, V, M, n);
         cost_old = sf_sb_cost(st->zeta, st->Tw, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
     }

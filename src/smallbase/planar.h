@@ -63,6 +63,8 @@ typedef struct sf_planar_state {
     int have_normal;
     int initialised;             /* set by sf_planar_state_init */
     sf_rng rng;                  /* draws of the cone of b's */
+    double phase;                /* azimuth of the first b, drawn once */
+    int have_phase;
 } sf_planar_state;
 
 /* Workspace slices of one planar step (filled by sf_planar_layout). */
