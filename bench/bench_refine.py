@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 
+import bench_refine_columns as rc
 import common
 import optimal
 import subsfm
@@ -185,6 +186,51 @@ def paper001_rows(trials):
     return rows
 
 
+def paper000_rows(trials):
+    """Paper 000, Figs. 3 and 4 (Table 1 scenes, planar motion, tau 0.1-0.2 and 0.2-0.3):
+    mean errors of the hybrid algorithm, of hybrid + refine (planar model, from the
+    hybrid's output), and of the optimal algorithm started from the ground truth with the
+    planar model and with general motion (its normal from the refined T). Means leave out
+    each method's outliers (the 8-sigma rule, subsfm.outliers), as the paper's do."""
+    if not hasattr(subsfm, "small_baseline") or not hasattr(subsfm, "scene_small_baseline"):
+        return None
+    rows = []
+    names = ("hybrid", "hybrid + refine", "optimal (planar)", "optimal (general)")
+    for tau in ((0.1, 0.2), (0.2, 0.3)):
+        for noise in (0.0, 0.5, 1.0, 1.5, 2.0):
+            err = {k: [] for k in names}
+            for seed in range(trials):
+                sc = subsfm.scene_small_baseline(motion="planar", tau=tau, noise_px=noise,
+                                                 seed=seed)
+
+                def errs(R, T, Z, n):
+                    return [subsfm.rotation_error_mean(sc.R, R), subsfm.translation_error(sc.T, T),
+                            subsfm.depth_error(sc.Z, Z), subsfm.normal_error(sc.normal, n)]
+                h = subsfm.small_baseline(sc.x, motion="planar", method="hybrid")
+                err["hybrid"].append(errs(h.R, h.T, h.Z, h.normal))
+                try:
+                    r = rc.refined(sc.x, h.R, h.T, h.Z, planar=True, normal=h.normal)
+                    err["hybrid + refine"].append(errs(r.R, r.T, r.Z, r.normal))
+                except subsfm.Error:
+                    err["hybrid + refine"].append([np.inf] * 4)
+                o = rc.optimal(sc.x, sc.R, sc.T, sc.Z, planar=True, normal=sc.normal)
+                err["optimal (planar)"].append(errs(o.R, o.T, o.Z, o.normal))
+                g = rc.optimal(sc.x, sc.R, sc.T, sc.Z)
+                err["optimal (general)"].append(errs(g.R, g.T, g.Z, rc.normal_of(g.T)))
+            means = {}
+            for k in names:
+                e = np.array(err[k])
+                mask, count = subsfm.outliers(e) if noise > 0 else (np.zeros(len(e), bool), 0)
+                means[k] = e[~mask].mean(axis=0)
+                rows.append(["%g-%g" % tau, noise, k, *means[k], count])
+            if noise == 0:
+                continue  # both at rounding level (1e-13 degrees): no ratio
+            ratio = means["hybrid + refine"] / means["optimal (planar)"]
+            rows.append(["%g-%g" % tau, noise, "(hybrid + refine) / optimal (planar)",
+                         *ratio, ""])
+    return rows
+
+
 def main():
     rng = np.random.default_rng(2026)
     trials = common.trials(50, 5)
@@ -214,6 +260,13 @@ def main():
     print(common.markdown_table(["data / loss", "rotation deg", "translation deg", "depth deg",
                                  "rotation ratio", "translation ratio", "depth ratio"],
                                 robust_rows(rng, trials)))
+    p0 = paper000_rows(common.trials(100, 5))
+    if p0 is not None:
+        print("\nPaper 000, Figs. 3-4: planar motion, Table 1 scenes (subsfm.scene_small_baseline), "
+              "mean errors in degrees without outliers (8-sigma rule). Goal: hybrid + refine "
+              "within 1.05x of optimal.\n")
+        print(common.markdown_table(["tau", "noise px", "method", "rotation", "translation",
+                                     "depth", "normal", "outliers"], p0))
     p1 = paper001_rows(common.trials(50, 5))
     if p1 is not None:
         print("\nPaper 001, Tables 1 (5.1) and 2 (5.2): 15 points, 10 images, sigma-hat in px "

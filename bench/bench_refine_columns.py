@@ -12,6 +12,7 @@ Other benchmarks import this module (PYTHONPATH has bench/) to add
     opt = rc.optimal(x, R_true, T_true, Z_true, X_true=X_true)   # .R .T .Z (+ .seconds)
     hyb = rc.refined(x, R_hyb, T_hyb, Z_hyb)                     # hybrid + refine
     s = rc.sigma_hat_refined(u, P_est, X_est)                    # px, after refinement
+    n = rc.normal_of(opt.T)                                      # plane normal of general-motion T
 
 The returned R, T, Z are in the subsfm convention with the scale of the start, so the
 paper-000 error measures (subsfm.eval, scale-invariant) apply directly. A start that
@@ -56,6 +57,12 @@ def refined(x, R, T, Z, planar=False, normal=None, focal_px=250.0, **kw):
     """A solver's output (R, T, Z; points on the frame-0 rays) refined to the minimum of
     F. planar=True with the solver's normal keeps the planar model. Returns a Column."""
     return _run(x, R, T, Z, None, planar, normal, focal_px, **kw)
+
+
+def normal_of(T):
+    """Unit normal of the plane that best fits the centres T (nf,3) through T[0] = 0: the
+    direction of least spread (for the normal error of a general-motion refinement)."""
+    return np.linalg.svd(np.asarray(T, dtype=float)[1:])[2][-1]
 
 
 def sigma_hat_refined(u, P, X, **kw):
