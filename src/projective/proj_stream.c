@@ -10,12 +10,13 @@
 #include <string.h>
 
 #define STREAM_MAGIC 0x53465053u /* "SFPS" */
-#define STREAM_LAYOUT_VERSION 2u
+#define STREAM_LAYOUT_VERSION 3u
 
 typedef struct stream_header {
     uint32_t magic;
     uint32_t layout_version;
     uint64_t state_bytes;     /* bytes the layout needs for (n, capacity) */
+    uint64_t svd_lwork;       /* doubles of SVD workspace in the layout */
     int32_t n, capacity, window, iterations_per_frame, depths, frames, last_iterations, pad;
     double proximity, sigma4, sigma_hat, depth_change;
     uint64_t checksum;        /* FNV-1a of every field above */
@@ -37,10 +38,26 @@ typedef struct stream_layout {
     sf_proj_depth_scratch ds;
 } stream_layout;
 
-static subsfm_status stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap)
+/* The SVD's optimal workspace depends on the shape: the largest over every
+ * frame count the stream will see (queried once, by the size query and init;
+ * the state records it). */
+static subsfm_status stream_svd_lwork(size_t *lwork, int n, int cap)
+{
+    int k;
+    *lwork = 1;
+    for (k = 2; k <= cap; ++k) {
+        size_t lw = 0;
+        subsfm_status st = sf_svd_lwork('S', 'N', n, 3 * k, &lw);
+        if (st != SUBSFM_OK) return st;
+        if (lw > *lwork) *lwork = lw;
+    }
+    return SUBSFM_OK;
+}
+
+static void stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap, size_t svd_lwork)
 {
     size_t cn = (size_t)cap * n;
-    int kmax = n < 3 * cap ? n : 3 * cap, k;
+    int kmax = n < 3 * cap ? n : 3 * cap;
     L->h = (stream_header *)sf_arena_bytes(a, 1, sizeof(stream_header));
     L->u = sf_arena_doubles(a, cn * 2);
     L->B = sf_arena_doubles(a, cn * 3);
@@ -59,17 +76,8 @@ static subsfm_status stream_layout_compute(sf_arena *a, stream_layout *L, int n,
     L->s = sf_arena_doubles(a, (size_t)kmax);
     L->idx = sf_arena_ints(a, (size_t)n);
     sf_proj_depth_layout(a, &L->ds, n);
-    /* the SVD's optimal workspace depends on the shape: the largest over every
-     * frame count the stream will see */
-    L->svd_lwork = 1;
-    for (k = 2; k <= cap; ++k) {
-        size_t lw = 0;
-        subsfm_status st = sf_svd_lwork('S', 'N', n, 3 * k, &lw);
-        if (st != SUBSFM_OK) return st;
-        if (lw > L->svd_lwork) L->svd_lwork = lw;
-    }
-    L->svd_work = sf_arena_doubles(a, L->svd_lwork);
-    return SUBSFM_OK;
+    L->svd_lwork = svd_lwork;
+    L->svd_work = sf_arena_doubles(a, svd_lwork);
 }
 
 static uint64_t header_checksum(const stream_header *h)
@@ -102,10 +110,12 @@ subsfm_status subsfm_proj_stream_state_size(size_t *bytes, int n, int capacity)
     sf_arena a;
     stream_layout L;
     subsfm_status st;
+    size_t lw = 0;
     if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
     if ((st = stream_sizes_ok(n, capacity)) != SUBSFM_OK) return st;
+    if ((st = stream_svd_lwork(&lw, n, capacity)) != SUBSFM_OK) return st;
     sf_arena_measure(&a);
-    if ((st = stream_layout_compute(&a, &L, n, capacity)) != SUBSFM_OK) return st;
+    stream_layout_compute(&a, &L, n, capacity, lw);
     if (sf_arena_total(&a) == SIZE_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
     *bytes = sf_arena_total(&a);
     return SUBSFM_OK;
@@ -115,7 +125,7 @@ subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n, int
                                       const subsfm_proj_stream_options *opts)
 {
     subsfm_proj_stream_options o;
-    size_t need = 0;
+    size_t need = 0, lw = 0;
     sf_arena a;
     stream_layout L;
     subsfm_status st;
@@ -130,9 +140,11 @@ subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n, int
         return SUBSFM_ERR_BAD_OPTION;
     if ((st = subsfm_proj_stream_state_size(&need, n, capacity)) != SUBSFM_OK) return st;
     if ((st = sf_workspace_check(state, state_size, need)) != SUBSFM_OK) return st;
+    if ((st = stream_svd_lwork(&lw, n, capacity)) != SUBSFM_OK) return st;
     sf_arena_init(&a, state, state_size);
-    if ((st = stream_layout_compute(&a, &L, n, capacity)) != SUBSFM_OK) return st;
+    stream_layout_compute(&a, &L, n, capacity, lw);
     memset(L.h, 0, sizeof *L.h);
+    L.h->svd_lwork = lw;
     L.h->magic = STREAM_MAGIC;
     L.h->layout_version = STREAM_LAYOUT_VERSION;
     L.h->state_bytes = need;
@@ -150,7 +162,6 @@ subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n, int
 static subsfm_status open_state(stream_layout *L, const void *state)
 {
     const stream_header *h = (const stream_header *)state;
-    size_t need = 0;
     sf_arena a;
     if (state == NULL) return SUBSFM_ERR_NULL_POINTER;
     if (((uintptr_t)state % SUBSFM_WORKSPACE_ALIGNMENT) != 0) return SUBSFM_ERR_BAD_STATE;
@@ -161,12 +172,14 @@ static subsfm_status open_state(stream_layout *L, const void *state)
         h->window < 1 || h->iterations_per_frame < 1 || h->depths < SUBSFM_PROJ_DEPTHS_BALANCED ||
         h->depths > SUBSFM_PROJ_DEPTHS_KINETIC)
         return SUBSFM_ERR_BAD_STATE;
-    if (subsfm_proj_stream_state_size(&need, h->n, h->capacity) != SUBSFM_OK || need != h->state_bytes)
-        return SUBSFM_ERR_BAD_STATE;
-    sf_arena_init(&a, (void *)(uintptr_t)state, need);
-    if (stream_layout_compute(&a, L, h->n, h->capacity) != SUBSFM_OK || a.exhausted)
-        return SUBSFM_ERR_BAD_STATE;
-    return SUBSFM_OK;
+    if (h->svd_lwork < 1 || h->svd_lwork > (uint64_t)INT_MAX) return SUBSFM_ERR_BAD_STATE;
+    /* the layout the header describes must be the one its sizes give */
+    sf_arena_measure(&a);
+    stream_layout_compute(&a, L, h->n, h->capacity, (size_t)h->svd_lwork);
+    if (sf_arena_total(&a) != h->state_bytes) return SUBSFM_ERR_BAD_STATE;
+    sf_arena_init(&a, (void *)(uintptr_t)state, (size_t)h->state_bytes);
+    stream_layout_compute(&a, L, h->n, h->capacity, (size_t)h->svd_lwork);
+    return a.exhausted ? SUBSFM_ERR_BAD_STATE : SUBSFM_OK;
 }
 
 subsfm_status subsfm_proj_stream_frames(int *frames, const void *state)
