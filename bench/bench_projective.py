@@ -87,8 +87,8 @@ def run_tables():
     trials = common.trials(200, 10)
     print("Batch solver with the default options (balanced depths, tolerance 1e-10 on the relative depth "
           "change, at most 200 iterations), n = 15 points, %d trials per cell. The stream column runs "
-          "the recursive form (window 10) with the paper's one depth/reconstruction step per new image "
-          "and with the default two. The paper "
+          "the recursive form (window 10) with the paper's (and the default) one depth/reconstruction "
+          "step per new image, and with two. The paper "
           "prints one sigma-hat per sigma and reports 'less than 10 steps'.\n" % trials)
     print("### Table 1 (section 5.1: independent random views)\n")
     print(table(False, trials))
@@ -98,6 +98,25 @@ def run_tables():
     print("\n### Depth gauge: the iteration as printed drifts (section 5.1, m = 10, median sigma-hat / sigma "
           "over %d trials)\n" % dt)
     print(drift_table(dt))
+
+
+def well_conditioned_seed(slow, m=30, first=1):
+    """The first seed whose true invariant x6/z6 moves by less than 2% (median) when the
+    true points move by 1 unit (0.25% of the box): an ill-conditioned invariant (z6 near
+    0) says nothing about the reconstruction. Chosen from the truth alone."""
+    rng = np.random.default_rng(0)
+    seed = first
+    while True:
+        _, _, X = subsfm.scene_projective(15, m, slowly_varying=slow, seed=seed)
+        v = subsfm.projective_invariant(X)
+        moved = []
+        for _ in range(20):
+            Xp = X.copy()
+            Xp[:3] += rng.normal(size=Xp[:3].shape)
+            moved.append(abs(subsfm.projective_invariant(Xp) / v - 1))
+        if np.median(moved) < 0.02:
+            return seed, float(np.median(moved))
+        seed += 1
 
 
 def sequence_curves(slow, m=30, sigma=0.3, seed=5, steps=1):
@@ -120,16 +139,19 @@ def run_figures():
     import matplotlib.pyplot as plt
     outdir = pathlib.Path(os.environ.get("SUBSFM_BENCH_FIGURES", HERE / "figures"))
     outdir.mkdir(parents=True, exist_ok=True)
-    print("Recursive form (window 10, one step per image as in the paper) over 30 images, sigma = 0.3 px, "
-          "15 points, one scene each; the plots add the default two steps per image.\n")
-    lines = []
+    print("Recursive form (window 10, one step per image as in the paper and by default) over 30 images, sigma = 0.3 px, "
+          "15 points, one scene each; the plots add two steps per image.\n")
+    lines, notes = [], []
     for slow, (fa, fb) in ((False, (2, 3)), (True, (4, 5))):
-        c, inv_true = sequence_curves(slow)
-        c3, _ = sequence_curves(slow, steps=2)
+        seed, cond = well_conditioned_seed(slow)
+        notes.append("section 5.%d: seed %d (invariant moves %.2f%% for 1 unit of point noise)"
+                     % (2 if slow else 1, seed, 100 * cond))
+        c, inv_true = sequence_curves(slow, seed=seed)
+        c3, _ = sequence_curves(slow, seed=seed, steps=2)
 
         def panel(axis, col, ylabel, ref=None):
-            axis.plot(c[:, 0], c[:, col], "o-", ms=3, label="1 step per image (paper)")
-            axis.plot(c3[:, 0], c3[:, col], "s--", ms=2, label="2 steps per image (default)")
+            axis.plot(c[:, 0], c[:, col], "o-", ms=3, label="1 step per image (paper, default)")
+            axis.plot(c3[:, 0], c3[:, col], "s--", ms=2, label="2 steps per image")
             if ref is not None:
                 axis.axhline(ref, color="gray", lw=0.8)
             axis.set_xlabel("number of images")
@@ -150,7 +172,8 @@ def run_figures():
                           "%.2f" % row[3], "%.4f" % row[4], "%.4f" % inv_true])
     print(common.markdown_table(["set-up", "images", "log10 P", "sigma-hat (px)", "Euclidean RMS (% object)",
                                  "invariant", "true invariant"], lines))
-    print("\nPNG: bench/figures/projective_fig2.png ... projective_fig5.png")
+    print("\nScenes: " + "; ".join(notes) + ".\n")
+    print("PNG: bench/figures/projective_fig2.png ... projective_fig5.png")
 
 
 def run_real():
@@ -163,7 +186,7 @@ def run_real():
         rms = subsfm.euclidean_fit(r.X, Xt)[0]
         c = Xt[:3] / Xt[3]
         size = np.sqrt(np.mean(np.sum((c - c.mean(axis=1, keepdims=True)) ** 2, axis=0)))
-        s = subsfm.ProjectiveStream(w.n_points, window=10, capacity=w.n_frames)  # 2 steps per image
+        s = subsfm.ProjectiveStream(w.n_points, window=10, capacity=w.n_frames)
         for i in range(w.n_frames):
             s.add_frame(w.u[i])
         proj = np.einsum("irc,jc->ijr", w.P, w.X)
@@ -219,7 +242,7 @@ def run_scale():
         ["form", "time (s)", "iterations", "time per iteration (ms)", "memory (MB)", "bytes / (n m)", "sigma-hat (px)"],
         [["batch", "%.2f" % dt, str(r.iterations), "%.1f" % (1e3 * dt / r.iterations), "%.1f" % (size[0] / 1e6),
           "%.0f" % (size[0] / (n * m)), "%.3f" % r.sigma_hat],
-         ["stream (36 frames, window 10)", "%.2f" % dts, "2 per frame", "%.1f per frame" % (1e3 * dts / m),
+         ["stream (36 frames, window 10)", "%.2f" % dts, "1 per frame", "%.1f per frame" % (1e3 * dts / m),
           "%.1f" % (ssz[0] / 1e6), "%.0f" % (ssz[0] / (n * m)), "%.3f" % s.sigma_hat]]))
 
 

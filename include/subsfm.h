@@ -549,9 +549,9 @@ SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths,
 typedef struct subsfm_proj_stream_options {
     size_t struct_size;        /* sizeof(subsfm_proj_stream_options), set by init */
     int window;                /* frames whose depths are updated, >= 1 (10, as in section 5) */
-    int iterations_per_frame;  /* depth/reconstruction steps after each frame, >= 1 (2; the
-                                  paper does 1, which leaves short noisy sequences far from
-                                  the batch solution: bench/bench_projective.py) */
+    int iterations_per_frame;  /* depth/reconstruction steps after each frame, >= 1 (1, as
+                                  in the paper; more bring noise-free sequences closer to
+                                  the batch solution sooner) */
     int depths;                /* a subsfm_proj_depths (SUBSFM_PROJ_DEPTHS_BALANCED) */
 } subsfm_proj_stream_options;
 

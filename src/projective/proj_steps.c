@@ -141,6 +141,19 @@ subsfm_status sf_proj_fix_gauge(double *lam, int m, int n, int depths)
 {
     int i, j;
     if (depths == SUBSFM_PROJ_DEPTHS_RELATIVE) return SUBSFM_OK;
+    if (depths == SUBSFM_PROJ_DEPTHS_BALANCED) {
+        /* Every image at unit norm first (a free scale per image): a stream
+         * updates only its window, and a frozen frame kept at its balanced
+         * scale would otherwise dominate every point's rms, leaving the
+         * other images' depths badly scaled for the least-squares cameras. */
+        for (i = 0; i < m; ++i) {
+            double *li = lam + (size_t)i * n, norm = 0.0;
+            for (j = 0; j < n; ++j) norm += li[j] * li[j];
+            norm = sqrt(norm);
+            if (!(norm > 0.0) || !isfinite(norm)) return SUBSFM_ERR_NO_CONVERGENCE;
+            for (j = 0; j < n; ++j) li[j] /= norm;
+        }
+    }
     for (j = 0; j < n; ++j) {
         double scale = 0.0;
         if (depths == SUBSFM_PROJ_DEPTHS_KINETIC) {

@@ -94,7 +94,7 @@ void subsfm_proj_stream_options_init(subsfm_proj_stream_options *opts)
     if (opts == NULL) return;
     opts->struct_size = sizeof(*opts);
     opts->window = 10;
-    opts->iterations_per_frame = 2;
+    opts->iterations_per_frame = 1;
     opts->depths = SUBSFM_PROJ_DEPTHS_BALANCED;
 }
 

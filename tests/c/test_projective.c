@@ -349,37 +349,53 @@ START_TEST(bad_inputs_get_their_statuses)
 }
 END_TEST
 
+/* Solves twice (the first call warms OpenBLAS up) and returns the heap
+ * allocations of the second; asserts both solves succeed. */
+static long allocations_of_a_solve(double *P, double *X, const double *u, int m, int n,
+                                   const subsfm_proj_options *o, void *work, size_t need)
+{
+    subsfm_proj_info info;
+    long count = 0;
+    int round;
+    info.struct_size = sizeof info;
+    for (round = 0; round < 2; ++round) {
+        subsfm_status st;
+#ifndef SUBSFM_ASAN
+        ac_reset();
+#endif
+        st = subsfm_proj_solve(P, X, NULL, NULL, &info, u, m, n, o, work, need);
+#ifndef SUBSFM_ASAN
+        count = ac_count();
+#endif
+        ck_assert_int_eq(st, SUBSFM_OK);
+    }
+    return count;
+}
+
 START_TEST(solve_leaves_inputs_and_outside_buffer_alone)
 {
     static scene s;
     static double ucopy[MAXM * MAXN * 2], P[MAXM * 12], X[4 * MAXN];
-    subsfm_proj_info info;
+    subsfm_proj_options o;
     size_t need = 0, k;
     tu_buffer w;
     unsigned char *bytes;
-    int round;
     make_scene(&s, 10, 15, 0, 0.5, 91);
     memcpy(ucopy, s.u, sizeof(double) * 10 * 15 * 2);
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 10, 15, NULL), SUBSFM_OK);
     w = tu_alloc(need + 256, 0);
     bytes = (unsigned char *)w.ptr;
     memset(bytes, 0xA5, need + 256);
-    info.struct_size = sizeof info;
-    for (round = 0; round < 2; ++round) {
-        subsfm_status st;
-        long count = 0;
-#ifndef SUBSFM_ASAN
-        ac_reset();
-#endif
-        st = subsfm_proj_solve(P, X, NULL, NULL, &info, s.u, 10, 15, NULL, w.ptr, need);
-#ifndef SUBSFM_ASAN
-        count = ac_count();
-#endif
-        ck_assert_int_eq(st, SUBSFM_OK);
-        if (round == 1) ck_assert_int_eq(count, 0); /* round 0 warms OpenBLAS up */
-    }
+    ck_assert_int_eq(allocations_of_a_solve(P, X, s.u, 10, 15, NULL, w.ptr, need), 0);
     for (k = need; k < need + 256; ++k) ck_assert_uint_eq(bytes[k], 0xA5);
     ck_assert_int_eq(memcmp(ucopy, s.u, sizeof(double) * 10 * 15 * 2), 0);
+    tu_free(&w);
+    /* the dual form, likewise */
+    subsfm_proj_options_init(&o);
+    o.dual = 1;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 10, 15, &o), SUBSFM_OK);
+    w = tu_alloc(need, 0);
+    ck_assert_int_eq(allocations_of_a_solve(P, X, s.u, 10, 15, &o, w.ptr, need), 0);
     tu_free(&w);
 }
 END_TEST
@@ -573,6 +589,28 @@ START_TEST(stream_noise_free_with_iterations)
 }
 END_TEST
 
+START_TEST(stream_has_no_jump_when_frames_leave_the_window)
+{
+    /* Regression: frames that leave the window kept their balanced scale and
+     * skewed every point's depth gauge, so sigma-hat jumped (0.85 px at 0.3 px
+     * noise) when the first frame left a window of 5. */
+    static scene s;
+    subsfm_proj_stream_options o;
+    tu_buffer buf;
+    void *st;
+    double shat[30];
+    int i;
+    make_scene(&s, 20, 15, 0, 0.3, 3);
+    subsfm_proj_stream_options_init(&o);
+    o.window = 5;
+    st = new_stream(&buf, 15, 20, &o);
+    for (i = 0; i < 20; ++i) ck_assert_int_eq(subsfm_proj_stream_add_frame(st, s.u + i * 15 * 2, 15), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_proj_stream_history(NULL, shat, st), SUBSFM_OK);
+    for (i = 4; i < 19; ++i) ck_assert_double_lt(shat[i], 0.45); /* 6 frames and more */
+    tu_free(&buf);
+}
+END_TEST
+
 START_TEST(stream_rejects_bad_frames_and_states)
 {
     static scene s;
@@ -712,6 +750,7 @@ static Suite *projective_suite(void)
     tcase_add_test(tc, eval_helpers_statuses);
     tcase_add_test(tc, stream_matches_batch);
     tcase_add_test(tc, stream_noise_free_with_iterations);
+    tcase_add_test(tc, stream_has_no_jump_when_frames_leave_the_window);
     tcase_add_test(tc, stream_rejects_bad_frames_and_states);
     tcase_add_test(tc, stream_allocates_nothing);
     suite_add_tcase(s, tc);

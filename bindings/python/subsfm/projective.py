@@ -91,7 +91,7 @@ class ProjectiveStream:
     history (proximity after each frame from the second on, length frames-1),
     sigma_hat_history (likewise), and frames."""
 
-    def __init__(self, n_points, window=10, capacity=100, iterations_per_frame=2, depths="balanced"):
+    def __init__(self, n_points, window=10, capacity=100, iterations_per_frame=1, depths="balanced"):
         self.n_points = int(n_points)
         self.capacity = int(capacity)
         size = ffi.new("size_t *")
