@@ -85,7 +85,7 @@ int main(int argc, char **argv)
 {
     int quick = argc > 1 && strcmp(argv[1], "quick") == 0;
     int n20 = quick ? 20 : 200, n100 = quick ? 5 : 40;
-    printf("Median time of one subsfm_sb_solve (default options: tolerance 1e-10, refit_steps 1),\n"
+    printf("Median time of one subsfm_sb_solve (default options: tolerance 1e-9, refit_steps 1),\n"
            "general-motion scenes of the Table 1 generator, tau 0.1-0.2, one core.\n\n");
     printf("| points x frames | noise px | motion | median wall us | median CPU us | mean iterations | converged | workspace bytes |\n");
     printf("|---|---|---|---|---|---|---|---|\n");

@@ -372,9 +372,13 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  when s3 > general_threshold sigma_hat e, else planar when
  *  s2 > planar_threshold sigma_hat e, else linear; it is decided on the
  *  singular values after the solver for the first guess has converged and
- *  re-run once when they disagree. Without any noise level (nf < 5 and
- *  noise_sigma = 0) the paper's ratio rule is used: general when
- *  s3/s2 >= 0.1, linear when s2/s1 < 0.1.
+ *  re-run once when they disagree; a planar answer is re-checked with the
+ *  linear solver (kept when its converged s2 is within the noise). Without
+ *  any noise level (nf < 5 and noise_sigma = 0) the paper's ratio rule is
+ *  used: general when s3/s2 >= 0.1, linear when s2/s1 < 0.1. sigma_hat is
+ *  floored at 1e-7 s1 (noise-free data). Measured on the Table 1 generator
+ *  at 1 px (1000 scenes per type): 99.7 / 99.8 / 99.3 % right for general /
+ *  planar / linear at tau 0.2-0.3, 97.0 / 98.6 / 97.9 % at tau 0.1-0.2.
  *  Planar motion: until the planar methods are built (SINGLE_B ... HYBRID
  *  give SUBSFM_ERR_BAD_OPTION), AUTO solves planar motion with
  *  LINEAR_MOTION on the two leading singular vectors (report->method says so).
@@ -413,8 +417,9 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    SUBSFM_ERR_DEGENERATE, SUBSFM_ERR_RANK_DEFICIENT  the geometry does not fix the answer
  *    SUBSFM_ERR_NO_CONVERGENCE the iteration produced no usable estimate
  *    SUBSFM_ERR_LAPACK
- *  Cost per iteration O(nf np) for steps 1-3 and O(np^3 + (np + 3 nf)^3) for step 4
- *  (np x np eigenproblem, dense Gauss-Newton normal equations). */
+ *  Cost per iteration O(nf np) for steps 1-3 and O(np^3 + nf np^2) for step 4 (an
+ *  np x np Cholesky for the depths and one for the Gauss-Newton step); about 10
+ *  iterations at tau 0.1-0.2 (20 at tau 0.5). Measured 20 x 8: ~0.35 ms. */
 SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
                                          const double *x, int nf, int np, const double *R_init,
                                          const subsfm_sb_options *opts, void *workspace,

@@ -45,7 +45,9 @@
  *   sf_sb_apply_h, sf_sb_apply_ht  H V (2np -> 2np-3 rows) and H^T V (back).
  *   sf_sb_h_blocks               H_x, H_y, H_z of section 3.1 ((2np-3) x np each;
  *                                O(np^2) memory: only for methods that need them).
- *   sf_sb_factor_displacements   SVD of A: left vectors (2np-space), s, V^T.
+ *   sf_sb_factor_displacements   SVD of A: left vectors (2np-space), s, V^T (for n <= 12
+ *                                frames from the eigenvectors of A^T A, which resolves
+ *                                singular values down to ~1e-8 s1; dgesvd otherwise).
  *   sf_sb_inverse_depths_general Algorithm 1 step 3a: zeta from P Phi(zeta) in span(S).
  *   sf_sb_flow_translation_direction  the translation direction of one flow field
  *                                (a left singular vector) from the continuous
@@ -55,8 +57,8 @@
  *   sf_sb_fit_translations       Tw minimising ||A - P Phi(zeta) Tw|| for fixed zeta.
  *   sf_sb_cost                   ||A - P Phi(zeta) Tw||_F^2, the residual of (4).
  *   sf_sb_refit                  safeguarded Gauss-Newton (Levenberg-Marquardt) steps on
- *                                that cost over zeta and Tw (free, or Tw = V M with
- *                                a free rank-r basis V).
+ *                                that cost over zeta and Tw (free: by the Schur complement
+ *                                onto zeta; or Tw = V M with a free rank-r basis V: dense).
  *   sf_sb_normalise_scale        the internal gauge: mean(zeta) = 1.
  *   sf_sb_change                 the convergence measure between two iterates.
  *   sf_sb_reprojection_rms       RMS image residual of (R, T, zeta) under model (1).
@@ -281,7 +283,15 @@ typedef struct sf_sb_state {
 
 /* Planar methods (planar.c, issue 4). scratch and persist sizes in doubles for
  * a method of SUBSFM_SB_METHOD_SINGLE_B .. _HYBRID, and the step itself. The
- * step may return SUBSFM_ERR_BAD_OPTION for a method it does not build. */
+ * step may return SUBSFM_ERR_BAD_OPTION for a method it does not build.
+ * The driver reserves the largest sizes over the four methods, and reads a
+ * scratch size of 0 for HYBRID as "the planar methods are not built": then
+ * AUTO solves planar motion with LINEAR_MOTION on two singular vectors; with a
+ * non-zero size it uses HYBRID. The step is called once per iteration with
+ * st->rank = 2; it must write zeta (mean 1, sf_sb_normalise_scale), Tw and
+ * normal. The planar tools: sf_sb_h_blocks (H_x, H_y, H_z), sf_sb_apply_h /
+ * _ht, sf_sb_refit with SF_SB_REFIT_BASIS and r = 2 (V spans the plane:
+ * normal = V1 x V2), sf_sb_fit_translations, sf_sb_cost. */
 SF_INTERNAL subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_doubles,
                                              size_t *persist_doubles);
 SF_INTERNAL subsfm_status sf_sb_planar_step(int method, sf_sb_state *st);

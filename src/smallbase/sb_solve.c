@@ -13,7 +13,7 @@
 #define SB_ROTATION_ONLY_FACTOR 2.0
 #define SB_MAX_COORDINATE 1e4
 /* Depth of the Anderson acceleration of the outer iteration. */
-#define SB_DEPTH 2
+#define SB_DEPTH 3
 
 void subsfm_sb_options_init(subsfm_sb_options *o)
 {
@@ -632,14 +632,38 @@ static int anderson_step(double *out, const double *hist, int count, int dim, in
         for (i = 0; i < dim; ++i) r += ((g1[i] - x1[i]) - (g0[i] - x0[i])) * (gk[i] - xk[i]);
         rhs[a] = r;
     }
-    if (m == 1) {
-        if (!(Mt[0] > 0.0)) return 0;
-        gamma[0] = rhs[0] / Mt[0];
-    } else {
-        double det = Mt[0] * Mt[1 + SB_DEPTH] - Mt[1] * Mt[SB_DEPTH];
-        if (!(fabs(det) > 1e-12 * Mt[0] * Mt[1 + SB_DEPTH])) return 0;
-        gamma[0] = (rhs[0] * Mt[1 + SB_DEPTH] - Mt[SB_DEPTH] * rhs[1]) / det;
-        gamma[1] = (Mt[0] * rhs[1] - Mt[1] * rhs[0]) / det;
+    {
+        /* gamma = Mt^-1 rhs by Gaussian elimination with partial pivoting (m <= SB_DEPTH) */
+        double Mw[SB_DEPTH * SB_DEPTH], scale = 0.0;
+        int piv;
+        for (a = 0; a < m; ++a) {
+            for (b = 0; b < m; ++b) Mw[a + SB_DEPTH * b] = Mt[a + SB_DEPTH * b];
+            gamma[a] = rhs[a];
+            if (Mt[a + SB_DEPTH * a] > scale) scale = Mt[a + SB_DEPTH * a];
+        }
+        if (!(scale > 0.0)) return 0;
+        for (a = 0; a < m; ++a) {
+            double best = 0.0;
+            piv = a;
+            for (b = a; b < m; ++b)
+                if (fabs(Mw[b + SB_DEPTH * a]) > best) { best = fabs(Mw[b + SB_DEPTH * a]); piv = b; }
+            if (!(best > 1e-12 * scale)) return 0;
+            if (piv != a) {
+                for (b = 0; b < m; ++b) {
+                    double t = Mw[a + SB_DEPTH * b]; Mw[a + SB_DEPTH * b] = Mw[piv + SB_DEPTH * b]; Mw[piv + SB_DEPTH * b] = t;
+                }
+                { double t = gamma[a]; gamma[a] = gamma[piv]; gamma[piv] = t; }
+            }
+            for (b = a + 1; b < m; ++b) {
+                double f = Mw[b + SB_DEPTH * a] / Mw[a + SB_DEPTH * a];
+                for (i = a; i < m; ++i) Mw[b + SB_DEPTH * i] -= f * Mw[a + SB_DEPTH * i];
+                gamma[b] -= f * gamma[a];
+            }
+        }
+        for (a = m - 1; a >= 0; --a) {
+            for (b = a + 1; b < m; ++b) gamma[a] -= Mw[a + SB_DEPTH * b] * gamma[b];
+            gamma[a] /= Mw[a + SB_DEPTH * a];
+        }
     }
     for (i = 0; i < dim; ++i) {
         double v = gk[i];

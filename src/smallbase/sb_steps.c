@@ -169,22 +169,20 @@ subsfm_status sf_sb_annihilator_factor(double *qr, double qtau[3], double *q1, c
 
 void sf_sb_project_rotation_out(double *V, int k, const double *q1, int np)
 {
+    /* one pass for the three dot products, one for the update */
     const size_t m = (size_t)2 * np;
-    int j, c;
+    const double *qa = q1, *qb = q1 + m, *qc = q1 + 2 * m;
+    int j;
     size_t r;
     for (j = 0; j < k; ++j) {
         double *v = V + (size_t)j * m;
-        double proj[3] = { 0, 0, 0 };
-        for (c = 0; c < 3; ++c) {
-            const double *q = q1 + (size_t)c * m;
-            double s = 0.0;
-            for (r = 0; r < m; ++r) s += q[r] * v[r];
-            proj[c] = s;
+        double pa = 0.0, pb = 0.0, pc = 0.0;
+        for (r = 0; r < m; ++r) {
+            pa += qa[r] * v[r];
+            pb += qb[r] * v[r];
+            pc += qc[r] * v[r];
         }
-        for (c = 0; c < 3; ++c) {
-            const double *q = q1 + (size_t)c * m;
-            for (r = 0; r < m; ++r) v[r] -= proj[c] * q[r];
-        }
+        for (r = 0; r < m; ++r) v[r] -= pa * qa[r] + pb * qb[r] + pc * qc[r];
     }
 }
 
