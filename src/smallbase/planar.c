@@ -52,18 +52,6 @@ static void flow_vector(double *out, const double v[3], const double *z, const s
     }
 }
 
-/* out (2np x np, leading dimension 2np) = B(v). */
-static void flow_matrix(double *out, const double v[3], const sf_planar_ws *ws)
-{
-    int p, np = ws->np;
-    size_t n2 = (size_t)2 * np;
-    memset(out, 0, sizeof(double) * n2 * (size_t)np);
-    for (p = 0; p < np; ++p) {
-        out[p + p * n2] = v[2] * ws->xs[p] - v[0];
-        out[np + p + p * n2] = v[2] * ws->ys[p] - v[1];
-    }
-}
-
 /* c (2np x ncols, ld 2np) := Q_psi^T c: rows 3.. are then H c (H Psi = 0). */
 static subsfm_status apply_h(sf_planar_ws *ws, double *c, int ncols)
 {
@@ -146,103 +134,98 @@ static subsfm_status make_depths_positive(double *z, int np)
     return SUBSFM_OK;
 }
 
-/* ---- homogeneous least squares by accumulated QR -----------------------------
- * The systems (8)-(15) are stacked block by block into the triangular factor
- * of a QR decomposition, so that only k + (one block) rows are ever stored. */
+/* ---- homogeneous least squares by accumulated normal equations -----------------
+ * The systems (8)-(15) are stacked block by block into the Gram matrix
+ * G = sum_blocks B^T B (k x k), whose eigenvector of the smallest eigenvalue
+ * is the null vector. Normal equations square the condition number, but what
+ * sets the error of that eigenvector is sigma_max / sigma_2 of the stacked
+ * system (the smallest is ~0), measured at about 2.5 for these projected
+ * systems: the noise-free answers stay exact to ~1e-14. Only one block of rows
+ * is ever stored. */
 
 typedef struct row_acc {
-    double *a;
+    double *a, *g;   /* the current block (rows x k, ld lda) and G (k x k, ld k) */
     int lda, k, rows;
 } row_acc;
 
 static void acc_start(row_acc *acc, sf_planar_ws *ws, int k)
 {
     acc->a = ws->acc;
+    acc->g = ws->gram;
     acc->lda = ws->lda_acc;
     acc->k = k;
     acc->rows = 0;
+    memset(acc->g, 0, sizeof(double) * (size_t)k * (size_t)k);
 }
 
-/* The zeroed nb x k block that the next acc_commit appends (its first row). */
+/* Restrict the system to columns first..first+k-1 of the block (before the
+ * first commit). */
+static void acc_columns(row_acc *acc, int first, int k)
+{
+    acc->a += (size_t)first * acc->lda;
+    acc->k = k;
+    memset(acc->g, 0, sizeof(double) * (size_t)k * (size_t)k);
+}
+
+/* The zeroed nb x k block that the next acc_commit adds. */
 static double *acc_block(row_acc *acc, int nb)
 {
     int j;
-    double *b = acc->a + acc->rows;
-    for (j = 0; j < acc->k; ++j) memset(b + (size_t)j * acc->lda, 0, sizeof(double) * (size_t)nb);
-    return b;
+    for (j = 0; j < acc->k; ++j) memset(acc->a + (size_t)j * acc->lda, 0, sizeof(double) * (size_t)nb);
+    return acc->a;
 }
 
 static subsfm_status acc_commit(row_acc *acc, int nb, sf_planar_ws *ws)
 {
-    int m = acc->rows + nb, i, j;
-    subsfm_status st = sf_qr(m, acc->k, acc->a, acc->lda, ws->acc_tau, ws->work, ws->lwork);
-    if (st != SUBSFM_OK) return st;
-    for (j = 0; j < acc->k; ++j)
-        for (i = j + 1; i < m; ++i) acc->a[i + (size_t)j * acc->lda] = 0.0;
-    acc->rows = m < acc->k ? m : acc->k;
+    (void)ws;
+    sf_gemm('T', 'N', acc->k, acc->k, nb, 1.0, acc->a, acc->lda, acc->a, acc->lda, 1.0, acc->g, acc->k);
+    acc->rows += nb;
     return SUBSFM_OK;
 }
 
-/* x := R^-1 R^-T x for the upper triangular k x k factor R (ld lda); tiny
- * diagonal entries are raised to tiny * max|r_ii| (a singular R is the
- * noise-free case: its null vector is then what the solve amplifies). */
-static void inverse_gram_apply(double *x, const double *R, int lda, int k, double tiny)
-{
-    int i, j;
-    for (i = 0; i < k; ++i) { /* R^T y = x: forward */
-        double s = x[i], d = R[i + (size_t)i * lda];
-        for (j = 0; j < i; ++j) s -= R[j + (size_t)i * lda] * x[j];
-        if (fabs(d) < tiny) d = d < 0.0 ? -tiny : tiny;
-        x[i] = s / d;
-    }
-    for (i = k - 1; i >= 0; --i) { /* R x = y: backward */
-        double s = x[i], d = R[i + (size_t)i * lda];
-        for (j = i + 1; j < k; ++j) s -= R[i + (size_t)j * lda] * x[j];
-        if (fabs(d) < tiny) d = d < 0.0 ? -tiny : tiny;
-        x[i] = s / d;
-    }
-}
-
-/* Unit right singular vector of the smallest singular value of the stacked
- * system into ws->sol[0..k): inverse iteration on R^T R with the triangular
- * factor (O(k^2) a step: far cheaper than an SVD at these sizes), from the
- * vector of ones; an SVD of R when it has not settled after 60 steps.
- * with_check: also the singular values (ws->sv, by SVD) and
- * SUBSFM_ERR_DEGENERATE (ws->sol still filled) when a second singular value
- * is zero to working precision (the null space is not one-dimensional). */
+/* Unit eigenvector of the smallest eigenvalue of G into ws->sol[0..k):
+ * inverse iteration with the Cholesky factor of G + delta I (the shift
+ * leaves the eigenvectors unchanged and keeps the factor defined when G is
+ * singular, the noise-free case), from the vector of ones; the full
+ * eigen-decomposition when it has not settled after 60 steps. with_check:
+ * always the full decomposition (eigenvalues into ws->sv), and
+ * SUBSFM_ERR_DEGENERATE (ws->sol still filled) when the second eigenvalue is
+ * zero to working precision (the null space is not one-dimensional). */
 static subsfm_status acc_null_vector_checked(row_acc *acc, sf_planar_ws *ws, int with_check)
 {
     int i, j, k = acc->k, it;
-    double rmax = 0.0, *x = ws->sol, *prev = ws->sv;
+    double dmax = 0.0, *x = ws->sol, *prev = ws->sv, *f = ws->gram + (size_t)k * k;
     subsfm_status st;
-    for (j = 0; j < k; ++j)
-        for (i = acc->rows; i < k; ++i) acc->a[i + (size_t)j * acc->lda] = 0.0;
-    for (i = 0; i < k; ++i) {
-        double d = fabs(acc->a[i + (size_t)i * acc->lda]);
-        if (d > rmax) rmax = d;
-    }
-    if (!with_check && rmax > 0.0 && isfinite(rmax)) {
-        for (i = 0; i < k; ++i) x[i] = 1.0 / sqrt((double)k);
-        for (it = 0; it < 60; ++it) {
-            double n, diff = 0.0, sgn;
-            memcpy(prev, x, sizeof(double) * (size_t)k);
-            inverse_gram_apply(x, acc->a, acc->lda, k, 1e-300 + 1e-15 * rmax);
-            n = sqrt(dot_n(x, x, k));
-            if (!(n > 0.0) || !isfinite(n)) break;
-            sgn = dot_n(x, prev, k) < 0.0 ? -1.0 : 1.0;
-            for (i = 0; i < k; ++i) {
-                double e;
-                x[i] /= n;
-                e = x[i] - sgn * prev[i];
-                diff += e * e;
+    if (acc->rows < k - 1) return SUBSFM_ERR_DEGENERATE;
+    for (i = 0; i < k; ++i)
+        if (acc->g[i + (size_t)i * k] > dmax) dmax = acc->g[i + (size_t)i * k];
+    if (!(dmax > 0.0) || !isfinite(dmax)) return SUBSFM_ERR_DEGENERATE;
+    if (!with_check) {
+        memcpy(f, acc->g, sizeof(double) * (size_t)k * k);
+        for (i = 0; i < k; ++i) f[i + (size_t)i * k] += 1e-12 * dmax;
+        if (sf_cholesky(k, f, k) == SUBSFM_OK) {
+            for (i = 0; i < k; ++i) x[i] = 1.0 / sqrt((double)k);
+            for (it = 0; it < 60; ++it) {
+                double n, diff = 0.0, sgn;
+                memcpy(prev, x, sizeof(double) * (size_t)k);
+                if ((st = sf_cholesky_solve(k, 1, f, k, x, k)) != SUBSFM_OK) return st;
+                n = sqrt(dot_n(x, x, k));
+                if (!(n > 0.0) || !isfinite(n)) break;
+                sgn = dot_n(x, prev, k) < 0.0 ? -1.0 : 1.0;
+                for (i = 0; i < k; ++i) {
+                    double e;
+                    x[i] /= n;
+                    e = x[i] - sgn * prev[i];
+                    diff += e * e;
+                }
+                if (diff < 1e-28) return SUBSFM_OK;
             }
-            if (diff < 1e-28) return SUBSFM_OK;
         }
     }
-    st = sf_svd('N', 'O', k, k, acc->a, acc->lda, ws->sv, NULL, 1, NULL, 1, ws->work, ws->lwork);
-    if (st != SUBSFM_OK) return st;
-    for (j = 0; j < k; ++j) ws->sol[j] = acc->a[(k - 1) + (size_t)j * acc->lda];
-    if (with_check && !(ws->sv[k - 2] > 1e-12 * ws->sv[0])) return SUBSFM_ERR_DEGENERATE;
+    memcpy(f, acc->g, sizeof(double) * (size_t)k * k);
+    if ((st = sf_sym_eig('V', k, f, k, ws->sv, ws->work, ws->lwork)) != SUBSFM_OK) return st;
+    for (j = 0; j < k; ++j) x[j] = f[j];
+    if (with_check && !(ws->sv[1] > 1e-24 * ws->sv[k - 1])) return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
 }
 
@@ -314,20 +297,18 @@ static void orient_normal(double n[3])
  * positive) into ws->sol[0..np). */
 static subsfm_status depths_for_bases(const double *Vs, int mv, sf_planar_ws *ws)
 {
-    int np = ws->np, n2 = 2 * np, r = n2 - 3, i, j, q;
+    int np = ws->np, n2 = 2 * np, r = n2 - 3, i, j, q, p;
     row_acc acc;
     subsfm_status st;
     acc_start(&acc, ws, np);
     for (i = 0; i < mv; ++i)
         for (j = 0; j < 2; ++j) {
-            double *blk;
-            flow_matrix(ws->cbuf, Vs + 6 * i + 3 * j, ws);
-            if ((st = apply_h(ws, ws->cbuf, np)) != SUBSFM_OK) return st;
-            blk = acc_block(&acc, r);
+            const double *v = Vs + 6 * i + 3 * j;
+            double *blk = acc_block(&acc, r);
             for (q = 0; q < np; ++q) {
-                double *c = blk + (size_t)q * acc.lda;
-                memcpy(c, ws->cbuf + 3 + (size_t)q * n2, sizeof(double) * (size_t)r);
-                project_off(c, ws->qs, r, 2, r);
+                double *c = blk + (size_t)q * acc.lda, dx = v[2] * ws->xs[q] - v[0], dy = v[2] * ws->ys[q] - v[1];
+                const double *hx = ws->ph + 3 + (size_t)q * n2, *hy = ws->ph + 3 + (size_t)(np + q) * n2;
+                for (p = 0; p < r; ++p) c[p] = dx * hx[p] + dy * hy[p];
             }
             if ((st = acc_commit(&acc, r, ws)) != SUBSFM_OK) return st;
         }
@@ -336,37 +317,51 @@ static subsfm_status depths_for_bases(const double *Vs, int mv, sf_planar_ws *ws
 }
 
 /* The blocks N_b H_a1 and N_b H_a2 of (8)-(10), each projected off N_b S
- * (U eliminated): rows np+3.. of Q_b^T [B(a1) | B(a2) | S_full] with Q_b from
- * the QR of [Psi | B(b)]. Left in ws->cbuf (ld 2np, row offset np+3, np-3
- * rows; columns 0..np-1 for a1, np..2np-1 for a2). */
+ * (U eliminated). ||N_b H r|| is the norm of r projected off range([Psi B(b)]);
+ * the columns of B(b) have disjoint supports (point p: t_p = (b_z x_p - b_x,
+ * b_z y_p - b_y)), so the complement of range(B(b)) has the orthonormal basis
+ * n_p = (-t_py, t_px) / |t_p| at each point, in whose coordinates c(r)_p =
+ * n_p . r_p the operator B(a) is diagonal. N_b H r is then c(r) with the three
+ * columns of c(Psi) projected out: a QR of an np x 3 matrix instead of one of
+ * 2np x (np+3), O(np^2) instead of O(np^3). Left in ws->cbuf (ld np, rows
+ * 3..np-1: np-3 rows; columns 0..np-1 for a1, np..2np-1 for a2). A point at
+ * the focus of expansion of b (t_p = 0) keeps only its x coordinate. */
 static subsfm_status annihilate_b(const double a1[3], const double a2[3], const double b[3],
                                   sf_planar_ws *ws)
 {
-    int np = ws->np, n2 = 2 * np, nr = np - 3, q;
-    double *rows0 = ws->cbuf + np + 3, *ql = ws->vecs;
+    int np = ws->np, nr = np - 3, p, q;
+    double *rows0 = ws->cbuf + 3, *ql = ws->vecs, *cpsi = ws->bq;
     subsfm_status st;
-    sf_sb_rotational_flow(ws->bq, ws->xs, ws->ys, np);
-    flow_matrix(ws->bq + 3 * (size_t)n2, b, ws);
-    if ((st = sf_qr(n2, np + 3, ws->bq, n2, ws->bq_tau, ws->work, ws->lwork)) != SUBSFM_OK) return st;
-    flow_matrix(ws->cbuf, a1, ws);
-    flow_matrix(ws->cbuf + (size_t)np * n2, a2, ws);
-    memcpy(ws->cbuf + (size_t)2 * np * n2, ws->s_full, sizeof(double) * (size_t)2 * n2);
-    st = sf_qr_apply('L', 'T', n2, 2 * np + 2, np + 3, ws->bq, n2, ws->bq_tau, ws->cbuf, n2, ws->work,
-                     ws->lwork);
+    memset(ws->cbuf, 0, sizeof(double) * (size_t)np * (size_t)(2 * np + 2));
+    for (p = 0; p < np; ++p) {
+        double x = ws->xs[p], y = ws->ys[p], tx = b[2] * x - b[0], ty = b[2] * y - b[1];
+        double l = sqrt(tx * tx + ty * ty), n0 = 1.0, n1 = 0.0;
+        if (l > 1e-300) { n0 = -ty / l; n1 = tx / l; }
+        cpsi[p] = n0 * (-x * y) + n1 * (-(1.0 + y * y));
+        cpsi[p + np] = n0 * (1.0 + x * x) + n1 * (x * y);
+        cpsi[p + 2 * (size_t)np] = n0 * (-y) + n1 * x;
+        ws->cbuf[p + (size_t)p * np] = n0 * (a1[2] * x - a1[0]) + n1 * (a1[2] * y - a1[1]);
+        ws->cbuf[p + (size_t)(np + p) * np] = n0 * (a2[2] * x - a2[0]) + n1 * (a2[2] * y - a2[1]);
+        for (q = 0; q < 2; ++q)
+            ws->cbuf[p + (size_t)(2 * np + q) * np] =
+                n0 * ws->s_full[p + (size_t)q * 2 * np] + n1 * ws->s_full[np + p + (size_t)q * 2 * np];
+    }
+    if ((st = sf_qr(np, 3, cpsi, np, ws->bq_tau, ws->work, ws->lwork)) != SUBSFM_OK) return st;
+    st = sf_qr_apply('L', 'T', np, 2 * np + 2, 3, cpsi, np, ws->bq_tau, ws->cbuf, np, ws->work, ws->lwork);
     if (st != SUBSFM_OK) return st;
-    if ((st = orthonormal_columns(ql, nr, rows0 + (size_t)2 * np * n2, n2, nr, 2)) != SUBSFM_OK) return st;
-    for (q = 0; q < 2 * np; ++q) project_off(rows0 + (size_t)q * n2, ql, nr, 2, nr);
+    if ((st = orthonormal_columns(ql, nr, rows0 + (size_t)2 * np * np, np, nr, 2)) != SUBSFM_OK) return st;
+    for (q = 0; q < 2 * np; ++q) project_off(rows0 + (size_t)q * np, ql, nr, 2, nr);
     return SUBSFM_OK;
 }
 
 /* Appends the 2(np-3) rows of one b (annihilate_b) to the accumulator. */
 static subsfm_status append_b_rows(row_acc *acc, sf_planar_ws *ws)
 {
-    int np = ws->np, n2 = 2 * np, nr = np - 3, q;
+    int np = ws->np, nr = np - 3, q;
     double *blk = acc_block(acc, 2 * nr);
     for (q = 0; q < np; ++q) {
-        memcpy(blk + (size_t)q * acc->lda, ws->cbuf + np + 3 + (size_t)q * n2, sizeof(double) * (size_t)nr);
-        memcpy(blk + nr + (size_t)q * acc->lda, ws->cbuf + np + 3 + (size_t)(np + q) * n2,
+        memcpy(blk + (size_t)q * acc->lda, ws->cbuf + 3 + (size_t)q * np, sizeof(double) * (size_t)nr);
+        memcpy(blk + nr + (size_t)q * acc->lda, ws->cbuf + 3 + (size_t)(np + q) * np,
                sizeof(double) * (size_t)nr);
     }
     return acc_commit(acc, 2 * nr, ws);
@@ -385,8 +380,8 @@ static subsfm_status single_b(double V[6], double *vsq, const double bin[3], sf_
     acc_start(&acc, ws, np);
     g = acc_block(&acc, 2 * nr);
     for (q = 0; q < np; ++q) {
-        memcpy(g + (size_t)q * acc.lda, ws->cbuf + np + 3 + (size_t)q * n2, sizeof(double) * (size_t)nr);
-        memcpy(g + nr + (size_t)q * acc.lda, ws->cbuf + np + 3 + (size_t)(np + q) * n2,
+        memcpy(g + (size_t)q * acc.lda, ws->cbuf + 3 + (size_t)q * np, sizeof(double) * (size_t)nr);
+        memcpy(g + nr + (size_t)q * acc.lda, ws->cbuf + 3 + (size_t)(np + q) * np,
                sizeof(double) * (size_t)nr);
     }
     /* zeta1 = b . (x, y, 1) is an exact null vector of G for any data (the
@@ -410,8 +405,7 @@ static subsfm_status single_b(double V[6], double *vsq, const double bin[3], sf_
         for (q = 0; q < np; ++q)
             for (i = 0; i < 2 * nr; ++i) g[i + (size_t)q * acc.lda] -= gw[i] * gv[q];
     }
-    acc.a = ws->acc + acc.lda; /* columns 1..np-1 of G P0 */
-    acc.k = np - 1;
+    acc_columns(&acc, 1, np - 1); /* columns 1..np-1 of G P0 */
     if ((st = acc_commit(&acc, 2 * nr, ws)) != SUBSFM_OK) return st;
     if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
     {
@@ -544,25 +538,31 @@ static subsfm_status multiple_b(double A[6], double normal[3], const double *bs,
     return SUBSFM_OK;
 }
 
-/* H itself ((2np-3) x 2np) in ws->cbuf rows 3.., leading dimension 2np: only
- * the intersection systems (13) and (15), written in H_x, H_y and H_z, use it. */
-static subsfm_status form_h(sf_planar_ws *ws)
+/* (I - P_S) H ((2np-3) x 2np, S projected out of every column) in ws->ph rows
+ * 3.., leading dimension 2np; formed once per step: every system below is
+ * written in its columns (H B(v) has columns (v_z x_q - v_x) H e_q +
+ * (v_z y_q - v_y) H e_{np+q}, and N_s^T N_s = I - P_S). */
+static subsfm_status form_projected_h(sf_planar_ws *ws)
 {
-    int n2 = 2 * ws->np, j;
-    memset(ws->cbuf, 0, sizeof(double) * (size_t)n2 * n2);
-    for (j = 0; j < n2; ++j) ws->cbuf[j + (size_t)j * n2] = 1.0;
-    return apply_h(ws, ws->cbuf, n2);
+    int n2 = 2 * ws->np, r = n2 - 3, j;
+    subsfm_status st;
+    memset(ws->ph, 0, sizeof(double) * (size_t)n2 * n2);
+    for (j = 0; j < n2; ++j) ws->ph[j + (size_t)j * n2] = 1.0;
+    if ((st = apply_h(ws, ws->ph, n2)) != SUBSFM_OK) return st;
+    for (j = 0; j < n2; ++j) project_off(ws->ph + 3 + (size_t)j * n2, ws->qs, r, 2, r);
+    return SUBSFM_OK;
 }
 
-/* Column q of H_w for w = 0 (x), 1 (y), 2 (z: H_x diag(x) + H_y diag(y)),
- * from the formed H, projected off S ((I - P_S) H_w, the N_s^T N_s of (13)). */
+/* Column q of (I - P_S) H_w for w = 0 (x), 1 (y), 2 (z: H_x diag(x) + H_y diag(y)). */
 static void h_column_off_s(double *out, const sf_planar_ws *ws, int w, int q)
 {
     int np = ws->np, n2 = 2 * np, r = n2 - 3, i;
-    const double *hx = ws->cbuf + 3 + (size_t)q * n2, *hy = ws->cbuf + 3 + (size_t)(np + q) * n2;
+    const double *hx = ws->ph + 3 + (size_t)q * n2, *hy = ws->ph + 3 + (size_t)(np + q) * n2;
     double x = ws->xs[q], y = ws->ys[q];
-    for (i = 0; i < r; ++i) out[i] = w == 0 ? hx[i] : w == 1 ? hy[i] : x * hx[i] + y * hy[i];
-    project_off(out, ws->qs, r, 2, r);
+    if (w == 0) memcpy(out, hx, sizeof(double) * (size_t)r);
+    else if (w == 1) memcpy(out, hy, sizeof(double) * (size_t)r);
+    else
+        for (i = 0; i < r; ++i) out[i] = x * hx[i] + y * hy[i];
 }
 
 /* (15) with U eliminated: (I - P_S)[H_x -H_y 0; H_x 0 H_z][Y_x; Y_y; Y_z] = 0,
@@ -693,20 +693,21 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     if (method == SF_PLANAR_INTERSECTION) kmax = max_i(kmax, 3 * np);
     ws->np = np;
     ws->kmax = kmax;
-    ws->lda_acc = kmax + r;
+    ws->lda_acc = r; /* the tallest block: 2np-3 rows (2(np-3) for one b) */
     /* Minimal LAPACK scratch (the unblocked paths are as fast at these sizes):
-     * dormqr ncols, dgeqrf ncols, dgesvd 5k, dgels mn + max(mn, nrhs), dsyev 8. */
-    lw = (size_t)max_i(max_i(n2 + 2, SF_PLANAR_VEC_COLS), max_i(5 * kmax, 8));
+     * dormqr ncols, dgeqrf ncols, dgels mn + max(mn, nrhs), dsyev 3k - 1. */
+    lw = (size_t)max_i(max_i(n2 + 2, SF_PLANAR_VEC_COLS), max_i(3 * kmax, 8));
     ws->lwork = lw;
     ws->s_full = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->s_h = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->qs = sf_arena_doubles(a, (size_t)r * 2);
-    ws->bq = sf_arena_doubles(a, (size_t)n2 * (size_t)(np + 3));
-    ws->bq_tau = sf_arena_doubles(a, (size_t)np + 3);
-    ws->cbuf = sf_arena_doubles(a, (size_t)n2 * (size_t)(n2 + 2));
+    ws->bq = sf_arena_doubles(a, (size_t)np * 3);
+    ws->bq_tau = sf_arena_doubles(a, 3);
+    ws->cbuf = sf_arena_doubles(a, (size_t)np * (size_t)(n2 + 2));
+    ws->ph = sf_arena_doubles(a, (size_t)n2 * (size_t)n2);
     ws->vecs = sf_arena_doubles(a, (size_t)n2 * SF_PLANAR_VEC_COLS);
     ws->acc = sf_arena_doubles(a, (size_t)ws->lda_acc * (size_t)kmax);
-    ws->acc_tau = sf_arena_doubles(a, (size_t)kmax);
+    ws->gram = sf_arena_doubles(a, (size_t)2 * kmax * (size_t)kmax); /* G and its factor */
     ws->sol = sf_arena_doubles(a, (size_t)kmax);
     ws->sv = sf_arena_doubles(a, (size_t)kmax);
     ws->ls_a = sf_arena_doubles(a, (size_t)6 * r);
@@ -734,6 +735,7 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
     memcpy(ws->s_h, S_full, sizeof(double) * (size_t)n2 * 2);
     if ((s = apply_h(ws, ws->s_h, 2)) != SUBSFM_OK) return s;
     if ((s = orthonormal_columns(ws->qs, n2 - 3, ws->s_h + 3, n2, n2 - 3, 2)) != SUBSFM_OK) return s;
+    if ((s = form_projected_h(ws)) != SUBSFM_OK) return s;
 
     switch (p->method) {
     case SF_PLANAR_KNOWN_NORMAL: {
@@ -775,7 +777,6 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
             /* Section 3.3: keep the depths of the multiple-b step; the normal
              * from (13) and T from (5) with it. */
             memcpy(ws->zkeep, ws->sol, sizeof(double) * (size_t)np);
-            if ((s = form_h(ws)) != SUBSFM_OK) return s;
             if ((s = intersection_normal(nrm, ws)) != SUBSFM_OK) return s;
             memcpy(ws->sol, ws->zkeep, sizeof(double) * (size_t)np);
             if ((s = translations_for_normal(An, ws->sol, nrm, ws)) != SUBSFM_OK) return s;
@@ -783,7 +784,6 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
         break;
     }
     case SF_PLANAR_INTERSECTION:
-        if ((s = form_h(ws)) != SUBSFM_OK) return s;
         if ((s = intersection_depths(ws)) != SUBSFM_OK) return s;
         if ((s = intersection_normal(nrm, ws)) != SUBSFM_OK) return s;
         if ((s = translations_for_normal(An, ws->sol, nrm, ws)) != SUBSFM_OK) return s;

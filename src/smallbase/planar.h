@@ -76,10 +76,12 @@ typedef struct sf_planar_ws {
     double *s_full;              /* copy of S_full (2np x 2) */
     double *s_h;                 /* Q_psi^T S_full (2np x 2): rows 3.. are S in H coordinates */
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
-    double *bq, *bq_tau;         /* QR of [Psi | B(b)] (2np x (np+3)) */
-    double *cbuf;                /* 2np x 2np scratch: [B(a1) | B(a2) | S_full], H */
+    double *bq, *bq_tau;         /* QR of c(Psi) for one b (np x 3) */
+    double *cbuf;                /* np x (2np+2) scratch: the blocks of one b */
+    double *ph;                  /* 2np x 2np: rows 3.. are (I - P_S) H */
     double *vecs;                /* 2np x 12 scratch vectors */
-    double *acc, *acc_tau, *sol, *sv; /* row accumulator (lda_acc x kmax), solution, singular values */
+    double *acc, *gram, *sol, *sv; /* one block of rows (lda_acc x kmax), normal equations
+                                    (2 kmax^2: G and its factor), solution, eigenvalues */
     double *ls_a, *ls_b;         /* 2(2np-3) x 3 least squares and its right-hand side */
     double *zkeep;               /* np: depths kept aside between sub-steps */
     double *zeta1;               /* np: the extra null vector b.(x, y, 1) of single b */
