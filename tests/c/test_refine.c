@@ -490,6 +490,29 @@ START_TEST(calibrated_memory_contract)
     (void)allocations;
 #endif
     for (k = 0; k < 64; ++k) ck_assert_int_eq(guard[k], 0xA5);
+    {
+        /* the planar path (start normal from the eigen-decomposition) allocates nothing either */
+        subsfm_refine_options po;
+        size_t psz;
+        tu_buffer pws;
+        subsfm_refine_options_init(&po);
+        po.planar = 1;
+        ck_assert_int_eq(subsfm_refine_workspace_size(&psz, NF, NP, &po), SUBSFM_OK);
+        pws = tu_alloc(psz, 0);
+        st = subsfm_refine_solve(Ro, To, Zo, Xo, no, NULL, NULL, s.x, R, T, NULL, X, NULL, NF, NP, &po, pws.ptr, psz);
+        ck_assert_int_ge(st, 0);
+#ifndef SUBSFM_ASAN
+        ac_reset();
+        st = subsfm_refine_solve(Ro, To, Zo, Xo, no, NULL, NULL, s.x, R, T, NULL, X, NULL, NF, NP, &po, pws.ptr, psz);
+        allocations = ac_count();
+        ck_assert_int_ge(st, 0);
+        ck_assert_int_eq(allocations, 0);
+#endif
+        ck_assert_double_eq_tol(sf_norm3(no), 1.0, 1e-12);
+        tu_free(&pws);
+        st = subsfm_refine_solve(Ro, To, Zo, Xo, no, &rep, hist, s.x, R, T, NULL, X, NULL, NF, NP, NULL, ws.ptr, sz);
+        ck_assert_int_eq(st, SUBSFM_OK);
+    }
     ck_assert(memcmp(R, R0, sizeof R) == 0 && memcmp(T, T0, sizeof T) == 0 && memcmp(X, X0, sizeof X) == 0);
     ck_assert(memcmp(s.x, x0, sizeof x0) == 0);
     /* history entries past the iterations are not written */
