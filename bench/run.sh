@@ -60,7 +60,7 @@ bench "optimal: self-check of the least-squares baselines (noise-free recovery, 
 bench "peers: self-check of OpenCV and PoseLib pairs (noise-free ~0, 1 px, real windows)" "$PY" bench/peers.py
 bench "projective: paper 001 Tables 1-2, Figs. 2-5 (bench/figures), real data, n = 5000 scale run" "$PY" bench/bench_projective.py
 
-bench "refine: subsfm.refine / refine_projective against scipy least_squares (same cost, speed ratio), robust loss" "$PY" bench/bench_refine.py
+bench "refine: against scipy least_squares (same cost, speed ratio), robust loss, paper 000 hybrid + refine vs optimal, paper 001 sigma-hat after refinement, real windows" "$PY" bench/bench_refine.py
 bench "refine C: wall time of the refinement in C and its growth with the number of points" "$BIN/bench_refine" ${SUBSFM_BENCH_QUICK:+quick}
 
 bench "smallbase: accuracy against noise, against the optimal algorithm, motion detection, correction on/off (paper 000)" "$PY" bench/bench_smallbase.py
