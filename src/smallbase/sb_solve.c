@@ -537,8 +537,8 @@ static subsfm_status rotations(sb_problem *pb, int use_estimate)
     return SUBSFM_OK;
 }
 
-/* Steps 2-3: D (corrected), A = P D W and its SVD. */
-static subsfm_status factor_current(sb_problem *pb, int have_estimate)
+/* Steps 2-3: D (corrected), A = P D W and its SVD (skipped when svd = 0). */
+static subsfm_status factor_current_svd(sb_problem *pb, int have_estimate, int svd)
 {
     sb_work *w = &pb->w;
     const int np = pb->np, n = pb->n;
@@ -549,15 +549,21 @@ static subsfm_status factor_current(sb_problem *pb, int have_estimate)
     memcpy(w->A, w->D, sizeof(double) * (size_t)2 * np * n);
     if (pb->o.whiten) sf_sb_whiten_columns(w->A, 2 * np, n, 2 * np, 0);
     sf_sb_project_rotation_out(w->A, n, w->q1, np);
+    if (!svd) return SUBSFM_OK;
     return sf_sb_factor_displacements(w->S, w->s, w->Vt, w->A, np, n, w->scratch,
                                       w->scratch + (size_t)2 * np * n, lwork);
+}
+
+static subsfm_status factor_current(sb_problem *pb, int have_estimate)
+{
+    return factor_current_svd(pb, have_estimate, 1);
 }
 
 static void fill_state(sf_sb_state *st, sb_problem *pb, int rank, int have_estimate, int iteration,
                        double last_change)
 {
-    st->last_change = last_change;
     sb_work *w = &pb->w;
+    st->last_change = last_change;
     st->np = pb->np;
     st->nf = pb->nf;
     st->n = pb->n;
@@ -710,7 +716,10 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
     for (it = 1; it <= pb->o.max_iterations; ++it) {
         double change, res;
         int half;
-        s = factor_current(pb, have);
+        /* converging general motion uses only A (step_general refits from the
+         * previous iterate): the factorization is not needed */
+        s = factor_current_svd(pb, have, !(method == SUBSFM_SB_METHOD_GENERAL && have &&
+                                           last_change < 1e-4 && pb->o.refit_steps > 0));
         if (s != SUBSFM_OK) return s;
         fill_state(&st, pb, rank_of_motion(motion), have, it, last_change);
         s = method_step(method, &st);
