@@ -10,7 +10,14 @@
  *     (U + mu Dc - A A^T) dc = -gc + A h,   dp_p = -L_p^{-T} (h_p + A_p^T dc),
  * one gemm for the reduced camera system, solved by Cholesky. The damping mu
  * follows Nielsen's rule: after an accepted step with gain ratio rho,
- * mu *= max(1/3, 1 - (2 rho - 1)^3); after a rejected one mu *= nu, nu *= 2. */
+ * mu *= max(1/3, 1 - (2 rho - 1)^3); after a rejected one mu *= nu, nu *= 2.
+ *
+ * Robust losses use the weights rho'(s) alone, as Ceres does for rho'' <= 0. The
+ * rank-one correction of Triggs et al. (Bundle adjustment - a modern synthesis,
+ * 4.3) with its curvature floored was tried on the 10%-outlier scenes of
+ * bench/bench_refine.py: it lowered Huber's median iterations (55 -> 28) but more
+ * runs hit 100 iterations, and Cauchy then ended in other local minima (cost
+ * -6%..+7%), so it was left out. */
 #include "refine.h"
 #include "core/linalg.h"
 #include <float.h>
