@@ -82,6 +82,13 @@
 SF_INTERNAL subsfm_status sf_sb_rotation_step(double R[9], const double *x, int np, int frame,
                                               const double *T, const double *zeta);
 
+/* The same maximising sum_p w_p u_p^T R a_p with the caller's weights w[np]
+ * and u_p, a_p not normalised (the driver uses w_p = 1/(|u_p| |x_p|), fixed
+ * for a solve: no square roots per iteration). Exact on exact data. */
+SF_INTERNAL subsfm_status sf_sb_rotation_step_weighted(double R[9], const double *x, int np,
+                                                       int frame, const double *T,
+                                                       const double *zeta, const double *w);
+
 /* The rotation nearest to M (polar factor by scaled Newton iteration, falling
  * back to the SVD when M is far from a rotation). */
 SF_INTERNAL subsfm_status sf_sb_polar_rotation(double R[9], const double M[9]);

@@ -118,6 +118,7 @@ typedef struct sb_work {
     double *D, *A, *S, *s, *Vt;
     double *zeta, *zeta_prev, *Tw, *T, *T_prev;
     double *saved_R, *saved_T, *saved_zeta; /* a solution kept while another type is tried */
+    double *ray_weight;        /* [nf][np]: 1 / (|x_p^i| |x_p|) of the rotation step */
     double *hist;              /* Anderson history: SB_DEPTH+1 pairs (x, G(x)) of np + 3n */
     double *scratch;
     size_t scratch_doubles;
@@ -194,6 +195,7 @@ static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int meth
     w->Tw = sf_arena_doubles(a, 3 * n);
     w->T = sf_arena_doubles(a, 3 * n);
     w->T_prev = sf_arena_doubles(a, 3 * n);
+    w->ray_weight = sf_arena_doubles(a, (size_t)nf * np);
     w->saved_R = sf_arena_doubles(a, 9 * (size_t)nf);
     w->saved_T = sf_arena_doubles(a, 3 * n);
     w->saved_zeta = sf_arena_doubles(a, np);
@@ -530,8 +532,9 @@ static subsfm_status rotations(sb_problem *pb, int use_estimate)
     int i;
     sf_mat3_identity(w->R);
     for (i = 1; i < pb->nf; ++i) {
-        subsfm_status st = sf_sb_rotation_step(w->R + 9 * i, pb->x, pb->np, i,
-                                               use_estimate ? w->T + 3 * (i - 1) : NULL, w->zeta);
+        subsfm_status st = sf_sb_rotation_step_weighted(w->R + 9 * i, pb->x, pb->np, i,
+                                                        use_estimate ? w->T + 3 * (i - 1) : NULL,
+                                                        w->zeta, w->ray_weight + (size_t)i * pb->np);
         if (st != SUBSFM_OK) return st;
     }
     return SUBSFM_OK;
@@ -842,6 +845,13 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     pb.kmin = 2 * np < pb.n ? 2 * np : pb.n;
     pb.R_init = R_init;
     for (p = 0; p < np; ++p) { pb.w.xs[p] = x[2 * p]; pb.w.ys[p] = x[2 * p + 1]; }
+    for (i = 0; i < nf; ++i)
+        for (p = 0; p < np; ++p) {
+            const double *u = x + ((size_t)i * np + p) * 2;
+            double nu = sqrt(u[0] * u[0] + u[1] * u[1] + 1.0);
+            double n0 = sqrt(x[2 * p] * x[2 * p] + x[2 * p + 1] * x[2 * p + 1] + 1.0);
+            pb.w.ray_weight[(size_t)i * np + p] = 1.0 / (nu * n0);
+        }
     {
         size_t lwork = 0;
         st = sf_sb_annihilator_lwork(np, &lwork);

@@ -41,6 +41,7 @@ subsfm_status sf_sb_polar_rotation(double R[9], const double M[9])
     if (!(det > 1e-6)) return sf_nearest_rotation(R, M);
     for (it = 0; it < 30; ++it) {
         double g, diff = 0.0;
+        int last = 0;
         det = sf_mat3_det(X);
         if (!(det > 0.0)) return sf_nearest_rotation(R, M);
         mat3_inverse_transpose(Y, X, det);
@@ -50,7 +51,8 @@ subsfm_status sf_sb_polar_rotation(double R[9], const double M[9])
             diff += fabs(nx - X[i]);
             X[i] = nx;
         }
-        if (diff < 1e-15) break;
+        if (last || diff < 1e-15) break;
+        last = diff < 1e-8; /* quadratic convergence: one more step reaches rounding */
     }
     if (it == 30) return sf_nearest_rotation(R, M);
     for (i = 0; i < 9; ++i) R[i] = X[i];
@@ -76,6 +78,31 @@ subsfm_status sf_sb_rotation_step(double R[9], const double *x, int np, int fram
         if (!(na > 0.0)) continue;
         for (a = 0; a < 3; ++a)
             for (b = 0; b < 3; ++b) M[3 * a + b] += (uv[a] / nu) * (av[b] / na);
+    }
+    return sf_sb_polar_rotation(R, M);
+}
+
+subsfm_status sf_sb_rotation_step_weighted(double R[9], const double *x, int np, int frame,
+                                           const double *T, const double *zeta, const double *w)
+{
+    /* (1) with fixed weights: maximise sum_p w_p u_p^T R a_p (u_p, a_p not
+     * normalised). Any positive weights give the exact rotation on exact data;
+     * w_p = 1 / (|u_p| |x_p|) weighs like the unit rays of sf_sb_rotation_step
+     * up to a factor 1 + O(tau) per point and needs no square root here. */
+    double M[9] = { 0 };
+    int p;
+    const double *x0 = x, *xi = x + (size_t)frame * np * 2;
+    for (p = 0; p < np; ++p) {
+        double a0 = x0[2 * p], a1 = x0[2 * p + 1], a2 = 1.0;
+        double u0 = w[p] * xi[2 * p], u1 = w[p] * xi[2 * p + 1], u2 = w[p];
+        if (T != NULL) {
+            a0 -= T[0] * zeta[p];
+            a1 -= T[1] * zeta[p];
+            a2 -= T[2] * zeta[p];
+        }
+        M[0] += u0 * a0; M[1] += u0 * a1; M[2] += u0 * a2;
+        M[3] += u1 * a0; M[4] += u1 * a1; M[5] += u1 * a2;
+        M[6] += u2 * a0; M[7] += u2 * a1; M[8] += u2 * a2;
     }
     return sf_sb_polar_rotation(R, M);
 }
