@@ -16,6 +16,7 @@ Outlier rule (paper): an error above its mean plus 8 standard deviations; means 
 outliers (footnote 3)."""
 import argparse
 import json
+import sys
 import time
 
 import numpy as np
@@ -128,7 +129,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--trials", type=int, default=common.trials(1000, 20))
     ap.add_argument("--optimal-trials", type=int, default=common.trials(200, 5))
-    ap.add_argument("--peer-trials", type=int, default=common.trials(200, 5))
+    ap.add_argument("--peer-trials", type=int, default=common.trials(100, 5))
     args = ap.parse_args()
     t_start = time.perf_counter()
     results = {}
@@ -136,8 +137,9 @@ def main():
     cells += [(tau, 1.0) for tau in TAUS_FIG5 if tau not in TAUS]
     for tau, noise in cells:
         with_opt = args.optimal_trials if (tau in TAUS[:2] or noise == 1.0) else 0
-        with_peers = args.peer_trials if noise == 1.0 else 0
+        with_peers = args.peer_trials if (noise == 1.0 and tau in TAUS) else 0
         results[key(tau, noise)] = run_cell(tau, noise, args.trials, with_opt, with_peers)
+        print("  %s done (%.0f s)" % (key(tau, noise), time.perf_counter() - t_start), file=sys.stderr)
     out = common.out_dir() / "planar.json"
     out.write_text(json.dumps({"trials": args.trials, "optimal_trials": args.optimal_trials,
                                "peer_trials": args.peer_trials, "noises": NOISES,

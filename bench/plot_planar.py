@@ -1,7 +1,8 @@
 """Draws paper 000's Figs. 3-5 for the planar methods from the raw errors that
 bench/bench_planar.py wrote ($SUBSFM_BENCH_OUT/planar.json): mean errors (outliers removed,
 the paper's rule) against noise at tau 0.1-0.2 (Fig. 3) and 0.2-0.3 (Fig. 4), and against tau
-at 1 px (Fig. 5). Writes bench/figures/planar_fig3.png, planar_fig4.png, planar_fig5.png.
+at 1 px (Fig. 5). Writes bench/figures/planar_fig3.png, planar_fig4.png, planar_fig5.png
+(from a run of 1000 trials per cell; fewer trials draw into $SUBSFM_BENCH_OUT instead).
 
     python bench/plot_planar.py [planar.json]"""
 import json
@@ -54,7 +55,8 @@ def main():
     d = json.loads(src.read_text())
     res = d["results"]
     names = d["methods"] + ["optimal"]
-    figs = pathlib.Path(__file__).resolve().parent / "figures"
+    # the committed figures come from a full run only; quick runs draw into the output folder
+    figs = pathlib.Path(__file__).resolve().parent / "figures" if d["trials"] >= 1000 else common.out_dir()
     figs.mkdir(exist_ok=True)
     noises = d["noises"]
     for fig, tau in (("fig3", tuple(d["taus"][0])), ("fig4", tuple(d["taus"][1]))):

@@ -340,7 +340,8 @@ typedef struct subsfm_sb_report {
                                     image units, at the last iteration (0 past nf - 1) */
     double residual;             /* RMS distance (normalised units) between x_p^i and the
                                     projection of the solution under (1), frames 1..nf-1 */
-    double normal[3];            /* planar: unit plane normal of the camera centres; else 0 */
+    double normal[3];            /* planar: unit plane normal of the camera centres, its
+                                    largest-magnitude component positive; else 0 */
     double noise_level;          /* sigma_hat used by detection (normalised units): noise_sigma,
                                     or the estimate from s4..s_{nf-1}, or 0 when neither */
 } subsfm_sb_report;
@@ -379,9 +380,13 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  floored at 1e-7 s1 (noise-free data). Measured on the Table 1 generator
  *  at 1 px (1000 scenes per type): 99.7 / 99.8 / 99.3 % right for general /
  *  planar / linear at tau 0.2-0.3, 97.0 / 98.6 / 97.9 % at tau 0.1-0.2.
- *  Planar motion: until the planar methods are built (SINGLE_B ... HYBRID
- *  give SUBSFM_ERR_BAD_OPTION), AUTO solves planar motion with
- *  LINEAR_MOTION on the two leading singular vectors (report->method says so).
+ *  Planar motion (paper 000 section 3): AUTO uses HYBRID. The planar methods
+ *  need np >= 9 (SUBSFM_ERR_BAD_SIZE below that) and nf >= 3; INTERSECTION
+ *  solves a system of 3np unknowns and needs about twice the workspace of the
+ *  others (size the workspace with method = INTERSECTION in opts). With
+ *  use_known_normal the plane is fixed and only depths and in-plane
+ *  translations are solved. refit_steps = 0 runs the paper's linear steps
+ *  alone (no safeguard then: a rejected step would look converged).
  *
  *  Outputs (caller-owned; fully written on success and on the positive
  *  statuses, untouched on error):
@@ -406,8 +411,8 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    SUBSFM_ERR_BAD_STRUCT_SIZE opts or report with an unknown struct_size
  *    SUBSFM_ERR_BAD_SIZE       nf < 2, np < SUBSFM_SB_MIN_POINTS, or too few frames for the
  *                              forced motion type
- *    SUBSFM_ERR_BAD_OPTION     an option out of range, a method contradicting `motion`, a
- *                              planar method not built yet, or R_init not rotations
+ *    SUBSFM_ERR_BAD_OPTION     an option out of range, a method contradicting `motion`,
+ *                              or R_init not rotations
  *    SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED, SUBSFM_ERR_SIZE_OVERFLOW
  *    SUBSFM_ERR_NONFINITE      NaN or Inf in x or R_init
  *    SUBSFM_ERR_POINT_AT_INFINITY an image coordinate beyond 1e4 (a ray at 90 degrees), or a

@@ -175,12 +175,38 @@ static double *acc_block(row_acc *acc, int nb)
     return acc->a;
 }
 
+/* G += B^T B for the block (a plain loop over the upper triangle: at these
+ * sizes a BLAS call costs more in packing than the products). */
 static subsfm_status acc_commit(row_acc *acc, int nb, sf_planar_ws *ws)
 {
+    int i, j, k = acc->k;
     (void)ws;
-    sf_gemm('T', 'N', acc->k, acc->k, nb, 1.0, acc->a, acc->lda, acc->a, acc->lda, 1.0, acc->g, acc->k);
+    for (j = 0; j < k; ++j) {
+        const double *bj = acc->a + (size_t)j * acc->lda;
+        for (i = 0; i <= j; ++i) {
+            double d = dot_n(acc->a + (size_t)i * acc->lda, bj, nb);
+            acc->g[i + (size_t)j * k] += d;
+            if (i != j) acc->g[j + (size_t)i * k] += d;
+        }
+    }
     acc->rows += nb;
     return SUBSFM_OK;
+}
+
+/* x := (L L^T)^-1 x for the lower Cholesky factor L (k x k, ld k). */
+static void cholesky_solve_vector(double *x, const double *L, int k)
+{
+    int i, j;
+    for (i = 0; i < k; ++i) {
+        double s = x[i];
+        for (j = 0; j < i; ++j) s -= L[i + (size_t)j * k] * x[j];
+        x[i] = s / L[i + (size_t)i * k];
+    }
+    for (i = k - 1; i >= 0; --i) {
+        double s = x[i];
+        for (j = i + 1; j < k; ++j) s -= L[j + (size_t)i * k] * x[j];
+        x[i] = s / L[i + (size_t)i * k];
+    }
 }
 
 /* Unit eigenvector of the smallest eigenvalue of G into ws->sol[0..k):
@@ -208,7 +234,7 @@ static subsfm_status acc_null_vector_checked(row_acc *acc, sf_planar_ws *ws, int
             for (it = 0; it < 60; ++it) {
                 double n, diff = 0.0, sgn;
                 memcpy(prev, x, sizeof(double) * (size_t)k);
-                if ((st = sf_cholesky_solve(k, 1, f, k, x, k)) != SUBSFM_OK) return st;
+                cholesky_solve_vector(x, f, k);
                 n = sqrt(dot_n(x, x, k));
                 if (!(n > 0.0) || !isfinite(n)) break;
                 sgn = dot_n(x, prev, k) < 0.0 ? -1.0 : 1.0;
