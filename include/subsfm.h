@@ -424,7 +424,8 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    SUBSFM_ERR_LAPACK
  *  Cost per iteration O(nf np) for steps 1-3 and O(np^3 + nf np^2) for step 4 (an
  *  np x np Cholesky for the depths and one for the Gauss-Newton step); about 10
- *  iterations at tau 0.1-0.2 (20 at tau 0.5). Measured 20 x 8: ~0.35 ms. */
+ *  iterations at tau 0.1-0.2 (20 at tau 0.5). Measured 20 x 8 at 1 px: ~0.27 ms on one
+ *  core (bench/bench_smallbase.c). */
 SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
                                          const double *x, int nf, int np, const double *R_init,
                                          const subsfm_sb_options *opts, void *workspace,

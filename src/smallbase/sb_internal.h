@@ -35,6 +35,8 @@
  *                                rotation that best aligns x_p - T^i zeta_p with x_p^i
  *                                (orthogonal Procrustes on unit rays; exact without
  *                                noise when T and zeta are exact; always proper).
+ *                                sf_sb_rotation_step_weighted: the same with fixed
+ *                                per-point weights (what the driver uses).
  *   sf_sb_displacement_matrix    D (2np x n): warped frame-i points minus frame-0 points.
  *   sf_sb_correct_displacements  D := D (1 - T_z^i zeta_p): the correction of the
  *                                small-baseline approximation (2) (papers/README.md).
