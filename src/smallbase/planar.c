@@ -773,8 +773,16 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
         break;
     }
     case SF_PLANAR_SINGLE_B:
-        /* every iteration: the best of b = X, Y, Z (Algorithm 2 step 1(c)) */
-        if ((s = best_axis_single_b(An, nrm, ws)) != SUBSFM_OK) return s;
+        if (p->axis >= 0 && p->axis < 3) {
+            double b[3] = { 0.0, 0.0, 0.0 }, V[6], vsq;
+            b[p->axis] = 1.0;
+            if ((s = single_b(V, &vsq, b, ws)) != SUBSFM_OK) return s;
+            if ((s = translations_for_basis(An, V, ws->sol, ws)) != SUBSFM_OK) return s;
+            sf_cross3(nrm, V, V + 3);
+        } else if ((s = best_axis_single_b(An, nrm, ws)) != SUBSFM_OK) {
+            /* every iteration: the best of b = X, Y, Z (Algorithm 2 step 1(c)) */
+            return s;
+        }
         break;
     case SF_PLANAR_MULTIPLE_B:
     case SF_PLANAR_HYBRID: {
@@ -861,7 +869,7 @@ subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_dou
     sf_planar_layout(&a, np, pm, &ws);
     if (a.overflow) return SUBSFM_ERR_SIZE_OVERFLOW;
     *scratch_doubles = a.used / sizeof(double) + 1;
-    *persist_doubles = state_doubles() + 12 + 4 * n + (size_t)np + 3 * n;
+    *persist_doubles = state_doubles() + 12 + 4 * n + (size_t)np + 3 * n + 9 * (n + 1) + 3 * n + np;
     return SUBSFM_OK;
 }
 
@@ -891,6 +899,51 @@ static subsfm_status rank2_basis(double V[6], double *M, const double *Tw, int n
     return SUBSFM_OK;
 }
 
+/* The start of the multiple-b iteration (Algorithm 2 step 1(c)): the paper
+ * keeps the axis single-b solution with the smallest v1^2 + v2^2, which under
+ * noise often picks an axis lying almost in the plane of motion and a normal
+ * far off. Here each axis candidate (z, T) is scored by what the iteration
+ * itself minimises next, the image residual of (1) after the rotation fit,
+ * and the best one's normal starts the cone. tmp: 9 nf + 3 n + np doubles. */
+static subsfm_status start_normal_by_residual(sf_planar_state *ps, const sf_sb_state *st,
+                                              const double *S_full, const sf_planar_params *prm0,
+                                              sf_planar_ws *ws, double *tmp)
+{
+    const int np = st->np, n = st->n, nf = st->nf;
+    double *R = tmp, *T = R + 9 * (size_t)nf, *z = T + 3 * (size_t)n, best = HUGE_VAL, best_n[3];
+    sf_planar_params prm = *prm0;
+    int axis, i, k, found = 0;
+    prm.method = SF_PLANAR_SINGLE_B;
+    for (axis = 0; axis < 3; ++axis) {
+        sf_planar_state trial = *ps;
+        double A[6], nrm[3], res;
+        subsfm_status s;
+        prm.axis = axis;
+        s = sf_planar_step(z, A, nrm, st->xs, st->ys, np, st->qr, st->qtau, S_full, &prm, &trial, ws);
+        if (s == SUBSFM_ERR_DEGENERATE) continue;
+        if (s != SUBSFM_OK) return s;
+        for (i = 0; i < n; ++i)
+            for (k = 0; k < 3; ++k)
+                T[3 * i + k] = A[k] * st->Vt[(size_t)i * st->kmin] + A[3 + k] * st->Vt[1 + (size_t)i * st->kmin];
+        if (st->opts->whiten) sf_sb_whiten_columns(T, 3, n, 3, 1);
+        sf_mat3_identity(R);
+        s = SUBSFM_OK;
+        for (i = 1; i < nf && s == SUBSFM_OK; ++i)
+            s = sf_sb_rotation_step(R + 9 * (size_t)i, st->x, np, i, T + 3 * (size_t)(i - 1), z);
+        if (s != SUBSFM_OK) continue;
+        res = sf_sb_reprojection_rms(st->x, np, nf, R, T, z);
+        if (isfinite(res) && res < best) {
+            best = res;
+            memcpy(best_n, nrm, sizeof best_n);
+            found = 1;
+        }
+    }
+    if (!found) return SUBSFM_OK; /* the method's own start */
+    memcpy(ps->normal, best_n, sizeof best_n);
+    ps->have_normal = 1;
+    return SUBSFM_OK;
+}
+
 subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
 {
     const int np = st->np, n = st->n, n2 = 2 * np;
@@ -913,6 +966,7 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
     prm.alpha = o->multiple_b_alpha_deg * (two_pi / 360.0);
     memcpy(prm.known_normal, o->known_normal, sizeof prm.known_normal);
 
+    prm.axis = -1;
     sf_arena_init(&a, st->scratch, st->scratch_doubles * sizeof(double));
     S_full = sf_arena_doubles(&a, (size_t)4 * np);
     sf_planar_layout(&a, np, pm, &ws);
@@ -920,6 +974,11 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
     /* S_full = H^T S diag(s): the left factor of A = P D W in 2np-space. */
     for (j = 0; j < 2; ++j)
         for (i = 0; i < n2; ++i) S_full[i + (size_t)j * n2] = st->S[i + (size_t)j * n2] * st->s[j];
+    if (!ps->have_normal && (pm == SF_PLANAR_MULTIPLE_B || pm == SF_PLANAR_HYBRID) &&
+        prm.method != SF_PLANAR_KNOWN_NORMAL) {
+        s = start_normal_by_residual(ps, st, S_full, &prm, &ws, Twc + 3 * (size_t)n);
+        if (s != SUBSFM_OK) return s;
+    }
     s = sf_planar_step(zc, A, nrm, st->xs, st->ys, np, st->qr, st->qtau, S_full, &prm, ps, &ws);
     if (s == SUBSFM_OK) {
         /* T W = A M^T: the candidate basis is A, its coefficients the right
@@ -931,11 +990,14 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
         }
         basis_times_coefficients(Twc, Vc, Mc, n);
     }
-    if (s != SUBSFM_OK && (!st->have_estimate || o->refit_steps == 0)) return s;
+    if (s != SUBSFM_OK && !st->have_estimate) return s;
     /* The safeguard of the general solver: keep the previous iterate when the
-     * new one fits the current displacements worse, and refit from it. Without
-     * the refit (refit_steps = 0, the paper's iteration) a rejected step would
-     * leave the iterate unchanged and look converged, so the new one is taken. */
+     * new one fits the current displacements worse (or the step failed), and
+     * refit from it. Without the refit (refit_steps = 0, the paper's
+     * iteration) a rejected step leaves the iterate unchanged, which the
+     * driver reads as converged: there only a step that fails or raises the
+     * cost fourfold is rejected (measured: it turns the paper iteration's
+     * divergences under noise into answers, without stopping it early). */
     cost_new = s == SUBSFM_OK ? sf_sb_cost(zc, Twc, st->A, st->q1, st->xs, st->ys, np, n, st->scratch) : HUGE_VAL;
     if (st->have_estimate) {
         /* the previous iterate as the driver left it (it may have been
@@ -945,16 +1007,35 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
         basis_times_coefficients(st->Tw, V, M, n);
         cost_old = sf_sb_cost(st->zeta, st->Tw, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
     }
-    take_new = !st->have_estimate || o->refit_steps == 0 || cost_new < cost_old;
+    take_new = !st->have_estimate || cost_new < cost_old ||
+               (o->refit_steps == 0 && cost_new < 4.0 * cost_old);
     if (take_new) {
         memcpy(st->zeta, zc, sizeof(double) * (size_t)np);
         memcpy(V, Vc, sizeof(double) * 6);
         memcpy(M, Mc, sizeof(double) * 2 * (size_t)n);
     }
     if (o->refit_steps > 0) {
+        /* the refit may push a far point's inverse depth through zero at
+         * low signal (measured: 3 of 1000 scenes at 2 px, tau 0.1-0.2): then
+         * the linear estimate is kept (candidate slots hold it meanwhile) */
+        int positive = 1;
+        memcpy(zc, st->zeta, sizeof(double) * (size_t)np);
+        memcpy(Vc, V, sizeof(double) * 6);
+        memcpy(Mc, M, sizeof(double) * 2 * (size_t)n);
         s = sf_sb_refit(st->zeta, V, M, st->Tw, &cost, SF_SB_REFIT_BASIS, 2, o->refit_steps, st->A,
                         st->q1, st->xs, st->ys, np, n, st->scratch, st->scratch_doubles);
         if (s != SUBSFM_OK) return s;
+        for (i = 0; i < np; ++i)
+            if (!(st->zeta[i] > 0.0)) positive = 0;
+        if (!positive) {
+            for (i = 0; i < np; ++i)
+                if (!(zc[i] > 0.0)) positive = -1;
+            if (positive == 0) {
+                memcpy(st->zeta, zc, sizeof(double) * (size_t)np);
+                memcpy(V, Vc, sizeof(double) * 6);
+                memcpy(M, Mc, sizeof(double) * 2 * (size_t)n);
+            }
+        }
     }
     basis_times_coefficients(st->Tw, V, M, n);
     /* The normal: the method's own when its estimate stands as it came, else

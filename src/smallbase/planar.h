@@ -55,6 +55,8 @@ typedef struct sf_planar_params {
     int m;                       /* number of b's (multiple b, hybrid), 1..SF_PLANAR_MAX_B */
     double alpha;                /* cone angle of the b's around the normal, radians */
     double known_normal[3];      /* SF_PLANAR_KNOWN_NORMAL: the normal (any length > 0) */
+    int axis;                    /* SF_PLANAR_SINGLE_B: -1 the best of X, Y, Z by v1^2 + v2^2,
+                                    0..2 that axis alone */
 } sf_planar_params;
 
 /* What a planar step carries from one iteration to the next. */

@@ -112,6 +112,7 @@ static void run_step(int method, uint64_t seed, const double *normal, double tol
     ck_assert_int_eq(sf_sb_annihilator_factor(qr, qtau, q1, xs, ys, NP, work, 1024), SUBSFM_OK);
     prm.method = method;
     prm.m = 3;
+    prm.axis = -1;
     prm.alpha = 37.0 * 3.14159265358979323846 / 180.0;
     memcpy(prm.known_normal, s.normal, sizeof prm.known_normal);
     sf_arena_measure(&a);
