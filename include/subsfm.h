@@ -374,7 +374,11 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  s2 > planar_threshold sigma_hat e, else linear; it is decided on the
  *  singular values after the solver for the first guess has converged and
  *  re-run once when they disagree; a planar answer is re-checked with the
- *  linear solver (kept when its converged s2 is within the noise). Without
+ *  linear solver (kept when its converged s2 is within the noise); and an
+ *  answer whose reprojection residual exceeds 4 sigma_hat (a correct fit gives
+ *  about 1.5 sigma_hat) is compared with the solutions of the other types,
+ *  keeping the smallest residual (also when the detected type's solver
+ *  fails). Without
  *  any noise level (nf < 5 and noise_sigma = 0) the paper's ratio rule is
  *  used: general when s3/s2 >= 0.1, linear when s2/s1 < 0.1. sigma_hat is
  *  floored at 1e-7 s1 (noise-free data). Measured on the Table 1 generator

@@ -151,7 +151,7 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratc
     st = sf_sb_refit_scratch(np, n, SF_SB_REFIT_FREE, 3, &t);
     if (st != SUBSFM_OK) return st;
     need = max_size(need, t);
-    for (r = 1; r <= 3; ++r) {
+    for (r = 1; r <= 2; ++r) { /* rank-1 (linear) and rank-2 (planar) bases */
         st = sf_sb_refit_scratch(np, n, SF_SB_REFIT_BASIS, r, &t);
         if (st != SUBSFM_OK) return st;
         need = max_size(need, t);
@@ -698,7 +698,7 @@ static int anderson_step(double *out, const double *hist, int count, int dim, in
  * Acceleration: from the third iteration on, Anderson mixing of the last
  * iterates (kept only when it does not raise the residual above twice the
  * previous one; else the plain iterate is used and the history restarts). */
-static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome *out)
+static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome *out, int start_ready)
 {
     sb_work *w = &pb->w;
     const int np = pb->np, n = pb->n, nf = pb->nf, dim = np + 3 * n;
@@ -709,21 +709,25 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
     memset(w->persist, 0, sizeof(double) * w->persist_doubles);
     memset(st.normal, 0, sizeof st.normal);
     memset(out, 0, sizeof *out);
-    if (pb->R_init != NULL) {
-        memcpy(w->R, pb->R_init, sizeof(double) * 9 * (size_t)nf);
-        sf_mat3_identity(w->R);
-    } else {
-        s = rotations(pb, 0);
-        if (s != SUBSFM_OK) return s;
+    if (!start_ready) {
+        if (pb->R_init != NULL) {
+            memcpy(w->R, pb->R_init, sizeof(double) * 9 * (size_t)nf);
+            sf_mat3_identity(w->R);
+        } else {
+            s = rotations(pb, 0);
+            if (s != SUBSFM_OK) return s;
+        }
     }
     for (it = 1; it <= pb->o.max_iterations; ++it) {
         double change, res;
         int half;
         /* converging general motion uses only A (step_general refits from the
          * previous iterate): the factorization is not needed */
-        s = factor_current_svd(pb, have, !(method == SUBSFM_SB_METHOD_GENERAL && have &&
-                                           last_change < 1e-4 && pb->o.refit_steps > 0));
-        if (s != SUBSFM_OK) return s;
+        if (!(it == 1 && start_ready)) { /* start_ready: the caller factored the start */
+            s = factor_current_svd(pb, have, !(method == SUBSFM_SB_METHOD_GENERAL && have &&
+                                               last_change < 1e-4 && pb->o.refit_steps > 0));
+            if (s != SUBSFM_OK) return s;
+        }
         fill_state(&st, pb, rank_of_motion(motion), have, it, last_change);
         s = method_step(method, &st);
         if (s != SUBSFM_OK) return s;
@@ -788,6 +792,110 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
     return SUBSFM_OK;
 }
 
+static int all_positive_finite_zeta(const double *v, int n)
+{
+    int i;
+    for (i = 0; i < n; ++i)
+        if (!(v[i] > 0.0) || !isfinite(v[i])) return 0;
+    return 1;
+}
+
+/* The detected model must also fit: a solution whose reprojection residual
+ * exceeds SB_MISFIT times the noise level (a correct fit gives about 1.4-1.7
+ * times; measured) is the wrong motion type, typically when the T = 0
+ * rotations of the first guess showed directions that are not there (seen in
+ * about 1% of noise-free linear scenes). Then every other type the frame count
+ * allows is solved and the one with the smallest residual is kept. */
+#define SB_MISFIT 4.0
+static void save_solution(sb_work *w, int nf, int n, int np, int to_saved)
+{
+    if (to_saved) {
+        memcpy(w->saved_R, w->R, sizeof(double) * 9 * (size_t)nf);
+        memcpy(w->saved_T, w->T, sizeof(double) * 3 * (size_t)n);
+        memcpy(w->saved_zeta, w->zeta, sizeof(double) * np);
+    } else {
+        memcpy(w->R, w->saved_R, sizeof(double) * 9 * (size_t)nf);
+        memcpy(w->T, w->saved_T, sizeof(double) * 3 * (size_t)n);
+        memcpy(w->zeta, w->saved_zeta, sizeof(double) * np);
+    }
+}
+
+static subsfm_status fit_check(sb_problem *pb, int *motion, int *method, sb_outcome *out,
+                               int *final_factored)
+{
+    sb_work *w = &pb->w;
+    const int np = pb->np, nf = pb->nf, n = pb->n;
+    double sigma, res, best;
+    int m, best_motion = *motion, best_method = *method;
+    sb_outcome best_out = *out;
+    subsfm_status st;
+    if (!*final_factored) {
+        st = factor_current(pb, 1);
+        if (st != SUBSFM_OK) return st;
+        *final_factored = 1;
+    }
+    sigma = noise_level(w->s, pb->kmin, np, n, pb->o.noise_sigma);
+    res = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
+    if (!(sigma > 0.0) || res <= SB_MISFIT * sigma) return SUBSFM_OK;
+    best = res;
+    save_solution(w, nf, n, np, 1);
+    for (m = SUBSFM_MOTION_GENERAL; m <= SUBSFM_MOTION_LINEAR; ++m) {
+        sb_outcome o2;
+        int meth = method_for_motion(m, SUBSFM_SB_METHOD_AUTO);
+        double r2;
+        if (m == *motion || nf < min_frames(m)) continue;
+        st = iterate(pb, m, meth, &o2, 0);
+        if (st != SUBSFM_OK) continue;
+        r2 = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
+        if (r2 < best && all_positive_finite_zeta(w->zeta, np)) {
+            best = r2;
+            best_motion = m;
+            best_method = meth;
+            best_out = o2;
+            save_solution(w, nf, n, np, 1);
+        }
+    }
+    save_solution(w, nf, n, np, 0);
+    *motion = best_motion;
+    *method = best_method;
+    *out = best_out;
+    *final_factored = 0;
+    return SUBSFM_OK;
+}
+
+/* Every motion type the frame count allows, keeping the converged solution
+ * with the smallest reprojection residual; `failure` is returned when none
+ * succeeds. */
+static subsfm_status best_of_all_types(sb_problem *pb, int *motion, int *method, sb_outcome *out,
+                                       subsfm_status failure)
+{
+    sb_work *w = &pb->w;
+    const int np = pb->np, nf = pb->nf, n = pb->n;
+    double best = HUGE_VAL;
+    int m, found = 0;
+    subsfm_status st = failure;
+    for (m = SUBSFM_MOTION_GENERAL; m <= SUBSFM_MOTION_LINEAR; ++m) {
+        sb_outcome o2;
+        int meth = method_for_motion(m, SUBSFM_SB_METHOD_AUTO);
+        double r2;
+        if (nf < min_frames(m)) continue;
+        st = iterate(pb, m, meth, &o2, 0);
+        if (st != SUBSFM_OK || !all_positive_finite_zeta(w->zeta, np)) continue;
+        r2 = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
+        if (r2 < best) {
+            best = r2;
+            *motion = m;
+            *method = meth;
+            *out = o2;
+            found = 1;
+            save_solution(w, nf, n, np, 1);
+        }
+    }
+    if (!found) return st != SUBSFM_OK ? st : failure;
+    save_solution(w, nf, n, np, 0);
+    return SUBSFM_OK;
+}
+
 static int all_positive_finite(const double *v, int n)
 {
     int i;
@@ -815,7 +923,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     size_t needed = 0;
     sb_outcome out;
     subsfm_status st, final_status = SUBSFM_OK;
-    int motion, method, i, p;
+    int motion, method, i, p, final_factored = 0;
     double sigma = 0.0;
 
     if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
@@ -904,7 +1012,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
         int guess = detect_motion(pb.w.s, pb.kmin, np, pb.n, &pb.o, &sigma);
         int again;
         method = method_for_motion(guess, pb.o.method);
-        st = iterate(&pb, guess, method, &out);
+        st = iterate(&pb, guess, method, &out, 1);
         if (st == SUBSFM_OK) {
             st = factor_current(&pb, 1);
             if (st != SUBSFM_OK) return st;
@@ -916,9 +1024,11 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
             if (again == SUBSFM_MOTION_AUTO) again = guess == SUBSFM_MOTION_GENERAL ? SUBSFM_MOTION_PLANAR : SUBSFM_MOTION_LINEAR;
             motion = again;
             method = method_for_motion(motion, pb.o.method);
-            st = iterate(&pb, motion, method, &out);
+            st = iterate(&pb, motion, method, &out, 0);
+            final_factored = 0;
         } else {
             motion = guess;
+            final_factored = st == SUBSFM_OK;
         }
         if (st == SUBSFM_OK && motion == SUBSFM_MOTION_PLANAR && pb.o.method == SUBSFM_SB_METHOD_AUTO) {
             /* A planar answer may be linear motion whose first rotations left a
@@ -930,30 +1040,42 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
             memcpy(pb.w.saved_R, pb.w.R, sizeof(double) * 9 * (size_t)nf);
             memcpy(pb.w.saved_T, pb.w.T, sizeof(double) * 3 * (size_t)pb.n);
             memcpy(pb.w.saved_zeta, pb.w.zeta, sizeof(double) * np);
-            st = iterate(&pb, SUBSFM_MOTION_LINEAR, SUBSFM_SB_METHOD_LINEAR, &lin);
+            st = iterate(&pb, SUBSFM_MOTION_LINEAR, SUBSFM_SB_METHOD_LINEAR, &lin, 0);
             if (st == SUBSFM_OK) st = factor_current(&pb, 1);
             detected = st == SUBSFM_OK ? detect_motion(pb.w.s, pb.kmin, np, pb.n, &pb.o, &sigma) : SUBSFM_MOTION_AUTO;
             if (detected == SUBSFM_MOTION_LINEAR) {
                 motion = SUBSFM_MOTION_LINEAR;
                 method = SUBSFM_SB_METHOD_LINEAR;
                 out = lin;
+                final_factored = 1;
             } else {
+                final_factored = 0;
                 memcpy(pb.w.R, pb.w.saved_R, sizeof(double) * 9 * (size_t)nf);
                 memcpy(pb.w.T, pb.w.saved_T, sizeof(double) * 3 * (size_t)pb.n);
                 memcpy(pb.w.zeta, pb.w.saved_zeta, sizeof(double) * np);
                 st = SUBSFM_OK;
             }
         }
+        if (st != SUBSFM_OK && pb.o.method == SUBSFM_SB_METHOD_AUTO) {
+            /* the solvers of the detected types failed: the best of all types */
+            st = best_of_all_types(&pb, &motion, &method, &out, st);
+            final_factored = 0;
+        } else if (st == SUBSFM_OK && pb.o.method == SUBSFM_SB_METHOD_AUTO) {
+            st = fit_check(&pb, &motion, &method, &out, &final_factored);
+        }
     } else {
         method = method_for_motion(motion, pb.o.method);
-        st = iterate(&pb, motion, method, &out);
+        st = iterate(&pb, motion, method, &out, 1);
     }
     if (st != SUBSFM_OK) return st;
     if (!out.converged) final_status = SUBSFM_NOT_CONVERGED;
 
-    /* final factor for the report, from the converged rotations */
-    st = factor_current(&pb, 1);
-    if (st != SUBSFM_OK) return st;
+    /* final factor for the report, from the converged rotations (unless the
+     * detection just computed exactly this one) */
+    if (!final_factored) {
+        st = factor_current(&pb, 1);
+        if (st != SUBSFM_OK) return st;
+    }
     if (sigma == 0.0) sigma = noise_level(pb.w.s, pb.kmin, np, pb.n, pb.o.noise_sigma);
     if (!all_positive_finite(pb.w.zeta, np)) return SUBSFM_ERR_POINT_AT_INFINITY;
     if (!sf_all_finite(pb.w.T, 3 * (size_t)pb.n) || !sf_all_finite(pb.w.R, 9 * (size_t)nf))

@@ -328,7 +328,7 @@ subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const
             nrm = 0.0;
             for (r = 0; r < m; ++r) nrm += sj[r] * sj[r];
             nrm = sqrt(nrm);
-            if (!isfinite(nrm)) return SUBSFM_ERR_NONFINITE;
+            if (!isfinite(nrm)) return SUBSFM_ERR_NO_CONVERGENCE;
             if (!(nrm > 1e-280)) {
                 /* an exactly null direction: any unit vector orthogonal to the others */
                 for (r = 0; r < m; ++r) sj[r] = r == j ? 1.0 : 0.0;
@@ -615,12 +615,24 @@ static int refit_nparams(int np, int n, int mode, int r)
     return mode == SF_SB_REFIT_FREE ? np + 3 * n : np + 3 * r + r * n;
 }
 
+/* Doubles of free_step's work area: Nr (np^2), L (6 n np), P Phi (6np), f (2np),
+ * g_t (3n), delta_zeta (np). */
+static size_t free_step_doubles(int np, int n)
+{
+    return (size_t)np * np + 6 * (size_t)n * np + 6 * (size_t)np + 2 * (size_t)np + 3 * (size_t)n + (size_t)np;
+}
+
 subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *doubles)
 {
     size_t q;
     if ((mode != SF_SB_REFIT_FREE && mode != SF_SB_REFIT_BASIS) || r < 1 || r > 3)
         return SUBSFM_ERR_INTERNAL;
     q = (size_t)refit_nparams(np, n, mode, r);
+    if (mode == SF_SB_REFIT_FREE) {
+        /* free_step's work, then delta, theta, theta' (q), residual (2np), Tw' (3n) */
+        *doubles = free_step_doubles(np, n) + 3 * q + 2 * (size_t)np + 3 * (size_t)n;
+        return SUBSFM_OK;
+    }
     /* N, Nw (q x q); g, delta, theta, theta' (q); P Phi (6np); residual (2np);
      * C, E (3np each); E Dt (12np); Tw' (3n) */
     *doubles = 2 * q * q + 4 * q + (size_t)np * (6 + 2 + 3 + 3 + 12) + (size_t)3 * n;
@@ -851,18 +863,28 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
     subsfm_status st = sf_sb_refit_scratch(np, n, mode, r, &need);
     if (st != SUBSFM_OK) return st;
     if (scratch_doubles < need) return SUBSFM_ERR_INTERNAL;
-    N = scratch;
-    Nw = N + (size_t)q * q;
-    g = Nw + (size_t)q * q;
-    delta = g + q;
-    theta = delta + q;
-    theta_n = theta + q;
-    phi = theta_n + q;
-    f = phi + 6 * (size_t)np;
-    C = f + 2 * (size_t)np;
-    E = C + 3 * (size_t)np;
-    ED = E + 3 * (size_t)np;
-    Tn = ED + 12 * (size_t)np;
+    if (mode == SF_SB_REFIT_FREE) {
+        N = scratch; /* free_step's work */
+        Nw = g = phi = C = E = ED = NULL;
+        delta = N + free_step_doubles(np, n);
+        theta = delta + q;
+        theta_n = theta + q;
+        f = theta_n + q;
+        Tn = f + 2 * (size_t)np;
+    } else {
+        N = scratch;
+        Nw = N + (size_t)q * q;
+        g = Nw + (size_t)q * q;
+        delta = g + q;
+        theta = delta + q;
+        theta_n = theta + q;
+        phi = theta_n + q;
+        f = phi + 6 * (size_t)np;
+        C = f + 2 * (size_t)np;
+        E = C + 3 * (size_t)np;
+        ED = E + 3 * (size_t)np;
+        Tn = ED + 12 * (size_t)np;
+    }
 
     memcpy(theta, zeta, sizeof(double) * np);
     if (mode == SF_SB_REFIT_FREE) {

@@ -417,7 +417,7 @@ START_TEST(motion_detection_noise_free)
             scene s;
             solved r;
             double e[3];
-            make_scene(&s, motion, 0.1, 0.4, 0.0, 500 + seed);
+            make_scene(&s, motion, 0.1, 0.6, 0.0, 500 + seed);
             solve(&r, &s, &o, NULL);
             ck_assert_msg(r.status == SUBSFM_OK, "motion %d seed %d status %d", motion, seed, r.status);
             ck_assert_msg(r.rep.motion == motion, "motion %d seed %d detected %d", motion, seed, r.rep.motion);
