@@ -544,8 +544,9 @@ SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
  *    SUBSFM_ERR_NO_CONVERGENCE (non-finite iterate or back-projection),
  *    SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
  *    SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_LAPACK.
- *  Cost per iteration: primal O(n m^2) (thin SVD of the n x 3m stack) plus
- *    O(n m) per secular solve; dual O(m n^3). */
+ *  Cost per iteration: primal O(n m^2) for the thin SVD of the n x 3m stack
+ *    plus O(n) per image for the depth update (about ten 144 n products of
+ *    the secular solve); dual O(m n^3). */
 SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *history,
                                            subsfm_proj_info *info, const double *u, int m, int n,
                                            const subsfm_proj_options *opts, void *work,
@@ -592,10 +593,12 @@ SUBSFM_API subsfm_status subsfm_proj_stream_init(void *state, size_t state_size,
  *  SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE, SUBSFM_ERR_BAD_SIZE (n is not
  *  the stream's), SUBSFM_ERR_STREAM_FULL, SUBSFM_ERR_NONFINITE,
  *  SUBSFM_ERR_DUPLICATE_POINTS (two tracks equal in every frame held),
+ *  SUBSFM_ERR_NO_MOTION (the frame equals every frame held),
  *  SUBSFM_ERR_DEGENERATE (collinear points in the frame, or rank(T) < 4 once
  *  the frames differ), SUBSFM_ERR_NO_CONVERGENCE, SUBSFM_ERR_LAPACK: on every
  *  error the frame is not added and the state is unchanged. Cost O(n k^2) for k
- *  frames held, plus O(n window) for the depth updates. */
+ *  frames held (the SVD), plus O(n) per depth update: `window` of them per step
+ *  and one per older frame for the result. */
 SUBSFM_API subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n);
 
 /** Frames held (0 .. capacity). Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE. */
