@@ -366,7 +366,9 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    2. D (2) warped to frame 0, rescaled by (1 - T_z/Z) (correct_approximation);
  *    3. the SVD of H D W (H Psi = 0, never formed; W whitens the columns);
  *    4. {Z^-1} and T from the factors by the method, then refit_steps
- *       safeguarded Gauss-Newton steps on ||H (D - Phi({Z^-1}) T) W||.
+ *       safeguarded Gauss-Newton steps on ||H (D - Phi({Z^-1}) T) W||
+ *       (general motion: once the iterates change by less than 1e-2 the
+ *       refit starts from the previous iterate and steps 3-4a are skipped).
  *  Motion detection (motion = AUTO and method AUTO or LINEAR_MOTION): with
  *  sigma_hat = noise_sigma or, for nf >= 5, the RMS of s4..s_{nf-1} scaled to
  *  one entry of H D W, and e = sqrt(2np-3) + sqrt(nf-1), the motion is general

@@ -323,9 +323,10 @@ static subsfm_status step_general(sf_sb_state *st)
     double *zeta_new = st->persist, *Tw_new = st->persist + np;
     double cost_new, cost_old = 0.0, cost;
     subsfm_status s;
-    if (st->have_estimate && st->last_change < 1e-4 && st->opts->refit_steps > 0) {
-        /* converging: the previous iterate is the better start (the step-3a
-         * candidate, not least-squares optimal, would lose the comparison) */
+    if (st->have_estimate && st->last_change < 1e-2 && st->opts->refit_steps > 0) {
+        /* converging (the last change below 1e-2): the previous iterate is the
+         * better start (the step-3a candidate, not least-squares optimal, loses
+         * the comparison; measured: identical results, fewer operations) */
         s = sf_sb_refit(st->zeta, NULL, st->Tw, st->Tw, &cost, SF_SB_REFIT_FREE, 3, st->opts->refit_steps,
                         st->A, st->q1, st->xs, st->ys, np, n, st->scratch, st->scratch_doubles);
         if (s != SUBSFM_OK) return s;
@@ -725,7 +726,7 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
          * previous iterate): the factorization is not needed */
         if (!(it == 1 && start_ready)) { /* start_ready: the caller factored the start */
             s = factor_current_svd(pb, have, !(method == SUBSFM_SB_METHOD_GENERAL && have &&
-                                               last_change < 1e-4 && pb->o.refit_steps > 0));
+                                               last_change < 1e-2 && pb->o.refit_steps > 0));
             if (s != SUBSFM_OK) return s;
         }
         fill_state(&st, pb, rank_of_motion(motion), have, it, last_change);
@@ -760,7 +761,7 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
         s = rotations(pb, 1);
         if (s != SUBSFM_OK) return s;
         /* the residual guards against jumps; once the iterates settle it is skipped */
-        res = last_change < 1e-4 ? res_prev : sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
+        res = last_change < 1e-2 ? res_prev : sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
         if (have && !(res <= 2.0 * res_prev) && count > 0) {
             /* the accelerated iterate is worse: back to the plain one */
             const double *g = w->hist + (size_t)(count - 1) * 2 * dim + dim;
