@@ -267,6 +267,19 @@ START_TEST(degenerate_scenes)
         }
     solve(&r, u, s.m, s.n, NULL);
     ck_assert_int_eq(r.st, SUBSFM_ERR_DEGENERATE);
+    /* pure rotation: every camera centre at the same point, x = K_i R_i (X - C) */
+    for (i = 0; i < s.m; ++i)
+        for (j = 0; j < s.n; ++j) {
+            double x[3];
+            int k;
+            for (k = 0; k < 3; ++k)
+                x[k] = s.P[i * 12 + k * 4] * s.X[j] + s.P[i * 12 + k * 4 + 1] * s.X[s.n + j] +
+                       s.P[i * 12 + k * 4 + 2] * (s.X[2 * s.n + j] + 2000.0);
+            u[(i * s.n + j) * 2] = x[0] / x[2];
+            u[(i * s.n + j) * 2 + 1] = x[1] / x[2];
+        }
+    solve(&r, u, s.m, s.n, NULL);
+    ck_assert_int_eq(r.st, SUBSFM_ERR_DEGENERATE);
     /* collinear points in one image */
     memcpy(u, s.u, sizeof(double) * s.m * s.n * 2);
     for (j = 0; j < s.n; ++j) u[(2 * s.n + j) * 2 + 1] = 2.0 * u[(2 * s.n + j) * 2] + 1.0;
