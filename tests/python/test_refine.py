@@ -166,3 +166,40 @@ def test_projective_bad_input():
     with pytest.raises(subsfm.Error) as e:
         subsfm.refine_projective(u[:, :5], P, X[:, :5])
     assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_SIZE
+
+
+def test_small_baseline_refine_option():
+    """small_baseline(refine=True) is the solver's answer refined: the same as
+    subsfm.refine from it (planar model for planar motion), at the solver's
+    mean depth, with a residual no larger than the solver's."""
+    for motion, seed in (("general", 31), ("planar", 32)):
+        sc = subsfm.scene_small_baseline(motion=motion, tau=(0.1, 0.2), noise_px=1.0, seed=seed)
+        a = subsfm.small_baseline(sc.x, motion=motion)
+        b = subsfm.small_baseline(sc.x, motion=motion, refine=True)
+        planar = a.normal is not None
+        r = subsfm.refine(sc.x, a.R, a.T, Z=a.Z, planar=planar, normal=a.normal)
+        s = a.Z.mean() / r.Z.mean()
+        np.testing.assert_allclose(b.Z, s * r.Z, rtol=1e-12)
+        np.testing.assert_allclose(b.T, s * r.T, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(b.R, r.R, atol=1e-15)
+        assert b.residual <= a.residual
+        assert abs(b.Z.mean() - a.Z.mean()) < 1e-12 * a.Z.mean()
+        assert (b.normal is None) == (not planar)
+        if planar:
+            assert np.abs(b.T @ b.normal).max() < 1e-12
+    with pytest.raises(ValueError, match="refine_options"):
+        subsfm.small_baseline(sc.x, refine=True, refine_options=3)
+
+
+def test_projective_refine_option():
+    u, P, X = subsfm.scene_projective(n=15, m=10, noise_px=1.0, seed=5)
+    a = subsfm.projective(u)
+    b = subsfm.projective(u, refine=True, refine_options={"max_iterations": 50})
+    r = subsfm.refine_projective(u, a.P, a.X, max_iterations=50)
+    np.testing.assert_array_equal(b.P, r.P)
+    np.testing.assert_array_equal(b.X, r.X)
+    d = 2 * 10 * 15 - 3 * 15 - 11 * 10 + 15
+    assert b.sigma_hat == pytest.approx(np.sqrt(r.cost / d), rel=1e-12)
+    assert b.sigma_hat < a.sigma_hat
+    y = np.einsum("iab,bj->ija", b.P, b.X)
+    np.testing.assert_allclose(b.depths, y[..., 2], rtol=1e-12)

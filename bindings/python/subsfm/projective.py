@@ -51,7 +51,8 @@ def _depths_code(kinetic, depths):
     return _DEPTHS[depths]
 
 
-def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False, depths="balanced"):
+def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False, depths="balanced",
+               refine=False, refine_options=None):
     """Projective structure and motion from pixel tracks u of shape (m, n, 2)
     (m >= 2 images, n >= 6 points, 2mn - 3n - 11m + 15 > 0). `depths`:
     "balanced" (default: each point's depths balanced to unit rms, a fixed
@@ -59,7 +60,10 @@ def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False
     same as depths="kinetic". dual=True uses the n x n dual form (n <= 1000).
     Returns a ProjectiveResult; raises subsfm.Error on a C error status and
     ValueError on a bad shape. A result with .converged False reached
-    max_iterations."""
+    max_iterations. refine=True: then minimise the re-projection error in
+    pixels from the answer (subsfm.refine_projective, refine_options a dict of
+    its keyword arguments): P, X, depths (= (P_i X_j)_3) and sigma_hat are
+    the refined ones."""
     u = as_array(u, (None, None, 2), "u")
     m, n = u.shape[0], u.shape[1]
     opts = ffi.new("subsfm_proj_options *")
@@ -78,7 +82,11 @@ def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False
     info = _new_info()
     st = check(lib.subsfm_proj_solve(dptr(P), dptr(X), dptr(lam), dptr(hist), info, dptr(u), m, n,
                                      opts, work, size[0]), "projective")
-    return ProjectiveResult(P, X, lam, info, hist[:info.iterations].copy(), st)
+    result = ProjectiveResult(P, X, lam, info, hist[:info.iterations].copy(), st)
+    if refine:
+        from .refine import _refine_projective_result
+        _refine_projective_result(result, u, refine_options)
+    return result
 
 
 class ProjectiveStream:

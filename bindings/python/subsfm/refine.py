@@ -164,3 +164,43 @@ def refine_projective(u, P, X, loss="none", loss_scale_px=1.0, max_iterations=10
                                 rep.accepted, TERMINATIONS.get(rep.termination, "unknown"),
                                 status == lib.SUBSFM_OK,
                                 hist[:rep.iterations + 1].copy() if hist is not None else None)
+
+
+# ---- refine=True of small_baseline() and projective() ------------------------------------
+
+def _options_kwargs(options, caller):
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError("%s: refine_options must be a dict of refine() keyword arguments" % caller)
+    return dict(options)
+
+
+def _refine_small_baseline(x, R, T, Z, normal, options):
+    """The refinement small_baseline(refine=True) applies: subsfm.refine from the
+    solver's R, T, Z (planar model with its normal when it found planar motion), rescaled
+    to the solver's scale convention (the same mean depth). Returns (R, T, Z, normal,
+    residual) with residual the RMS re-projection distance in normalised units."""
+    kw = _options_kwargs(options, "small_baseline")
+    kw.setdefault("planar", normal is not None)
+    if kw["planar"] and normal is not None:
+        kw.setdefault("normal", normal)
+    out = refine(x, R, T, Z=Z, **kw)
+    s = float(numpy.mean(Z)) / float(numpy.mean(out.Z))
+    residual = float(numpy.sqrt(out.cost / (x.shape[0] * x.shape[1])))
+    return out.R, out.T * s, out.Z * s, out.normal if kw["planar"] else normal, residual
+
+
+def _refine_projective_result(result, u, options):
+    """The refinement projective(refine=True) applies to a ProjectiveResult, in place:
+    P and X from subsfm.refine_projective, depths = (P_i X_j)_3, sigma_hat = sqrt(F / d)
+    (paper 001 (41)). Returns the result."""
+    kw = _options_kwargs(options, "projective")
+    out = refine_projective(u, result.P, result.X, **kw)
+    m, n = u.shape[0], u.shape[1]
+    d = 2 * m * n - 3 * n - 11 * m + 15
+    result.P = out.P
+    result.X = out.X
+    result.depths = numpy.einsum("mk,kn->mn", out.P[:, 2, :], out.X)
+    result.sigma_hat = float(numpy.sqrt(out.cost / d)) if d > 0 else float("nan")
+    return result

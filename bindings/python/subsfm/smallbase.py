@@ -62,7 +62,7 @@ def _set(opts, name, value, cast):
 def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-9,
                    correct_approximation=True, initial_rotations=None, noise_sigma=None, seed=0,
                    whiten=True, refit_steps=1, known_normal=None, multiple_b_count=3,
-                   multiple_b_alpha_deg=37.0):
+                   multiple_b_alpha_deg=37.0, refine=False, refine_options=None):
     """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
     the reference (subsfm_sb_solve in include/subsfm.h documents every step).
 
@@ -75,6 +75,10 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     noise std in normalised units (pixels / focal length); with it a window
     whose translation is below the noise comes back as motion "rotation".
     seed, known_normal, multiple_b_*: the planar methods.
+    refine=True: then minimise the re-projection error from the answer
+    (subsfm.refine; the planar model with its normal for planar motion; the
+    same mean depth), refine_options a dict of refine() keyword arguments;
+    residual is then the refined one. Not applied to motion "rotation".
     Returns a SmallBaselineResult. Raises ValueError for an unknown name or a
     wrong shape, subsfm.Error for every error status of the library."""
     xa = as_array(x, (None, None, 2), "x")
@@ -122,7 +126,11 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     normal = None
     if motion_used == "planar":
         normal = numpy.array([rep.normal[i] for i in range(3)])
+    residual = float(rep.residual)
+    if refine and motion_used != "rotation":
+        from .refine import _refine_small_baseline
+        R, T, Z, normal, residual = _refine_small_baseline(xa, R, T, Z, normal, refine_options)
     return SmallBaselineResult(
         R, T, Z, normal, motion_used, METHOD_NAMES.get(rep.method, "auto"),
         numpy.array([rep.singular_values[i] for i in range(3)]), int(rep.iterations),
-        bool(rep.converged), float(rep.residual), float(rep.noise_level), int(status))
+        bool(rep.converged), residual, float(rep.noise_level), int(status))
