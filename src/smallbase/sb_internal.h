@@ -86,10 +86,18 @@ SF_INTERNAL subsfm_status sf_sb_rotation_step(double R[9], const double *x, int 
 
 /* The same maximising sum_p w_p u_p^T R a_p with the caller's weights w[np]
  * and u_p, a_p not normalised (the driver uses w_p = 1/(|u_p| |x_p|), fixed
- * for a solve: no square roots per iteration). Exact on exact data. */
+ * for a solve: no square roots per iteration). Exact on exact data. R_start
+ * (may be NULL): a nearby rotation (the previous iterate's) to start the
+ * maximisation from (sf_sb_polar_rotation_from). */
 SF_INTERNAL subsfm_status sf_sb_rotation_step_weighted(double R[9], const double *x, int np,
                                                        int frame, const double *T,
-                                                       const double *zeta, const double *w);
+                                                       const double *zeta, const double *w,
+                                                       const double *R_start);
+
+/* The same rotation as sf_sb_polar_rotation (the maximiser of tr(R^T M)),
+ * by Newton steps on SO(3) from the nearby rotation R0; R may alias R0. */
+SF_INTERNAL subsfm_status sf_sb_polar_rotation_from(double R[9], const double M[9],
+                                                    const double R0[9]);
 
 /* The rotation nearest to M (polar factor by scaled Newton iteration, falling
  * back to the SVD when M is far from a rotation). */

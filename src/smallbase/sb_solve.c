@@ -533,9 +533,11 @@ static subsfm_status rotations(sb_problem *pb, int use_estimate)
     int i;
     sf_mat3_identity(w->R);
     for (i = 1; i < pb->nf; ++i) {
+        /* with an estimate, w->R holds the previous rotations: start from them */
         subsfm_status st = sf_sb_rotation_step_weighted(w->R + 9 * i, pb->x, pb->np, i,
                                                         use_estimate ? w->T + 3 * (i - 1) : NULL,
-                                                        w->zeta, w->ray_weight + (size_t)i * pb->np);
+                                                        w->zeta, w->ray_weight + (size_t)i * pb->np,
+                                                        use_estimate ? w->R + 9 * i : NULL);
         if (st != SUBSFM_OK) return st;
     }
     return SUBSFM_OK;

@@ -59,6 +59,45 @@ subsfm_status sf_sb_polar_rotation(double R[9], const double M[9])
     return SUBSFM_OK;
 }
 
+subsfm_status sf_sb_polar_rotation_from(double R[9], const double M[9], const double R0[9])
+{
+    /* Newton on SO(3) for max tr(R^T M) from R0: with X = R^T M, S = sym(X),
+     * v = vee(X - X^T), the step R := R exp([w]) solves (tr(X) I - S) w = v
+     * (the second-order model of tr(exp(-[w]) X)). Quadratic convergence; a
+     * few steps when R0 is the previous iterate's rotation. Falls back to
+     * sf_sb_polar_rotation when the model is not concave or the steps stall. */
+    double Rc[9], X[9], E[9], Rn[9];
+    int it, i;
+    for (i = 0; i < 9; ++i) Rc[i] = R0[i];
+    for (it = 0; it < 12; ++it) {
+        double v[3], A[9], tr, det, w[3], inv[9], wn;
+        sf_mat3_mul_at_b(X, Rc, M);
+        tr = X[0] + X[4] + X[8];
+        v[0] = X[7] - X[5];
+        v[1] = X[2] - X[6];
+        v[2] = X[3] - X[1];
+        /* A = tr I - sym(X) */
+        A[0] = tr - X[0]; A[4] = tr - X[4]; A[8] = tr - X[8];
+        A[1] = A[3] = -0.5 * (X[1] + X[3]);
+        A[2] = A[6] = -0.5 * (X[2] + X[6]);
+        A[5] = A[7] = -0.5 * (X[5] + X[7]);
+        det = sf_mat3_det(A);
+        if (!(A[0] > 0.0) || !(A[0] * A[4] - A[1] * A[3] > 0.0) || !(det > 1e-12 * tr * tr * tr))
+            return sf_sb_polar_rotation(R, M);
+        mat3_inverse_transpose(inv, A, det); /* A symmetric: inverse = inverse^T */
+        for (i = 0; i < 3; ++i) w[i] = inv[3 * i] * v[0] + inv[3 * i + 1] * v[1] + inv[3 * i + 2] * v[2];
+        wn = sf_norm3(w);
+        if (!isfinite(wn)) return sf_sb_polar_rotation(R, M);
+        sf_rotation_exp(E, w);
+        sf_mat3_mul(Rn, Rc, E);
+        for (i = 0; i < 9; ++i) Rc[i] = Rn[i];
+        if (wn < 1e-14) break;
+    }
+    if (it == 12) return sf_sb_polar_rotation(R, M);
+    for (i = 0; i < 9; ++i) R[i] = Rc[i];
+    return SUBSFM_OK;
+}
+
 subsfm_status sf_sb_rotation_step(double R[9], const double *x, int np, int frame, const double *T,
                                   const double *zeta)
 {
@@ -83,7 +122,8 @@ subsfm_status sf_sb_rotation_step(double R[9], const double *x, int np, int fram
 }
 
 subsfm_status sf_sb_rotation_step_weighted(double R[9], const double *x, int np, int frame,
-                                           const double *T, const double *zeta, const double *w)
+                                           const double *T, const double *zeta, const double *w,
+                                           const double *R_start)
 {
     /* (1) with fixed weights: maximise sum_p w_p u_p^T R a_p (u_p, a_p not
      * normalised). Any positive weights give the exact rotation on exact data;
@@ -104,7 +144,7 @@ subsfm_status sf_sb_rotation_step_weighted(double R[9], const double *x, int np,
         M[3] += u1 * a0; M[4] += u1 * a1; M[5] += u1 * a2;
         M[6] += u2 * a0; M[7] += u2 * a1; M[8] += u2 * a2;
     }
-    return sf_sb_polar_rotation(R, M);
+    return R_start != NULL ? sf_sb_polar_rotation_from(R, M, R_start) : sf_sb_polar_rotation(R, M);
 }
 
 /* ---- Displacements ---------------------------------------------------------------- */
