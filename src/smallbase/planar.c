@@ -184,7 +184,18 @@ static subsfm_status acc_commit(row_acc *acc, int nb, sf_planar_ws *ws)
     for (j = 0; j < k; ++j) {
         const double *bj = acc->a + (size_t)j * acc->lda;
         for (i = 0; i <= j; ++i) {
-            double d = dot_n(acc->a + (size_t)i * acc->lda, bj, nb);
+            /* four partial sums: independent chains the CPU can overlap */
+            const double *bi = acc->a + (size_t)i * acc->lda;
+            double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, d;
+            int p = 0;
+            for (; p + 4 <= nb; p += 4) {
+                s0 += bi[p] * bj[p];
+                s1 += bi[p + 1] * bj[p + 1];
+                s2 += bi[p + 2] * bj[p + 2];
+                s3 += bi[p + 3] * bj[p + 3];
+            }
+            for (; p < nb; ++p) s0 += bi[p] * bj[p];
+            d = (s0 + s1) + (s2 + s3);
             acc->g[i + (size_t)j * k] += d;
             if (i != j) acc->g[j + (size_t)i * k] += d;
         }
