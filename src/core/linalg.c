@@ -218,3 +218,11 @@ void sf_gemm(char transa, char transb, int m, int n, int k, double alpha, const 
     cblas_dgemm(CblasColMajor, transa == 'T' ? CblasTrans : CblasNoTrans,
                 transb == 'T' ? CblasTrans : CblasNoTrans, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
 }
+
+void sf_syrk_lower(char trans, int n, int k, double alpha, const double *a, int lda, double beta,
+                   double *c, int ldc)
+{
+    if (n <= 0) return;
+    cblas_dsyrk(CblasColMajor, CblasLower, trans == 'T' ? CblasTrans : CblasNoTrans, n, k, alpha, a,
+                lda, beta, c, ldc);
+}

@@ -70,4 +70,10 @@ SF_INTERNAL void sf_gemm(char transa, char transb, int m, int n, int k, double a
                          const double *a, int lda, const double *b, int ldb,
                          double beta, double *c, int ldc);
 
+/* C := alpha A A^T + beta C (trans 'N', A n x k) or alpha A^T A + beta C
+ * (trans 'T', A k x n), lower triangle of the n x n C only, column-major
+ * (cblas_dsyrk). */
+SF_INTERNAL void sf_syrk_lower(char trans, int n, int k, double alpha, const double *a, int lda,
+                               double beta, double *c, int ldc);
+
 #endif /* SUBSFM_LINALG_H */

@@ -869,12 +869,12 @@ static subsfm_status free_step(double *delta, const double *theta, const double 
             delta[p] -= fr[0] * y[0] + fr[1] * y[1] + fr[2] * y[2];
         }
     }
-    sf_gemm('N', 'T', np, np, 6 * n, -1.0, L, np, L, np, 1.0, Nr, np);
+    sf_syrk_lower('N', np, 6 * n, -1.0, L, np, 1.0, Nr, np); /* the Cholesky reads the lower half */
     /* gauge: no component of the step along zeta */
     for (p = 0; p < np; ++p) { mu += Nr[p + (size_t)p * np]; znorm += theta[p] * theta[p]; }
     mu /= np;
-    for (p = 0; p < np; ++p)
-        for (c = 0; c < np; ++c) Nr[p + (size_t)c * np] += mu * theta[p] * theta[c] / znorm;
+    for (c = 0; c < np; ++c)
+        for (p = c; p < np; ++p) Nr[p + (size_t)c * np] += mu * theta[p] * theta[c] / znorm;
     st = sf_cholesky(np, Nr, np);
     if (st == SUBSFM_OK) st = sf_cholesky_solve(np, 1, Nr, np, delta, np);
     if (st != SUBSFM_OK) return st;
