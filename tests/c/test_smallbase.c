@@ -427,6 +427,28 @@ START_TEST(motion_detection_noise_free)
 }
 END_TEST
 
+
+START_TEST(auto_recovers_from_a_wrong_first_guess)
+{
+    /* Linear motion whose T = 0 rotations show three directions in H D W
+     * (seed 1065, tau in 0.1-0.6): the general solver converged to a wrong
+     * fixed point with a residual of ~1e-3; the fit check must replace it by a
+     * type that fits, with the exact answer. */
+    subsfm_sb_options o;
+    scene s;
+    solved r;
+    double e[3];
+    subsfm_sb_options_init(&o);
+    make_scene(&s, SUBSFM_MOTION_LINEAR, 0.1, 0.6, 0.0, 1065);
+    solve(&r, &s, &o, NULL);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    ck_assert_int_ne(r.rep.motion, SUBSFM_MOTION_GENERAL);
+    errors(e, &s, &r);
+    ck_assert_msg(max3(e) < 1e-6, "errors %g %g %g", e[0], e[1], e[2]);
+    ck_assert(r.rep.residual < 1e-9);
+}
+END_TEST
+
 static Suite *smallbase_suite(void)
 {
     Suite *s = suite_create("smallbase");
@@ -439,6 +461,7 @@ static Suite *smallbase_suite(void)
     tcase_add_test(tc, rotation_only_and_not_converged);
     tcase_add_test(tc, initial_rotations_and_options);
     tcase_add_test(tc, motion_detection_noise_free);
+    tcase_add_test(tc, auto_recovers_from_a_wrong_first_guess);
     tcase_add_test(tc, solve_allocates_nothing_and_touches_only_its_memory);
     suite_add_tcase(s, tc);
     return s;
