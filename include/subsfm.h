@@ -350,8 +350,8 @@ SUBSFM_API void subsfm_sb_options_init(subsfm_sb_options *opts);
 SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
 
 /** Bytes of workspace subsfm_sb_solve() needs for nf frames of np points
- *  (any method; opts may be NULL for the defaults). About 8 (np + 3 nf)^2 +
- *  O(np nf) bytes; 20 points x 8 frames fit in 64 KiB.
+ *  with the options' method (opts may be NULL for the defaults): O(np^2 + np nf)
+ *  doubles; 63296 bytes for 20 points x 8 frames, about 0.9 MiB for 100 x 10.
  *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS),
  *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
@@ -384,8 +384,8 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  any noise level (nf < 5 and noise_sigma = 0) the paper's ratio rule is
  *  used: general when s3/s2 >= 0.1, linear when s2/s1 < 0.1. sigma_hat is
  *  floored at 1e-7 s1 (noise-free data). Measured on the Table 1 generator
- *  at 1 px (1000 scenes per type): 99.7 / 99.8 / 99.3 % right for general /
- *  planar / linear at tau 0.2-0.3, 97.0 / 98.6 / 97.9 % at tau 0.1-0.2.
+ *  at 1 px (1000 scenes per type): 99.7 / 99.8 / 99.4 % right for general /
+ *  planar / linear at tau 0.2-0.3, 97.0 / 99.4 / 97.8 % at tau 0.1-0.2.
  *  Planar motion (paper 000 section 3): AUTO uses HYBRID. The planar methods
  *  need np >= 9 (SUBSFM_ERR_BAD_SIZE below that) and nf >= 3; INTERSECTION
  *  solves a system of 3np unknowns and needs about twice the workspace of the
@@ -409,9 +409,10 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    workspace    workspace_size bytes, aligned to SUBSFM_WORKSPACE_ALIGNMENT
  *  Statuses:
  *    SUBSFM_OK
- *    SUBSFM_ROTATION_ONLY      the translation is not measurable: s1 of H D W at the T = 0
- *                              rotations is below 2 noise_sigma e (or below 1e-10 without
- *                              noise_sigma). R holds the rotations, T = 0, Z = 1.
+ *    SUBSFM_ROTATION_ONLY      the translation is not measurable: s1 of H D W at the
+ *                              starting rotations (T = 0 step, or R_init) is below
+ *                              2 noise_sigma e (or below 1e-10 without noise_sigma). R holds
+ *                              the rotations of the T = 0 step, T = 0, Z = 1.
  *    SUBSFM_NOT_CONVERGED      max_iterations reached: the outputs hold the last iterate
  *    SUBSFM_ERR_NULL_POINTER   R, T, Z, x or workspace NULL
  *    SUBSFM_ERR_BAD_STRUCT_SIZE opts or report with an unknown struct_size
@@ -430,8 +431,8 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    SUBSFM_ERR_LAPACK
  *  Cost per iteration O(nf np) for steps 1-3 and O(np^3 + nf np^2) for step 4 (an
  *  np x np Cholesky for the depths and one for the Gauss-Newton step); about 10
- *  iterations at tau 0.1-0.2 (20 at tau 0.5). Measured 20 x 8 at 1 px: ~0.27 ms on one
- *  core (bench/bench_smallbase.c). */
+ *  iterations at tau 0.1-0.2 (20 at tau 0.5). Measured 20 x 8 at 1 px: about 0.26 ms
+ *  on one core (bench/bench_smallbase.c). */
 SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
                                          const double *x, int nf, int np, const double *R_init,
                                          const subsfm_sb_options *opts, void *workspace,
