@@ -158,15 +158,6 @@ static void acc_start(row_acc *acc, sf_planar_ws *ws, int k)
     memset(acc->g, 0, sizeof(double) * (size_t)k * (size_t)k);
 }
 
-/* Restrict the system to columns first..first+k-1 of the block (before the
- * first commit). */
-static void acc_columns(row_acc *acc, int first, int k)
-{
-    acc->a += (size_t)first * acc->lda;
-    acc->k = k;
-    memset(acc->g, 0, sizeof(double) * (size_t)k * (size_t)k);
-}
-
 /* The zeroed nb x k block that the next acc_commit adds. */
 static double *acc_block(row_acc *acc, int nb)
 {
@@ -334,74 +325,83 @@ static void orient_normal(double n[3])
  * positive) into ws->sol[0..np). */
 static subsfm_status depths_for_bases(const double *Vs, int mv, sf_planar_ws *ws)
 {
-    int np = ws->np, n2 = 2 * np, r = n2 - 3, i, j, q, p;
+    /* H^T (I - P_S) H = I - W W^T with W = [Q1, S~] (2np x 5, orthonormal: the
+     * rotational flows and the structure factor), and B(v) has two entries
+     * per column, so each block adds diag(|t_q|^2) - C C^T with C = B(v)^T W
+     * (np x 5): O(np^2) with no H at all (DESIGN.md "Scale"). */
+    int np = ws->np, n2 = 2 * np, i, j, q, a, b, c;
+    double *C = ws->vecs;
     row_acc acc;
     subsfm_status st;
     acc_start(&acc, ws, np);
     for (i = 0; i < mv; ++i)
         for (j = 0; j < 2; ++j) {
             const double *v = Vs + 6 * i + 3 * j;
-            double *blk = acc_block(&acc, r);
             for (q = 0; q < np; ++q) {
-                double *c = blk + (size_t)q * acc.lda, dx = v[2] * ws->xs[q] - v[0], dy = v[2] * ws->ys[q] - v[1];
-                const double *hx = ws->ph + 3 + (size_t)q * n2, *hy = ws->ph + 3 + (size_t)(np + q) * n2;
-                for (p = 0; p < r; ++p) c[p] = dx * hx[p] + dy * hy[p];
+                double dx = v[2] * ws->xs[q] - v[0], dy = v[2] * ws->ys[q] - v[1];
+                acc.g[q + (size_t)q * np] += dx * dx + dy * dy;
+                for (c = 0; c < 5; ++c)
+                    C[q + (size_t)c * np] = dx * ws->w5[q + (size_t)c * n2] + dy * ws->w5[np + q + (size_t)c * n2];
             }
-            if ((st = acc_commit(&acc, r, ws)) != SUBSFM_OK) return st;
+            for (b = 0; b < np; ++b)
+                for (a = 0; a <= b; ++a) {
+                    double d = 0.0;
+                    for (c = 0; c < 5; ++c) d += C[a + (size_t)c * np] * C[b + (size_t)c * np];
+                    acc.g[a + (size_t)b * np] -= d;
+                    if (a != b) acc.g[b + (size_t)a * np] -= d;
+                }
+            acc.rows += n2 - 3;
         }
     if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
     return make_depths_positive(ws->sol, np);
 }
 
 /* The blocks N_b H_a1 and N_b H_a2 of (8)-(10), each projected off N_b S
- * (U eliminated). ||N_b H r|| is the norm of r projected off range([Psi B(b)]);
- * the columns of B(b) have disjoint supports (point p: t_p = (b_z x_p - b_x,
- * b_z y_p - b_y)), so the complement of range(B(b)) has the orthonormal basis
- * n_p = (-t_py, t_px) / |t_p| at each point, in whose coordinates c(r)_p =
- * n_p . r_p the operator B(a) is diagonal. N_b H r is then c(r) with the three
- * columns of c(Psi) projected out: a QR of an np x 3 matrix instead of one of
- * 2np x (np+3), O(np^2) instead of O(np^3). Left in ws->cbuf (ld np, rows
- * 3..np-1: np-3 rows; columns 0..np-1 for a1, np..2np-1 for a2). A point at
+ * (U eliminated), as normal equations. ||N_b H r|| is the norm of r
+ * projected off range([Psi B(b)]); the columns of B(b) have disjoint supports
+ * (point p: t_p = (b_z x_p - b_x, b_z y_p - b_y)), so the complement of
+ * range(B(b)) has the orthonormal basis n_p = (-t_py, t_px) / |t_p| at each
+ * point, in whose coordinates c(r)_p = n_p . r_p the operator B(a) is the
+ * diagonal g(a). The block is then (I - W' W'^T) diag(g(a_j)) with W' the
+ * orthonormal basis of [c(Psi), c(S)] (np x 5), and its normal equations
+ * diag(g^2) - (g o W')(g o W')^T: O(np^2), no H, no QR of size np. A point at
  * the focus of expansion of b (t_p = 0) keeps only its x coordinate. */
-static subsfm_status annihilate_b(const double a1[3], const double a2[3], const double b[3],
-                                  sf_planar_ws *ws)
+static subsfm_status b_normal_equations(double *G, int ldg, const double a1[3], const double a2[3],
+                                        const double b[3], sf_planar_ws *ws)
 {
-    int np = ws->np, nr = np - 3, p, q;
-    double *rows0 = ws->cbuf + 3, *ql = ws->vecs, *cpsi = ws->bq;
+    int np = ws->np, p, q, j, c;
+    double *g = ws->cbuf, *src = ws->cbuf + 2 * (size_t)np, *wq = src + 5 * (size_t)np;
+    double *gw = wq + 5 * (size_t)np;
     subsfm_status st;
-    memset(ws->cbuf, 0, sizeof(double) * (size_t)np * (size_t)(2 * np + 2));
     for (p = 0; p < np; ++p) {
         double x = ws->xs[p], y = ws->ys[p], tx = b[2] * x - b[0], ty = b[2] * y - b[1];
         double l = sqrt(tx * tx + ty * ty), n0 = 1.0, n1 = 0.0;
         if (l > 1e-300) { n0 = -ty / l; n1 = tx / l; }
-        cpsi[p] = n0 * (-x * y) + n1 * (-(1.0 + y * y));
-        cpsi[p + np] = n0 * (1.0 + x * x) + n1 * (x * y);
-        cpsi[p + 2 * (size_t)np] = n0 * (-y) + n1 * x;
-        ws->cbuf[p + (size_t)p * np] = n0 * (a1[2] * x - a1[0]) + n1 * (a1[2] * y - a1[1]);
-        ws->cbuf[p + (size_t)(np + p) * np] = n0 * (a2[2] * x - a2[0]) + n1 * (a2[2] * y - a2[1]);
+        src[p] = n0 * (-x * y) + n1 * (-(1.0 + y * y));
+        src[p + np] = n0 * (1.0 + x * x) + n1 * (x * y);
+        src[p + 2 * (size_t)np] = n0 * (-y) + n1 * x;
         for (q = 0; q < 2; ++q)
-            ws->cbuf[p + (size_t)(2 * np + q) * np] =
+            src[p + (size_t)(3 + q) * np] =
                 n0 * ws->s_full[p + (size_t)q * 2 * np] + n1 * ws->s_full[np + p + (size_t)q * 2 * np];
+        g[p] = n0 * (a1[2] * x - a1[0]) + n1 * (a1[2] * y - a1[1]);
+        g[np + p] = n0 * (a2[2] * x - a2[0]) + n1 * (a2[2] * y - a2[1]);
     }
-    if ((st = sf_qr(np, 3, cpsi, np, ws->bq_tau, ws->work, ws->lwork)) != SUBSFM_OK) return st;
-    st = sf_qr_apply('L', 'T', np, 2 * np + 2, 3, cpsi, np, ws->bq_tau, ws->cbuf, np, ws->work, ws->lwork);
-    if (st != SUBSFM_OK) return st;
-    if ((st = orthonormal_columns(ql, nr, rows0 + (size_t)2 * np * np, np, nr, 2)) != SUBSFM_OK) return st;
-    for (q = 0; q < 2 * np; ++q) project_off(rows0 + (size_t)q * np, ql, nr, 2, nr);
+    if ((st = orthonormal_columns(wq, np, src, np, np, 5)) != SUBSFM_OK) return st;
+    for (j = 0; j < 2; ++j) {
+        const double *gj = g + (size_t)j * np;
+        for (c = 0; c < 5; ++c)
+            for (p = 0; p < np; ++p) gw[p + (size_t)c * np] = gj[p] * wq[p + (size_t)c * np];
+        for (q = 0; q < np; ++q) {
+            G[q + (size_t)q * ldg] += gj[q] * gj[q];
+            for (p = 0; p <= q; ++p) {
+                double d = 0.0;
+                for (c = 0; c < 5; ++c) d += gw[p + (size_t)c * np] * gw[q + (size_t)c * np];
+                G[p + (size_t)q * ldg] -= d;
+                if (p != q) G[q + (size_t)p * ldg] -= d;
+            }
+        }
+    }
     return SUBSFM_OK;
-}
-
-/* Appends the 2(np-3) rows of one b (annihilate_b) to the accumulator. */
-static subsfm_status append_b_rows(row_acc *acc, sf_planar_ws *ws)
-{
-    int np = ws->np, nr = np - 3, q;
-    double *blk = acc_block(acc, 2 * nr);
-    for (q = 0; q < np; ++q) {
-        memcpy(blk + (size_t)q * acc->lda, ws->cbuf + 3 + (size_t)q * np, sizeof(double) * (size_t)nr);
-        memcpy(blk + nr + (size_t)q * acc->lda, ws->cbuf + 3 + (size_t)(np + q) * np,
-               sizeof(double) * (size_t)nr);
-    }
-    return acc_commit(acc, 2 * nr, ws);
 }
 
 /* Single b, paper 000 (6)-(9) for any b: z (unit, positive) into ws->sol,
@@ -413,18 +413,13 @@ static subsfm_status single_b(double V[6], double *vsq, const double bin[3], sf_
     row_acc acc;
     subsfm_status st;
     basis_around(a1, a2, b, bin);
-    if ((st = annihilate_b(a1, a2, b, ws)) != SUBSFM_OK) return st;
     acc_start(&acc, ws, np);
-    g = acc_block(&acc, 2 * nr);
-    for (q = 0; q < np; ++q) {
-        memcpy(g + (size_t)q * acc.lda, ws->cbuf + 3 + (size_t)q * np, sizeof(double) * (size_t)nr);
-        memcpy(g + nr + (size_t)q * acc.lda, ws->cbuf + 3 + (size_t)(np + q) * np,
-               sizeof(double) * (size_t)nr);
-    }
+    if ((st = b_normal_equations(acc.g, np, a1, a2, b, ws)) != SUBSFM_OK) return st;
     /* zeta1 = b . (x, y, 1) is an exact null vector of G for any data (the
      * additional solution of (8)): project it out with the Householder
      * reflector P0 that maps e_0 to it, rather than rely on the order of
-     * singular vectors, and take the null vector zeta2 in its complement. */
+     * eigenvectors, and take the null vector zeta2 in its complement: the
+     * trailing (np-1) x (np-1) block of P0 G P0. */
     for (i = 0; i < np; ++i) zeta1[i] = b[0] * ws->xs[i] + b[1] * ws->ys[i] + b[2];
     nz = sqrt(dot_n(zeta1, zeta1, np));
     if (!(nz > 0.0)) return SUBSFM_ERR_DEGENERATE;
@@ -433,17 +428,18 @@ static subsfm_status single_b(double V[6], double *vsq, const double bin[3], sf_
     gv[0] += gv[0] >= 0.0 ? 1.0 : -1.0;
     vtv = dot_n(gv, gv, np);
     {
-        double *gw = ws->vecs + 3 * (size_t)n2; /* G v (2nr) */
-        for (i = 0; i < 2 * nr; ++i) {
-            double s = 0.0;
-            for (q = 0; q < np; ++q) s += g[i + (size_t)q * acc.lda] * gv[q];
-            gw[i] = s * 2.0 / vtv;
-        }
+        double *u = ws->vecs + 3 * (size_t)n2, beta = 2.0 / vtv, cvu;
+        g = acc.g;
+        for (i = 0; i < np; ++i) u[i] = dot_n(g + (size_t)i * np, gv, np); /* G symmetric: row = column */
+        cvu = dot_n(gv, u, np);
         for (q = 0; q < np; ++q)
-            for (i = 0; i < 2 * nr; ++i) g[i + (size_t)q * acc.lda] -= gw[i] * gv[q];
+            for (i = 0; i < np; ++i)
+                g[i + (size_t)q * np] += -beta * (gv[i] * u[q] + u[i] * gv[q]) + beta * beta * cvu * gv[i] * gv[q];
+        for (q = 1; q < np; ++q) /* compact the trailing block to leading dimension np - 1 */
+            for (i = 1; i < np; ++i) g[(i - 1) + (size_t)(q - 1) * (np - 1)] = g[i + (size_t)q * np];
     }
-    acc_columns(&acc, 1, np - 1); /* columns 1..np-1 of G P0 */
-    if ((st = acc_commit(&acc, 2 * nr, ws)) != SUBSFM_OK) return st;
+    acc.k = np - 1;
+    acc.rows = 2 * nr;
     if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
     {
         double *s = ws->vecs + 4 * (size_t)n2, d = 0.0; /* zeta2 = P0 [0; y] */
@@ -527,8 +523,8 @@ static subsfm_status multiple_b(double A[6], double normal[3], const double *bs,
     for (i = 0; i < m; ++i) {
         double *a1 = basis + 9 * i, *a2 = a1 + 3, *b = a1 + 6;
         basis_around(a1, a2, b, bs + 3 * i);
-        if ((st = annihilate_b(a1, a2, b, ws)) != SUBSFM_OK) return st;
-        if ((st = append_b_rows(&acc, ws)) != SUBSFM_OK) return st;
+        if ((st = b_normal_equations(acc.g, np, a1, a2, b, ws)) != SUBSFM_OK) return st;
+        acc.rows += 2 * (np - 3);
     }
     if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
     if ((st = make_depths_positive(ws->sol, np)) != SUBSFM_OK) return st;
@@ -631,40 +627,77 @@ static subsfm_status intersection_depths(sf_planar_ws *ws)
     return make_depths_positive(ws->sol, np);
 }
 
+/* out (2np) := (I - W W^T) v: H^T (I - P_S) H applied to a displacement-space vector. */
+static void project_off_w(double *out, const double *v, const sf_planar_ws *ws)
+{
+    int n2 = 2 * ws->np;
+    memcpy(out, v, sizeof(double) * (size_t)n2);
+    project_off(out, ws->w5, n2, 5, n2);
+}
+
+/* E_w z in displacement space for w = 0 (x: [z; 0]), 1 (y: [0; z]), 2 (z: [x z; y z]),
+ * so that H_w z = H E_w z. */
+static void e_times(double *out, int w, const double *z, const sf_planar_ws *ws)
+{
+    int np = ws->np, p;
+    for (p = 0; p < np; ++p) {
+        out[p] = w == 0 ? z[p] : w == 1 ? 0.0 : ws->xs[p] * z[p];
+        out[np + p] = w == 0 ? 0.0 : w == 1 ? z[p] : ws->ys[p] * z[p];
+    }
+}
+
 /* Given z (ws->sol[0..np)): B from the leading left singular vector of
- * I = [N_s H_x z, N_s H_y z, -N_s H_z z], then z and pi from (13) given B,
- * as the null vector of [N_s H_w, -B e_w^T] stacked over w = x, y, z (the
- * projector off S standing for N_s). The new z replaces ws->sol[0..np);
- * the unit pi goes to normal. */
+ * I = [N_s H_x z, N_s H_y z, -N_s H_z z], then z and pi from (13) given B, as
+ * the null vector of [N_s H_w, -B e_w^T] stacked over w = x, y, z. Written in
+ * displacement space with M = H^T (I - P_S) H = I - W W^T (W = [Q1, S~]), so
+ * that no H is formed: I^T I = [(E_w z)^T M (E_w' z)], B = M u / |M u| with
+ * u = sum_w s_w c_w E_w z, and the normal equations of (13) are
+ * [sum_w E_w^T M E_w, -s_w E_w^T B; ., I3] (s = +1, +1, -1). The new z
+ * replaces ws->sol[0..np); the unit pi goes to normal. */
 static subsfm_status intersection_normal(double normal[3], sf_planar_ws *ws)
 {
-    int np = ws->np, r = 2 * np - 3, q, p, w;
-    double *icol = ws->vecs, *bt = ws->vecs + 3 * (size_t)r, *hc = ws->ls_a, nn;
+    int np = ws->np, n2 = 2 * np, k = np + 3, q, p, w, v, c;
+    const double sgn[3] = { 1.0, 1.0, -1.0 };
+    double *ez = ws->vecs, *mez = ws->vecs + 3 * (size_t)n2, *bt = ws->vecs + 6 * (size_t)n2;
+    double *ew = ws->vecs + 7 * (size_t)n2; /* E_w^T W, np x 5, for one w */
+    double g3[9], cvec[3], nb, nn;
     row_acc acc;
     subsfm_status st;
     for (w = 0; w < 3; ++w) {
-        double *c = icol + (size_t)w * r;
-        memset(c, 0, sizeof(double) * (size_t)r);
-        for (q = 0; q < np; ++q) {
-            h_column_off_s(hc, ws, w, q);
-            for (p = 0; p < r; ++p) c[p] += hc[p] * ws->sol[q];
-        }
-        if (w == 2)
-            for (p = 0; p < r; ++p) c[p] = -c[p];
+        e_times(ez + (size_t)w * n2, w, ws->sol, ws);
+        project_off_w(mez + (size_t)w * n2, ez + (size_t)w * n2, ws);
     }
-    if ((st = leading_left_vector(bt, icol, r, r, ws)) != SUBSFM_OK) return st;
-    acc_start(&acc, ws, np + 3);
+    for (w = 0; w < 3; ++w)
+        for (v = 0; v < 3; ++v)
+            g3[w + 3 * v] = sgn[w] * sgn[v] * dot_n(ez + (size_t)w * n2, mez + (size_t)v * n2, n2);
+    if ((st = top_eigenvector3(cvec, g3, ws)) != SUBSFM_OK) return st;
+    for (p = 0; p < n2; ++p)
+        bt[p] = sgn[0] * cvec[0] * mez[p] + sgn[1] * cvec[1] * mez[p + n2] + sgn[2] * cvec[2] * mez[p + 2 * (size_t)n2];
+    nb = sqrt(dot_n(bt, bt, n2));
+    if (!(nb > 0.0) || !isfinite(nb)) return SUBSFM_ERR_DEGENERATE;
+    for (p = 0; p < n2; ++p) bt[p] /= nb;
+    acc_start(&acc, ws, k);
     for (w = 0; w < 3; ++w) {
-        double *blk = acc_block(&acc, r);
         for (q = 0; q < np; ++q) {
-            double *c = blk + (size_t)q * acc.lda;
-            h_column_off_s(c, ws, w, q);
-            if (w == 2)
-                for (p = 0; p < r; ++p) c[p] = -c[p];
+            double ex = w == 0 ? 1.0 : w == 1 ? 0.0 : ws->xs[q];
+            double ey = w == 0 ? 0.0 : w == 1 ? 1.0 : ws->ys[q];
+            acc.g[q + (size_t)q * k] += ex * ex + ey * ey;
+            for (c = 0; c < 5; ++c)
+                ew[q + (size_t)c * np] = ex * ws->w5[q + (size_t)c * n2] + ey * ws->w5[np + q + (size_t)c * n2];
+            /* -s_w E_w^T B */
+            acc.g[q + (size_t)(np + w) * k] = acc.g[np + w + (size_t)q * k] =
+                -sgn[w] * (ex * bt[q] + ey * bt[np + q]);
         }
-        for (p = 0; p < r; ++p) blk[p + (size_t)(np + w) * acc.lda] = -bt[p];
-        if ((st = acc_commit(&acc, r, ws)) != SUBSFM_OK) return st;
+        for (q = 0; q < np; ++q)
+            for (p = 0; p <= q; ++p) {
+                double d = 0.0;
+                for (c = 0; c < 5; ++c) d += ew[p + (size_t)c * np] * ew[q + (size_t)c * np];
+                acc.g[p + (size_t)q * k] -= d;
+                if (p != q) acc.g[q + (size_t)p * k] -= d;
+            }
+        acc.g[np + w + (size_t)(np + w) * k] = 1.0;
     }
+    acc.rows = 3 * (n2 - 3);
     if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
     for (q = 0; q < 3; ++q) normal[q] = ws->sol[np + q];
     nn = sf_norm3(normal);
@@ -741,7 +774,8 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     ws->bq = sf_arena_doubles(a, (size_t)np * 3);
     ws->bq_tau = sf_arena_doubles(a, 3);
     ws->cbuf = sf_arena_doubles(a, (size_t)np * (size_t)(n2 + 2));
-    ws->ph = sf_arena_doubles(a, (size_t)n2 * (size_t)n2);
+    /* the formed (I - P_S) H: only the intersection system (15) needs it */
+    ws->ph = method == SF_PLANAR_INTERSECTION ? sf_arena_doubles(a, (size_t)n2 * (size_t)n2) : NULL;
     ws->vecs = sf_arena_doubles(a, (size_t)n2 * SF_PLANAR_VEC_COLS);
     ws->acc = sf_arena_doubles(a, (size_t)ws->lda_acc * (size_t)kmax);
     ws->gram = sf_arena_doubles(a, (size_t)2 * kmax * (size_t)kmax); /* G and its factor */
@@ -751,6 +785,7 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     ws->ls_b = sf_arena_doubles(a, (size_t)2 * r);
     ws->zkeep = sf_arena_doubles(a, (size_t)np);
     ws->zeta1 = sf_arena_doubles(a, (size_t)np);
+    ws->w5 = sf_arena_doubles(a, (size_t)n2 * 5);
     ws->work = sf_arena_doubles(a, lw);
 }
 
@@ -772,7 +807,18 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
     memcpy(ws->s_h, S_full, sizeof(double) * (size_t)n2 * 2);
     if ((s = apply_h(ws, ws->s_h, 2)) != SUBSFM_OK) return s;
     if ((s = orthonormal_columns(ws->qs, n2 - 3, ws->s_h + 3, n2, n2 - 3, 2)) != SUBSFM_OK) return s;
-    if ((s = form_projected_h(ws)) != SUBSFM_OK) return s;
+    if (p->method == SF_PLANAR_INTERSECTION && (s = form_projected_h(ws)) != SUBSFM_OK) return s;
+    {
+        /* W = [Q1, S~]: Q1 = Q_psi [I3; 0], then S_full orthonormalised against it */
+        double *src = ws->ls_a; /* 2np x 5 (fits: ls_a has 6(2np-3) >= 10np doubles for np >= 9) */
+        int j;
+        memset(src, 0, sizeof(double) * (size_t)n2 * 3);
+        for (j = 0; j < 3; ++j) src[j + (size_t)j * n2] = 1.0;
+        s = sf_qr_apply('L', 'N', n2, 3, 3, qr, n2, qtau, src, n2, ws->work, ws->lwork);
+        if (s != SUBSFM_OK) return s;
+        memcpy(src + (size_t)3 * n2, S_full, sizeof(double) * (size_t)n2 * 2);
+        if ((s = orthonormal_columns(ws->w5, n2, src, n2, n2, 5)) != SUBSFM_OK) return s;
+    }
 
     switch (p->method) {
     case SF_PLANAR_KNOWN_NORMAL: {

@@ -13,10 +13,16 @@
  *       (H_a1 + v1 H_b) z = S U_1,   (H_a2 + v2 H_b) z = S U_2,
  *   under which the printed signs of (6)-(11) agree; b = Z, a1 = X, a2 = Y
  *   gives (7).
- *   N_b H (N_b annihilates the columns of H_b) is computed without H: the rows
- *   of Q^T beyond np+3, with Q from the Householder QR of [Psi | B(b)], are an
- *   orthonormal basis of the same space (the complement of range([Psi B(b)])).
+ *   N_b H (N_b annihilates the columns of H_b) is never formed: ||N_b H r|| is
+ *   the norm of r projected off range([Psi B(b)]), computed per point (the
+ *   columns of B(b) have disjoint supports) and then off 5 columns.
+ *   H^T (I - P_S) H = I - W W^T with W = [Q1, S~] orthonormal (2np x 5), so
+ *   the systems with V fixed and (13) are identity-minus-low-rank too; only
+ *   the intersection system (15) forms H.
  *   [b.(x, y, 1); 0; 0] is an exact null vector of G (8) for any data.
+ *   Every homogeneous system is solved from its normal equations (np x np, or
+ *   3np for (15)): sigma_max / sigma_2 of these projected systems was measured
+ *   at about 2.5, so squaring the condition number costs nothing.
  *
  * Departure from the paper, everywhere: the nuisance unknowns U are
  * eliminated (variable projection: each block's residual is projected off
@@ -80,13 +86,14 @@ typedef struct sf_planar_ws {
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
     double *bq, *bq_tau;         /* QR of c(Psi) for one b (np x 3) */
     double *cbuf;                /* np x (2np+2) scratch: the blocks of one b */
-    double *ph;                  /* 2np x 2np: rows 3.. are (I - P_S) H */
+    double *ph;                  /* 2np x 2np: rows 3.. are (I - P_S) H (intersection only) */
     double *vecs;                /* 2np x 12 scratch vectors */
     double *acc, *gram, *sol, *sv; /* one block of rows (lda_acc x kmax), normal equations
                                     (2 kmax^2: G and its factor), solution, eigenvalues */
     double *ls_a, *ls_b;         /* 2(2np-3) x 3 least squares and its right-hand side */
     double *zkeep;               /* np: depths kept aside between sub-steps */
     double *zeta1;               /* np: the extra null vector b.(x, y, 1) of single b */
+    double *w5;                  /* 2np x 5: orthonormal [Q1, S~], H^T (I - P_S) H = I - W W^T */
     double *work;                /* LAPACK scratch, lwork doubles */
 } sf_planar_ws;
 
@@ -106,7 +113,8 @@ SF_INTERNAL void sf_planar_state_init(sf_planar_state *st, uint64_t seed);
  * Statuses: SUBSFM_OK, SUBSFM_ERR_DEGENERATE (no finite answer: b in the plane,
  * a singular U, a rank-1 S), SUBSFM_ERR_LAPACK, SUBSFM_ERR_INTERNAL. Outputs
  * are written only on SUBSFM_OK; the state is updated then too. Cost
- * O(np^3) (O(m np^3) for multiple b), O(np^2) memory. */
+ * O(m np^2) plus an np x np eigenvector (inverse iteration on a Cholesky
+ * factor, O(np^3)); intersection O(np^3) for its 3np unknowns. Memory O(np^2). */
 SF_INTERNAL subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const double *xs,
                                          const double *ys, int np, const double *qr,
                                          const double *qtau, const double *S_full,
