@@ -110,7 +110,7 @@ test-c: $(TEST_BINS)
 	@fail=0; for t in $(TEST_BINS); do echo "== $$t"; $(RUNENV) CK_DEFAULT_TIMEOUT=120 $$t || fail=1; done; \
 	  if [ $$fail -ne 0 ]; then echo "C tests FAILED"; exit 1; fi
 
-test-python: lib
+test-python: lib examples
 	$(RUNENV) SUBSFM_LIBRARY=$(CURDIR)/$(BUILD)/$(SONAME) PYTHONPATH=bindings/python \
 	  $(PY) -m pytest -q tests/python
 
