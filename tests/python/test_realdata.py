@@ -11,7 +11,7 @@ own of the same origin, so the useful floor is measured instead: the re-projecti
 minimised from the ground truth itself (subsfm.refine started at the provided cameras)
 lands 0.020-0.050 degrees (rotation) and 0.17-0.37 degrees (translation direction) away
 from the ground truth on the 5-frame windows. The solver reaches that floor (its errors
-below, ratios 0.8-1.0 to the floor); the bounds are twice its worst window."""
+below, ratios 0.82-1.02 to the floor); the bounds are twice its worst window."""
 import pathlib
 import sys
 
