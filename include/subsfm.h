@@ -469,6 +469,18 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
  * point's depths to unit rms over the images after every update, which gives
  * a true fixed point with the same sigma-hat.
  *
+ * Acceleration.  The plain iteration converges linearly (about 0.47 per step
+ * noise-free; much slower for slowly varying sequences). By default the
+ * solver applies Anderson acceleration (depth 5) to the depth fixed-point map
+ * x -> G(x) in the balanced (or kinetic) gauge: the next depths mix the last
+ * steps' map values so as to minimise the residual G(x) - x in least squares.
+ * Safeguard: extrapolated depths whose residual (the relative depth change of
+ * the stopping rule) exceeds the previous step's, or that lose rank, are
+ * replaced by the plain step; that costs an iteration and restarts the mix.
+ * The fixed point, the stopping rule and sigma-hat are unchanged (to the
+ * stopping tolerance); measured median iterations fall from 22-31 to 12-13
+ * (section 5.1 set-up) and from 60-190 to 15-35 (section 5.2).
+ *
  * Sizes.  m >= 2 images, n >= 6 points and d = 2mn - 3n - 11m + 15 > 0 (the
  * degrees of freedom of (41)); for m = 2 that is n >= 8.
  */
@@ -488,6 +500,10 @@ typedef enum subsfm_proj_depths {
  *  and O(n^3) time per image and iteration. The primal form has no limit. */
 #define SUBSFM_PROJ_DUAL_MAX_POINTS 1000
 
+/** Anderson acceleration of subsfm_proj_solve(): largest and default depth. */
+#define SUBSFM_PROJ_ACCEL_MAX_DEPTH 8
+#define SUBSFM_PROJ_ACCEL_DEFAULT 5
+
 /** Options of subsfm_proj_solve(). Fill with subsfm_proj_options_init(). */
 typedef struct subsfm_proj_options {
     size_t struct_size;   /* sizeof(subsfm_proj_options), set by init */
@@ -497,6 +513,14 @@ typedef struct subsfm_proj_options {
     int depths;           /* a subsfm_proj_depths (SUBSFM_PROJ_DEPTHS_BALANCED) */
     int dual;             /* 0: primal form; 1: dual affine-shape form (34)-(35), (40),
                              n <= SUBSFM_PROJ_DUAL_MAX_POINTS (0) */
+    int acceleration;     /* Anderson acceleration of the depth fixed-point map (balanced
+                             and kinetic depths; ignored for relative depths, which have no
+                             fixed point): 0 off (the plain iteration), k in
+                             1..SUBSFM_PROJ_ACCEL_MAX_DEPTH the number of past steps mixed
+                             (SUBSFM_PROJ_ACCEL_DEFAULT, 5). Same fixed point and stopping
+                             rule, far fewer iterations; see "Acceleration" above. Appended in
+                             version 2 of this struct: a caller passing the older, shorter
+                             struct gets the default. */
 } subsfm_proj_options;
 
 SUBSFM_API void subsfm_proj_options_init(subsfm_proj_options *opts);
@@ -517,8 +541,10 @@ typedef struct subsfm_proj_info {
 } subsfm_proj_info;
 
 /** Workspace bytes subsfm_proj_solve() needs for m images and n points with
- *  these options (NULL: defaults). O(n m) for the primal form, O(n^2) for the
- *  dual form.
+ *  these options (NULL: defaults). O(n m) for the primal form: about
+ *  96 n m bytes plain and 24 (k + 1) n m more for acceleration depth k
+ *  (240 n m at the default k = 5; measured at n = 5000, m = 36); O(n^2) for
+ *  the dual form.
  *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_SIZE,
  *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
 SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
@@ -531,7 +557,8 @@ SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
  *    X[4][n]             reconstruction, orthonormal rows spanning the depth space
  *    depths[m][n]        the depths lambda_ij of the final update (38), so that
  *                        depths[i][j] (u_ij, 1)^T ~= P_i X_j
- *    history[max_iterations]  proximity sigma_5(T) of every reconstruction step;
+ *    history[max_iterations]  proximity sigma_5(T) of every reconstruction step
+ *                        (rejected extrapolations of the acceleration included);
  *                        entries past info->iterations are left untouched
  *    info                iterations, convergence, proximity, sigma-hat (required)
  *  Inputs: u[m][n][2] pixel coordinates (not modified), m, n (see Sizes above),
@@ -549,7 +576,8 @@ SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
  *    SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_LAPACK.
  *  Cost per iteration: primal O(n m^2) for the thin SVD of the n x 3m stack
  *    plus O(n) per image for the depth update (about ten 144 n products of
- *    the secular solve); dual O(m n^3). */
+ *    the secular solve), plus O(n m k^2) for the acceleration of depth k
+ *    (an mn x k least-squares problem); dual O(m n^3). */
 SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *history,
                                            subsfm_proj_info *info, const double *u, int m, int n,
                                            const subsfm_proj_options *opts, void *work,

@@ -4,6 +4,7 @@
 #include "projective/proj.h"
 #include "core/linalg.h"
 #include <limits.h>
+#include <stddef.h>
 #include <math.h>
 #include <string.h>
 
@@ -15,18 +16,29 @@ void subsfm_proj_options_init(subsfm_proj_options *opts)
     opts->tolerance = 1e-10;
     opts->depths = SUBSFM_PROJ_DEPTHS_BALANCED;
     opts->dual = 0;
+    opts->acceleration = SUBSFM_PROJ_ACCEL_DEFAULT;
 }
+
+/* sizeof(subsfm_proj_options) before the `acceleration` field was appended */
+#define PROJ_OPTIONS_V1_SIZE offsetof(subsfm_proj_options, acceleration)
 
 /* Options with defaults for the fields a shorter (older) struct lacks. */
 static subsfm_status read_options(subsfm_proj_options *o, const subsfm_proj_options *in)
 {
-    subsfm_proj_options_init(o);
+    subsfm_proj_options defaults;
+    subsfm_status st;
+    subsfm_proj_options_init(&defaults);
+    *o = defaults;
     if (in == NULL) return SUBSFM_OK;
-    if (in->struct_size != sizeof(*in)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
-    *o = *in;
+    /* the known layouts: before `acceleration` (version 1) and the current one */
+    if (in->struct_size != PROJ_OPTIONS_V1_SIZE && in->struct_size != sizeof(*in))
+        return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    st = sf_options_adopt(o, &defaults, sizeof defaults, in, PROJ_OPTIONS_V1_SIZE);
+    if (st != SUBSFM_OK) return st;
     if (o->max_iterations < 1 || !(o->tolerance > 0.0 && o->tolerance < 1.0) ||
         o->depths < SUBSFM_PROJ_DEPTHS_BALANCED || o->depths > SUBSFM_PROJ_DEPTHS_KINETIC ||
-        (o->dual != 0 && o->dual != 1))
+        (o->dual != 0 && o->dual != 1) || o->acceleration < 0 ||
+        o->acceleration > SUBSFM_PROJ_ACCEL_MAX_DEPTH)
         return SUBSFM_ERR_BAD_OPTION;
     return SUBSFM_OK;
 }
@@ -55,6 +67,10 @@ typedef struct solve_layout {
     double *lwork_buf; size_t lwork; /* SVD (primal) or dsyev n (dual) */
     sf_proj_depth_scratch ds;
     double *Mm, *C, *Ad, *ev; /* dual: n x n M and eigenvectors, S S^T, (40) matrix; n eigenvalues */
+    /* Anderson acceleration (depth > 0): mn x depth rings of residual and map
+     * differences, the previous map value and residual, least-squares copies */
+    int depth;
+    double *dF, *dG, *g_prev, *f_prev, *A, *b, *ls_work; size_t ls_lwork;
 } solve_layout;
 
 static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, int n,
@@ -88,6 +104,21 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     }
     if (st != SUBSFM_OK) return st;
     L->lwork_buf = sf_arena_doubles(a, L->lwork);
+    L->depth = o->depths == SUBSFM_PROJ_DEPTHS_RELATIVE ? 0 : o->acceleration;
+    L->dF = L->dG = L->g_prev = L->f_prev = L->A = L->b = L->ls_work = NULL;
+    L->ls_lwork = 0;
+    if (L->depth > 0) {
+        size_t ring = mn * (size_t)L->depth;
+        L->dF = sf_arena_doubles(a, ring);
+        L->dG = sf_arena_doubles(a, ring);
+        L->A = sf_arena_doubles(a, ring);
+        L->g_prev = sf_arena_doubles(a, mn);
+        L->f_prev = sf_arena_doubles(a, mn);
+        L->b = sf_arena_doubles(a, mn);
+        /* m n >= 2 n >= 12 > depth: the least-squares problem is overdetermined */
+        if ((st = sf_lstsq_lwork((int)mn, L->depth, 1, &L->ls_lwork)) != SUBSFM_OK) return st;
+        L->ls_work = sf_arena_doubles(a, L->ls_lwork);
+    }
     return SUBSFM_OK;
 }
 
@@ -179,6 +210,76 @@ static subsfm_status depth_update_dual(double *lam, const double *B, const solve
     return SUBSFM_OK;
 }
 
+/* Anderson acceleration (type II, Walker and Ni 2011) of the depth fixed-point
+ * map lam -> G(lam) (reconstruction, depth update (38), gauge). With x the
+ * current depths, g = G(x) and the residual f = g - x, the past steps'
+ * differences dF, dG (columns of a ring of L->depth) give gamma = argmin
+ * ||f - dF gamma|| and the next depths g - dG gamma. A fixed point of G is a
+ * fixed point of the accelerated iteration, so the answer is unchanged; the
+ * stopping rule still measures ||G(x) - x||. Not in the paper: the plain
+ * iteration converges linearly (about 0.47 per step noise-free, slower for
+ * slowly varying sequences). */
+typedef struct anderson {
+    int count; /* columns held */
+    int next;  /* ring slot of the next column */
+    int have_prev;
+} anderson;
+
+/* Records the step x -> g (x in lam, g in lam_new) and writes the next depths
+ * into lam (extrapolated, or g itself while no difference is held or the
+ * least-squares problem is rank-deficient). Returns 1 when lam is an
+ * extrapolation. g is kept in L->g_prev for the safeguard. */
+static int anderson_step(const solve_layout *L, anderson *an, double *lam, const double *g, size_t mn)
+{
+    size_t k;
+    int c, extrapolated = 0;
+    double *f = L->b;
+    for (k = 0; k < mn; ++k) f[k] = g[k] - lam[k];
+    if (an->have_prev) {
+        double *df = L->dF + (size_t)an->next * mn, *dg = L->dG + (size_t)an->next * mn;
+        for (k = 0; k < mn; ++k) { df[k] = f[k] - L->f_prev[k]; dg[k] = g[k] - L->g_prev[k]; }
+        an->next = (an->next + 1) % L->depth;
+        if (an->count < L->depth) ++an->count;
+    }
+    memcpy(L->f_prev, f, sizeof(double) * mn);
+    memcpy(L->g_prev, g, sizeof(double) * mn);
+    an->have_prev = 1;
+    memcpy(lam, g, sizeof(double) * mn);
+    if (an->count > 0) {
+        /* gamma = argmin ||f - dF gamma|| (f is overwritten by the solution) */
+        memcpy(L->A, L->dF, sizeof(double) * mn * (size_t)an->count);
+        if (sf_lstsq((int)mn, an->count, 1, L->A, (int)mn, f, (int)mn, L->ls_work, L->ls_lwork) ==
+            SUBSFM_OK && sf_all_finite(f, (size_t)an->count)) {
+            for (c = 0; c < an->count; ++c) {
+                const double *dg = L->dG + (size_t)c * mn;
+                for (k = 0; k < mn; ++k) lam[k] -= f[c] * dg[k];
+            }
+            extrapolated = 1;
+        }
+        /* a rank-deficient history keeps the plain step; the next restart clears it */
+        if (!extrapolated) an->count = 0, an->next = 0;
+    }
+    if (extrapolated && !sf_all_finite(lam, mn)) {
+        memcpy(lam, g, sizeof(double) * mn);
+        an->count = an->next = 0;
+        extrapolated = 0;
+    }
+    return extrapolated;
+}
+
+/* Safeguard: an extrapolation is kept when its residual (the relative depth
+ * change of the stopping rule) is at most this multiple of the previous
+ * accepted one. */
+#define PROJ_ACCEL_GROWTH 1.0
+
+/* Drops extrapolated depths for the plain step G(x_prev) kept in g_prev and
+ * restarts the history (the previous step stays the reference). */
+static void reject_extrapolation(const solve_layout *L, anderson *an, size_t mn)
+{
+    memcpy(L->lam, L->g_prev, sizeof(double) * mn);
+    an->count = an->next = 0;
+}
+
 static int all_images_identical(const double *u, int m, int n)
 {
     size_t k, per = (size_t)n * 2;
@@ -207,7 +308,9 @@ subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *hi
     subsfm_status st;
     size_t need, mn;
     int i, j, it, c;
-    double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = INFINITY;
+    double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = INFINITY, accept_change = INFINITY;
+    anderson an;
+    int extrapolated = 0;
 
     if (u == NULL || info == NULL) return SUBSFM_ERR_NULL_POINTER;
     if (info->struct_size != sizeof(subsfm_proj_info)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
@@ -232,26 +335,51 @@ subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *hi
     if ((st = sf_proj_fix_gauge(L.lam, m, n, o.depths)) != SUBSFM_OK) return st;
 
     memset(&res, 0, sizeof res);
+    memset(&an, 0, sizeof an);
     for (it = 0; it < o.max_iterations; ++it) {
         /* steps 2-4: sum of projections, proximity measure, reconstruction */
         st = o.dual ? reconstruct_dual(&L, u, m, n, &sig4, &sig5)
                     : reconstruct_primal(&L, u, m, n, &sig4, &sig5);
+        /* (a failed reconstruction can only be of an extrapolation, it > 0) */
+        L.hist[it] = st == SUBSFM_OK ? sig5 : it > 0 ? L.hist[it - 1] : 0.0;
+        /* Safeguard of the acceleration: extrapolated depths that lose rank,
+         * or (below) whose residual |G(x) - x| grew, are dropped for the
+         * plain step and the history restarts; the rejected step counts as
+         * an iteration (it cost one). */
+        if (extrapolated && (st != SUBSFM_OK || !(sig4 > SF_PROJ_RANK_TOL))) {
+            reject_extrapolation(&L, &an, mn);
+            extrapolated = 0;
+            res.iterations = it + 1;
+            continue;
+        }
         if (st != SUBSFM_OK) return st;
-        L.hist[it] = sig5;
         if (!(sig4 > SF_PROJ_RANK_TOL)) return SUBSFM_ERR_DEGENERATE; /* rank(T) < 4 */
         /* step 6: the depths of every image from the reconstruction */
         for (i = 0; i < m; ++i) {
             double *li = L.lam_new + (size_t)i * n;
             const double *Bi = L.B + (size_t)i * n * 3;
             st = o.dual ? depth_update_dual(li, Bi, &L, n) : sf_proj_depth_update(li, Bi, L.E, n, &L.ds);
-            if (st != SUBSFM_OK) return st;
+            if (st != SUBSFM_OK) break;
         }
         /* step 7 (kinetic) or the balancing gauge */
-        if ((st = sf_proj_fix_gauge(L.lam_new, m, n, o.depths)) != SUBSFM_OK) return st;
-        change = sf_proj_relative_change(L.lam_new, L.lam, mn);
-        memcpy(L.lam, L.lam_new, sizeof(double) * mn);
+        if (st == SUBSFM_OK) st = sf_proj_fix_gauge(L.lam_new, m, n, o.depths);
+        change = st == SUBSFM_OK ? sf_proj_relative_change(L.lam_new, L.lam, mn) : INFINITY;
         res.iterations = it + 1;
-        if (change < o.tolerance) { res.converged = 1; break; }
+        if (extrapolated && !(change <= accept_change)) {
+            reject_extrapolation(&L, &an, mn);
+            extrapolated = 0;
+            continue;
+        }
+        if (st != SUBSFM_OK) return st;
+        accept_change = change * PROJ_ACCEL_GROWTH;
+        /* no extrapolation for the last iteration: the outputs must come from
+         * an accepted step */
+        if (change < o.tolerance || L.depth == 0 || it + 2 >= o.max_iterations) {
+            memcpy(L.lam, L.lam_new, sizeof(double) * mn);
+            if (change < o.tolerance) { res.converged = 1; break; }
+        } else {
+            extrapolated = anderson_step(&L, &an, L.lam, L.lam_new, mn);
+        }
     }
     if (!sf_all_finite(L.lam, mn)) return SUBSFM_ERR_NO_CONVERGENCE;
     /* section 5.1: cameras by least squares from (7), then sigma-hat (41) */

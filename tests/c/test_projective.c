@@ -1,6 +1,7 @@
 /* test_projective.c - Check suite for src/projective and the projective
  * evaluation helpers of src/eval (paper 001). */
 #include "testutil.h"
+#include <stddef.h>
 #ifndef SUBSFM_ASAN
 #include "alloc_count.h"
 #endif
@@ -744,6 +745,90 @@ START_TEST(stream_allocates_nothing)
 }
 END_TEST
 
+/* Anderson acceleration (the default) and the plain iteration reach the same
+ * fixed point: the output depths are in the balanced gauge, so they compare
+ * directly, and so do X's row space and sigma-hat; noise-free the accelerated
+ * run needs fewer iterations in both set-ups. */
+START_TEST(accelerated_and_plain_reach_the_same_reconstruction)
+{
+    static scene s;
+    static solved a, p;
+    subsfm_proj_options o;
+    int slow, k;
+    const double noise[2] = { 0.0, 1.0 };
+    subsfm_proj_options_init(&o);
+    ck_assert_int_eq(o.acceleration, SUBSFM_PROJ_ACCEL_DEFAULT);
+    ck_assert_int_gt(o.acceleration, 0);
+    for (slow = 0; slow < 2; ++slow)
+        for (k = 0; k < 2; ++k) {
+            make_scene(&s, 10, 15, slow, noise[k], 901 + 10 * slow + k);
+            solve(&a, s.u, s.m, s.n, NULL);
+            o.acceleration = 0;
+            solve(&p, s.u, s.m, s.n, &o);
+            ck_assert_int_eq(a.st, SUBSFM_OK);
+            ck_assert_int_eq(p.st, SUBSFM_OK);
+            ck_assert_double_lt(subspace_distance(a.X, p.X, s.n), 1e-7);
+            ck_assert_double_lt(tu_max_abs_diff(a.depths, p.depths, (size_t)s.m * s.n), 1e-7);
+            if (k == 0) {
+                ck_assert_double_lt(a.info.sigma_hat, 1e-8);
+                ck_assert_int_lt(a.info.iterations, p.info.iterations);
+            } else {
+                ck_assert_double_eq_tol(a.info.sigma_hat, p.info.sigma_hat, 1e-8 * p.info.sigma_hat);
+            }
+            ck_assert_double_eq(a.hist[a.info.iterations - 1], a.info.proximity);
+        }
+}
+END_TEST
+
+/* The acceleration option: its range, the older options layout (without the
+ * field) gets the default, other sizes are refused, the relative depths
+ * (no fixed point) ignore it, and the workspace grows with its depth. */
+START_TEST(acceleration_option_and_layouts)
+{
+    static scene s;
+    static solved d, v1, r0, r1;
+    subsfm_proj_options o;
+    size_t plain = 0, accel = 0, deep = 0;
+    make_scene(&s, 8, 15, 0, 0.5, 911);
+    subsfm_proj_options_init(&o);
+    o.acceleration = -1;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&plain, 8, 15, &o), SUBSFM_ERR_BAD_OPTION);
+    o.acceleration = SUBSFM_PROJ_ACCEL_MAX_DEPTH + 1;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&plain, 8, 15, &o), SUBSFM_ERR_BAD_OPTION);
+    o.acceleration = 0;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&plain, 8, 15, &o), SUBSFM_OK);
+    o.acceleration = SUBSFM_PROJ_ACCEL_DEFAULT;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&accel, 8, 15, &o), SUBSFM_OK);
+    o.acceleration = SUBSFM_PROJ_ACCEL_MAX_DEPTH;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&deep, 8, 15, &o), SUBSFM_OK);
+    ck_assert_uint_lt(plain, accel);
+    ck_assert_uint_lt(accel, deep);
+    /* version 1 of the struct ended before `acceleration` */
+    solve(&d, s.u, s.m, s.n, NULL);
+    subsfm_proj_options_init(&o);
+    o.acceleration = 0; /* past the caller's struct: must not be read */
+    o.struct_size = offsetof(subsfm_proj_options, acceleration);
+    solve(&v1, s.u, s.m, s.n, &o);
+    ck_assert_int_eq(v1.st, d.st);
+    ck_assert_int_eq(v1.info.iterations, d.info.iterations);
+    ck_assert_double_eq(v1.info.sigma_hat, d.info.sigma_hat);
+    o.struct_size = offsetof(subsfm_proj_options, acceleration) + 1;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&plain, 8, 15, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    o.struct_size = sizeof o + 8;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&plain, 8, 15, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    /* relative depths: the plain iteration whatever the option */
+    subsfm_proj_options_init(&o);
+    o.depths = SUBSFM_PROJ_DEPTHS_RELATIVE;
+    o.max_iterations = 30;
+    solve(&r1, s.u, s.m, s.n, &o);
+    o.acceleration = 0;
+    solve(&r0, s.u, s.m, s.n, &o);
+    ck_assert_int_eq(r1.info.iterations, r0.info.iterations);
+    ck_assert_double_eq(r1.info.sigma_hat, r0.info.sigma_hat);
+    ck_assert_double_eq(tu_max_abs_diff(r1.depths, r0.depths, (size_t)s.m * s.n), 0.0);
+}
+END_TEST
+
 static Suite *projective_suite(void)
 {
     Suite *s = suite_create("projective");
@@ -754,6 +839,8 @@ static Suite *projective_suite(void)
     tcase_add_test(tc, noisy_sigma_hat_close_to_sigma);
     tcase_add_test(tc, invariant_to_affine_image_changes_and_point_order);
     tcase_add_test(tc, dual_form_equals_primal);
+    tcase_add_test(tc, accelerated_and_plain_reach_the_same_reconstruction);
+    tcase_add_test(tc, acceleration_option_and_layouts);
     tcase_add_test(tc, kinetic_and_relative_depths);
     tcase_add_test(tc, not_converged_is_reported);
     tcase_add_test(tc, degenerate_scenes);

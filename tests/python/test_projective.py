@@ -178,3 +178,17 @@ def test_stream_bad_frames_leave_state_valid():
     with pytest.raises(subsfm.Error) as e:
         subsfm.ProjectiveStream(5)
     assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_SIZE
+
+
+def test_acceleration_keyword_same_answer_fewer_iterations():
+    for slow in (False, True):
+        u, _, _ = _scene(slow=slow)
+        a = subsfm.projective(u)
+        p = subsfm.projective(u, acceleration=0)
+        assert a.converged and p.converged
+        assert a.iterations < p.iterations
+        np.testing.assert_allclose(a.depths, p.depths, atol=1e-7)
+        assert a.sigma_hat < 1e-8 and p.sigma_hat < 1e-8
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.projective(u, acceleration=-1)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_OPTION

@@ -52,7 +52,7 @@ def _depths_code(kinetic, depths):
 
 
 def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False, depths="balanced",
-               refine=False, refine_options=None):
+               refine=False, refine_options=None, acceleration=None):
     """Projective structure and motion from pixel tracks u of shape (m, n, 2)
     (m >= 2 images, n >= 6 points, 2mn - 3n - 11m + 15 > 0). `depths`:
     "balanced" (default: each point's depths balanced to unit rms, a fixed
@@ -63,7 +63,9 @@ def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False
     max_iterations. refine=True: then minimise the re-projection error in
     pixels from the answer (subsfm.refine_projective, refine_options a dict of
     its keyword arguments): P, X, depths (= (P_i X_j)_3) and sigma_hat are
-    the refined ones."""
+    the refined ones. `acceleration`: Anderson acceleration depth of the
+    depth iteration, 0 for the plain iteration (None: the C default, 5);
+    the same fixed point in far fewer iterations."""
     u = as_array(u, (None, None, 2), "u")
     m, n = u.shape[0], u.shape[1]
     opts = ffi.new("subsfm_proj_options *")
@@ -72,6 +74,8 @@ def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False
     opts.tolerance = float(tolerance)
     opts.depths = _depths_code(kinetic, depths)
     opts.dual = 1 if dual else 0
+    if acceleration is not None:
+        opts.acceleration = int(acceleration)
     size = ffi.new("size_t *")
     check(lib.subsfm_proj_workspace_size(size, m, n, opts), "projective")
     buf, work = _lib.workspace(size[0])
