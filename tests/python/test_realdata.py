@@ -121,3 +121,27 @@ def test_real_windows_are_deterministic():
     f = subsfm.refine_projective(v.u, p.P, p.X)
     g = subsfm.refine_projective(v.u, q.P, q.X)
     assert np.array_equal(f.P, g.P) and np.array_equal(f.X, g.X)
+
+
+
+@pytest.mark.xfail(reason="subsfm_sb_solve reads an uninitialised s[2] for nf = 3 "
+                          "(/work/notes/BUG-smallbase-nf3-uninitialised-s2.md); remove this "
+                          "marker with the fix", strict=True)
+def test_three_frame_window_does_not_depend_on_the_workspace_contents(monkeypatch):
+    """The same input gives the same answer whatever the caller's workspace held before
+    (subsfm.h, Determinism). The shim's workspace is uninitialised memory; here it is
+    filled with 0x00 and then with 0x55 bytes."""
+    import subsfm.smallbase
+    from subsfm import _lib
+    w, _ = corridor_window(2, 3)
+    answers = []
+    for byte in (0x00, 0x55):
+        def filled(nbytes, byte=byte):
+            buf, ptr = _lib.workspace(nbytes)
+            buf[:] = byte
+            return buf, ptr
+        monkeypatch.setattr(subsfm.smallbase, "workspace", filled)
+        answers.append(subsfm.small_baseline(w.x, motion="auto"))
+    a, b = answers
+    assert a.motion == b.motion
+    assert np.array_equal(a.R, b.R) and np.array_equal(a.T, b.T) and np.array_equal(a.Z, b.Z)
