@@ -771,8 +771,6 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     ws->s_full = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->s_h = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->qs = sf_arena_doubles(a, (size_t)r * 2);
-    ws->bq = sf_arena_doubles(a, (size_t)np * 3);
-    ws->bq_tau = sf_arena_doubles(a, 3);
     ws->cbuf = sf_arena_doubles(a, (size_t)np * (size_t)(n2 + 2));
     /* the formed (I - P_S) H: only the intersection system (15) needs it */
     ws->ph = method == SF_PLANAR_INTERSECTION ? sf_arena_doubles(a, (size_t)n2 * (size_t)n2) : NULL;

@@ -84,8 +84,7 @@ typedef struct sf_planar_ws {
     double *s_full;              /* copy of S_full (2np x 2) */
     double *s_h;                 /* Q_psi^T S_full (2np x 2): rows 3.. are S in H coordinates */
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
-    double *bq, *bq_tau;         /* QR of c(Psi) for one b (np x 3) */
-    double *cbuf;                /* np x (2np+2) scratch: the blocks of one b */
+    double *cbuf;                /* np x (2np+2) scratch: the normal-equation pieces of one b */
     double *ph;                  /* 2np x 2np: rows 3.. are (I - P_S) H (intersection only) */
     double *vecs;                /* 2np x 12 scratch vectors */
     double *acc, *gram, *sol, *sv; /* one block of rows (lda_acc x kmax), normal equations
