@@ -71,3 +71,23 @@ def test_gyro_prior():
     assert "noise_sigma = 1 px / 250 px: rotation only" in out
     assert "motion rotation only" in out and "placeholders" in out
     assert errors[2] < gyro  # better than the gyroscope it started from
+
+
+def test_dinosaur_projective_script():
+    """examples/dinosaur_projective.py on its default window (real data; skipped without it)."""
+    import sys
+    root = pathlib.Path(__file__).resolve().parents[2]
+    sys.path.insert(0, str(root / "bench"))
+    import datasets
+    if datasets.data_dir() is None:
+        pytest.skip("no ../shared/data (set SUBSFM_DATA)")
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, str(root / "examples" / "dinosaur_projective.py")],
+                          capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    out = proc.stdout
+    assert "dinosaur images 21-23: 297 tracks" in out
+    shat = float(re.search(r"sigma-hat \(41\)\s+([0-9.]+) px", out).group(1))
+    refined = float(re.search(r"sigma-hat after refinement\s+([0-9.]+) px", out).group(1))
+    given = float(re.search(r"provided cameras on the same tracks ([0-9.]+) px", out).group(1))
+    assert refined <= shat < given
