@@ -480,21 +480,24 @@ static double noise_level(const double *s, int kmin, int np, int n, double noise
     return dof > 0.0 ? fmax(sqrt(sum / dof), 1e-7 * s[0]) : 0.0;
 }
 
-static int detect_motion(const double *s, int kmin, int np, int n, const subsfm_sb_options *o,
+static int detect_motion(const double *s_all, int kmin, int np, int n, const subsfm_sb_options *o,
                          double *sigma_out)
 {
-    double sigma = noise_level(s, kmin, np, n, o->noise_sigma);
+    double sigma = noise_level(s_all, kmin, np, n, o->noise_sigma);
     double edge = sqrt(2.0 * np - 3.0) + sqrt((double)n);
+    /* H D W has only kmin = min(2np-3, nf-1) singular values: s2, s3 are 0
+     * past them (with nf = 2 or 3 the workspace beyond s[kmin-1] is not ours to read). */
+    double s1 = s_all[0], s2 = kmin > 1 ? s_all[1] : 0.0, s3 = kmin > 2 ? s_all[2] : 0.0;
     int motion;
     *sigma_out = sigma;
     if (sigma > 0.0) {
-        if (s[2] > o->general_threshold * sigma * edge) motion = SUBSFM_MOTION_GENERAL;
-        else if (s[1] > o->planar_threshold * sigma * edge) motion = SUBSFM_MOTION_PLANAR;
+        if (s3 > o->general_threshold * sigma * edge) motion = SUBSFM_MOTION_GENERAL;
+        else if (s2 > o->planar_threshold * sigma * edge) motion = SUBSFM_MOTION_PLANAR;
         else motion = SUBSFM_MOTION_LINEAR;
     } else {
         /* the paper's ratio rule (section 3.4) */
-        if (s[1] > 0.0 && s[2] / s[1] >= 0.1) motion = SUBSFM_MOTION_GENERAL;
-        else if (!(s[0] > 0.0) || s[1] / s[0] < 0.1) motion = SUBSFM_MOTION_LINEAR;
+        if (s2 > 0.0 && s3 / s2 >= 0.1) motion = SUBSFM_MOTION_GENERAL;
+        else if (!(s1 > 0.0) || s2 / s1 < 0.1) motion = SUBSFM_MOTION_LINEAR;
         else motion = SUBSFM_MOTION_PLANAR;
     }
     while (n + 1 < min_frames(motion)) motion = motion == SUBSFM_MOTION_GENERAL ? SUBSFM_MOTION_PLANAR : SUBSFM_MOTION_LINEAR;

@@ -449,6 +449,58 @@ START_TEST(auto_recovers_from_a_wrong_first_guess)
 }
 END_TEST
 
+START_TEST(result_does_not_depend_on_workspace_contents)
+{
+    /* Determinism contract: the answer is a function of the input alone. For
+     * 2, 3 and 5 frames (H D W then has fewer than 3 singular values, or
+     * exactly the noise-estimate minimum) the same solve over a workspace
+     * filled with 0x00, 0x55 and 0xFF gives the same bits. nf = 3 once read
+     * a singular value past the end of the SVD (found on the corridor data). */
+    static const int nfs[] = { 2, 3, 5 };
+    static const unsigned char fills[] = { 0x00, 0x55, 0xFF };
+    size_t k, f;
+    for (k = 0; k < sizeof nfs / sizeof nfs[0]; ++k) {
+        subsfm_sb_scene_options so;
+        subsfm_sb_options o;
+        double x[5 * NP * 2], Rt[5 * 9], Tt[5 * 3], Zt[NP];
+        double R0[5 * 9], T0[5 * 3], Z0[NP];
+        size_t bytes = 0;
+        int nf = nfs[k], st0 = 0;
+        subsfm_sb_scene_options_init(&so);
+        so.np = NP;
+        so.nf = nf;
+        so.motion = SUBSFM_MOTION_LINEAR;
+        so.noise_px = 1.0;
+        so.seed = 77;
+        ck_assert_int_eq(subsfm_sb_scene_generate(x, Rt, Tt, Zt, NULL, NULL, &so), SUBSFM_OK);
+        subsfm_sb_options_init(&o);
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, nf, NP, &o), SUBSFM_OK);
+        for (f = 0; f < sizeof fills; ++f) {
+            double R[5 * 9], T[5 * 3], Z[NP];
+            subsfm_sb_report rep;
+            tu_buffer ws = tu_alloc(bytes, 0);
+            int st;
+            memset(ws.ptr, fills[f], bytes);
+            subsfm_sb_report_init(&rep);
+            st = subsfm_sb_solve(R, T, Z, &rep, x, nf, NP, NULL, &o, ws.ptr, bytes);
+            tu_free(&ws);
+            ck_assert_int_ge(st, 0);
+            if (f == 0) {
+                st0 = st;
+                memcpy(R0, R, sizeof(double) * 9 * (size_t)nf);
+                memcpy(T0, T, sizeof(double) * 3 * (size_t)nf);
+                memcpy(Z0, Z, sizeof Z0);
+            } else {
+                ck_assert_int_eq(st, st0);
+                ck_assert(memcmp(R0, R, sizeof(double) * 9 * (size_t)nf) == 0);
+                ck_assert(memcmp(T0, T, sizeof(double) * 3 * (size_t)nf) == 0);
+                ck_assert(memcmp(Z0, Z, sizeof Z0) == 0);
+            }
+        }
+    }
+}
+END_TEST
+
 static Suite *smallbase_suite(void)
 {
     Suite *s = suite_create("smallbase");
@@ -463,6 +515,7 @@ static Suite *smallbase_suite(void)
     tcase_add_test(tc, motion_detection_noise_free);
     tcase_add_test(tc, auto_recovers_from_a_wrong_first_guess);
     tcase_add_test(tc, solve_allocates_nothing_and_touches_only_its_memory);
+    tcase_add_test(tc, result_does_not_depend_on_workspace_contents);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -124,9 +124,6 @@ def test_real_windows_are_deterministic():
 
 
 
-@pytest.mark.xfail(reason="subsfm_sb_solve reads an uninitialised s[2] for nf = 3 "
-                          "(/work/notes/BUG-smallbase-nf3-uninitialised-s2.md); remove this "
-                          "marker with the fix", strict=True)
 def test_three_frame_window_does_not_depend_on_the_workspace_contents(monkeypatch):
     """The same input gives the same answer whatever the caller's workspace held before
     (subsfm.h, Determinism). The shim's workspace is uninitialised memory; here it is
