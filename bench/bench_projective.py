@@ -2,7 +2,7 @@
 real data (dinosaur windows, model house) and the scale run n = 5000, m = 36.
 
     sh bench/run.sh build                      (all benchmarks; SUBSFM_BENCH_ONLY=projective)
-    .venv-bench/bin/python bench/bench_projective.py [tables|figures|real|scale ...]
+    .venv-bench/bin/python bench/bench_projective.py [tables|figures|real|scale|accel ...]
 
 Prints Markdown. Figures go to bench/figures/ (committed, small) unless
 SUBSFM_BENCH_FIGURES is set. SUBSFM_BENCH_QUICK=1 runs 10 trials per cell."""
@@ -246,10 +246,61 @@ def run_scale():
           "%.1f" % (ssz[0] / 1e6), "%.0f" % (ssz[0] / (n * m)), "%.3f" % s.sigma_hat]]))
 
 
+def accel_table(trials):
+    """Iterations of the batch solver without (acceleration=0) and with the
+    default Anderson acceleration on the Tables 1-2 scenes (same seeds)."""
+    head = ["set-up", "m", "sigma (px)", "plain: iterations median / 90% / max", "plain converged",
+            "accelerated: iterations median / 90% / max", "accelerated converged",
+            "sigma-hat accelerated / plain where both converged: median (min, max)"]
+    rows = []
+    for slow in (False, True):
+        for m in (10, 20):
+            for k, sigma in enumerate(SIGMAS):
+                its = {0: [], 1: []}
+                conv = {0: 0, 1: 0}
+                sh = {0: [], 1: []}
+                conv_each = {0: [], 1: []}
+                for t in range(trials):
+                    u, P, X = subsfm.scene_projective(15, m, slowly_varying=slow, noise_px=sigma,
+                                                      seed=100000 * m + 1000 * k + t + (7 if slow else 0))
+                    for key, r in ((0, subsfm.projective(u, acceleration=0)), (1, subsfm.projective(u))):
+                        its[key].append(r.iterations)
+                        conv[key] += r.converged
+                        conv_each[key].append(bool(r.converged))
+                        sh[key].append(r.sigma_hat)
+                cells = []
+                for key in (0, 1):
+                    it = np.array(its[key])
+                    cells += ["%d / %d / %d" % (np.median(it), np.percentile(it, 90), it.max()),
+                              "%d%%" % round(100.0 * conv[key] / trials)]
+                if sigma > 0:
+                    # at the same fixed point only where both runs met the tolerance
+                    both = np.array(conv_each[0]) & np.array(conv_each[1])
+                    q = np.array(sh[1])[both] / np.array(sh[0])[both]
+                    ratio = "%.4f (%.4f, %.4f), %d trials" % (np.median(q), q.min(), q.max(), both.sum())
+                else:
+                    ratio = "noise-free: max sigma-hat %.1e / %.1e px" % (max(sh[1]), max(sh[0]))
+                rows.append(["5.2" if slow else "5.1", str(m), fmt(sigma)] + cells + [ratio])
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def run_accel():
+    trials = common.trials(50, 10)
+    print("### Acceleration: iterations of the batch solver, plain and with Anderson acceleration "
+          "(default, depth 5)\n")
+    print("Default options otherwise (balanced depths, tolerance 1e-10 on the relative depth change, at "
+          "most 200 iterations; rejected extrapolations count as iterations), n = 15 points, %d trials per "
+          "cell, the scenes of Tables 1-2.\n" % trials)
+    print(accel_table(trials))
+
+
 def main(argv):
     parts = argv or ["tables", "figures", "real", "scale"]
     for p in parts:
-        {"tables": run_tables, "figures": run_figures, "real": run_real, "scale": run_scale}[p]()
+        {"tables": run_tables, "figures": run_figures, "real": run_real, "scale": run_scale,
+         "accel": run_accel}[p]()
         print()
         sys.stdout.flush()
 
