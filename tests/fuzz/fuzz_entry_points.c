@@ -11,7 +11,10 @@
  *   - the status is one the library names;
  *   - on an error (< 0) every output is untouched (sentinel bytes intact);
  *   - on success (>= 0) every output written is finite;
- *   - the inputs are never modified.
+ *   - the inputs are never modified;
+ *   - the answer does not depend on what the workspace held before (each
+ *     solve runs twice, over a workspace of 0x00 bytes and of 0xA5 bytes,
+ *     and both runs must give the same status and output bits).
  * Build and run: make check-fuzz (clang -fsanitize=fuzzer,address,undefined).
  */
 #include <math.h>
@@ -152,8 +155,20 @@ static void fuzz_small_baseline(reader *r)
     T = sentinel_buffer((size_t)nf * 3 * sizeof(double));
     Z = sentinel_buffer((size_t)np * sizeof(double));
     subsfm_sb_report_init(&rep);
+    memset(ws, 0x00, bytes);
     st = subsfm_sb_solve(R, T, Z, &rep, x, nf, np, Rinit, &o, ws, bytes);
     check_status_known(st);
+    if (st >= 0) { /* the same solve over other workspace bytes: the same bits */
+        double *R2 = malloc((size_t)nf * 9 * sizeof(double)), *T2 = malloc((size_t)nf * 3 * sizeof(double));
+        double *Z2 = malloc((size_t)np * sizeof(double));
+        int st2;
+        memset(ws, 0xA5, bytes);
+        st2 = subsfm_sb_solve(R2, T2, Z2, NULL, x, nf, np, Rinit, &o, ws, bytes);
+        if (st2 != st || memcmp(R, R2, (size_t)nf * 9 * sizeof(double)) != 0 ||
+            memcmp(T, T2, (size_t)nf * 3 * sizeof(double)) != 0 || memcmp(Z, Z2, (size_t)np * sizeof(double)) != 0)
+            fail("sb_solve result depends on the workspace contents", st2);
+        free(R2); free(T2); free(Z2);
+    }
     if (memcmp(x, xcopy, nx * sizeof *x) != 0) fail("sb_solve modified its input", st);
     if (st < 0) {
         if (!untouched(R, (size_t)nf * 9 * sizeof(double)) || !untouched(T, (size_t)nf * 3 * sizeof(double)) ||
@@ -213,8 +228,21 @@ static void fuzz_projective(reader *r, int stream)
             D = sentinel_buffer((size_t)m * n * sizeof(double));
             H = sentinel_buffer((size_t)iters * sizeof(double));
             info.struct_size = sizeof info;
+            memset(ws, 0x00, bytes);
             st = subsfm_proj_solve(P, X, D, H, &info, u, m, n, &o, ws, bytes);
             check_status_known(st);
+            if (st >= 0) {
+                double *P2 = malloc((size_t)m * 12 * sizeof(double));
+                subsfm_proj_info info2;
+                int st2;
+                info2.struct_size = sizeof info2;
+                memset(ws, 0xA5, bytes);
+                st2 = subsfm_proj_solve(P2, NULL, NULL, NULL, &info2, u, m, n, &o, ws, bytes);
+                if (st2 != st || memcmp(P, P2, (size_t)m * 12 * sizeof(double)) != 0 ||
+                    memcmp(&info.sigma_hat, &info2.sigma_hat, sizeof(double)) != 0)
+                    fail("proj_solve result depends on the workspace contents", st2);
+                free(P2);
+            }
             if (st < 0) {
                 if (!untouched(P, (size_t)m * 12 * sizeof(double)) || !untouched(X, (size_t)4 * n * sizeof(double)) ||
                     !untouched(D, (size_t)m * n * sizeof(double)))
@@ -320,9 +348,22 @@ static void fuzz_refine(reader *r)
         T = sentinel_buffer((size_t)nf * 3 * sizeof(double));
         Z = sentinel_buffer((size_t)np * sizeof(double));
         subsfm_refine_report_init(&rep);
+        memset(ws, 0x00, bytes);
         st = subsfm_refine_solve(R, T, Z, NULL, NULL, &rep, NULL, x, Rt, Tt, Zt, NULL, NULL, nf, np,
                                  &o, ws, bytes);
         check_status_known(st);
+        if (st >= 0) {
+            double *R2 = malloc((size_t)nf * 9 * sizeof(double)), *T2 = malloc((size_t)nf * 3 * sizeof(double));
+            double *Z2 = malloc((size_t)np * sizeof(double));
+            int st2;
+            memset(ws, 0xA5, bytes);
+            st2 = subsfm_refine_solve(R2, T2, Z2, NULL, NULL, NULL, NULL, x, Rt, Tt, Zt, NULL, NULL, nf, np,
+                                      &o, ws, bytes);
+            if (st2 != st || memcmp(R, R2, (size_t)nf * 9 * sizeof(double)) != 0 ||
+                memcmp(T, T2, (size_t)nf * 3 * sizeof(double)) != 0 || memcmp(Z, Z2, (size_t)np * sizeof(double)) != 0)
+                fail("refine result depends on the workspace contents", st2);
+            free(R2); free(T2); free(Z2);
+        }
         if (memcmp(copy, x, nx * sizeof *x) != 0 || memcmp(copy + nx, Rt, (size_t)nf * 9 * sizeof *Rt) != 0 ||
             memcmp(copy + nx + (size_t)nf * 9, Tt, (size_t)nf * 3 * sizeof *Tt) != 0 ||
             memcmp(copy + nx + (size_t)nf * 12, Zt, (size_t)np * sizeof *Zt) != 0)
