@@ -478,8 +478,10 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
  * the stopping rule) exceeds the previous step's, or that lose rank, are
  * replaced by the plain step; that costs an iteration and restarts the mix.
  * The fixed point, the stopping rule and sigma-hat are unchanged (to the
- * stopping tolerance); measured median iterations fall from 22-31 to 12-13
- * (section 5.1 set-up) and from 60-190 to 15-35 (section 5.2).
+ * stopping tolerance); measured median iterations fall from 23-28 to 12-13
+ * (section 5.1 set-up, n = 15) and from 64-200 to 15-36 (section 5.2), and
+ * the share of slowly varying 5 px runs converged within 200 iterations
+ * from 34-76% to 88-96% (bench/bench_projective.py accel).
  *
  * Sizes.  m >= 2 images, n >= 6 points and d = 2mn - 3n - 11m + 15 > 0 (the
  * degrees of freedom of (41)); for m = 2 that is n >= 8.
