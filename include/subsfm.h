@@ -386,8 +386,10 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  floored at 1e-7 s1 (noise-free data). Measured on the Table 1 generator
  *  at 1 px (1000 scenes per type): 99.7 / 99.8 / 99.4 % right for general /
  *  planar / linear at tau 0.2-0.3, 97.0 / 99.4 / 97.8 % at tau 0.1-0.2.
- *  Planar motion (paper 000 section 3): AUTO uses HYBRID. The planar methods
- *  need np >= 9 (SUBSFM_ERR_BAD_SIZE below that) and nf >= 3; INTERSECTION
+ *  Planar motion (paper 000 section 3): AUTO uses HYBRID (with np = 8, below
+ *  what the planar methods accept, LINEAR_MOTION on the two leading singular
+ *  vectors). The planar methods, when asked for, need np >= 9
+ *  (SUBSFM_ERR_BAD_SIZE below that) and nf >= 3; INTERSECTION
  *  solves a system of 3np unknowns and needs about twice the workspace of the
  *  others (size the workspace with method = INTERSECTION in opts). With
  *  use_known_normal the plane is fixed and only depths and in-plane

@@ -1,6 +1,7 @@
 /* sb_solve.c - the small-baseline driver (Algorithm 1 of paper 000 with a
  * per-method translation/depth step), its options, validation and workspace. */
 #include "smallbase/sb_internal.h"
+#include "smallbase/planar.h"
 #include <math.h>
 #include <string.h>
 
@@ -505,18 +506,18 @@ static int detect_motion(const double *s_all, int kmin, int np, int n, const sub
 }
 
 /* The method for a motion type when the caller left it to the library. */
-static int method_for_motion(int motion, int method_opt)
+static int method_for_motion(int motion, int method_opt, int np)
 {
+    size_t a = 0, b = 0;
     if (method_opt != SUBSFM_SB_METHOD_AUTO) return method_opt;
     if (motion == SUBSFM_MOTION_GENERAL) return SUBSFM_SB_METHOD_GENERAL;
     if (motion == SUBSFM_MOTION_LINEAR) return SUBSFM_SB_METHOD_LINEAR;
-    /* planar: the hybrid method once planar.c builds it; until then the
-     * linear-motion algorithm on two singular vectors. */
-    {
-        size_t a = 0, b = 0;
-        if (sf_sb_planar_sizes(SUBSFM_SB_METHOD_HYBRID, 8, 3, &a, &b) == SUBSFM_OK && a > 0)
-            return SUBSFM_SB_METHOD_HYBRID;
-    }
+    /* planar: hybrid (section 3.3) where the planar step accepts np points
+     * (it needs one more than SUBSFM_SB_MIN_POINTS); else the linear-motion
+     * algorithm on the two leading singular vectors. */
+    if (np >= SF_PLANAR_MIN_POINTS && sf_sb_planar_sizes(SUBSFM_SB_METHOD_HYBRID, np, 3, &a, &b) == SUBSFM_OK &&
+        a > 0)
+        return SUBSFM_SB_METHOD_HYBRID;
     return SUBSFM_SB_METHOD_LINEAR_MOTION;
 }
 
@@ -847,7 +848,7 @@ static subsfm_status fit_check(sb_problem *pb, int *motion, int *method, sb_outc
     save_solution(w, nf, n, np, 1);
     for (m = SUBSFM_MOTION_GENERAL; m <= SUBSFM_MOTION_LINEAR; ++m) {
         sb_outcome o2;
-        int meth = method_for_motion(m, SUBSFM_SB_METHOD_AUTO);
+        int meth = method_for_motion(m, SUBSFM_SB_METHOD_AUTO, np);
         double r2;
         if (m == *motion || nf < min_frames(m)) continue;
         st = iterate(pb, m, meth, &o2, 0);
@@ -882,7 +883,7 @@ static subsfm_status best_of_all_types(sb_problem *pb, int *motion, int *method,
     subsfm_status st = failure;
     for (m = SUBSFM_MOTION_GENERAL; m <= SUBSFM_MOTION_LINEAR; ++m) {
         sb_outcome o2;
-        int meth = method_for_motion(m, SUBSFM_SB_METHOD_AUTO);
+        int meth = method_for_motion(m, SUBSFM_SB_METHOD_AUTO, np);
         double r2;
         if (nf < min_frames(m)) continue;
         st = iterate(pb, m, meth, &o2, 0);
@@ -1017,7 +1018,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (motion == SUBSFM_MOTION_AUTO) {
         int guess = detect_motion(pb.w.s, pb.kmin, np, pb.n, &pb.o, &sigma);
         int again;
-        method = method_for_motion(guess, pb.o.method);
+        method = method_for_motion(guess, pb.o.method, np);
         st = iterate(&pb, guess, method, &out, 1);
         if (st == SUBSFM_OK) {
             st = factor_current(&pb, 1);
@@ -1029,7 +1030,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
              * (or its solver failed): solve once more with the type they show */
             if (again == SUBSFM_MOTION_AUTO) again = guess == SUBSFM_MOTION_GENERAL ? SUBSFM_MOTION_PLANAR : SUBSFM_MOTION_LINEAR;
             motion = again;
-            method = method_for_motion(motion, pb.o.method);
+            method = method_for_motion(motion, pb.o.method, np);
             st = iterate(&pb, motion, method, &out, 0);
             final_factored = 0;
         } else {
@@ -1070,7 +1071,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
             st = fit_check(&pb, &motion, &method, &out, &final_factored);
         }
     } else {
-        method = method_for_motion(motion, pb.o.method);
+        method = method_for_motion(motion, pb.o.method, np);
         st = iterate(&pb, motion, method, &out, 1);
     }
     if (st != SUBSFM_OK) return st;

@@ -91,3 +91,15 @@ def test_collinear_translations_never_give_nan():
             continue
         assert np.isfinite(r.R).all() and np.isfinite(r.T).all() and np.isfinite(r.Z).all()
         assert np.isfinite(r.normal).all()
+
+
+def test_auto_with_eight_points_falls_back_to_linear_motion():
+    """The planar methods need 9 points; with 8 (SUBSFM_SB_MIN_POINTS) a window that
+    motion="auto" finds planar is solved by the linear-motion algorithm on the two
+    leading singular vectors, not refused."""
+    for seed in range(5):
+        sc = ev.scene_small_baseline(np=8, motion="planar", tau=(0.2, 0.3), seed=seed)
+        r = small_baseline(sc.x)
+        assert r.motion == "planar" and r.method == "linear_motion"
+        assert ev.rotation_error_mean(sc.R, r.R) < 1e-6
+        assert ev.translation_error(sc.T, r.T) < 1e-6
