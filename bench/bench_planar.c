@@ -132,7 +132,7 @@ int main(int argc, char **argv)
     printf("Median time of one subsfm_sb_solve, %d x %d, planar scenes of the Table 1 generator,\n"
            "tau 0.1-0.2, 1 px, %d scenes, one core (OPENBLAS_NUM_THREADS=1). The paper's Table 3 is\n"
            "MATLAB on a Pentium III 800 MHz (hybrid 0.20 s): only the ratios compare.\n\n", NP, NF, scenes);
-    table(-1, scenes, "Library defaults (tolerance 1e-10, refit_steps 1, whitening, correction):");
+    table(-1, scenes, "Library defaults (tolerance 1e-9, refit_steps 1, whitening, correction):");
     table(0, scenes, "The paper's iteration (refit_steps 0; correction and whitening on):");
     return 0;
 }
