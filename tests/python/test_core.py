@@ -39,6 +39,48 @@ def test_as_array_checks_shape_and_converts():
         _lib.as_array("abc", (1,), "s")
 
 
+@pytest.mark.parametrize("value", [
+    np.array([1.0 + 2.0j, 3.0]),       # a cast would drop the imaginary part
+    np.array([True, False]),
+    np.array(["1.5", "2.5"]),          # a cast would parse the text
+    np.array([1.0, None], dtype=object),
+])
+def test_as_array_refuses_non_real_dtypes(value):
+    with pytest.raises(ValueError, match=r"v must be a real float array of shape \(2\)"):
+        _lib.as_array(value, (2,), "v")
+
+
+def test_as_array_accepts_integer_and_float32_input():
+    for value in (np.array([1, 2], dtype=np.int64), np.array([1, 2], dtype=np.uint8),
+                  np.array([1.5, 2.5], dtype=np.float32)):
+        a = _lib.as_array(value, (2,), "v")
+        assert a.dtype == np.float64 and a.tolist() == value.astype(np.float64).tolist()
+
+
+def test_public_functions_refuse_complex_arrays():
+    x = np.zeros((4, 20, 2), dtype=complex)
+    with pytest.raises(ValueError, match="x must be a real float array"):
+        subsfm.small_baseline(x)
+    with pytest.raises(ValueError, match="u must be a real float array"):
+        subsfm.projective(np.zeros((3, 10, 2), dtype=complex))
+    with pytest.raises(ValueError, match="R_true must be a real float array"):
+        subsfm.rotation_error(np.eye(3) + 0j, np.eye(3))
+
+
+def test_option_values_must_be_numbers_of_the_c_type():
+    with pytest.raises(ValueError, match="tolerance must be a number"):
+        subsfm.projective(np.zeros((3, 10, 2)), tolerance="1e-9")
+    with pytest.raises(ValueError, match="max_iterations"):
+        subsfm.projective(np.zeros((3, 10, 2)), max_iterations=2 ** 40)
+    with pytest.raises(ValueError, match="max_iterations"):
+        subsfm.refine(np.zeros((2, 10, 2)), np.tile(np.eye(3), (2, 1, 1)), np.zeros((2, 3)),
+                      Z=np.ones(10), max_iterations=2 ** 40)
+    with pytest.raises(ValueError, match="noise_px must be a number"):
+        subsfm.scene_small_baseline(noise_px="0.1")
+    with pytest.raises(ValueError, match="window"):
+        subsfm.ProjectiveStream(10, window=2 ** 40)
+
+
 def test_workspace_is_aligned():
     for n in (1, 17, 1000):
         buf, ptr = _lib.workspace(n)

@@ -78,14 +78,33 @@ def check(status, context=""):
 
 def as_array(value, shape, name):
     """`value` as a C-contiguous float64 array of `shape`, where None in the
-    shape matches any size. Raises ValueError naming the expected shape."""
+    shape matches any size. Real numbers only: integer and floating inputs are
+    converted; complex, boolean, string and object inputs are refused (a cast
+    would drop an imaginary part or parse text silently). Raises ValueError
+    naming the expected shape."""
     try:
-        arr = np.ascontiguousarray(value, dtype=np.float64)
+        arr = np.asarray(value)
     except (TypeError, ValueError) as exc:
         raise ValueError("%s must be a float array of shape %s: %s" % (name, _shape_text(shape), exc))
+    if arr.dtype.kind not in "fiu":
+        raise ValueError("%s must be a real float array of shape %s, got dtype %s"
+                         % (name, _shape_text(shape), arr.dtype))
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
     if arr.ndim != len(shape) or any(s is not None and s != a for s, a in zip(shape, arr.shape)):
         raise ValueError("%s must have shape %s, got %s" % (name, _shape_text(shape), arr.shape))
     return arr
+
+
+def set_option(opts, name, value, cast):
+    """opts.name = cast(value) for a field of a cffi options struct (cast int or
+    float). A value that is not a real number of the field's C type (text,
+    complex, out of range) raises ValueError naming the field."""
+    if isinstance(value, (str, bytes, complex)):
+        raise ValueError("%s must be a number, got %r" % (name, value))
+    try:
+        setattr(opts, name, cast(value))
+    except (OverflowError, TypeError, ValueError) as exc:
+        raise ValueError("%s: %s" % (name, exc))
 
 
 def _shape_text(shape):

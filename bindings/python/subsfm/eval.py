@@ -7,7 +7,7 @@ import collections
 
 import numpy
 
-from ._lib import as_array, check, dptr, ffi, iptr, lib
+from ._lib import as_array, check, dptr, ffi, iptr, lib, set_option
 
 MOTIONS = {
     "general": lib.SUBSFM_MOTION_GENERAL,
@@ -29,7 +29,7 @@ tau             the drawn max_i |T^i| / min_p Z_p"""
 
 def _pair(value, name):
     """(lo, hi) from a pair or a single number (lo = hi)."""
-    v = numpy.asarray(value, dtype=numpy.float64).ravel()
+    v = as_array(numpy.ravel(value), (None,), name)
     if v.size == 1:
         return float(v[0]), float(v[0])
     if v.size != 2:
@@ -54,19 +54,16 @@ def scene_small_baseline(np=20, nf=8, motion="general", tau=(0.1, 0.2), noise_px
         raise ValueError("motion must be one of %s, got %r" % (sorted(MOTIONS), motion))
     opts = ffi.new("subsfm_sb_scene_options *")
     lib.subsfm_sb_scene_options_init(opts)
-    try:
-        opts.np = int(np)
-        opts.nf = int(nf)
-        opts.seed = int(seed)
-    except OverflowError as exc:
-        raise ValueError("np, nf and seed must fit in the C types: %s" % exc)
+    set_option(opts, "np", np, int)
+    set_option(opts, "nf", nf, int)
+    set_option(opts, "seed", seed, int)
     opts.motion = MOTIONS[motion]
     opts.tau_min, opts.tau_max = _pair(tau, "tau")
     opts.depth_min, opts.depth_max = _pair(depth, "depth")
-    opts.fov_deg = float(fov_deg)
-    opts.image_size_px = float(image_size_px)
-    opts.max_rotation_deg = float(max_rotation_deg)
-    opts.noise_px = float(noise_px)
+    set_option(opts, "fov_deg", fov_deg, float)
+    set_option(opts, "image_size_px", image_size_px, float)
+    set_option(opts, "max_rotation_deg", max_rotation_deg, float)
+    set_option(opts, "noise_px", noise_px, float)
     # Sizes the library rejects still get (tiny) buffers, so that the library
     # itself reports them.
     n_pts, n_frames = max(opts.np, 1), max(opts.nf, 1)

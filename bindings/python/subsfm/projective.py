@@ -4,7 +4,7 @@ Euclidean fit, five-point invariant). No algorithm lives here."""
 import numpy as np
 
 from . import _lib
-from ._lib import as_array, check, dptr, ffi, lib
+from ._lib import as_array, check, dptr, ffi, lib, set_option
 
 _DEPTHS = {"balanced": lib.SUBSFM_PROJ_DEPTHS_BALANCED,
            "relative": lib.SUBSFM_PROJ_DEPTHS_RELATIVE,
@@ -70,19 +70,19 @@ def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False
     m, n = u.shape[0], u.shape[1]
     opts = ffi.new("subsfm_proj_options *")
     lib.subsfm_proj_options_init(opts)
-    opts.max_iterations = int(max_iterations)
-    opts.tolerance = float(tolerance)
+    set_option(opts, "max_iterations", max_iterations, int)
+    set_option(opts, "tolerance", tolerance, float)
     opts.depths = _depths_code(kinetic, depths)
     opts.dual = 1 if dual else 0
     if acceleration is not None:
-        opts.acceleration = int(acceleration)
+        set_option(opts, "acceleration", acceleration, int)
     size = ffi.new("size_t *")
     check(lib.subsfm_proj_workspace_size(size, m, n, opts), "projective")
     buf, work = _lib.workspace(size[0])
     P = np.empty((m, 3, 4))
     X = np.empty((4, n))
     lam = np.empty((m, n))
-    hist = np.empty(max(int(max_iterations), 1))
+    hist = np.empty(max(opts.max_iterations, 1))
     info = _new_info()
     st = check(lib.subsfm_proj_solve(dptr(P), dptr(X), dptr(lam), dptr(hist), info, dptr(u), m, n,
                                      opts, work, size[0]), "projective")
@@ -112,8 +112,8 @@ class ProjectiveStream:
         self._size = size[0]
         opts = ffi.new("subsfm_proj_stream_options *")
         lib.subsfm_proj_stream_options_init(opts)
-        opts.window = int(window)
-        opts.iterations_per_frame = int(iterations_per_frame)
+        set_option(opts, "window", window, int)
+        set_option(opts, "iterations_per_frame", iterations_per_frame, int)
         opts.depths = _depths_code(False, depths)
         check(lib.subsfm_proj_stream_init(self._state, self._size, self.n_points, self.capacity, opts),
               "ProjectiveStream")
@@ -169,15 +169,15 @@ def scene_projective(n=15, m=10, slowly_varying=False, noise_px=0.0, seed=0, **p
     P (m,3,4), X (4,n))."""
     opts = ffi.new("subsfm_proj_scene_options *")
     lib.subsfm_proj_scene_options_init(opts)
-    opts.n = int(n)
-    opts.m = int(m)
+    set_option(opts, "n", n, int)
+    set_option(opts, "m", m, int)
     opts.slowly_varying = 1 if slowly_varying else 0
-    opts.noise_px = float(noise_px)
-    opts.seed = int(seed)
+    set_option(opts, "noise_px", noise_px, float)
+    set_option(opts, "seed", seed, int)
     for key, value in params.items():
         if key in ("struct_size",) or not hasattr(opts, key):
             raise TypeError("scene_projective: unknown parameter %r" % key)
-        setattr(opts, key, float(value))
+        set_option(opts, key, value, float)
     if opts.n < 1 or opts.m < 1:
         check(lib.SUBSFM_ERR_BAD_SIZE, "scene_projective")
     u = np.empty((opts.m, opts.n, 2))

@@ -9,7 +9,7 @@ import collections
 
 import numpy
 
-from ._lib import as_array, check, dptr, ffi, lib, workspace
+from ._lib import as_array, check, dptr, ffi, lib, set_option, workspace
 
 LOSSES = {
     "none": lib.SUBSFM_LOSS_NONE,
@@ -56,18 +56,15 @@ def _options(max_iterations, function_tolerance, step_tolerance, gradient_tolera
         raise ValueError("loss must be one of %s, got %r" % (sorted(LOSSES), loss))
     opts = ffi.new("subsfm_refine_options *")
     lib.subsfm_refine_options_init(opts)
-    try:
-        opts.max_iterations = int(max_iterations)
-    except OverflowError as exc:
-        raise ValueError("max_iterations must fit in an int: %s" % exc)
-    opts.function_tolerance = float(function_tolerance)
-    opts.step_tolerance = float(step_tolerance)
-    opts.gradient_tolerance = float(gradient_tolerance)
+    set_option(opts, "max_iterations", max_iterations, int)
+    set_option(opts, "function_tolerance", function_tolerance, float)
+    set_option(opts, "step_tolerance", step_tolerance, float)
+    set_option(opts, "gradient_tolerance", gradient_tolerance, float)
     opts.loss = LOSSES[loss]
-    opts.loss_scale_px = float(loss_scale_px)
-    opts.focal_px = float(focal_px)
+    set_option(opts, "loss_scale_px", loss_scale_px, float)
+    set_option(opts, "focal_px", focal_px, float)
     opts.planar = 1 if planar else 0
-    opts.initial_damping = float(initial_damping)
+    set_option(opts, "initial_damping", initial_damping, float)
     return opts
 
 

@@ -7,7 +7,7 @@ import collections
 
 import numpy
 
-from ._lib import as_array, check, dptr, ffi, lib, workspace
+from ._lib import as_array, check, dptr, ffi, lib, set_option as _set, workspace
 
 MOTIONS = {
     "auto": lib.SUBSFM_MOTION_AUTO,
@@ -50,13 +50,6 @@ iterations, converged outer iterations run, whether the tolerance was met
 residual              RMS reprojection distance in normalised units
 noise_level           the noise level detection used (normalised units; 0 if none)
 status                the C status: 0 ok, 1 ROTATION_ONLY, 2 NOT_CONVERGED"""
-
-
-def _set(opts, name, value, cast):
-    try:
-        setattr(opts, name, cast(value))
-    except (OverflowError, TypeError, ValueError) as exc:
-        raise ValueError("%s: %s" % (name, exc))
 
 
 def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-9,
