@@ -90,6 +90,14 @@ int sf_all_finite(const double *v, size_t n)
     return 1;
 }
 
+int sf_all_positive_finite(const double *v, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; ++i)
+        if (!(v[i] > 0.0) || !isfinite(v[i])) return 0;
+    return 1;
+}
+
 subsfm_status sf_options_adopt(void *out, const void *defaults, size_t current_size,
                                const void *caller, size_t first_size)
 {

@@ -62,6 +62,8 @@ SF_INTERNAL subsfm_status sf_options_adopt(void *out, const void *defaults, size
 /* ---- Input checks ---------------------------------------------------------- */
 /* 1 when all n values are finite. */
 SF_INTERNAL int sf_all_finite(const double *v, size_t n);
+/* 1 when all n values are finite and positive (depths in front of a camera). */
+SF_INTERNAL int sf_all_positive_finite(const double *v, size_t n);
 
 /* ---- Seeded random numbers --------------------------------------------------
  * xoshiro256** (Blackman and Vigna) seeded through splitmix64: the same seed
@@ -74,6 +76,12 @@ SF_INTERNAL double sf_rng_uniform(sf_rng *r);            /* in [0, 1) */
 SF_INTERNAL double sf_rng_uniform_in(sf_rng *r, double lo, double hi);
 SF_INTERNAL double sf_rng_normal(sf_rng *r);             /* N(0, 1) */
 SF_INTERNAL void sf_rng_unit_vector3(sf_rng *r, double v[3]); /* uniform on S^2 */
+
+/* ---- n-vectors --------------------------------------------------------------- */
+/* sum_k a[k] b[k], and its square root for b = a (no scaling: for values of
+ * ordinary magnitude). */
+SF_INTERNAL double sf_dot(const double *a, const double *b, size_t n);
+SF_INTERNAL double sf_norm(const double *v, size_t n);
 
 /* ---- 3-vectors and 3x3 matrices (row-major double[9]) ---------------------- */
 SF_INTERNAL double sf_dot3(const double a[3], const double b[3]);

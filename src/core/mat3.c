@@ -1,7 +1,17 @@
-/* mat3.c - 3-vectors, 3x3 matrices (row-major) and rotations. */
+/* mat3.c - n-vectors, 3-vectors, 3x3 matrices (row-major) and rotations. */
 #include "core.h"
 #include "linalg.h"
 #include <math.h>
+
+double sf_dot(const double *a, const double *b, size_t n)
+{
+    double s = 0.0;
+    size_t k;
+    for (k = 0; k < n; ++k) s += a[k] * b[k];
+    return s;
+}
+
+double sf_norm(const double *v, size_t n) { return sqrt(sf_dot(v, v, n)); }
 
 double sf_dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 

@@ -18,21 +18,13 @@ void sf_proj_depth_layout(sf_arena *a, sf_proj_depth_scratch *s, int n)
     s->work = sf_arena_doubles(a, lw);
 }
 
-static double dot_n(const double *a, const double *b, int n)
-{
-    double s = 0.0;
-    int j;
-    for (j = 0; j < n; ++j) s += a[j] * b[j];
-    return s;
-}
-
 /* q -= (q . p) p, twice (classical Gram-Schmidt with re-orthogonalisation
  * keeps the basis orthonormal to rounding even for pixel-sized columns). */
 static void remove_component(double *q, const double *p, int n)
 {
     int pass, j;
     for (pass = 0; pass < 2; ++pass) {
-        double c = dot_n(q, p, n);
+        double c = sf_dot(q, p, n);
         for (j = 0; j < n; ++j) q[j] -= c * p[j];
     }
 }
@@ -48,10 +40,10 @@ subsfm_status sf_proj_image_basis(double *Q, const double *u, const double *w, i
     }
     for (k = 0; k < 3; ++k) {
         double *q = Q + (size_t)k * n;
-        double before = sqrt(dot_n(q, q, n)), after;
+        double before = sqrt(sf_dot(q, q, n)), after;
         int p;
         for (p = 0; p < k; ++p) remove_component(q, Q + (size_t)p * n, n);
-        after = sqrt(dot_n(q, q, n));
+        after = sqrt(sf_dot(q, q, n));
         /* rank < 3: the column is (numerically) in the span of the others */
         if (!(after > 1e-12 * before) || !(after > 0.0)) return SUBSFM_ERR_DEGENERATE;
         for (j = 0; j < n; ++j) q[j] /= after;

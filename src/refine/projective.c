@@ -86,20 +86,12 @@ subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n
     return SUBSFM_OK;
 }
 
-static double norm_n(const double *v, int len)
-{
-    double s = 0.0;
-    int k;
-    for (k = 0; k < len; ++k) s += v[k] * v[k];
-    return sqrt(s);
-}
-
 /* B[len][len-1] (row-major): an orthonormal basis of the complement of v,
  * the columns other than k of the Householder reflector that maps v to the
  * axis k of its largest entry. */
 static void tangent_basis(double *B, const double *v, int len)
 {
-    double h[12], hh = 0.0, l = norm_n(v, len);
+    double h[12], hh = 0.0, l = sf_norm(v, len);
     int k = 0, r, c, col;
     for (r = 1; r < len; ++r)
         if (fabs(v[r]) > fabs(v[k])) k = r;
@@ -154,7 +146,7 @@ static void project(double y[3], const double *P, const double *X)
 /* A projection this close to the line at infinity is not admissible. */
 static int at_infinity(const double y[3], const double *P, const double *X)
 {
-    return !(fabs(y[2]) > 1e-14 * norm_n(P, 12) * norm_n(X, 4));
+    return !(fabs(y[2]) > 1e-14 * sf_norm(P, 12) * sf_norm(X, 4));
 }
 
 static int proj_residuals(void *ctx, const double *s, double *r)
@@ -219,14 +211,14 @@ static subsfm_status proj_linearize(void *ctx, const double *s, double *r, doubl
 static double sphere_step(double *out, const double *v, const double *B, const double *d, int len,
                           int dim)
 {
-    double l = norm_n(v, len), ln, dn = norm_n(d, dim);
+    double l = sf_norm(v, len), ln, dn = sf_norm(d, dim);
     int r, q;
     for (r = 0; r < len; ++r) {
         double t = v[r];
         for (q = 0; q < dim; ++q) t += B[r * dim + q] * d[q];
         out[r] = t;
     }
-    ln = norm_n(out, len);
+    ln = sf_norm(out, len);
     for (r = 0; r < len; ++r) out[r] *= l / ln;
     return dn / l;
 }
@@ -278,19 +270,19 @@ static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj
     for (j = 0; j < n; ++j)
         for (q = 0; q < 4; ++q) s[c->oX + 4 * (size_t)j + q] = X[(size_t)q * n + j];
     for (i = 0; i < m; ++i)
-        if (!(norm_n(s + 12 * (size_t)i, 12) > 0.0)) return SUBSFM_ERR_DEGENERATE;
+        if (!(sf_norm(s + 12 * (size_t)i, 12) > 0.0)) return SUBSFM_ERR_DEGENERATE;
     for (j = 0; j < n; ++j)
-        if (!(norm_n(s + c->oX + 4 * (size_t)j, 4) > 0.0)) return SUBSFM_ERR_DEGENERATE;
+        if (!(sf_norm(s + c->oX + 4 * (size_t)j, 4) > 0.0)) return SUBSFM_ERR_DEGENERATE;
     /* C_0: the signed 3x3 minors of P_0 (P_0 C_0 = 0) */
     c->C0[0] = det3_cols(P, 1, 2, 3);
     c->C0[1] = -det3_cols(P, 0, 2, 3);
     c->C0[2] = det3_cols(P, 0, 1, 3);
     c->C0[3] = -det3_cols(P, 0, 1, 2);
-    p0n = norm_n(P, 12);
-    p1n = norm_n(P + 12, 12);
-    if (!(norm_n(c->C0, 4) > 1e-12 * p0n * p0n * p0n)) return SUBSFM_ERR_DEGENERATE;
+    p0n = sf_norm(P, 12);
+    p1n = sf_norm(P + 12, 12);
+    if (!(sf_norm(c->C0, 4) > 1e-12 * p0n * p0n * p0n)) return SUBSFM_ERR_DEGENERATE;
     project(e, P + 12, c->C0);
-    if (!(sf_norm3(e) > 1e-10 * p1n * norm_n(c->C0, 4))) return SUBSFM_ERR_DEGENERATE;
+    if (!(sf_norm3(e) > 1e-10 * p1n * sf_norm(c->C0, 4))) return SUBSFM_ERR_DEGENERATE;
     for (q = 0; q < NNZ_P; ++q) c->cam_index[q] = -1;
     for (i = 1; i < m; ++i)
         for (q = 0; q < NNZ_P; ++q)

@@ -19,14 +19,6 @@ static const double two_pi = 6.283185307179586476925286766559;
 
 static int max_i(int a, int b) { return a > b ? a : b; }
 
-static double dot_n(const double *a, const double *b, int n)
-{
-    double s = 0.0;
-    int i;
-    for (i = 0; i < n; ++i) s += a[i] * b[i];
-    return s;
-}
-
 /* An orthonormal basis a1, a2, b of R^3 with b along bin (bin != 0). */
 static void basis_around(double a1[3], double a2[3], double b[3], const double bin[3])
 {
@@ -68,14 +60,14 @@ static subsfm_status orthonormal_columns(double *q, int ldq, const double *src, 
     for (j = 0; j < ncols; ++j) {
         double *v = q + (size_t)j * ldq, n0, n;
         for (i = 0; i < rows; ++i) v[i] = src[i + (size_t)j * lds];
-        n0 = sqrt(dot_n(v, v, rows));
+        n0 = sqrt(sf_dot(v, v, rows));
         for (pass = 0; pass < 2; ++pass)
             for (c = 0; c < j; ++c) {
                 const double *u = q + (size_t)c * ldq;
-                double d = dot_n(u, v, rows);
+                double d = sf_dot(u, v, rows);
                 for (i = 0; i < rows; ++i) v[i] -= d * u[i];
             }
-        n = sqrt(dot_n(v, v, rows));
+        n = sqrt(sf_dot(v, v, rows));
         if (!(n > 1e-14 * n0) || !(n > 0.0)) return SUBSFM_ERR_DEGENERATE;
         for (i = 0; i < rows; ++i) v[i] /= n;
     }
@@ -88,7 +80,7 @@ static void project_off(double *x, const double *q, int ldq, int nq, int rows)
     int i, c;
     for (c = 0; c < nq; ++c) {
         const double *u = q + (size_t)c * ldq;
-        double d = dot_n(u, x, rows);
+        double d = sf_dot(u, x, rows);
         for (i = 0; i < rows; ++i) x[i] -= d * u[i];
     }
 }
@@ -112,11 +104,11 @@ static subsfm_status leading_left_vector(double *out, const double *y, int n, in
     int i, j;
     subsfm_status st;
     for (i = 0; i < 3; ++i)
-        for (j = 0; j < 3; ++j) g[i + 3 * j] = dot_n(y + (size_t)i * ld, y + (size_t)j * ld, n);
+        for (j = 0; j < 3; ++j) g[i + 3 * j] = sf_dot(y + (size_t)i * ld, y + (size_t)j * ld, n);
     st = top_eigenvector3(c, g, ws);
     if (st != SUBSFM_OK) return st;
     for (i = 0; i < n; ++i) out[i] = c[0] * y[i] + c[1] * y[i + ld] + c[2] * y[i + 2 * (size_t)ld];
-    nrm = sqrt(dot_n(out, out, n));
+    nrm = sqrt(sf_dot(out, out, n));
     if (!(nrm > 0.0) || !isfinite(nrm)) return SUBSFM_ERR_DEGENERATE;
     for (i = 0; i < n; ++i) out[i] /= nrm;
     return SUBSFM_OK;
@@ -237,9 +229,9 @@ static subsfm_status acc_null_vector_checked(row_acc *acc, sf_planar_ws *ws, int
                 double n, diff = 0.0, sgn;
                 memcpy(prev, x, sizeof(double) * (size_t)k);
                 cholesky_solve_vector(x, f, k);
-                n = sqrt(dot_n(x, x, k));
+                n = sqrt(sf_dot(x, x, k));
                 if (!(n > 0.0) || !isfinite(n)) break;
-                sgn = dot_n(x, prev, k) < 0.0 ? -1.0 : 1.0;
+                sgn = sf_dot(x, prev, k) < 0.0 ? -1.0 : 1.0;
                 for (i = 0; i < k; ++i) {
                     double e;
                     x[i] /= n;
@@ -421,17 +413,17 @@ static subsfm_status single_b(double V[6], double *vsq, const double bin[3], sf_
      * eigenvectors, and take the null vector zeta2 in its complement: the
      * trailing (np-1) x (np-1) block of P0 G P0. */
     for (i = 0; i < np; ++i) zeta1[i] = b[0] * ws->xs[i] + b[1] * ws->ys[i] + b[2];
-    nz = sqrt(dot_n(zeta1, zeta1, np));
+    nz = sqrt(sf_dot(zeta1, zeta1, np));
     if (!(nz > 0.0)) return SUBSFM_ERR_DEGENERATE;
     gv = ws->vecs + 2 * (size_t)n2;
     for (i = 0; i < np; ++i) gv[i] = zeta1[i] / nz;
     gv[0] += gv[0] >= 0.0 ? 1.0 : -1.0;
-    vtv = dot_n(gv, gv, np);
+    vtv = sf_dot(gv, gv, np);
     {
         double *u = ws->vecs + 3 * (size_t)n2, beta = 2.0 / vtv, cvu;
         g = acc.g;
-        for (i = 0; i < np; ++i) u[i] = dot_n(g + (size_t)i * np, gv, np); /* G symmetric: row = column */
-        cvu = dot_n(gv, u, np);
+        for (i = 0; i < np; ++i) u[i] = sf_dot(g + (size_t)i * np, gv, np); /* G symmetric: row = column */
+        cvu = sf_dot(gv, u, np);
         for (q = 0; q < np; ++q)
             for (i = 0; i < np; ++i)
                 g[i + (size_t)q * np] += -beta * (gv[i] * u[q] + u[i] * gv[q]) + beta * beta * cvu * gv[i] * gv[q];
@@ -536,12 +528,12 @@ static subsfm_status multiple_b(double A[6], double normal[3], const double *bs,
             flow_vector(ws->vecs + (size_t)j * n2, basis + 9 * i + 3 * ((j + 2) % 3), ws->sol, ws);
         if ((st = apply_h(ws, ws->vecs, 3)) != SUBSFM_OK) return st;
         project_off(hb, ws->qs, r, 2, r);
-        hh = dot_n(hb, hb, r);
+        hh = sf_dot(hb, hb, r);
         if (!(hh > 0.0)) return SUBSFM_ERR_DEGENERATE;
         for (j = 0; j < 2; ++j) {
             double *ha = ws->vecs + (size_t)(1 + j) * n2 + 3, v;
             project_off(ha, ws->qs, r, 2, r);
-            v = -dot_n(hb, ha, r) / hh;
+            v = -sf_dot(hb, ha, r) / hh;
             if (!isfinite(v)) return SUBSFM_ERR_DEGENERATE;
             for (q = 0; q < 3; ++q) Vs[6 * i + 3 * j + q] = basis[9 * i + 3 * j + q] + v * basis[9 * i + 6 + q];
         }
@@ -669,11 +661,11 @@ static subsfm_status intersection_normal(double normal[3], sf_planar_ws *ws)
     }
     for (w = 0; w < 3; ++w)
         for (v = 0; v < 3; ++v)
-            g3[w + 3 * v] = sgn[w] * sgn[v] * dot_n(ez + (size_t)w * n2, mez + (size_t)v * n2, n2);
+            g3[w + 3 * v] = sgn[w] * sgn[v] * sf_dot(ez + (size_t)w * n2, mez + (size_t)v * n2, n2);
     if ((st = top_eigenvector3(cvec, g3, ws)) != SUBSFM_OK) return st;
     for (p = 0; p < n2; ++p)
         bt[p] = sgn[0] * cvec[0] * mez[p] + sgn[1] * cvec[1] * mez[p + n2] + sgn[2] * cvec[2] * mez[p + 2 * (size_t)n2];
-    nb = sqrt(dot_n(bt, bt, n2));
+    nb = sqrt(sf_dot(bt, bt, n2));
     if (!(nb > 0.0) || !isfinite(nb)) return SUBSFM_ERR_DEGENERATE;
     for (p = 0; p < n2; ++p) bt[p] /= nb;
     acc_start(&acc, ws, k);

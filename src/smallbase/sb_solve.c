@@ -799,14 +799,6 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
     return SUBSFM_OK;
 }
 
-static int all_positive_finite_zeta(const double *v, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i)
-        if (!(v[i] > 0.0) || !isfinite(v[i])) return 0;
-    return 1;
-}
-
 /* The detected model must also fit: a solution whose reprojection residual
  * exceeds SB_MISFIT times the noise level (a correct fit gives about 1.4-1.7
  * times; measured) is the wrong motion type, typically when the T = 0
@@ -854,7 +846,7 @@ static subsfm_status fit_check(sb_problem *pb, int *motion, int *method, sb_outc
         st = iterate(pb, m, meth, &o2, 0);
         if (st != SUBSFM_OK) continue;
         r2 = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
-        if (r2 < best && all_positive_finite_zeta(w->zeta, np)) {
+        if (r2 < best && sf_all_positive_finite(w->zeta, np)) {
             best = r2;
             best_motion = m;
             best_method = meth;
@@ -887,7 +879,7 @@ static subsfm_status best_of_all_types(sb_problem *pb, int *motion, int *method,
         double r2;
         if (nf < min_frames(m)) continue;
         st = iterate(pb, m, meth, &o2, 0);
-        if (st != SUBSFM_OK || !all_positive_finite_zeta(w->zeta, np)) continue;
+        if (st != SUBSFM_OK || !sf_all_positive_finite(w->zeta, np)) continue;
         r2 = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
         if (r2 < best) {
             best = r2;
@@ -901,14 +893,6 @@ static subsfm_status best_of_all_types(sb_problem *pb, int *motion, int *method,
     if (!found) return st != SUBSFM_OK ? st : failure;
     save_solution(w, nf, n, np, 0);
     return SUBSFM_OK;
-}
-
-static int all_positive_finite(const double *v, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i)
-        if (!(v[i] > 0.0) || !isfinite(v[i])) return 0;
-    return 1;
 }
 
 static void write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
@@ -1084,7 +1068,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
         if (st != SUBSFM_OK) return st;
     }
     if (sigma == 0.0) sigma = noise_level(pb.w.s, pb.kmin, np, pb.n, pb.o.noise_sigma);
-    if (!all_positive_finite(pb.w.zeta, np)) return SUBSFM_ERR_POINT_AT_INFINITY;
+    if (!sf_all_positive_finite(pb.w.zeta, np)) return SUBSFM_ERR_POINT_AT_INFINITY;
     if (!sf_all_finite(pb.w.T, 3 * (size_t)pb.n) || !sf_all_finite(pb.w.R, 9 * (size_t)nf))
         return SUBSFM_ERR_NO_CONVERGENCE;
 

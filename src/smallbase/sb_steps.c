@@ -577,14 +577,6 @@ static void projected_phi(double *phi, const double *zeta, const double *q1, con
     sf_sb_project_rotation_out(phi, 3, q1, np);
 }
 
-static double dot(const double *a, const double *b, size_t n)
-{
-    double s = 0.0;
-    size_t i;
-    for (i = 0; i < n; ++i) s += a[i] * b[i];
-    return s;
-}
-
 /* Solve the symmetric positive definite 3x3 system N x = b in place (Cholesky). */
 static int solve_spd3(const double N[9], double *b, int nrhs)
 {
@@ -619,9 +611,9 @@ subsfm_status sf_sb_fit_translations(double *Tw, const double *zeta, const doubl
     int a, b, k;
     projected_phi(phi, zeta, q1, xs, ys, np);
     for (a = 0; a < 3; ++a)
-        for (b = 0; b < 3; ++b) N[a + 3 * b] = dot(phi + a * m, phi + b * m, m);
+        for (b = 0; b < 3; ++b) N[a + 3 * b] = sf_dot(phi + a * m, phi + b * m, m);
     for (k = 0; k < n; ++k)
-        for (a = 0; a < 3; ++a) Tw[3 * k + a] = dot(phi + a * m, A + (size_t)k * m, m);
+        for (a = 0; a < 3; ++a) Tw[3 * k + a] = sf_dot(phi + a * m, A + (size_t)k * m, m);
     if (!solve_spd3(N, Tw, n)) return SUBSFM_ERR_RANK_DEFICIENT;
     return SUBSFM_OK;
 }
@@ -739,7 +731,7 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
     memset(g, 0, sizeof(double) * q);
     projected_phi(phi, theta, q1, xs, ys, np);
     for (a = 0; a < 3; ++a)
-        for (b = 0; b < 3; ++b) PtP[a + 3 * b] = dot(phi + a * m, phi + b * m, m);
+        for (b = 0; b < 3; ++b) PtP[a + 3 * b] = sf_dot(phi + a * m, phi + b * m, m);
     for (k = 0; k < n; ++k) {
         const double *t = Tw + 3 * k, *ak = A + (size_t)k * m;
         double pr[3];
@@ -771,7 +763,7 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
                 N[p + (size_t)idx[j] * q] += ED[p + (size_t)j * np];
                 N[idx[j] + (size_t)p * q] += ED[p + (size_t)j * np];
             }
-        for (c = 0; c < 3; ++c) pr[c] = dot(phi + c * m, f, m);
+        for (c = 0; c < 3; ++c) pr[c] = sf_dot(phi + c * m, f, m);
         for (i = 0; i < qk; ++i) {
             double acc = 0.0;
             for (a = 0; a < 3; ++a) acc += Dt[a + 3 * i] * pr[a];
@@ -788,12 +780,12 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
      * and Tw), nor (BASIS) along V X for an r x r matrix X */
     for (i = 0; i < q; ++i) mu += N[i + (size_t)i * q];
     mu /= q;
-    znorm = dot(theta, theta, np);
+    znorm = sf_dot(theta, theta, np);
     for (i = 0; i < np; ++i)
         for (j = 0; j < np; ++j) N[i + (size_t)j * q] += mu * theta[i] * theta[j] / znorm;
     if (mode == SF_SB_REFIT_BASIS) {
         const double *Vc = theta + np;
-        double vn = dot(Vc, Vc, 3 * (size_t)r);
+        double vn = sf_dot(Vc, Vc, 3 * (size_t)r);
         for (b = 0; b < r; ++b)
             for (a = 0; a < 3; ++a)
                 for (c = 0; c < 3; ++c) {
@@ -823,7 +815,7 @@ static subsfm_status free_step(double *delta, const double *theta, const double 
     subsfm_status st;
     projected_phi(phi, theta, q1, xs, ys, np);
     for (a = 0; a < 3; ++a)
-        for (b = 0; b < 3; ++b) A3[a + 3 * b] = dot(phi + a * m, phi + b * m, m) * (a == b ? 1.0 + lambda : 1.0);
+        for (b = 0; b < 3; ++b) A3[a + 3 * b] = sf_dot(phi + a * m, phi + b * m, m) * (a == b ? 1.0 + lambda : 1.0);
     /* L3: Cholesky of A3 (lower, packed l00 l10 l20 l11 l21 l22) */
     if (!(A3[0] > 0.0)) return SUBSFM_ERR_RANK_DEFICIENT;
     L3[0] = sqrt(A3[0]);
@@ -847,7 +839,7 @@ static subsfm_status free_step(double *delta, const double *theta, const double 
         }
         sf_sb_project_rotation_out(f, 1, q1, np);
         for (p = 0; p < (int)m; ++p) f[p] = ak[p] - f[p];
-        for (c = 0; c < 3; ++c) pr[c] = dot(phi + c * m, f, m);
+        for (c = 0; c < 3; ++c) pr[c] = sf_dot(phi + c * m, f, m);
         /* y = L3^-1 g_k, kept for the back substitution */
         y[0] = pr[0] / L3[0];
         y[1] = (pr[1] - L3[1] * y[0]) / L3[3];

@@ -143,6 +143,26 @@ START_TEST(rng_is_deterministic_and_plausible)
 }
 END_TEST
 
+START_TEST(vector_helpers)
+{
+    const double a[5] = {1.0, -2.0, 3.0, 0.5, 4.0}, b[5] = {2.0, 1.0, -1.0, 4.0, 0.25};
+    const double pos[3] = {1e-300, 2.0, 1e300}, zero[3] = {1.0, 0.0, 2.0};
+    const double neg[3] = {1.0, -1e-300, 2.0};
+    double inf_nan[2];
+    inf_nan[0] = HUGE_VAL;
+    inf_nan[1] = nan("");
+    ck_assert_double_eq(sf_dot(a, b, 5), 2.0 - 2.0 - 3.0 + 2.0 + 1.0);
+    ck_assert_double_eq(sf_dot(a, b, 0), 0.0);
+    ck_assert_double_eq(sf_norm(a, 3), sqrt(14.0));
+    ck_assert_int_eq(sf_all_positive_finite(pos, 3), 1);
+    ck_assert_int_eq(sf_all_positive_finite(zero, 3), 0);
+    ck_assert_int_eq(sf_all_positive_finite(neg, 3), 0);
+    ck_assert_int_eq(sf_all_positive_finite(inf_nan, 1), 0);
+    ck_assert_int_eq(sf_all_positive_finite(inf_nan + 1, 1), 0);
+    ck_assert_int_eq(sf_all_positive_finite(zero, 1), 1);
+}
+END_TEST
+
 START_TEST(rotation_exp_log_round_trip)
 {
     const double ws[][3] = { { 0.3, -0.2, 0.1 }, { 1e-9, 2e-9, -1e-9 }, { 0.0, 0.0, 0.0 },
@@ -287,6 +307,7 @@ static Suite *core_suite(void)
     tcase_add_test(tc, workspace_check_statuses);
     tcase_add_test(tc, options_adopt_older_layouts);
     tcase_add_test(tc, rng_is_deterministic_and_plausible);
+    tcase_add_test(tc, vector_helpers);
     tcase_add_test(tc, rotation_exp_log_round_trip);
     tcase_add_test(tc, nearest_rotation_projects);
     tcase_add_test(tc, svd_and_qr_through_the_arena);
