@@ -3,7 +3,7 @@
 # double precision (arm-none-eabi-gcc + newlib, the strict warning set) and
 # prints the code size. Compile only: Debian has no LAPACK for bare metal, so
 # the robot's build links its own. LAPACKE's headers come from the host
-# (they are platform-independent); CBLAS gets a one-function prototype.
+# (they are platform-independent); CBLAS gets prototypes of the functions used.
 # Installs gcc-arm-none-eabi and libnewlib-arm-none-eabi (without recommends)
 # with apt-get when missing and run as root.
 set -u
@@ -25,11 +25,14 @@ for h in lapacke.h lapack.h lapacke_config.h lapacke_mangling.h; do
   cp "$src" "$stage/$h"
 done
 cat > "$stage/cblas.h" <<'H'
-/* The one CBLAS function subsfm calls, for the compile-only firmware check. */
+/* The CBLAS functions subsfm calls, for the compile-only firmware check. */
 enum CBLAS_ORDER { CblasRowMajor = 101, CblasColMajor = 102 };
 enum CBLAS_TRANSPOSE { CblasNoTrans = 111, CblasTrans = 112, CblasConjTrans = 113 };
+enum CBLAS_UPLO { CblasUpper = 121, CblasLower = 122 };
 void cblas_dgemm(enum CBLAS_ORDER, enum CBLAS_TRANSPOSE, enum CBLAS_TRANSPOSE, int, int, int,
                  double, const double *, int, const double *, int, double, double *, int);
+void cblas_dsyrk(enum CBLAS_ORDER, enum CBLAS_UPLO, enum CBLAS_TRANSPOSE, int, int,
+                 double, const double *, int, double, double *, int);
 H
 flags="-std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror -mcpu=cortex-m7 -mthumb \
  -mfpu=fpv5-d16 -mfloat-abi=hard -Os -ffunction-sections -fvisibility=hidden \
