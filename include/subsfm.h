@@ -91,6 +91,9 @@ typedef enum subsfm_status {
     SUBSFM_ERR_BAD_STATE = -18,    /* a state buffer was not initialised by this library or is corrupt */
     SUBSFM_ERR_INTERNAL = -19      /* a bug in subsfm: please report it */
 } subsfm_status;
+/* SUBSFM_ERR_INTERNAL may come from any function that returns a status (it
+ * means a broken internal invariant, never a property of the input); the
+ * per-function status lists below leave it out. */
 
 /** Text naming a status code: a static string, never NULL. Unknown codes get
  *  "unknown subsfm status". */
@@ -870,7 +873,8 @@ SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, doubl
 
 /** Bytes of workspace subsfm_refine_projective_solve() needs for m images
  *  and n points. opts may be NULL. Statuses: SUBSFM_ERR_NULL_POINTER,
- *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION (the options are
+ *  validated as by the solver), SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
  *  residuals 2 m n than unknowns 11 m - 15 + 3 n), SUBSFM_ERR_SIZE_OVERFLOW
  *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Workspace: about
  *  (6 c + 30) n + 35 m n + 2 c^2 doubles, c = 11 m - 15. */

@@ -725,9 +725,11 @@ START_TEST(projective_every_status)
                      SUBSFM_ERR_BAD_SIZE);
     opts.initial_damping = 0.0;
     ck_assert_int_eq(PSOLVE(s.u, P, X, &opts, ws.ptr, sz), SUBSFM_ERR_BAD_OPTION);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, PM, PN, &opts), SUBSFM_ERR_BAD_OPTION);
     subsfm_refine_options_init(&opts);
     opts.struct_size = 1;
     ck_assert_int_eq(PSOLVE(s.u, P, X, &opts, ws.ptr, sz), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, PM, PN, &opts), SUBSFM_ERR_BAD_STRUCT_SIZE);
     subsfm_refine_options_init(&opts);
     rep.struct_size = sizeof rep + 1;
     ck_assert_int_eq(PSOLVE(s.u, P, X, NULL, ws.ptr, sz), SUBSFM_ERR_BAD_STRUCT_SIZE);
