@@ -480,13 +480,13 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
  * x -> G(x) in the balanced (or kinetic) gauge: the next depths mix the last
  * steps' map values so as to minimise the residual G(x) - x in least squares.
  * Safeguard: extrapolated depths whose residual (the relative depth change of
- * the stopping rule) exceeds the previous step's, or that lose rank, are
+ * the stopping rule) exceeds twice the previous step's, or that lose rank, are
  * replaced by the plain step; that costs an iteration and restarts the mix.
  * The fixed point, the stopping rule and sigma-hat are unchanged (to the
  * stopping tolerance); measured median iterations fall from 23-28 to 12-13
  * (section 5.1 set-up, n = 15) and from 64-200 to 15-36 (section 5.2), and
  * the share of slowly varying 5 px runs converged within 200 iterations
- * from 34-76% to 88-96% (bench/bench_projective.py accel).
+ * from 34-76% to 92-98% (bench/bench_projective.py accel).
  *
  * Sizes.  m >= 2 images, n >= 6 points and d = 2mn - 3n - 11m + 15 > 0 (the
  * degrees of freedom of (41)); for m = 2 that is n >= 8.

@@ -269,8 +269,11 @@ static int anderson_step(const solve_layout *L, anderson *an, double *lam, const
 
 /* Safeguard: an extrapolation is kept when its residual (the relative depth
  * change of the stopping rule) is at most this multiple of the previous
- * accepted one. */
-#define PROJ_ACCEL_GROWTH 1.0
+ * accepted one. Anderson's residuals are not monotone: measured on the
+ * slowly varying 5 px scenes (m = 10, 50 trials), 2 instead of 1 converges in
+ * 92% instead of 88% of the runs (90th percentile 69 instead of 200
+ * iterations) and changes nothing in the other cells; 10 is worse again. */
+#define PROJ_ACCEL_GROWTH 2.0
 
 /* Drops extrapolated depths for the plain step G(x_prev) kept in g_prev and
  * restarts the history (the previous step stays the reference). */
