@@ -489,7 +489,9 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
  * from 34-76% to 92-98% (bench/bench_projective.py accel).
  *
  * Sizes.  m >= 2 images, n >= 6 points and d = 2mn - 3n - 11m + 15 > 0 (the
- * degrees of freedom of (41)); for m = 2 that is n >= 8.
+ * degrees of freedom of (41)); for m = 2 that is n >= 8. LAPACK's int
+ * dimensions bound 12 n and 6 m by INT_MAX, and with acceleration (depths
+ * other than RELATIVE and acceleration > 0) m n too; beyond: SUBSFM_ERR_BAD_SIZE.
  */
 
 /** Depth parametrisation and gauge of the depth update. Explicit values. */

@@ -43,13 +43,21 @@ static subsfm_status read_options(subsfm_proj_options *o, const subsfm_proj_opti
     return SUBSFM_OK;
 }
 
-static subsfm_status check_sizes(int m, int n, int dual)
+/* Depth of the Anderson acceleration the options ask for (0: plain iteration). */
+static int acceleration_depth(const subsfm_proj_options *o)
+{
+    return o->depths == SUBSFM_PROJ_DEPTHS_RELATIVE ? 0 : o->acceleration;
+}
+
+static subsfm_status check_sizes(int m, int n, const subsfm_proj_options *o)
 {
     double d = 2.0 * m * n - 3.0 * n - 11.0 * m + 15.0;
     if (m < 2 || n < 6 || !(d > 0.0)) return SUBSFM_ERR_BAD_SIZE;
-    /* LAPACK takes int dimensions: the n x 3m stack must be addressable */
+    /* LAPACK takes int dimensions: the n x 3m stack must be addressable, and
+     * so must the mn x depth least-squares problem of the acceleration */
     if ((double)n * 12.0 > (double)INT_MAX || 3.0 * m > (double)INT_MAX / 2) return SUBSFM_ERR_BAD_SIZE;
-    if (dual && n > SUBSFM_PROJ_DUAL_MAX_POINTS) return SUBSFM_ERR_BAD_SIZE;
+    if (acceleration_depth(o) > 0 && (double)m * n > (double)INT_MAX) return SUBSFM_ERR_BAD_SIZE;
+    if (o->dual && n > SUBSFM_PROJ_DUAL_MAX_POINTS) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;
 }
 
@@ -104,7 +112,7 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     }
     if (st != SUBSFM_OK) return st;
     L->lwork_buf = sf_arena_doubles(a, L->lwork);
-    L->depth = o->depths == SUBSFM_PROJ_DEPTHS_RELATIVE ? 0 : o->acceleration;
+    L->depth = acceleration_depth(o);
     L->dF = L->dG = L->g_prev = L->f_prev = L->A = L->b = L->ls_work = NULL;
     L->ls_lwork = 0;
     if (L->depth > 0) {
@@ -130,7 +138,7 @@ subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n, const subs
     subsfm_status st;
     if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
     if ((st = read_options(&o, opts)) != SUBSFM_OK) return st;
-    if ((st = check_sizes(m, n, o.dual)) != SUBSFM_OK) return st;
+    if ((st = check_sizes(m, n, &o)) != SUBSFM_OK) return st;
     sf_arena_measure(&a);
     if ((st = solve_layout_compute(&a, &L, m, n, &o)) != SUBSFM_OK) return st;
     if (sf_arena_total(&a) == SIZE_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;

@@ -319,6 +319,17 @@ START_TEST(bad_inputs_get_their_statuses)
     o.dual = 2;
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 6, 12, &o), SUBSFM_ERR_BAD_OPTION);
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 1 << 30, 1 << 30, NULL), SUBSFM_ERR_BAD_SIZE);
+    /* m n = 2^32 + 2^17 rows of the acceleration's least squares do not fit
+     * LAPACK's int (a cast to int made them 2^17); the plain iteration has no
+     * such matrix */
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, NULL), SUBSFM_ERR_BAD_SIZE);
+    subsfm_proj_options_init(&o);
+    o.acceleration = 0;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), SUBSFM_OK);
+    ck_assert(need > (size_t)65536 * 65538 * 8);
+    o.acceleration = 1;
+    o.depths = SUBSFM_PROJ_DEPTHS_RELATIVE;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), SUBSFM_OK);
 
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 6, 12, NULL), SUBSFM_OK);
     w = tu_alloc(need + 64, 0);
