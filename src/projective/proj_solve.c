@@ -84,20 +84,20 @@ typedef struct solve_layout {
 static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, int n,
                                           const subsfm_proj_options *o)
 {
-    size_t mn = (size_t)m * n;
+    size_t mn = sf_size_mul((size_t)m, (size_t)n, &a->overflow); /* can exceed a 32-bit size_t */
     int k = n < 3 * m ? n : 3 * m;
     subsfm_status st;
-    L->B = sf_arena_doubles(a, mn * 3);
+    L->B = sf_arena_doubles(a, sf_size_mul(mn, 3, &a->overflow));
     L->lam = sf_arena_doubles(a, mn);
     L->lam_new = sf_arena_doubles(a, mn);
-    L->Wt = sf_arena_doubles(a, mn * 3);
+    L->Wt = sf_arena_doubles(a, sf_size_mul(mn, 3, &a->overflow));
     L->E = sf_arena_doubles(a, (size_t)n * 4);
     L->hist = sf_arena_doubles(a, (size_t)o->max_iterations);
     L->Pw = sf_arena_doubles(a, (size_t)m * 12);
     L->idx = sf_arena_ints(a, (size_t)n);
     sf_proj_depth_layout(a, &L->ds, n);
     if (!o->dual) {
-        L->Ul = sf_arena_doubles(a, (size_t)n * k);
+        L->Ul = sf_arena_doubles(a, sf_size_mul((size_t)n, (size_t)k, &a->overflow));
         L->s = sf_arena_doubles(a, (size_t)k);
         st = sf_svd_lwork('S', 'N', n, 3 * m, &L->lwork);
         L->Mm = L->C = L->Ad = L->ev = NULL;
@@ -116,7 +116,7 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     L->dF = L->dG = L->g_prev = L->f_prev = L->A = L->b = L->ls_work = NULL;
     L->ls_lwork = 0;
     if (L->depth > 0) {
-        size_t ring = mn * (size_t)L->depth;
+        size_t ring = sf_size_mul(mn, (size_t)L->depth, &a->overflow);
         L->dF = sf_arena_doubles(a, ring);
         L->dG = sf_arena_doubles(a, ring);
         L->A = sf_arena_doubles(a, ring);

@@ -56,11 +56,11 @@ static subsfm_status stream_svd_lwork(size_t *lwork, int n, int cap)
 
 static void stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap, size_t svd_lwork)
 {
-    size_t cn = (size_t)cap * n;
+    size_t cn = sf_size_mul((size_t)cap, (size_t)n, &a->overflow); /* can exceed a 32-bit size_t */
     int kmax = n < 3 * cap ? n : 3 * cap;
     L->h = (stream_header *)sf_arena_bytes(a, 1, sizeof(stream_header));
-    L->u = sf_arena_doubles(a, cn * 2);
-    L->B = sf_arena_doubles(a, cn * 3);
+    L->u = sf_arena_doubles(a, sf_size_mul(cn, 2, &a->overflow));
+    L->B = sf_arena_doubles(a, sf_size_mul(cn, 3, &a->overflow));
     L->lam = sf_arena_doubles(a, cn);
     L->lam_out = sf_arena_doubles(a, cn);
     L->E = sf_arena_doubles(a, (size_t)n * 4);
@@ -71,8 +71,8 @@ static void stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap,
     L->lam_eval = sf_arena_doubles(a, cn);
     L->E_new = sf_arena_doubles(a, (size_t)n * 4);
     L->P_new = sf_arena_doubles(a, (size_t)cap * 12);
-    L->Wt = sf_arena_doubles(a, cn * 3);
-    L->Ul = sf_arena_doubles(a, (size_t)n * kmax);
+    L->Wt = sf_arena_doubles(a, sf_size_mul(cn, 3, &a->overflow));
+    L->Ul = sf_arena_doubles(a, sf_size_mul((size_t)n, (size_t)kmax, &a->overflow));
     L->s = sf_arena_doubles(a, (size_t)kmax);
     L->idx = sf_arena_ints(a, (size_t)n);
     sf_proj_depth_layout(a, &L->ds, n);

@@ -752,6 +752,7 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
 {
     int n2 = 2 * np, r = n2 - 3, kmax = np + 3;
     size_t lw;
+    int *ov = &a->overflow; /* products of counts can exceed a 32-bit size_t */
     if (method == SF_PLANAR_INTERSECTION) kmax = max_i(kmax, 3 * np);
     ws->np = np;
     ws->kmax = kmax;
@@ -763,12 +764,12 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     ws->s_full = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->s_h = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->qs = sf_arena_doubles(a, (size_t)r * 2);
-    ws->cbuf = sf_arena_doubles(a, (size_t)np * (size_t)(n2 + 2));
+    ws->cbuf = sf_arena_doubles(a, sf_size_mul((size_t)np, (size_t)n2 + 2, ov));
     /* the formed (I - P_S) H: only the intersection system (15) needs it */
-    ws->ph = method == SF_PLANAR_INTERSECTION ? sf_arena_doubles(a, (size_t)n2 * (size_t)n2) : NULL;
+    ws->ph = method == SF_PLANAR_INTERSECTION ? sf_arena_doubles(a, sf_size_mul((size_t)n2, (size_t)n2, ov)) : NULL;
     ws->vecs = sf_arena_doubles(a, (size_t)n2 * SF_PLANAR_VEC_COLS);
-    ws->acc = sf_arena_doubles(a, (size_t)ws->lda_acc * (size_t)kmax);
-    ws->gram = sf_arena_doubles(a, (size_t)2 * kmax * (size_t)kmax); /* G and its factor */
+    ws->acc = sf_arena_doubles(a, sf_size_mul((size_t)ws->lda_acc, (size_t)kmax, ov));
+    ws->gram = sf_arena_doubles(a, sf_size_mul3(2, (size_t)kmax, (size_t)kmax, ov)); /* G and its factor */
     ws->sol = sf_arena_doubles(a, (size_t)kmax);
     ws->sv = sf_arena_doubles(a, (size_t)kmax);
     ws->ls_a = sf_arena_doubles(a, (size_t)6 * r);

@@ -136,13 +136,13 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratc
 {
     const int n = nf - 1, m = 2 * np;
     size_t need = 0, t = 0, pl_s = 0, pl_p = 0;
-    int r;
+    int r, ov = 0;
     subsfm_status st = sf_sb_annihilator_lwork(np, &t);
     if (st != SUBSFM_OK) return st;
     need = t;
     st = sf_sb_factor_lwork(np, n, &t);
     if (st != SUBSFM_OK) return st;
-    need = max_size(need, t + (size_t)m * n);
+    need = max_size(need, sf_size_add(t, sf_size_mul((size_t)m, (size_t)n, &ov), &ov));
     st = sf_sb_depth_scratch(np, 3, &t);
     if (st != SUBSFM_OK) return st;
     need = max_size(need, t);
@@ -166,6 +166,7 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratc
         pl_s = max_size(pl_s, a);
         pl_p = max_size(pl_p, b);
     }
+    if (ov) return SUBSFM_ERR_SIZE_OVERFLOW;
     *scratch = max_size(need, pl_s);
     /* persist: general keeps a candidate (np + 3n); linear its basis t (3),
      * magnitudes m (n) and a candidate (np + n + 3n + 2np) */
@@ -177,6 +178,7 @@ static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int meth
 {
     const size_t n = (size_t)nf - 1, m = (size_t)2 * np;
     const size_t kmin = m < n ? m : n;
+    int *ov = &a->overflow; /* products of counts can exceed a 32-bit size_t */
     subsfm_status st = scratch_need(np, nf, method_opt, &w->scratch_doubles, &w->persist_doubles);
     if (st != SUBSFM_OK) return st;
     w->xs = sf_arena_doubles(a, np);
@@ -186,17 +188,17 @@ static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int meth
     w->q1 = sf_arena_doubles(a, 3 * m);
     w->R = sf_arena_doubles(a, 9 * (size_t)nf);
     w->R_prev = sf_arena_doubles(a, 9 * (size_t)nf);
-    w->D = sf_arena_doubles(a, m * n);
-    w->A = sf_arena_doubles(a, m * n);
-    w->S = sf_arena_doubles(a, m * kmin);
+    w->D = sf_arena_doubles(a, sf_size_mul(m, n, ov));
+    w->A = sf_arena_doubles(a, sf_size_mul(m, n, ov));
+    w->S = sf_arena_doubles(a, sf_size_mul(m, kmin, ov));
     w->s = sf_arena_doubles(a, n > 3 ? n : 3);
-    w->Vt = sf_arena_doubles(a, kmin * n);
+    w->Vt = sf_arena_doubles(a, sf_size_mul(kmin, n, ov));
     w->zeta = sf_arena_doubles(a, np);
     w->zeta_prev = sf_arena_doubles(a, np);
     w->Tw = sf_arena_doubles(a, 3 * n);
     w->T = sf_arena_doubles(a, 3 * n);
     w->T_prev = sf_arena_doubles(a, 3 * n);
-    w->ray_weight = sf_arena_doubles(a, (size_t)nf * np);
+    w->ray_weight = sf_arena_doubles(a, sf_size_mul((size_t)nf, (size_t)np, ov));
     w->saved_R = sf_arena_doubles(a, 9 * (size_t)nf);
     w->saved_T = sf_arena_doubles(a, 3 * n);
     w->saved_zeta = sf_arena_doubles(a, np);

@@ -392,11 +392,16 @@ subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const
 
 subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles)
 {
-    size_t lwork = 0;
-    int cols = 18 > 4 * k ? 18 : 4 * k;
+    size_t lwork = 0, total;
+    int cols = 18 > 4 * k ? 18 : 4 * k, ov = 0;
     subsfm_status st = sf_sym_eig_lwork('V', np, &lwork);
     if (st != SUBSFM_OK) return st;
-    *doubles = 2 * (size_t)np * np + (size_t)np + (size_t)np * cols + lwork;
+    /* 2 np^2 + np + np cols + lwork, checked: np^2 can exceed a 32-bit size_t */
+    total = sf_size_mul3(2, (size_t)np, (size_t)np, &ov);
+    total = sf_size_add(total, sf_size_mul((size_t)np, (size_t)cols + 1, &ov), &ov);
+    total = sf_size_add(total, lwork, &ov);
+    if (ov) return SUBSFM_ERR_SIZE_OVERFLOW;
+    *doubles = total;
     return SUBSFM_OK;
 }
 
@@ -649,25 +654,31 @@ static int refit_nparams(int np, int n, int mode, int r)
 
 /* Doubles of free_step's work area: Nr (np^2), L (6 n np), P Phi (6np), f (2np),
  * g_t (3n), delta_zeta (np). */
-static size_t free_step_doubles(int np, int n)
+static size_t free_step_doubles(int np, int n, int *ov)
 {
-    return (size_t)np * np + 6 * (size_t)n * np + 6 * (size_t)np + 2 * (size_t)np + 3 * (size_t)n + (size_t)np;
+    size_t total = sf_size_mul((size_t)np, (size_t)np, ov);
+    total = sf_size_add(total, sf_size_mul3(6, (size_t)n, (size_t)np, ov), ov);
+    return sf_size_add(total, 9 * (size_t)np + 3 * (size_t)n, ov);
 }
 
 subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *doubles)
 {
-    size_t q;
+    size_t q, total;
+    int ov = 0;
     if ((mode != SF_SB_REFIT_FREE && mode != SF_SB_REFIT_BASIS) || r < 1 || r > 3)
         return SUBSFM_ERR_INTERNAL;
     q = (size_t)refit_nparams(np, n, mode, r);
     if (mode == SF_SB_REFIT_FREE) {
         /* free_step's work, then delta, theta, theta' (q), residual (2np), Tw' (3n) */
-        *doubles = free_step_doubles(np, n) + 3 * q + 2 * (size_t)np + 3 * (size_t)n;
-        return SUBSFM_OK;
+        total = sf_size_add(free_step_doubles(np, n, &ov), 3 * q + 2 * (size_t)np + 3 * (size_t)n, &ov);
+    } else {
+        /* N, Nw (q x q); g, delta, theta, theta' (q); P Phi (6np); residual (2np);
+         * C, E (3np each); E Dt (12np); Tw' (3n) */
+        total = sf_size_mul3(2, q, q, &ov);
+        total = sf_size_add(total, 4 * q + (size_t)np * (6 + 2 + 3 + 3 + 12) + (size_t)3 * n, &ov);
     }
-    /* N, Nw (q x q); g, delta, theta, theta' (q); P Phi (6np); residual (2np);
-     * C, E (3np each); E Dt (12np); Tw' (3n) */
-    *doubles = 2 * q * q + 4 * q + (size_t)np * (6 + 2 + 3 + 3 + 12) + (size_t)3 * n;
+    if (ov) return SUBSFM_ERR_SIZE_OVERFLOW;
+    *doubles = total;
     return SUBSFM_OK;
 }
 
@@ -891,14 +902,14 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
     size_t need = 0;
     double *N, *Nw, *g, *delta, *theta, *theta_n, *phi, *f, *C, *E, *ED, *Tn;
     double lambda = 0.0, F;
-    int step, i;
+    int step, i, ov = 0; /* sf_sb_refit_scratch has checked the sizes */
     subsfm_status st = sf_sb_refit_scratch(np, n, mode, r, &need);
     if (st != SUBSFM_OK) return st;
     if (scratch_doubles < need) return SUBSFM_ERR_INTERNAL;
     if (mode == SF_SB_REFIT_FREE) {
         N = scratch; /* free_step's work */
         Nw = g = phi = C = E = ED = NULL;
-        delta = N + free_step_doubles(np, n);
+        delta = N + free_step_doubles(np, n, &ov);
         theta = delta + q;
         theta_n = theta + q;
         f = theta_n + q;
