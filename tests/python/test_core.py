@@ -79,6 +79,10 @@ def test_option_values_must_be_numbers_of_the_c_type():
         subsfm.scene_small_baseline(noise_px="0.1")
     with pytest.raises(ValueError, match="window"):
         subsfm.ProjectiveStream(10, window=2 ** 40)
+    with pytest.raises(ValueError, match="max_iterations must be an integer"):
+        subsfm.small_baseline(np.zeros((4, 20, 2)), max_iterations=10.5)
+    with pytest.raises(ValueError, match="seed must be an integer"):
+        subsfm.scene_projective(seed=1.5)
 
 
 def test_workspace_is_aligned():

@@ -98,9 +98,12 @@ def as_array(value, shape, name):
 def set_option(opts, name, value, cast):
     """opts.name = cast(value) for a field of a cffi options struct (cast int or
     float). A value that is not a real number of the field's C type (text,
-    complex, out of range) raises ValueError naming the field."""
-    if isinstance(value, (str, bytes, complex)):
+    complex, a fraction for an integer field, out of range) raises ValueError
+    naming the field."""
+    if isinstance(value, (str, bytes, complex, np.complexfloating)):
         raise ValueError("%s must be a number, got %r" % (name, value))
+    if cast is int and isinstance(value, (float, np.floating)) and not float(value).is_integer():
+        raise ValueError("%s must be an integer, got %r" % (name, value))
     try:
         setattr(opts, name, cast(value))
     except (OverflowError, TypeError, ValueError) as exc:
