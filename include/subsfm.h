@@ -207,7 +207,7 @@ typedef struct subsfm_sb_scene_options {
                                  in [0, 90] (10) */
     double image_size_px;     /* image width in pixels, > 0: f = (size / 2) / tan(fov / 2) (500) */
     double noise_px;          /* std of Gaussian pixel noise added to every coordinate,
-                                 frame 0 included, >= 0 (0) */
+                                 frame 0 included, >= 0 with noise_px / f <= 1e100 (0) */
     uint64_t seed;            /* seed of every draw (0) */
 } subsfm_sb_scene_options;
 
@@ -701,7 +701,8 @@ SUBSFM_API void subsfm_proj_scene_options_init(subsfm_proj_scene_options *opts);
  *    NULL); X[4][n] true points, last row 1 (may be NULL).
  *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION (non-finite or negative
- *  deviations, distance <= box diagonal / 2, ...). Cost O(m n). */
+ *  deviations, distance <= box diagonal / 2, a real option above 1e100 in
+ *  magnitude (the pixels would overflow), ...). Cost O(m n). */
 SUBSFM_API subsfm_status subsfm_proj_scene_generate(double *u, double *P, double *X,
                                                     const subsfm_proj_scene_options *opts);
 

@@ -30,18 +30,23 @@ void subsfm_proj_scene_options_init(subsfm_proj_scene_options *opts)
     opts->seed = 0;
 }
 
-static int finite_nonneg(double v) { return isfinite(v) && v >= 0.0; }
+/* Every real option is at most this in magnitude, so that the products that
+ * make the pixels (K, the cube, the noise) stay far from overflow. */
+#define PROJ_SCENE_MAX_MAGNITUDE 1e100
+
+static int bounded(double v) { return fabs(v) <= PROJ_SCENE_MAX_MAGNITUDE; } /* false for NaN */
+static int bounded_nonneg(double v) { return bounded(v) && v >= 0.0; }
 
 static subsfm_status check_options(const subsfm_proj_scene_options *o)
 {
     if (o->struct_size != sizeof(*o)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
     if (o->n < 1 || o->m < 1 || (double)o->n * o->m * 12.0 > 4e18) return SUBSFM_ERR_BAD_SIZE;
     if ((o->slowly_varying != 0 && o->slowly_varying != 1) || !(o->box_side > 0.0) ||
-        !isfinite(o->box_side) || !isfinite(o->distance) ||
-        !(o->distance > 0.5 * sqrt(3.0) * o->box_side) || !isfinite(o->focal_mean) ||
-        !finite_nonneg(o->focal_std) || !isfinite(o->skew_mean) || !finite_nonneg(o->skew_std) ||
-        !isfinite(o->aspect_mean) || !finite_nonneg(o->aspect_std) || !isfinite(o->pp_mean) ||
-        !finite_nonneg(o->pp_std) || !finite_nonneg(o->step_deg) || !finite_nonneg(o->noise_px))
+        !bounded(o->box_side) || !bounded(o->distance) ||
+        !(o->distance > 0.5 * sqrt(3.0) * o->box_side) || !bounded(o->focal_mean) ||
+        !bounded_nonneg(o->focal_std) || !bounded(o->skew_mean) || !bounded_nonneg(o->skew_std) ||
+        !bounded(o->aspect_mean) || !bounded_nonneg(o->aspect_std) || !bounded(o->pp_mean) ||
+        !bounded_nonneg(o->pp_std) || !bounded_nonneg(o->step_deg) || !bounded_nonneg(o->noise_px))
         return SUBSFM_ERR_BAD_OPTION;
     return SUBSFM_OK;
 }

@@ -19,6 +19,8 @@
 #define SB_MIN_RELATIVE_DEPTH 1e-3
 /* Scenes drawn before giving up with SUBSFM_ERR_DEGENERATE. */
 #define SB_MAX_ATTEMPTS 100
+/* Largest noise std in normalised units (noise_px / f): far from overflow. */
+#define SB_MAX_NOISE 1e100
 /* The noise has its own stream (seeded from seed ^ this), so that the same
  * seed gives the same geometry with and without noise. */
 #define SB_NOISE_STREAM 0x6e6f6973652d7362ull
@@ -43,6 +45,12 @@ void subsfm_sb_scene_options_init(subsfm_sb_scene_options *opts)
     opts->seed = 0;
 }
 
+/* f = (image_size / 2) / tan(fov / 2) in pixels. */
+static double focal_length(const subsfm_sb_scene_options *o)
+{
+    return 0.5 * o->image_size_px / tan(0.5 * SF_RAD_PER_DEG * o->fov_deg);
+}
+
 static subsfm_status check_options(const subsfm_sb_scene_options *o)
 {
     int overflow = 0;
@@ -65,6 +73,9 @@ static subsfm_status check_options(const subsfm_sb_scene_options *o)
         return SUBSFM_ERR_BAD_OPTION;
     if (!(o->max_rotation_deg >= 0.0 && o->max_rotation_deg <= 90.0)) return SUBSFM_ERR_BAD_OPTION;
     if (!(o->image_size_px > 0.0) || !(o->noise_px >= 0.0)) return SUBSFM_ERR_BAD_OPTION;
+    /* the noise in normalised units must stay far from overflow (the
+     * coordinates are bounded by tan(fov / 2) / SB_MIN_RELATIVE_DEPTH) */
+    if (o->noise_px > 0.0 && !(o->noise_px / focal_length(o) <= SB_MAX_NOISE)) return SUBSFM_ERR_BAD_OPTION;
     return SUBSFM_OK;
 }
 
@@ -211,8 +222,7 @@ static int draw_scene(double *x, double *R, double *T, double *Z, double *normal
 static void add_noise(double *x, const subsfm_sb_scene_options *o)
 {
     const size_t n = 2 * (size_t)o->nf * (size_t)o->np;
-    double f = 0.5 * o->image_size_px / tan(0.5 * SF_RAD_PER_DEG * o->fov_deg);
-    double sigma = o->noise_px / f;
+    double sigma = o->noise_px / focal_length(o);
     sf_rng r;
     size_t k;
     if (o->noise_px == 0.0) return;

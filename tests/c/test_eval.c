@@ -626,6 +626,25 @@ START_TEST(scene_statuses)
     EXPECT_OPTION_STATUS(image_size_px, INFINITY, SUBSFM_ERR_BAD_OPTION);
     EXPECT_OPTION_STATUS(noise_px, -0.5, SUBSFM_ERR_BAD_OPTION);
     EXPECT_OPTION_STATUS(noise_px, INFINITY, SUBSFM_ERR_BAD_OPTION);
+    {
+        /* finite options whose noise in normalised units (noise_px / f)
+         * overflows: the scene came back with Inf coordinates and SUBSFM_OK;
+         * now noise_px / f <= 1e100 */
+        subsfm_sb_scene_options o = base;
+        o.noise_px = 1e300;
+        o.image_size_px = 1e-10;
+        ck_assert_int_eq(scene_draw(&s, &o), SUBSFM_ERR_BAD_OPTION);
+        ck_assert_double_eq(s.x[0], SENTINEL);
+        o.noise_px = 1e250;
+        o.image_size_px = 500.0;
+        ck_assert_int_eq(scene_draw(&s, &o), SUBSFM_ERR_BAD_OPTION);
+        ck_assert_double_eq(s.x[0], SENTINEL);
+        o.noise_px = 0.0; /* no noise: any image size */
+        o.image_size_px = 1e-300;
+        ck_assert_int_eq(scene_draw(&s, &o), SUBSFM_OK);
+        s.x[0] = SENTINEL;
+        s.tau = SENTINEL;
+    }
 
     /* edges that are valid: one point, two frames, tau = 0 (pure rotation),
      * no rotation, depth_min = depth_max, tau_max just below 1 */

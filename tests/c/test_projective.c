@@ -484,6 +484,27 @@ START_TEST(scene_generator_follows_the_setup)
     subsfm_proj_scene_options_init(&o);
     o.noise_px = -1.0;
     ck_assert_int_eq(subsfm_proj_scene_generate(s.u, NULL, NULL, &o), SUBSFM_ERR_BAD_OPTION);
+    /* finite options whose products overflow (f = 1e308 + 1e308 N(0, 1), or
+     * K times a 1e300 cube): the pixels came back Inf or NaN with SUBSFM_OK;
+     * now every real option is at most 1e100 in magnitude */
+    subsfm_proj_scene_options_init(&o);
+    o.focal_mean = 1e308;
+    o.focal_std = 1e308;
+    s.u[0] = 12345.0;
+    ck_assert_int_eq(subsfm_proj_scene_generate(s.u, NULL, NULL, &o), SUBSFM_ERR_BAD_OPTION);
+    ck_assert_double_eq(s.u[0], 12345.0);
+    subsfm_proj_scene_options_init(&o);
+    o.box_side = 1e300;
+    o.distance = 1e301;
+    o.focal_mean = 1e10;
+    ck_assert_int_eq(subsfm_proj_scene_generate(s.u, NULL, NULL, &o), SUBSFM_ERR_BAD_OPTION);
+    subsfm_proj_scene_options_init(&o);
+    o.noise_px = 1e200; /* beyond the documented 1e100 */
+    ck_assert_int_eq(subsfm_proj_scene_generate(s.u, NULL, NULL, &o), SUBSFM_ERR_BAD_OPTION);
+    subsfm_proj_scene_options_init(&o);
+    o.focal_mean = 1e90; /* large but within the documented range */
+    ck_assert_int_eq(subsfm_proj_scene_generate(s.u, NULL, NULL, &o), SUBSFM_OK);
+    ck_assert(isfinite(s.u[0]) && isfinite(s.u[1]));
 }
 END_TEST
 
