@@ -65,6 +65,12 @@ SF_INTERNAL int sf_all_finite(const double *v, size_t n);
 /* 1 when all n values are finite and positive (depths in front of a camera). */
 SF_INTERNAL int sf_all_positive_finite(const double *v, size_t n);
 
+/* ---- Sorting without allocation -------------------------------------------
+ * idx[0..n-1] := 0..n-1 sorted so that less(ctx, idx[i+1], idx[i]) is false
+ * for every i (heapsort: O(n log n), not stable, no scratch). */
+typedef int (*sf_index_less)(const void *ctx, int a, int b);
+SF_INTERNAL void sf_sort_indices(int *idx, int n, sf_index_less less, const void *ctx);
+
 /* ---- Seeded random numbers --------------------------------------------------
  * xoshiro256** (Blackman and Vigna) seeded through splitmix64: the same seed
  * gives the same sequence on every platform. Normal deviates use the

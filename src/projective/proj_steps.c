@@ -219,6 +219,8 @@ double sf_proj_sigma_hat(double sse, int m, int n)
 }
 
 /* Lexicographic order of tracks j and l over every image coordinate. */
+typedef struct tracks { const double *u; int m, n; } tracks;
+
 static int track_compare(const double *u, int m, int n, int j, int l)
 {
     int i, k;
@@ -231,29 +233,21 @@ static int track_compare(const double *u, int m, int n, int j, int l)
     return 0;
 }
 
-static void sift_down(int *idx, int start, int end, const double *u, int m, int n)
+static int track_less(const void *ctx, int j, int l)
 {
-    int root = start;
-    while (2 * root + 1 <= end) {
-        int child = 2 * root + 1, swap = root;
-        if (track_compare(u, m, n, idx[swap], idx[child]) < 0) swap = child;
-        if (child + 1 <= end && track_compare(u, m, n, idx[swap], idx[child + 1]) < 0) swap = child + 1;
-        if (swap == root) return;
-        { int t = idx[root]; idx[root] = idx[swap]; idx[swap] = t; }
-        root = swap;
-    }
+    const tracks *t = (const tracks *)ctx;
+    return track_compare(t->u, t->m, t->n, j, l) < 0;
 }
 
 int sf_proj_has_duplicates(const double *u, int m, int n, int *idx)
 {
-    int j, end;
-    /* heapsort (qsort may allocate), then compare neighbours: O(n log n) */
-    for (j = 0; j < n; ++j) idx[j] = j;
-    for (j = n / 2 - 1; j >= 0; --j) sift_down(idx, j, n - 1, u, m, n);
-    for (end = n - 1; end > 0; --end) {
-        int t = idx[0]; idx[0] = idx[end]; idx[end] = t;
-        sift_down(idx, 0, end - 1, u, m, n);
-    }
+    tracks t;
+    int j;
+    /* sort, then compare neighbours: O(n log n) */
+    t.u = u;
+    t.m = m;
+    t.n = n;
+    sf_sort_indices(idx, n, track_less, &t);
     for (j = 0; j + 1 < n; ++j)
         if (track_compare(u, m, n, idx[j], idx[j + 1]) == 0) return 1;
     return 0;

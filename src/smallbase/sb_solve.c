@@ -248,35 +248,18 @@ static int rotation_ok(const double *R)
     return sf_mat3_det(R) > 0.0;
 }
 
-/* Heap sort of point indices by frame-0 (x, y). */
-static int point_less(const double *x, int a, int b)
+/* Order of point indices by frame-0 (x, y); ctx is x. */
+static int point_less(const void *ctx, int a, int b)
 {
+    const double *x = (const double *)ctx;
     if (x[2 * a] != x[2 * b]) return x[2 * a] < x[2 * b];
     return x[2 * a + 1] < x[2 * b + 1];
 }
 
-static void sift_down(int *o, int start, int end, const double *x)
-{
-    int root = start;
-    while (2 * root + 1 <= end) {
-        int child = 2 * root + 1, swap = root;
-        if (point_less(x, o[swap], o[child])) swap = child;
-        if (child + 1 <= end && point_less(x, o[swap], o[child + 1])) swap = child + 1;
-        if (swap == root) return;
-        { int t = o[root]; o[root] = o[swap]; o[swap] = t; }
-        root = swap;
-    }
-}
-
 static int has_duplicate_points(const double *x, int np, int *order)
 {
-    int i, end;
-    for (i = 0; i < np; ++i) order[i] = i;
-    for (i = np / 2 - 1; i >= 0; --i) sift_down(order, i, np - 1, x);
-    for (end = np - 1; end > 0; --end) {
-        int t = order[end]; order[end] = order[0]; order[0] = t;
-        sift_down(order, 0, end - 1, x);
-    }
+    int i;
+    sf_sort_indices(order, np, point_less, x);
     for (i = 1; i < np; ++i) {
         int a = order[i - 1], b = order[i];
         double scale = 1.0 + fabs(x[2 * a]) + fabs(x[2 * a + 1]);

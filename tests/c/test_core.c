@@ -143,6 +143,37 @@ START_TEST(rng_is_deterministic_and_plausible)
 }
 END_TEST
 
+static int double_less(const void *ctx, int a, int b)
+{
+    const double *v = (const double *)ctx;
+    return v[a] < v[b];
+}
+
+START_TEST(sort_indices_orders_without_scratch)
+{
+    double v[37];
+    int idx[38], seen[37] = {0}, i, n;
+    sf_rng r;
+    sf_rng_seed(&r, 7);
+    for (i = 0; i < 37; ++i) v[i] = floor(10.0 * sf_rng_uniform(&r)); /* many ties */
+    idx[37] = -12345; /* past the end: untouched */
+    sf_sort_indices(idx, 37, double_less, v);
+    for (i = 0; i < 37; ++i) {
+        ck_assert(idx[i] >= 0 && idx[i] < 37);
+        seen[idx[i]]++;
+        if (i > 0) ck_assert(v[idx[i - 1]] <= v[idx[i]]);
+    }
+    for (i = 0; i < 37; ++i) ck_assert_int_eq(seen[i], 1);
+    ck_assert_int_eq(idx[37], -12345);
+    for (n = 0; n <= 2; ++n) {
+        idx[0] = idx[1] = -1;
+        sf_sort_indices(idx, n, double_less, v);
+        if (n >= 1) ck_assert_int_eq(idx[0], n == 2 && v[1] < v[0] ? 1 : 0);
+        if (n == 0) ck_assert_int_eq(idx[0], -1);
+    }
+}
+END_TEST
+
 START_TEST(vector_helpers)
 {
     const double a[5] = {1.0, -2.0, 3.0, 0.5, 4.0}, b[5] = {2.0, 1.0, -1.0, 4.0, 0.25};
@@ -308,6 +339,7 @@ static Suite *core_suite(void)
     tcase_add_test(tc, options_adopt_older_layouts);
     tcase_add_test(tc, rng_is_deterministic_and_plausible);
     tcase_add_test(tc, vector_helpers);
+    tcase_add_test(tc, sort_indices_orders_without_scratch);
     tcase_add_test(tc, rotation_exp_log_round_trip);
     tcase_add_test(tc, nearest_rotation_projects);
     tcase_add_test(tc, svd_and_qr_through_the_arena);
