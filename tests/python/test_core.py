@@ -83,6 +83,9 @@ def test_option_values_must_be_numbers_of_the_c_type():
         subsfm.small_baseline(np.zeros((4, 20, 2)), max_iterations=10.5)
     with pytest.raises(ValueError, match="seed must be an integer"):
         subsfm.scene_projective(seed=1.5)
+    with pytest.raises(ValueError, match="n_points must be an integer"):
+        subsfm.ProjectiveStream(10.5)
+    assert subsfm.ProjectiveStream(10.0, capacity=4.0).capacity == 4
 
 
 def test_workspace_is_aligned():

@@ -95,17 +95,33 @@ def as_array(value, shape, name):
     return arr
 
 
-def set_option(opts, name, value, cast):
-    """opts.name = cast(value) for a field of a cffi options struct (cast int or
-    float). A value that is not a real number of the field's C type (text,
-    complex, a fraction for an integer field, out of range) raises ValueError
-    naming the field."""
+def _number(value, name, cast):
+    """cast(value) for cast int or float; ValueError naming `name` for text,
+    complex values and (cast int) fractions."""
     if isinstance(value, (str, bytes, complex, np.complexfloating)):
         raise ValueError("%s must be a number, got %r" % (name, value))
     if cast is int and isinstance(value, (float, np.floating)) and not float(value).is_integer():
         raise ValueError("%s must be an integer, got %r" % (name, value))
     try:
-        setattr(opts, name, cast(value))
+        return cast(value)
+    except (OverflowError, TypeError, ValueError) as exc:
+        raise ValueError("%s: %s" % (name, exc))
+
+
+def as_int(value, name):
+    """value as a Python int (an integral float is accepted); ValueError naming
+    `name` for text, complex values and fractions."""
+    return _number(value, name, int)
+
+
+def set_option(opts, name, value, cast):
+    """opts.name = cast(value) for a field of a cffi options struct (cast int or
+    float). A value that is not a real number of the field's C type (text,
+    complex, a fraction for an integer field, out of range) raises ValueError
+    naming the field."""
+    v = _number(value, name, cast)
+    try:
+        setattr(opts, name, v)
     except (OverflowError, TypeError, ValueError) as exc:
         raise ValueError("%s: %s" % (name, exc))
 

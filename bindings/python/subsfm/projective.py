@@ -104,8 +104,8 @@ class ProjectiveStream:
     sigma_hat_history (likewise), and frames."""
 
     def __init__(self, n_points, window=10, capacity=100, iterations_per_frame=1, depths="balanced"):
-        self.n_points = int(n_points)
-        self.capacity = int(capacity)
+        self.n_points = _lib.as_int(n_points, "n_points")
+        self.capacity = _lib.as_int(capacity, "capacity")
         size = ffi.new("size_t *")
         check(lib.subsfm_proj_stream_state_size(size, self.n_points, self.capacity), "ProjectiveStream")
         self._buf, self._state = _lib.workspace(size[0])
