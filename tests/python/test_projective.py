@@ -192,3 +192,9 @@ def test_acceleration_keyword_same_answer_fewer_iterations():
     with pytest.raises(subsfm.Error) as e:
         subsfm.projective(u, acceleration=-1)
     assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_OPTION
+
+
+def test_stream_sizes_beyond_a_c_int_raise_value_error():
+    for kwargs in ({"n_points": 10**12}, {"n_points": 15, "capacity": 2**40}):
+        with pytest.raises(ValueError, match="does not fit a C int"):
+            subsfm.ProjectiveStream(**kwargs)

@@ -109,9 +109,13 @@ def _number(value, name, cast):
 
 
 def as_int(value, name):
-    """value as a Python int (an integral float is accepted); ValueError naming
-    `name` for text, complex values and fractions."""
-    return _number(value, name, int)
+    """value as a Python int that fits a C int (an integral float is accepted);
+    ValueError naming `name` for text, complex values, fractions and values
+    outside the range of a C int."""
+    v = _number(value, name, int)
+    if not -2**31 <= v < 2**31:
+        raise ValueError("%s: %d does not fit a C int" % (name, v))
+    return v
 
 
 def set_option(opts, name, value, cast):
