@@ -187,6 +187,29 @@ static subsfm_status acc_commit(row_acc *acc, int nb, sf_planar_ws *ws)
     return SUBSFM_OK;
 }
 
+/* G (symmetric, ld ldg) -= C C^T for C (n x 5, ld n), the upper triangle
+ * mirrored. Row b of C is held in locals (as far as the compiler knows G
+ * could alias C, so it reloaded them after every store) and each sum runs
+ * over the five columns in order, as the loops it replaces did: same bits. */
+static void subtract_gram5(double *G, int ldg, const double *C, int n)
+{
+    int a, b;
+    for (b = 0; b < n; ++b) {
+        const double c0 = C[b], c1 = C[b + (size_t)n], c2 = C[b + 2 * (size_t)n],
+                     c3 = C[b + 3 * (size_t)n], c4 = C[b + 4 * (size_t)n];
+        for (a = 0; a <= b; ++a) {
+            double d = 0.0;
+            d += C[a] * c0;
+            d += C[a + (size_t)n] * c1;
+            d += C[a + 2 * (size_t)n] * c2;
+            d += C[a + 3 * (size_t)n] * c3;
+            d += C[a + 4 * (size_t)n] * c4;
+            G[a + (size_t)b * ldg] -= d;
+            if (a != b) G[b + (size_t)a * ldg] -= d;
+        }
+    }
+}
+
 /* x := (L L^T)^-1 x for the lower Cholesky factor L (k x k, ld k). */
 static void cholesky_solve_vector(double *x, const double *L, int k)
 {
@@ -321,7 +344,7 @@ static subsfm_status depths_for_bases(const double *Vs, int mv, sf_planar_ws *ws
      * rotational flows and the structure factor), and B(v) has two entries
      * per column, so each block adds diag(|t_q|^2) - C C^T with C = B(v)^T W
      * (np x 5): O(np^2) with no H at all (DESIGN.md "Scale"). */
-    int np = ws->np, n2 = 2 * np, i, j, q, a, b, c;
+    int np = ws->np, n2 = 2 * np, i, j, q, c;
     double *C = ws->vecs;
     row_acc acc;
     subsfm_status st;
@@ -335,13 +358,7 @@ static subsfm_status depths_for_bases(const double *Vs, int mv, sf_planar_ws *ws
                 for (c = 0; c < 5; ++c)
                     C[q + (size_t)c * np] = dx * ws->w5[q + (size_t)c * n2] + dy * ws->w5[np + q + (size_t)c * n2];
             }
-            for (b = 0; b < np; ++b)
-                for (a = 0; a <= b; ++a) {
-                    double d = 0.0;
-                    for (c = 0; c < 5; ++c) d += C[a + (size_t)c * np] * C[b + (size_t)c * np];
-                    acc.g[a + (size_t)b * np] -= d;
-                    if (a != b) acc.g[b + (size_t)a * np] -= d;
-                }
+            subtract_gram5(acc.g, np, C, np);
             acc.rows += n2 - 3;
         }
     if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
@@ -385,13 +402,8 @@ static subsfm_status b_normal_equations(double *G, int ldg, const double a1[3], 
             for (p = 0; p < np; ++p) gw[p + (size_t)c * np] = gj[p] * wq[p + (size_t)c * np];
         for (q = 0; q < np; ++q) {
             G[q + (size_t)q * ldg] += gj[q] * gj[q];
-            for (p = 0; p <= q; ++p) {
-                double d = 0.0;
-                for (c = 0; c < 5; ++c) d += gw[p + (size_t)c * np] * gw[q + (size_t)c * np];
-                G[p + (size_t)q * ldg] -= d;
-                if (p != q) G[q + (size_t)p * ldg] -= d;
-            }
         }
+        subtract_gram5(G, ldg, gw, np);
     }
     return SUBSFM_OK;
 }
@@ -680,13 +692,7 @@ static subsfm_status intersection_normal(double normal[3], sf_planar_ws *ws)
             acc.g[q + (size_t)(np + w) * k] = acc.g[np + w + (size_t)q * k] =
                 -sgn[w] * (ex * bt[q] + ey * bt[np + q]);
         }
-        for (q = 0; q < np; ++q)
-            for (p = 0; p <= q; ++p) {
-                double d = 0.0;
-                for (c = 0; c < 5; ++c) d += ew[p + (size_t)c * np] * ew[q + (size_t)c * np];
-                acc.g[p + (size_t)q * k] -= d;
-                if (p != q) acc.g[q + (size_t)p * k] -= d;
-            }
+        subtract_gram5(acc.g, k, ew, np);
         acc.g[np + w + (size_t)(np + w) * k] = 1.0;
     }
     acc.rows = 3 * (n2 - 3);

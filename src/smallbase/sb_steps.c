@@ -776,13 +776,16 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
             }
         for (c = 0; c < 3; ++c) pr[c] = sf_dot(phi + c * m, f, m);
         for (i = 0; i < qk; ++i) {
-            double acc = 0.0;
+            double acc = 0.0, dp[9];
             for (a = 0; a < 3; ++a) acc += Dt[a + 3 * i] * pr[a];
             g[idx[i]] += acc;
+            /* the products Dt(a,i) PtP(a,b) once per i, not once per (i, j): same bits */
+            for (a = 0; a < 3; ++a)
+                for (b = 0; b < 3; ++b) dp[b + 3 * a] = Dt[a + 3 * i] * PtP[a + 3 * b];
             for (j = 0; j < qk; ++j) {
                 double s = 0.0;
                 for (a = 0; a < 3; ++a)
-                    for (b = 0; b < 3; ++b) s += Dt[a + 3 * i] * PtP[a + 3 * b] * Dt[b + 3 * j];
+                    for (b = 0; b < 3; ++b) s += dp[b + 3 * a] * Dt[b + 3 * j];
                 N[idx[i] + (size_t)idx[j] * q] += s;
             }
         }
