@@ -232,8 +232,8 @@ SF_INTERNAL double sf_sb_cost(const double *zeta, const double *Tw, const double
 
 /* Parametrisations of Tw for sf_sb_refit. */
 enum {
-    SF_SB_REFIT_FREE = 0,    /* Tw free (3 x n): general motion */
-    SF_SB_REFIT_BASIS = 1    /* Tw = V M, V 3 x r and M r x n both free (r = 1: linear) */
+    SF_SB_REFIT_FREE = 0,    /* Tw unconstrained (3 x n): general motion */
+    SF_SB_REFIT_BASIS = 1    /* Tw = V M, V 3 x r and M r x n both unknown (r = 1: linear) */
 };
 
 /* Up to `steps` safeguarded Gauss-Newton steps on sf_sb_cost over zeta and

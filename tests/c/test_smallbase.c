@@ -3,39 +3,13 @@
  * correction, every status of subsfm_sb_solve, workspace rules, no allocation
  * during a solve, the caller's memory left alone. */
 #include "testutil.h"
+#include "sb_scene_util.h"
 #include <stddef.h>
 #include "smallbase/sb_internal.h"
 #ifndef SUBSFM_ASAN
 #include "alloc_count.h"
 #endif
 
-#define NP 20
-#define NF 8
-
-typedef struct scene {
-    double x[NF * NP * 2], R[NF * 9], T[NF * 3], Z[NP], normal[3], tau;
-} scene;
-
-static void make_scene(scene *s, int motion, double tau_min, double tau_max, double noise_px,
-                       uint64_t seed)
-{
-    subsfm_sb_scene_options so;
-    subsfm_sb_scene_options_init(&so);
-    so.np = NP;
-    so.nf = NF;
-    so.motion = motion;
-    so.tau_min = tau_min;
-    so.tau_max = tau_max;
-    so.noise_px = noise_px;
-    so.seed = seed;
-    ck_assert_int_eq(subsfm_sb_scene_generate(s->x, s->R, s->T, s->Z, s->normal, &s->tau, &so), SUBSFM_OK);
-}
-
-typedef struct solved {
-    double R[NF * 9], T[NF * 3], Z[NP];
-    subsfm_sb_report rep;
-    int status;
-} solved;
 
 static void solve(solved *out, const scene *s, const subsfm_sb_options *o, const double *R_init)
 {

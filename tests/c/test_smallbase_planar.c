@@ -2,6 +2,7 @@
  * steps of paper 000 section 3 (src/smallbase/planar.c) on exact rank-2
  * displacement data, and the planar methods through the public solver. */
 #include "testutil.h"
+#include "sb_scene_util.h"
 #include "core/core.h"
 #include "core/linalg.h"
 #include "smallbase/planar.h"
@@ -11,8 +12,6 @@
 #include "alloc_count.h"
 #endif
 
-#define NP 20
-#define NF 8
 
 /* A planar scene of paper 000 Table 1 (depths 100-400, 90 degree field of
  * view) reduced to what a step sees: x0, true z, T (3 x NF-1), normal. */
@@ -175,31 +174,6 @@ END_TEST
 
 
 /* ---- the planar methods through subsfm_sb_solve ----------------------------------- */
-
-typedef struct scene {
-    double x[NF * NP * 2], R[NF * 9], T[NF * 3], Z[NP], normal[3], tau;
-} scene;
-
-static void make_scene(scene *s, int motion, double tau_min, double tau_max, double noise_px,
-                       uint64_t seed)
-{
-    subsfm_sb_scene_options so;
-    subsfm_sb_scene_options_init(&so);
-    so.np = NP;
-    so.nf = NF;
-    so.motion = motion;
-    so.tau_min = tau_min;
-    so.tau_max = tau_max;
-    so.noise_px = noise_px;
-    so.seed = seed;
-    ck_assert_int_eq(subsfm_sb_scene_generate(s->x, s->R, s->T, s->Z, s->normal, &s->tau, &so), SUBSFM_OK);
-}
-
-typedef struct solved {
-    double R[NF * 9], T[NF * 3], Z[NP];
-    subsfm_sb_report rep;
-    int status;
-} solved;
 
 static void solve(solved *out, const double *x, int nf, int np, const subsfm_sb_options *o)
 {
