@@ -3,6 +3,7 @@
 #include "smallbase/sb_internal.h"
 #include "smallbase/planar.h"
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 /* Detection thresholds (multiples of the noise edge sigma_hat e), chosen
@@ -880,6 +881,11 @@ static subsfm_status best_of_all_types(sb_problem *pb, int *motion, int *method,
     return SUBSFM_OK;
 }
 
+/* The size of the first published report layout (0.1.0): its last field ends
+ * here whatever is appended later. A caller's struct_size must lie between it
+ * and the current size (STYLE.md: structs only grow). */
+#define SB_REPORT_FIRST_SIZE (offsetof(subsfm_sb_report, noise_level) + sizeof(double))
+
 static void write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
 {
     size_t size;
@@ -905,7 +911,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = adopt_options(&pb.o, opts);
     if (st != SUBSFM_OK) return st;
-    if (report != NULL && (report->struct_size < sizeof(size_t) || report->struct_size > sizeof rep))
+    if (report != NULL && (report->struct_size < SB_REPORT_FIRST_SIZE || report->struct_size > sizeof rep))
         return SUBSFM_ERR_BAD_STRUCT_SIZE;
     st = check_options(&pb.o);
     if (st != SUBSFM_OK) return st;

@@ -201,6 +201,13 @@ START_TEST(bad_input_statuses)
         rep.struct_size = sizeof rep + 1;
         ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes),
                          SUBSFM_ERR_BAD_STRUCT_SIZE);
+        /* shorter than the first published layout: not a layout this library knows */
+        rep.struct_size = sizeof(size_t);
+        ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes),
+                         SUBSFM_ERR_BAD_STRUCT_SIZE);
+        rep.struct_size = offsetof(subsfm_sb_report, residual) + 3; /* inside a field */
+        ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes),
+                         SUBSFM_ERR_BAD_STRUCT_SIZE);
     }
     /* options out of range, one at a time */
     {
