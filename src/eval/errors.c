@@ -127,24 +127,31 @@ subsfm_status subsfm_normal_error(double *err_deg, const double *n_true, const d
 }
 
 /* mean + k_sigma * std of the finite entries of column k of errors (the
- * standard deviation with divisor n, two passes for accuracy). With no finite
- * entry every trial is an outlier at k anyway and the value does not matter. */
+ * standard deviation with divisor n, two passes for accuracy). The entries are
+ * divided by their largest magnitude first, so that errors near DBL_MAX
+ * neither overflow the sums nor turn the limit into NaN; a limit that
+ * overflows is +Inf, which no finite error exceeds. With no finite entry every
+ * trial is an outlier at k anyway and the value does not matter. */
 static double outlier_limit(const double *errors, int ntrials, int nparams, int k,
                             double k_sigma)
 {
-    double sum = 0.0, ss = 0.0, mean;
+    double sum = 0.0, ss = 0.0, mean, scale = 0.0;
     int t, n = 0;
     for (t = 0; t < ntrials; ++t) {
         double e = errors[(size_t)t * (size_t)nparams + (size_t)k];
-        if (isfinite(e)) { sum += e; ++n; }
+        if (isfinite(e) && fabs(e) > scale) scale = fabs(e);
     }
-    if (n == 0) return 0.0;
+    for (t = 0; t < ntrials; ++t) {
+        double e = errors[(size_t)t * (size_t)nparams + (size_t)k];
+        if (isfinite(e)) { sum += scale > 0.0 ? e / scale : 0.0; ++n; }
+    }
+    if (n == 0 || scale == 0.0) return 0.0;
     mean = sum / n;
     for (t = 0; t < ntrials; ++t) {
         double e = errors[(size_t)t * (size_t)nparams + (size_t)k];
-        if (isfinite(e)) ss += (e - mean) * (e - mean);
+        if (isfinite(e)) ss += (e / scale - mean) * (e / scale - mean);
     }
-    return mean + k_sigma * sqrt(ss / n);
+    return scale * (mean + k_sigma * sqrt(ss / n));
 }
 
 subsfm_status subsfm_outliers(int *is_outlier, int *n_outliers, const double *errors,

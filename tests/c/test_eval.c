@@ -2,6 +2,7 @@
  * section 4, on known angles and at the limits of their accuracy, the
  * outlier rule, and the small-baseline scene generator (Table 1). */
 #include "testutil.h"
+#include <float.h>
 #include "core/core.h"
 #include "core/linalg.h"
 #ifndef SUBSFM_ASAN
@@ -237,6 +238,12 @@ START_TEST(outliers_on_a_constructed_table)
     for (t = 0; t < NT; ++t) err[t][0] = err[t][1] = err[t][2] = 0.1;
     ck_assert_int_eq(subsfm_outliers(flags, &n, &err[0][0], NT, NPAR, 0.0), SUBSFM_OK);
     ck_assert_int_eq(n, 0);
+    /* errors near DBL_MAX: the column sums must not overflow into a NaN limit
+     * (which would flag nothing); k_sigma = 0 flags the trials above the mean */
+    for (t = 0; t < NT; ++t) err[t][0] = err[t][1] = err[t][2] = (t < 50) ? DBL_MAX : DBL_MAX / 4;
+    ck_assert_int_eq(subsfm_outliers(flags, &n, &err[0][0], NT, NPAR, 0.0), SUBSFM_OK);
+    ck_assert_int_eq(n, 50);
+    for (t = 0; t < NT; ++t) ck_assert_int_eq(flags[t], t < 50);
 }
 END_TEST
 
