@@ -279,6 +279,8 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
  *   linear motion, >= 3 for planar motion (two translations span the plane),
  *   >= 4 for general motion (three translations span 3-D); motion detection
  *   (SUBSFM_MOTION_AUTO) never picks a type the frame count cannot support.
+ *   At most np + 3 nf <= 46340 (the dense refit matrix of (np + 3 nf)^2
+ *   elements is indexed with int): beyond it SUBSFM_ERR_SIZE_OVERFLOW.
  */
 #define SUBSFM_SB_MIN_POINTS 8
 

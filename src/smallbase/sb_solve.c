@@ -2,6 +2,7 @@
  * per-method translation/depth step), its options, validation and workspace. */
 #include "smallbase/sb_internal.h"
 #include "smallbase/planar.h"
+#include <limits.h>
 #include <math.h>
 #include <stddef.h>
 #include <string.h>
@@ -106,9 +107,15 @@ static subsfm_status check_sizes(int nf, int np, const subsfm_sb_options *o)
     int forced = o->motion != SUBSFM_MOTION_AUTO ? o->motion : motion_of_method(o->method);
     if (nf < 2 || np < SUBSFM_SB_MIN_POINTS) return SUBSFM_ERR_BAD_SIZE;
     if (forced != SUBSFM_MOTION_AUTO && nf < min_frames(forced)) return SUBSFM_ERR_BAD_SIZE;
-    /* LAPACK takes int dimensions: the largest matrix is 2np x (nf - 1) and the
-     * normal equations (np + 3 nf)^2. */
+    /* LAPACK and the dense steps index with int: the largest matrices are
+     * 2np x (nf - 1) and the normal equations of the refit, (np + 3 nf)^2
+     * elements, which must stay below INT_MAX (np + 3 nf <= 46340). */
     if (np > 100000000 || nf > 1000000) return SUBSFM_ERR_SIZE_OVERFLOW;
+    {
+        size_t side = (size_t)np + 3 * (size_t)nf;
+        if (side * side > (size_t)INT_MAX || 2 * (size_t)np * (size_t)nf > (size_t)INT_MAX)
+            return SUBSFM_ERR_SIZE_OVERFLOW;
+    }
     return SUBSFM_OK;
 }
 
