@@ -11,29 +11,10 @@
 #include <string.h>
 #include <time.h>
 #include "subsfm.h"
+#include "bench_util.h"
 
 #define NP 20
 #define NF 8
-
-static double clock_s(clockid_t id)
-{
-    struct timespec t;
-    clock_gettime(id, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static void *aligned(size_t n)
-{
-    void *p = NULL;
-    if (posix_memalign(&p, 64, n ? n : 1) != 0) return NULL;
-    return p;
-}
 
 static void make_scene(double *x, uint64_t seed)
 {

@@ -11,20 +11,9 @@
 #include <string.h>
 #include <time.h>
 #include "subsfm.h"
+#include "bench_util.h"
 
-static double now(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static void *aligned(size_t n)
-{
-    void *p = NULL;
-    if (posix_memalign(&p, 64, n ? n : 1) != 0) return NULL;
-    return p;
-}
+static double now(void) { return clock_s(CLOCK_MONOTONIC); }
 
 static void calibrated(int np, int nf, int planar, int reps)
 {

@@ -10,26 +10,7 @@
 #include <string.h>
 #include <time.h>
 #include "subsfm.h"
-
-static double clock_s(clockid_t id)
-{
-    struct timespec t;
-    clock_gettime(id, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static void *aligned(size_t n)
-{
-    void *p = NULL;
-    if (posix_memalign(&p, 64, n ? n : 1) != 0) return NULL;
-    return p;
-}
+#include "bench_util.h"
 
 static void row(int np, int nf, double noise, int motion, int scenes)
 {
