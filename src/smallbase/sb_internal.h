@@ -301,10 +301,8 @@ typedef struct sf_sb_state {
 /* Planar methods (planar.c, issue 4). scratch and persist sizes in doubles for
  * a method of SUBSFM_SB_METHOD_SINGLE_B .. _HYBRID, and the step itself. The
  * step may return SUBSFM_ERR_BAD_OPTION for a method it does not build.
- * The driver reserves the largest sizes over the four methods, and reads a
- * scratch size of 0 for HYBRID as "the planar methods are not built": then
- * AUTO solves planar motion with LINEAR_MOTION on two singular vectors; with a
- * non-zero size it uses HYBRID. The step is called once per iteration with
+ * The driver reserves the sizes of HYBRID (what AUTO uses for planar motion)
+ * and of the method in the options. The step is called once per iteration with
  * st->rank = 2; it must write zeta (mean 1, sf_sb_normalise_scale), Tw and
  * normal. The planar tools: sf_sb_h_blocks (H_x, H_y, H_z), sf_sb_apply_h /
  * _ht, sf_sb_refit with SF_SB_REFIT_BASIS and r = 2 (V spans the plane:

@@ -501,17 +501,13 @@ static int detect_motion(const double *s_all, int kmin, int np, int n, const sub
 /* The method for a motion type when the caller left it to the library. */
 static int method_for_motion(int motion, int method_opt, int np)
 {
-    size_t a = 0, b = 0;
     if (method_opt != SUBSFM_SB_METHOD_AUTO) return method_opt;
     if (motion == SUBSFM_MOTION_GENERAL) return SUBSFM_SB_METHOD_GENERAL;
     if (motion == SUBSFM_MOTION_LINEAR) return SUBSFM_SB_METHOD_LINEAR;
     /* planar: hybrid (section 3.3) where the planar step accepts np points
      * (it needs one more than SUBSFM_SB_MIN_POINTS); else the linear-motion
      * algorithm on the two leading singular vectors. */
-    if (np >= SF_PLANAR_MIN_POINTS && sf_sb_planar_sizes(SUBSFM_SB_METHOD_HYBRID, np, 3, &a, &b) == SUBSFM_OK &&
-        a > 0)
-        return SUBSFM_SB_METHOD_HYBRID;
-    return SUBSFM_SB_METHOD_LINEAR_MOTION;
+    return np >= SF_PLANAR_MIN_POINTS ? SUBSFM_SB_METHOD_HYBRID : SUBSFM_SB_METHOD_LINEAR_MOTION;
 }
 
 /* ---- The iteration ---------------------------------------------------------------------- */
