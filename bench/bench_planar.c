@@ -4,7 +4,8 @@
  * and with the paper's iteration (refit_steps = 0), and the workspace of each. Wall time
  * (CLOCK_MONOTONIC) and the thread's CPU time (CLOCK_THREAD_CPUTIME_ID). Prints Markdown.
  * Run with OPENBLAS_NUM_THREADS=1. Arguments: "quick" (fewer scenes), or "profile METHOD"
- * (solve 2000 times with that method, for perf). */
+ * (solve 2000 scenes, or COUNT if given as a third argument, with that method, for perf or
+ * callgrind). */
 #define _POSIX_C_SOURCE 200112L
 #include <stdio.h>
 #include <stdlib.h>
@@ -105,8 +106,8 @@ int main(int argc, char **argv)
 {
     int quick = argc > 1 && strcmp(argv[1], "quick") == 0, scenes = quick ? 10 : 100;
     if (argc > 2 && strcmp(argv[1], "profile") == 0) {
-        int method = atoi(argv[2]);
-        timing t = time_method(method, -1, 2000);
+        int method = atoi(argv[2]), count = argc > 3 ? atoi(argv[3]) : 2000;
+        timing t = time_method(method, -1, count > 0 ? count : 2000);
         printf("method %d: median CPU %.0f us, %.1f iterations\n", method, t.cpu * 1e6, t.iters);
         return 0;
     }

@@ -998,28 +998,25 @@ static subsfm_status start_normal_by_residual(sf_planar_state *ps, const sf_sb_s
     return SUBSFM_OK;
 }
 
-subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
+/* The method's linear estimate (zc, its basis Vc = A, coefficients Mc from
+ * the right singular vectors, Twc = Vc Mc, the normal) from the current SVD.
+ * Returns a failure of the set-up; *step is the status of the estimate. */
+static subsfm_status planar_candidate(subsfm_status *step, double *zc, double *Vc, double *Mc,
+                                      double *Twc, double nrm[3], int pm, const sf_sb_state *st,
+                                      sf_planar_state *ps)
 {
     const int np = st->np, n = st->n, n2 = 2 * np;
     const subsfm_sb_options *o = st->opts;
-    sf_planar_state *ps = (sf_planar_state *)(void *)st->persist;
-    double *V = st->persist + state_doubles(), *M = V + 6;
-    double *zc = M + 2 * (size_t)n, *Vc = zc + np, *Mc = Vc + 6, *Twc = Mc + 2 * (size_t)n;
-    double A[6], nrm[3], *S_full, cost_new, cost_old = HUGE_VAL, cost, mean = 0.0;
+    double A[6], *S_full;
     sf_planar_params prm;
     sf_planar_ws ws;
     sf_arena a;
     subsfm_status s;
-    int i, j, take_new, pm = planar_method_of(method);
-    if (pm < 0) return SUBSFM_ERR_BAD_OPTION;
-    if (np < SF_PLANAR_MIN_POINTS) return SUBSFM_ERR_BAD_SIZE;
-    if (st->kmin < 2 || !(st->s[1] > 0.0)) return SUBSFM_ERR_DEGENERATE;
-    if (!ps->initialised) sf_planar_state_init(ps, o->seed);
+    int i, j;
     prm.method = o->use_known_normal ? SF_PLANAR_KNOWN_NORMAL : pm;
     prm.m = o->multiple_b_count;
     prm.alpha = o->multiple_b_alpha_deg * (two_pi / 360.0);
     memcpy(prm.known_normal, o->known_normal, sizeof prm.known_normal);
-
     prm.axis = -1;
     sf_arena_init(&a, st->scratch, st->scratch_doubles * sizeof(double));
     S_full = sf_arena_doubles(&a, (size_t)4 * np);
@@ -1033,8 +1030,8 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
         s = start_normal_by_residual(ps, st, S_full, &prm, &ws, Twc + 3 * (size_t)n);
         if (s != SUBSFM_OK) return s;
     }
-    s = sf_planar_step(zc, A, nrm, st->xs, st->ys, np, st->qr, st->qtau, S_full, &prm, ps, &ws);
-    if (s == SUBSFM_OK) {
+    *step = sf_planar_step(zc, A, nrm, st->xs, st->ys, np, st->qr, st->qtau, S_full, &prm, ps, &ws);
+    if (*step == SUBSFM_OK) {
         /* T W = A M^T: the candidate basis is A, its coefficients the right
          * singular vectors (Mc 2 x n). */
         memcpy(Vc, A, sizeof A);
@@ -1044,7 +1041,31 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
         }
         basis_times_coefficients(Twc, Vc, Mc, n);
     }
-    if (s != SUBSFM_OK && !st->have_estimate) return s;
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
+{
+    const int np = st->np, n = st->n;
+    const subsfm_sb_options *o = st->opts;
+    sf_planar_state *ps = (sf_planar_state *)(void *)st->persist;
+    double *V = st->persist + state_doubles(), *M = V + 6;
+    double *zc = M + 2 * (size_t)n, *Vc = zc + np, *Mc = Vc + 6, *Twc = Mc + 2 * (size_t)n;
+    double nrm[3], cost_new, cost_old = HUGE_VAL, cost, mean = 0.0;
+    subsfm_status s = SUBSFM_ERR_DEGENERATE; /* no linear estimate */
+    int i, take_new, pm = planar_method_of(method), linear = !sf_sb_refit_only(st);
+    if (pm < 0) return SUBSFM_ERR_BAD_OPTION;
+    if (np < SF_PLANAR_MIN_POINTS) return SUBSFM_ERR_BAD_SIZE;
+    if (linear) {
+        /* a new linear estimate (converging, only the refit of the previous
+         * iterate runs: sf_sb_refit_only) */
+        subsfm_status setup;
+        if (st->kmin < 2 || !(st->s[1] > 0.0)) return SUBSFM_ERR_DEGENERATE;
+        if (!ps->initialised) sf_planar_state_init(ps, o->seed);
+        setup = planar_candidate(&s, zc, Vc, Mc, Twc, nrm, pm, st, ps);
+        if (setup != SUBSFM_OK) return setup;
+        if (s != SUBSFM_OK && !st->have_estimate) return s;
+    }
     /* The safeguard of the general solver: keep the previous iterate when the
      * new one fits the current displacements worse (or the step failed), and
      * refit from it. Without the refit (refit_steps = 0, the paper's
@@ -1059,10 +1080,10 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
         s = rank2_basis(V, M, st->Tw, n);
         if (s != SUBSFM_OK) return s;
         basis_times_coefficients(st->Tw, V, M, n);
-        cost_old = sf_sb_cost(st->zeta, st->Tw, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
+        if (linear) cost_old = sf_sb_cost(st->zeta, st->Tw, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
     }
-    take_new = !st->have_estimate || cost_new < cost_old ||
-               (o->refit_steps == 0 && cost_new < 4.0 * cost_old);
+    take_new = linear && (!st->have_estimate || cost_new < cost_old ||
+                          (o->refit_steps == 0 && cost_new < 4.0 * cost_old));
     if (take_new) {
         memcpy(st->zeta, zc, sizeof(double) * (size_t)np);
         memcpy(V, Vc, sizeof(double) * 6);

@@ -317,10 +317,9 @@ static subsfm_status step_general(sf_sb_state *st)
     double *zeta_new = st->persist, *Tw_new = st->persist + np;
     double cost_new, cost_old = 0.0, cost;
     subsfm_status s;
-    if (st->have_estimate && st->last_change < 1e-2 && st->opts->refit_steps > 0) {
-        /* converging (the last change below 1e-2): the previous iterate is the
-         * better start (the step-3a candidate, not least-squares optimal, loses
-         * the comparison; measured: identical results, fewer operations) */
+    if (sf_sb_refit_only(st)) {
+        /* converging: the previous iterate is the better start (the step-3a
+         * candidate, not least-squares optimal, loses the comparison) */
         s = sf_sb_refit(st->zeta, NULL, st->Tw, st->Tw, &cost, SF_SB_REFIT_FREE, 3, st->opts->refit_steps,
                         st->A, st->q1, st->xs, st->ys, np, n, st->scratch, st->scratch_doubles);
         if (s != SUBSFM_OK) return s;
@@ -717,14 +716,15 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
     for (it = 1; it <= pb->o.max_iterations; ++it) {
         double change, res;
         int half;
-        /* converging general motion uses only A (step_general refits from the
-         * previous iterate): the factorization is not needed */
+        fill_state(&st, pb, rank_of_motion(motion), have, it, last_change);
+        /* a converging general or planar step refits the previous iterate from A
+         * alone (sf_sb_refit_only): the factorization is not needed */
         if (!(it == 1 && start_ready)) { /* start_ready: the caller factored the start */
-            s = factor_current_svd(pb, have, !(method == SUBSFM_SB_METHOD_GENERAL && have &&
-                                               last_change < 1e-2 && pb->o.refit_steps > 0));
+            int refit_only = (method == SUBSFM_SB_METHOD_GENERAL || is_planar_method(method)) &&
+                             sf_sb_refit_only(&st);
+            s = factor_current_svd(pb, have, !refit_only);
             if (s != SUBSFM_OK) return s;
         }
-        fill_state(&st, pb, rank_of_motion(motion), have, it, last_change);
         s = method_step(method, &st);
         if (s != SUBSFM_OK) return s;
         memcpy(w->T, w->Tw, sizeof(double) * 3 * (size_t)n);
