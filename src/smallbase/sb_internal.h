@@ -45,8 +45,6 @@
  *   sf_sb_annihilator_factor     the Householder QR of Psi and Q1.
  *   sf_sb_project_rotation_out   V := P V for 2np x k V (O(np k)).
  *   sf_sb_apply_h, sf_sb_apply_ht  H V (2np -> 2np-3 rows) and H^T V (back).
- *   sf_sb_h_blocks               H_x, H_y, H_z of section 3.1 ((2np-3) x np each;
- *                                O(np^2) memory: only for methods that need them).
  *   sf_sb_factor_displacements   SVD of A: left vectors (2np-space), s, V^T (for n <= 12
  *                                frames from the eigenvectors of A^T A, which resolves
  *                                singular values down to ~1e-8 s1; dgesvd otherwise).
@@ -149,12 +147,6 @@ SF_INTERNAL subsfm_status sf_sb_apply_h(double *out, const double *in, int k, co
 /* out (2np x k) := H^T in ((2np-3) x k); the same lwork as sf_sb_apply_h. */
 SF_INTERNAL subsfm_status sf_sb_apply_ht(double *out, const double *in, int k, const double *qr,
                                          const double qtau[3], int np, double *work, size_t lwork);
-/* H_x = H(:, 1:np), H_y = H(:, np+1:2np), H_z = H_x diag(x) + H_y diag(y), each
- * (2np-3) x np with ld 2np-3 (section 3.1). scratch: 2np*np doubles. */
-SF_INTERNAL subsfm_status sf_sb_h_blocks(double *Hx, double *Hy, double *Hz, const double *xs,
-                                         const double *ys, const double *qr, const double qtau[3],
-                                         int np, double *scratch, double *work, size_t lwork);
-
 /* ---- Factorization of HD (4) ------------------------------------------------------ */
 
 /* SVD of A (2np x n): S (2np x n, the left singular vectors, already in
@@ -167,20 +159,38 @@ SF_INTERNAL subsfm_status sf_sb_factor_displacements(double *S, double *s, doubl
 
 /* ---- Translation and depth ----------------------------------------------------------- */
 
-/* Scratch of the np x np eigen-problems below: doubles for (np x np matrix +
- * np eigenvalues + dsyev work) and a 6 x np helper block. */
+/* Scratch of the depth steps below (diagonal-minus-low-rank eigen-problems,
+ * never formed): O(np) doubles, 21 np + a few hundred. */
 SF_INTERNAL subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles);
 
 /* Algorithm 1 step 3a: zeta (unit norm, sum > 0) minimising
  * sum_{w=x,y,z} ||(P - S S^T) E_w zeta||^2 with E_x = [I; 0], E_y = [0; I],
  * E_z = [diag x; diag y]; i.e. H Phi(zeta) = S U solved for zeta and U (U
  * eliminated: U = S^T Phi(zeta)). S is the 2np x 3 leading block of the left
- * singular vectors (ld 2np). The smallest eigenvector of an np x np matrix
- * (diagonal minus rank 18). scratch: sf_sb_depth_scratch(np, 3). */
+ * singular vectors (ld 2np). The smallest eigenvector of the np x np matrix
+ * G = D - J J^T (diagonal minus rank 18), never formed: inverse iteration by
+ * Woodbury (an 18 x 18 capacitance matrix), the secular equation
+ * (sf_sb_secular_smallest) when it does not settle. A point with D_p = 0 to
+ * rounding (D_p <= 1e-28 max D: at the focus of expansion of every direction)
+ * is not observed by G: it is left out and gets the mean of the others.
+ * O(np) time and memory. scratch: sf_sb_depth_scratch(np, 3). */
 SF_INTERNAL subsfm_status sf_sb_inverse_depths_general(double *zeta, const double *S,
                                                        const double *q1, const double *xs,
                                                        const double *ys, int np,
                                                        double *scratch, size_t scratch_doubles);
+
+/* The smallest eigenpair of G = D - J J^T over the points with dh_p > 0 (the
+ * others are left out: z_p = 0), by its secular equation
+ * det(I - J^T (D - lambda)^-1 J) = 0 (the smallest root lambda below min D)
+ * and z = (D - lambda)^-1 J c, c the null vector of that c x c matrix; Newton
+ * on its smallest eigenvalue inside a bisection bracket. Input Y = diag(dh) J
+ * (np x c, ld np) with dh_p = (D_p + s)^-1/2 for any s >= 0 (what the inverse
+ * iteration of the depth steps holds). z (np) unnormalised. M (c x c), ev (c)
+ * and work (lwork >= sf_sym_eig_lwork('V', c)) scratch. SUBSFM_ERR_DEGENERATE
+ * when no point has dh_p > 0. Cost O(np c^2) per Newton step. */
+SF_INTERNAL subsfm_status sf_sb_secular_smallest(double *z, const double *Y, const double *D,
+                                                 const double *dh, int np, int c, double *M,
+                                                 double *ev, double *work, size_t lwork);
 
 /* The same, with the inverse iteration started from `start` (np; e.g. the
  * previous iterate; NULL: the constant vector). */
@@ -206,8 +216,10 @@ SF_INTERNAL subsfm_status sf_sb_flow_translation_direction(double t[3], const do
  * directions t (3 x k, column-major) and the unit vectors u_j = S(:, j)
  * (2np-space, ld 2np): the smallest eigenvector of
  * sum_j B(t_j)^T (P - u_j u_j^T) B(t_j). This is the depth step of the linear
- * motion algorithm ([7], paper 000 section 4 item 1). c may be NULL.
- * scratch: sf_sb_depth_scratch(np, 4). */
+ * motion algorithm ([7], paper 000 section 4 item 1). c may be NULL. The
+ * same structured solve as sf_sb_inverse_depths_general (J has 4 k columns);
+ * a point at the focus of expansion of every t_j is left out and gets the
+ * mean of the others. scratch: sf_sb_depth_scratch(np, 4). */
 SF_INTERNAL subsfm_status sf_sb_inverse_depths_given_directions(double *zeta, double *c,
                                                                 const double *t, int k,
                                                                 const double *S,
@@ -315,7 +327,7 @@ static inline int sf_sb_refit_only(const sf_sb_state *st)
  * The driver reserves the sizes of HYBRID (what AUTO uses for planar motion)
  * and of the method in the options. The step is called once per iteration with
  * st->rank = 2; it must write zeta (mean 1, sf_sb_normalise_scale), Tw and
- * normal. The planar tools: sf_sb_h_blocks (H_x, H_y, H_z), sf_sb_apply_h /
+ * normal. The planar tools: sf_sb_apply_h /
  * _ht, sf_sb_refit with SF_SB_REFIT_BASIS and r = 2 (V spans the plane:
  * normal = V1 x V2), sf_sb_fit_translations, sf_sb_cost. */
 SF_INTERNAL subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_doubles,

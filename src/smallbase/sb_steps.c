@@ -286,31 +286,6 @@ subsfm_status sf_sb_apply_ht(double *out, const double *in, int k, const double 
     return sf_qr_apply('L', 'N', m, k, 3, qr, m, qtau, out, m, work, lwork);
 }
 
-subsfm_status sf_sb_h_blocks(double *Hx, double *Hy, double *Hz, const double *xs, const double *ys,
-                             const double *qr, const double qtau[3], int np, double *scratch,
-                             double *work, size_t lwork)
-{
-    /* H_x = H E_x and H_y = H E_y with E_x = [I; 0], E_y = [0; I]: H applied to
-     * the identity's first and last np columns. */
-    const int m = 2 * np, mh = 2 * np - 3;
-    subsfm_status st;
-    int p, r;
-    memset(scratch, 0, sizeof(double) * (size_t)m * np);
-    for (p = 0; p < np; ++p) scratch[p + (size_t)p * m] = 1.0;
-    st = sf_qr_apply('L', 'T', m, np, 3, qr, m, qtau, scratch, m, work, lwork);
-    if (st != SUBSFM_OK) return st;
-    for (p = 0; p < np; ++p) memcpy(Hx + (size_t)p * mh, scratch + (size_t)p * m + 3, sizeof(double) * mh);
-    memset(scratch, 0, sizeof(double) * (size_t)m * np);
-    for (p = 0; p < np; ++p) scratch[np + p + (size_t)p * m] = 1.0;
-    st = sf_qr_apply('L', 'T', m, np, 3, qr, m, qtau, scratch, m, work, lwork);
-    if (st != SUBSFM_OK) return st;
-    for (p = 0; p < np; ++p) memcpy(Hy + (size_t)p * mh, scratch + (size_t)p * m + 3, sizeof(double) * mh);
-    for (p = 0; p < np; ++p)
-        for (r = 0; r < mh; ++r)
-            Hz[r + (size_t)p * mh] = Hx[r + (size_t)p * mh] * xs[p] + Hy[r + (size_t)p * mh] * ys[p];
-    return SUBSFM_OK;
-}
-
 /* ---- Factorization -------------------------------------------------------------- */
 
 subsfm_status sf_sb_factor_lwork(int np, int n, size_t *lwork)
@@ -390,23 +365,91 @@ subsfm_status sf_sb_factor_displacements(double *S, double *s, double *Vt, const
 
 /* ---- Depths --------------------------------------------------------------------------- */
 
+/* Columns of J in the depth steps below: k directions times (3 + sc) basis vectors. */
+#define SB_DEPTH_MAX_COLS 18
+
+/* D_p at or below this fraction of max D: the point sits at the focus of expansion
+ * of every direction (to rounding), its row of J is zero as well, and its
+ * coordinate of zeta is not observed (section "Depths" of sb_internal.h). */
+#define SB_UNOBSERVED 1e-28
+
 subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles)
 {
     size_t lwork = 0, total;
-    int cols = 18 > 4 * k ? 18 : 4 * k, ov = 0;
-    subsfm_status st = sf_sym_eig_lwork('V', np, &lwork);
+    int ov = 0;
+    subsfm_status st = sf_sym_eig_lwork('V', SB_DEPTH_MAX_COLS, &lwork);
     if (st != SUBSFM_OK) return st;
-    /* 2 np^2 + np + np cols + lwork, checked: np^2 can exceed a 32-bit size_t */
-    total = sf_size_mul3(2, (size_t)np, (size_t)np, &ov);
-    total = sf_size_add(total, sf_size_mul((size_t)np, (size_t)cols + 1, &ov), &ov);
-    total = sf_size_add(total, lwork, &ov);
+    (void)k;
+    /* Y (np x 18), D, D^-1/2, w (np each); C, M (18 x 18), y, eigenvalues (18); lwork */
+    total = sf_size_mul((size_t)np, SB_DEPTH_MAX_COLS + 3, &ov);
+    total = sf_size_add(total, 2 * SB_DEPTH_MAX_COLS * SB_DEPTH_MAX_COLS + 2 * SB_DEPTH_MAX_COLS + lwork, &ov);
     if (ov) return SUBSFM_ERR_SIZE_OVERFLOW;
     *doubles = total;
     return SUBSFM_OK;
 }
 
+/* The secular equation (see sb_internal.h): for lambda below min D,
+ * G z = lambda z has z = (D - lambda)^-1 J c with M(lambda) c = 0,
+ * M(lambda) = I - J^T (D - lambda)^-1 J = I - Y^T W Y, W = (dh^2 (D - lambda))^-1.
+ * The smallest eigenvalue m(lambda) of M decreases (m' = -|z|^2 for the unit
+ * eigenvector c: J^T (D - lambda)^-2 J is the derivative of J^T (D - lambda)^-1 J)
+ * and is concave (each term j_p j_p^T / (D_p - lambda) is convex), so it has
+ * one root below min D, the smallest eigenvalue of G (G <= D: by interlacing
+ * it is at most min D; in the depth steps G >= 0 and the root is >= 0, found
+ * from lambda = 0 at once without noise). Newton steps (from the left they overshoot, from the
+ * right they converge monotonically) kept inside a bisection bracket. */
+subsfm_status sf_sb_secular_smallest(double *z, const double *Y, const double *D, const double *dh,
+                                     int np, int c, double *M, double *ev, double *work, size_t lwork)
+{
+    double lo = -HUGE_VAL, hi = HUGE_VAL, lambda = 0.0;
+    int p, a, b, it;
+    subsfm_status st;
+    for (p = 0; p < np; ++p)
+        if (dh[p] > 0.0 && D[p] < hi) hi = D[p];
+    if (!(hi < HUGE_VAL)) return SUBSFM_ERR_DEGENERATE;
+    for (it = 0; it < 100; ++it) {
+        double m, nz = 0.0, next;
+        for (b = 0; b < c; ++b)
+            for (a = 0; a < c; ++a) M[a + b * c] = a == b ? 1.0 : 0.0;
+        for (p = 0; p < np; ++p) {
+            double wgt;
+            if (!(dh[p] > 0.0)) continue;
+            wgt = 1.0 / (dh[p] * dh[p] * (D[p] - lambda));
+            for (b = 0; b < c; ++b) {
+                double yb = wgt * Y[p + (size_t)b * np];
+                for (a = 0; a <= b; ++a) M[a + b * c] -= Y[p + (size_t)a * np] * yb;
+            }
+        }
+        st = sf_sym_eig('V', c, M, c, ev, work, lwork);
+        if (st != SUBSFM_OK) return st;
+        m = ev[0];
+        for (p = 0; p < np; ++p) {
+            double acc = 0.0;
+            if (!(dh[p] > 0.0)) { z[p] = 0.0; continue; }
+            for (a = 0; a < c; ++a) acc += Y[p + (size_t)a * np] * M[a];
+            z[p] = acc / (dh[p] * (D[p] - lambda)); /* (D - lambda)^-1 J c */
+            nz += z[p] * z[p];
+        }
+        if (!(nz > 0.0) || !isfinite(nz)) return SUBSFM_ERR_DEGENERATE;
+        if (fabs(m) <= 1e-14) break; /* the rounding level of M */
+        if (m > 0.0) lo = lambda; else hi = lambda;
+        next = lambda + m / nz;
+        if (!(next > lo && next < hi)) next = lo > -HUGE_VAL ? 0.5 * (lo + hi) : hi - 1.0 - 2.0 * fabs(hi);
+        if (!(hi - lo > 4e-16 * fabs(hi))) break;
+        lambda = next;
+    }
+    return SUBSFM_OK;
+}
+
 /* G = sum_j B(t_j)^T (I - K_j K_j^T) B(t_j) with K_j = [Q1, S(:, s0_j .. s0_j+sc-1)]
- * (orthonormal columns), then zeta = its smallest eigenvector (unit, sum > 0). */
+ * (orthonormal columns), then zeta = its smallest eigenvector (unit, sum > 0).
+ * G = D - J J^T with D_p = sum_j |B(t_j) row p|^2 and J = [B(t_j)^T K_j]_j
+ * (np x k (3 + sc), at most 18 columns) is never formed: inverse iteration on
+ * G + shift by Woodbury, (G + s)^-1 = D_s^-1/2 (I + Y C^-1 Y^T) D_s^-1/2 with
+ * Y = D_s^-1/2 J and the capacitance C = I - Y^T Y (k(3+sc) square, positive
+ * definite as G + s is); the secular equation when it does not settle. O(np k^2)
+ * time, O(np k) memory. Unobserved points (D_p = 0 to rounding: at the focus
+ * of expansion of every t_j) are left out and get the mean of the others. */
 static subsfm_status smallest_projected_eigvec(double *zeta, const double *start, const double *t,
                                                int k, const int *s0, int sc, const double *S,
                                                const double *q1, const double *xs,
@@ -415,36 +458,49 @@ static subsfm_status smallest_projected_eigvec(double *zeta, const double *start
 {
     const size_t m = (size_t)2 * np;
     const int kc = 3 + sc, cols = k * kc;
-    double *G = scratch, *L = G + (size_t)np * np, *w = L + (size_t)np * np, *J = w + np, *work;
-    size_t lwork, need;
-    double sum = 0.0, norm = 0.0, trace = 0.0, diff = HUGE_VAL;
-    int j, c, p, it;
-    subsfm_status st = sf_sym_eig_lwork('V', np, &need);
+    double *Y = scratch, *D = Y + (size_t)np * cols, *dh = D + np, *w = dh + np;
+    double *C = w + np, *M = C + cols * cols, *y = M + cols * cols, *ev = y + cols, *work = ev + cols;
+    size_t lwork, need = 0;
+    double sum = 0.0, norm = 0.0, trace = 0.0, dmax = 0.0, shift, diff = HUGE_VAL, mean = 0.0;
+    int j, c, p, it, observed = 0, chol;
+    subsfm_status st = sf_sb_depth_scratch(np, k, &need);
     if (st != SUBSFM_OK) return st;
-    if (scratch_doubles < 2 * (size_t)np * np + np + (size_t)np * cols + need) return SUBSFM_ERR_INTERNAL;
-    work = J + (size_t)np * cols;
-    lwork = scratch_doubles - (2 * (size_t)np * np + np + (size_t)np * cols);
-    memset(G, 0, sizeof(double) * (size_t)np * np);
+    if (cols > SB_DEPTH_MAX_COLS || scratch_doubles < need) return SUBSFM_ERR_INTERNAL;
+    lwork = scratch_doubles - (size_t)(work - scratch);
+    memset(D, 0, sizeof(double) * np);
     for (j = 0; j < k; ++j) {
         const double *tj = t + 3 * j;
         for (p = 0; p < np; ++p) {
             double al = tj[2] * xs[p] - tj[0], be = tj[2] * ys[p] - tj[1];
-            G[p + (size_t)p * np] += al * al + be * be;
+            D[p] += al * al + be * be;
             for (c = 0; c < kc; ++c) {
                 const double *K = c < 3 ? q1 + (size_t)c * m : S + (size_t)(s0[j] + c - 3) * m;
-                J[p + (size_t)(j * kc + c) * np] = al * K[p] + be * K[np + p];
+                Y[p + (size_t)(j * kc + c) * np] = al * K[p] + be * K[np + p];
             }
         }
     }
-    sf_gemm('N', 'T', np, np, cols, -1.0, J, np, J, np, 1.0, G, np);
-    /* The smallest eigenvector by inverse iteration with a tiny shift (the
-     * smallest eigenvalue is 0 without noise and well separated otherwise):
-     * one Cholesky instead of a full eigen-decomposition; dsyev when it does
-     * not settle. */
-    for (p = 0; p < np; ++p) trace += G[p + (size_t)p * np];
-    memcpy(L, G, sizeof(double) * (size_t)np * np);
-    for (p = 0; p < np; ++p) L[p + (size_t)p * np] += 1e-12 * trace / np + 1e-300;
-    if (trace > 0.0 && sf_cholesky(np, L, np) == SUBSFM_OK) {
+    for (p = 0; p < np; ++p) {
+        if (D[p] > dmax) dmax = D[p];
+        trace += D[p];
+        for (c = 0; c < cols; ++c) trace -= Y[p + (size_t)c * np] * Y[p + (size_t)c * np];
+    }
+    if (!(dmax > 0.0) || !(trace > 0.0) || !isfinite(trace)) return SUBSFM_ERR_DEGENERATE;
+    /* the shift of the inverse iteration: the smallest eigenvalue is 0 without
+     * noise and well separated otherwise */
+    shift = 1e-12 * trace / np + 1e-300;
+    for (p = 0; p < np; ++p) {
+        if (D[p] > SB_UNOBSERVED * dmax) {
+            dh[p] = 1.0 / sqrt(D[p] + shift);
+            ++observed;
+        } else {
+            dh[p] = 0.0;
+        }
+        for (c = 0; c < cols; ++c) Y[p + (size_t)c * np] *= dh[p];
+    }
+    sf_syrk_lower('T', cols, np, -1.0, Y, np, 0.0, C, cols);
+    for (c = 0; c < cols; ++c) C[c + c * cols] += 1.0;
+    chol = sf_cholesky(cols, C, cols) == SUBSFM_OK;
+    if (chol) {
         double n0 = 0.0;
         if (start != NULL)
             for (p = 0; p < np; ++p) n0 += start[p] * start[p];
@@ -452,32 +508,46 @@ static subsfm_status smallest_projected_eigvec(double *zeta, const double *start
         for (p = 0; p < np; ++p) w[p] = n0 > 0.0 && isfinite(n0) ? start[p] / n0 : 1.0 / sqrt((double)np);
         for (it = 0; it < 40 && diff > 1e-10; ++it) {
             double nv = 0.0, d = 0.0, sgn = 0.0;
-            memcpy(zeta, w, sizeof(double) * np);
-            if (sf_cholesky_solve(np, 1, L, np, zeta, np) != SUBSFM_OK) break;
-            for (p = 0; p < np; ++p) { nv += zeta[p] * zeta[p]; sgn += zeta[p] * w[p]; }
+            /* zeta = (G + shift)^-1 w */
+            for (p = 0; p < np; ++p) zeta[p] = dh[p] * w[p];
+            sf_gemm('T', 'N', cols, 1, np, 1.0, Y, np, zeta, np, 0.0, y, cols);
+            if (sf_cholesky_solve(cols, 1, C, cols, y, cols) != SUBSFM_OK) break;
+            sf_gemm('N', 'N', np, 1, cols, 1.0, Y, np, y, cols, 1.0, zeta, np);
+            for (p = 0; p < np; ++p) {
+                zeta[p] *= dh[p];
+                nv += zeta[p] * zeta[p];
+                sgn += zeta[p] * w[p];
+            }
             nv = sqrt(nv);
             if (!(nv > 0.0) || !isfinite(nv)) break;
             if (sgn < 0.0) nv = -nv;
             for (p = 0; p < np; ++p) {
-                double z = zeta[p] / nv;
+                double z = dh[p] > 0.0 ? zeta[p] / nv : 0.0;
                 d += (z - w[p]) * (z - w[p]);
                 w[p] = z;
             }
             diff = sqrt(d);
         }
     }
-    if (diff <= 1e-10) {
-        /* converged to 1e-10 (the refit and the outer iteration polish further) */
-        memcpy(G, w, sizeof(double) * np);
-    } else {
-        st = sf_sym_eig('V', np, G, np, w, work, lwork);
+    if (!(diff <= 1e-10)) {
+        /* converged to 1e-10 otherwise (the refit and the outer iteration polish further) */
+        st = sf_sb_secular_smallest(w, Y, D, dh, np, cols, M, ev, work, lwork);
         if (st != SUBSFM_OK) return st;
     }
-    for (p = 0; p < np; ++p) { sum += G[p]; norm += G[p] * G[p]; }
+    for (p = 0; p < np; ++p) sum += w[p];
+    if (sum < 0.0)
+        for (p = 0; p < np; ++p) w[p] = -w[p];
+    if (observed < np) {
+        for (p = 0; p < np; ++p) mean += w[p];
+        mean /= observed;
+        for (p = 0; p < np; ++p)
+            if (!(dh[p] > 0.0)) w[p] = mean;
+    }
+    sum = 0.0;
+    for (p = 0; p < np; ++p) { sum += w[p]; norm += w[p] * w[p]; }
     norm = sqrt(norm);
     if (!(norm > 0.0) || !isfinite(sum)) return SUBSFM_ERR_DEGENERATE;
-    if (sum < 0.0) norm = -norm;
-    for (p = 0; p < np; ++p) zeta[p] = G[p] / norm;
+    for (p = 0; p < np; ++p) zeta[p] = w[p] / norm;
     return SUBSFM_OK;
 }
 

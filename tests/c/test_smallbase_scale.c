@@ -1,0 +1,341 @@
+/* test_smallbase_scale.c - Check suite for the structured (linear in np) steps of
+ * the small-baseline solver: the depth steps against a dense eigen-decomposition
+ * written here, the secular equation, points at the focus of expansion, large
+ * windows recovered noise-free, and the workspace growing linearly in np. */
+#include "testutil.h"
+#include <stddef.h>
+#include "smallbase/sb_internal.h"
+
+/* A deterministic pseudo-random number in [-1, 1). */
+static double rnd(uint64_t *s)
+{
+    *s = *s * 6364136223846793005ull + 1442695040888963407ull;
+    return (double)(*s >> 11) / 4503599627370496.0 - 1.0;
+}
+
+/* Frame-0 points in the 90 degree field of view and the QR of their rotational flows. */
+static void make_points(double *xs, double *ys, double *qr, double *qtau, double *q1, int np, uint64_t seed)
+{
+    size_t lwork = 0;
+    double *work;
+    int p;
+    for (p = 0; p < np; ++p) { xs[p] = rnd(&seed); ys[p] = rnd(&seed); }
+    ck_assert_int_eq(sf_sb_annihilator_lwork(np, &lwork), SUBSFM_OK);
+    work = malloc(sizeof(double) * lwork);
+    ck_assert_int_eq(sf_sb_annihilator_factor(qr, qtau, q1, xs, ys, np, work, lwork), SUBSFM_OK);
+    free(work);
+}
+
+/* Orthonormal columns (modified Gram-Schmidt, twice) of the 2np x k matrix V. */
+static void orthonormalise(double *V, int k, int np)
+{
+    const int m = 2 * np;
+    int j, i, r, pass;
+    for (j = 0; j < k; ++j) {
+        double *v = V + (size_t)j * m, nrm = 0.0;
+        for (pass = 0; pass < 2; ++pass)
+            for (i = 0; i < j; ++i) {
+                const double *u = V + (size_t)i * m;
+                double d = 0.0;
+                for (r = 0; r < m; ++r) d += u[r] * v[r];
+                for (r = 0; r < m; ++r) v[r] -= d * u[r];
+            }
+        for (r = 0; r < m; ++r) nrm += v[r] * v[r];
+        nrm = sqrt(nrm);
+        for (r = 0; r < m; ++r) v[r] /= nrm;
+    }
+}
+
+/* The dense reference of the general depth step: G = sum_w E_w^T (P - S S^T) E_w
+ * formed column by column, its smallest eigenvector by dsyev (unit, sum > 0) and
+ * the two smallest eigenvalues. */
+static void dense_general_depths(double *zeta, double lam[2], const double *S, const double *q1,
+                                 const double *xs, const double *ys, int np)
+{
+    const int m = 2 * np;
+    double *G = calloc((size_t)np * np, sizeof(double)), *v = malloc(sizeof(double) * m);
+    double *ev = malloc(sizeof(double) * np), *work, sum = 0.0;
+    size_t lwork = 0;
+    int w, p, q, r, j;
+    for (w = 0; w < 3; ++w)
+        for (q = 0; q < np; ++q) {
+            /* column q of (P - S S^T) E_w, then E_w^T of it */
+            memset(v, 0, sizeof(double) * m);
+            if (w == 0) v[q] = -1.0;
+            else if (w == 1) v[np + q] = -1.0;
+            else { v[q] = xs[q]; v[np + q] = ys[q]; }
+            sf_sb_project_rotation_out(v, 1, q1, np);
+            for (j = 0; j < 3; ++j) {
+                double d = 0.0;
+                for (r = 0; r < m; ++r) d += S[r + (size_t)j * m] * v[r];
+                for (r = 0; r < m; ++r) v[r] -= d * S[r + (size_t)j * m];
+            }
+            for (p = 0; p < np; ++p) {
+                double e = w == 0 ? -v[p] : w == 1 ? -v[np + p] : xs[p] * v[p] + ys[p] * v[np + p];
+                G[p + (size_t)q * np] += e;
+            }
+        }
+    ck_assert_int_eq(sf_sym_eig_lwork('V', np, &lwork), SUBSFM_OK);
+    work = malloc(sizeof(double) * lwork);
+    ck_assert_int_eq(sf_sym_eig('V', np, G, np, ev, work, lwork), SUBSFM_OK);
+    for (p = 0; p < np; ++p) sum += G[p];
+    for (p = 0; p < np; ++p) zeta[p] = sum < 0.0 ? -G[p] : G[p];
+    lam[0] = ev[0];
+    lam[1] = ev[1];
+    free(G); free(v); free(ev); free(work);
+}
+
+/* max_p |a_p - b_p| for unit vectors a, b. */
+static double vec_diff(const double *a, const double *b, int np) { return tu_max_abs_diff(a, b, (size_t)np); }
+
+START_TEST(general_depth_step_matches_the_dense_eigenvector)
+{
+    /* S: the exact P Phi(zeta*) columns (noise-free: eigenvalue 0) plus a
+     * perturbation of growing size (the noisy case) */
+    static const double eps[4] = { 0.0, 1e-6, 1e-3, 3e-2 };
+    const int np = 60, m = 2 * np;
+    double xs[60], ys[60], qr[360], qtau[3], q1[360], zeta_true[60], S[360], zeta[60], ref[60], lam[2];
+    double *scratch;
+    size_t doubles = 0;
+    uint64_t seed = 11;
+    int e, p, c;
+    make_points(xs, ys, qr, qtau, q1, np, 3);
+    ck_assert_int_eq(sf_sb_depth_scratch(np, 3, &doubles), SUBSFM_OK);
+    scratch = malloc(sizeof(double) * doubles);
+    for (p = 0; p < np; ++p) zeta_true[p] = 1.0 / (100.0 + 300.0 * (0.5 + 0.5 * rnd(&seed)));
+    for (e = 0; e < 4; ++e) {
+        double n = 0.0;
+        for (p = 0; p < np; ++p) {
+            S[p] = -zeta_true[p];              S[np + p] = 0.0;
+            S[m + p] = 0.0;                    S[m + np + p] = -zeta_true[p];
+            S[2 * m + p] = xs[p] * zeta_true[p]; S[2 * m + np + p] = ys[p] * zeta_true[p];
+        }
+        for (c = 0; c < 3 * m; ++c) S[c] += eps[e] * 0.01 * rnd(&seed);
+        sf_sb_project_rotation_out(S, 3, q1, np);
+        orthonormalise(S, 3, np);
+        ck_assert_int_eq(sf_sb_inverse_depths_general(zeta, S, q1, xs, ys, np, scratch, doubles), SUBSFM_OK);
+        dense_general_depths(ref, lam, S, q1, xs, ys, np);
+        ck_assert_msg(vec_diff(zeta, ref, np) < 1e-9, "eps %g: |zeta - dense| = %g (lambda %g %g)", eps[e],
+                      vec_diff(zeta, ref, np), lam[0], lam[1]);
+        if (e == 0) {
+            for (p = 0; p < np; ++p) n += zeta_true[p] * zeta_true[p];
+            for (p = 0; p < np; ++p) ref[p] = zeta_true[p] / sqrt(n);
+            ck_assert_msg(vec_diff(zeta, ref, np) < 1e-13, "noise-free: %g", vec_diff(zeta, ref, np));
+        }
+        /* started from the answer, the same vector */
+        ck_assert_int_eq(sf_sb_inverse_depths_general_from(ref, zeta, S, q1, xs, ys, np, scratch, doubles), SUBSFM_OK);
+        ck_assert(vec_diff(zeta, ref, np) < 1e-10);
+    }
+    free(scratch);
+}
+END_TEST
+
+/* G = D - J J^T formed densely; its smallest eigenvalue and vector (sum > 0). */
+static double dense_smallest(double *z, const double *D, const double *J, int np, int c)
+{
+    double *G = malloc(sizeof(double) * np * np), *ev = malloc(sizeof(double) * np), *work, sum = 0.0, l0;
+    size_t lwork = 0;
+    int p, q, a;
+    for (q = 0; q < np; ++q)
+        for (p = 0; p < np; ++p) {
+            double s = p == q ? D[p] : 0.0;
+            for (a = 0; a < c; ++a) s -= J[p + a * np] * J[q + a * np];
+            G[p + q * np] = s;
+        }
+    ck_assert_int_eq(sf_sym_eig_lwork('V', np, &lwork), SUBSFM_OK);
+    work = malloc(sizeof(double) * lwork);
+    ck_assert_int_eq(sf_sym_eig('V', np, G, np, ev, work, lwork), SUBSFM_OK);
+    for (p = 0; p < np; ++p) sum += G[p];
+    for (p = 0; p < np; ++p) z[p] = sum < 0.0 ? -G[p] : G[p];
+    l0 = ev[0];
+    free(G); free(ev); free(work);
+    return l0;
+}
+
+START_TEST(secular_equation_gives_the_smallest_eigenpair)
+{
+    /* random D > 0 and J, a well separated and a near-double smallest eigenvalue,
+     * and a point left out (dh = 0) */
+    enum { np = 40, c = 6 };
+    double D[np], J[np * c], Y[np * c], dh[np], z[np], ref[np], M[c * c], ev[c], *work;
+    size_t lwork = 0;
+    uint64_t seed = 5;
+    int trial, p, a;
+    ck_assert_int_eq(sf_sym_eig_lwork('V', c, &lwork), SUBSFM_OK);
+    work = malloc(sizeof(double) * lwork);
+    for (trial = 0; trial < 3; ++trial) {
+        double n = 0.0, sum = 0.0, l0, shift = trial == 1 ? 1e-3 : 0.0;
+        for (p = 0; p < np; ++p) D[p] = 1.0 + 0.5 * rnd(&seed);
+        for (a = 0; a < c * np; ++a) J[a] = 0.3 * rnd(&seed);
+        if (trial == 2) {
+            /* two columns spanning nearly the same large direction: a near-double
+             * smallest eigenvalue */
+            for (p = 0; p < np; ++p) { J[p] = 0.9; J[p + np] = 0.9 * (1.0 + 1e-7 * rnd(&seed)); }
+        }
+        for (p = 0; p < np; ++p) {
+            dh[p] = 1.0 / sqrt(D[p] + shift);
+            for (a = 0; a < c; ++a) Y[p + a * np] = dh[p] * J[p + a * np];
+        }
+        ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
+        l0 = dense_smallest(ref, D, J, np, c);
+        for (p = 0; p < np; ++p) { n += z[p] * z[p]; sum += z[p]; }
+        n = sqrt(n);
+        for (p = 0; p < np; ++p) z[p] /= sum < 0.0 ? -n : n;
+        {
+            /* the residual |G z - l0 z| (the vector itself is ill-determined when
+             * the eigenvalue is near-double) */
+            double res = 0.0;
+            for (p = 0; p < np; ++p) {
+                double g = (D[p] - l0) * z[p];
+                int q;
+                for (q = 0; q < np; ++q)
+                    for (a = 0; a < c; ++a) g -= J[p + a * np] * J[q + a * np] * z[q];
+                res = fmax(res, fabs(g));
+            }
+            ck_assert_msg(res < 1e-13, "trial %d residual %g", trial, res);
+        }
+        if (trial < 2) ck_assert_msg(vec_diff(z, ref, np) < 1e-12, "trial %d %g", trial, vec_diff(z, ref, np));
+    }
+    /* a point left out: z_p = 0 and the rest is the eigenvector of the others */
+    dh[7] = 0.0;
+    ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
+    ck_assert_double_eq(z[7], 0.0);
+    for (p = 0; p < np; ++p) dh[p] = 0.0;
+    ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_ERR_DEGENERATE);
+    free(work);
+}
+END_TEST
+
+START_TEST(depth_step_leaves_out_a_point_at_the_focus_of_expansion)
+{
+    /* linear motion along the optical axis, t = (0, 0, 1): the point at the image
+     * centre has B(t) row 0, so G has a zero row and column; the others follow
+     * the eigenvector of G without that point and the point gets their mean */
+    const int np = 30, m = 2 * np;
+    static const double t[3] = { 0.0, 0.0, 1.0 };
+    double xs[30], ys[30], qr[180], qtau[3], q1[180], zeta_true[30], u[60], zeta[30], c, *scratch;
+    double ref[30], mean = 0.0, n = 0.0;
+    size_t doubles = 0;
+    uint64_t seed = 9;
+    int p;
+    make_points(xs, ys, qr, qtau, q1, np, 4);
+    xs[5] = 0.0;
+    ys[5] = 0.0;
+    {
+        size_t lwork = 0;
+        double *work;
+        ck_assert_int_eq(sf_sb_annihilator_lwork(np, &lwork), SUBSFM_OK);
+        work = malloc(sizeof(double) * lwork);
+        ck_assert_int_eq(sf_sb_annihilator_factor(qr, qtau, q1, xs, ys, np, work, lwork), SUBSFM_OK);
+        free(work);
+    }
+    for (p = 0; p < np; ++p) zeta_true[p] = 1.0 / (100.0 + 300.0 * (0.5 + 0.5 * rnd(&seed)));
+    /* u = P B(t) zeta_true, normalised: the noise-free flow direction */
+    for (p = 0; p < np; ++p) { u[p] = zeta_true[p] * xs[p]; u[np + p] = zeta_true[p] * ys[p]; }
+    sf_sb_project_rotation_out(u, 1, q1, np);
+    orthonormalise(u, 1, np);
+    ck_assert_int_eq(sf_sb_depth_scratch(np, 4, &doubles), SUBSFM_OK);
+    scratch = malloc(sizeof(double) * doubles);
+    ck_assert_int_eq(sf_sb_inverse_depths_given_directions(zeta, &c, t, 1, u, q1, xs, ys, np, scratch, doubles),
+                     SUBSFM_OK);
+    for (p = 0; p < np; ++p)
+        if (p != 5) { mean += zeta_true[p]; }
+    mean /= np - 1;
+    for (p = 0; p < np; ++p) { ref[p] = p == 5 ? mean : zeta_true[p]; n += ref[p] * ref[p]; }
+    for (p = 0; p < np; ++p) ref[p] /= sqrt(n);
+    ck_assert_msg(vec_diff(zeta, ref, np) < 1e-13, "%g", vec_diff(zeta, ref, np));
+    ck_assert(c > 0.0);
+    (void)m;
+    free(scratch);
+}
+END_TEST
+
+
+/* A solve of x[nf][np][2]; returns the status. */
+static int solve_window(double *R, double *T, double *Z, subsfm_sb_report *rep, const double *x, int nf, int np,
+                        const subsfm_sb_options *o)
+{
+    size_t bytes = 0;
+    tu_buffer ws;
+    int st;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, nf, np, o), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    subsfm_sb_report_init(rep);
+    st = subsfm_sb_solve(R, T, Z, rep, x, nf, np, NULL, o, ws.ptr, bytes);
+    tu_free(&ws);
+    return st;
+}
+
+/* Linear motion along the optical axis (T^i = (0, 0, c_i)) with point 0 at the
+ * image centre, the focus of expansion of every translation; small rotations. */
+static void foe_scene(double *x, double *R, double *T, double *Z, int nf, int np, uint64_t seed)
+{
+    int i, p;
+    for (p = 0; p < np; ++p) {
+        Z[p] = 100.0 + 300.0 * (0.5 + 0.5 * rnd(&seed));
+        x[2 * p] = p == 0 ? 0.0 : rnd(&seed);
+        x[2 * p + 1] = p == 0 ? 0.0 : rnd(&seed);
+    }
+    for (i = 0; i < nf; ++i) {
+        double w[3];
+        T[3 * i] = T[3 * i + 1] = 0.0;
+        T[3 * i + 2] = i == 0 ? 0.0 : 15.0 * rnd(&seed);
+        w[0] = 0.03 * rnd(&seed); w[1] = 0.03 * rnd(&seed); w[2] = 0.03 * rnd(&seed);
+        if (i == 0) w[0] = w[1] = w[2] = 0.0;
+        sf_rotation_exp(R + 9 * i, w);
+        for (p = 0; p < np && i > 0; ++p) {
+            /* (1): x^i ~ R^i (Z x - T^i) */
+            double X[3] = { Z[p] * x[2 * p], Z[p] * x[2 * p + 1], Z[p] }, v[3];
+            X[2] -= T[3 * i + 2];
+            sf_mat3_apply(v, R + 9 * i, X);
+            x[(size_t)2 * (i * np + p)] = v[0] / v[2];
+            x[(size_t)2 * (i * np + p) + 1] = v[1] / v[2];
+        }
+    }
+}
+
+START_TEST(solve_with_a_point_at_the_focus_of_expansion)
+{
+    /* linear motion, forced and automatic: every other point exact, the one at
+     * the focus of expansion (depth unobservable) gets a positive finite depth */
+    enum { np = 24, nf = 6 };
+    static const int motions[2] = { SUBSFM_MOTION_LINEAR, SUBSFM_MOTION_AUTO };
+    double x[nf * np * 2], R[nf * 9], T[nf * 3], Z[np], Re[nf * 9], Te[nf * 3], Ze[np];
+    subsfm_sb_options o;
+    subsfm_sb_report rep;
+    int k, p;
+    foe_scene(x, R, T, Z, nf, np, 21);
+    for (k = 0; k < 2; ++k) {
+        double er, et, ez, zs = 0.0, ts = 0.0;
+        subsfm_sb_options_init(&o);
+        o.motion = motions[k];
+        ck_assert_int_eq(solve_window(Re, Te, Ze, &rep, x, nf, np, &o), SUBSFM_OK);
+        ck_assert_int_eq(rep.motion, SUBSFM_MOTION_LINEAR);
+        ck_assert(Ze[0] > 0.0 && isfinite(Ze[0]));
+        /* the depths of the others with the scale of their mean */
+        for (p = 1; p < np; ++p) zs += Ze[p] / Z[p];
+        zs /= np - 1;
+        ez = 0.0;
+        for (p = 1; p < np; ++p) ez = fmax(ez, fabs(Ze[p] / (zs * Z[p]) - 1.0));
+        ck_assert_int_eq(subsfm_rotation_error_mean(&er, R, Re, nf), SUBSFM_OK);
+        for (p = 3; p < 3 * nf; ++p) ts = fmax(ts, fabs(Te[p] / zs - T[p]));
+        et = ts / 15.0;
+        ck_assert_msg(er < 1e-8 && et < 1e-9 && ez < 1e-9, "motion %d: %g %g %g", motions[k], er, et, ez);
+    }
+}
+END_TEST
+
+static Suite *scale_suite(void)
+{
+    Suite *s = suite_create("smallbase_scale");
+    TCase *tc = tcase_create("smallbase_scale");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, general_depth_step_matches_the_dense_eigenvector);
+    tcase_add_test(tc, secular_equation_gives_the_smallest_eigenpair);
+    tcase_add_test(tc, depth_step_leaves_out_a_point_at_the_focus_of_expansion);
+    tcase_add_test(tc, solve_with_a_point_at_the_focus_of_expansion);
+    suite_add_tcase(s, tc);
+    return s;
+}
+
+int main(void) { return tu_run_suite(scale_suite()); }
