@@ -13,7 +13,12 @@ iteration, safeguarded). Scenes: the Table 1 generator (subsfm.eval.scene_small_
 planar motion), seed = cell base + trial, the same geometry at every noise level.
 Errors: the paper's measures in degrees (subsfm.eval); a failed solve counts as an outlier.
 Outlier rule (paper): an error above its mean plus 8 standard deviations; means exclude
-outliers (footnote 3)."""
+outliers (footnote 3). Here with an absolute floor: an error below OUTLIER_FLOOR_DEG
+(1e-6 degrees, the noise-free accuracy the tests assert) is never an outlier. Without it the
+relative rule flags exact answers at 0 px (errors of 1e-9..3e-8 degrees, set by the
+iteration's tolerance, whose spread is all the rule sees); the paper's set-up had no exact
+answers (no correction of the small-baseline approximation). Table 2 also prints the 0 px
+counts without the floor."""
 import argparse
 import json
 import sys
@@ -37,6 +42,8 @@ METHODS = [("linear motion", dict(method="linear_motion", refit_steps=0)),
            ("hybrid", dict(method="hybrid", refit_steps=0)),
            ("hybrid default", dict(method="hybrid"))]
 MEASURES = ["rotation", "translation", "depth", "normal"]
+# Errors below this (degrees) are exact answers, never outliers (see the module comment).
+OUTLIER_FLOOR_DEG = 1e-6
 # Paper 000 Table 2 (outliers per 1000 trials): method -> tau -> counts at NOISES.
 PAPER_TABLE2 = {
     "linear motion": {(0.1, 0.2): [0, 1, 2, 2, 9], (0.2, 0.3): [0, 1, 0, 1, 4], (0.3, 0.4): [0, 1, 0, 0, 3]},
@@ -112,11 +119,24 @@ def run_cell(tau, noise, trials, opt_trials, peer_trials):
     return cell
 
 
-def summarise(errors):
-    """(outlier count, means without outliers (4)) by the paper's rule."""
+def outlier_flags(errors, floor=OUTLIER_FLOOR_DEG):
+    """Outlier mask (ntrials,): the paper's rule (subsfm.eval.outliers, per parameter: an
+    error above that parameter's mean plus 8 standard deviations, a non-finite error) with
+    errors below `floor` degrees never flagged (floor 0: the paper's rule alone)."""
     e = np.asarray(errors, dtype=float)
-    flags, count = ev.outliers(e, 8.0)
-    keep = ~np.asarray(flags, dtype=bool)
+    flags = np.zeros(e.shape[0], dtype=bool)
+    for k in range(e.shape[1]):
+        col, _ = ev.outliers(e[:, k:k + 1], 8.0)
+        flags |= np.asarray(col, dtype=bool) & ~(np.abs(e[:, k]) < floor)
+    return flags
+
+
+def summarise(errors, floor=OUTLIER_FLOOR_DEG):
+    """(outlier count, means without outliers (4)) by the paper's rule with the floor."""
+    e = np.asarray(errors, dtype=float)
+    flags = outlier_flags(e, floor)
+    count = int(np.sum(flags))
+    keep = ~flags
     means = np.nanmean(e[keep], axis=0) if keep.any() else np.full(e.shape[1], np.nan)
     return int(count), means
 
@@ -161,6 +181,12 @@ def main():
                 row.append("%d / %s" % (n, paper[i] if paper else "-"))
             rows.append(row)
     print(common.markdown_table(["method", "tau"] + ["%.1f px" % n for n in NOISES], rows))
+    print("\nOutlier rule: the paper's 8-sigma rule; errors below %g degrees are never outliers.\n"
+          "0 px without that floor (the relative rule alone; every planar answer there is exact):\n"
+          % OUTLIER_FLOOR_DEG)
+    rows = [[name] + [summarise(results[key(tau, 0.0)][name]["errors"], 0.0)[0] for tau in TAUS]
+            for name, _ in METHODS]
+    print(common.markdown_table(["method"] + ["%.1f-%.1f, 0 px" % t for t in TAUS], rows))
 
     for fig, tau in (("Fig. 3", TAUS[0]), ("Fig. 4", TAUS[1])):
         print("\n### %s: mean errors (degrees, outliers removed) against noise, tau %.1f-%.1f\n" % ((fig,) + tau))

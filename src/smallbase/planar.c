@@ -998,6 +998,51 @@ static subsfm_status start_normal_by_residual(sf_planar_state *ps, const sf_sb_s
     return SUBSFM_OK;
 }
 
+/* The refit's step from the start (zs, Vs, Ms) to (st->zeta, V, M) when it
+ * makes an inverse depth non-positive (measured: 3 of 1000 scenes at 2 px,
+ * tau 0.1-0.2, then failed with POINT_AT_INFINITY): the step is shortened to
+ * half the fraction that reaches the first zero depth, and halved again
+ * (at most 4 times) until the cost of (2) falls below the start's; when
+ * none does, the start is kept. Keeping the start outright, as before,
+ * left the iterate unchanged, which the driver reads as converged: on 1 of
+ * 1000 scenes at 2 px the solve then stopped after 3 iterations, 42 degrees
+ * off in translation, where the shortened step goes on to the solution of
+ * the data (20 degrees, as the optimal algorithm). tmp: np + 6 + 5n doubles. */
+static void refit_inside_positive_depths(sf_sb_state *st, double V[6], double *M, const double *zs,
+                                         const double Vs[6], const double *Ms, double *tmp)
+{
+    const int np = st->np, n = st->n;
+    double *zt = tmp, *Vt = zt + np, *Mt = Vt + 6, *Tt = Mt + 2 * (size_t)n, t = HUGE_VAL, cost_start;
+    int i, tries;
+    for (i = 0; i < np; ++i) {
+        if (!(zs[i] > 0.0)) return; /* the start itself is not inside: leave the refit's answer */
+        if (!(st->zeta[i] > 0.0)) {
+            double f = zs[i] / (zs[i] - st->zeta[i]); /* in (0, 1]: where depth i reaches zero */
+            if (f < t) t = f;
+        }
+    }
+    if (t == HUGE_VAL) return; /* every depth positive */
+    basis_times_coefficients(Tt, Vs, Ms, n);
+    cost_start = sf_sb_cost(zs, Tt, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
+    for (tries = 0, t *= 0.5; tries < 5; ++tries, t *= 0.5) {
+        double c;
+        for (i = 0; i < np; ++i) zt[i] = zs[i] + t * (st->zeta[i] - zs[i]);
+        for (i = 0; i < 6; ++i) Vt[i] = Vs[i] + t * (V[i] - Vs[i]);
+        for (i = 0; i < 2 * n; ++i) Mt[i] = Ms[i] + t * (M[i] - Ms[i]);
+        basis_times_coefficients(Tt, Vt, Mt, n);
+        c = sf_sb_cost(zt, Tt, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
+        if (c < cost_start) break;
+    }
+    if (tries == 5) { /* no shorter step lowers the cost: the start */
+        memcpy(zt, zs, sizeof(double) * (size_t)np);
+        memcpy(Vt, Vs, sizeof(double) * 6);
+        memcpy(Mt, Ms, sizeof(double) * 2 * (size_t)n);
+    }
+    memcpy(st->zeta, zt, sizeof(double) * (size_t)np);
+    memcpy(V, Vt, sizeof(double) * 6);
+    memcpy(M, Mt, sizeof(double) * 2 * (size_t)n);
+}
+
 /* The method's linear estimate (zc, its basis Vc = A, coefficients Mc from
  * the right singular vectors, Twc = Vc Mc, the normal) from the current SVD.
  * Returns a failure of the set-up; *step is the status of the estimate. */
@@ -1091,26 +1136,16 @@ subsfm_status sf_sb_planar_step(int method, sf_sb_state *st)
     }
     if (o->refit_steps > 0) {
         /* the refit may push a far point's inverse depth through zero at
-         * low signal (measured: 3 of 1000 scenes at 2 px, tau 0.1-0.2): then
-         * the linear estimate is kept (candidate slots hold it meanwhile) */
-        int positive = 1;
+         * low signal: then only the part of its step that keeps every depth
+         * positive is taken (refit_inside_positive_depths; the candidate
+         * slots hold the start meanwhile) */
         memcpy(zc, st->zeta, sizeof(double) * (size_t)np);
         memcpy(Vc, V, sizeof(double) * 6);
         memcpy(Mc, M, sizeof(double) * 2 * (size_t)n);
         s = sf_sb_refit(st->zeta, V, M, st->Tw, &cost, SF_SB_REFIT_BASIS, 2, o->refit_steps, st->A,
                         st->q1, st->xs, st->ys, np, n, st->scratch, st->scratch_doubles);
         if (s != SUBSFM_OK) return s;
-        for (i = 0; i < np; ++i)
-            if (!(st->zeta[i] > 0.0)) positive = 0;
-        if (!positive) {
-            for (i = 0; i < np; ++i)
-                if (!(zc[i] > 0.0)) positive = -1;
-            if (positive == 0) {
-                memcpy(st->zeta, zc, sizeof(double) * (size_t)np);
-                memcpy(V, Vc, sizeof(double) * 6);
-                memcpy(M, Mc, sizeof(double) * 2 * (size_t)n);
-            }
-        }
+        refit_inside_positive_depths(st, V, M, zc, Vc, Mc, Twc + 3 * (size_t)n);
     }
     basis_times_coefficients(st->Tw, V, M, n);
     /* The normal: the method's own when its estimate stands as it came, else

@@ -516,6 +516,29 @@ START_TEST(seed_changes_the_b_but_not_the_noise_free_answer)
 }
 END_TEST
 
+START_TEST(refit_through_zero_depth_keeps_iterating)
+{
+    /* bench_planar.py's scene 686 of tau 0.1-0.2 at 2 px: at the third
+     * iteration the refit's step pushed an inverse depth through zero; keeping
+     * the previous iterate outright left it unchanged, the driver stopped as
+     * converged 42.6 degrees off in translation and 61.1 in the normal. With
+     * the step shortened inside the positive depths the solve goes on to the
+     * answer the data support (the optimal algorithm from the truth: 20.5 and
+     * 14.4 degrees; the solve: 19.9 and 14.7). */
+    subsfm_sb_options o;
+    scene s;
+    solved r;
+    double e[4];
+    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 2.0, 100000 + 686);
+    subsfm_sb_options_init(&o);
+    o.method = SUBSFM_SB_METHOD_HYBRID;
+    solve(&r, s.x, NF, NP, &o);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    max_error(e, &s, &r);
+    ck_assert_msg(e[1] < 25.0 && e[3] < 20.0, "errors %g %g %g %g", e[0], e[1], e[2], e[3]);
+}
+END_TEST
+
 static Suite *planar_suite(void)
 {
     Suite *s = suite_create("smallbase-planar");
@@ -534,6 +557,7 @@ static Suite *planar_suite(void)
     tcase_add_test(tc, planar_sizes_options_and_workspace);
     tcase_add_test(tc, planar_solve_allocates_nothing_and_is_deterministic);
     tcase_add_test(tc, seed_changes_the_b_but_not_the_noise_free_answer);
+    tcase_add_test(tc, refit_through_zero_depth_keeps_iterating);
     suite_add_tcase(s, tc);
     return s;
 }
