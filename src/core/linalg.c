@@ -4,6 +4,7 @@
 #include <lapacke.h>
 #include <cblas.h>
 #include <limits.h>
+#include <math.h>
 
 /* The library passes int where LAPACK wants lapack_int. */
 typedef char sf_lapack_int_is_int[(sizeof(lapack_int) == sizeof(int)) ? 1 : -1];
@@ -178,23 +179,100 @@ subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, in
     return status_from_info(info);
 }
 
+/* L L^T = A, column by column (left-looking): column j takes the updates of
+ * the earlier columns four at a time (one pass over column j per four
+ * columns: contiguous loads, independent products), then is scaled by
+ * 1 / l_jj. */
+static subsfm_status cholesky_small(int n, double *a, int lda)
+{
+    int i, j, k;
+    for (j = 0; j < n; ++j) {
+        double *cj = a + (size_t)j * lda, d;
+        for (k = 0; k + 4 <= j; k += 4) {
+            const double *c0 = a + (size_t)k * lda, *c1 = c0 + lda, *c2 = c1 + lda, *c3 = c2 + lda;
+            const double l0 = c0[j], l1 = c1[j], l2 = c2[j], l3 = c3[j];
+            for (i = j; i < n; ++i) cj[i] -= (c0[i] * l0 + c1[i] * l1) + (c2[i] * l2 + c3[i] * l3);
+        }
+        for (; k < j; ++k) {
+            const double *ck = a + (size_t)k * lda, lk = ck[j];
+            for (i = j; i < n; ++i) cj[i] -= ck[i] * lk;
+        }
+        d = cj[j];
+        if (!(d > 0.0) || !isfinite(d)) return SUBSFM_ERR_RANK_DEFICIENT; /* also NaN */
+        d = sqrt(d);
+        cj[j] = d;
+        d = 1.0 / d;
+        for (i = j + 1; i < n; ++i) cj[i] *= d;
+    }
+    return SUBSFM_OK;
+}
+
+/* L y = b (column-oriented: each solved y_j updates the entries below it,
+ * four columns per pass), then L^T x = y (each x_j a dot product of column
+ * j with the solved entries, four partial sums), for one right-hand side. */
+static void cholesky_solve_small(int n, const double *a, int lda, double *b)
+{
+    int i, j;
+    for (j = 0; j + 4 <= n; j += 4) {
+        const double *c0 = a + (size_t)j * lda, *c1 = c0 + lda, *c2 = c1 + lda, *c3 = c2 + lda;
+        const double y0 = b[j] / c0[j];
+        const double y1 = (b[j + 1] - c0[j + 1] * y0) / c1[j + 1];
+        const double y2 = (b[j + 2] - c0[j + 2] * y0 - c1[j + 2] * y1) / c2[j + 2];
+        const double y3 = (b[j + 3] - c0[j + 3] * y0 - c1[j + 3] * y1 - c2[j + 3] * y2) / c3[j + 3];
+        b[j] = y0;
+        b[j + 1] = y1;
+        b[j + 2] = y2;
+        b[j + 3] = y3;
+        for (i = j + 4; i < n; ++i) b[i] -= (c0[i] * y0 + c1[i] * y1) + (c2[i] * y2 + c3[i] * y3);
+    }
+    for (; j < n; ++j) {
+        const double *cj = a + (size_t)j * lda;
+        const double y = b[j] / cj[j];
+        b[j] = y;
+        for (i = j + 1; i < n; ++i) b[i] -= cj[i] * y;
+    }
+    for (j = n - 1; j >= 0; --j) {
+        const double *cj = a + (size_t)j * lda;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (i = j + 1; i + 4 <= n; i += 4) {
+            s0 += cj[i] * b[i];
+            s1 += cj[i + 1] * b[i + 1];
+            s2 += cj[i + 2] * b[i + 2];
+            s3 += cj[i + 3] * b[i + 3];
+        }
+        for (; i < n; ++i) s0 += cj[i] * b[i];
+        b[j] = (b[j] - ((s0 + s1) + (s2 + s3))) / cj[j];
+    }
+}
+
 subsfm_status sf_cholesky(int n, double *a, int lda)
 {
     lapack_int info;
     if (n < 0) return SUBSFM_ERR_INTERNAL;
     if (n == 0) return SUBSFM_OK;
     if (a == NULL || lda < max_int(1, n)) return SUBSFM_ERR_INTERNAL;
+    if (n <= SF_SMALL_CHOLESKY) return cholesky_small(n, a, lda);
     info = LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', n, a, lda);
     if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
+    if (info == 0) {
+        /* OpenBLAS's dpotrf returns info = 0 for a NaN entry (measured): a
+         * NaN reaches the diagonal of L, so look there */
+        int j;
+        for (j = 0; j < n; ++j)
+            if (!(a[j + (size_t)j * lda] > 0.0) || !isfinite(a[j + (size_t)j * lda])) return SUBSFM_ERR_RANK_DEFICIENT;
+    }
     return status_from_info(info);
 }
 
 subsfm_status sf_cholesky_solve(int n, int nrhs, const double *a, int lda, double *b, int ldb)
 {
+    int r;
     if (n < 0 || nrhs < 0) return SUBSFM_ERR_INTERNAL;
     if (n == 0 || nrhs == 0) return SUBSFM_OK;
     if (a == NULL || b == NULL || lda < max_int(1, n) || ldb < max_int(1, n)) return SUBSFM_ERR_INTERNAL;
-    return status_from_info(LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, nrhs, a, lda, b, ldb));
+    if (n > SF_SMALL_CHOLESKY) return status_from_info(LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, nrhs, a, lda, b, ldb));
+    for (r = 0; r < nrhs; ++r) cholesky_solve_small(n, a, lda, b + (size_t)r * ldb);
+    return SUBSFM_OK;
 }
 
 subsfm_status sf_lu_solve(int n, int nrhs, double *a, int lda, int *ipiv, double *b, int ldb)

@@ -53,8 +53,12 @@ SF_INTERNAL subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda,
                                    double *b, int ldb, double *work, size_t lwork);
 
 /* Cholesky factorisation of the symmetric positive definite n x n matrix a
- * (dpotrf, lower) and solution of A X = B with it (dpotrs). A matrix that is
- * not positive definite gives SUBSFM_ERR_RANK_DEFICIENT. */
+ * (lower triangle read, the factor L written over it) and solution of
+ * A X = B with it. A matrix that is not positive definite gives
+ * SUBSFM_ERR_RANK_DEFICIENT. Up to SF_SMALL_CHOLESKY rows a plain loop
+ * (measured: OpenBLAS dpotrf spends ~13k instructions on a 20 x 20 factor,
+ * mostly in per-column calls, against ~3k here); above it dpotrf / dpotrs. */
+#define SF_SMALL_CHOLESKY 64
 SF_INTERNAL subsfm_status sf_cholesky(int n, double *a, int lda);
 SF_INTERNAL subsfm_status sf_cholesky_solve(int n, int nrhs, const double *a, int lda,
                                             double *b, int ldb);

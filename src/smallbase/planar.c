@@ -210,22 +210,6 @@ static void subtract_gram5(double *G, int ldg, const double *C, int n)
     }
 }
 
-/* x := (L L^T)^-1 x for the lower Cholesky factor L (k x k, ld k). */
-static void cholesky_solve_vector(double *x, const double *L, int k)
-{
-    int i, j;
-    for (i = 0; i < k; ++i) {
-        double s = x[i];
-        for (j = 0; j < i; ++j) s -= L[i + (size_t)j * k] * x[j];
-        x[i] = s / L[i + (size_t)i * k];
-    }
-    for (i = k - 1; i >= 0; --i) {
-        double s = x[i];
-        for (j = i + 1; j < k; ++j) s -= L[j + (size_t)i * k] * x[j];
-        x[i] = s / L[i + (size_t)i * k];
-    }
-}
-
 /* Unit eigenvector of the smallest eigenvalue of G into ws->sol[0..k):
  * inverse iteration with the Cholesky factor of G + delta I (the shift
  * leaves the eigenvectors unchanged and keeps the factor defined when G is
@@ -251,7 +235,7 @@ static subsfm_status acc_null_vector_checked(row_acc *acc, sf_planar_ws *ws, int
             for (it = 0; it < 60; ++it) {
                 double n, diff = 0.0, sgn;
                 memcpy(prev, x, sizeof(double) * (size_t)k);
-                cholesky_solve_vector(x, f, k);
+                if (sf_cholesky_solve(k, 1, f, k, x, k) != SUBSFM_OK) break;
                 n = sqrt(sf_dot(x, x, k));
                 if (!(n > 0.0) || !isfinite(n)) break;
                 sgn = sf_dot(x, prev, k) < 0.0 ? -1.0 : 1.0;

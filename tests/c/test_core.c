@@ -296,6 +296,60 @@ START_TEST(eig_lstsq_cholesky_lu)
 }
 END_TEST
 
+
+/* A = B B^T + n I for a seeded B, at sizes on both sides of SF_SMALL_CHOLESKY
+ * (the plain loop and dpotrf): L L^T reproduces A, the solve its right-hand
+ * side; only the lower triangle is read (the upper holds garbage); a matrix
+ * that is not positive definite, or holds a NaN, is RANK_DEFICIENT. */
+START_TEST(cholesky_small_and_lapack_agree_with_the_matrix)
+{
+    static double A[80 * 80], F[80 * 80], x[2 * 80], r[80];
+    const int sizes[5] = { 1, 3, 17, SF_SMALL_CHOLESKY, 80 };
+    sf_rng rng;
+    int t, i, j, k;
+    sf_rng_seed(&rng, 7);
+    for (t = 0; t < 5; ++t) {
+        const int n = sizes[t];
+        double err = 0.0, res = 0.0, scale = 0.0;
+        for (j = 0; j < n; ++j)
+            for (i = 0; i < n; ++i) F[i + j * n] = sf_rng_uniform(&rng) - 0.5;
+        for (j = 0; j < n; ++j)
+            for (i = 0; i < n; ++i) {
+                double s = i == j ? n : 0.0;
+                for (k = 0; k < n; ++k) s += F[i + k * n] * F[j + k * n];
+                A[i + j * n] = s;
+                if (fabs(s) > scale) scale = fabs(s);
+            }
+        memcpy(F, A, sizeof(double) * n * n);
+        for (j = 1; j < n; ++j)
+            for (i = 0; i < j; ++i) F[i + j * n] = 1e300; /* upper: never read */
+        ck_assert_int_eq(sf_cholesky(n, F, n), SUBSFM_OK);
+        for (j = 0; j < n; ++j)
+            for (i = j; i < n; ++i) {
+                double s = 0.0;
+                for (k = 0; k <= j; ++k) s += F[i + k * n] * F[j + k * n];
+                if (fabs(s - A[i + j * n]) > err) err = fabs(s - A[i + j * n]);
+            }
+        ck_assert_double_lt(err, 1e-14 * scale * n);
+        for (i = 0; i < 2 * n; ++i) x[i] = sf_rng_uniform(&rng);
+        memcpy(r, x, sizeof(double) * n); /* right-hand side 0 */
+        ck_assert_int_eq(sf_cholesky_solve(n, 2, F, n, x, n), SUBSFM_OK);
+        for (i = 0; i < n; ++i) {
+            double s = 0.0;
+            for (k = 0; k < n; ++k) s += A[i + k * n] * x[k];
+            if (fabs(s - r[i]) > res) res = fabs(s - r[i]);
+        }
+        ck_assert_double_lt(res, 1e-13 * n);
+        memcpy(F, A, sizeof(double) * n * n);
+        F[(n - 1) + (n - 1) * n] = -1.0 - scale * n; /* the last pivot negative */
+        ck_assert_int_eq(sf_cholesky(n, F, n), SUBSFM_ERR_RANK_DEFICIENT);
+        memcpy(F, A, sizeof(double) * n * n);
+        F[n - 1] = NAN; /* a NaN in the first column */
+        ck_assert_int_eq(sf_cholesky(n, F, n), SUBSFM_ERR_RANK_DEFICIENT);
+    }
+}
+END_TEST
+
 #ifndef SUBSFM_ASAN
 START_TEST(lapack_layer_allocates_nothing)
 {
@@ -344,6 +398,7 @@ static Suite *core_suite(void)
     tcase_add_test(tc, nearest_rotation_projects);
     tcase_add_test(tc, svd_and_qr_through_the_arena);
     tcase_add_test(tc, eig_lstsq_cholesky_lu);
+    tcase_add_test(tc, cholesky_small_and_lapack_agree_with_the_matrix);
 #ifndef SUBSFM_ASAN
     tcase_add_test(tc, lapack_layer_allocates_nothing);
 #endif
