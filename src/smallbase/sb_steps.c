@@ -743,9 +743,9 @@ subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *double
         total = sf_size_add(free_step_doubles(np, n, &ov), 3 * q + 2 * (size_t)np + 3 * (size_t)n, &ov);
     } else {
         /* N, Nw (q x q); g, delta, theta, theta' (q); P Phi (6np); residual (2np);
-         * C, E (3np each); E Dt (12np); Tw' (3n) */
+         * C, E (3np each); Tw' (3n) */
         total = sf_size_mul3(2, q, q, &ov);
-        total = sf_size_add(total, 4 * q + (size_t)np * (6 + 2 + 3 + 3 + 12) + (size_t)3 * n, &ov);
+        total = sf_size_add(total, 4 * q + (size_t)np * (6 + 2 + 3 + 3) + (size_t)3 * n, &ov);
     }
     if (ov) return SUBSFM_ERR_SIZE_OVERFLOW;
     *doubles = total;
@@ -798,15 +798,15 @@ static int motion_jacobian(double *Dt, int *idx, const double *theta, int k, int
     }
 }
 
-/* The normal equations J^T J and J^T r of the cost at theta (Tw its
- * translations), gauge penalties included. */
+/* The normal equations J^T J (its lower half: what the Cholesky reads) and
+ * J^T r of the cost at theta (Tw its translations), gauge penalties included. */
 static void refit_normal_equations(double *N, double *g, const double *theta, const double *Tw,
                                    int q, int mode, int r, const double *A, const double *q1,
                                    const double *xs, const double *ys, int np, int n,
-                                   double *phi, double *f, double *C, double *E, double *ED)
+                                   double *phi, double *f, double *C, double *E)
 {
     const size_t m = (size_t)2 * np;
-    double PtP[9], Dt[36], mu = 0.0, znorm;
+    double PtP[9], Dt[36], PD[36], mu = 0.0, znorm;
     int idx[12], k, p, a, b, c, i, j;
     memset(N, 0, sizeof(double) * (size_t)q * q);
     memset(g, 0, sizeof(double) * q);
@@ -834,30 +834,23 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
             }
         }
         for (j = 0; j < np; ++j) /* B^T P B = B^T B - C C^T (plain loops: too small for BLAS) */
-            for (i = 0; i < np; ++i)
+            for (i = j; i < np; ++i)
                 N[i + (size_t)j * q] -= C[i] * C[j] + C[np + i] * C[np + j] + C[2 * np + i] * C[2 * np + j];
-        for (j = 0; j < qk; ++j)
-            for (p = 0; p < np; ++p)
-                ED[p + (size_t)j * np] = E[p] * Dt[3 * j] + E[np + p] * Dt[3 * j + 1] + E[2 * np + p] * Dt[3 * j + 2];
-        for (j = 0; j < qk; ++j)
-            for (p = 0; p < np; ++p) {
-                N[p + (size_t)idx[j] * q] += ED[p + (size_t)j * np];
-                N[idx[j] + (size_t)p * q] += ED[p + (size_t)j * np];
-            }
+        for (j = 0; j < qk; ++j) { /* the (motion, zeta) block B^T P Phi Dt: rows idx[j] > p */
+            const double d0 = Dt[3 * j], d1 = Dt[3 * j + 1], d2 = Dt[3 * j + 2];
+            double *row = N + idx[j];
+            for (p = 0; p < np; ++p) row[(size_t)p * q] += E[p] * d0 + E[np + p] * d1 + E[2 * np + p] * d2;
+        }
         for (c = 0; c < 3; ++c) pr[c] = sf_dot(phi + c * m, f, m);
-        for (i = 0; i < qk; ++i) {
-            double acc = 0.0, dp[9];
-            for (a = 0; a < 3; ++a) acc += Dt[a + 3 * i] * pr[a];
-            g[idx[i]] += acc;
-            /* the products Dt(a,i) PtP(a,b) once per i, not once per (i, j): same bits */
+        for (j = 0; j < qk; ++j) /* PD = PtP Dt (3 x qk) */
             for (a = 0; a < 3; ++a)
-                for (b = 0; b < 3; ++b) dp[b + 3 * a] = Dt[a + 3 * i] * PtP[a + 3 * b];
-            for (j = 0; j < qk; ++j) {
-                double s = 0.0;
-                for (a = 0; a < 3; ++a)
-                    for (b = 0; b < 3; ++b) s += dp[b + 3 * a] * Dt[b + 3 * j];
-                N[idx[i] + (size_t)idx[j] * q] += s;
-            }
+                PD[a + 3 * j] = PtP[a] * Dt[3 * j] + PtP[a + 3] * Dt[3 * j + 1] + PtP[a + 6] * Dt[3 * j + 2];
+        for (i = 0; i < qk; ++i) {
+            g[idx[i]] += Dt[3 * i] * pr[0] + Dt[3 * i + 1] * pr[1] + Dt[3 * i + 2] * pr[2];
+            for (j = 0; j < qk; ++j) /* the (motion, motion) block Dt^T PtP Dt, lower half */
+                if (idx[i] >= idx[j])
+                    N[idx[i] + (size_t)idx[j] * q] += Dt[3 * i] * PD[3 * j] + Dt[3 * i + 1] * PD[3 * j + 1] +
+                                                      Dt[3 * i + 2] * PD[3 * j + 2];
         }
     }
     /* gauge penalties: no step component along zeta (the scale shared by zeta
@@ -865,8 +858,10 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
     for (i = 0; i < q; ++i) mu += N[i + (size_t)i * q];
     mu /= q;
     znorm = sf_dot(theta, theta, np);
-    for (i = 0; i < np; ++i)
-        for (j = 0; j < np; ++j) N[i + (size_t)j * q] += mu * theta[i] * theta[j] / znorm;
+    for (j = 0; j < np; ++j) {
+        const double wj = mu * theta[j] / znorm;
+        for (i = j; i < np; ++i) N[i + (size_t)j * q] += theta[i] * wj;
+    }
     if (mode == SF_SB_REFIT_BASIS) {
         const double *Vc = theta + np;
         double vn = sf_dot(Vc, Vc, 3 * (size_t)r);
@@ -875,7 +870,7 @@ static void refit_normal_equations(double *N, double *g, const double *theta, co
                 for (c = 0; c < 3; ++c) {
                     double s = 0.0;
                     for (i = 0; i < r; ++i) s += Vc[3 * i + a] * Vc[3 * i + c];
-                    N[np + 3 * b + a + (size_t)(np + 3 * b + c) * q] += mu * s / vn;
+                    if (a >= c) N[np + 3 * b + a + (size_t)(np + 3 * b + c) * q] += mu * s / vn;
                 }
     }
 }
@@ -973,7 +968,7 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
 {
     const int q = refit_nparams(np, n, mode, r);
     size_t need = 0;
-    double *N, *Nw, *g, *delta, *theta, *theta_n, *phi, *f, *C, *E, *ED, *Tn;
+    double *N, *Nw, *g, *delta, *theta, *theta_n, *phi, *f, *C, *E, *Tn;
     double lambda = 0.0, F;
     int step, i, ov = 0; /* sf_sb_refit_scratch has checked the sizes */
     subsfm_status st = sf_sb_refit_scratch(np, n, mode, r, &need);
@@ -981,7 +976,7 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
     if (scratch_doubles < need) return SUBSFM_ERR_INTERNAL;
     if (mode == SF_SB_REFIT_FREE) {
         N = scratch; /* free_step's work */
-        Nw = g = phi = C = E = ED = NULL;
+        Nw = g = phi = C = E = NULL;
         delta = N + free_step_doubles(np, n, &ov);
         theta = delta + q;
         theta_n = theta + q;
@@ -998,8 +993,7 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
         f = phi + 6 * (size_t)np;
         C = f + 2 * (size_t)np;
         E = C + 3 * (size_t)np;
-        ED = E + 3 * (size_t)np;
-        Tn = ED + 12 * (size_t)np;
+        Tn = E + 3 * (size_t)np;
     }
 
     memcpy(theta, zeta, sizeof(double) * np);
@@ -1017,7 +1011,7 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
         double Fprev = F;
         int tries, accepted = 0;
         if (mode != SF_SB_REFIT_FREE)
-            refit_normal_equations(N, g, theta, Tw, q, mode, r, A, q1, xs, ys, np, n, phi, f, C, E, ED);
+            refit_normal_equations(N, g, theta, Tw, q, mode, r, A, q1, xs, ys, np, n, phi, f, C, E);
         for (tries = 0; tries < 7 && !accepted; ++tries) {
             double Fn;
             if (mode == SF_SB_REFIT_FREE) {
