@@ -3,6 +3,7 @@
 #include "linalg.h"
 #include <lapacke.h>
 #include <cblas.h>
+#include <float.h>
 #include <limits.h>
 #include <math.h>
 
@@ -141,12 +142,102 @@ subsfm_status sf_sym_eig_lwork(char jobz, int n, size_t *lwork)
     return lwork_from_query(q, max_int(1, 3 * n - 1), info, lwork);
 }
 
+/* One Jacobi rotation in the (p, q) plane that zeroes A_pq of the symmetric
+ * n x n matrix A (full storage, ld n), accumulated into V when V is given:
+ * t = tan of the rotation angle, the smaller root of t^2 + 2 theta t - 1 = 0
+ * with theta = (a_qq - a_pp) / (2 a_pq). */
+static void jacobi_rotate(double *A, double *V, int n, int p, int q)
+{
+    const double apq = A[p + q * n], theta = (A[q + q * n] - A[p + p * n]) / (2.0 * apq);
+    double t, c, sn;
+    int k;
+    if (fabs(theta) < 1e150)
+        t = 1.0 / (fabs(theta) + sqrt(1.0 + theta * theta));
+    else
+        t = 0.5 / fabs(theta);
+    if (theta < 0.0) t = -t;
+    c = 1.0 / sqrt(1.0 + t * t);
+    sn = t * c;
+    for (k = 0; k < n; ++k) { /* columns p, q */
+        const double akp = A[k + p * n], akq = A[k + q * n];
+        A[k + p * n] = c * akp - sn * akq;
+        A[k + q * n] = sn * akp + c * akq;
+    }
+    for (k = 0; k < n; ++k) { /* rows p, q */
+        const double apk = A[p + k * n], aqk = A[q + k * n];
+        A[p + k * n] = c * apk - sn * aqk;
+        A[q + k * n] = sn * apk + c * aqk;
+    }
+    A[p + q * n] = A[q + p * n] = 0.0;
+    if (V != NULL)
+        for (k = 0; k < n; ++k) {
+            const double vkp = V[k + p * n], vkq = V[k + q * n];
+            V[k + p * n] = c * vkp - sn * vkq;
+            V[k + q * n] = sn * vkp + c * vkq;
+        }
+}
+
+/* dsyev's answer for n <= SF_SMALL_EIG by cyclic Jacobi sweeps: an
+ * off-diagonal entry below half an ulp of sqrt(|a_pp a_qq|) is dropped (the
+ * eigenvalues are then accurate to working precision), an exact one is
+ * rotated away. Returns 0 (a then untouched) when the matrix is not finite or
+ * the sweeps do not settle, so that dsyev decides. */
+static int sym_eig_jacobi(char jobz, int n, double *a, int lda, double *w)
+{
+    double A[SF_SMALL_EIG * SF_SMALL_EIG], V[SF_SMALL_EIG * SF_SMALL_EIG];
+    int i, j, p, q, sweep, done = 0;
+    for (j = 0; j < n; ++j)
+        for (i = 0; i <= j; ++i) {
+            const double v = a[i + (size_t)j * lda]; /* the upper triangle, as dsyev 'U' */
+            if (!isfinite(v)) return 0;
+            A[i + j * n] = A[j + i * n] = v;
+        }
+    for (j = 0; j < n * n; ++j) V[j] = 0.0;
+    for (j = 0; j < n; ++j) V[j + j * n] = 1.0;
+    for (sweep = 0; sweep < 60 && !done; ++sweep) {
+        done = 1;
+        for (p = 0; p < n - 1; ++p)
+            for (q = p + 1; q < n; ++q) {
+                const double apq = A[p + q * n];
+                if (apq == 0.0) continue;
+                if (fabs(apq) <= 0.5 * DBL_EPSILON * sqrt(fabs(A[p + p * n]) * fabs(A[q + q * n]))) {
+                    A[p + q * n] = A[q + p * n] = 0.0;
+                    continue;
+                }
+                done = 0;
+                jacobi_rotate(A, jobz == 'V' ? V : NULL, n, p, q);
+            }
+    }
+    if (!done) return 0;
+    for (j = 0; j < n; ++j) w[j] = A[j + j * n];
+    for (j = 0; j < n - 1; ++j) { /* ascending, the vectors with their values */
+        int kmin = j;
+        for (i = j + 1; i < n; ++i)
+            if (w[i] < w[kmin]) kmin = i;
+        if (kmin != j) {
+            const double t = w[j];
+            w[j] = w[kmin];
+            w[kmin] = t;
+            for (i = 0; i < n; ++i) {
+                const double v = V[i + j * n];
+                V[i + j * n] = V[i + kmin * n];
+                V[i + kmin * n] = v;
+            }
+        }
+    }
+    if (jobz == 'V')
+        for (j = 0; j < n; ++j)
+            for (i = 0; i < n; ++i) a[i + (size_t)j * lda] = V[i + j * n];
+    return 1;
+}
+
 subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w, double *work, size_t lwork)
 {
     if (n < 0 || (jobz != 'N' && jobz != 'V')) return SUBSFM_ERR_INTERNAL;
     if (n == 0) return SUBSFM_OK;
     if (a == NULL || w == NULL || work == NULL || lda < max_int(1, n) || !lwork_ok(lwork, max_int(1, 3 * n - 1)))
         return SUBSFM_ERR_INTERNAL;
+    if (n <= SF_SMALL_EIG && sym_eig_jacobi(jobz, n, a, lda, w)) return SUBSFM_OK;
     return status_from_info(LAPACKE_dsyev_work(LAPACK_COL_MAJOR, jobz, 'U', n, a, lda, w, work, (lapack_int)lwork));
 }
 
@@ -166,6 +257,44 @@ subsfm_status sf_lstsq_lwork(int m, int n, int nrhs, size_t *lwork)
     return lwork_from_query(q, lstsq_min_lwork(m, n, nrhs), info, lwork);
 }
 
+/* dgels's answer for n <= SF_SMALL_LSTSQ columns: Householder QR, each
+ * reflector applied at once to the later columns and to B (so that rows
+ * n..m of B hold the residual's components, as dgels leaves them), then
+ * R X = (Q^T B)(0:n). A column whose remaining part is exactly zero is
+ * RANK_DEFICIENT, as a zero diagonal of dgels's R. */
+static subsfm_status lstsq_small(int m, int n, int nrhs, double *a, int lda, double *b, int ldb)
+{
+    int i, j, k;
+    for (j = 0; j < n; ++j) {
+        double *aj = a + (size_t)j * lda, scale = 0.0, ss = 0.0, norm, alpha, v0, vtv;
+        for (i = j; i < m; ++i)
+            if (fabs(aj[i]) > scale) scale = fabs(aj[i]);
+        if (!(scale > 0.0)) return SUBSFM_ERR_RANK_DEFICIENT; /* also NaN */
+        for (i = j; i < m; ++i) ss += (aj[i] / scale) * (aj[i] / scale);
+        norm = scale * sqrt(ss);
+        alpha = aj[j] >= 0.0 ? -norm : norm; /* the new diagonal, of the sign that avoids cancellation */
+        v0 = aj[j] - alpha;                  /* reflector v = (v0, a_j+1..m), H = I - 2 v v^T / v^T v */
+        vtv = 2.0 * norm * fabs(v0); /* = v0^2 + norm^2 - a_jj^2, as |v0| = |a_jj| + norm */
+        for (k = j + 1; k < n + nrhs; ++k) {
+            double *x = k < n ? a + (size_t)k * lda : b + (size_t)(k - n) * ldb, d = v0 * x[j], f;
+            for (i = j + 1; i < m; ++i) d += aj[i] * x[i];
+            f = 2.0 * d / vtv;
+            x[j] -= f * v0;
+            for (i = j + 1; i < m; ++i) x[i] -= f * aj[i];
+        }
+        aj[j] = alpha;
+    }
+    for (k = 0; k < nrhs; ++k) {
+        double *x = b + (size_t)k * ldb;
+        for (j = n - 1; j >= 0; --j) {
+            double sum = x[j];
+            for (i = j + 1; i < n; ++i) sum -= a[j + (size_t)i * lda] * x[i];
+            x[j] = sum / a[j + (size_t)j * lda];
+        }
+    }
+    return SUBSFM_OK;
+}
+
 subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, int ldb, double *work, size_t lwork)
 {
     lapack_int info;
@@ -174,6 +303,7 @@ subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, in
     if (a == NULL || b == NULL || work == NULL || lda < max_int(1, m) || ldb < max_int(1, max_int(m, n)) ||
         !lwork_ok(lwork, lstsq_min_lwork(m, n, nrhs)))
         return SUBSFM_ERR_INTERNAL;
+    if (n <= SF_SMALL_LSTSQ && m >= n) return lstsq_small(m, n, nrhs, a, lda, b, ldb);
     info = LAPACKE_dgels_work(LAPACK_COL_MAJOR, 'N', m, n, nrhs, a, lda, b, ldb, work, (lapack_int)lwork);
     if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
     return status_from_info(info);

@@ -40,14 +40,23 @@ SF_INTERNAL subsfm_status sf_qr_apply(char side, char trans, int m, int n, int k
 
 /* Eigen-decomposition of the symmetric n x n matrix a (dsyev, upper triangle
  * used): eigenvalues w[n] ascending; with jobz 'V' the eigenvectors replace a,
- * column j for w[j]. */
+ * column j for w[j] (their signs are arbitrary). Up to SF_SMALL_EIG rows by
+ * cyclic Jacobi (measured: dsyev takes ~10k instructions for a 3 x 3, mostly
+ * set-up, Jacobi ~3k; at 7 x 7 both ~40k), falling back to dsyev if the sweeps
+ * do not settle. Kept at 3: with Jacobi for the 4 x 4 of a 5-frame window's
+ * factorization, corridor frames 6-10 (a planar solve that needs 80-90
+ * iterations) were detected linear: that window sits on a knife edge. */
+#define SF_SMALL_EIG 3
 SF_INTERNAL subsfm_status sf_sym_eig_lwork(char jobz, int n, size_t *lwork);
 SF_INTERNAL subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w,
                                      double *work, size_t lwork);
 
 /* Least squares min ||A X - B|| for the full-rank m x n matrix a (dgels,
  * trans 'N'); b is max(m,n) x nrhs and holds X in its first n rows on exit.
- * A rank-deficient a gives SUBSFM_ERR_RANK_DEFICIENT. */
+ * A rank-deficient a gives SUBSFM_ERR_RANK_DEFICIENT. Up to SF_SMALL_LSTSQ
+ * columns a plain Householder QR (dgels costs ~11k instructions for 37 x 2,
+ * mostly set-up). */
+#define SF_SMALL_LSTSQ 4
 SF_INTERNAL subsfm_status sf_lstsq_lwork(int m, int n, int nrhs, size_t *lwork);
 SF_INTERNAL subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda,
                                    double *b, int ldb, double *work, size_t lwork);

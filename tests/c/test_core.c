@@ -350,6 +350,81 @@ START_TEST(cholesky_small_and_lapack_agree_with_the_matrix)
 }
 END_TEST
 
+/* The small paths of sf_sym_eig (Jacobi, n <= SF_SMALL_EIG) and sf_lstsq
+ * (Householder, n <= SF_SMALL_LSTSQ) against the defining equations, beside
+ * the LAPACK paths just above those sizes: A V = V diag(w) with w ascending
+ * and V orthonormal (a repeated eigenvalue, a zero matrix, a diagonal one
+ * included); the least-squares normal equations A^T (A x - b) = 0; an
+ * exactly zero column is RANK_DEFICIENT. */
+static void check_eigen(int n, const double *A)
+{
+    double V[36], w[6], work[64];
+    int i, j, k;
+    memcpy(V, A, sizeof(double) * n * n);
+    ck_assert_int_eq(sf_sym_eig('V', n, V, n, w, work, 64), SUBSFM_OK);
+    for (j = 0; j + 1 < n; ++j) ck_assert(w[j] <= w[j + 1]);
+    for (j = 0; j < n; ++j)
+        for (i = 0; i < n; ++i) {
+            double av = 0.0, vv = 0.0;
+            for (k = 0; k < n; ++k) {
+                av += A[i + k * n] * V[k + j * n];
+                vv += V[k + i * n] * V[k + j * n];
+            }
+            ck_assert_double_lt(fabs(av - w[j] * V[i + j * n]), 1e-14 * (1.0 + fabs(w[n - 1]) + fabs(w[0])));
+            ck_assert_double_lt(fabs(vv - (i == j ? 1.0 : 0.0)), 1e-14);
+        }
+}
+
+START_TEST(small_eigen_and_least_squares_paths)
+{
+    double A[36], M[40 * 5], x[40], r[40], work[256];
+    sf_rng rng;
+    int n, i, j, k, m = 37;
+    sf_rng_seed(&rng, 11);
+    for (n = 1; n <= 6; ++n) { /* Jacobi up to SF_SMALL_EIG, dsyev above */
+        for (j = 0; j < n; ++j)
+            for (i = 0; i <= j; ++i) A[i + j * n] = A[j + i * n] = sf_rng_uniform(&rng) - 0.5;
+        check_eigen(n, A);
+    }
+    memset(A, 0, sizeof A);
+    check_eigen(3, A); /* zero */
+    A[0] = 2.0; A[4] = 2.0; A[8] = -1.0; /* diagonal, a repeated eigenvalue */
+    check_eigen(3, A);
+    {
+        const double R[9] = { 0.36, 0.48, -0.8, -0.8, 0.6, 0.0, 0.48, 0.64, 0.6 }; /* a rotation */
+        for (j = 0; j < 3; ++j) /* R diag(1, 1, 4) R^T */
+            for (i = 0; i < 3; ++i) {
+                double s = 0.0;
+                for (k = 0; k < 3; ++k) s += R[i + 3 * k] * R[j + 3 * k] * (k == 2 ? 4.0 : 1.0);
+                A[i + 3 * j] = s;
+            }
+        check_eigen(3, A);
+    }
+    for (n = 1; n <= 5; ++n) { /* Householder up to SF_SMALL_LSTSQ, dgels above */
+        double Mc[40 * 5];
+        size_t lw = 0;
+        for (i = 0; i < m * n; ++i) M[i] = sf_rng_uniform(&rng) - 0.5;
+        for (i = 0; i < m; ++i) x[i] = r[i] = sf_rng_uniform(&rng); /* b, kept in r */
+        memcpy(Mc, M, sizeof(double) * m * n);
+        ck_assert_int_eq(sf_lstsq_lwork(m, n, 1, &lw), SUBSFM_OK);
+        ck_assert(lw <= 256);
+        ck_assert_int_eq(sf_lstsq(m, n, 1, Mc, m, x, m, work, lw), SUBSFM_OK);
+        for (j = 0; j < n; ++j) {
+            double g = 0.0;
+            for (i = 0; i < m; ++i) {
+                double ax = 0.0;
+                for (k = 0; k < n; ++k) ax += M[i + k * m] * x[k];
+                g += M[i + j * m] * (ax - r[i]);
+            }
+            ck_assert_double_lt(fabs(g), 1e-13);
+        }
+        memcpy(Mc, M, sizeof(double) * m * n);
+        for (i = 0; i < m; ++i) Mc[i + (n - 1) * m] = 0.0; /* the last column zero */
+        ck_assert_int_eq(sf_lstsq(m, n, 1, Mc, m, x, m, work, lw), SUBSFM_ERR_RANK_DEFICIENT);
+    }
+}
+END_TEST
+
 #ifndef SUBSFM_ASAN
 START_TEST(lapack_layer_allocates_nothing)
 {
@@ -399,6 +474,7 @@ static Suite *core_suite(void)
     tcase_add_test(tc, svd_and_qr_through_the_arena);
     tcase_add_test(tc, eig_lstsq_cholesky_lu);
     tcase_add_test(tc, cholesky_small_and_lapack_agree_with_the_matrix);
+    tcase_add_test(tc, small_eigen_and_least_squares_paths);
 #ifndef SUBSFM_ASAN
     tcase_add_test(tc, lapack_layer_allocates_nothing);
 #endif
