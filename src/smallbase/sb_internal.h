@@ -57,8 +57,9 @@
  *   sf_sb_fit_translations       Tw minimising ||A - P Phi(zeta) Tw|| for fixed zeta.
  *   sf_sb_cost                   ||A - P Phi(zeta) Tw||_F^2, the residual of (4).
  *   sf_sb_refit                  safeguarded Gauss-Newton (Levenberg-Marquardt) steps on
- *                                that cost over zeta and Tw (free: by the Schur complement
- *                                onto zeta; or Tw = V M with a free rank-r basis V: dense).
+ *                                that cost over zeta and Tw (free, and Tw = V M with a rank-1
+ *                                basis V: structured, O(np) per step, no np x np matrix;
+ *                                rank-r bases r >= 2 (planar): dense normal equations).
  *   sf_sb_normalise_scale        the internal gauge: mean(zeta) = 1.
  *   sf_sb_change                 the convergence measure between two iterates.
  *   sf_sb_reprojection_rms       RMS image residual of (R, T, zeta) under model (1).
@@ -256,7 +257,11 @@ enum {
  * mode FREE: V unused (NULL), M = Tw (3 x n). mode BASIS: V (3 x r), M (r x n),
  * Tw = V M on return. zeta, V, M are updated in place; Tw (3 x n) receives the
  * translations. *cost receives the final cost. scratch: sf_sb_refit_scratch.
- * Cost per step O(n np q + q^3), q = np + (3r) + r n parameters. */
+ * FREE and BASIS with r = 1 take the structured step of sb_steps.c (the
+ * zeta block diagonal minus rank 9 plus the gauge, eliminated by Woodbury and
+ * Sherman-Morrison): cost per step O(np (n + 400) + n^3) (FREE: O(np (n + 400))),
+ * memory O(np). BASIS with r >= 2: the dense normal equations, O(n np q + q^3),
+ * q = np + 3r + r n parameters. */
 SF_INTERNAL subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *doubles);
 SF_INTERNAL subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double *cost,
                                       int mode, int r, int steps, const double *A,

@@ -102,19 +102,46 @@ static int min_frames(int motion)
     return 2;
 }
 
+/* The method for a motion type when the caller left it to the library. */
+static int method_for_motion(int motion, int method_opt, int np)
+{
+    if (method_opt != SUBSFM_SB_METHOD_AUTO) return method_opt;
+    if (motion == SUBSFM_MOTION_GENERAL) return SUBSFM_SB_METHOD_GENERAL;
+    if (motion == SUBSFM_MOTION_LINEAR) return SUBSFM_SB_METHOD_LINEAR;
+    /* planar: hybrid (section 3.3) where the planar step accepts np points
+     * (it needs one more than SUBSFM_SB_MIN_POINTS) and its dense steps stay
+     * affordable (SUBSFM_SB_AUTO_PLANAR_MAX_POINTS); else the linear-motion
+     * algorithm on the two leading singular vectors (linear in np). */
+    return np >= SF_PLANAR_MIN_POINTS && np <= SUBSFM_SB_AUTO_PLANAR_MAX_POINTS ? SUBSFM_SB_METHOD_HYBRID
+                                                                                : SUBSFM_SB_METHOD_LINEAR_MOTION;
+}
+
+/* Whether a solve with these options can run a planar method (dense: O(np^2)
+ * workspace): one asked for, or method AUTO where planar motion can be
+ * detected or is forced and np lets AUTO pick HYBRID. */
+static int planar_possible(int motion_opt, int method_opt, int np)
+{
+    if (is_planar_method(method_opt)) return 1;
+    if (method_opt != SUBSFM_SB_METHOD_AUTO) return 0;
+    if (motion_opt == SUBSFM_MOTION_GENERAL || motion_opt == SUBSFM_MOTION_LINEAR) return 0;
+    return method_for_motion(SUBSFM_MOTION_PLANAR, SUBSFM_SB_METHOD_AUTO, np) == SUBSFM_SB_METHOD_HYBRID;
+}
+
 static subsfm_status check_sizes(int nf, int np, const subsfm_sb_options *o)
 {
     int forced = o->motion != SUBSFM_MOTION_AUTO ? o->motion : motion_of_method(o->method);
     if (nf < 2 || np < SUBSFM_SB_MIN_POINTS) return SUBSFM_ERR_BAD_SIZE;
     if (forced != SUBSFM_MOTION_AUTO && nf < min_frames(forced)) return SUBSFM_ERR_BAD_SIZE;
-    /* LAPACK and the dense steps index with int: the largest matrices are
-     * 2np x (nf - 1) and the normal equations of the refit, (np + 3 nf)^2
-     * elements, which must stay below INT_MAX (np + 3 nf <= 46340). */
+    /* LAPACK and BLAS index with int. The general and linear paths hold no
+     * np x np matrix: their largest are A (2np x (nf - 1)) and the point blocks
+     * of the depth step and the refit (np x 18, np x 20), so 2 np nf and 20 np
+     * must stay below INT_MAX. The planar methods' dense matrices (the refit's
+     * (np + 3 nf)^2 normal equations) need np + 3 nf <= 46340. */
     if (np > 100000000 || nf > 1000000) return SUBSFM_ERR_SIZE_OVERFLOW;
-    {
+    if (2 * (size_t)np * (size_t)nf > (size_t)INT_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
+    if (planar_possible(o->motion, o->method, np)) {
         size_t side = (size_t)np + 3 * (size_t)nf;
-        if (side * side > (size_t)INT_MAX || 2 * (size_t)np * (size_t)nf > (size_t)INT_MAX)
-            return SUBSFM_ERR_SIZE_OVERFLOW;
+        if (side * side > (size_t)INT_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
     }
     return SUBSFM_OK;
 }
@@ -138,10 +165,13 @@ typedef struct sb_work {
 
 static size_t max_size(size_t a, size_t b) { return a > b ? a : b; }
 
-/* method_opt: the options' method. The planar part is sized for the methods
- * it can select: HYBRID (what AUTO uses for planar motion) and method_opt. */
-static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratch, size_t *persist)
+/* method_opt, motion_opt: the options'. The planar part (dense) is sized only
+ * when a planar method can run (planar_possible), for the methods it can
+ * select: HYBRID (what AUTO uses for planar motion) and method_opt. */
+static subsfm_status scratch_need(int np, int nf, int method_opt, int motion_opt, size_t *scratch,
+                                  size_t *persist)
 {
+    const int planar = planar_possible(motion_opt, method_opt, np);
     const int n = nf - 1, m = 2 * np;
     size_t need = 0, t = 0, pl_s = 0, pl_p = 0;
     int r, ov = 0;
@@ -160,7 +190,7 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratc
     st = sf_sb_refit_scratch(np, n, SF_SB_REFIT_FREE, 3, &t);
     if (st != SUBSFM_OK) return st;
     need = max_size(need, t);
-    for (r = 1; r <= 2; ++r) { /* rank-1 (linear) and rank-2 (planar) bases */
+    for (r = 1; r <= (planar ? 2 : 1); ++r) { /* rank-1 (linear) and rank-2 (planar) bases */
         st = sf_sb_refit_scratch(np, n, SF_SB_REFIT_BASIS, r, &t);
         if (st != SUBSFM_OK) return st;
         need = max_size(need, t);
@@ -168,7 +198,8 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratc
     need = max_size(need, (size_t)6 * np + 3 * (size_t)n);
     for (r = SUBSFM_SB_METHOD_SINGLE_B; r <= SUBSFM_SB_METHOD_HYBRID; ++r) {
         size_t a = 0, b = 0;
-        if (r != SUBSFM_SB_METHOD_HYBRID && r != method_opt) continue;
+        if (!planar || (r != method_opt && !(r == SUBSFM_SB_METHOD_HYBRID && method_opt == SUBSFM_SB_METHOD_AUTO)))
+            continue;
         st = sf_sb_planar_sizes(r, np, nf, &a, &b);
         if (st != SUBSFM_OK) return st;
         pl_s = max_size(pl_s, a);
@@ -182,12 +213,12 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, size_t *scratc
     return SUBSFM_OK;
 }
 
-static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int method_opt)
+static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int method_opt, int motion_opt)
 {
     const size_t n = (size_t)nf - 1, m = (size_t)2 * np;
     const size_t kmin = m < n ? m : n;
     int *ov = &a->overflow; /* products of counts can exceed a 32-bit size_t */
-    subsfm_status st = scratch_need(np, nf, method_opt, &w->scratch_doubles, &w->persist_doubles);
+    subsfm_status st = scratch_need(np, nf, method_opt, motion_opt, &w->scratch_doubles, &w->persist_doubles);
     if (st != SUBSFM_OK) return st;
     w->xs = sf_arena_doubles(a, np);
     w->ys = sf_arena_doubles(a, np);
@@ -217,13 +248,13 @@ static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int meth
     return SUBSFM_OK;
 }
 
-static subsfm_status measure(size_t *bytes, int np, int nf, int method_opt)
+static subsfm_status measure(size_t *bytes, int np, int nf, int method_opt, int motion_opt)
 {
     sf_arena a;
     sb_work w;
     subsfm_status st;
     sf_arena_measure(&a);
-    st = sb_layout(&a, &w, np, nf, method_opt);
+    st = sb_layout(&a, &w, np, nf, method_opt, motion_opt);
     if (st != SUBSFM_OK) return st;
     *bytes = sf_arena_total(&a);
     return *bytes == SIZE_MAX ? SUBSFM_ERR_SIZE_OVERFLOW : SUBSFM_OK;
@@ -240,7 +271,7 @@ subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subs
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &o);
     if (st != SUBSFM_OK) return st;
-    return measure(bytes, np, nf, o.method);
+    return measure(bytes, np, nf, o.method, o.motion);
 }
 
 /* ---- Input checks ----------------------------------------------------------------------- */
@@ -497,17 +528,6 @@ static int detect_motion(const double *s_all, int kmin, int np, int n, const sub
     return motion;
 }
 
-/* The method for a motion type when the caller left it to the library. */
-static int method_for_motion(int motion, int method_opt, int np)
-{
-    if (method_opt != SUBSFM_SB_METHOD_AUTO) return method_opt;
-    if (motion == SUBSFM_MOTION_GENERAL) return SUBSFM_SB_METHOD_GENERAL;
-    if (motion == SUBSFM_MOTION_LINEAR) return SUBSFM_SB_METHOD_LINEAR;
-    /* planar: hybrid (section 3.3) where the planar step accepts np points
-     * (it needs one more than SUBSFM_SB_MIN_POINTS); else the linear-motion
-     * algorithm on the two leading singular vectors. */
-    return np >= SF_PLANAR_MIN_POINTS ? SUBSFM_SB_METHOD_HYBRID : SUBSFM_SB_METHOD_LINEAR_MOTION;
-}
 
 /* ---- The iteration ---------------------------------------------------------------------- */
 
@@ -793,7 +813,9 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
  * times; measured) is the wrong motion type, typically when the T = 0
  * rotations of the first guess showed directions that are not there (seen in
  * about 1% of noise-free linear scenes). Then every other type the frame count
- * allows is solved and the one with the smallest residual is kept. */
+ * allows is solved and the one with the smallest residual is kept. The same
+ * when the detected type's solve hit the iteration limit: then a converged
+ * solution is kept unless it fits clearly worse (better_solution). */
 #define SB_MISFIT 4.0
 static void save_solution(sb_work *w, int nf, int n, int np, int to_saved)
 {
@@ -806,6 +828,20 @@ static void save_solution(sb_work *w, int nf, int n, int np, int to_saved)
         memcpy(w->T, w->saved_T, sizeof(double) * 3 * (size_t)n);
         memcpy(w->zeta, w->saved_zeta, sizeof(double) * np);
     }
+}
+
+/* Whether a candidate (residual r, converged c) beats the best so far: the
+ * smaller residual, except that a converged solution is preferred to one
+ * that hit the iteration limit unless its residual is more than
+ * SB_CONVERGED_MARGIN times larger (an over-parameterised model - general
+ * motion on near-planar tracks - can wander along a flat valley without
+ * converging, a hair below the residual of the right model). */
+#define SB_CONVERGED_MARGIN 1.1
+static int better_solution(double r, int c, double best, int best_c)
+{
+    if (c && !best_c) return r <= SB_CONVERGED_MARGIN * best;
+    if (!c && best_c) return SB_CONVERGED_MARGIN * r < best;
+    return r < best;
 }
 
 static subsfm_status fit_check(sb_problem *pb, int *motion, int *method, sb_outcome *out,
@@ -824,7 +860,7 @@ static subsfm_status fit_check(sb_problem *pb, int *motion, int *method, sb_outc
     }
     sigma = noise_level(w->s, pb->kmin, np, n, pb->o.noise_sigma);
     res = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
-    if (!(sigma > 0.0) || res <= SB_MISFIT * sigma) return SUBSFM_OK;
+    if (!(sigma > 0.0) || (res <= SB_MISFIT * sigma && out->converged)) return SUBSFM_OK;
     best = res;
     save_solution(w, nf, n, np, 1);
     for (m = SUBSFM_MOTION_GENERAL; m <= SUBSFM_MOTION_LINEAR; ++m) {
@@ -835,7 +871,7 @@ static subsfm_status fit_check(sb_problem *pb, int *motion, int *method, sb_outc
         st = iterate(pb, m, meth, &o2, 0);
         if (st != SUBSFM_OK) continue;
         r2 = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
-        if (r2 < best && sf_all_positive_finite(w->zeta, np)) {
+        if (better_solution(r2, o2.converged, best, best_out.converged) && sf_all_positive_finite(w->zeta, np)) {
             best = r2;
             best_motion = m;
             best_method = meth;
@@ -920,12 +956,12 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &pb.o);
     if (st != SUBSFM_OK) return st;
-    st = measure(&needed, np, nf, pb.o.method);
+    st = measure(&needed, np, nf, pb.o.method, pb.o.motion);
     if (st != SUBSFM_OK) return st;
     st = sf_workspace_check(workspace, workspace_size, needed);
     if (st != SUBSFM_OK) return st;
     sf_arena_init(&arena, workspace, workspace_size);
-    st = sb_layout(&arena, &pb.w, np, nf, pb.o.method);
+    st = sb_layout(&arena, &pb.w, np, nf, pb.o.method, pb.o.motion);
     if (st != SUBSFM_OK) return st;
     if (arena.exhausted || arena.overflow) return SUBSFM_ERR_INTERNAL;
     st = check_input(x, nf, np, R_init, pb.w.order);

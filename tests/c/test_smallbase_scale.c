@@ -325,6 +325,285 @@ START_TEST(solve_with_a_point_at_the_focus_of_expansion)
 }
 END_TEST
 
+/* The dense reference of one undamped Gauss-Newton step of sf_sb_refit: the
+ * Jacobian Jm = [P B(t_k) | P Phi d t_k / d m] of the residuals a_k - P B(t_k) zeta
+ * formed column by column, N = Jm^T Jm with the gauge penalties of the refit
+ * (FREE: mu = the mean diagonal of the Schur complement onto zeta; BASIS: mu =
+ * the mean diagonal of N, and the V gauge), delta = N^-1 Jm^T r. theta = [zeta | m]. */
+static void dense_refit_step(double *delta, const double *theta, int mode, const double *A, const double *q1,
+                             const double *xs, const double *ys, int np, int n)
+{
+    const int m2 = 2 * np, qm = mode == SF_SB_REFIT_FREE ? 3 * n : 3 + n, q = np + qm, rows = m2 * n;
+    double *J = calloc((size_t)rows * q, sizeof(double)), *r = malloc(sizeof(double) * rows);
+    double *N = malloc(sizeof(double) * q * q), *g = malloc(sizeof(double) * q), *Tw = malloc(sizeof(double) * 3 * n);
+    double *phi = malloc(sizeof(double) * 3 * m2), mu = 0.0, zn = 0.0;
+    int k, p, a, i, j;
+    for (k = 0; k < n; ++k)
+        for (a = 0; a < 3; ++a)
+            Tw[3 * k + a] = mode == SF_SB_REFIT_FREE ? theta[np + 3 * k + a] : theta[np + a] * theta[np + 3 + k];
+    for (p = 0; p < np; ++p) {
+        phi[p] = -theta[p]; phi[np + p] = 0.0;
+        phi[m2 + p] = 0.0; phi[m2 + np + p] = -theta[p];
+        phi[2 * m2 + p] = xs[p] * theta[p]; phi[2 * m2 + np + p] = ys[p] * theta[p];
+    }
+    sf_sb_project_rotation_out(phi, 3, q1, np);
+    for (k = 0; k < n; ++k) {
+        const double *t = Tw + 3 * k;
+        double *rk = r + (size_t)k * m2;
+        for (p = 0; p < np; ++p) {
+            double *col = J + (size_t)p * rows + (size_t)k * m2;
+            col[p] = t[2] * xs[p] - t[0];
+            col[np + p] = t[2] * ys[p] - t[1];
+            sf_sb_project_rotation_out(col, 1, q1, np);
+        }
+        for (i = 0; i < m2; ++i) {
+            double v = 0.0;
+            for (p = 0; p < np; ++p) v += J[(size_t)p * rows + (size_t)k * m2 + i] * theta[p];
+            rk[i] = A[(size_t)k * m2 + i] - v;
+        }
+        for (i = 0; i < m2; ++i)
+            for (a = 0; a < 3; ++a) {
+                if (mode == SF_SB_REFIT_FREE) {
+                    J[(size_t)(np + 3 * k + a) * rows + (size_t)k * m2 + i] = phi[i + a * m2];
+                } else {
+                    J[(size_t)(np + a) * rows + (size_t)k * m2 + i] = phi[i + a * m2] * theta[np + 3 + k];
+                    J[(size_t)(np + 3 + k) * rows + (size_t)k * m2 + i] += phi[i + a * m2] * theta[np + a];
+                }
+            }
+    }
+    for (j = 0; j < q; ++j) {
+        for (i = 0; i < q; ++i) {
+            double v = 0.0;
+            int row;
+            for (row = 0; row < rows; ++row) v += J[(size_t)i * rows + row] * J[(size_t)j * rows + row];
+            N[i + j * q] = v;
+        }
+        g[j] = 0.0;
+        for (i = 0; i < rows; ++i) g[j] += J[(size_t)j * rows + i] * r[i];
+    }
+    if (mode == SF_SB_REFIT_FREE) {
+        /* diag of N_zz - sum_k N_z,k A3^-1 N_k,z */
+        double A3[9], A3i[9];
+        for (a = 0; a < 9; ++a) A3[a] = N[(np + a / 3) + (np + a % 3) * q];
+        {
+            double det = A3[0] * (A3[4] * A3[8] - A3[5] * A3[7]) - A3[3] * (A3[1] * A3[8] - A3[2] * A3[7]) +
+                         A3[6] * (A3[1] * A3[5] - A3[2] * A3[4]);
+            A3i[0] = (A3[4] * A3[8] - A3[5] * A3[7]) / det; A3i[3] = (A3[6] * A3[5] - A3[3] * A3[8]) / det;
+            A3i[6] = (A3[3] * A3[7] - A3[6] * A3[4]) / det; A3i[1] = (A3[7] * A3[2] - A3[1] * A3[8]) / det;
+            A3i[4] = (A3[0] * A3[8] - A3[6] * A3[2]) / det; A3i[7] = (A3[6] * A3[1] - A3[0] * A3[7]) / det;
+            A3i[2] = (A3[1] * A3[5] - A3[4] * A3[2]) / det; A3i[5] = (A3[3] * A3[2] - A3[0] * A3[5]) / det;
+            A3i[8] = (A3[0] * A3[4] - A3[3] * A3[1]) / det;
+        }
+        for (p = 0; p < np; ++p) {
+            double d = N[p + p * q];
+            for (k = 0; k < n; ++k) {
+                double e[3];
+                for (a = 0; a < 3; ++a) e[a] = N[p + (np + 3 * k + a) * q];
+                for (a = 0; a < 3; ++a)
+                    for (i = 0; i < 3; ++i) d -= e[a] * A3i[a + 3 * i] * e[i];
+            }
+            mu += d;
+        }
+        mu /= np;
+    } else {
+        for (i = 0; i < q; ++i) mu += N[i + i * q];
+        mu /= q;
+        {
+            double vn = theta[np] * theta[np] + theta[np + 1] * theta[np + 1] + theta[np + 2] * theta[np + 2];
+            for (a = 0; a < 3; ++a)
+                for (i = 0; i < 3; ++i) N[(np + a) + (np + i) * q] += mu * theta[np + a] * theta[np + i] / vn;
+        }
+    }
+    for (p = 0; p < np; ++p) zn += theta[p] * theta[p];
+    for (i = 0; i < np; ++i)
+        for (j = 0; j < np; ++j) N[i + j * q] += mu * theta[i] * theta[j] / zn;
+    ck_assert_int_eq(sf_cholesky(q, N, q), SUBSFM_OK);
+    ck_assert_int_eq(sf_cholesky_solve(q, 1, N, q, g, q), SUBSFM_OK);
+    memcpy(delta, g, sizeof(double) * q);
+    free(J); free(r); free(N); free(g); free(Tw); free(phi);
+}
+
+START_TEST(refit_step_matches_the_dense_normal_equations)
+{
+    /* one step from a perturbed start, FREE (general) and BASIS r = 1 (linear),
+     * against the dense Gauss-Newton step formed here */
+    enum { np = 30, n = 5 };
+    const int m2 = 2 * np;
+    double xs[np], ys[np], qr[6 * np], qtau[3], q1[6 * np], zeta[np], T[3 * n], A[2 * np * n];
+    double theta[np + 3 * n], start[np + 3 * n], delta[np + 3 * n], Tw[3 * n], z1[np], V[3], M[n], cost, *scratch;
+    size_t doubles = 0;
+    uint64_t seed = 77;
+    int mode, p, k, a, i;
+    make_points(xs, ys, qr, qtau, q1, np, 6);
+    for (p = 0; p < np; ++p) zeta[p] = 1.0 + 0.5 * rnd(&seed);
+    for (mode = 0; mode < 2; ++mode) {
+        const int qm = mode == SF_SB_REFIT_FREE ? 3 * n : 3 + n;
+        double worst = 0.0, scale = 0.0;
+        for (k = 0; k < n; ++k)
+            for (a = 0; a < 3; ++a) T[3 * k + a] = mode == SF_SB_REFIT_FREE ? 0.1 * rnd(&seed) : (0.3 + 0.1 * a) * (0.05 + 0.1 * (k + 1) / n);
+        /* A = P B(t_k) zeta + noise, in range(P) */
+        for (k = 0; k < n; ++k) {
+            double *ak = A + (size_t)k * m2;
+            for (p = 0; p < np; ++p) {
+                ak[p] = zeta[p] * (T[3 * k + 2] * xs[p] - T[3 * k]) + 1e-3 * rnd(&seed);
+                ak[np + p] = zeta[p] * (T[3 * k + 2] * ys[p] - T[3 * k + 1]) + 1e-3 * rnd(&seed);
+            }
+            sf_sb_project_rotation_out(ak, 1, q1, np);
+        }
+        for (p = 0; p < np; ++p) start[p] = zeta[p] * (1.0 + 0.02 * rnd(&seed));
+        if (mode == SF_SB_REFIT_FREE) {
+            for (i = 0; i < 3 * n; ++i) start[np + i] = T[i] + 0.002 * rnd(&seed);
+        } else {
+            for (a = 0; a < 3; ++a) start[np + a] = (0.3 + 0.1 * a) * (1.0 + 0.02 * rnd(&seed));
+            for (k = 0; k < n; ++k) start[np + 3 + k] = (0.05 + 0.1 * (k + 1) / n) * (1.0 + 0.02 * rnd(&seed));
+        }
+        ck_assert_int_eq(sf_sb_refit_scratch(np, n, mode, 1, &doubles), SUBSFM_OK);
+        scratch = malloc(sizeof(double) * doubles);
+        memcpy(z1, start, sizeof z1);
+        if (mode == SF_SB_REFIT_FREE) {
+            memcpy(Tw, start + np, sizeof Tw);
+            ck_assert_int_eq(sf_sb_refit(z1, NULL, Tw, Tw, &cost, mode, 3, 1, A, q1, xs, ys, np, n, scratch, doubles), SUBSFM_OK);
+            memcpy(theta + np, Tw, sizeof Tw);
+        } else {
+            memcpy(V, start + np, sizeof V);
+            memcpy(M, start + np + 3, sizeof M);
+            ck_assert_int_eq(sf_sb_refit(z1, V, M, Tw, &cost, mode, 1, 1, A, q1, xs, ys, np, n, scratch, doubles), SUBSFM_OK);
+            memcpy(theta + np, V, sizeof V);
+            memcpy(theta + np + 3, M, sizeof M);
+        }
+        memcpy(theta, z1, sizeof z1);
+        dense_refit_step(delta, start, mode, A, q1, xs, ys, np, n);
+        for (i = 0; i < np + qm; ++i) {
+            worst = fmax(worst, fabs(theta[i] - start[i] - delta[i]));
+            scale = fmax(scale, fabs(delta[i]));
+        }
+        ck_assert_msg(scale > 1e-4 && worst < 1e-10 * (1.0 + scale), "mode %d: step %g, difference %g", mode, scale, worst);
+        free(scratch);
+    }
+}
+END_TEST
+
+static size_t ws_bytes(int nf, int np, int motion, int method)
+{
+    subsfm_sb_options o;
+    size_t bytes = 0;
+    subsfm_sb_options_init(&o);
+    o.motion = motion;
+    o.method = method;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, nf, np, &o), SUBSFM_OK);
+    return bytes;
+}
+
+START_TEST(workspace_grows_linearly_in_np)
+{
+    /* every configuration that runs no planar method: size(2 np) < 2.1 size(np) + c */
+    static const int cases[5][2] = {
+        { SUBSFM_MOTION_GENERAL, SUBSFM_SB_METHOD_AUTO }, { SUBSFM_MOTION_LINEAR, SUBSFM_SB_METHOD_AUTO },
+        { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_GENERAL }, { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_LINEAR_MOTION },
+        { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO } /* above SUBSFM_SB_AUTO_PLANAR_MAX_POINTS */
+    };
+    int c, np;
+    for (c = 0; c < 5; ++c) {
+        const int np0 = c == 4 ? SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1 : 20;
+        size_t c0 = ws_bytes(8, np0, cases[c][0], cases[c][1]);
+        for (np = np0; np <= 200000; np *= 2) {
+            size_t a = ws_bytes(8, np, cases[c][0], cases[c][1]), b = ws_bytes(8, 2 * np, cases[c][0], cases[c][1]);
+            ck_assert_msg((double)b < 2.1 * (double)a + (double)c0, "case %d np %d: %zu -> %zu", c, np, a, b);
+        }
+        /* about 1 KiB per point with 8 frames */
+        ck_assert_uint_lt(ws_bytes(8, 100000, cases[c][0], cases[c][1]), (size_t)1200 * 100000);
+    }
+    /* AUTO up to the limit keeps the planar (dense) part: more than linear */
+    ck_assert_uint_gt(ws_bytes(8, SUBSFM_SB_AUTO_PLANAR_MAX_POINTS, SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO),
+                      (size_t)8 * SUBSFM_SB_AUTO_PLANAR_MAX_POINTS * SUBSFM_SB_AUTO_PLANAR_MAX_POINTS);
+    ck_assert_uint_lt(ws_bytes(8, SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1, SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO),
+                      (size_t)1200 * (SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1));
+}
+END_TEST
+
+START_TEST(size_limits_by_method)
+{
+    /* the planar methods keep np + 3 nf <= 46340; the others go to 2 np nf <= INT_MAX
+     * and np <= 10^8 */
+    subsfm_sb_options o;
+    size_t bytes = 0;
+    int m;
+    subsfm_sb_options_init(&o);
+    for (m = SUBSFM_SB_METHOD_SINGLE_B; m <= SUBSFM_SB_METHOD_HYBRID; ++m) {
+        o.method = m;
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46340 - 24, &o), SUBSFM_OK);
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46341 - 24, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    }
+    o.method = SUBSFM_SB_METHOD_AUTO;
+    o.motion = SUBSFM_MOTION_PLANAR;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46341 - 24, &o), SUBSFM_OK); /* LINEAR_MOTION */
+    ck_assert_uint_lt(bytes, (size_t)1200 * 46341);
+    o.motion = SUBSFM_MOTION_AUTO;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
+    o.motion = SUBSFM_MOTION_GENERAL;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000000, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    /* 2 np nf: 2 * 2^20 * 1024 = 2^31 */
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1023, 1 << 20, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1024, 1 << 20, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    o.motion = SUBSFM_MOTION_LINEAR;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
+}
+END_TEST
+
+/* A Table 1 scene of np points and nf frames (tau 0.15-0.25), noise-free, solved
+ * with `motion`: the report's motion and method, and errors (degrees) below tol. */
+static void solve_large(int np, int nf, int motion, int scene_motion, double tol, int expect_motion,
+                        int expect_method)
+{
+    subsfm_sb_scene_options so;
+    subsfm_sb_options o;
+    subsfm_sb_report rep;
+    double *x = malloc(sizeof(double) * 2 * nf * np), *Z = malloc(sizeof(double) * np), *Ze = malloc(sizeof(double) * np);
+    double R[9 * 16], T[3 * 16], Re[9 * 16], Te[3 * 16], er, et, ez;
+    subsfm_sb_scene_options_init(&so);
+    so.np = np;
+    so.nf = nf;
+    so.motion = scene_motion;
+    so.tau_min = 0.15;
+    so.tau_max = 0.25;
+    so.seed = 4242;
+    ck_assert_int_eq(subsfm_sb_scene_generate(x, R, T, Z, NULL, NULL, &so), SUBSFM_OK);
+    subsfm_sb_options_init(&o);
+    o.motion = motion;
+    ck_assert_int_eq(solve_window(Re, Te, Ze, &rep, x, nf, np, &o), SUBSFM_OK);
+    ck_assert_int_eq(rep.motion, expect_motion);
+    ck_assert_int_eq(rep.method, expect_method);
+    ck_assert_int_eq(subsfm_rotation_error_mean(&er, R, Re, nf), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_translation_error(&et, T, Te, nf), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_depth_error(&ez, Z, Ze, np), SUBSFM_OK);
+    ck_assert_msg(er < tol && et < tol && ez < tol, "np %d motion %d: %g %g %g", np, motion, er, et, ez);
+    free(x); free(Z); free(Ze);
+}
+
+START_TEST(large_windows_noise_free)
+{
+    /* 5000 points: general (forced and automatic) and linear motion to near
+     * machine precision (errors in degrees) */
+    solve_large(5000, 8, SUBSFM_MOTION_GENERAL, SUBSFM_MOTION_GENERAL, 1e-8, SUBSFM_MOTION_GENERAL, SUBSFM_SB_METHOD_GENERAL);
+    solve_large(5000, 8, SUBSFM_MOTION_AUTO, SUBSFM_MOTION_GENERAL, 1e-8, SUBSFM_MOTION_GENERAL, SUBSFM_SB_METHOD_GENERAL);
+    solve_large(5000, 8, SUBSFM_MOTION_LINEAR, SUBSFM_MOTION_LINEAR, 1e-8, SUBSFM_MOTION_LINEAR, SUBSFM_SB_METHOD_LINEAR);
+}
+END_TEST
+
+START_TEST(auto_planar_above_the_limit_uses_linear_motion)
+{
+    /* planar motion with more points than AUTO gives the dense planar methods:
+     * detected as planar, solved by LINEAR_MOTION (the paper's baseline; exact
+     * without noise) in a linear-size workspace (workspace_grows_linearly_in_np) */
+    solve_large(SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1, 8, SUBSFM_MOTION_AUTO, SUBSFM_MOTION_PLANAR, 1e-6,
+                SUBSFM_MOTION_PLANAR, SUBSFM_SB_METHOD_LINEAR_MOTION);
+    solve_large(SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1, 8, SUBSFM_MOTION_PLANAR, SUBSFM_MOTION_PLANAR, 1e-6,
+                SUBSFM_MOTION_PLANAR, SUBSFM_SB_METHOD_LINEAR_MOTION);
+}
+END_TEST
+
 static Suite *scale_suite(void)
 {
     Suite *s = suite_create("smallbase_scale");
@@ -334,6 +613,11 @@ static Suite *scale_suite(void)
     tcase_add_test(tc, secular_equation_gives_the_smallest_eigenpair);
     tcase_add_test(tc, depth_step_leaves_out_a_point_at_the_focus_of_expansion);
     tcase_add_test(tc, solve_with_a_point_at_the_focus_of_expansion);
+    tcase_add_test(tc, refit_step_matches_the_dense_normal_equations);
+    tcase_add_test(tc, workspace_grows_linearly_in_np);
+    tcase_add_test(tc, size_limits_by_method);
+    tcase_add_test(tc, large_windows_noise_free);
+    tcase_add_test(tc, auto_planar_above_the_limit_uses_linear_motion);
     suite_add_tcase(s, tc);
     return s;
 }
