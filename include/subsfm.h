@@ -450,6 +450,10 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    SUBSFM_ERR_DEGENERATE, SUBSFM_ERR_RANK_DEFICIENT  the geometry does not fix the answer
  *    SUBSFM_ERR_NO_CONVERGENCE the iteration produced no usable estimate
  *    SUBSFM_ERR_LAPACK
+ *  Planar motion: a converged solution that re-projects worse than 4 times the noise
+ *  level (known when nf >= 5 or opts->noise_sigma > 0) is solved again from up to 6
+ *  other phases of the cone of b's (opts->seed sets the first) and the smallest
+ *  residual is kept: up to 7 times the cost on such windows, none elsewhere.
  *  Cost per iteration O(nf np) for steps 1-3 and, for the general and linear
  *  methods, O(np (nf + 20^2)) for step 4 (the depths and the Gauss-Newton step
  *  are diagonal-minus-low-rank solves: no np x np matrix); the planar methods'

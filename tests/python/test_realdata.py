@@ -142,3 +142,18 @@ def test_three_frame_window_does_not_depend_on_the_workspace_contents(monkeypatc
     a, b = answers
     assert a.motion == b.motion
     assert np.array_equal(a.R, b.R) and np.array_equal(a.T, b.T) and np.array_equal(a.Z, b.Z)
+
+
+@pytest.mark.parametrize("start,seed", [(3, 1), (3, 2), (6, 4), (6, 5), (6, 7)])
+def test_corridor_planar_solve_leaves_a_wrong_basin(start, seed):
+    """The seed sets the phase of the cone of b's; with these seeds the forced planar
+    solve of these 5-frame windows ended at 3.3-3.5 px, 6 degrees off in rotation (the
+    corridor's motion is nearly linear: the plane is barely determined). A converged
+    residual above the misfit bound now restarts from other phases (measured over seeds
+    0-7 of windows 0-6: 42 of 56 solves reached the ground truth before, 55 after)."""
+    w, focal = corridor_window(start, 5)
+    r = subsfm.small_baseline(w.x, motion="planar", seed=seed)
+    assert r.status == 0
+    assert r.residual * focal < CORRIDOR_RESIDUAL_REJECT_PX
+    assert subsfm.rotation_error_mean(w.R, r.R) < CORRIDOR_ROTATION_BOUND_DEG
+    assert subsfm.translation_error(w.T, r.T) < CORRIDOR_TRANSLATION_BOUND_DEG
