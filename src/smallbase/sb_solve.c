@@ -813,9 +813,8 @@ static subsfm_status iterate(sb_problem *pb, int motion, int method, sb_outcome 
  * times; measured) is the wrong motion type, typically when the T = 0
  * rotations of the first guess showed directions that are not there (seen in
  * about 1% of noise-free linear scenes). Then every other type the frame count
- * allows is solved and the one with the smallest residual is kept. The same
- * when the detected type's solve hit the iteration limit: then a converged
- * solution is kept unless it fits clearly worse (better_solution). */
+ * allows is solved and the one with the smallest residual is kept, a
+ * converged one preferred (better_solution). */
 #define SB_MISFIT 4.0
 static void save_solution(sb_work *w, int nf, int n, int np, int to_saved)
 {
@@ -831,11 +830,11 @@ static void save_solution(sb_work *w, int nf, int n, int np, int to_saved)
 }
 
 /* Whether a candidate (residual r, converged c) beats the best so far: the
- * smaller residual, except that a converged solution is preferred to one
- * that hit the iteration limit unless its residual is more than
- * SB_CONVERGED_MARGIN times larger (an over-parameterised model - general
- * motion on near-planar tracks - can wander along a flat valley without
- * converging, a hair below the residual of the right model). */
+ * smaller residual, except that a converged solution beats one that hit the
+ * iteration limit unless its residual is more than SB_CONVERGED_MARGIN times
+ * larger (an over-parameterised model - general motion on near-planar
+ * tracks - can wander along a flat valley without converging, a hair below
+ * the residual of the right model: corridor window 6 of tests/python). */
 #define SB_CONVERGED_MARGIN 1.1
 static int better_solution(double r, int c, double best, int best_c)
 {
@@ -906,7 +905,7 @@ static subsfm_status fit_check(sb_problem *pb, int *motion, int *method, sb_outc
     }
     sigma = noise_level(w->s, pb->kmin, np, n, pb->o.noise_sigma);
     res = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
-    if (!(sigma > 0.0) || (res <= SB_MISFIT * sigma && out->converged)) return SUBSFM_OK;
+    if (!(sigma > 0.0) || res <= SB_MISFIT * sigma) return SUBSFM_OK;
     best = res;
     save_solution(w, nf, n, np, 1);
     for (m = SUBSFM_MOTION_GENERAL; m <= SUBSFM_MOTION_LINEAR; ++m) {
