@@ -126,65 +126,26 @@ static subsfm_status make_depths_positive(double *z, int np)
     return SUBSFM_OK;
 }
 
-/* ---- homogeneous least squares by accumulated normal equations -----------------
- * The systems (8)-(15) are stacked block by block into the Gram matrix
- * G = sum_blocks B^T B (k x k), whose eigenvector of the smallest eigenvalue
- * is the null vector. Normal equations square the condition number, but what
- * sets the error of that eigenvector is sigma_max / sigma_2 of the stacked
- * system (the smallest is ~0), measured at about 2.5 for these projected
- * systems: the noise-free answers stay exact to ~1e-14. Only one block of rows
- * is ever stored. */
+/* ---- homogeneous least squares by normal equations ------------------------------
+ * The systems (8)-(15) are summed block by block into their Gram matrix
+ * G = sum_blocks B^T B (k x k), each block formed directly as diagonal minus
+ * low rank, whose eigenvector of the smallest eigenvalue is the null vector.
+ * Normal equations square the condition number, but what sets the error of
+ * that eigenvector is sigma_max / sigma_2 of the stacked system (the smallest
+ * is ~0), measured at about 2.5 for these projected systems: the noise-free
+ * answers stay exact to ~1e-14. No block of rows is ever stored. */
 
 typedef struct row_acc {
-    double *a, *g;   /* the current block (rows x k, ld lda) and G (k x k, ld k) */
-    int lda, k, rows;
+    double *g;       /* G (k x k, ld k) */
+    int k, rows;     /* rows: of the stacked system, for the rank check */
 } row_acc;
 
 static void acc_start(row_acc *acc, sf_planar_ws *ws, int k)
 {
-    acc->a = ws->acc;
     acc->g = ws->gram;
-    acc->lda = ws->lda_acc;
     acc->k = k;
     acc->rows = 0;
     memset(acc->g, 0, sizeof(double) * (size_t)k * (size_t)k);
-}
-
-/* The zeroed nb x k block that the next acc_commit adds. */
-static double *acc_block(row_acc *acc, int nb)
-{
-    int j;
-    for (j = 0; j < acc->k; ++j) memset(acc->a + (size_t)j * acc->lda, 0, sizeof(double) * (size_t)nb);
-    return acc->a;
-}
-
-/* G += B^T B for the block (a plain loop over the upper triangle: at these
- * sizes a BLAS call costs more in packing than the products). */
-static subsfm_status acc_commit(row_acc *acc, int nb, sf_planar_ws *ws)
-{
-    int i, j, k = acc->k;
-    (void)ws;
-    for (j = 0; j < k; ++j) {
-        const double *bj = acc->a + (size_t)j * acc->lda;
-        for (i = 0; i <= j; ++i) {
-            /* four partial sums: independent chains the CPU can overlap */
-            const double *bi = acc->a + (size_t)i * acc->lda;
-            double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, d;
-            int p = 0;
-            for (; p + 4 <= nb; p += 4) {
-                s0 += bi[p] * bj[p];
-                s1 += bi[p + 1] * bj[p + 1];
-                s2 += bi[p + 2] * bj[p + 2];
-                s3 += bi[p + 3] * bj[p + 3];
-            }
-            for (; p < nb; ++p) s0 += bi[p] * bj[p];
-            d = (s0 + s1) + (s2 + s3);
-            acc->g[i + (size_t)j * k] += d;
-            if (i != j) acc->g[j + (size_t)i * k] += d;
-        }
-    }
-    acc->rows += nb;
-    return SUBSFM_OK;
 }
 
 /* G (symmetric, ld ldg) -= C C^T for C (n x 5, ld n), the upper triangle
@@ -214,11 +175,9 @@ static void subtract_gram5(double *G, int ldg, const double *C, int n)
  * inverse iteration with the Cholesky factor of G + delta I (the shift
  * leaves the eigenvectors unchanged and keeps the factor defined when G is
  * singular, the noise-free case), from the vector of ones; the full
- * eigen-decomposition when it has not settled after 60 steps. with_check:
- * always the full decomposition (eigenvalues into ws->sv), and
- * SUBSFM_ERR_DEGENERATE (ws->sol still filled) when the second eigenvalue is
- * zero to working precision (the null space is not one-dimensional). */
-static subsfm_status acc_null_vector_checked(row_acc *acc, sf_planar_ws *ws, int with_check)
+ * eigen-decomposition when it has not settled after 60 steps. In a null
+ * space of two dimensions the iterates settle on some vector of it. */
+static subsfm_status acc_null_vector(row_acc *acc, sf_planar_ws *ws)
 {
     int i, j, k = acc->k, it;
     double dmax = 0.0, *x = ws->sol, *prev = ws->sv, *f = ws->gram + (size_t)k * k;
@@ -227,38 +186,30 @@ static subsfm_status acc_null_vector_checked(row_acc *acc, sf_planar_ws *ws, int
     for (i = 0; i < k; ++i)
         if (acc->g[i + (size_t)i * k] > dmax) dmax = acc->g[i + (size_t)i * k];
     if (!(dmax > 0.0) || !isfinite(dmax)) return SUBSFM_ERR_DEGENERATE;
-    if (!with_check) {
-        memcpy(f, acc->g, sizeof(double) * (size_t)k * k);
-        for (i = 0; i < k; ++i) f[i + (size_t)i * k] += 1e-12 * dmax;
-        if (sf_cholesky(k, f, k) == SUBSFM_OK) {
-            for (i = 0; i < k; ++i) x[i] = 1.0 / sqrt((double)k);
-            for (it = 0; it < 60; ++it) {
-                double n, diff = 0.0, sgn;
-                memcpy(prev, x, sizeof(double) * (size_t)k);
-                if (sf_cholesky_solve(k, 1, f, k, x, k) != SUBSFM_OK) break;
-                n = sqrt(sf_dot(x, x, k));
-                if (!(n > 0.0) || !isfinite(n)) break;
-                sgn = sf_dot(x, prev, k) < 0.0 ? -1.0 : 1.0;
-                for (i = 0; i < k; ++i) {
-                    double e;
-                    x[i] /= n;
-                    e = x[i] - sgn * prev[i];
-                    diff += e * e;
-                }
-                if (diff < 1e-28) return SUBSFM_OK;
+    memcpy(f, acc->g, sizeof(double) * (size_t)k * k);
+    for (i = 0; i < k; ++i) f[i + (size_t)i * k] += 1e-12 * dmax;
+    if (sf_cholesky(k, f, k) == SUBSFM_OK) {
+        for (i = 0; i < k; ++i) x[i] = 1.0 / sqrt((double)k);
+        for (it = 0; it < 60; ++it) {
+            double n, diff = 0.0, sgn;
+            memcpy(prev, x, sizeof(double) * (size_t)k);
+            if (sf_cholesky_solve(k, 1, f, k, x, k) != SUBSFM_OK) break;
+            n = sqrt(sf_dot(x, x, k));
+            if (!(n > 0.0) || !isfinite(n)) break;
+            sgn = sf_dot(x, prev, k) < 0.0 ? -1.0 : 1.0;
+            for (i = 0; i < k; ++i) {
+                double e;
+                x[i] /= n;
+                e = x[i] - sgn * prev[i];
+                diff += e * e;
             }
+            if (diff < 1e-28) return SUBSFM_OK;
         }
     }
     memcpy(f, acc->g, sizeof(double) * (size_t)k * k);
     if ((st = sf_sym_eig('V', k, f, k, ws->sv, ws->work, ws->lwork)) != SUBSFM_OK) return st;
     for (j = 0; j < k; ++j) x[j] = f[j];
-    if (with_check && !(ws->sv[1] > 1e-24 * ws->sv[k - 1])) return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
-}
-
-static subsfm_status acc_null_vector(row_acc *acc, sf_planar_ws *ws)
-{
-    return acc_null_vector_checked(acc, ws, 0);
 }
 
 /* ---- U, A and the normal ----------------------------------------------------- */
@@ -559,57 +510,47 @@ static subsfm_status multiple_b(double A[6], double normal[3], const double *bs,
     return SUBSFM_OK;
 }
 
-/* (I - P_S) H ((2np-3) x 2np, S projected out of every column) in ws->ph rows
- * 3.., leading dimension 2np; formed once per step: every system below is
- * written in its columns (H B(v) has columns (v_z x_q - v_x) H e_q +
- * (v_z y_q - v_y) H e_{np+q}, and N_s^T N_s = I - P_S). */
-static subsfm_status form_projected_h(sf_planar_ws *ws)
-{
-    int n2 = 2 * ws->np, r = n2 - 3, j;
-    subsfm_status st;
-    memset(ws->ph, 0, sizeof(double) * (size_t)n2 * n2);
-    for (j = 0; j < n2; ++j) ws->ph[j + (size_t)j * n2] = 1.0;
-    if ((st = apply_h(ws, ws->ph, n2)) != SUBSFM_OK) return st;
-    for (j = 0; j < n2; ++j) project_off(ws->ph + 3 + (size_t)j * n2, ws->qs, r, 2, r);
-    return SUBSFM_OK;
-}
-
-/* Column q of (I - P_S) H_w for w = 0 (x), 1 (y), 2 (z: H_x diag(x) + H_y diag(y)). */
-static void h_column_off_s(double *out, const sf_planar_ws *ws, int w, int q)
-{
-    int np = ws->np, n2 = 2 * np, r = n2 - 3, i;
-    const double *hx = ws->ph + 3 + (size_t)q * n2, *hy = ws->ph + 3 + (size_t)(np + q) * n2;
-    double x = ws->xs[q], y = ws->ys[q];
-    if (w == 0) memcpy(out, hx, sizeof(double) * (size_t)r);
-    else if (w == 1) memcpy(out, hy, sizeof(double) * (size_t)r);
-    else
-        for (i = 0; i < r; ++i) out[i] = x * hx[i] + y * hy[i];
-}
-
 /* (15) with U eliminated: (I - P_S)[H_x -H_y 0; H_x 0 H_z][Y_x; Y_y; Y_z] = 0,
  * then z (ws->sol[0..np), unit, positive) as the leading left singular vector
- * of [Y_x Y_y Y_z]. When a component of pi is zero the null space has two
- * dimensions ((15) has the two solutions of the paper); every vector in it
- * still gives [Y_x Y_y Y_z] of rank one along z, so that case is accepted. */
+ * of [Y_x Y_y Y_z]. With M = H^T (I - P_S) H = I - W W^T the two block rows
+ * B_0 = [E_x, -E_y, 0] and B_1 = [E_x, 0, E_z] give the normal equations
+ *   G = B_0^T B_0 + B_1^T B_1 - C_0 C_0^T - C_1 C_1^T,  C_j = B_j^T W (3np x 5),
+ * where B_0^T B_0 + B_1^T B_1 = [2I 0 diag(x); 0 I 0; diag(x) 0 diag(x^2 + y^2)]
+ * (E_x^T E_y = 0, E_x^T E_z = diag(x)): O(np^2), no H formed. When a
+ * component of pi is zero the null space has two dimensions ((15) has the
+ * two solutions of the paper); every vector in it still gives [Y_x Y_y Y_z]
+ * of rank one along z, so any null vector will do. */
 static subsfm_status intersection_depths(sf_planar_ws *ws)
 {
-    int np = ws->np, r = 2 * np - 3, q, p, j;
+    int np = ws->np, n2 = 2 * np, k = 3 * np, q, c;
+    double *C = ws->cbuf; /* 3np x 5: fits np (2np + 2) for np >= 7 */
     row_acc acc;
     subsfm_status st;
-    acc_start(&acc, ws, 3 * np);
-    for (j = 0; j < 2; ++j) {
-        double *blk = acc_block(&acc, r);
-        for (q = 0; q < np; ++q) {
-            double *c = blk + (size_t)((1 + j) * np + q) * acc.lda;
-            h_column_off_s(blk + (size_t)q * acc.lda, ws, 0, q);
-            h_column_off_s(c, ws, 1 + j, q);
-            if (j == 0)
-                for (p = 0; p < r; ++p) c[p] = -c[p];
-        }
-        if ((st = acc_commit(&acc, r, ws)) != SUBSFM_OK) return st;
+    acc_start(&acc, ws, k);
+    for (q = 0; q < np; ++q) {
+        double x = ws->xs[q], y = ws->ys[q];
+        acc.g[q + (size_t)q * k] = 2.0;
+        acc.g[np + q + (size_t)(np + q) * k] = 1.0;
+        acc.g[2 * np + q + (size_t)(2 * np + q) * k] = x * x + y * y;
+        acc.g[q + (size_t)(2 * np + q) * k] = acc.g[2 * np + q + (size_t)q * k] = x;
     }
-    st = acc_null_vector_checked(&acc, ws, 1);
-    if (st != SUBSFM_OK && st != SUBSFM_ERR_DEGENERATE) return st;
+    for (c = 0; c < 5; ++c) /* C_0 = [W_x; -W_y; 0] */
+        for (q = 0; q < np; ++q) {
+            C[q + (size_t)c * k] = ws->w5[q + (size_t)c * n2];
+            C[np + q + (size_t)c * k] = -ws->w5[np + q + (size_t)c * n2];
+            C[2 * np + q + (size_t)c * k] = 0.0;
+        }
+    subtract_gram5(acc.g, k, C, k);
+    for (c = 0; c < 5; ++c) /* C_1 = [W_x; 0; x W_x + y W_y] */
+        for (q = 0; q < np; ++q) {
+            double wx = ws->w5[q + (size_t)c * n2], wy = ws->w5[np + q + (size_t)c * n2];
+            C[q + (size_t)c * k] = wx;
+            C[np + q + (size_t)c * k] = 0.0;
+            C[2 * np + q + (size_t)c * k] = ws->xs[q] * wx + ws->ys[q] * wy;
+        }
+    subtract_gram5(acc.g, k, C, k);
+    acc.rows = 2 * (n2 - 3);
+    if ((st = acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
     memcpy(ws->vecs, ws->sol, sizeof(double) * 3 * (size_t)np);
     if ((st = leading_left_vector(ws->sol, ws->vecs, np, np, ws)) != SUBSFM_OK) return st;
     return make_depths_positive(ws->sol, np);
@@ -746,7 +687,6 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     if (method == SF_PLANAR_INTERSECTION) kmax = max_i(kmax, 3 * np);
     ws->np = np;
     ws->kmax = kmax;
-    ws->lda_acc = r; /* the tallest block: 2np-3 rows (2(np-3) for one b) */
     /* Minimal LAPACK scratch (the unblocked paths are as fast at these sizes):
      * dormqr ncols, dgeqrf ncols, dgels mn + max(mn, nrhs), dsyev 3k - 1. */
     lw = (size_t)max_i(max_i(n2 + 2, SF_PLANAR_VEC_COLS), max_i(3 * kmax, 8));
@@ -755,10 +695,7 @@ void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
     ws->s_h = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->qs = sf_arena_doubles(a, (size_t)r * 2);
     ws->cbuf = sf_arena_doubles(a, sf_size_mul((size_t)np, (size_t)n2 + 2, ov));
-    /* the formed (I - P_S) H: only the intersection system (15) needs it */
-    ws->ph = method == SF_PLANAR_INTERSECTION ? sf_arena_doubles(a, sf_size_mul((size_t)n2, (size_t)n2, ov)) : NULL;
     ws->vecs = sf_arena_doubles(a, (size_t)n2 * SF_PLANAR_VEC_COLS);
-    ws->acc = sf_arena_doubles(a, sf_size_mul((size_t)ws->lda_acc, (size_t)kmax, ov));
     ws->gram = sf_arena_doubles(a, sf_size_mul3(2, (size_t)kmax, (size_t)kmax, ov)); /* G and its factor */
     ws->sol = sf_arena_doubles(a, (size_t)kmax);
     ws->sv = sf_arena_doubles(a, (size_t)kmax);
@@ -788,7 +725,6 @@ subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const dou
     memcpy(ws->s_h, S_full, sizeof(double) * (size_t)n2 * 2);
     if ((s = apply_h(ws, ws->s_h, 2)) != SUBSFM_OK) return s;
     if ((s = orthonormal_columns(ws->qs, n2 - 3, ws->s_h + 3, n2, n2 - 3, 2)) != SUBSFM_OK) return s;
-    if (p->method == SF_PLANAR_INTERSECTION && (s = form_projected_h(ws)) != SUBSFM_OK) return s;
     {
         /* W = [Q1, S~]: Q1 = Q_psi [I3; 0], then S_full orthonormalised against it */
         double *src = ws->ls_a; /* 2np x 5 (fits: ls_a has 6(2np-3) >= 10np doubles for np >= 9) */

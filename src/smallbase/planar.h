@@ -17,8 +17,8 @@
  *   the norm of r projected off range([Psi B(b)]), computed per point (the
  *   columns of B(b) have disjoint supports) and then off 5 columns.
  *   H^T (I - P_S) H = I - W W^T with W = [Q1, S~] orthonormal (2np x 5), so
- *   the systems with V fixed and (13) are identity-minus-low-rank too; only
- *   the intersection system (15) forms H.
+ *   the systems with V fixed, (13) and (15) are diagonal-minus-low-rank too:
+ *   no step forms H.
  *   [b.(x, y, 1); 0; 0] is an exact null vector of G (8) for any data.
  *   Every homogeneous system is solved from its normal equations (np x np, or
  *   3np for (15)): sigma_max / sigma_2 of these projected systems was measured
@@ -77,7 +77,7 @@ typedef struct sf_planar_state {
 
 /* Workspace slices of one planar step (filled by sf_planar_layout). */
 typedef struct sf_planar_ws {
-    int np, kmax, lda_acc;
+    int np, kmax;
     size_t lwork;
     const double *xs, *ys;       /* frame-0 coordinates (set by sf_planar_step) */
     const double *qr, *qtau;     /* Householder QR of Psi (set by sf_planar_step) */
@@ -85,9 +85,8 @@ typedef struct sf_planar_ws {
     double *s_h;                 /* Q_psi^T S_full (2np x 2): rows 3.. are S in H coordinates */
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
     double *cbuf;                /* np x (2np+2) scratch: the normal-equation pieces of one b */
-    double *ph;                  /* 2np x 2np: rows 3.. are (I - P_S) H (intersection only) */
     double *vecs;                /* 2np x 12 scratch vectors */
-    double *acc, *gram, *sol, *sv; /* one block of rows (lda_acc x kmax), normal equations
+    double *gram, *sol, *sv;     /* normal equations
                                     (2 kmax^2: G and its factor), solution, eigenvalues */
     double *ls_a, *ls_b;         /* 2(2np-3) x 3 least squares and its right-hand side */
     double *zkeep;               /* np: depths kept aside between sub-steps */
