@@ -272,7 +272,8 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
  *
  * Scale.  T and Z share one global scale, which the images cannot fix. The
  *   outputs are normalised so that the mean of Z over the points is 1 (the
- *   rule: T and Z are divided by mean_p Z_p).
+ *   rule: T and Z are divided by mean_p Z_p, over the points that are not far:
+ *   see subsfm_sb_solve, Far points).
  * Sizes.  np >= SUBSFM_SB_MIN_POINTS (8: the translation-direction step of the
  *   linear methods solves a 9-unknown homogeneous system; the general method
  *   would need fewer, the common floor keeps the rule simple). nf >= 2 for
@@ -360,6 +361,8 @@ typedef struct subsfm_sb_report {
                                     largest-magnitude component positive; else 0 */
     double noise_level;          /* sigma_hat used by detection (normalised units): noise_sigma,
                                     or the estimate from s4..s_{nf-1}, or 0 when neither */
+    int far_points;              /* points whose inverse depth sits at the floor (far points, see
+                                    subsfm_sb_solve): they share the largest Z */
 } subsfm_sb_report;
 
 SUBSFM_API void subsfm_sb_options_init(subsfm_sb_options *opts);
@@ -414,12 +417,32 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  use_known_normal the plane is fixed and only depths and in-plane
  *  translations are solved. refit_steps = 0 runs the paper's linear steps
  *  alone (no safeguard then: a rejected step would look converged).
+ *  Far points. A track near the focus of expansion (the direction of travel)
+ *  has almost no parallax: noise alone decides the sign of its unconstrained
+ *  inverse depth. Linear motion therefore estimates the inverse depths
+ *  constrained to 1/Z_p >= 1e-3 mean_q(1/Z_q) (a point 1000 times farther than
+ *  the mean inverse depth says), once the iterates change by less than 1e-2
+ *  (before, the rotations still carry errors of order tau). After any method
+ *  the solution is checked: every inverse depth below twice that floor (a
+ *  non-positive one included) is set to the floor and counted in
+ *  report->far_points; such a point must reproject within 4 sigma_hat (4 times
+ *  the solution's RMS residual without a sigma_hat) and every point must lie
+ *  in front of every camera, else the solve fails with
+ *  SUBSFM_ERR_POINT_AT_INFINITY (the data contradict every positive depth: a
+ *  track that does not follow the rigid motion). Far points share the largest
+ *  Z, 1 / (1e-3 mean_q(1/Z_q)) (about 1000 typical depths), and are left out of
+ *  the mean(Z) = 1 rule. Measured (bench/linear_statuses.py, 1000 linear
+ *  scenes, tau 0.1-0.2, 2 px): 89 windows failed with POINT_AT_INFINITY
+ *  before, 14 now with motion = LINEAR (65 and 4 with AUTO); a window with a
+ *  far point has a large depth error by construction (the point is put at
+ *  the floor), not a larger rotation or translation error.
  *
  *  Outputs (caller-owned; fully written on success and on the positive
  *  statuses, untouched on error):
  *    R[nf][3][3]  rotations, R[0] = I (row-major)
  *    T[nf][3]     camera centres in frame-0 coordinates, T[0] = 0
- *    Z[np]        positive depths in frame 0; mean(Z) = 1 (T shares the scale)
+ *    Z[np]        positive depths in frame 0; mean(Z) = 1 over the points that are not
+ *                 far (T shares the scale)
  *    report       may be NULL
  *  Inputs (caller-owned, never modified):
  *    x[nf][np][2] normalised image coordinates (K^-1 applied)
@@ -444,7 +467,8 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED, SUBSFM_ERR_SIZE_OVERFLOW
  *    SUBSFM_ERR_NONFINITE      NaN or Inf in x or R_init
  *    SUBSFM_ERR_POINT_AT_INFINITY an image coordinate beyond 1e4 (a ray at 90 degrees), or a
- *                              solution with a non-positive depth
+ *                              solution with a point behind a camera or a far point whose
+ *                              data contradict a far depth (see Far points)
  *    SUBSFM_ERR_DUPLICATE_POINTS two tracks start at the same frame-0 point (within 1e-12)
  *    SUBSFM_ERR_NO_MOTION      every frame equals frame 0
  *    SUBSFM_ERR_DEGENERATE, SUBSFM_ERR_RANK_DEFICIENT  the geometry does not fix the answer

@@ -268,6 +268,24 @@ SF_INTERNAL subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double
                                       const double *q1, const double *xs, const double *ys,
                                       int np, int n, double *scratch, size_t scratch_doubles);
 
+/* The inverse depths below which a point is "far" (linear motion, the
+ * driver's final check): SF_SB_FAR_RATIO times their mean. A point at the
+ * focus of expansion has no parallax, so noise alone decides the sign of its
+ * unconstrained inverse depth; bounded, the least-squares answer is the floor
+ * (a point about 1000 times farther than the mean inverse depth says) and the
+ * cost tells whether the data allow it (sb_solve.c, far_points_check). */
+#define SF_SB_FAR_RATIO 1e-3
+
+/* sf_sb_refit in BASIS mode over zeta >= floor, floor = floor_ratio (in (0, 1))
+ * times mean(zeta) at the start: projected Gauss-Newton. The start and every
+ * step's result are projected onto the bound (the structured rank-1 step is
+ * kept as it is: no active set), and the safeguard (the cost must fall) is
+ * unchanged. Same scratch as sf_sb_refit. */
+SF_INTERNAL subsfm_status sf_sb_refit_floor(double *zeta, double *V, double *M, double *Tw, double *cost,
+                                            int r, int steps, double floor_ratio, const double *A,
+                                            const double *q1, const double *xs, const double *ys,
+                                            int np, int n, double *scratch, size_t scratch_doubles);
+
 /* zeta := zeta / mean(zeta), Tw := Tw * mean(zeta) (3 x n). SUBSFM_ERR_DEGENERATE
  * when mean(zeta) is not positive and finite. */
 SF_INTERNAL subsfm_status sf_sb_normalise_scale(double *zeta, double *Tw, int np, int n);

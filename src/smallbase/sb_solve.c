@@ -208,8 +208,8 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, int motion_opt
     if (ov) return SUBSFM_ERR_SIZE_OVERFLOW;
     *scratch = max_size(need, pl_s);
     /* persist: general keeps a candidate (np + 3n); linear its basis t (3),
-     * magnitudes m (n) and a candidate (np + n + 3n + 2np) */
-    *persist = max_size(pl_p, 3 + 5 * (size_t)n + 3 * (size_t)np);
+     * magnitudes m (n), a candidate (np + n + 3n + 2np) and its bound flag (1) */
+    *persist = max_size(pl_p, 4 + 5 * (size_t)n + 3 * (size_t)np);
     return SUBSFM_OK;
 }
 
@@ -377,27 +377,87 @@ static subsfm_status step_general(sf_sb_state *st)
     return sf_sb_normalise_scale(st->zeta, st->Tw, np, n);
 }
 
-/* Direction of the leading singular vector as a flow field, depths for it,
- * magnitudes m by least squares; then the rank-1 refit. The basis t and
- * magnitudes m persist so that the next iteration can start from them. */
+/* The linear step bounds the inverse depths (below) once the iterates change
+ * by less than this: before, the rotations still carry errors of order tau
+ * and the first estimates put points on the wrong side of zero that the next
+ * iterations bring back (measured: bounding from the first iteration pinned
+ * half the points of some 1.5 px scenes at the floor and ended 150 degrees
+ * off). */
+#define SB_BOUND_CHANGE 1e-2
+
+/* zeta := max(zeta, floor), floor = SF_SB_FAR_RATIO mean(zeta): the bound of
+ * the linear-motion estimates (a point near the focus of expansion has too
+ * little parallax for the sign of its inverse depth to survive the noise).
+ * SUBSFM_ERR_DEGENERATE when mean(zeta) is not positive. */
+static subsfm_status floor_inverse_depths(double *zeta, int np)
+{
+    double floor = 0.0;
+    int p;
+    for (p = 0; p < np; ++p) floor += zeta[p];
+    floor *= SF_SB_FAR_RATIO / np;
+    if (!(floor > 0.0) || !isfinite(floor)) return SUBSFM_ERR_DEGENERATE;
+    for (p = 0; p < np; ++p)
+        if (!(zeta[p] >= floor)) zeta[p] = floor;
+    return SUBSFM_OK;
+}
+
+/* The rank-1 translations nearest to Tw (3 x n): t (unit, in/out: the
+ * start of the power iteration on Tw Tw^T, e.g. the previous direction) and
+ * m = Tw^T t. Comparing the method's estimate with t m^T of the previous
+ * step instead of the iterate the driver kept made period-3 cycles (the
+ * kept iterate lost to the estimate every third iteration). */
+static void rank_one_translations(double t[3], double *m, const double *Tw, int n)
+{
+    double G[9] = { 0 }, v[3], nv;
+    int k, a, b, it;
+    for (k = 0; k < n; ++k)
+        for (a = 0; a < 3; ++a)
+            for (b = 0; b < 3; ++b) G[a + 3 * b] += Tw[3 * k + a] * Tw[3 * k + b];
+    if (!(sf_norm3(t) > 0.0)) t[0] = t[1] = t[2] = 1.0;
+    for (it = 0; it < 50; ++it) {
+        double d = 0.0;
+        sf_mat3_apply(v, G, t);
+        nv = sf_norm3(v);
+        if (!(nv > 0.0) || !isfinite(nv)) break;
+        for (a = 0; a < 3; ++a) {
+            v[a] /= nv;
+            d += (v[a] - t[a]) * (v[a] - t[a]);
+            t[a] = v[a];
+        }
+        if (d < 1e-30) break;
+    }
+    nv = sf_norm3(t);
+    for (a = 0; a < 3; ++a) t[a] /= nv;
+    for (k = 0; k < n; ++k) m[k] = Tw[3 * k] * t[0] + Tw[3 * k + 1] * t[1] + Tw[3 * k + 2] * t[2];
+}
+
+/* Direction of the leading singular vector as a flow field, depths for it
+ * (held above the far floor), magnitudes m by least squares; then the rank-1
+ * refit over inverse depths above the floor (sf_sb_refit_floor). The basis t
+ * and magnitudes m persist so that the next iteration can start from them. */
 static subsfm_status step_linear(sf_sb_state *st)
 {
     const int np = st->np, n = st->n;
     const size_t m2 = (size_t)2 * np;
     double *tp = st->persist, *mp = st->persist + 3;
     double t[3], c, *zeta_new, *m_new, *Tw_new, *f, cost, cost_old = HUGE_VAL, cost_new;
-    int k, p;
+    int k, p, bounded;
     subsfm_status s;
     zeta_new = mp + n;
     m_new = zeta_new + np;
     Tw_new = m_new + n;
     f = Tw_new + 3 * (size_t)n;
+    /* the bound, once on, stays on for the solve (switching it back and forth
+     * made 3-cycles): its flag is the last persistent double */
+    if (st->have_estimate && st->last_change < SB_BOUND_CHANGE) f[2 * (size_t)np] = 1.0;
+    bounded = f[2 * (size_t)np] != 0.0;
     s = sf_sb_flow_translation_direction(t, st->S, st->xs, st->ys, np, st->scratch,
                                          st->scratch_doubles);
     if (s == SUBSFM_OK)
         s = sf_sb_inverse_depths_given_directions(zeta_new, &c, t, 1, st->S, st->q1, st->xs, st->ys, np,
                                                   st->scratch,
                                                   st->scratch_doubles);
+    if (s == SUBSFM_OK && bounded) s = floor_inverse_depths(zeta_new, np);
     if (s == SUBSFM_OK) {
         double ff = 0.0;
         for (p = 0; p < np; ++p) {
@@ -417,6 +477,9 @@ static subsfm_status step_linear(sf_sb_state *st)
     if (s != SUBSFM_OK && !st->have_estimate) return s;
     cost_new = s == SUBSFM_OK ? state_cost(st, zeta_new, Tw_new) : HUGE_VAL;
     if (st->have_estimate) {
+        /* the previous iterate as the driver holds it (Anderson mixing and the
+         * halving safeguard act on Tw, not on the persistent t, m) */
+        rank_one_translations(tp, mp, st->Tw, n);
         for (k = 0; k < n; ++k)
             for (p = 0; p < 3; ++p) st->Tw[3 * k + p] = tp[p] * mp[k];
         cost_old = state_cost(st, st->zeta, st->Tw);
@@ -426,9 +489,12 @@ static subsfm_status step_linear(sf_sb_state *st)
         memcpy(tp, t, sizeof t);
         memcpy(mp, m_new, sizeof(double) * n);
     }
-    s = sf_sb_refit(st->zeta, tp, mp, st->Tw, &cost, SF_SB_REFIT_BASIS, 1, st->opts->refit_steps, st->A,
-                    st->q1, st->xs, st->ys, np, n, st->scratch,
-                    st->scratch_doubles);
+    if (bounded)
+        s = sf_sb_refit_floor(st->zeta, tp, mp, st->Tw, &cost, 1, st->opts->refit_steps, SF_SB_FAR_RATIO,
+                              st->A, st->q1, st->xs, st->ys, np, n, st->scratch, st->scratch_doubles);
+    else
+        s = sf_sb_refit(st->zeta, tp, mp, st->Tw, &cost, SF_SB_REFIT_BASIS, 1, st->opts->refit_steps, st->A,
+                        st->q1, st->xs, st->ys, np, n, st->scratch, st->scratch_doubles);
     if (s != SUBSFM_OK) return s;
     {
         /* keep |t| = 1 in the persistent basis */
@@ -965,6 +1031,75 @@ static subsfm_status best_of_all_types(sb_problem *pb, int *motion, int *method,
     return SUBSFM_OK;
 }
 
+/* RMS over frames 1..nf-1 of the image distance of point p under (1), as
+ * sf_sb_reprojection_rms for one point (behind a camera: 1e3). */
+static double point_reprojection_rms(const double *x, int np, int nf, const double *R, const double *T,
+                                     double zeta_p, int p)
+{
+    double sum = 0.0;
+    int i, a;
+    for (i = 1; i < nf; ++i) {
+        const double *u = x + ((size_t)i * np + p) * 2, *Ti = T + 3 * (i - 1);
+        double v[3] = { x[2 * p], x[2 * p + 1], 1.0 }, w[3];
+        for (a = 0; a < 3; ++a) v[a] -= Ti[a] * zeta_p;
+        sf_mat3_apply(w, R + 9 * i, v);
+        if (!(w[2] > 0.0)) { sum += 1e6; continue; }
+        sum += (w[0] / w[2] - u[0]) * (w[0] / w[2] - u[0]) + (w[1] / w[2] - u[1]) * (w[1] / w[2] - u[1]);
+    }
+    return sqrt(sum / (nf - 1));
+}
+
+/* 1 when point p (frame-0 ray x_p, inverse depth zeta_p) has a positive
+ * depth in every frame under (1): (R^i (x_p - T^i zeta_p))_z > 0. */
+static int in_front_of_cameras(const double *x, int nf, const double *R, const double *T, double zeta_p, int p)
+{
+    int i, a;
+    for (i = 1; i < nf; ++i) {
+        double v[3] = { x[2 * p], x[2 * p + 1], 1.0 }, w[3];
+        for (a = 0; a < 3; ++a) v[a] -= T[3 * (i - 1) + a] * zeta_p;
+        sf_mat3_apply(w, R + 9 * i, v);
+        if (!(w[2] > 0.0)) return 0;
+    }
+    return 1;
+}
+
+/* Far points, the driver's last check. A point near the focus of expansion
+ * has almost no parallax: noise decides the sign of its unconstrained inverse
+ * depth, and the linear step holds it at the floor SF_SB_FAR_RATIO mean(zeta)
+ * (sf_sb_refit_floor). Every point below twice the floor (a non-positive
+ * inverse depth from any method included) is set to the floor and counted in
+ * *far; its own reprojection residual must then stay within SB_MISFIT times
+ * the noise level (sigma_hat, or the solution's RMS residual when there is no
+ * sigma_hat): a point whose data contradict a far depth as well contradict
+ * every positive depth (a track that does not follow the rigid motion), and
+ * the solve fails with SUBSFM_ERR_POINT_AT_INFINITY rather than invent one. */
+static subsfm_status far_points_check(sb_problem *pb, double sigma, int *far)
+{
+    sb_work *w = &pb->w;
+    const int np = pb->np, nf = pb->nf;
+    double floor = 0.0, limit;
+    int p;
+    *far = 0;
+    if (!sf_all_finite(w->zeta, np)) return SUBSFM_ERR_POINT_AT_INFINITY;
+    for (p = 0; p < np; ++p) floor += w->zeta[p];
+    floor *= SF_SB_FAR_RATIO / np;
+    if (!(floor > 0.0)) return SUBSFM_ERR_POINT_AT_INFINITY;
+    for (p = 0; p < np; ++p)
+        if (!(w->zeta[p] >= 2.0 * floor)) {
+            w->zeta[p] = floor;
+            ++*far;
+        }
+    for (p = 0; p < np; ++p) /* in front of every camera (a far point always is) */
+        if (!in_front_of_cameras(pb->x, nf, w->R, w->T, w->zeta[p], p)) return SUBSFM_ERR_POINT_AT_INFINITY;
+    if (*far == 0) return SUBSFM_OK;
+    if (*far == np) return SUBSFM_ERR_POINT_AT_INFINITY;
+    limit = SB_MISFIT * (sigma > 0.0 ? sigma : sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta));
+    for (p = 0; p < np; ++p)
+        if (w->zeta[p] == floor && !(point_reprojection_rms(pb->x, np, nf, w->R, w->T, floor, p) <= limit))
+            return SUBSFM_ERR_POINT_AT_INFINITY;
+    return SUBSFM_OK;
+}
+
 /* The size of the first published report layout (0.1.0): its last field ends
  * here whatever is appended later. A caller's struct_size must lie between it
  * and the current size (STYLE.md: structs only grow). */
@@ -989,7 +1124,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     size_t needed = 0;
     sb_outcome out;
     subsfm_status st, final_status = SUBSFM_OK;
-    int motion, method, i, p, final_factored = 0, factored = 0;
+    int motion, method, i, p, final_factored = 0, factored = 0, far = 0;
     double sigma = 0.0;
 
     if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
@@ -1144,9 +1279,10 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
         if (st != SUBSFM_OK) return st;
     }
     if (sigma == 0.0) sigma = noise_level(pb.w.s, pb.kmin, np, pb.n, pb.o.noise_sigma);
-    if (!sf_all_positive_finite(pb.w.zeta, np)) return SUBSFM_ERR_POINT_AT_INFINITY;
     if (!sf_all_finite(pb.w.T, 3 * (size_t)pb.n) || !sf_all_finite(pb.w.R, 9 * (size_t)nf))
         return SUBSFM_ERR_NO_CONVERGENCE;
+    st = far_points_check(&pb, sigma, &far);
+    if (st != SUBSFM_OK) return st;
 
     subsfm_sb_report_init(&rep);
     rep.motion = motion;
@@ -1157,12 +1293,17 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     rep.residual = sf_sb_reprojection_rms(x, np, nf, pb.w.R, pb.w.T, pb.w.zeta);
     memcpy(rep.normal, out.normal, sizeof rep.normal);
     rep.noise_level = sigma;
+    rep.far_points = far;
 
-    /* outputs: Z = 1/zeta with mean(Z) = 1, T with the same scale */
+    /* outputs: Z = 1/zeta with mean(Z) = 1 over the points that are not far,
+     * T with the same scale */
     {
-        double meanZ = 0.0;
-        for (p = 0; p < np; ++p) meanZ += 1.0 / pb.w.zeta[p];
-        meanZ /= np;
+        double meanZ = 0.0, floor = far > 0 ? pb.w.zeta[0] : 0.0;
+        for (p = 0; p < np; ++p)
+            if (pb.w.zeta[p] < floor) floor = pb.w.zeta[p];
+        for (p = 0; p < np; ++p)
+            if (!(far > 0 && pb.w.zeta[p] == floor)) meanZ += 1.0 / pb.w.zeta[p];
+        meanZ /= np - far;
         memcpy(R, pb.w.R, sizeof(double) * 9 * (size_t)nf);
         T[0] = T[1] = T[2] = 0.0;
         for (i = 0; i < 3 * pb.n; ++i) T[3 + i] = pb.w.T[i] / meanZ;

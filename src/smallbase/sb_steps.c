@@ -1305,20 +1305,27 @@ static subsfm_status sg_solve(sg_system *s, double *delta, double lambda)
     return SUBSFM_OK;
 }
 
-subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double *cost, int mode, int r,
-                          int steps, const double *A, const double *q1, const double *xs,
-                          const double *ys, int np, int n, double *scratch, size_t scratch_doubles)
+static subsfm_status refit_run(double *zeta, double *V, double *M, double *Tw, double *cost, int mode, int r,
+                               int steps, double floor_ratio, const double *A, const double *q1,
+                               const double *xs, const double *ys, int np, int n, double *scratch,
+                               size_t scratch_doubles)
 {
     const int q = refit_nparams(np, n, mode, r);
     size_t need = 0;
     double *N, *Nw, *g, *delta, *theta, *theta_n, *phi, *f, *C, *E, *Tn;
-    double lambda = 0.0, F;
+    double lambda = 0.0, F, floor = 0.0;
     const int structured = refit_structured(mode, r);
     sg_system sys;
     int step, i, ov = 0; /* sf_sb_refit_scratch has checked the sizes */
     subsfm_status st = sf_sb_refit_scratch(np, n, mode, r, &need);
     if (st != SUBSFM_OK) return st;
     if (scratch_doubles < need) return SUBSFM_ERR_INTERNAL;
+    if (floor_ratio > 0.0) {
+        if (mode != SF_SB_REFIT_BASIS) return SUBSFM_ERR_INTERNAL;
+        for (i = 0; i < np; ++i) floor += zeta[i];
+        floor *= floor_ratio / np;
+        if (!(floor > 0.0) || !isfinite(floor)) return SUBSFM_ERR_DEGENERATE;
+    }
     memset(&sys, 0, sizeof sys);
     if (structured) {
         sg_layout(&sys, scratch, structured_doubles(np, n, mode, r, &ov), np, n, mode, r);
@@ -1343,6 +1350,8 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
     }
 
     memcpy(theta, zeta, sizeof(double) * np);
+    for (i = 0; i < np && floor > 0.0; ++i) /* a start below the bound: projected onto it */
+        if (!(theta[i] >= floor)) theta[i] = floor;
     if (mode == SF_SB_REFIT_FREE) {
         memcpy(theta + np, M, sizeof(double) * 3 * (size_t)n);
     } else {
@@ -1375,6 +1384,8 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
             if (st == SUBSFM_ERR_RANK_DEFICIENT) { lambda = lambda > 0.0 ? lambda * 10.0 : 1e-6; continue; }
             if (st != SUBSFM_OK) return st;
             for (i = 0; i < q; ++i) theta_n[i] = theta[i] + delta[i];
+            for (i = 0; i < np && floor > 0.0; ++i) /* the projection onto the bound */
+                if (!(theta_n[i] >= floor)) theta_n[i] = floor;
             theta_to_tw(Tn, theta_n, np, n, mode, r);
             Fn = sf_sb_cost(theta_n, Tn, A, q1, xs, ys, np, n, f);
             if (Fn < F) { /* the safeguard: keep a step only when it lowers the cost */
@@ -1398,6 +1409,24 @@ subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double
     }
     *cost = F;
     return SUBSFM_OK;
+}
+
+subsfm_status sf_sb_refit(double *zeta, double *V, double *M, double *Tw, double *cost, int mode, int r,
+                          int steps, const double *A, const double *q1, const double *xs,
+                          const double *ys, int np, int n, double *scratch, size_t scratch_doubles)
+{
+    return refit_run(zeta, V, M, Tw, cost, mode, r, steps, 0.0, A, q1, xs, ys, np, n, scratch,
+                     scratch_doubles);
+}
+
+subsfm_status sf_sb_refit_floor(double *zeta, double *V, double *M, double *Tw, double *cost, int r,
+                                int steps, double floor_ratio, const double *A, const double *q1,
+                                const double *xs, const double *ys, int np, int n, double *scratch,
+                                size_t scratch_doubles)
+{
+    if (!(floor_ratio > 0.0 && floor_ratio < 1.0)) return SUBSFM_ERR_INTERNAL;
+    return refit_run(zeta, V, M, Tw, cost, SF_SB_REFIT_BASIS, r, steps, floor_ratio, A, q1, xs, ys, np, n,
+                     scratch, scratch_doubles);
 }
 
 subsfm_status sf_sb_normalise_scale(double *zeta, double *Tw, int np, int n)

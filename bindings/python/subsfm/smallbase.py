@@ -35,7 +35,8 @@ METHOD_NAMES = {v: k for k, v in METHODS.items()}
 
 SmallBaselineResult = collections.namedtuple(
     "SmallBaselineResult",
-    "R T Z normal motion method singular_values iterations converged residual noise_level status")
+    "R T Z normal motion method singular_values iterations converged residual noise_level status "
+    "far_points")
 SmallBaselineResult.__doc__ = """The answer of small_baseline().
 
 R (nf, 3, 3)          rotations, R[0] = I
@@ -49,7 +50,10 @@ singular_values (3,)  s1 >= s2 >= s3 of H D W at the last iteration
 iterations, converged outer iterations run, whether the tolerance was met
 residual              RMS reprojection distance in normalised units
 noise_level           the noise level detection used (normalised units; 0 if none)
-status                the C status: 0 ok, 1 ROTATION_ONLY, 2 NOT_CONVERGED"""
+status                the C status: 0 ok, 1 ROTATION_ONLY, 2 NOT_CONVERGED
+far_points            points whose inverse depth sits at the floor (no parallax within the
+                      noise, e.g. at the focus of expansion): they share the largest Z and
+                      are left out of the mean(Z) = 1 scale (subsfm_sb_solve)"""
 
 
 def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-9,
@@ -126,4 +130,4 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     return SmallBaselineResult(
         R, T, Z, normal, motion_used, METHOD_NAMES.get(rep.method, "auto"),
         numpy.array([rep.singular_values[i] for i in range(3)]), int(rep.iterations),
-        bool(rep.converged), residual, float(rep.noise_level), int(status))
+        bool(rep.converged), residual, float(rep.noise_level), int(status), int(rep.far_points))
