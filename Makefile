@@ -165,4 +165,4 @@ uninstall:
 	      $(DESTDIR)$(LIBDIR)/libsubsfm.so $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
 
 clean:
-	rm -rf $(BUILD) build-asan build-abi $(CDEF)
+	rm -rf $(BUILD) build-asan build-abi build-fuzz build-fuzz-faults $(CDEF)

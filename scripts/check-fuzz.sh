@@ -1,7 +1,9 @@
 #!/bin/sh
 # Builds the library and tests/fuzz/fuzz_entry_points.c with clang's libFuzzer,
 # AddressSanitizer and UBSan, and fuzzes the public solvers for SECONDS seconds
-# from a fixed seed. Any crash, hang (10 s per input), sanitizer report or
+# from a fixed seed; then a second build with -DSUBSFM_FAULT_INJECTION, where
+# the input also picks a numerical kernel call that fails (as LAPACK can), for
+# SECONDS / 2 seconds. Any crash, hang (10 s per input), sanitizer report or
 # broken contract (see the harness) fails. Installs clang with apt-get when
 # missing and run as root.
 set -u
@@ -15,22 +17,30 @@ if ! command -v clang >/dev/null 2>&1; then
     exit 1
   fi
 fi
-out=build-fuzz
-mkdir -p "$out/corpus"
 san="-fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all"
 flags="-std=c99 -O1 -g -Iinclude -Isrc $(pkg-config --cflags lapacke blas)"
 libs="$(pkg-config --libs lapacke blas) -lm"
-clang $flags -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all \
-  -DSUBSFM_BUILDING_LIBRARY -c src/*/*.c 2>&1 | grep -v '^$' ; \
-  mv ./*.o "$out/" 2>/dev/null || { echo "check-fuzz: FAIL: library build"; exit 1; }
-clang $flags $san tests/fuzz/fuzz_entry_points.c "$out"/*.o -o "$out/fuzz_entry_points" $libs || \
-  { echo "check-fuzz: FAIL: harness build"; exit 1; }
-echo "check-fuzz: fuzzing the public solvers for $seconds s (seed 1)"
-OPENBLAS_NUM_THREADS=1 "$out/fuzz_entry_points" -seed=1 -max_total_time="$seconds" -timeout=10 \
-  -rss_limit_mb=4096 -max_len=256 -print_final_stats=1 "$out/corpus" > "$out/fuzz.log" 2>&1
-rc=$?
-grep -E 'stat::number_of_executed_units|stat::peak_rss_mb' "$out/fuzz.log"
-if [ $rc -ne 0 ]; then
-  echo "check-fuzz: FAIL (exit $rc):"; grep -v '^#' "$out/fuzz.log" | tail -40; exit 1
-fi
+
+# fuzz OUT SECONDS WHAT [EXTRA_CFLAGS]: build into OUT, fuzz for SECONDS.
+fuzz() {
+  out=$1 secs=$2 what=$3 extra=${4:-}
+  mkdir -p "$out/corpus"
+  rm -f "$out"/*.o
+  ( cd "$out" && clang $(echo "$flags" | sed "s|-I|-I$OLDPWD/|g") $extra \
+      -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all \
+      -DSUBSFM_BUILDING_LIBRARY -c "$OLDPWD"/src/*/*.c ) || { echo "check-fuzz: FAIL: library build ($what)"; exit 1; }
+  clang $flags $extra $san tests/fuzz/fuzz_entry_points.c "$out"/*.o -o "$out/fuzz_entry_points" $libs || \
+    { echo "check-fuzz: FAIL: harness build ($what)"; exit 1; }
+  echo "check-fuzz: fuzzing the public solvers for $secs s ($what, seed 1)"
+  OPENBLAS_NUM_THREADS=1 "$out/fuzz_entry_points" -seed=1 -max_total_time="$secs" -timeout=10 \
+    -rss_limit_mb=4096 -max_len=256 -print_final_stats=1 "$out/corpus" > "$out/fuzz.log" 2>&1
+  rc=$?
+  grep -E 'stat::number_of_executed_units|stat::peak_rss_mb' "$out/fuzz.log"
+  if [ $rc -ne 0 ]; then
+    echo "check-fuzz: FAIL ($what, exit $rc):"; grep -v '^#' "$out/fuzz.log" | tail -40; exit 1
+  fi
+}
+
+fuzz build-fuzz "$seconds" "inputs"
+fuzz build-fuzz-faults $(( (seconds + 1) / 2 )) "inputs and failing kernels" -DSUBSFM_FAULT_INJECTION
 echo "check-fuzz: ok: no crash, hang, sanitizer report or contract violation"

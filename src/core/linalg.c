@@ -7,6 +7,21 @@
 #include <limits.h>
 #include <math.h>
 
+/* Fault injection, for test builds only (-DSUBSFM_FAULT_INJECTION, built by
+ * make check-fuzz): while sf_fault_countdown > 0 every call of a kernel that
+ * can fail counts it down, and the call that brings it to zero fails the way
+ * the kernel really can (an SVD or eigen-decomposition that does not
+ * converge, a rank-deficient or indefinite matrix), so that every caller's
+ * handling of those statuses is exercised. The library proper has no such
+ * state. */
+#ifdef SUBSFM_FAULT_INJECTION
+long sf_fault_countdown = 0;
+static int injected_fault(void) { return sf_fault_countdown > 0 && --sf_fault_countdown == 0; }
+#define SF_FAULT_POINT(status) do { if (injected_fault()) return (status); } while (0)
+#else
+#define SF_FAULT_POINT(status) ((void)0)
+#endif
+
 /* The library passes int where LAPACK wants lapack_int. */
 typedef char sf_lapack_int_is_int[(sizeof(lapack_int) == sizeof(int)) ? 1 : -1];
 
@@ -70,6 +85,7 @@ subsfm_status sf_svd(char jobu, char jobvt, int m, int n, double *a, int lda, do
     if (a == NULL || s == NULL || work == NULL || lda < max_int(1, m) || !ucols_ok || !vt_ok ||
         !lwork_ok(lwork, svd_min_lwork(m, n)))
         return SUBSFM_ERR_INTERNAL;
+    SF_FAULT_POINT(SUBSFM_ERR_LAPACK);
     {
         double du = 0.0, dv = 0.0;
         if (u == NULL) { u = &du; ldu = max_int(1, m); }
@@ -237,6 +253,7 @@ subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w, double
     if (n == 0) return SUBSFM_OK;
     if (a == NULL || w == NULL || work == NULL || lda < max_int(1, n) || !lwork_ok(lwork, max_int(1, 3 * n - 1)))
         return SUBSFM_ERR_INTERNAL;
+    SF_FAULT_POINT(SUBSFM_ERR_LAPACK);
     if (n <= SF_SMALL_EIG && sym_eig_jacobi(jobz, n, a, lda, w)) return SUBSFM_OK;
     return status_from_info(LAPACKE_dsyev_work(LAPACK_COL_MAJOR, jobz, 'U', n, a, lda, w, work, (lapack_int)lwork));
 }
@@ -303,6 +320,7 @@ subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, in
     if (a == NULL || b == NULL || work == NULL || lda < max_int(1, m) || ldb < max_int(1, max_int(m, n)) ||
         !lwork_ok(lwork, lstsq_min_lwork(m, n, nrhs)))
         return SUBSFM_ERR_INTERNAL;
+    SF_FAULT_POINT(SUBSFM_ERR_RANK_DEFICIENT);
     if (n <= SF_SMALL_LSTSQ && m >= n) return lstsq_small(m, n, nrhs, a, lda, b, ldb);
     info = LAPACKE_dgels_work(LAPACK_COL_MAJOR, 'N', m, n, nrhs, a, lda, b, ldb, work, (lapack_int)lwork);
     if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
@@ -381,6 +399,7 @@ subsfm_status sf_cholesky(int n, double *a, int lda)
     if (n < 0) return SUBSFM_ERR_INTERNAL;
     if (n == 0) return SUBSFM_OK;
     if (a == NULL || lda < max_int(1, n)) return SUBSFM_ERR_INTERNAL;
+    SF_FAULT_POINT(SUBSFM_ERR_RANK_DEFICIENT);
     if (n <= SF_SMALL_CHOLESKY) return cholesky_small(n, a, lda);
     info = LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', n, a, lda);
     if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
@@ -412,6 +431,7 @@ subsfm_status sf_lu_solve(int n, int nrhs, double *a, int lda, int *ipiv, double
     if (n == 0 || nrhs == 0) return SUBSFM_OK;
     if (a == NULL || b == NULL || ipiv == NULL || lda < max_int(1, n) || ldb < max_int(1, n))
         return SUBSFM_ERR_INTERNAL;
+    SF_FAULT_POINT(SUBSFM_ERR_RANK_DEFICIENT);
     /* lapack_int has the width of int (asserted above) but may be another type
      * (int32_t is long on newlib targets), hence the cast. */
     info = LAPACKE_dgesv_work(LAPACK_COL_MAJOR, n, nrhs, a, lda, (lapack_int *)ipiv, b, ldb);

@@ -15,6 +15,10 @@
  *   - the answer does not depend on what the workspace held before (each
  *     solve runs twice, over a workspace of 0x00 bytes and of 0xA5 bytes,
  *     and both runs must give the same status and output bits).
+ * Built with -DSUBSFM_FAULT_INJECTION (library and harness), the first two
+ * input bytes also choose the numerical kernel call that fails inside each
+ * solver call (src/core/linalg.c), as LAPACK can fail: the same contracts
+ * must hold when a decomposition does not converge or a matrix is singular.
  * Build and run: make check-fuzz (clang -fsanitize=fuzzer,address,undefined).
  */
 #include <math.h>
@@ -25,6 +29,18 @@
 #include "subsfm.h"
 
 #define SENTINEL 0x5A
+
+/* arm(): the fault (if any) of this input is armed for the next solver call;
+ * disarm(): none elsewhere (scene generators, checks). */
+#ifdef SUBSFM_FAULT_INJECTION
+extern long sf_fault_countdown;
+static long fault_at;
+static void arm(void) { sf_fault_countdown = fault_at; }
+static void disarm(void) { sf_fault_countdown = 0; }
+#else
+static void arm(void) {}
+static void disarm(void) {}
+#endif
 
 typedef struct reader { const uint8_t *p; size_t n; } reader;
 
@@ -156,14 +172,18 @@ static void fuzz_small_baseline(reader *r)
     Z = sentinel_buffer((size_t)np * sizeof(double));
     subsfm_sb_report_init(&rep);
     memset(ws, 0x00, bytes);
+    arm();
     st = subsfm_sb_solve(R, T, Z, &rep, x, nf, np, Rinit, &o, ws, bytes);
+    disarm();
     check_status_known(st);
     if (st >= 0) { /* the same solve over other workspace bytes: the same bits */
         double *R2 = malloc((size_t)nf * 9 * sizeof(double)), *T2 = malloc((size_t)nf * 3 * sizeof(double));
         double *Z2 = malloc((size_t)np * sizeof(double));
         int st2;
         memset(ws, 0xA5, bytes);
+        arm();
         st2 = subsfm_sb_solve(R2, T2, Z2, NULL, x, nf, np, Rinit, &o, ws, bytes);
+        disarm();
         if (st2 != st || memcmp(R, R2, (size_t)nf * 9 * sizeof(double)) != 0 ||
             memcmp(T, T2, (size_t)nf * 3 * sizeof(double)) != 0 || memcmp(Z, Z2, (size_t)np * sizeof(double)) != 0)
             fail("sb_solve result depends on the workspace contents", st2);
@@ -229,7 +249,9 @@ static void fuzz_projective(reader *r, int stream)
             H = sentinel_buffer((size_t)iters * sizeof(double));
             info.struct_size = sizeof info;
             memset(ws, 0x00, bytes);
+            arm();
             st = subsfm_proj_solve(P, X, D, H, &info, u, m, n, &o, ws, bytes);
+            disarm();
             check_status_known(st);
             if (st >= 0) {
                 double *P2 = malloc((size_t)m * 12 * sizeof(double));
@@ -237,7 +259,9 @@ static void fuzz_projective(reader *r, int stream)
                 int st2;
                 info2.struct_size = sizeof info2;
                 memset(ws, 0xA5, bytes);
+                arm();
                 st2 = subsfm_proj_solve(P2, NULL, NULL, NULL, &info2, u, m, n, &o, ws, bytes);
+                disarm();
                 if (st2 != st || memcmp(P, P2, (size_t)m * 12 * sizeof(double)) != 0 ||
                     memcmp(&info.sigma_hat, &info2.sigma_hat, sizeof(double)) != 0)
                     fail("proj_solve result depends on the workspace contents", st2);
@@ -269,7 +293,9 @@ static void fuzz_projective(reader *r, int stream)
                 for (i = 0; i < m + 1; ++i) {
                     int frames = -1, frames_after = -1;
                     subsfm_proj_stream_frames(&frames, state);
+                    arm();
                     st = subsfm_proj_stream_add_frame(state, u + (size_t)(i % m) * n * 2, n);
+                    disarm();
                     check_status_known(st);
                     if (subsfm_proj_stream_frames(&frames_after, state) != SUBSFM_OK)
                         fail("stream state invalid after add_frame", st);
@@ -278,7 +304,9 @@ static void fuzz_projective(reader *r, int stream)
                         double *P = malloc((size_t)frames_after * 12 * sizeof(double));
                         subsfm_proj_info info;
                         info.struct_size = sizeof info;
+                        arm();
                         st = subsfm_proj_stream_result(P, NULL, NULL, &info, state);
+                        disarm();
                         check_status_known(st);
                         if (st >= 0 && (!finite_all(P, (size_t)frames_after * 12) || !isfinite(info.sigma_hat)))
                             fail("stream result non-finite", st);
@@ -287,7 +315,9 @@ static void fuzz_projective(reader *r, int stream)
                 }
                 if (take_byte(r) & 1) { /* a corrupted state must be refused, not trusted */
                     ((unsigned char *)state)[take_byte(r) % (bytes < 256 ? bytes : 256)] ^= 0xFF;
+                    arm();
                     st = subsfm_proj_stream_add_frame(state, u, n);
+                    disarm();
                     check_status_known(st);
                 }
             }
@@ -349,16 +379,20 @@ static void fuzz_refine(reader *r)
         Z = sentinel_buffer((size_t)np * sizeof(double));
         subsfm_refine_report_init(&rep);
         memset(ws, 0x00, bytes);
+        arm();
         st = subsfm_refine_solve(R, T, Z, NULL, NULL, &rep, NULL, x, Rt, Tt, Zt, NULL, NULL, nf, np,
                                  &o, ws, bytes);
+        disarm();
         check_status_known(st);
         if (st >= 0) {
             double *R2 = malloc((size_t)nf * 9 * sizeof(double)), *T2 = malloc((size_t)nf * 3 * sizeof(double));
             double *Z2 = malloc((size_t)np * sizeof(double));
             int st2;
             memset(ws, 0xA5, bytes);
+            arm();
             st2 = subsfm_refine_solve(R2, T2, Z2, NULL, NULL, NULL, NULL, x, Rt, Tt, Zt, NULL, NULL, nf, np,
                                       &o, ws, bytes);
+            disarm();
             if (st2 != st || memcmp(R, R2, (size_t)nf * 9 * sizeof(double)) != 0 ||
                 memcmp(T, T2, (size_t)nf * 3 * sizeof(double)) != 0 || memcmp(Z, Z2, (size_t)np * sizeof(double)) != 0)
                 fail("refine result depends on the workspace contents", st2);
@@ -389,6 +423,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     reader r;
     r.p = data;
     r.n = size;
+#ifdef SUBSFM_FAULT_INJECTION
+    fault_at = (long)(take_byte(&r) << 8 | take_byte(&r)) % 1024; /* 0: none; a solve makes 80-650 kernel calls */
+#endif
     switch (take_byte(&r) % 4) {
     case 0: fuzz_small_baseline(&r); break;
     case 1: fuzz_projective(&r, 0); break;
