@@ -18,6 +18,12 @@
 /* Depth of the Anderson acceleration of the outer iteration. */
 #define SB_DEPTH 3
 
+/* Restarts of a planar solve that misfits (solve_motion, measured there). */
+#define SB_PLANAR_RESTARTS 6
+/* The first published layout of subsfm_sb_options (0.1.0) ends with seed:
+ * callers built against it get the defaults of the fields appended since. */
+#define SB_OPTIONS_FIRST_SIZE (offsetof(subsfm_sb_options, seed) + sizeof(uint64_t))
+
 void subsfm_sb_options_init(subsfm_sb_options *o)
 {
     if (o == NULL) return;
@@ -37,6 +43,7 @@ void subsfm_sb_options_init(subsfm_sb_options *o)
     o->multiple_b_count = 3;
     o->multiple_b_alpha_deg = 37.0;
     o->seed = 0;
+    o->planar_restarts = SB_PLANAR_RESTARTS;
 }
 
 void subsfm_sb_report_init(subsfm_sb_report *r)
@@ -53,7 +60,7 @@ static subsfm_status adopt_options(subsfm_sb_options *o, const subsfm_sb_options
     subsfm_sb_options defaults;
     subsfm_sb_options_init(&defaults);
     if (caller == NULL) { *o = defaults; return SUBSFM_OK; }
-    return sf_options_adopt(o, &defaults, sizeof defaults, caller, sizeof defaults);
+    return sf_options_adopt(o, &defaults, sizeof defaults, caller, SB_OPTIONS_FIRST_SIZE);
 }
 
 static int is_planar_method(int m)
@@ -89,6 +96,7 @@ static subsfm_status check_options(const subsfm_sb_options *o)
         return SUBSFM_ERR_BAD_OPTION;
     if (o->multiple_b_count < 1 || o->multiple_b_count > 16) return SUBSFM_ERR_BAD_OPTION;
     if (!(o->multiple_b_alpha_deg > 0.0 && o->multiple_b_alpha_deg < 90.0)) return SUBSFM_ERR_BAD_OPTION;
+    if (o->planar_restarts < 0 || o->planar_restarts > 32) return SUBSFM_ERR_BAD_OPTION;
     implied = motion_of_method(o->method);
     if (implied != SUBSFM_MOTION_AUTO && o->motion != SUBSFM_MOTION_AUTO && o->motion != implied)
         return SUBSFM_ERR_BAD_OPTION;
@@ -916,9 +924,9 @@ static int better_solution(double r, int c, double best, int best_c)
  * SB_MISFIT times the noise level (known from s4 and beyond: nf >= 5, or the
  * caller's noise_sigma), it is solved again from SB_PLANAR_RESTARTS other
  * phases and the smallest residual is kept (6 restarts: 55 of those 56
- * window-seed pairs reach 0.5 px; 3 restarts: 53). *factored: whether the
+ * window-seed pairs reach 0.5 px; 3 restarts: 53: the default of
+ * opts->planar_restarts, SB_PLANAR_RESTARTS). *factored: whether the
  * factorization at the returned solution is current. */
-#define SB_PLANAR_RESTARTS 6
 static subsfm_status solve_motion(sb_problem *pb, int motion, int method, sb_outcome *out, int start_ready,
                                   int *factored)
 {
@@ -938,7 +946,7 @@ static subsfm_status solve_motion(sb_problem *pb, int motion, int method, sb_out
     if (!(sigma > 0.0) || best <= SB_MISFIT * sigma) return SUBSFM_OK;
     save_solution(w, nf, n, np, 1);
     *factored = 0;
-    for (k = 1; k <= SB_PLANAR_RESTARTS && best > SB_MISFIT * sigma; ++k) {
+    for (k = 1; k <= pb->o.planar_restarts && best > SB_MISFIT * sigma; ++k) {
         double res;
         pb->o.seed = seed + (uint64_t)k * UINT64_C(0x9E3779B97F4A7C15); /* another phase */
         st = iterate(pb, motion, method, &trial, 0);

@@ -200,6 +200,16 @@ START_TEST(bad_input_statuses)
     ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
     o.struct_size = sizeof o + 8;
     ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    /* the first published layout (ending with seed) is accepted and gets the
+     * defaults of the fields appended since: planar_restarts = 33 beyond its
+     * end is not read; a size inside seed is refused */
+    subsfm_sb_options_init(&o);
+    ck_assert_int_eq(o.planar_restarts, 6);
+    o.planar_restarts = 33;
+    o.struct_size = offsetof(subsfm_sb_options, seed) + sizeof(uint64_t);
+    ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_OK);
+    o.struct_size = offsetof(subsfm_sb_options, seed) + 4;
+    ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
     {
         subsfm_sb_report rep;
         subsfm_sb_options_init(&o);
@@ -218,7 +228,7 @@ START_TEST(bad_input_statuses)
     /* options out of range, one at a time */
     {
         int which;
-        for (which = 0; which < 16; ++which) {
+        for (which = 0; which < 18; ++which) {
             subsfm_sb_options_init(&o);
             switch (which) {
             case 0: o.motion = 7; break;
@@ -236,6 +246,8 @@ START_TEST(bad_input_statuses)
             case 12: o.multiple_b_count = 0; break;
             case 13: o.multiple_b_alpha_deg = 90.0; break;
             case 14: o.method = SUBSFM_SB_METHOD_GENERAL; o.motion = SUBSFM_MOTION_LINEAR; break;
+            case 16: o.planar_restarts = -1; break;
+            case 17: o.planar_restarts = 33; break;
             default: o.method = SUBSFM_SB_METHOD_LINEAR; o.motion = SUBSFM_MOTION_PLANAR; break;
             }
             ck_assert_msg(solve_status(s.x, NF, NP, NULL, &o) == SUBSFM_ERR_BAD_OPTION, "option %d", which);

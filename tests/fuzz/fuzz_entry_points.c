@@ -144,7 +144,7 @@ static void fuzz_small_baseline(reader *r)
     corrupt(r, x, nx, 2);
 
     subsfm_sb_options_init(&o);
-    switch (take_byte(r) % 12) {
+    switch (take_byte(r) % 13) {
     case 0: o.motion = (int)take_byte(r) % 7 - 1; break;
     case 1: o.method = (int)take_byte(r) % 10 - 1; break;
     case 2: o.max_iterations = (int)take_byte(r) - 8; break;
@@ -156,6 +156,7 @@ static void fuzz_small_baseline(reader *r)
     case 8: o.multiple_b_alpha_deg = special_value(take_byte(r)) * 90.0; break;
     case 9: o.struct_size = take_byte(r); break;
     case 10: o.correct_approximation = take_byte(r) % 3; o.whiten = take_byte(r) % 3; break;
+    case 11: o.planar_restarts = (int)take_byte(r) % 40 - 4; break;
     default: break;
     }
     if (o.struct_size != sizeof o && o.struct_size > sizeof o) o.struct_size = sizeof o;

@@ -157,3 +157,15 @@ def test_corridor_planar_solve_leaves_a_wrong_basin(start, seed):
     assert r.residual * focal < CORRIDOR_RESIDUAL_REJECT_PX
     assert subsfm.rotation_error_mean(w.R, r.R) < CORRIDOR_ROTATION_BOUND_DEG
     assert subsfm.translation_error(w.T, r.T) < CORRIDOR_TRANSLATION_BOUND_DEG
+
+
+def test_corridor_planar_restarts_are_the_callers_choice():
+    """planar_restarts=0 bounds the time and keeps the first basin (window 6, seed 4:
+    the wrong one); out of range is refused."""
+    w, focal = corridor_window(6, 5)
+    r = subsfm.small_baseline(w.x, motion="planar", seed=4, planar_restarts=0)
+    assert r.residual * focal > 2.0
+    with pytest.raises(subsfm.Error):
+        subsfm.small_baseline(w.x, motion="planar", planar_restarts=33)
+    with pytest.raises(subsfm.Error):
+        subsfm.small_baseline(w.x, motion="planar", planar_restarts=-1)

@@ -59,7 +59,7 @@ far_points            points whose inverse depth sits at the floor (no parallax 
 def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-9,
                    correct_approximation=True, initial_rotations=None, noise_sigma=None, seed=0,
                    whiten=True, refit_steps=1, known_normal=None, multiple_b_count=3,
-                   multiple_b_alpha_deg=37.0, refine=False, refine_options=None):
+                   multiple_b_alpha_deg=37.0, refine=False, refine_options=None, planar_restarts=6):
     """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
     the reference (subsfm_sb_solve in include/subsfm.h documents every step).
 
@@ -71,7 +71,9 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     (nf, 3, 3) rotations replacing the first rotation step. noise_sigma: image
     noise std in normalised units (pixels / focal length); with it a window
     whose translation is below the noise comes back as motion "rotation".
-    seed, known_normal, multiple_b_*: the planar methods.
+    seed, known_normal, multiple_b_*: the planar methods. planar_restarts: solves
+    from other cone phases when a planar solution re-projects worse than 4 x the
+    noise level (0 to 32; 0 bounds the time).
     refine=True: then minimise the re-projection error from the answer
     (subsfm.refine; the planar model with its normal for planar motion; the
     same mean depth), refine_options a dict of refine() keyword arguments;
@@ -97,6 +99,7 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     _set(opts, "refit_steps", refit_steps, int)
     _set(opts, "noise_sigma", 0.0 if noise_sigma is None else noise_sigma, float)
     _set(opts, "seed", seed, int)
+    _set(opts, "planar_restarts", planar_restarts, int)
     _set(opts, "multiple_b_count", multiple_b_count, int)
     _set(opts, "multiple_b_alpha_deg", multiple_b_alpha_deg, float)
     if known_normal is not None:
