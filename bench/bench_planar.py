@@ -36,7 +36,9 @@ from subsfm import small_baseline
 NOISES = [0.0, 0.5, 1.0, 1.5, 2.0]
 TAUS = [(0.1, 0.2), (0.2, 0.3), (0.3, 0.4)]
 TAUS_FIG5 = [(0.1, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.5), (0.5, 0.6)]
-METHODS = [("linear motion", dict(method="linear_motion", refit_steps=0)),
+# The linear motion algorithm "under the assumption of planar motion, i.e., with the fixed
+# threshold set so that just the two largest singular values are used" (paper 000, section 4).
+METHODS = [("linear motion", dict(method="linear_motion", refit_steps=0, motion="planar")),
            ("intersection", dict(method="intersection", refit_steps=0)),
            ("multiple b", dict(method="multiple_b", refit_steps=0)),
            ("hybrid", dict(method="hybrid", refit_steps=0)),

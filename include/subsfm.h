@@ -305,7 +305,10 @@ typedef enum subsfm_sb_method {
                                            vector, then refit with T^i = m_i t */
     SUBSFM_SB_METHOD_LINEAR_MOTION = 3, /* the paper's baseline [7] (section 4, item 1): one
                                            translation direction per leading singular vector
-                                           (3, 2 or 1 of them for general, planar, linear motion) */
+                                           (3, 2 or 1 of them for general, planar, linear motion),
+                                           refined on the flow-field error with depths and
+                                           rotation eliminated; depths from all of them; the
+                                           magnitudes by least squares */
     SUBSFM_SB_METHOD_SINGLE_B = 4,      /* planar (section 3.1), best single b along X, Y or Z */
     SUBSFM_SB_METHOD_MULTIPLE_B = 5,    /* planar (section 3.1, Algorithm 2) */
     SUBSFM_SB_METHOD_INTERSECTION = 6,  /* planar (section 3.2, Algorithm 3) */
@@ -424,9 +427,10 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  alone (no safeguard then: a rejected step would look converged).
  *  Far points. A track near the focus of expansion (the direction of travel)
  *  has almost no parallax: noise alone decides the sign of its unconstrained
- *  inverse depth. Linear motion therefore estimates the inverse depths
- *  constrained to 1/Z_p >= 1e-3 mean_q(1/Z_q) (a point 1000 times farther than
- *  the mean inverse depth says), once the iterates change by less than 1e-2
+ *  inverse depth. The linear methods (LINEAR, LINEAR_MOTION) therefore
+ *  estimate the inverse depths constrained to 1/Z_p >= 1e-3 mean_q(1/Z_q) (a
+ *  point 1000 times farther than the mean inverse depth says), once the
+ *  iterates change by less than 1e-2
  *  (before, the rotations still carry errors of order tau). After any method
  *  the solution is checked: every inverse depth below twice that floor (a
  *  non-positive one included) is set to the floor and counted in

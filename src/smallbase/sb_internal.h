@@ -213,6 +213,20 @@ SF_INTERNAL subsfm_status sf_sb_flow_translation_direction(double t[3], const do
                                                            int np, double *scratch,
                                                            size_t scratch_doubles);
 
+/* The refinement of the linear-motion algorithm [7] (paper 000 section 4, item 1:
+ * "it refines the estimates of the translation directions by minimizing
+ * appropriate error functions"): t (unit, in/out; from
+ * sf_sb_flow_translation_direction) minimising the error of the flow field g
+ * (2np) with depths and rotation free: per point the component of
+ * g_p - (Q1 w)_p normal to b_p(t) = (t_z x_p - t_x, t_z y_p - t_y), w the best
+ * rotation (the subspace residual of [3] with the depths eliminated per
+ * point). Levenberg-Marquardt on the 2 tangent coordinates of the sphere
+ * (forward differences); a step is kept only when it lowers the error.
+ * scratch: 7 np doubles. O(np) per iteration, at most 30 iterations. */
+SF_INTERNAL subsfm_status sf_sb_refine_flow_direction(double t[3], const double *g, const double *q1,
+                                                      const double *xs, const double *ys, int np,
+                                                      double *scratch, size_t scratch_doubles);
+
 /* zeta (unit, sum > 0) and c[k] from P B(t_j) zeta = c_j u_j, j = 1..k, for the
  * directions t (3 x k, column-major) and the unit vectors u_j = S(:, j)
  * (2np-space, ld 2np): the smallest eigenvector of

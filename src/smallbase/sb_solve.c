@@ -518,9 +518,10 @@ static subsfm_status step_linear(sf_sb_state *st)
 }
 
 /* The paper's linear motion algorithm ([7]; section 4 item 1), on the leading
- * `rank` singular vectors: a translation direction per singular vector, the
- * depths from all of them at once, the magnitudes from the scales c_j. The
- * direction refinement of [7] by further error functions is not done. */
+ * `rank` singular vectors: a translation direction per singular vector (the
+ * linear estimate of [3], then refined "by minimizing appropriate error
+ * functions": sf_sb_refine_flow_direction), the depths from all of them at
+ * once, the magnitudes by least squares. */
 static subsfm_status step_linear_motion(sf_sb_state *st)
 {
     const int np = st->np, n = st->n, k = st->rank < st->kmin ? st->rank : st->kmin;
@@ -530,18 +531,53 @@ static subsfm_status step_linear_motion(sf_sb_state *st)
     for (j = 0; j < k; ++j) {
         s = sf_sb_flow_translation_direction(t + 3 * j, st->S + (size_t)j * 2 * np, st->xs, st->ys, np,
                                              st->scratch, st->scratch_doubles);
+        if (s == SUBSFM_OK)
+            s = sf_sb_refine_flow_direction(t + 3 * j, st->S + (size_t)j * 2 * np, st->q1, st->xs, st->ys, np,
+                                            st->scratch, st->scratch_doubles);
         if (s != SUBSFM_OK) return s;
     }
     s = sf_sb_inverse_depths_given_directions(st->zeta, c, t, k, st->S, st->q1, st->xs, st->ys, np,
                                               st->scratch, st->scratch_doubles);
     if (s != SUBSFM_OK) return s;
-    /* A ~ sum_j s_j u_j v_j^T and P Phi(zeta) t_j = c_j u_j: Tw = sum_j (s_j / c_j) t_j v_j^T */
-    memset(st->Tw, 0, sizeof(double) * 3 * (size_t)n);
-    for (j = 0; j < k; ++j) {
-        if (!(fabs(c[j]) > 0.0)) return SUBSFM_ERR_DEGENERATE;
-        for (col = 0; col < n; ++col)
-            for (a = 0; a < 3; ++a)
-                st->Tw[3 * col + a] += st->s[j] / c[j] * t[3 * j + a] * st->Vt[j + (size_t)col * st->kmin];
+    /* the far-point bound of the linear step (step_linear), on from the first
+     * iteration that changes by less than SB_BOUND_CHANGE to the end (flag:
+     * persist[0]) */
+    if (st->have_estimate && st->last_change < SB_BOUND_CHANGE) st->persist[0] = 1.0;
+    if (st->persist[0] != 0.0) {
+        s = floor_inverse_depths(st->zeta, np);
+        if (s != SUBSFM_OK) return s;
+    }
+    /* The magnitudes: Tw = [t_1 .. t_k] M with M (k x n) minimising
+     * ||A - P Phi(zeta) Tw|| = ||A - F M||, F = [P B(t_j) zeta]_j (2np x k).
+     * From the factors instead (A ~ sum_j s_j u_j v_j^T with P B(t_j) zeta =
+     * c_j u_j: M_j = (s_j / c_j) v_j^T) a direction whose singular vector is
+     * mostly noise has c_j near 0 and a magnitude that explodes (measured:
+     * most of the 41 failures per 1000 at tau 0.1-0.2, 2 px, planar, Table 2's
+     * scenes); the least squares is the same on noise-free data. */
+    {
+        const size_t m2 = (size_t)2 * np;
+        double *F = st->scratch, G[9], *Mk = st->scratch + m2 * k;
+        (void)c;
+        for (j = 0; j < k; ++j) {
+            const double *tj = t + 3 * j;
+            double *f = F + m2 * j;
+            for (a = 0; a < np; ++a) {
+                f[a] = st->zeta[a] * (tj[2] * st->xs[a] - tj[0]);
+                f[np + a] = st->zeta[a] * (tj[2] * st->ys[a] - tj[1]);
+            }
+            sf_sb_project_rotation_out(f, 1, st->q1, np);
+        }
+        for (j = 0; j < k; ++j) {
+            for (a = 0; a < k; ++a) G[j + k * a] = sf_dot(F + m2 * j, F + m2 * a, m2);
+            for (col = 0; col < n; ++col) Mk[j + (size_t)k * col] = sf_dot(F + m2 * j, st->A + m2 * col, m2);
+        }
+        s = sf_cholesky(k, G, k);
+        if (s == SUBSFM_OK) s = sf_cholesky_solve(k, n, G, k, Mk, k);
+        if (s != SUBSFM_OK) return s == SUBSFM_ERR_RANK_DEFICIENT ? SUBSFM_ERR_DEGENERATE : s;
+        memset(st->Tw, 0, sizeof(double) * 3 * (size_t)n);
+        for (j = 0; j < k; ++j)
+            for (col = 0; col < n; ++col)
+                for (a = 0; a < 3; ++a) st->Tw[3 * col + a] += t[3 * j + a] * Mk[j + (size_t)k * col];
     }
     return sf_sb_normalise_scale(st->zeta, st->Tw, np, n);
 }

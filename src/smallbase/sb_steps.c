@@ -681,6 +681,113 @@ static int solve_spd3(const double N[9], double *b, int nrhs)
     return 1;
 }
 
+/* ---- Refinement of the direction of one flow field ([7]) --------------------------------- */
+
+/* The error of direction t for the flow field g (2np): with depths and the
+ * rotation free, g_p = zeta_p b_p(t) + (Q1 w)_p + noise, b_p(t) = (t_z x_p - t_x,
+ * t_z y_p - t_y); zeta_p eliminated per point leaves the component of
+ * g_p - (Q1 w)_p along the normal n_p of b_p, w eliminated by least squares
+ * (3x3). r (np) receives those components; returns |r|^2 (HUGE_VAL when the
+ * rotation is not fixed). work: 4 np doubles. A point at the focus of
+ * expansion of t (b_p = 0) fits any flow: its component is 0. */
+static double direction_error(double *r, const double t[3], const double *g, const double *q1,
+                              const double *xs, const double *ys, int np, double *work)
+{
+    const size_t m = (size_t)2 * np;
+    double *A = work, N[9] = { 0 }, w[3] = { 0 }, e = 0.0;
+    int p, a, b;
+    for (p = 0; p < np; ++p) {
+        double bx = t[2] * xs[p] - t[0], by = t[2] * ys[p] - t[1], nb = sqrt(bx * bx + by * by);
+        double nx = nb > 0.0 ? -by / nb : 0.0, ny = nb > 0.0 ? bx / nb : 0.0;
+        r[p] = nx * g[p] + ny * g[np + p];
+        for (a = 0; a < 3; ++a) A[p + (size_t)a * np] = nx * q1[p + a * m] + ny * q1[np + p + a * m];
+    }
+    for (a = 0; a < 3; ++a) {
+        for (b = 0; b < 3; ++b) N[a + 3 * b] = sf_dot(A + (size_t)a * np, A + (size_t)b * np, np);
+        w[a] = sf_dot(A + (size_t)a * np, r, np);
+    }
+    if (!solve_spd3(N, w, 1)) return HUGE_VAL;
+    for (p = 0; p < np; ++p) {
+        r[p] -= A[p] * w[0] + A[p + np] * w[1] + A[p + 2 * (size_t)np] * w[2];
+        e += r[p] * r[p];
+    }
+    return e;
+}
+
+/* t on the unit sphere moved by (da, db) along the orthonormal e1, e2. */
+static void direction_moved(double out[3], const double t[3], const double e1[3], const double e2[3],
+                            double da, double db)
+{
+    double n;
+    int a;
+    for (a = 0; a < 3; ++a) out[a] = t[a] + da * e1[a] + db * e2[a];
+    n = sf_norm3(out);
+    for (a = 0; a < 3; ++a) out[a] /= n;
+}
+
+subsfm_status sf_sb_refine_flow_direction(double t[3], const double *g, const double *q1, const double *xs,
+                                          const double *ys, int np, double *scratch, size_t scratch_doubles)
+{
+    double *r = scratch, *r1 = r + np, *r2 = r1 + np, *work = r2 + np;
+    double E, lambda = 1e-3;
+    int it, a;
+    if (scratch_doubles < (size_t)7 * np) return SUBSFM_ERR_INTERNAL;
+    E = direction_error(r, t, g, q1, xs, ys, np, work);
+    if (!isfinite(E)) return SUBSFM_OK; /* nothing to refine: keep the linear estimate */
+    for (it = 0; it < 30 && E > 0.0; ++it) {
+        /* Levenberg-Marquardt on the 2 tangent coordinates, forward differences */
+        const double h = 1e-7;
+        double e1[3], e2[3], tn[3], J11 = 0.0, J12 = 0.0, J22 = 0.0, g1 = 0.0, g2 = 0.0, En = HUGE_VAL;
+        int p, tries;
+        /* e1: the axis least aligned with t, made orthogonal; e2 = t x e1 */
+        a = fabs(t[0]) <= fabs(t[1]) && fabs(t[0]) <= fabs(t[2]) ? 0 : fabs(t[1]) <= fabs(t[2]) ? 1 : 2;
+        e1[0] = e1[1] = e1[2] = 0.0;
+        e1[a] = 1.0;
+        {
+            double d = sf_dot(e1, t, 3), n;
+            for (p = 0; p < 3; ++p) e1[p] -= d * t[p];
+            n = sf_norm3(e1);
+            for (p = 0; p < 3; ++p) e1[p] /= n;
+        }
+        e2[0] = t[1] * e1[2] - t[2] * e1[1];
+        e2[1] = t[2] * e1[0] - t[0] * e1[2];
+        e2[2] = t[0] * e1[1] - t[1] * e1[0];
+        direction_moved(tn, t, e1, e2, h, 0.0);
+        if (!isfinite(direction_error(r1, tn, g, q1, xs, ys, np, work))) break;
+        direction_moved(tn, t, e1, e2, 0.0, h);
+        if (!isfinite(direction_error(r2, tn, g, q1, xs, ys, np, work))) break;
+        for (p = 0; p < np; ++p) {
+            double j1 = (r1[p] - r[p]) / h, j2 = (r2[p] - r[p]) / h;
+            J11 += j1 * j1;
+            J12 += j1 * j2;
+            J22 += j2 * j2;
+            g1 -= j1 * r[p];
+            g2 -= j2 * r[p];
+        }
+        for (tries = 0; tries < 8; ++tries) {
+            double a11 = J11 * (1.0 + lambda), a22 = J22 * (1.0 + lambda), det = a11 * a22 - J12 * J12;
+            double da, db;
+            if (!(det > 0.0)) { lambda *= 10.0; continue; }
+            da = (a22 * g1 - J12 * g2) / det;
+            db = (a11 * g2 - J12 * g1) / det;
+            direction_moved(tn, t, e1, e2, da, db);
+            En = direction_error(r1, tn, g, q1, xs, ys, np, work);
+            if (En < E) break;
+            lambda *= 10.0;
+        }
+        if (!(En < E)) break;
+        {
+            const double gain = E - En;
+            memcpy(t, tn, sizeof(double) * 3);
+            memcpy(r, r1, sizeof(double) * np);
+            E = En;
+            lambda = fmax(lambda * 0.1, 1e-12);
+            if (gain <= 1e-12 * En) break;
+        }
+    }
+    return SUBSFM_OK;
+}
+
 subsfm_status sf_sb_fit_translations(double *Tw, const double *zeta, const double *A, const double *q1,
                                      const double *xs, const double *ys, int np, int n, double *scratch)
 {

@@ -234,6 +234,88 @@ START_TEST(bounded_refit_keeps_the_floor)
 }
 END_TEST
 
+START_TEST(refined_flow_direction)
+{
+    /* a noise-free translational flow field with a rotation part added:
+     * the error of the true direction is 0, and the refinement of [7] brings
+     * a direction 3 degrees off back to it */
+    scene s;
+    double q1[6 * NP], qr[6 * NP], qtau[3], xs[NP], ys[NP], g[2 * NP], work[9 * NP + 4096], t[3], t0[3];
+    double tt[3] = { 0.3, -0.2, 0.93 }, omega[3] = { 0.01, -0.02, 0.015 }, n, ang;
+    size_t lwork = 0;
+    int p, a;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 8);
+    for (p = 0; p < NP; ++p) { xs[p] = s.x[2 * p]; ys[p] = s.x[2 * p + 1]; }
+    ck_assert_int_eq(sf_sb_annihilator_lwork(NP, &lwork), SUBSFM_OK);
+    ck_assert(lwork <= sizeof work / sizeof work[0]);
+    ck_assert_int_eq(sf_sb_annihilator_factor(qr, qtau, q1, xs, ys, NP, work, lwork), SUBSFM_OK);
+    n = sf_norm3(tt);
+    for (a = 0; a < 3; ++a) tt[a] /= n;
+    for (p = 0; p < NP; ++p) {
+        double x = xs[p], y = ys[p], z = 1.0 / s.Z[p];
+        /* (2): Phi(zeta) t + Psi omega */
+        g[p] = z * (tt[2] * x - tt[0]) - x * y * omega[0] + (1.0 + x * x) * omega[1] - y * omega[2];
+        g[NP + p] = z * (tt[2] * y - tt[1]) - (1.0 + y * y) * omega[0] + x * y * omega[1] + x * omega[2];
+    }
+    t0[0] = tt[0] + 0.05;
+    t0[1] = tt[1];
+    t0[2] = tt[2];
+    n = sf_norm3(t0);
+    for (a = 0; a < 3; ++a) t[a] = t0[a] / n;
+    ck_assert_int_eq(sf_sb_refine_flow_direction(t, g, q1, xs, ys, NP, work, 6 * NP), SUBSFM_ERR_INTERNAL);
+    ck_assert_int_eq(sf_sb_refine_flow_direction(t, g, q1, xs, ys, NP, work, sizeof work / sizeof work[0]),
+                     SUBSFM_OK);
+    ang = acos(fmin(1.0, fabs(sf_dot(t, tt, 3))));
+    ck_assert_msg(ang < 1e-7, "angle %g rad after refinement", ang);
+    /* from the truth it stays there */
+    memcpy(t, tt, sizeof t);
+    ck_assert_int_eq(sf_sb_refine_flow_direction(t, g, q1, xs, ys, NP, work, sizeof work / sizeof work[0]),
+                     SUBSFM_OK);
+    ck_assert(acos(fmin(1.0, fabs(sf_dot(t, tt, 3)))) < 1e-7);
+}
+END_TEST
+
+START_TEST(linear_motion_baseline_planar)
+{
+    /* the paper's linear motion algorithm under the planar assumption (Table 2):
+     * exact without noise; at 2 px (Table 2's scene of trial 10) it used to fail
+     * (the magnitude s_2 / c_2 of a noisy second singular vector exploded) */
+    subsfm_sb_options o;
+    size_t bytes = 0;
+    tu_buffer ws;
+    int seed;
+    subsfm_sb_options_init(&o);
+    o.motion = SUBSFM_MOTION_PLANAR;
+    o.method = SUBSFM_SB_METHOD_LINEAR_MOTION;
+    o.refit_steps = 0;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    for (seed = 0; seed < 10; ++seed) {
+        scene s;
+        solved r;
+        double e[3];
+        make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.3, 0.0, 700 + seed);
+        subsfm_sb_report_init(&r.rep);
+        r.status = subsfm_sb_solve(r.R, r.T, r.Z, &r.rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes);
+        ck_assert_msg(r.status == SUBSFM_OK, "seed %d status %d", seed, r.status);
+        ck_assert_int_eq(subsfm_rotation_error_mean(&e[0], s.R, r.R, NF), SUBSFM_OK);
+        ck_assert_int_eq(subsfm_translation_error(&e[1], s.T, r.T, NF), SUBSFM_OK);
+        ck_assert_int_eq(subsfm_depth_error(&e[2], s.Z, r.Z, NP), SUBSFM_OK);
+        ck_assert_msg(fmax(e[0], fmax(e[1], e[2])) < 1e-6, "seed %d errors %g %g %g", seed, e[0], e[1], e[2]);
+    }
+    {
+        scene s;
+        solved r;
+        make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 2.0, 100010);
+        subsfm_sb_report_init(&r.rep);
+        r.status = subsfm_sb_solve(r.R, r.T, r.Z, &r.rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes);
+        ck_assert_msg(r.status >= 0, "status %d", r.status);
+        ck_assert(all_finite(r.T, 3 * NF) && all_finite(r.Z, NP));
+    }
+    tu_free(&ws);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("smallbase_linear");
@@ -243,6 +325,8 @@ int main(void)
     tcase_add_test(tc, point_at_the_focus_of_expansion_is_far_not_a_failure);
     tcase_add_test(tc, track_behind_the_camera_fails);
     tcase_add_test(tc, bounded_refit_keeps_the_floor);
+    tcase_add_test(tc, refined_flow_direction);
+    tcase_add_test(tc, linear_motion_baseline_planar);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
 }

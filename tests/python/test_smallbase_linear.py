@@ -60,3 +60,14 @@ def test_track_against_every_positive_depth_raises():
     with pytest.raises(subsfm.Error) as e:
         subsfm.small_baseline(x, motion="linear")
     assert e.value.status == L.SUBSFM_ERR_POINT_AT_INFINITY
+
+
+def test_linear_motion_baseline_on_a_noisy_second_singular_vector():
+    # Table 2's scene of trial 10 (tau 0.1-0.2, 2 px): the paper's baseline under the planar
+    # assumption used to fail (magnitudes s_j / c_j of a noise-dominated second direction)
+    s = subsfm.scene_small_baseline(motion="planar", tau=(0.1, 0.2), noise_px=2.0, seed=100010)
+    r = subsfm.small_baseline(s.x, motion="planar", method="linear_motion", refit_steps=0)
+    assert r.status in (0, 2) and np.all(np.isfinite(r.T)) and np.all(r.Z > 0)
+    clean = subsfm.scene_small_baseline(motion="planar", tau=(0.1, 0.2), seed=100010)
+    r = subsfm.small_baseline(clean.x, motion="planar", method="linear_motion", refit_steps=0)
+    assert subsfm.translation_error(clean.T, r.T) < 1e-6 and subsfm.depth_error(clean.Z, r.Z) < 1e-6
