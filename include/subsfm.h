@@ -794,8 +794,9 @@ SUBSFM_API subsfm_status subsfm_proj_invariant(double *invariant, const double *
  *
  * Levenberg-Marquardt over the cameras and points, with analytic Jacobians,
  * the point blocks eliminated by the Schur complement and the reduced camera
- * system solved by Cholesky. Every point must be seen in every frame (the
- * arrays are dense). Both solvers start from whatever values the caller gives
+ * system solved by Cholesky. The arrays are dense [frames][points]; with
+ * subsfm_refine_solve_visible() a mask says which calibrated observations
+ * were made (tracks that drop out), else every point is seen in every frame. Both solvers start from whatever values the caller gives
  * (any solver's output, or the ground truth for the papers' "optimal"
  * baseline) and only ever accept steps that lower the cost, so the result is
  * never worse than the start.
@@ -929,6 +930,42 @@ SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, doubl
                                              const double *normal, int nf, int np,
                                              const subsfm_refine_options *opts, void *workspace,
                                              size_t workspace_size);
+
+/** Calibrated refinement with missing observations: subsfm_refine_solve()
+ *  (same arguments, outputs, statuses and workspace: subsfm_refine_workspace_size())
+ *  over the observations the mask marks, the others contributing nothing (residual
+ *  and Jacobian zero, weight 0 in the normal equations; the cost, cost_history and
+ *  report sum over the observed entries only). subsfm_refine_solve() is this
+ *  function with visible = NULL, bit for bit.
+ *    visible[nf][np]  1 = x[i][p] observed, 0 = not; NULL: every entry observed.
+ *                     Caller-owned, never modified. The mask has the layout of x
+ *                     without its last axis (one byte per observation, the shape a
+ *                     track table has) rather than a list of observations, so that
+ *                     x keeps the dense layout of subsfm_refine_solve().
+ *  x[i][p] of an unobserved entry is never read (it may be NaN or garbage), and an
+ *  unobserved point may lie behind that camera (at the start and at the result).
+ *  Rules (points are parameterised in frame 0, so frame 0 holds their rays):
+ *    - every entry of frame 0 is 1 and every entry is 0 or 1, else
+ *      SUBSFM_ERR_BAD_OPTION;
+ *    - every point is observed in at least one frame i >= 1, and every frame
+ *      i >= 1 observes at least 3 points (6 residuals for its 6 pose unknowns),
+ *      else SUBSFM_ERR_DEGENERATE;
+ *    - the observed residuals 2 n_obs are at least the unknowns (as for
+ *      subsfm_refine_workspace_size() with n_obs in place of nf np), else
+ *      SUBSFM_ERR_BAD_SIZE.
+ *  The rules are necessary, not sufficient (a frame's only 3 points on a line):
+ *  a singular system is handled as by subsfm_refine_solve() (damping).
+ *  Cost: that of subsfm_refine_solve() plus O(nf np) for the mask checks. */
+SUBSFM_API subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *Z_out,
+                                                     double *X_out, double *normal_out,
+                                                     subsfm_refine_report *report,
+                                                     double *cost_history, const double *x,
+                                                     const unsigned char *visible,
+                                                     const double *R, const double *T,
+                                                     const double *Z, const double *X,
+                                                     const double *normal, int nf, int np,
+                                                     const subsfm_refine_options *opts,
+                                                     void *workspace, size_t workspace_size);
 
 /** Bytes of workspace subsfm_refine_projective_solve() needs for m images
  *  and n points. opts may be NULL. Statuses: SUBSFM_ERR_NULL_POINTER,

@@ -15,6 +15,10 @@
 #include "core/linalg.h"
 #include <math.h>
 
+/* Fewest points a moving frame must observe: 3 give 6 residuals for its 6 pose
+ * unknowns (5 planar), the count of a calibrated resection (P3P). */
+#define SF_REFINE_MIN_POINTS_PER_FRAME 3
+
 /* Camera unknowns per observation: w (3) and T (3), or w (3), a (2) and the normal (2). */
 #define NNZ_GENERAL 6
 #define NNZ_PLANAR 7
@@ -22,6 +26,7 @@
 typedef struct calib_ctx {
     int nf, np, planar, nnz;
     const double *x;  /* observations x[nf][np][2], the caller's */
+    const unsigned char *visible; /* [nf][np] 1 = observed, or NULL: all; the caller's */
     int *cam_index;   /* [nf][nnz] */
     /* offsets of the blocks in a state */
     size_t oR, oT, oX, oQ, oA;
@@ -116,6 +121,12 @@ static int calib_residuals(void *ctx, const double *s, double *r)
         for (p = 0; p < c->np; ++p) {
             size_t k = (size_t)i * c->np + p;
             double Y[3];
+            if (c->visible != NULL && !c->visible[k]) {
+                /* not observed: no residual, x never read, the point may be behind camera i */
+                r[2 * k] = 0.0;
+                r[2 * k + 1] = 0.0;
+                continue;
+            }
             camera_point(Y, c, s, i, p);
             if (!(Y[2] > 0.0)) return 1; /* behind camera i: not admissible */
             r[2 * k] = Y[0] / Y[2] - c->x[2 * k];
@@ -163,6 +174,11 @@ static subsfm_status calib_linearize(void *ctx, const double *s, double *r, doub
             size_t k = (size_t)i * c->np + p;
             double Y[3], P[6], PR[6], jc[2 * SF_LM_MAX_CAM_NNZ];
             double iz;
+            if (c->visible != NULL && !c->visible[k]) {
+                for (a = 0; a < 6; ++a) Jp[6 * k + a] = 0.0;
+                for (a = 0; a < 2 * nnz; ++a) Jc[k * 2 * nnz + a] = 0.0;
+                continue;
+            }
             camera_point(Y, c, s, i, p);
             iz = 1.0 / Y[2];
             P[0] = iz; P[1] = 0.0; P[2] = -Y[0] * iz * iz;
@@ -260,12 +276,50 @@ static double calib_retract(void *ctx, double *out, const double *in, const doub
 
 /* ---- set-up shared by the solver and the probe ----------------------------- */
 
-static subsfm_status check_inputs(const double *x, const double *R, const double *T,
-                                  const double *Z, const double *X, const double *normal, int nf,
-                                  int np)
+/* The observed image coordinates are finite (the others are never read). */
+static int observations_finite(const double *x, const unsigned char *visible, size_t nobs)
+{
+    size_t k;
+    if (visible == NULL) return sf_all_finite(x, 2 * nobs);
+    for (k = 0; k < nobs; ++k)
+        if (visible[k] && !sf_all_finite(x + 2 * k, 2)) return 0;
+    return 1;
+}
+
+/* The rules of subsfm_refine_solve_visible() for the mask (header). */
+static subsfm_status check_visibility(const unsigned char *visible, int nf, int np, int planar)
+{
+    size_t k, nobs = (size_t)nf * np;
+    long observed = 0;
+    int i, p;
+    if (visible == NULL) return SUBSFM_OK;
+    /* the values first, so that a bad value is BAD_OPTION whatever else is wrong */
+    for (p = 0; p < np; ++p)
+        if (visible[p] != 1) return SUBSFM_ERR_BAD_OPTION; /* frame 0 holds the depths */
+    for (k = (size_t)np; k < nobs; ++k)
+        if (visible[k] > 1) return SUBSFM_ERR_BAD_OPTION;
+    for (i = 1; i < nf; ++i) {
+        int seen = 0;
+        for (p = 0; p < np; ++p) seen += visible[(size_t)i * np + p];
+        if (seen < SF_REFINE_MIN_POINTS_PER_FRAME) return SUBSFM_ERR_DEGENERATE;
+        observed += seen;
+    }
+    for (p = 0; p < np; ++p) {
+        int seen = 0;
+        for (i = 1; i < nf && !seen; ++i) seen = visible[(size_t)i * np + p];
+        if (!seen) return SUBSFM_ERR_DEGENERATE; /* a ray alone: its depth is free */
+    }
+    observed += np;
+    if (2 * observed < camera_unknowns(nf, planar) + 3L * np) return SUBSFM_ERR_BAD_SIZE;
+    return SUBSFM_OK;
+}
+
+static subsfm_status check_inputs(const double *x, const unsigned char *visible, const double *R,
+                                  const double *T, const double *Z, const double *X,
+                                  const double *normal, int nf, int np)
 {
     size_t nobs = (size_t)nf * np;
-    if (!sf_all_finite(x, 2 * nobs) || !sf_all_finite(R + 9, 9 * (size_t)(nf - 1)) ||
+    if (!observations_finite(x, visible, nobs) || !sf_all_finite(R + 9, 9 * (size_t)(nf - 1)) ||
         !sf_all_finite(T + 3, 3 * (size_t)(nf - 1)) ||
         (X != NULL ? !sf_all_finite(X, 3 * (size_t)np) : !sf_all_finite(Z, (size_t)np)) ||
         (normal != NULL && !sf_all_finite(normal, 3)))
@@ -312,7 +366,8 @@ static void frame_around_normal(double Q[9], const double n[3])
 /* Fills ctx, the problem and the start state in w->state_a; indexes the camera
  * unknowns with the scale gauge of the header. */
 static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const calib_slices *sl,
-                                      sf_lm_work *w, const double *x, const double *R,
+                                      sf_lm_work *w, const double *x,
+                                      const unsigned char *visible, const double *R,
                                       const double *T, const double *Z, const double *X,
                                       const double *normal, int nf, int np, int planar)
 {
@@ -324,6 +379,7 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const cal
     c->planar = planar;
     c->nnz = nnz_of(planar);
     c->x = x;
+    c->visible = visible;
     c->cam_index = sl->cam_index;
     c->oR = 0;
     c->oT = 9 * (size_t)nf;
@@ -386,12 +442,13 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const cal
     pb->nc = (int)camera_unknowns(nf, planar);
     pb->nnz = c->nnz;
     pb->cam_index = c->cam_index;
+    pb->visible = visible;
     pb->state_len = c->oA + 2 * (size_t)nf;
     pb->ctx = c;
     pb->residuals = calib_residuals;
     pb->linearize = calib_linearize;
     pb->retract = calib_retract;
-    /* every start point in front of every camera */
+    /* every start point in front of every camera that observes it */
     if (calib_residuals(c, s, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     return SUBSFM_OK;
 }
@@ -420,6 +477,21 @@ subsfm_status subsfm_refine_solve(double *R_out, double *T_out, double *Z_out, d
                                   const subsfm_refine_options *opts, void *workspace,
                                   size_t workspace_size)
 {
+    /* the dense problem is the all-observed case */
+    return subsfm_refine_solve_visible(R_out, T_out, Z_out, X_out, normal_out, report,
+                                       cost_history, x, NULL, R, T, Z, X, normal, nf, np, opts,
+                                       workspace, workspace_size);
+}
+
+subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *Z_out,
+                                          double *X_out, double *normal_out,
+                                          subsfm_refine_report *report, double *cost_history,
+                                          const double *x, const unsigned char *visible,
+                                          const double *R, const double *T, const double *Z,
+                                          const double *X, const double *normal, int nf, int np,
+                                          const subsfm_refine_options *opts, void *workspace,
+                                          size_t workspace_size)
+{
     subsfm_refine_options o;
     subsfm_status st, run;
     calib_slices sl;
@@ -441,9 +513,11 @@ subsfm_status subsfm_refine_solve(double *R_out, double *T_out, double *Z_out, d
     if (st != SUBSFM_OK) return st;
     st = bind_workspace(&sl, &w, nf, np, o.planar, workspace, workspace_size);
     if (st != SUBSFM_OK) return st;
-    st = check_inputs(x, R, T, Z, X, normal, nf, np);
+    st = check_visibility(visible, nf, np, o.planar);
     if (st != SUBSFM_OK) return st;
-    st = calibrated_setup(&c, &pb, &sl, &w, x, R, T, Z, X, normal, nf, np, o.planar);
+    st = check_inputs(x, visible, R, T, Z, X, normal, nf, np);
+    if (st != SUBSFM_OK) return st;
+    st = calibrated_setup(&c, &pb, &sl, &w, x, visible, R, T, Z, X, normal, nf, np, o.planar);
     if (st != SUBSFM_OK) return st;
     loss.type = o.loss;
     loss.c2 = (o.loss_scale_px / o.focal_px) * (o.loss_scale_px / o.focal_px);
@@ -485,7 +559,7 @@ subsfm_status sf_refine_calibrated_probe(double *r, double *J, int *n_unknowns, 
     if (r == NULL) return SUBSFM_OK;
     st = bind_workspace(&sl, &w, nf, np, planar, ws, ws_size);
     if (st != SUBSFM_OK) return st;
-    st = calibrated_setup(&c, &pb, &sl, &w, x, R, T, NULL, X, normal, nf, np, planar);
+    st = calibrated_setup(&c, &pb, &sl, &w, x, NULL, R, T, NULL, X, normal, nf, np, planar);
     if (st != SUBSFM_OK) return st;
     if (delta != NULL) {
         size_t j;

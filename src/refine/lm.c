@@ -143,11 +143,20 @@ static double loss_weight(const sf_lm_loss *l, double s)
     }
 }
 
-static double robust_cost(const sf_lm_loss *l, const double *r, size_t nobs)
+/* Observation k is made (problem's visibility mask; NULL: all are). */
+static int observed(const sf_lm_problem *pb, size_t k)
+{
+    return pb->visible == NULL || pb->visible[k] != 0;
+}
+
+/* sum rho(s) over the observations made. */
+static double robust_cost(const sf_lm_problem *pb, const sf_lm_loss *l, const double *r,
+                          size_t nobs)
 {
     double c = 0.0;
     size_t k;
-    for (k = 0; k < nobs; ++k) c += loss_value(l, r[2 * k] * r[2 * k] + r[2 * k + 1] * r[2 * k + 1]);
+    for (k = 0; k < nobs; ++k)
+        if (observed(pb, k)) c += loss_value(l, r[2 * k] * r[2 * k] + r[2 * k + 1] * r[2 * k + 1]);
     return c;
 }
 
@@ -178,9 +187,14 @@ static double accumulate_normal_equations(const sf_lm_problem *pb, const sf_lm_l
             const double *jc = w->Jc + k * 2 * nnz; /* rows 0 and 1, nnz columns each */
             const double *jp = w->Jp + k * 6;
             double s = r[0] * r[0] + r[1] * r[1];
-            double wt = loss_weight(loss, s);
+            double wt;
             double *V = w->V + 9 * (size_t)p, *gp = w->gp + 3 * (size_t)p;
             int a, b;
+            if (!observed(pb, k)) {
+                w->weight[k] = 0.0; /* a missing observation adds nothing */
+                continue;
+            }
+            wt = loss_weight(loss, s);
             w->weight[k] = wt;
             wss += wt * s;
             for (a = 0; a < 3; ++a) {
@@ -352,7 +366,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
     subsfm_status st;
 
     if (pb->residuals(pb->ctx, x, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
-    cost = robust_cost(loss, w->r, nobs);
+    cost = robust_cost(pb, loss, w->r, nobs);
     if (!isfinite(cost)) return SUBSFM_ERR_POINT_AT_INFINITY;
     res->initial_cost = cost;
     res->accepted = 0;
@@ -384,7 +398,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
         } else {
             size = pb->retract(pb->ctx, xn, x, w->dc, w->dp);
             cost_new = pb->residuals(pb->ctx, xn, w->r_new) != 0 ? HUGE_VAL
-                                                                  : robust_cost(loss, w->r_new, nobs);
+                                                                  : robust_cost(pb, loss, w->r_new, nobs);
         }
         pred = isfinite(cost_new) ? predicted_decrease(pb, mu, w) : 0.0;
         if (isfinite(cost_new) && cost_new < cost) {

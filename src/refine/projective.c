@@ -292,6 +292,7 @@ static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj
     pb->nc = (int)proj_camera_unknowns(m);
     pb->nnz = NNZ_P;
     pb->cam_index = c->cam_index;
+    pb->visible = NULL;
     pb->state_len = c->oX + 4 * (size_t)n;
     pb->ctx = c;
     pb->residuals = proj_residuals;

@@ -21,6 +21,9 @@ typedef struct sf_lm_problem {
     int nc;               /* unknowns of the reduced camera system */
     int nnz;              /* camera unknowns per observation, <= SF_LM_MAX_CAM_NNZ */
     const int *cam_index; /* [nf][nnz]: index into the camera unknowns, -1 for none */
+    /* visible[nf*np]: 1 where observation k is made, 0 where not (its residual
+     * and Jacobian are zero and it gets weight 0); NULL: every one is made. */
+    const unsigned char *visible;
     size_t state_len;     /* doubles of one state */
     void *ctx;
     /* r[nf*np][2] at state; 0, or nonzero when the state is not admissible

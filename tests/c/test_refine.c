@@ -530,6 +530,289 @@ START_TEST(calibrated_memory_contract)
 }
 END_TEST
 
+/* ---- missing observations (subsfm_refine_solve_visible) --------------------- */
+
+/* A mask with about `fraction` of the observations of frames 1.. missing,
+ * repaired so that the rules of the header hold (each point in some frame
+ * i >= 1, each such frame with >= 3 points). */
+static void draw_mask(unsigned char *vis, uint64_t seed, double fraction)
+{
+    sf_rng g;
+    int i, p, seen;
+    sf_rng_seed(&g, seed);
+    for (p = 0; p < NP; ++p) vis[p] = 1;
+    for (i = 1; i < NF; ++i)
+        for (p = 0; p < NP; ++p) vis[i * NP + p] = sf_rng_uniform(&g) >= fraction;
+    for (p = 0; p < NP; ++p) {
+        for (seen = 0, i = 1; i < NF; ++i) seen += vis[i * NP + p];
+        if (!seen) vis[(1 + p % (NF - 1)) * NP + p] = 1;
+    }
+    for (i = 1; i < NF; ++i) {
+        for (seen = 0, p = 0; p < NP; ++p) seen += vis[i * NP + p];
+        for (p = 0; seen < 3; ++p)
+            if (!vis[i * NP + p]) { vis[i * NP + p] = 1; ++seen; }
+    }
+}
+
+static int count_observed(const unsigned char *vis)
+{
+    int k, n = 0;
+    for (k = 0; k < NF * NP; ++k) n += vis[k];
+    return n;
+}
+
+/* x with every unobserved entry replaced by `fill`. */
+static void fill_unobserved(double *xm, const double *x, const unsigned char *vis, double fill)
+{
+    int k;
+    for (k = 0; k < NF * NP; ++k) {
+        xm[2 * k] = vis[k] ? x[2 * k] : fill;
+        xm[2 * k + 1] = vis[k] ? x[2 * k + 1] : -fill;
+    }
+}
+
+static int solve_visible(calib_out *o, const double *x, const unsigned char *vis, const double *R,
+                         const double *T, const double *X, const subsfm_refine_options *opts)
+{
+    size_t sz = 0;
+    tu_buffer ws;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, opts), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    subsfm_refine_report_init(&o->rep);
+    o->status = subsfm_refine_solve_visible(o->R, o->T, o->Z, o->X, o->n, &o->rep, o->hist, x, vis, R, T,
+                                            NULL, X, NULL, NF, NP, opts, ws.ptr, sz);
+    tu_free(&ws);
+    return o->status;
+}
+
+/* sum over the observed entries of the squared residuals of the outputs. */
+static double observed_cost(const calib_out *o, const double *x, const unsigned char *vis)
+{
+    double c = 0.0;
+    int i, p, a;
+    for (i = 0; i < NF; ++i)
+        for (p = 0; p < NP; ++p) {
+            double d[3], Y[3];
+            int k = i * NP + p;
+            if (!vis[k]) continue;
+            for (a = 0; a < 3; ++a) d[a] = o->X[3 * p + a] - o->T[3 * i + a];
+            sf_mat3_apply(Y, o->R + 9 * i, d);
+            c += pow(Y[0] / Y[2] - x[2 * k], 2) + pow(Y[1] / Y[2] - x[2 * k + 1], 2);
+        }
+    return c;
+}
+
+START_TEST(visible_noise_free_reaches_machine_precision)
+{
+    static const int planar_of[2] = { 0, 1 };
+    int t;
+    for (t = 0; t < 2; ++t) {
+        scene s;
+        unsigned char vis[NF * NP];
+        double R[NF * 9], T[NF * 3], X[NP * 3], xm[NF * NP * 2], scale;
+        subsfm_refine_options opts;
+        calib_out o;
+        int k, nobs;
+        subsfm_refine_options_init(&opts);
+        opts.planar = planar_of[t];
+        draw_scene(&s, 71 + t, opts.planar, 0.15, 0.0);
+        perturb(R, T, X, &s, 72 + t, 2.0, 0.1);
+        if (opts.planar) /* the start centres in the true plane, as the planar test does */
+            for (k = 1; k < NF; ++k) {
+                double dn = sf_dot3(T + 3 * k, s.n);
+                int a;
+                for (a = 0; a < 3; ++a) T[3 * k + a] -= dn * s.n[a];
+            }
+        draw_mask(vis, 73 + t, 0.3);
+        nobs = count_observed(vis);
+        ck_assert_int_le(nobs, NP + (int)(0.75 * (NF - 1) * NP)); /* about 30% of frames 1.. missing */
+        ck_assert_int_ge(nobs, NP + (int)(0.6 * (NF - 1) * NP));
+        fill_unobserved(xm, s.x, vis, NAN);
+        ck_assert_int_eq(solve_visible(&o, xm, vis, R, T, X, &opts), SUBSFM_OK);
+        ck_assert_double_gt(o.rep.initial_cost, 1e-6);
+        ck_assert_double_lt(sqrt(o.rep.final_cost / (2.0 * nobs)), 1e-14);
+        ck_assert_double_lt(rotation_error_deg(s.R, o.R, NF), 1e-9);
+        ck_assert_double_lt(angle_deg(s.T + 3, o.T + 3, 3 * (NF - 1)), 1e-9);
+        scale = o.Z[0] / s.Z[0];
+        for (k = 0; k < NP; ++k) ck_assert_double_eq_tol(o.Z[k], scale * s.Z[k], 1e-9 * s.Z[k]);
+        /* the reported cost is the observed entries' */
+        ck_assert_double_eq_tol(observed_cost(&o, s.x, vis), o.rep.final_cost, 1e-20);
+    }
+}
+END_TEST
+
+/* Unobserved entries are never read: NaN, huge or the true values there give
+ * the same bits; with noise the masked solve is as accurate as the dense one
+ * within the information it loses, and its cost is the observed entries'. */
+START_TEST(visible_ignores_unobserved_entries)
+{
+    scene s;
+    unsigned char vis[NF * NP];
+    double R[NF * 9], T[NF * 3], X[NP * 3], xm[NF * NP * 2];
+    calib_out a, b, c, dense;
+    double err_masked, err_dense;
+    draw_scene(&s, 81, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 82, 2.0, 0.1);
+    draw_mask(vis, 83, 0.3);
+    ck_assert_int_eq(solve_visible(&a, s.x, vis, R, T, X, NULL), SUBSFM_OK);
+    fill_unobserved(xm, s.x, vis, NAN);
+    ck_assert_int_eq(solve_visible(&b, xm, vis, R, T, X, NULL), SUBSFM_OK);
+    fill_unobserved(xm, s.x, vis, 1e300);
+    ck_assert_int_eq(solve_visible(&c, xm, vis, R, T, X, NULL), SUBSFM_OK);
+    ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0);
+    ck_assert(memcmp(a.X, b.X, sizeof a.X) == 0 && memcmp(a.R, c.R, sizeof a.R) == 0);
+    ck_assert(memcmp(a.X, c.X, sizeof a.X) == 0);
+    ck_assert(a.rep.final_cost == b.rep.final_cost && a.rep.iterations == c.rep.iterations);
+    ck_assert_double_eq_tol(observed_cost(&a, s.x, vis), a.rep.final_cost, 1e-12 * a.rep.final_cost);
+    /* at 1 px the observed residual is about the noise: sqrt(cost / (2 n_obs - unknowns)) ~ 1 px */
+    {
+        double sigma = sqrt(a.rep.final_cost / (2.0 * count_observed(vis) - (6 * NF - 7 + 3 * NP))) * FOCAL;
+        ck_assert_double_gt(sigma, 0.6);
+        ck_assert_double_lt(sigma, 1.5);
+    }
+    ck_assert_int_eq(solve_calibrated(&dense, s.x, R, T, X, NULL, NULL), SUBSFM_OK);
+    err_masked = rotation_error_deg(s.R, a.R, NF);
+    err_dense = rotation_error_deg(s.R, dense.R, NF);
+    ck_assert_double_lt(err_dense, 0.2);
+    ck_assert_double_lt(err_masked, 2.0 * err_dense); /* 30% fewer moving-frame observations: 1.44x here */
+    ck_assert(memcmp(a.R, dense.R, sizeof a.R) != 0);  /* the mask did act */
+}
+END_TEST
+
+/* An all-ones mask is the dense solve, bit for bit (one implementation). */
+START_TEST(visible_all_ones_is_dense)
+{
+    static const int planar_of[2] = { 0, 1 };
+    int t;
+    for (t = 0; t < 2; ++t) {
+        scene s;
+        unsigned char vis[NF * NP];
+        double R[NF * 9], T[NF * 3], X[NP * 3];
+        subsfm_refine_options opts;
+        calib_out a, b;
+        subsfm_refine_options_init(&opts);
+        opts.planar = planar_of[t];
+        opts.loss = SUBSFM_LOSS_HUBER;
+        opts.focal_px = FOCAL;
+        draw_scene(&s, 91 + t, opts.planar, 0.2, 1.0);
+        perturb(R, T, X, &s, 92 + t, 2.0, 0.1);
+        memset(vis, 1, sizeof vis);
+        ck_assert_int_ge(solve_visible(&a, s.x, vis, R, T, X, &opts), 0);
+        ck_assert_int_ge(solve_calibrated(&b, s.x, R, T, X, NULL, &opts), 0);
+        ck_assert_int_eq(a.status, b.status);
+        ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0);
+        ck_assert(memcmp(a.X, b.X, sizeof a.X) == 0 && memcmp(a.n, b.n, sizeof a.n) == 0);
+        ck_assert(memcmp(a.hist, b.hist, (size_t)(a.rep.iterations + 1) * sizeof(double)) == 0);
+        ck_assert(a.rep.final_cost == b.rep.final_cost && a.rep.iterations == b.rep.iterations);
+    }
+}
+END_TEST
+
+/* An unobserved point may be behind that camera; an observed one may not. */
+START_TEST(visible_unobserved_point_behind_camera)
+{
+    scene s;
+    unsigned char vis[NF * NP];
+    double R[NF * 9], T[NF * 3], X[NP * 3], Xb[NP * 3], zc = 0.0;
+    calib_out o;
+    int i, a, c = 1, behind = 0, seen = 0;
+    draw_scene(&s, 101, 0, 0.2, 0.0);
+    perturb(R, T, X, &s, 102, 0.5, 0.01);
+    for (i = 1; i < NF; ++i)
+        if (T[3 * i + 2] > T[3 * c + 2]) c = i;
+    /* point 5 on its frame-0 ray, between frame 0 and the most forward camera */
+    memcpy(Xb, X, sizeof Xb);
+    zc = 0.5 * T[3 * c + 2];
+    ck_assert_double_gt(zc, 1.0);
+    for (a = 0; a < 3; ++a) Xb[15 + a] = zc * (a < 2 ? s.x[10 + a] : 1.0);
+    memset(vis, 1, sizeof vis);
+    for (i = 1; i < NF; ++i) {
+        double d[3], Y[3];
+        for (a = 0; a < 3; ++a) d[a] = Xb[15 + a] - T[3 * i + a];
+        sf_mat3_apply(Y, R + 9 * i, d);
+        if (Y[2] <= 0.0) { vis[i * NP + 5] = 0; ++behind; } else ++seen;
+    }
+    ck_assert_int_ge(behind, 1);
+    ck_assert_int_ge(seen, 1);
+    ck_assert_int_eq(vis[c * NP + 5], 0);
+    ck_assert_int_eq(solve_visible(&o, s.x, NULL, R, T, Xb, NULL), SUBSFM_ERR_POINT_AT_INFINITY);
+    ck_assert_int_eq(solve_visible(&o, s.x, vis, R, T, Xb, NULL), SUBSFM_OK);
+    /* the point returns to its true place (noise-free), now in front of every camera */
+    ck_assert_double_lt(sqrt(o.rep.final_cost / (2.0 * count_observed(vis))), 1e-14);
+    ck_assert_double_eq_tol(o.Z[5] / o.Z[0], s.Z[5] / s.Z[0], 1e-9);
+}
+END_TEST
+
+START_TEST(visible_bad_masks)
+{
+    scene s;
+    unsigned char vis[NF * NP];
+    double R[NF * 9], T[NF * 3], X[NP * 3], xm[NF * NP * 2], Ro[NF * 9], To[NF * 3], Zo[NP];
+    size_t sz;
+    tu_buffer ws;
+    int i, p;
+    draw_scene(&s, 111, 0, 0.2, 0.5);
+    perturb(R, T, X, &s, 112, 2.0, 0.1);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    for (i = 0; i < NF * 9; ++i) Ro[i] = -7.0;
+#define SOLVE_V(x_, v_) \
+    subsfm_refine_solve_visible(Ro, To, Zo, NULL, NULL, NULL, NULL, x_, v_, R, T, NULL, X, NULL, NF, NP, NULL, \
+                                ws.ptr, sz)
+    memset(vis, 1, sizeof vis);
+    ck_assert_int_eq(SOLVE_V(s.x, NULL), SUBSFM_OK);
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_OK);
+    for (i = 0; i < NF * 9; ++i) Ro[i] = -7.0;
+    /* frame 0 must see every point */
+    vis[4] = 0;
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_ERR_BAD_OPTION);
+    vis[4] = 1;
+    /* entries are 0 or 1 */
+    vis[3 * NP + 2] = 2;
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_ERR_BAD_OPTION);
+    /* a bad value is BAD_OPTION even with a frame short of points before it */
+    for (p = 0; p < NP; ++p) vis[NP + p] = 0;
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_ERR_BAD_OPTION);
+    memset(vis, 1, sizeof vis);
+    vis[2] = 255;
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_ERR_BAD_OPTION);
+    vis[2] = 1;
+    /* a point seen only in frame 0 */
+    for (i = 1; i < NF; ++i) vis[i * NP + 7] = 0;
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_ERR_DEGENERATE);
+    vis[5 * NP + 7] = 1;
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_OK);
+    for (i = 0; i < NF * 9; ++i) Ro[i] = -7.0;
+    /* a frame that sees 2 points; 3 are enough */
+    memset(vis, 1, sizeof vis);
+    for (p = 2; p < NP; ++p) vis[6 * NP + p] = 0;
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_ERR_DEGENERATE);
+    vis[6 * NP + 2] = 1;
+    ck_assert_int_ge(SOLVE_V(s.x, vis), 0);
+    for (i = 0; i < NF * 9; ++i) Ro[i] = -7.0;
+    /* every rule per frame and point met, yet 2 * 41 residuals < 101 unknowns */
+    memset(vis + NP, 0, (NF - 1) * NP);
+    for (i = 1; i < NF; ++i)
+        for (p = 0; p < 3; ++p) vis[i * NP + (3 * (i - 1) + p) % NP] = 1;
+    ck_assert_int_eq(count_observed(vis), 41);
+    ck_assert_int_eq(SOLVE_V(s.x, vis), SUBSFM_ERR_BAD_SIZE);
+    /* NaN in an observed entry is still refused; in an unobserved one it is not read */
+    draw_mask(vis, 113, 0.3);
+    fill_unobserved(xm, s.x, vis, NAN);
+    ck_assert_int_ge(SOLVE_V(xm, vis), 0);
+    for (i = 0; i < NF * 9; ++i) Ro[i] = -7.0;
+    for (p = 0; vis[NP + p]; ++p) {}
+    xm[2 * (NP + p)] = 0.0; /* a masked entry made finite does not matter, */
+    for (p = 0; !vis[2 * NP + p]; ++p) {}
+    xm[2 * (2 * NP + p) + 1] = NAN; /* an observed NaN does */
+    ck_assert_int_eq(SOLVE_V(xm, vis), SUBSFM_ERR_NONFINITE);
+    /* errors left the outputs untouched */
+    for (i = 0; i < NF * 9; ++i) ck_assert(Ro[i] == -7.0);
+#undef SOLVE_V
+    tu_free(&ws);
+}
+END_TEST
+
 /* ---- projective ------------------------------------------------------------ */
 
 #define PM 6
@@ -793,6 +1076,11 @@ static Suite *refine_suite(void)
     tcase_add_test(tc, robust_loss_resists_corrupted_tracks);
     tcase_add_test(tc, calibrated_every_status);
     tcase_add_test(tc, calibrated_memory_contract);
+    tcase_add_test(tc, visible_noise_free_reaches_machine_precision);
+    tcase_add_test(tc, visible_ignores_unobserved_entries);
+    tcase_add_test(tc, visible_all_ones_is_dense);
+    tcase_add_test(tc, visible_unobserved_point_behind_camera);
+    tcase_add_test(tc, visible_bad_masks);
     suite_add_tcase(s, tc);
     tc = tcase_create("projective");
     tcase_set_timeout(tc, 120);

@@ -332,14 +332,44 @@ done:
 }
 
 /* ---- calibrated refinement ---------------------------------------------- */
+
+/* A visibility mask for subsfm_refine_solve_visible(): a fraction miss/8 of the
+ * entries missing, then maybe one entry broken (frame 0 unobserved, or not 0/1);
+ * with nan_fill the unobserved entries of x become NaN (never read). */
+static void draw_visibility(reader *r, unsigned char *vis, double *x, int nf, int np, int nan_fill)
+{
+    unsigned miss = take_byte(r) % 6, brk = take_byte(r), at = take_byte(r);
+    size_t k, nobs = (size_t)nf * np;
+    for (k = 0; k < nobs; ++k) vis[k] = (unsigned char)(k < (size_t)np || take_byte(r) % 8 >= miss);
+    if (brk % 16 == 0) vis[at % np] = 0;
+    if (brk % 16 == 1) vis[at % nobs] = (unsigned char)(2 + brk / 16);
+    if (nan_fill)
+        for (k = 0; k < nobs; ++k)
+            if (!vis[k]) x[2 * k] = x[2 * k + 1] = NAN;
+}
+
+/* subsfm_refine_solve(), or subsfm_refine_solve_visible() when vis is not NULL. */
+static int refine_call(double *R, double *T, double *Z, subsfm_refine_report *rep, const double *x,
+                       const unsigned char *vis, const double *Rt, const double *Tt, const double *Zt,
+                       int nf, int np, const subsfm_refine_options *o, void *ws, size_t bytes)
+{
+    if (vis == NULL)
+        return subsfm_refine_solve(R, T, Z, NULL, NULL, rep, NULL, x, Rt, Tt, Zt, NULL, NULL, nf, np, o, ws,
+                                   bytes);
+    return subsfm_refine_solve_visible(R, T, Z, NULL, NULL, rep, NULL, x, vis, Rt, Tt, Zt, NULL, NULL, nf,
+                                       np, o, ws, bytes);
+}
+
 static void fuzz_refine(reader *r)
 {
     subsfm_sb_scene_options so;
     subsfm_refine_options o;
     subsfm_refine_report rep;
     int nf = 2 + take_byte(r) % 6, np = 1 + take_byte(r) % 30, st;
+    unsigned mask_mode = take_byte(r) % 3; /* 0: dense entry point; 1, 2: a mask (2: NaN where unobserved) */
     size_t nx, bytes = 0;
     double *x, *Rt, *Tt, *Zt, *R, *T, *Z, *copy;
+    unsigned char *vis = NULL, *vis_copy = NULL;
     void *ws;
 
     subsfm_sb_scene_options_init(&so);
@@ -356,6 +386,12 @@ static void fuzz_refine(reader *r)
     corrupt(r, x, nx, 2);
     corrupt(r, Tt, (size_t)nf * 3, 3);
     corrupt(r, Zt, (size_t)np, 0);
+    if (mask_mode != 0) {
+        vis = malloc((size_t)nf * np);
+        vis_copy = malloc((size_t)nf * np);
+        draw_visibility(r, vis, x, nf, np, mask_mode == 2);
+        memcpy(vis_copy, vis, (size_t)nf * np);
+    }
     subsfm_refine_options_init(&o);
     switch (take_byte(r) % 6) {
     case 0: o.loss = (int)take_byte(r) % 5 - 1; o.loss_scale_px = special_value(take_byte(r)); break;
@@ -381,8 +417,7 @@ static void fuzz_refine(reader *r)
         subsfm_refine_report_init(&rep);
         memset(ws, 0x00, bytes);
         arm();
-        st = subsfm_refine_solve(R, T, Z, NULL, NULL, &rep, NULL, x, Rt, Tt, Zt, NULL, NULL, nf, np,
-                                 &o, ws, bytes);
+        st = refine_call(R, T, Z, &rep, x, vis, Rt, Tt, Zt, nf, np, &o, ws, bytes);
         disarm();
         check_status_known(st);
         if (st >= 0) {
@@ -391,8 +426,7 @@ static void fuzz_refine(reader *r)
             int st2;
             memset(ws, 0xA5, bytes);
             arm();
-            st2 = subsfm_refine_solve(R2, T2, Z2, NULL, NULL, NULL, NULL, x, Rt, Tt, Zt, NULL, NULL, nf, np,
-                                      &o, ws, bytes);
+            st2 = refine_call(R2, T2, Z2, NULL, x, vis, Rt, Tt, Zt, nf, np, &o, ws, bytes);
             disarm();
             if (st2 != st || memcmp(R, R2, (size_t)nf * 9 * sizeof(double)) != 0 ||
                 memcmp(T, T2, (size_t)nf * 3 * sizeof(double)) != 0 || memcmp(Z, Z2, (size_t)np * sizeof(double)) != 0)
@@ -401,7 +435,8 @@ static void fuzz_refine(reader *r)
         }
         if (memcmp(copy, x, nx * sizeof *x) != 0 || memcmp(copy + nx, Rt, (size_t)nf * 9 * sizeof *Rt) != 0 ||
             memcmp(copy + nx + (size_t)nf * 9, Tt, (size_t)nf * 3 * sizeof *Tt) != 0 ||
-            memcmp(copy + nx + (size_t)nf * 12, Zt, (size_t)np * sizeof *Zt) != 0)
+            memcmp(copy + nx + (size_t)nf * 12, Zt, (size_t)np * sizeof *Zt) != 0 ||
+            (vis != NULL && memcmp(vis, vis_copy, (size_t)nf * np) != 0))
             fail("refine modified its input", st);
         if (st < 0) {
             if (!untouched(R, (size_t)nf * 9 * sizeof(double)) || !untouched(T, (size_t)nf * 3 * sizeof(double)) ||
@@ -414,7 +449,7 @@ static void fuzz_refine(reader *r)
         free(ws); free(R); free(T); free(Z); free(copy);
     }
 done:
-    free(x); free(Rt); free(Tt); free(Zt);
+    free(x); free(Rt); free(Tt); free(Zt); free(vis); free(vis_copy);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
