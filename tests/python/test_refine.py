@@ -120,6 +120,96 @@ def test_calibrated_bad_input():
     assert not out.converged and out.termination == "max_iterations"
 
 
+
+def _mask(seed, nf, np_, fraction=0.3):
+    """About `fraction` of the entries of frames 1.. missing, repaired so that
+    every point is in some frame >= 1 and every such frame has >= 3 points."""
+    g = np.random.default_rng(seed)
+    v = g.uniform(size=(nf, np_)) >= fraction
+    v[0] = True
+    for p in np.flatnonzero(v[1:].sum(axis=0) == 0):
+        v[1 + p % (nf - 1), p] = True
+    for i in range(1, nf):
+        for p in np.flatnonzero(~v[i])[:max(0, 3 - v[i].sum())]:
+            v[i, p] = True
+    return v
+
+
+def test_visible_mask_noise_free_and_unobserved_never_read():
+    x, R, T, X, _ = _scene(31)
+    R1, T1, X1 = _perturb(R, T, X, 32)
+    v = _mask(33, *x.shape[:2])
+    assert 0.2 < 1 - v[1:].mean() < 0.4
+    xm = x.copy()
+    xm[~v] = np.nan
+    inputs = [a.copy() for a in (xm, v)]
+    out = subsfm.refine(xm, R1, T1, X=X1, visible=v)
+    assert out.converged and out.observed == v.sum()
+    assert np.sqrt(out.cost / (2 * out.observed)) < 1e-14
+    assert out.initial_cost > 1e-6
+    s = out.Z[0] / X[0, 2]
+    np.testing.assert_allclose(out.X, s * X, rtol=1e-9)
+    np.testing.assert_allclose(out.R, R, atol=1e-12)
+    assert np.array_equal(inputs[1], v)
+    assert np.array_equal(np.isnan(inputs[0]), np.isnan(xm))
+    # garbage instead of NaN, and a 0/1 integer mask: the same bits
+    xg = x.copy()
+    xg[~v] = 1e300
+    out2 = subsfm.refine(xg, R1, T1, X=X1, visible=v.astype(np.int64))
+    assert np.array_equal(out.R, out2.R) and np.array_equal(out.X, out2.X)
+    assert out.cost == out2.cost
+
+
+def test_visible_all_ones_is_dense_bit_for_bit():
+    x, R, T, X, _ = _scene(41, noise_px=1.0)
+    R1, T1, X1 = _perturb(R, T, X, 42)
+    a = subsfm.refine(x, R1, T1, X=X1, history=True)
+    b = subsfm.refine(x, R1, T1, X=X1, history=True, visible=np.ones(x.shape[:2], bool))
+    for f in ("R", "T", "Z", "X", "history"):
+        assert np.array_equal(getattr(a, f), getattr(b, f))
+    assert a.cost == b.cost and a.observed == b.observed == x.shape[0] * x.shape[1]
+
+
+def test_visible_bad_masks():
+    x, R, T, X, _ = _scene(51)
+    nf, np_ = x.shape[:2]
+    ones = np.ones((nf, np_), bool)
+    with pytest.raises(ValueError, match=r"visible must have shape \(8, 20\)"):
+        subsfm.refine(x, R, T, X=X, visible=ones[:, :5])
+    with pytest.raises(ValueError, match="dtype"):
+        subsfm.refine(x, R, T, X=X, visible=ones.astype(float))
+    with pytest.raises(ValueError, match="0 or 1"):
+        subsfm.refine(x, R, T, X=X, visible=ones * 2)
+    v = ones.copy()
+    v[0, 3] = False
+    with pytest.raises(ValueError, match=r"frame 0 must observe every point.*\[3\]"):
+        subsfm.refine(x, R, T, X=X, visible=v)
+    v = ones.copy()
+    v[1:, 7] = False
+    with pytest.raises(ValueError, match=r"points \[7\] are observed in no frame but frame 0"):
+        subsfm.refine(x, R, T, X=X, visible=v)
+    v = ones.copy()
+    v[5, 2:] = False
+    with pytest.raises(ValueError, match=r"frames \[5\] observe fewer than 3 points"):
+        subsfm.refine(x, R, T, X=X, visible=v)
+    # every per-frame and per-point rule met, yet fewer residuals than unknowns
+    v = np.zeros((nf, np_), bool)
+    v[0] = True
+    for i in range(1, nf):
+        v[i, [(3 * (i - 1) + k) % np_ for k in range(3)]] = True
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(x, R, T, X=X, visible=v)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_SIZE
+    # an observed NaN is still refused
+    v = _mask(52, nf, np_)
+    xm = x.copy()
+    xm[~v] = np.nan
+    i, p = np.argwhere(v[1:])[0]
+    xm[i + 1, p, 1] = np.nan
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(xm, R, T, X=X, visible=v)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_NONFINITE
+
 def _projective_scene(seed, m=5, n=15, noise_px=0.0):
     g = np.random.default_rng(seed)
     X = np.vstack([g.uniform(-1, 1, (3, n)) + np.array([[0], [0], [6]]), np.ones((1, n))])

@@ -27,18 +27,20 @@ TERMINATIONS = {
 
 Refinement = collections.namedtuple(
     "Refinement", "R T Z X normal cost initial_cost iterations accepted termination "
-                  "converged history")
+                  "converged history observed")
 Refinement.__doc__ = """Result of refine().
 
 R (nf, 3, 3), T (nf, 3)  cameras (R[0] = I, T[0] = 0), the scale of the start
 Z (np,), X (np, 3)       depths in frame 0 and the points in frame-0 coordinates
 normal (3,)              unit plane normal (planar=True), else None
-cost, initial_cost       sum of rho(||r||^2) at the result and at the start,
-                         r in normalised units
+cost, initial_cost       sum of rho(||r||^2) over the observed entries at the result
+                         and at the start, r in normalised units
 iterations, accepted     step attempts made and steps accepted
 termination              "cost", "step", "gradient", "no_decrease" or "max_iterations"
 converged                False only when max_iterations was reached
-history                  (iterations + 1,) cost after each attempt (history=True), else None"""
+history                  (iterations + 1,) cost after each attempt (history=True), else None
+observed                 entries the cost sums over (nf * np without a mask): with
+                         loss "none" the RMS residual is sqrt(cost / (2 observed))"""
 
 ProjectiveRefinement = collections.namedtuple(
     "ProjectiveRefinement", "P X cost initial_cost iterations accepted termination converged "
@@ -81,9 +83,42 @@ def _history(opts, want):
     return h, dptr(h)
 
 
+def _visibility(visible, nf, np_):
+    """The mask `visible` (nf, np) as a C-contiguous uint8 array of 0/1, with the
+    rules of subsfm_refine_solve_visible() checked so that a bad mask gets a
+    ValueError naming the frame or point (the library checks them again)."""
+    try:
+        v = numpy.asarray(visible)
+    except (TypeError, ValueError) as exc:
+        raise ValueError("visible must be a bool or 0/1 integer array of shape (%d, %d): %s"
+                         % (nf, np_, exc))
+    if v.dtype.kind not in "biu":
+        raise ValueError("visible must be a bool or 0/1 integer array of shape (%d, %d), got "
+                         "dtype %s" % (nf, np_, v.dtype))
+    if v.shape != (nf, np_):
+        raise ValueError("visible must have shape (%d, %d) like x without its last axis, got %s"
+                         % (nf, np_, v.shape))
+    if v.dtype.kind != "b" and not numpy.all((v == 0) | (v == 1)):
+        raise ValueError("visible entries must be 0 or 1")
+    v = numpy.ascontiguousarray(v, dtype=numpy.uint8)
+    if not v[0].all():
+        raise ValueError("visible: frame 0 must observe every point (points are parameterised by "
+                         "their frame-0 depth); missing: points %s"
+                         % numpy.flatnonzero(v[0] == 0)[:10].tolist())
+    lone = numpy.flatnonzero(v[1:].sum(axis=0) == 0)
+    if lone.size:
+        raise ValueError("visible: points %s are observed in no frame but frame 0 (their depth is "
+                         "free)" % lone[:10].tolist())
+    few = numpy.flatnonzero(v[1:].sum(axis=1) < 3) + 1
+    if few.size:
+        raise ValueError("visible: frames %s observe fewer than 3 points (6 pose unknowns each)"
+                         % few[:10].tolist())
+    return v
+
+
 def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss_scale_px=1.0,
            focal_px=1.0, max_iterations=100, function_tolerance=1e-12, step_tolerance=1e-12,
-           gradient_tolerance=1e-12, initial_damping=1e-4, history=False):
+           gradient_tolerance=1e-12, initial_damping=1e-4, history=False, visible=None):
     """Minimises the calibrated re-projection error of paper 000 (its
     "optimal" algorithm) from the start (R, T, Z) or (R, T, X).
 
@@ -93,12 +128,18 @@ def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss
     keeps the camera centres in a plane through frame 0's, with the start
     normal `normal` (3,) or, if None, the direction of least spread of T.
     loss "none", "huber" or "cauchy" with scale loss_scale_px pixels, converted
-    with focal_px pixels per normalised unit. Returns a Refinement (the
-    outputs are new arrays; the inputs are not modified). Raises ValueError
-    for wrong shapes or an unknown loss and subsfm.Error for statuses the
-    library returns (BAD_SIZE, NONFINITE, POINT_AT_INFINITY, DEGENERATE, ...)."""
+    with focal_px pixels per normalised unit. visible (nf, np) bool or 0/1
+    array, None for all: which entries of x were observed (tracks that drop
+    out); the others are never read (NaN is fine there) and contribute
+    nothing. Frame 0 must observe every point, every point some other frame,
+    every other frame at least 3 points (subsfm_refine_solve_visible()).
+    Returns a Refinement (the outputs are new arrays; the inputs are not
+    modified). Raises ValueError for wrong shapes, an unknown loss or a bad
+    mask and subsfm.Error for statuses the library returns (BAD_SIZE,
+    NONFINITE, POINT_AT_INFINITY, DEGENERATE, ...)."""
     x = as_array(x, (None, None, 2), "x")
     nf, np_ = x.shape[0], x.shape[1]
+    vis = _visibility(visible, nf, np_) if visible is not None else None
     R = as_array(R, (nf, 3, 3), "R")
     T = as_array(T, (nf, 3), "T")
     if X is None and Z is None:
@@ -118,9 +159,10 @@ def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss
     n_out = numpy.empty(3)
     rep = _report()
     hist, hptr = _history(opts, history)
-    status = check(lib.subsfm_refine_solve(
+    vptr = ffi.cast("unsigned char *", ffi.from_buffer(vis)) if vis is not None else ffi.NULL
+    status = check(lib.subsfm_refine_solve_visible(
         dptr(R_out), dptr(T_out), dptr(Z_out), dptr(X_out), dptr(n_out), rep, hptr, dptr(x),
-        dptr(R), dptr(T), dptr(Za) if Za is not None else ffi.NULL,
+        vptr, dptr(R), dptr(T), dptr(Za) if Za is not None else ffi.NULL,
         dptr(Xa) if Xa is not None else ffi.NULL, dptr(na) if na is not None else ffi.NULL,
         nf, np_, opts, ptr, size[0]), "refine")
     del buf
@@ -128,7 +170,8 @@ def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss
                       rep.initial_cost, rep.iterations, rep.accepted,
                       TERMINATIONS.get(rep.termination, "unknown"),
                       status == lib.SUBSFM_OK,
-                      hist[:rep.iterations + 1].copy() if hist is not None else None)
+                      hist[:rep.iterations + 1].copy() if hist is not None else None,
+                      int(vis.sum()) if vis is not None else nf * np_)
 
 
 def refine_projective(u, P, X, loss="none", loss_scale_px=1.0, max_iterations=100,
