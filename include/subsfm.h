@@ -381,7 +381,8 @@ SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
  *  O(np nf) doubles when no planar method can run (motion GENERAL or LINEAR,
  *  method GENERAL, LINEAR or LINEAR_MOTION, or method AUTO with np above
  *  SUBSFM_SB_AUTO_PLANAR_MAX_POINTS), O(np^2 + np nf) with the planar methods;
- *  52032 bytes for 20 points x 8 frames (auto), 0.6 MiB for 100 x 10 (auto).
+ *  for 20 points x 8 frames 52032 bytes (auto; 51200 general), for 100 x 10
+ *  0.45 MiB (auto; 129 KiB general), for 10^4 x 8 8.8 MiB (about 920 bytes per point).
  *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS),
  *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
