@@ -443,7 +443,7 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  Z, 1 / (1e-3 mean_q(1/Z_q)) (about 1000 typical depths), and are left out of
  *  the mean(Z) = 1 rule. Measured (bench/linear_statuses.py, 1000 linear
  *  scenes, tau 0.1-0.2, 2 px): 89 windows failed with POINT_AT_INFINITY
- *  before, 14 now with motion = LINEAR (65 and 4 with AUTO); a window with a
+ *  before, 16 now with motion = LINEAR (65 and 7 with AUTO); a window with a
  *  far point has a large depth error by construction (the point is put at
  *  the floor), not a larger rotation or translation error.
  *

@@ -511,6 +511,18 @@ static subsfm_status step_linear(sf_sb_state *st)
         for (p = 0; p < 3; ++p) tp[p] /= nt;
         for (k = 0; k < n; ++k) mp[k] *= nt;
     }
+    {
+        /* the cost is the same for (-zeta, -Tw): the unbounded refit can end
+         * with mean(zeta) < 0 (measured: 9 of 1000 scenes at tau 0.1-0.2, 2 px,
+         * in the first iteration, then SUBSFM_ERR_DEGENERATE); the sign is the
+         * one of a positive mean, as for the linear estimate */
+        double sum = 0.0;
+        for (p = 0; p < np; ++p) sum += st->zeta[p];
+        if (sum < 0.0) {
+            for (p = 0; p < np; ++p) st->zeta[p] = -st->zeta[p];
+            for (k = 0; k < 3 * n; ++k) st->Tw[k] = -st->Tw[k];
+        }
+    }
     s = sf_sb_normalise_scale(st->zeta, st->Tw, np, n);
     if (s == SUBSFM_OK) /* m follows the normalised Tw = t m^T */
         for (k = 0; k < n; ++k) mp[k] = st->Tw[3 * k] * tp[0] + st->Tw[3 * k + 1] * tp[1] + st->Tw[3 * k + 2] * tp[2];

@@ -316,6 +316,24 @@ START_TEST(linear_motion_baseline_planar)
 }
 END_TEST
 
+START_TEST(refit_sign_of_the_inverse_depths)
+{
+    /* (zeta, Tw) and (-zeta, -Tw) have the same cost: the first refit of
+     * these 2 px windows ended with mean(zeta) < 0 and the solve failed with
+     * SUBSFM_ERR_DEGENERATE; the step keeps the sign of a positive mean */
+    static const int seeds[] = { 172, 190, 218, 239 };
+    int k;
+    for (k = 0; k < 4; ++k) {
+        scene s;
+        solved r;
+        make_scene(&s, SUBSFM_MOTION_LINEAR, 0.1, 0.2, 2.0, (uint64_t)seeds[k]);
+        solve_linear(&r, &s);
+        ck_assert_msg(r.status >= 0, "seed %d status %d", seeds[k], r.status);
+        ck_assert(all_finite(r.T, 3 * NF) && all_finite(r.Z, NP) && r.Z[0] > 0.0);
+    }
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("smallbase_linear");
@@ -327,6 +345,7 @@ int main(void)
     tcase_add_test(tc, bounded_refit_keeps_the_floor);
     tcase_add_test(tc, refined_flow_direction);
     tcase_add_test(tc, linear_motion_baseline_planar);
+    tcase_add_test(tc, refit_sign_of_the_inverse_depths);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
 }
