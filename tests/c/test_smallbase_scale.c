@@ -196,6 +196,33 @@ START_TEST(secular_equation_gives_the_smallest_eigenpair)
         }
         if (trial < 2) ck_assert_msg(vec_diff(z, ref, np) < 1e-12, "trial %d %g", trial, vec_diff(z, ref, np));
     }
+    {
+        /* the noise-free case: G z0 = 0 exactly (j_1 = D z0 / |D^1/2 z0|, the other
+         * columns small and orthogonal to z0): lambda = 0 found at once, z = z0 */
+        double z0[np], dz = 0.0, n0 = 0.0, n = 0.0, sum = 0.0;
+        for (p = 0; p < np; ++p) {
+            z0[p] = 1.0 + 0.5 * rnd(&seed);
+            D[p] = 1.0 + 0.5 * rnd(&seed);
+            dz += D[p] * z0[p] * z0[p];
+            n0 += z0[p] * z0[p];
+        }
+        for (p = 0; p < np; ++p) J[p] = D[p] * z0[p] / sqrt(dz);
+        for (a = 1; a < c; ++a) {
+            double proj = 0.0;
+            for (p = 0; p < np; ++p) J[p + a * np] = 0.05 * rnd(&seed);
+            for (p = 0; p < np; ++p) proj += J[p + a * np] * z0[p];
+            for (p = 0; p < np; ++p) J[p + a * np] -= proj * z0[p] / n0;
+        }
+        for (p = 0; p < np; ++p) {
+            dh[p] = 1.0 / sqrt(D[p]);
+            for (a = 0; a < c; ++a) Y[p + a * np] = dh[p] * J[p + a * np];
+        }
+        ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
+        for (p = 0; p < np; ++p) { n += z[p] * z[p]; sum += z[p]; }
+        n = sqrt(n) * (sum < 0.0 ? -1.0 : 1.0);
+        for (p = 0; p < np; ++p) { z[p] /= n; ref[p] = z0[p] / sqrt(n0); }
+        ck_assert_msg(vec_diff(z, ref, np) < 1e-14, "noise-free: %g", vec_diff(z, ref, np));
+    }
     /* a point left out: z_p = 0 and the rest is the eigenvector of the others */
     dh[7] = 0.0;
     ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
