@@ -743,6 +743,49 @@ START_TEST(visible_unobserved_point_behind_camera)
 }
 END_TEST
 
+/* A masked solve allocates nothing, stays inside its workspace and leaves the
+ * mask and x (NaN entries included) as they were. */
+START_TEST(visible_memory_contract)
+{
+    scene s;
+    unsigned char vis[NF * NP], vis0[NF * NP], *guard;
+    double R[NF * 9], T[NF * 3], X[NP * 3], xm[NF * NP * 2], xm0[NF * NP * 2];
+    double Ro[NF * 9], To[NF * 3], Zo[NP];
+    size_t sz, k;
+    tu_buffer ws;
+    long allocations;
+    int st;
+    draw_scene(&s, 121, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 122, 2.0, 0.1);
+    draw_mask(vis, 123, 0.3);
+    fill_unobserved(xm, s.x, vis, NAN);
+    memcpy(vis0, vis, sizeof vis);
+    memcpy(xm0, xm, sizeof xm);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz + 64, 0);
+    guard = (unsigned char *)ws.ptr + sz;
+    memset(guard, 0xA5, 64);
+    st = subsfm_refine_solve_visible(Ro, To, Zo, NULL, NULL, NULL, NULL, xm, vis, R, T, NULL, X, NULL, NF,
+                                     NP, NULL, ws.ptr, sz);
+    ck_assert_int_eq(st, SUBSFM_OK);
+#ifndef SUBSFM_ASAN
+    ac_reset();
+    st = subsfm_refine_solve_visible(Ro, To, Zo, NULL, NULL, NULL, NULL, xm, vis, R, T, NULL, X, NULL, NF,
+                                     NP, NULL, ws.ptr, sz);
+    allocations = ac_count();
+    ck_assert_int_eq(st, SUBSFM_OK);
+    ck_assert_int_eq(allocations, 0);
+#else
+    (void)allocations;
+#endif
+    for (k = 0; k < 64; ++k) ck_assert_int_eq(guard[k], 0xA5);
+    ck_assert(memcmp(vis, vis0, sizeof vis) == 0);
+    ck_assert(memcmp(xm, xm0, sizeof xm) == 0); /* bytes: the NaN entries too */
+    for (k = 0; k < NF * 9; ++k) ck_assert(isfinite(Ro[k]));
+    tu_free(&ws);
+}
+END_TEST
+
 START_TEST(visible_bad_masks)
 {
     scene s;
@@ -1080,6 +1123,7 @@ static Suite *refine_suite(void)
     tcase_add_test(tc, visible_ignores_unobserved_entries);
     tcase_add_test(tc, visible_all_ones_is_dense);
     tcase_add_test(tc, visible_unobserved_point_behind_camera);
+    tcase_add_test(tc, visible_memory_contract);
     tcase_add_test(tc, visible_bad_masks);
     suite_add_tcase(s, tc);
     tc = tcase_create("projective");
