@@ -6,11 +6,16 @@ image residual of the answer and of the truth, and where the re-projection error
 minimum is from the answer and from the truth (subsfm.refine, planar model).
 
     python bench/diag_table2.py [--trials 1000] [--tau 0.1-0.2] [--noises 0.5,1,1.5,2]
+    python bench/diag_table2.py --summary      # counts by cause, every Table 2 cell
 
-A trial whose answer has a higher refined cost than the truth's is a solver failure (wrong
-basin); one whose answer refines to the truth's minimum (or a lower one) is the estimation
-limit: the data support it."""
+Causes (--summary): "exact" an answer with every error below bench_planar's floor
+(1e-6 degrees); "data" the optimal answer (the re-projection minimum from the truth) is
+flagged by the same limits, so the data support the error (the estimation limit);
+"fixed point" the answer refines to that minimum, which is not flagged: the solve stopped
+short of it (a fixed point of the linear steps, or a stop after <= 3 iterations, "early");
+"basin" the answer refines to another, costlier minimum; "failed" the solve failed."""
 import argparse
+import sys
 
 import numpy as np
 
@@ -71,14 +76,62 @@ def refined(sc, R, T, Z, normal):
     return o, errors_of(sc, o.R, o.T, o.Z, o.normal)
 
 
+def cause(sc, r, err, limits, floor=1e-6):
+    """The cause of one outlier (see the module comment)."""
+    if r is None:
+        return "failed"
+    if np.all(np.abs(err) < floor):
+        return "exact"
+    oa, _ = refined(sc, r.R, r.T, r.Z, r.normal)
+    ot, et = refined(sc, sc.R, sc.T, sc.Z, sc.normal)
+    if ot is None:
+        return "failed"
+    if any(e > l for e, l in zip(et, limits)):
+        return "data"
+    if oa is None or oa.cost > ot.cost * (1 + 1e-6):
+        return "basin"
+    return "fixed point" + (" (early)" if r.converged and r.iterations <= 3 else "")
+
+
+def summary(trials):
+    taus = [(0.1, 0.2), (0.2, 0.3), (0.3, 0.4)]
+    noises = [0.0, 0.5, 1.0, 1.5, 2.0]
+    print("| method | tau | " + " | ".join("%.1f px" % v for v in noises) + " |")
+    print("|---|---|" + "---|" * len(noises))
+    rows = {}
+    for tau in taus:
+        for noise in noises:
+            scenes = [scene(tau, noise, t) for t in range(trials)]
+            for name, kw in METHODS:
+                res = [solve(sc, kw) for sc in scenes]
+                e = np.array([r[1] for r in res], dtype=float)
+                flags, _ = ev.outliers(e, 8.0)
+                limits = np.nanmean(e, axis=0) + 8 * np.nanstd(e, axis=0)
+                causes = {}
+                for t in np.nonzero(flags)[0]:
+                    c = cause(scenes[t], res[t][0], res[t][1], limits)
+                    causes[c] = causes.get(c, 0) + 1
+                text = "%d" % int(np.sum(flags))
+                if causes:
+                    text += " (" + ", ".join("%d %s" % (v, k) for k, v in sorted(causes.items())) + ")"
+                rows.setdefault((name, tau), []).append(text)
+            print("  tau %.1f-%.1f %.1f px done" % (tau + (noise,)), file=sys.stderr)
+    for name, _ in METHODS:
+        for tau in taus:
+            print("| %s | %.1f-%.1f | %s |" % ((name,) + tau + (" | ".join(rows[(name, tau)]),)))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--trials", type=int, default=1000)
     ap.add_argument("--tau", default="0.1-0.2")
     ap.add_argument("--noises", default="0.5,1,1.5,2")
-    ap.add_argument("--floor", type=float, default=0.0, help="absolute floor (degrees)")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--summary", action="store_true", help="counts by cause, every Table 2 cell")
     args = ap.parse_args()
+    if args.summary:
+        summary(args.trials)
+        return
     tau = tuple(float(v) for v in args.tau.split("-"))
     for noise in [float(v) for v in args.noises.split(",")]:
         scenes = [scene(tau, noise, t) for t in range(args.trials)]
