@@ -936,7 +936,9 @@ static void refit_inside_positive_depths(sf_sb_state *st, double V[6], double *M
     int i, tries;
     for (i = 0; i < np; ++i) {
         if (!(zs[i] > 0.0)) return; /* the start itself is not inside: leave the refit's answer */
-        if (!(st->zeta[i] > 0.0)) {
+        if (!isfinite(st->zeta[i])) {
+            t = 0.0; /* no step to shorten: the start */
+        } else if (!(st->zeta[i] > 0.0)) {
             double f = zs[i] / (zs[i] - st->zeta[i]); /* in (0, 1]: where depth i reaches zero */
             if (f < t) t = f;
         }
@@ -944,7 +946,7 @@ static void refit_inside_positive_depths(sf_sb_state *st, double V[6], double *M
     if (t == HUGE_VAL) return; /* every depth positive */
     basis_times_coefficients(Tt, Vs, Ms, n);
     cost_start = sf_sb_cost(zs, Tt, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
-    for (tries = 0, t *= 0.5; tries < 5; ++tries, t *= 0.5) {
+    for (tries = 0, t *= 0.5; tries < 5 && t > 0.0; ++tries, t *= 0.5) {
         double c;
         for (i = 0; i < np; ++i) zt[i] = zs[i] + t * (st->zeta[i] - zs[i]);
         for (i = 0; i < 6; ++i) Vt[i] = Vs[i] + t * (V[i] - Vs[i]);
@@ -953,7 +955,7 @@ static void refit_inside_positive_depths(sf_sb_state *st, double V[6], double *M
         c = sf_sb_cost(zt, Tt, st->A, st->q1, st->xs, st->ys, np, n, st->scratch);
         if (c < cost_start) break;
     }
-    if (tries == 5) { /* no shorter step lowers the cost: the start */
+    if (tries == 5 || !(t > 0.0)) { /* no shorter step lowers the cost: the start */
         memcpy(zt, zs, sizeof(double) * (size_t)np);
         memcpy(Vt, Vs, sizeof(double) * 6);
         memcpy(Mt, Ms, sizeof(double) * 2 * (size_t)n);
