@@ -321,7 +321,7 @@ subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, in
         !lwork_ok(lwork, lstsq_min_lwork(m, n, nrhs)))
         return SUBSFM_ERR_INTERNAL;
     SF_FAULT_POINT(SUBSFM_ERR_RANK_DEFICIENT);
-    if (n <= SF_SMALL_LSTSQ && m >= n) return lstsq_small(m, n, nrhs, a, lda, b, ldb);
+    if (n <= SF_SMALL_LSTSQ && m >= n && m <= SF_SMALL_LSTSQ_ROWS) return lstsq_small(m, n, nrhs, a, lda, b, ldb);
     info = LAPACKE_dgels_work(LAPACK_COL_MAJOR, 'N', m, n, nrhs, a, lda, b, ldb, work, (lapack_int)lwork);
     if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
     return status_from_info(info);
