@@ -55,9 +55,11 @@ SF_INTERNAL subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, doubl
  * trans 'N'); b is max(m,n) x nrhs and holds X in its first n rows on exit.
  * A rank-deficient a gives SUBSFM_ERR_RANK_DEFICIENT. Up to SF_SMALL_LSTSQ
  * columns and SF_SMALL_LSTSQ_ROWS rows a plain Householder QR (dgels costs
- * ~11k instructions for 37 x 2, mostly set-up); taller problems go to dgels,
- * whose blocked kernels were measured faster on the projective acceleration's
- * 180 000 x 4 system (the plain loop made n = 5000, m = 36 about 15% slower). */
+ * ~11k instructions for 37 x 2, mostly set-up); taller problems go to dgels.
+ * (On the projective acceleration's 180 000 x 4 system the plain loop is not
+ * slower itself, 7.9 vs 10.8 ms, but its rounding sent the n = 5000, m = 36
+ * scene of the docs on a path 15% longer; at n = 1000 on a shorter one: not
+ * systematic. The cut keeps those systems on dgels, as measured there.) */
 #define SF_SMALL_LSTSQ 4
 #define SF_SMALL_LSTSQ_ROWS 1024
 SF_INTERNAL subsfm_status sf_lstsq_lwork(int m, int n, int nrhs, size_t *lwork);
