@@ -349,8 +349,8 @@ typedef struct subsfm_sb_options {
     /* appended in 0.1.x (older callers' shorter structs get the default) */
     int planar_restarts;         /* planar methods: solves from other cone phases when the
                                     converged solution re-projects worse than 4 sigma_hat (see
-                                    subsfm_sb_solve), in [0, 32] (6); 0: none, for a bounded
-                                    worst-case time */
+                                    subsfm_sb_solve: at most 2 max_iterations in all), in
+                                    [0, 32] (6); 0: none */
 } subsfm_sb_options;
 
 /** What subsfm_sb_solve() found besides R, T, Z. Fill with subsfm_sb_report_init();
@@ -487,8 +487,9 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  Planar motion: a converged solution that re-projects worse than 4 times the noise
  *  level (known when nf >= 5 or opts->noise_sigma > 0) is solved again from up to
  *  opts->planar_restarts (6) other phases of the cone of b's (opts->seed sets the
- *  first) and the smallest residual is kept: up to 7 times the cost on such windows,
- *  none elsewhere.
+ *  first) and the smallest residual is kept; each restart runs at most
+ *  max_iterations / 2 iterations and all of them 2 max_iterations, so such a window
+ *  costs at most about three single solves (one factorization more elsewhere).
  *  Cost per iteration O(nf np) for steps 1-3 and, for the general and linear
  *  methods, O(np (nf + 20^2)) for step 4 (the depths and the Gauss-Newton step
  *  are diagonal-minus-low-rank solves: no np x np matrix); the planar methods'

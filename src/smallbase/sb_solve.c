@@ -973,14 +973,21 @@ static int better_solution(double r, int c, double best, int best_c)
  * caller's noise_sigma), it is solved again from SB_PLANAR_RESTARTS other
  * phases and the smallest residual is kept (6 restarts: 55 of those 56
  * window-seed pairs reach 0.5 px; 3 restarts: 53: the default of
- * opts->planar_restarts, SB_PLANAR_RESTARTS). *factored: whether the
- * factorization at the returned solution is current. */
+ * opts->planar_restarts, SB_PLANAR_RESTARTS). A restart may take half of
+ * max_iterations (a good basin converged in 21-40 of 100 on those windows),
+ * all of them together twice max_iterations, so a misfitting window costs at
+ * most about three single solves (without that budget an intersection solve
+ * of a corridor window that never fits ran 7 x 100 iterations: 44 s). *factored:
+ * whether the factorization at the returned solution is current. */
+#define SB_RESTART_MIN_ITERATIONS 5
 static subsfm_status solve_motion(sb_problem *pb, int motion, int method, sb_outcome *out, int start_ready,
                                   int *factored)
 {
     sb_work *w = &pb->w;
     const int np = pb->np, nf = pb->nf, n = pb->n;
     const uint64_t seed = pb->o.seed;
+    const int max_iterations = pb->o.max_iterations;
+    int budget = 2 * max_iterations; /* of all restarts; each at most max_iterations / 2 */
     double sigma, best;
     sb_outcome trial;
     int k;
@@ -994,10 +1001,13 @@ static subsfm_status solve_motion(sb_problem *pb, int motion, int method, sb_out
     if (!(sigma > 0.0) || best <= SB_MISFIT * sigma) return SUBSFM_OK;
     save_solution(w, nf, n, np, 1);
     *factored = 0;
-    for (k = 1; k <= pb->o.planar_restarts && best > SB_MISFIT * sigma; ++k) {
+    for (k = 1; k <= pb->o.planar_restarts && best > SB_MISFIT * sigma && budget >= SB_RESTART_MIN_ITERATIONS; ++k) {
         double res;
         pb->o.seed = seed + (uint64_t)k * UINT64_C(0x9E3779B97F4A7C15); /* another phase */
+        pb->o.max_iterations = budget < max_iterations / 2 ? budget : max_iterations / 2;
+        if (pb->o.max_iterations < SB_RESTART_MIN_ITERATIONS) break;
         st = iterate(pb, motion, method, &trial, 0);
+        budget -= st == SUBSFM_OK ? trial.iterations : pb->o.max_iterations;
         if (st != SUBSFM_OK || !sf_all_positive_finite(w->zeta, np)) continue;
         res = sf_sb_reprojection_rms(pb->x, np, nf, w->R, w->T, w->zeta);
         if (better_solution(res, trial.converged, best, out->converged)) {
@@ -1007,6 +1017,7 @@ static subsfm_status solve_motion(sb_problem *pb, int motion, int method, sb_out
         }
     }
     pb->o.seed = seed;
+    pb->o.max_iterations = max_iterations;
     save_solution(w, nf, n, np, 0);
     return SUBSFM_OK;
 }
