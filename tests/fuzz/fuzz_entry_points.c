@@ -114,6 +114,19 @@ static void corrupt(reader *r, double *data, size_t n, size_t stride)
     }
 }
 
+/* The four arrays of a small-baseline scene (x, R, T, Z, malloc'ed: the
+ * caller frees them whatever the status) drawn by the library's generator. */
+static int generate_sb_scene(const subsfm_sb_scene_options *so, double **x, double **Rt, double **Tt,
+                             double **Zt)
+{
+    const size_t nf = (size_t)so->nf, np = (size_t)so->np;
+    *x = malloc(nf * np * 2 * sizeof **x);
+    *Rt = malloc(nf * 9 * sizeof **Rt);
+    *Tt = malloc(nf * 3 * sizeof **Tt);
+    *Zt = malloc(np * sizeof **Zt);
+    return subsfm_sb_scene_generate(*x, *Rt, *Tt, *Zt, NULL, NULL, so);
+}
+
 /* ---- small-baseline solver ---------------------------------------------- */
 static void fuzz_small_baseline(reader *r)
 {
@@ -134,11 +147,7 @@ static void fuzz_small_baseline(reader *r)
     so.noise_px = (take_byte(r) % 4) * 0.5;
     so.seed = take_byte(r);
     nx = (size_t)nf * np * 2;
-    x = malloc(nx * sizeof *x);
-    Rt = malloc((size_t)nf * 9 * sizeof *Rt);
-    Tt = malloc((size_t)nf * 3 * sizeof *Tt);
-    Zt = malloc((size_t)np * sizeof *Zt);
-    if (subsfm_sb_scene_generate(x, Rt, Tt, Zt, NULL, NULL, &so) != SUBSFM_OK) goto done_scene;
+    if (generate_sb_scene(&so, &x, &Rt, &Tt, &Zt) != SUBSFM_OK) goto done_scene;
     if (flags & 1) memcpy(x + nx / 2 * 0 + (size_t)np * 2, x, (size_t)np * 2 * sizeof *x); /* frame 1 = frame 0 */
     if (flags & 2) Rinit = Rt;
     corrupt(r, x, nx, 2);
@@ -378,11 +387,7 @@ static void fuzz_refine(reader *r)
     so.noise_px = (take_byte(r) % 3) * 0.5;
     so.seed = take_byte(r);
     nx = (size_t)nf * np * 2;
-    x = malloc(nx * sizeof *x);
-    Rt = malloc((size_t)nf * 9 * sizeof *Rt);
-    Tt = malloc((size_t)nf * 3 * sizeof *Tt);
-    Zt = malloc((size_t)np * sizeof *Zt);
-    if (subsfm_sb_scene_generate(x, Rt, Tt, Zt, NULL, NULL, &so) != SUBSFM_OK) goto done;
+    if (generate_sb_scene(&so, &x, &Rt, &Tt, &Zt) != SUBSFM_OK) goto done;
     corrupt(r, x, nx, 2);
     corrupt(r, Tt, (size_t)nf * 3, 3);
     corrupt(r, Zt, (size_t)np, 0);
