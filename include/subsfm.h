@@ -831,7 +831,25 @@ SUBSFM_API subsfm_status subsfm_proj_invariant(double *invariant, const double *
  *     Huber:  rho(s) = s for s <= c^2, 2 c sqrt(s) - c^2 beyond
  *     Cauchy: rho(s) = c^2 log(1 + s / c^2)
  * The normal equations are weighted by rho'(s) (iteratively reweighted
- * least squares); a step is accepted only if the true robust cost drops. */
+ * least squares); a step is accepted only if the true robust cost drops.
+ *
+ * Units. The result does not depend on the units of the start: the solvers
+ * work on T and X (calibrated) or on each P_i and X_j (projective) divided by
+ * a power of two that brings its largest entry into [0.5, 1), and multiply
+ * back at the end (a start scaled by a power of two gives the same bits,
+ * scaled). Rules both solvers share:
+ *   - an observed coordinate beyond 1e100 in magnitude (its squared residual
+ *     could overflow) is SUBSFM_ERR_NONFINITE, like NaN and Inf;
+ *   - a robust loss whose squared scale c^2 (calibrated: c = loss_scale_px /
+ *     focal_px, projective: c = loss_scale_px) is not a normal double (c
+ *     outside about 1.5e-154 .. 1.3e154) is SUBSFM_ERR_BAD_OPTION;
+ *   - tracks equal in every observation count once: if the distinct tracks
+ *     give fewer residuals than they have unknowns (for example all tracks
+ *     identical) the data fix nothing: SUBSFM_ERR_DEGENERATE. A duplicated
+ *     track in an otherwise well-posed problem is accepted (it weighs twice);
+ *   - the reduced camera system has at most 46340 unknowns (LAPACK indexes
+ *     its square with an int): calibrated nf <= 7724 (planar 9268),
+ *     projective m <= 4214, else SUBSFM_ERR_BAD_SIZE. */
 
 /** Robust losses of the refinement. */
 typedef enum subsfm_refine_loss {
@@ -890,9 +908,10 @@ SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
  *  (6 c + 30) np + 23 nf np + 2 c^2 doubles, c = 6 nf - 7 the camera
  *  unknowns (20 points x 8 frames: 0.1 MB; 10^4 x 8: 36 MB).
  *  Statuses: SUBSFM_ERR_NULL_POINTER (size), SUBSFM_ERR_BAD_STRUCT_SIZE,
- *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer
+ *  SUBSFM_ERR_BAD_OPTION (also the robust scale: top of this section),
+ *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer
  *  residuals 2 nf np than unknowns 6 (nf - 1) - 1 + 3 np, planar
- *  5 (nf - 1) + 1 + 3 np), SUBSFM_ERR_SIZE_OVERFLOW (the byte count does not
+ *  5 (nf - 1) + 1 + 3 np; nf > 7724, planar 9268), SUBSFM_ERR_SIZE_OVERFLOW (the byte count does not
  *  fit in size_t, or nf > 10^6 or 2 nf np > 2 10^9, beyond the int indexing). */
 SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int np,
                                                       const subsfm_refine_options *opts);
@@ -919,9 +938,11 @@ SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int 
  *  iterate), SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE (opts or
  *  report), SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION,
  *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
- *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_NONFINITE (input), SUBSFM_ERR_POINT_AT_INFINITY
+ *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_NONFINITE (NaN or Inf in the input, or an
+ *  observation beyond 1e100), SUBSFM_ERR_POINT_AT_INFINITY
  *  (a start point not in front of every camera), SUBSFM_ERR_DEGENERATE (all
- *  start translations zero: no scale to fix; a zero normal),
+ *  start translations zero: no scale to fix; a zero normal; too few distinct
+ *  tracks, top of this section),
  *  SUBSFM_ERR_LAPACK. Cost per iteration O(nf np c^2 + c^3) with
  *  c = 6 (nf - 1) the camera unknowns. */
 SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, double *Z_out,
@@ -973,7 +994,7 @@ SUBSFM_API subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_ou
  *  and n points. opts may be NULL. Statuses: SUBSFM_ERR_NULL_POINTER,
  *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION (the options are
  *  validated as by the solver), SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
- *  residuals 2 m n than unknowns 11 m - 15 + 3 n), SUBSFM_ERR_SIZE_OVERFLOW
+ *  residuals 2 m n than unknowns 11 m - 15 + 3 n; m > 4214), SUBSFM_ERR_SIZE_OVERFLOW
  *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Workspace: about
  *  (6 c + 30) n + 35 m n + 2 c^2 doubles, c = 11 m - 15. */
 SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
@@ -989,9 +1010,11 @@ SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, i
  *  Statuses: SUBSFM_OK, SUBSFM_NOT_CONVERGED, SUBSFM_ERR_NULL_POINTER,
  *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION,
  *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
- *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_NONFINITE, SUBSFM_ERR_POINT_AT_INFINITY
+ *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_NONFINITE (as for subsfm_refine_solve()),
+ *  SUBSFM_ERR_POINT_AT_INFINITY
  *  (a start point projects to infinity in some image), SUBSFM_ERR_DEGENERATE
- *  (P_0 of rank < 3, cameras 0 and 1 with one centre, a zero P_i or X_j),
+ *  (P_0 of rank < 3, cameras 0 and 1 with one centre, a zero P_i or X_j, too
+ *  few distinct tracks),
  *  SUBSFM_ERR_LAPACK. Cost per iteration O(m n c^2 + c^3), c = 11 m - 15. */
 SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X_out,
                                                         subsfm_refine_report *report,

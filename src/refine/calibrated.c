@@ -30,10 +30,12 @@ typedef struct calib_ctx {
     int *cam_index;   /* [nf][nnz] */
     /* offsets of the blocks in a state */
     size_t oR, oT, oX, oQ, oA;
+    int scale_exp;    /* the state's T and X are the caller's times 2^-scale_exp */
 } calib_ctx;
 
 typedef struct calib_slices {
     int *cam_index;
+    int *order;       /* [np] scratch of the distinct-track count */
     double *eig_work;
     size_t eig_lwork;
 } calib_slices;
@@ -64,6 +66,7 @@ static void calibrated_layout(sf_arena *a, int nf, int np, int planar, calib_sli
     if (sf_sym_eig_lwork('V', 3, &lw) != SUBSFM_OK) a->overflow = 1;
     s->eig_lwork = lw;
     s->cam_index = sf_arena_ints(a, sf_size_mul((size_t)nf, (size_t)nnz_of(planar), &a->overflow));
+    s->order = sf_arena_ints(a, (size_t)np);
     s->eig_work = sf_arena_doubles(a, lw + 9 + 3);
     sf_lm_layout(a, nf, np, (int)camera_unknowns(nf, planar), nnz_of(planar), state_len, w);
 }
@@ -76,7 +79,14 @@ static subsfm_status check_sizes(int nf, int np, int planar)
     if (nf > 1000000 || np > 100000000 || (double)nf * np * 2.0 > 2e9) return SUBSFM_ERR_SIZE_OVERFLOW;
     unknowns = camera_unknowns(nf, planar) + 3L * np;
     if (2L * nf * np < unknowns) return SUBSFM_ERR_BAD_SIZE;
+    if (camera_unknowns(nf, planar) > SF_LM_MAX_CAMERA_UNKNOWNS) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;
+}
+
+/* The robust loss in normalised units: c = loss_scale_px / focal_px. */
+static subsfm_status calibrated_loss(sf_lm_loss *loss, const subsfm_refine_options *o)
+{
+    return sf_lm_loss_init(loss, o->loss, o->loss_scale_px / o->focal_px);
 }
 
 subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int np,
@@ -87,8 +97,11 @@ subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int np,
     sf_arena a;
     calib_slices s;
     sf_lm_work w;
+    sf_lm_loss loss;
     if (size == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = sf_refine_read_options(&o, opts);
+    if (st != SUBSFM_OK) return st;
+    st = calibrated_loss(&loss, &o);
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, o.planar);
     if (st != SUBSFM_OK) return st;
@@ -276,16 +289,6 @@ static double calib_retract(void *ctx, double *out, const double *in, const doub
 
 /* ---- set-up shared by the solver and the probe ----------------------------- */
 
-/* The observed image coordinates are finite (the others are never read). */
-static int observations_finite(const double *x, const unsigned char *visible, size_t nobs)
-{
-    size_t k;
-    if (visible == NULL) return sf_all_finite(x, 2 * nobs);
-    for (k = 0; k < nobs; ++k)
-        if (visible[k] && !sf_all_finite(x + 2 * k, 2)) return 0;
-    return 1;
-}
-
 /* The rules of subsfm_refine_solve_visible() for the mask (header). */
 static subsfm_status check_visibility(const unsigned char *visible, int nf, int np, int planar)
 {
@@ -318,12 +321,25 @@ static subsfm_status check_inputs(const double *x, const unsigned char *visible,
                                   const double *T, const double *Z, const double *X,
                                   const double *normal, int nf, int np)
 {
-    size_t nobs = (size_t)nf * np;
-    if (!observations_finite(x, visible, nobs) || !sf_all_finite(R + 9, 9 * (size_t)(nf - 1)) ||
+    if (!sf_refine_observations_usable(x, visible, nf, np) ||
+        !sf_all_finite(R + 9, 9 * (size_t)(nf - 1)) ||
         !sf_all_finite(T + 3, 3 * (size_t)(nf - 1)) ||
         (X != NULL ? !sf_all_finite(X, 3 * (size_t)np) : !sf_all_finite(Z, (size_t)np)) ||
         (normal != NULL && !sf_all_finite(normal, 3)))
         return SUBSFM_ERR_NONFINITE;
+    return SUBSFM_OK;
+}
+
+/* Tracks repeated bit for bit count once: the distinct ones must give at
+ * least as many residuals as they have unknowns (all tracks identical:
+ * nothing fixes the cameras). */
+static subsfm_status check_distinct_tracks(const calib_slices *sl, const double *x,
+                                           const unsigned char *visible, int nf, int np, int planar)
+{
+    int nd;
+    long od;
+    sf_refine_distinct_tracks(&nd, &od, sl->order, x, visible, nf, np);
+    if (2 * od < camera_unknowns(nf, planar) + 3L * nd) return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
 }
 
@@ -361,6 +377,21 @@ static void frame_around_normal(double Q[9], const double n[3])
         Q[3 * a + 1] = u2[a];
         Q[3 * a + 2] = n[a];
     }
+}
+
+/* Units of the start: T, X (and a) divided by the power of two 2^e nearest
+ * above the gauge coordinate's magnitude, so that the problem is solved in
+ * units where that coordinate lies in [0.5, 1). The residuals do not change
+ * (bit for bit: a power of two scales exactly), but the columns of the
+ * Jacobian no longer depend on the caller's units: a start in units 1e12
+ * times larger would otherwise put the translation and point columns 1e24
+ * below the rotation columns, under the floor of Marquardt's scaling. */
+static void normalise_scale(calib_ctx *c, double *s, double big)
+{
+    size_t j;
+    frexp(big, &c->scale_exp);
+    for (j = c->oT; j < c->oQ; ++j) s[j] = ldexp(s[j], -c->scale_exp); /* T and X */
+    for (j = c->oA; j < c->oA + 2 * (size_t)c->nf; ++j) s[j] = ldexp(s[j], -c->scale_exp);
 }
 
 /* Fills ctx, the problem and the start state in w->state_a; indexes the camera
@@ -428,6 +459,7 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const cal
             if (v > big) { big = v; fixed_frame = i; fixed_slot = 3 + a; }
         }
     if (!(big > 0.0)) return SUBSFM_ERR_DEGENERATE;
+    normalise_scale(c, s, big);
     for (a = 0; a < c->nnz; ++a) c->cam_index[a] = -1;
     for (i = 1; i < nf; ++i)
         for (a = 0; a < 3 + nslot; ++a)
@@ -507,6 +539,8 @@ subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *
         return SUBSFM_ERR_NULL_POINTER;
     st = sf_refine_read_options(&o, opts);
     if (st != SUBSFM_OK) return st;
+    st = calibrated_loss(&loss, &o);
+    if (st != SUBSFM_OK) return st;
     st = sf_refine_check_report(report);
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, o.planar);
@@ -517,19 +551,19 @@ subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *
     if (st != SUBSFM_OK) return st;
     st = check_inputs(x, visible, R, T, Z, X, normal, nf, np);
     if (st != SUBSFM_OK) return st;
+    st = check_distinct_tracks(&sl, x, visible, nf, np, o.planar);
+    if (st != SUBSFM_OK) return st;
     st = calibrated_setup(&c, &pb, &sl, &w, x, visible, R, T, Z, X, normal, nf, np, o.planar);
     if (st != SUBSFM_OK) return st;
-    loss.type = o.loss;
-    loss.c2 = (o.loss_scale_px / o.focal_px) * (o.loss_scale_px / o.focal_px);
     run = sf_lm_run(&res, cost_history, &pb, &loss, &o, &w);
     if (run < 0) return run;
     s = res.state;
     for (i = 0; i < 9 * nf; ++i) R_out[i] = s[c.oR + i];
-    for (i = 0; i < 3 * nf; ++i) T_out[i] = s[c.oT + i];
+    for (i = 0; i < 3 * nf; ++i) T_out[i] = ldexp(s[c.oT + i], c.scale_exp);
     for (p = 0; p < np; ++p) {
-        Z_out[p] = s[c.oX + 3 * (size_t)p + 2];
+        Z_out[p] = ldexp(s[c.oX + 3 * (size_t)p + 2], c.scale_exp);
         if (X_out != NULL)
-            for (a = 0; a < 3; ++a) X_out[3 * p + a] = s[c.oX + 3 * (size_t)p + a];
+            for (a = 0; a < 3; ++a) X_out[3 * p + a] = ldexp(s[c.oX + 3 * (size_t)p + a], c.scale_exp);
     }
     if (normal_out != NULL) {
         for (a = 0; a < 3; ++a) normal_out[a] = o.planar ? s[c.oQ + 3 * a + 2] : 0.0;

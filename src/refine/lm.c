@@ -124,12 +124,27 @@ void sf_lm_layout(sf_arena *a, int nf, int np, int nc, int nnz, size_t state_len
     w->rhs = sf_arena_doubles(a, (size_t)nc);
 }
 
+subsfm_status sf_lm_loss_init(sf_lm_loss *loss, int type, double scale)
+{
+    loss->type = type;
+    loss->c2 = scale * scale;
+    /* a c2 of 0 (underflow) would make Huber's rho identically 0 and Cauchy's
+     * 0 log(inf); an infinite one Cauchy's inf log(1) */
+    if (type != SUBSFM_LOSS_NONE && !(loss->c2 >= DBL_MIN && loss->c2 <= DBL_MAX))
+        return SUBSFM_ERR_BAD_OPTION;
+    return SUBSFM_OK;
+}
+
 /* rho(s) and rho'(s) of the loss (header, refine section). */
 static double loss_value(const sf_lm_loss *l, double s)
 {
+    double t;
     switch (l->type) {
-    case SUBSFM_LOSS_HUBER: return s <= l->c2 ? s : 2.0 * sqrt(l->c2 * s) - l->c2;
-    case SUBSFM_LOSS_CAUCHY: return l->c2 * log1p(s / l->c2);
+    case SUBSFM_LOSS_HUBER: return s <= l->c2 ? s : 2.0 * sqrt(l->c2) * sqrt(s) - l->c2;
+    case SUBSFM_LOSS_CAUCHY:
+        t = s / l->c2;
+        /* s / c2 may overflow for a tiny c2: then log(1 + t) = log s - log c2 */
+        return l->c2 * (isfinite(t) ? log1p(t) : log(s) - log(l->c2));
     default: return s;
     }
 }
@@ -314,7 +329,8 @@ static subsfm_status damped_step(const sf_lm_problem *pb, double mu, sf_lm_work 
         }
     }
     if (nc > 0) {
-        for (a = 0; a < nc * nc; ++a) w->S[a] = w->U[a];
+        size_t e, ncc = (size_t)nc * nc;
+        for (e = 0; e < ncc; ++e) w->S[e] = w->U[e];
         for (j = 0; j < nc; ++j) {
             w->S[(size_t)j * nc + j] += mu * w->Dc[j];
             w->rhs[j] = -w->gc[j];

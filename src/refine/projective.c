@@ -19,6 +19,7 @@
 
 typedef struct proj_ctx {
     int m, n;
+    int *expP, *expX;    /* the state's P_i, X_j are the caller's times 2^-exp */
     const double *u;     /* u[m][n][2], the caller's */
     int *cam_index;      /* [m][11] */
     double C0[4];        /* centre of camera 0 */
@@ -31,7 +32,7 @@ typedef struct proj_ctx {
 } proj_ctx;
 
 typedef struct proj_slices {
-    int *cam_index;
+    int *cam_index, *order, *expP, *expX;
     double *BP, *BX, *gauge, *Q, *tau, *work;
     size_t lwork;
 } proj_slices;
@@ -49,6 +50,9 @@ static void projective_layout(sf_arena *a, int m, int n, proj_slices *s, sf_lm_w
     state_len = sf_size_add(sf_size_mul(12, (size_t)m, &ov), sf_size_mul(4, (size_t)n, &ov), &ov);
     if (ov) a->overflow = 1;
     s->cam_index = sf_arena_ints(a, sf_size_mul((size_t)m, NNZ_P, &a->overflow));
+    s->order = sf_arena_ints(a, (size_t)n);
+    s->expP = sf_arena_ints(a, (size_t)m);
+    s->expX = sf_arena_ints(a, (size_t)n);
     s->BP = sf_arena_doubles(a, sf_size_mul((size_t)m, 12 * NNZ_P, &a->overflow));
     s->BX = sf_arena_doubles(a, sf_size_mul((size_t)n, 12, &a->overflow));
     s->gauge = sf_arena_doubles(a, 12 * GAUGE_COLS);
@@ -63,6 +67,7 @@ static subsfm_status proj_check_sizes(int m, int n)
     if (m < 2 || n < 1) return SUBSFM_ERR_BAD_SIZE;
     if (m > 100000 || n > 100000000 || (double)m * n * 2.0 > 2e9) return SUBSFM_ERR_SIZE_OVERFLOW;
     if (2L * m * n < proj_camera_unknowns(m) + 3L * n) return SUBSFM_ERR_BAD_SIZE;
+    if (proj_camera_unknowns(m) > SF_LM_MAX_CAMERA_UNKNOWNS) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;
 }
 
@@ -74,8 +79,11 @@ subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n
     sf_arena a;
     proj_slices s;
     sf_lm_work w;
+    sf_lm_loss loss;
     if (size == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = sf_refine_read_options(&o, opts);
+    if (st != SUBSFM_OK) return st;
+    st = sf_lm_loss_init(&loss, o.loss, o.loss_scale_px);
     if (st != SUBSFM_OK) return st;
     st = proj_check_sizes(m, n);
     if (st != SUBSFM_OK) return st;
@@ -248,6 +256,47 @@ static double det3_cols(const double *P, int c0, int c1, int c2)
            P[c2] * (P[4 + c0] * P[8 + c1] - P[4 + c1] * P[8 + c0]);
 }
 
+/* Tracks repeated bit for bit count once (tracks.c): the distinct ones must
+ * give at least as many residuals as they have unknowns. */
+static subsfm_status check_distinct_tracks(const proj_slices *sl, const double *u,
+                                           const unsigned char *visible, int m, int n)
+{
+    int nd;
+    long od;
+    sf_refine_distinct_tracks(&nd, &od, sl->order, u, visible, m, n);
+    if (2 * od < proj_camera_unknowns(m) + 3L * nd) return SUBSFM_ERR_DEGENERATE;
+    return SUBSFM_OK;
+}
+
+/* The exponent e of 2^e with max |v_k| 2^-e in [0.5, 1) (no overflow of a norm). */
+static int magnitude_exponent(const double *v, int len)
+{
+    double big = 0.0;
+    int k, e;
+    for (k = 0; k < len; ++k) big = fmax(big, fabs(v[k]));
+    frexp(big, &e);
+    return e;
+}
+
+/* Each P_i and X_j divided by the power of two 2^e with max |v_k| 2^-e in [0.5, 1):
+ * the projections change by exact powers of two, the residuals not at all,
+ * and the Jacobian's columns no longer depend on the caller's units (P in
+ * units 1e12 times larger than X would put the camera columns 1e24 below
+ * the point columns, under the floor of Marquardt's scaling). */
+static void normalise_norms(proj_ctx *c, double *s)
+{
+    int i, j, q;
+    for (i = 0; i < c->m; ++i) {
+        c->expP[i] = magnitude_exponent(s + 12 * (size_t)i, 12);
+        for (q = 0; q < 12; ++q) s[12 * (size_t)i + q] = ldexp(s[12 * (size_t)i + q], -c->expP[i]);
+    }
+    for (j = 0; j < c->n; ++j) {
+        double *Xj = s + c->oX + 4 * (size_t)j;
+        c->expX[j] = magnitude_exponent(Xj, 4);
+        for (q = 0; q < 4; ++q) Xj[q] = ldexp(Xj[q], -c->expX[j]);
+    }
+}
+
 static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj_slices *sl,
                                       sf_lm_work *w, const double *u, const double *P,
                                       const double *X, int m, int n)
@@ -258,6 +307,8 @@ static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj
     c->n = n;
     c->u = u;
     c->cam_index = sl->cam_index;
+    c->expP = sl->expP;
+    c->expX = sl->expX;
     c->BP = sl->BP;
     c->BX = sl->BX;
     c->gauge = sl->gauge;
@@ -273,6 +324,8 @@ static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj
         if (!(sf_norm(s + 12 * (size_t)i, 12) > 0.0)) return SUBSFM_ERR_DEGENERATE;
     for (j = 0; j < n; ++j)
         if (!(sf_norm(s + c->oX + 4 * (size_t)j, 4) > 0.0)) return SUBSFM_ERR_DEGENERATE;
+    normalise_norms(c, s);
+    P = s; /* the checks below are scale-free; read the normalised cameras */
     /* C_0: the signed 3x3 minors of P_0 (P_0 C_0 = 0) */
     c->C0[0] = det3_cols(P, 1, 2, 3);
     c->C0[1] = -det3_cols(P, 0, 2, 3);
@@ -335,24 +388,28 @@ subsfm_status subsfm_refine_projective_solve(double *P_out, double *X_out, subsf
         return SUBSFM_ERR_NULL_POINTER;
     st = sf_refine_read_options(&o, opts);
     if (st != SUBSFM_OK) return st;
+    st = sf_lm_loss_init(&loss, o.loss, o.loss_scale_px);
+    if (st != SUBSFM_OK) return st;
     st = sf_refine_check_report(report);
     if (st != SUBSFM_OK) return st;
     st = proj_check_sizes(m, n);
     if (st != SUBSFM_OK) return st;
     st = proj_bind_workspace(&sl, &w, m, n, workspace, workspace_size);
     if (st != SUBSFM_OK) return st;
-    if (!sf_all_finite(u, 2 * (size_t)m * n) || !sf_all_finite(P, 12 * (size_t)m) ||
+    if (!sf_refine_observations_usable(u, NULL, m, n) || !sf_all_finite(P, 12 * (size_t)m) ||
         !sf_all_finite(X, 4 * (size_t)n))
         return SUBSFM_ERR_NONFINITE;
+    st = check_distinct_tracks(&sl, u, NULL, m, n);
+    if (st != SUBSFM_OK) return st;
     st = projective_setup(&c, &pb, &sl, &w, u, P, X, m, n);
     if (st != SUBSFM_OK) return st;
-    loss.type = o.loss;
-    loss.c2 = o.loss_scale_px * o.loss_scale_px;
     run = sf_lm_run(&res, cost_history, &pb, &loss, &o, &w);
     if (run < 0) return run;
-    for (i = 0; i < 12 * m; ++i) P_out[i] = res.state[i];
+    for (i = 0; i < m; ++i)
+        for (q = 0; q < 12; ++q) P_out[12 * i + q] = ldexp(res.state[12 * (size_t)i + q], c.expP[i]);
     for (j = 0; j < n; ++j)
-        for (q = 0; q < 4; ++q) X_out[(size_t)q * n + j] = res.state[c.oX + 4 * (size_t)j + q];
+        for (q = 0; q < 4; ++q)
+            X_out[(size_t)q * n + j] = ldexp(res.state[c.oX + 4 * (size_t)j + q], c.expX[j]);
     sf_refine_write_report(report, &res);
     return run;
 }

@@ -14,6 +14,12 @@
 
 /* Largest number of camera unknowns one observation depends on. */
 #define SF_LM_MAX_CAM_NNZ 11
+/* Largest reduced camera system: LAPACK indexes its nc x nc matrix with an
+ * int, so nc^2 must stay below 2^31 (46340^2 = 2147395600). */
+#define SF_LM_MAX_CAMERA_UNKNOWNS 46340
+/* Largest magnitude of an observed coordinate (calibrated: normalised units,
+ * projective: pixels): beyond it a squared residual could overflow. */
+#define SF_REFINE_MAX_OBSERVATION 1e100
 
 typedef struct sf_lm_problem {
     int nf;               /* cameras; observation k = i * np + p */
@@ -79,6 +85,24 @@ SF_INTERNAL subsfm_status sf_refine_read_options(subsfm_refine_options *out,
                                                  const subsfm_refine_options *opts);
 SF_INTERNAL subsfm_status sf_refine_check_report(const subsfm_refine_report *report);
 SF_INTERNAL void sf_refine_write_report(subsfm_refine_report *report, const sf_lm_result *res);
+
+/* The loss in force: c2 = scale^2 in the units of the squared residuals
+ * (scale = loss_scale_px / focal_px for the calibrated problem, loss_scale_px
+ * for the projective one). SUBSFM_ERR_BAD_OPTION for a robust loss whose c2
+ * is not a normal double (it would underflow to 0 or overflow). */
+SF_INTERNAL subsfm_status sf_lm_loss_init(sf_lm_loss *loss, int type, double scale);
+
+/* Tracks in the layout obs[nf][np][2], visible[nf][np] (NULL: all observed;
+ * unobserved entries are never read). The number of tracks that differ from
+ * every other in some observation, and how many observations those carry;
+ * order[np] is scratch. Cost O(np log np) track comparisons. */
+SF_INTERNAL void sf_refine_distinct_tracks(int *n_distinct, long *obs_distinct, int *order,
+                                           const double *obs, const unsigned char *visible,
+                                           int nf, int np);
+/* 1 when every observed coordinate is finite and at most
+ * SF_REFINE_MAX_OBSERVATION in magnitude. */
+SF_INTERNAL int sf_refine_observations_usable(const double *obs, const unsigned char *visible,
+                                              int nf, int np);
 
 /* Probes for the tests: build the problem exactly as the solver does, move
  * the start by delta (camera unknowns then point unknowns, n_unknowns in all;

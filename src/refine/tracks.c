@@ -1,0 +1,73 @@
+/* tracks.c - checks on the observations that both refinements share: the
+ * range of an observed coordinate, and the number of distinct tracks (a
+ * track repeated bit for bit adds residuals but no information: two copies
+ * of one point pull on the cameras exactly as one copy weighted twice). */
+#include "refine.h"
+#include <math.h>
+
+/* Tracks in the dense layout obs[nf][np][2] with an optional mask
+ * visible[nf][np] (NULL: all observed). */
+typedef struct track_table {
+    const double *obs;
+    const unsigned char *visible;
+    int nf, np;
+} track_table;
+
+static int seen(const track_table *t, size_t k) { return t->visible == NULL || t->visible[k] != 0; }
+
+/* Lexicographic order of tracks a and b over the frames: first whether the
+ * frame observes the track, then its two coordinates (unobserved entries
+ * compare equal: they are never read). -1, 0 or 1. */
+static int track_compare(const track_table *t, int a, int b)
+{
+    int i, c;
+    for (i = 0; i < t->nf; ++i) {
+        size_t ka = (size_t)i * t->np + a, kb = (size_t)i * t->np + b;
+        int sa = seen(t, ka), sb = seen(t, kb);
+        if (sa != sb) return sa < sb ? -1 : 1;
+        if (!sa) continue;
+        for (c = 0; c < 2; ++c) {
+            double u = t->obs[2 * ka + c], v = t->obs[2 * kb + c];
+            if (u != v) return u < v ? -1 : 1;
+        }
+    }
+    return 0;
+}
+
+static int track_less(const void *ctx, int a, int b)
+{
+    return track_compare((const track_table *)ctx, a, b) < 0;
+}
+
+void sf_refine_distinct_tracks(int *n_distinct, long *obs_distinct, int *order, const double *obs,
+                               const unsigned char *visible, int nf, int np)
+{
+    track_table t;
+    int q, i;
+    t.obs = obs;
+    t.visible = visible;
+    t.nf = nf;
+    t.np = np;
+    sf_sort_indices(order, np, track_less, &t);
+    *n_distinct = 0;
+    *obs_distinct = 0;
+    for (q = 0; q < np; ++q) {
+        int p = order[q];
+        if (q > 0 && track_compare(&t, order[q - 1], p) == 0) continue; /* a copy */
+        ++*n_distinct;
+        for (i = 0; i < nf; ++i) *obs_distinct += seen(&t, (size_t)i * np + p);
+    }
+}
+
+int sf_refine_observations_usable(const double *obs, const unsigned char *visible, int nf, int np)
+{
+    size_t k, nobs = (size_t)nf * np;
+    for (k = 0; k < nobs; ++k) {
+        if (visible != NULL && !visible[k]) continue;
+        /* !(|v| <= bound) is also true for NaN */
+        if (!(fabs(obs[2 * k]) <= SF_REFINE_MAX_OBSERVATION) ||
+            !(fabs(obs[2 * k + 1]) <= SF_REFINE_MAX_OBSERVATION))
+            return 0;
+    }
+    return 1;
+}

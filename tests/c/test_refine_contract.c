@@ -1,0 +1,244 @@
+/* test_refine_contract.c - Check suite for the contract breaks of issue 15 in
+ * src/refine (the reliability probe of 2026-12-19, D5, D6, W5, W6): results
+ * that do not depend on the start's units, robust scales that underflow,
+ * identical and duplicate tracks, the size of the reduced camera system, and
+ * observations too large to square. Each case failed before its fix. */
+#include "testutil.h"
+#include "test_refine_scenes.h"
+
+typedef struct run {
+    double R[NF * 9], T[NF * 3], Z[NP], X[NP * 3];
+    subsfm_refine_report rep;
+    int status;
+} run;
+
+static int calibrated(run *o, const double *x, const unsigned char *vis, const double *R,
+                      const double *T, const double *X, const subsfm_refine_options *opts)
+{
+    size_t sz = 0;
+    tu_buffer ws;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    subsfm_refine_report_init(&o->rep);
+    o->status = subsfm_refine_solve_visible(o->R, o->T, o->Z, o->X, NULL, &o->rep, NULL, x, vis, R, T,
+                                            NULL, X, NULL, NF, NP, opts, ws.ptr, sz);
+    tu_free(&ws);
+    return o->status;
+}
+
+/* The status of a projective solve whose workspace is sized for the defaults. */
+static int projective_status(const double *u, const double *P, const double *X,
+                             const subsfm_refine_options *opts)
+{
+    proj_out o;
+    size_t sz = 0;
+    tu_buffer ws;
+    int st;
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, PM, PN, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    st = subsfm_refine_projective_solve(o.P, o.X, NULL, NULL, u, P, X, PM, PN, opts, ws.ptr, sz);
+    tu_free(&ws);
+    return st;
+}
+
+static void scale_start(double *T, double *X, const double *T0, const double *X0, double f)
+{
+    int k;
+    for (k = 0; k < NF * 3; ++k) T[k] = T0[k] * f;
+    for (k = 0; k < NP * 3; ++k) X[k] = X0[k] * f;
+}
+
+/* D5: the start (T, X) in units 1e12 or 1e-20 times the scene's (the probe
+ * saw 3 iterations at 2.5x the minimum cost, and 5% above it) reaches the
+ * minimum of the unscaled start, scaled; a power of two gives the same bits. */
+START_TEST(calibrated_result_independent_of_start_units)
+{
+    scene s;
+    double R[NF * 9], T0[NF * 3], X0[NP * 3], T[NF * 3], X[NP * 3];
+    const double scales[] = { 1e12, 1e-20, 1e10, 1e-12 };
+    subsfm_refine_options o;
+    run ref, out;
+    int k, j;
+    draw_scene(&s, 11, 0, 0.15, 0.5);
+    perturb(R, T0, X0, &s, 12, 1.0, 0.03);
+    subsfm_refine_options_init(&o);
+    o.focal_px = FOCAL;
+    ck_assert_int_eq(calibrated(&ref, s.x, NULL, R, T0, X0, &o), SUBSFM_OK);
+    ck_assert_double_lt(ref.rep.final_cost, 0.5 * ref.rep.initial_cost);
+    for (k = 0; k < 4; ++k) {
+        scale_start(T, X, T0, X0, scales[k]);
+        ck_assert_int_eq(calibrated(&out, s.x, NULL, R, T, X, &o), SUBSFM_OK);
+        ck_assert_double_eq_tol(out.rep.final_cost, ref.rep.final_cost, 1e-9 * ref.rep.final_cost);
+        ck_assert_double_lt(tu_max_abs_diff(out.R, ref.R, NF * 9), 1e-7);
+        for (j = 0; j < NF * 3; ++j)
+            ck_assert_double_eq_tol(out.T[j] / scales[k], ref.T[j], 1e-7 * sf_norm(ref.T, NF * 3));
+        for (j = 0; j < NP; ++j) ck_assert_double_eq_tol(out.Z[j] / scales[k], ref.Z[j], 1e-7 * ref.Z[j]);
+    }
+    scale_start(T, X, T0, X0, ldexp(1.0, 40));
+    ck_assert_int_eq(calibrated(&out, s.x, NULL, R, T, X, &o), SUBSFM_OK);
+    ck_assert(memcmp(out.R, ref.R, sizeof ref.R) == 0);
+    ck_assert(out.rep.final_cost == ref.rep.final_cost && out.rep.iterations == ref.rep.iterations);
+    for (j = 0; j < NF * 3; ++j) ck_assert(ldexp(out.T[j], -40) == ref.T[j]);
+    for (j = 0; j < NP; ++j) ck_assert(ldexp(out.Z[j], -40) == ref.Z[j]);
+}
+END_TEST
+
+/* D5, projective: cameras in units 1e12 and points in units 1e-9 of the
+ * scene's reach the same minimum as the scene's own units. */
+START_TEST(projective_result_independent_of_start_units)
+{
+    pscene s;
+    double P0[PM * 12], X0[4 * PN], P[PM * 12], X[4 * PN];
+    proj_out ref, out;
+    int k;
+    draw_projective(&s, 21, 1.0);
+    perturb_projective(P0, X0, &s, 22, 1e-3);
+    ck_assert_int_eq(solve_projective(&ref, s.u, P0, X0, NULL), SUBSFM_OK);
+    for (k = 0; k < PM * 12; ++k) P[k] = P0[k] * 1e12;
+    for (k = 0; k < 4 * PN; ++k) X[k] = X0[k] * 1e-9;
+    ck_assert_int_eq(solve_projective(&out, s.u, P, X, NULL), SUBSFM_OK);
+    ck_assert_double_eq_tol(out.rep.final_cost, ref.rep.final_cost, 1e-9 * ref.rep.final_cost);
+    for (k = 0; k < PM * 12; ++k) ck_assert_double_eq_tol(out.P[k] * 1e-12, ref.P[k], 1e-6 * 1e3);
+}
+END_TEST
+
+/* D5 (robust variant): a loss scale whose square underflows or overflows
+ * was OK with zero iterations (Huber: rho identically 0) or
+ * POINT_AT_INFINITY (Cauchy: 0 log(inf)); it is now BAD_OPTION in the
+ * solvers and the workspace queries. A tiny scale that does not underflow
+ * still refines. */
+START_TEST(robust_scale_out_of_range_is_bad_option)
+{
+    scene s;
+    pscene ps;
+    double R[NF * 9], T[NF * 3], X[NP * 3];
+    const double bad[] = { 1e-200, 1e200 };
+    subsfm_refine_options o;
+    size_t sz;
+    run out;
+    int loss, k;
+    draw_scene(&s, 31, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 32, 1.0, 0.03);
+    draw_projective(&ps, 33, 1.0);
+    for (loss = SUBSFM_LOSS_HUBER; loss <= SUBSFM_LOSS_CAUCHY; ++loss)
+        for (k = 0; k < 2; ++k) {
+            subsfm_refine_options_init(&o);
+            o.loss = loss;
+            o.loss_scale_px = bad[k];
+            ck_assert_int_eq(calibrated(&out, s.x, NULL, R, T, X, &o), SUBSFM_ERR_BAD_OPTION);
+            ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+            ck_assert_int_eq(projective_status(ps.u, ps.P, ps.X, &o), SUBSFM_ERR_BAD_OPTION);
+            ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, PM, PN, &o),
+                             SUBSFM_ERR_BAD_OPTION);
+        }
+    subsfm_refine_options_init(&o);
+    o.loss = SUBSFM_LOSS_CAUCHY;
+    o.loss_scale_px = 1e-150; /* c^2 = 1e-300: s / c^2 overflows for the large residuals */
+    ck_assert_int_eq(calibrated(&out, s.x, NULL, R, T, X, &o), SUBSFM_OK);
+    ck_assert(isfinite(out.rep.final_cost) && out.rep.final_cost < out.rep.initial_cost);
+    ck_assert_int_gt(out.rep.iterations, 0);
+}
+END_TEST
+
+/* W5: all tracks identical (cost to 1e-31, cameras arbitrary), or only a
+ * few distinct tracks repeated, is DEGENERATE in both refinements; a scene
+ * with one duplicated track is still well posed and refines. */
+START_TEST(identical_tracks_are_degenerate)
+{
+    scene s;
+    pscene ps;
+    double R[NF * 9], T[NF * 3], X[NP * 3], x[NF * NP * 2], u[PM * PN * 2];
+    unsigned char vis[NF * NP];
+    run out;
+    proj_out pout;
+    int i, p, a;
+    draw_scene(&s, 41, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 42, 1.0, 0.03);
+    for (i = 0; i < NF; ++i)
+        for (p = 0; p < NP; ++p)
+            for (a = 0; a < 2; ++a) x[2 * (i * NP + p) + a] = s.x[2 * (i * NP) + a];
+    ck_assert_int_eq(calibrated(&out, x, NULL, R, T, X, NULL), SUBSFM_ERR_DEGENERATE);
+    memset(vis, 1, sizeof vis);
+    ck_assert_int_eq(calibrated(&out, x, vis, R, T, X, NULL), SUBSFM_ERR_DEGENERATE);
+    /* 3 distinct tracks: 48 residuals for 41 + 9 unknowns */
+    for (i = 0; i < NF; ++i)
+        for (p = 0; p < NP; ++p)
+            for (a = 0; a < 2; ++a) x[2 * (i * NP + p) + a] = s.x[2 * (i * NP + p % 3) + a];
+    ck_assert_int_eq(calibrated(&out, x, NULL, R, T, X, NULL), SUBSFM_ERR_DEGENERATE);
+    /* one track copied onto another: well posed */
+    memcpy(x, s.x, sizeof x);
+    for (i = 0; i < NF; ++i)
+        for (a = 0; a < 2; ++a) x[2 * (i * NP + 5) + a] = x[2 * (i * NP + 4) + a];
+    ck_assert_int_eq(calibrated(&out, x, NULL, R, T, X, NULL), SUBSFM_OK);
+    draw_projective(&ps, 43, 1.0);
+    for (i = 0; i < PM; ++i)
+        for (p = 0; p < PN; ++p)
+            for (a = 0; a < 2; ++a) u[2 * (i * PN + p) + a] = ps.u[2 * (i * PN) + a];
+    ck_assert_int_eq(solve_projective(&pout, u, ps.P, ps.X, NULL), SUBSFM_ERR_DEGENERATE);
+}
+END_TEST
+
+/* D6: the reduced camera system (6 nf - 7 unknowns, planar 5 nf - 4,
+ * projective 11 m - 15) is indexed by LAPACK with an int: its size is
+ * limited to 46340 unknowns (nc^2 < 2^31). Past it the queries gave a size
+ * (34 GB) and the solver computed nc * nc in int. */
+START_TEST(reduced_camera_system_size_limit)
+{
+    subsfm_refine_options o;
+    size_t sz;
+    subsfm_refine_options_init(&o);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 7724, 4, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 7725, 4, &o), SUBSFM_ERR_BAD_SIZE);
+    o.planar = 1;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 9268, 4, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 9269, 4, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, 4214, 8, NULL), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, 4215, 8, NULL), SUBSFM_ERR_BAD_SIZE);
+}
+END_TEST
+
+/* W6: one observation of 1e308 (finite, but its squared residual
+ * overflows) was reported as a point at infinity; an observed coordinate
+ * beyond 1e100 is now NONFINITE, and an unobserved one is never read. */
+START_TEST(absurd_observation_is_nonfinite)
+{
+    scene s;
+    pscene ps;
+    double R[NF * 9], T[NF * 3], X[NP * 3], x[NF * NP * 2], u[PM * PN * 2];
+    unsigned char vis[NF * NP];
+    run out;
+    proj_out pout;
+    draw_scene(&s, 51, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 52, 1.0, 0.03);
+    memcpy(x, s.x, sizeof x);
+    x[2 * (3 * NP + 7)] = 1e308;
+    ck_assert_int_eq(calibrated(&out, x, NULL, R, T, X, NULL), SUBSFM_ERR_NONFINITE);
+    x[2 * (3 * NP + 7)] = -1e101;
+    ck_assert_int_eq(calibrated(&out, x, NULL, R, T, X, NULL), SUBSFM_ERR_NONFINITE);
+    memset(vis, 1, sizeof vis);
+    ck_assert_int_eq(calibrated(&out, x, vis, R, T, X, NULL), SUBSFM_ERR_NONFINITE);
+    vis[3 * NP + 7] = 0;
+    ck_assert_int_eq(calibrated(&out, x, vis, R, T, X, NULL), SUBSFM_OK);
+    draw_projective(&ps, 53, 1.0);
+    memcpy(u, ps.u, sizeof u);
+    u[2 * (2 * PN + 3) + 1] = 1e308;
+    ck_assert_int_eq(solve_projective(&pout, u, ps.P, ps.X, NULL), SUBSFM_ERR_NONFINITE);
+}
+END_TEST
+
+static Suite *refine_contract_suite(void)
+{
+    Suite *s = suite_create("refine_contract");
+    TCase *tc = tcase_create("contract");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, calibrated_result_independent_of_start_units);
+    tcase_add_test(tc, projective_result_independent_of_start_units);
+    tcase_add_test(tc, robust_scale_out_of_range_is_bad_option);
+    tcase_add_test(tc, identical_tracks_are_degenerate);
+    tcase_add_test(tc, reduced_camera_system_size_limit);
+    tcase_add_test(tc, absurd_observation_is_nonfinite);
+    suite_add_tcase(s, tc);
+    return s;
+}
+
+int main(void) { return tu_run_suite(refine_contract_suite()); }
