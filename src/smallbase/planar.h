@@ -2,8 +2,9 @@
  * planar.h - the planar-motion translation/depth steps of paper 000, section 3
  * (internal). Each step takes the rank-2 structure factor of HD and returns
  * the inverse depths, the plane normal and the 3x2 matrix A with T = A M^T.
- * sf_sb_planar_sizes() / sf_sb_planar_step() (sb_internal.h) wrap them for
- * the driver of sb_solve.c.
+ * sf_sb_planar_sizes() / sf_sb_step_planar() (sb_internal.h, planar_method.c)
+ * wrap them for the driver of sb_solve.c. Files: planar_algebra.c (shared
+ * algebra, workspace), planar_steps.c (the systems), planar_method.c (hook).
  *
  * Notation (derived once, checked numerically on noise-free data):
  *   z = {Z^-1};  Phi(z) v = B(v) z with B(v) (2np x np) diagonal per block:
@@ -79,8 +80,8 @@ typedef struct sf_planar_state {
 typedef struct sf_planar_ws {
     int np, kmax;
     size_t lwork;
-    const double *xs, *ys;       /* frame-0 coordinates (set by sf_planar_step) */
-    const double *qr, *qtau;     /* Householder QR of Psi (set by sf_planar_step) */
+    const double *xs, *ys;       /* frame-0 coordinates (set by sf_planar_solve_system) */
+    const double *qr, *qtau;     /* Householder QR of Psi (set by sf_planar_solve_system) */
     double *s_full;              /* copy of S_full (2np x 2) */
     double *s_h;                 /* Q_psi^T S_full (2np x 2): rows 3.. are S in H coordinates */
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
@@ -94,6 +95,56 @@ typedef struct sf_planar_ws {
     double *w5;                  /* 2np x 5: orthonormal [Q1, S~], H^T (I - P_S) H = I - W W^T */
     double *work;                /* LAPACK scratch, lwork doubles */
 } sf_planar_ws;
+
+/* Columns of ws->vecs: single b uses 12 (hv 0-5, q3 6-8, its source 9-11). */
+#define SF_PLANAR_VEC_COLS 12
+#define SF_PLANAR_TWO_PI 6.283185307179586476925286766559
+
+/* ---- the shared algebra (planar_algebra.c) ----------------------------------- */
+
+/* An orthonormal basis a1, a2, b of R^3 with b along bin (bin != 0). */
+SF_INTERNAL void sf_planar_basis_around(double a1[3], double a2[3], double b[3], const double bin[3]);
+/* out = B(v) z (2np): the translational flow of v for inverse depths z, (2). */
+SF_INTERNAL void sf_planar_flow_vector(double *out, const double v[3], const double *z,
+                                       const sf_planar_ws *ws);
+/* c (2np x ncols, ld 2np) := Q_psi^T c: rows 3.. are then H c (H Psi = 0). */
+SF_INTERNAL subsfm_status sf_planar_apply_h(sf_planar_ws *ws, double *c, int ncols);
+/* q (rows x ncols, ld ldq) := an orthonormal basis of the columns of src
+ * (ld lds), by Gram-Schmidt applied twice; SUBSFM_ERR_DEGENERATE at rank < ncols. */
+SF_INTERNAL subsfm_status sf_planar_orthonormal_columns(double *q, int ldq, const double *src, int lds,
+                                                        int rows, int ncols);
+/* x := x - Q Q^T x for the rows-vector x and the orthonormal rows x nq Q. */
+SF_INTERNAL void sf_planar_project_off(double *x, const double *q, int ldq, int nq, int rows);
+/* Unit eigenvector of the largest eigenvalue of the symmetric 3x3 g (destroyed). */
+SF_INTERNAL subsfm_status sf_planar_top_eigenvector3(double out[3], double g[9], sf_planar_ws *ws);
+/* Leading left singular vector of the n x 3 matrix y (ld ld). */
+SF_INTERNAL subsfm_status sf_planar_leading_left_vector(double *out, const double *y, int n, int ld,
+                                                        sf_planar_ws *ws);
+/* z := -z when sum(z) < 0 (depths positive); SUBSFM_ERR_DEGENERATE when the sum is 0. */
+SF_INTERNAL subsfm_status sf_planar_make_depths_positive(double *z, int np);
+
+/* Homogeneous least squares by normal equations: the systems (8)-(15) are
+ * summed block by block into their Gram matrix G = sum_blocks B^T B (k x k),
+ * each block formed directly as diagonal minus low rank; the null vector is
+ * the eigenvector of the smallest eigenvalue (planar_algebra.c). */
+typedef struct sf_planar_acc {
+    double *g;       /* G (k x k, ld k) */
+    int k, rows;     /* rows: of the stacked system, for the rank check */
+} sf_planar_acc;
+SF_INTERNAL void sf_planar_acc_start(sf_planar_acc *acc, sf_planar_ws *ws, int k);
+/* G (symmetric, ld ldg) -= C C^T for C (n x 5, ld n). */
+SF_INTERNAL void sf_planar_subtract_gram5(double *G, int ldg, const double *C, int n);
+/* Unit eigenvector of the smallest eigenvalue of G into ws->sol[0..k). */
+SF_INTERNAL subsfm_status sf_planar_acc_null_vector(sf_planar_acc *acc, sf_planar_ws *ws);
+
+/* A = V U^-1 with U from (5) given z: T = V U^-1 M^T. */
+SF_INTERNAL subsfm_status sf_planar_translations_for_basis(double A[6], const double V[6],
+                                                           const double *z, sf_planar_ws *ws);
+/* The same for the plane with this normal (V spans the plane). */
+SF_INTERNAL subsfm_status sf_planar_translations_for_normal(double A[6], const double *z,
+                                                            const double normal[3], sf_planar_ws *ws);
+/* The sign rule of the output normal: unit, its largest-magnitude component positive. */
+SF_INTERNAL void sf_planar_orient_normal(double n[3]);
 
 /* Reserves every slice a step of this method needs for np points (the size
  * does not depend on m). */
@@ -113,7 +164,7 @@ SF_INTERNAL void sf_planar_state_init(sf_planar_state *st, uint64_t seed);
  * are written only on SUBSFM_OK; the state is updated then too. Cost
  * O(m np^2) plus an np x np eigenvector (inverse iteration on a Cholesky
  * factor, O(np^3)); intersection O(np^3) for its 3np unknowns. Memory O(np^2). */
-SF_INTERNAL subsfm_status sf_planar_step(double *z, double A[6], double normal[3], const double *xs,
+SF_INTERNAL subsfm_status sf_planar_solve_system(double *z, double A[6], double normal[3], const double *xs,
                                          const double *ys, int np, const double *qr,
                                          const double *qtau, const double *S_full,
                                          const sf_planar_params *p, sf_planar_state *st,

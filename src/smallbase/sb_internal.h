@@ -358,7 +358,7 @@ static inline int sf_sb_refit_only(const sf_sb_state *st)
     return st->have_estimate && st->last_change < 1e-2 && st->opts->refit_steps > 0;
 }
 
-/* Planar methods (planar.c, issue 4). scratch and persist sizes in doubles for
+/* Planar methods (planar_method.c, issue 4). scratch and persist sizes in doubles for
  * a method of SUBSFM_SB_METHOD_SINGLE_B .. _HYBRID, and the step itself. The
  * step may return SUBSFM_ERR_BAD_OPTION for a method it does not build.
  * The driver reserves the sizes of HYBRID (what AUTO uses for planar motion)
@@ -369,6 +369,6 @@ static inline int sf_sb_refit_only(const sf_sb_state *st)
  * normal = V1 x V2), sf_sb_fit_translations, sf_sb_cost. */
 SF_INTERNAL subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_doubles,
                                              size_t *persist_doubles);
-SF_INTERNAL subsfm_status sf_sb_planar_step(int method, sf_sb_state *st);
+SF_INTERNAL subsfm_status sf_sb_step_planar(int method, sf_sb_state *st);
 
 #endif /* SUBSFM_SB_INTERNAL_H */

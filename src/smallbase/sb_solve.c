@@ -600,7 +600,7 @@ static subsfm_status method_step(int method, sf_sb_state *st)
     case SUBSFM_SB_METHOD_GENERAL: return step_general(st);
     case SUBSFM_SB_METHOD_LINEAR: return step_linear(st);
     case SUBSFM_SB_METHOD_LINEAR_MOTION: return step_linear_motion(st);
-    default: return sf_sb_planar_step(method, st);
+    default: return sf_sb_step_planar(method, st);
     }
 }
 

@@ -1,5 +1,5 @@
 /* test_smallbase_planar.c - Check suite "smallbase-planar": the planar-motion
- * steps of paper 000 section 3 (src/smallbase/planar.c) on exact rank-2
+ * steps of paper 000 section 3 (src/smallbase/planar_steps.c) on exact rank-2
  * displacement data, and the planar methods through the public solver. */
 #include "testutil.h"
 #include "sb_scene_util.h"
@@ -127,7 +127,7 @@ static void run_step(int method, uint64_t seed, const double *normal, double tol
     /* two calls: the first starts from no normal, the second from the first's */
     for (it = 0; it < 2; ++it) {
         double err_z, err_t, err_n;
-        ck_assert_int_eq(sf_planar_step(z, A, nrm, xs, ys, NP, qr, qtau, S_full, &prm, &st, &ws), SUBSFM_OK);
+        ck_assert_int_eq(sf_planar_solve_system(z, A, nrm, xs, ys, NP, qr, qtau, S_full, &prm, &st, &ws), SUBSFM_OK);
         for (i = 0; i < NF - 1; ++i)
             for (k = 0; k < 3; ++k) T[3 * i + k] = A[k] * M[i] + A[3 + k] * M[i + NF - 1];
         err_z = angle_deg(z, s.z, NP);
