@@ -5,7 +5,7 @@
 #   make demo       run the main example
 #   make bench      accuracy and speed benchmarks (bench/)
 #   make check-asan C suites under AddressSanitizer and UBSan
-#   make install / uninstall
+#   make install / uninstall   (PYTHON=python3: also pip-installs bindings/python)
 
 CC      ?= cc
 CFLAGS  ?= -O2 -g
@@ -15,6 +15,7 @@ LIBDIR  ?= $(PREFIX)/lib
 INCLUDEDIR ?= $(PREFIX)/include
 PKGCONFIGDIR ?= $(LIBDIR)/pkgconfig
 DESTDIR ?=
+PYTHON  ?=
 BUILD   ?= build
 
 # The version lives only in include/subsfm.h.
@@ -54,7 +55,7 @@ PY := $(VENV)/bin/python
 # Small matrices: a threaded OpenBLAS is 10-200x slower (DESIGN.md).
 RUNENV := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 
-.PHONY: all lib deps venv test test-c test-python check-symbols check-install demo bench \
+.PHONY: all lib deps venv test test-c test-python check-symbols check-install check-python-install demo bench \
         check-asan check-abi check-cross check-fuzz examples install uninstall clean
 
 all: lib
@@ -110,9 +111,10 @@ test-c: $(TEST_BINS)
 	@fail=0; for t in $(TEST_BINS); do echo "== $$t"; $(RUNENV) CK_DEFAULT_TIMEOUT=120 $$t || fail=1; done; \
 	  if [ $$fail -ne 0 ]; then echo "C tests FAILED"; exit 1; fi
 
+# -rs: the summary lists every skipped test with its reason.
 test-python: lib examples
 	$(RUNENV) SUBSFM_LIBRARY=$(CURDIR)/$(BUILD)/$(SONAME) PYTHONPATH=bindings/python \
-	  $(PY) -m pytest -q tests/python
+	  $(PY) -m pytest -q -rs tests/python
 
 check-symbols: lib
 	@sh tests/check_symbols.sh $(STATIC) $(SHARED)
@@ -120,8 +122,14 @@ check-symbols: lib
 check-install: lib
 	@sh tests/check_install.sh "$(MAKE)" "$(CC)"
 
-demo: venv
-	@$(MAKE) --no-print-directory lib examples
+# pip install ./bindings/python into a fresh venv outside the checkout, then a
+# solve and the command-line tool on tests/fixtures (CI runs it).
+check-python-install: lib
+	@sh scripts/check-python-install.sh
+
+# The C demo needs the library and the example only (no Python environment).
+demo: deps
+	@$(MAKE) --no-print-directory $(BUILD)/examples/demo
 	$(RUNENV) $(BUILD)/examples/demo
 
 bench: venv
@@ -155,9 +163,17 @@ install: lib
 	ln -sf libsubsfm.so.$(VERSION) $(DESTDIR)$(LIBDIR)/$(SONAME)
 	ln -sf $(SONAME) $(DESTDIR)$(LIBDIR)/libsubsfm.so
 	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@LIBDIR@|$(LIBDIR)|g' -e 's|@INCLUDEDIR@|$(INCLUDEDIR)|g' \
-	    -e 's|@VERSION@|$(VERSION)|g' -e 's|@REQUIRES@|$(PKG_LIBS)|g' subsfm.pc.in \
+	    -e 's|@VERSION@|$(VERSION)|g' -e 's|@LIBS_PRIVATE@|$(strip $(DEPS_LIBS))|g' subsfm.pc.in \
 	    > $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
 	chmod 644 $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
+	@if [ -n "$(PYTHON)" ]; then \
+	  echo "install: the Python package into $(PYTHON)"; \
+	  PKG_CONFIG_PATH="$(DESTDIR)$(PKGCONFIGDIR)$${PKG_CONFIG_PATH:+:$$PKG_CONFIG_PATH}" \
+	    $(PYTHON) -m pip install --disable-pip-version-check -q ./bindings/python; \
+	else \
+	  echo "install: C library in $(DESTDIR)$(LIBDIR). Python package: make install PYTHON=python3," \
+	       "or PKG_CONFIG_PATH=$(DESTDIR)$(PKGCONFIGDIR) pip install ./bindings/python"; \
+	fi
 
 uninstall:
 	rm -f $(DESTDIR)$(INCLUDEDIR)/subsfm.h $(DESTDIR)$(LIBDIR)/libsubsfm.a \
@@ -165,4 +181,5 @@ uninstall:
 	      $(DESTDIR)$(LIBDIR)/libsubsfm.so $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
 
 clean:
-	rm -rf $(BUILD) build-asan build-abi build-fuzz build-fuzz-faults $(CDEF)
+	rm -rf $(BUILD) build-asan build-abi build-fuzz build-fuzz-faults $(CDEF) \
+	  bindings/python/build bindings/python/subsfm.egg-info

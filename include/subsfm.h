@@ -168,6 +168,27 @@ SUBSFM_API subsfm_status subsfm_depth_error(double *err_deg, const double *Z_tru
 SUBSFM_API subsfm_status subsfm_normal_error(double *err_deg, const double *n_true,
                                              const double *n_est);
 
+/** Re-projection residual of a calibrated solution: the RMS distance, in
+ *  normalised image units, between x[i][p] and the projection of point p under
+ *  paper 000's model (1), lambda x^i = R^i (x^0_p - T^i / Z_p), over the observed
+ *  entries of frames 1..nf-1 (frame 0 holds the rays). The figure
+ *  subsfm_sb_report.residual reports, for any (R, T, Z), e.g. a refined one.
+ *  @param rms      out: the RMS distance (written only on SUBSFM_OK)
+ *  @param x        [nf][np][2] normalised image coordinates
+ *  @param visible  [nf][np] 1 = observed, 0 = not (never read then), or NULL for
+ *                  every entry; frame 0 must observe every point
+ *  @param R        [nf][3][3] rotations; T [nf][3] camera centres in frame-0
+ *                  coordinates (row 0 not read); Z [np] depths in frame 0
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (nf < 2,
+ *  np < 1, no observed entry past frame 0), SUBSFM_ERR_SIZE_OVERFLOW,
+ *  SUBSFM_ERR_BAD_OPTION (a mask entry not 0 or 1, or 0 in frame 0),
+ *  SUBSFM_ERR_NONFINITE, SUBSFM_ERR_POINT_AT_INFINITY (Z_p <= 0, or an observed
+ *  point on or behind a camera's image plane). Cost O(nf np). */
+SUBSFM_API subsfm_status subsfm_reprojection_rms(double *rms, const double *x,
+                                                 const unsigned char *visible, const double *R,
+                                                 const double *T, const double *Z, int nf,
+                                                 int np);
+
 /** Most parameters (columns) subsfm_outliers() accepts. */
 #define SUBSFM_OUTLIERS_MAX_PARAMS 64
 

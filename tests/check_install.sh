@@ -23,11 +23,10 @@ export PKG_CONFIG_SYSROOT_DIR="$stage" PKG_CONFIG_PATH="$stage/usr/lib/pkgconfig
 flags=$(pkg-config --cflags --libs subsfm)
 $CC_CMD -std=c99 "$stage/hello.c" -o "$stage/hello" $flags
 LD_LIBRARY_PATH="$stage/usr/lib" "$stage/hello"
-# the static library links too, with its dependencies (pkg-config --static
-# would also ask for the Fortran runtime's development files, which Debian's
-# LAPACKE names but does not need here)
-sflags="$(pkg-config --cflags subsfm) $(pkg-config --libs lapacke blas) -lm"
-$CC_CMD -std=c99 "$stage/hello.c" -o "$stage/hello-static" "$stage/usr/lib/libsubsfm.a" $sflags
+# the static library links too, with the dependencies `pkg-config --static`
+# names (subsfm.pc lists LAPACKE and BLAS's own link flags: no Fortran runtime)
+sflags="$(pkg-config --cflags subsfm) $stage/usr/lib/libsubsfm.a $(pkg-config --static --libs subsfm)"
+$CC_CMD -std=c99 "$stage/hello.c" -o "$stage/hello-static" $sflags
 "$stage/hello-static" >/dev/null
 $MAKE_CMD --no-print-directory -s uninstall DESTDIR="$stage" PREFIX=/usr >/dev/null
 left=$(find "$stage/usr" -type f -o -type l)

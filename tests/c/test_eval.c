@@ -702,6 +702,90 @@ START_TEST(scene_allocates_nothing)
 END_TEST
 #endif
 
+/* ---- re-projection residual --------------------------------------------------- */
+
+/* Noise-free: the ground truth re-projects to rounding; one perturbed entry
+ * moves the RMS by exactly its share, and masking it out removes it again. */
+START_TEST(reprojection_rms_of_the_truth)
+{
+    subsfm_sb_scene_options o = options(SUBSFM_MOTION_GENERAL, 3);
+    scene s = scene_alloc(o.np, o.nf);
+    unsigned char vis[8 * 20];
+    double rms = SENTINEL, shift = 1e-3;
+    size_t k = (size_t)(2 * o.np + 5) * 2; /* frame 2, point 5, u */
+    ck_assert_int_eq(scene_draw(&s, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_OK);
+    ck_assert(rms < 1e-14);
+    s.x[k] += shift;
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_OK);
+    ck_assert(fabs(rms - shift / sqrt((double)((o.nf - 1) * o.np))) < 1e-12);
+    memset(vis, 1, sizeof vis);
+    vis[2 * o.np + 5] = 0;
+    s.x[k] = NAN; /* an unobserved entry is never read */
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, vis, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_OK);
+    ck_assert(rms < 1e-14);
+    scene_free(&s);
+}
+END_TEST
+
+/* The figure subsfm_sb_solve() reports as report.residual. */
+START_TEST(reprojection_rms_is_the_report_residual)
+{
+    int m;
+    for (m = 0; m < 3; ++m) {
+        subsfm_sb_scene_options o = options(motions[m], 11);
+        scene s = scene_alloc(o.np, o.nf);
+        subsfm_sb_options so;
+        subsfm_sb_report rep;
+        tu_buffer ws;
+        size_t bytes;
+        double R[8 * 9], T[8 * 3], Z[20], rms = SENTINEL;
+        o.noise_px = 1.0;
+        ck_assert_int_eq(scene_draw(&s, &o), SUBSFM_OK);
+        subsfm_sb_options_init(&so);
+        subsfm_sb_report_init(&rep);
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, o.nf, o.np, &so), SUBSFM_OK);
+        ws = tu_alloc(bytes, 0);
+        ck_assert_int_ge(subsfm_sb_solve(R, T, Z, &rep, s.x, o.nf, o.np, NULL, &so, ws.ptr, bytes), 0);
+        ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, R, T, Z, o.nf, o.np), SUBSFM_OK);
+        ck_assert(rep.residual > 1e-4);
+        ck_assert(fabs(rms - rep.residual) <= 1e-12 * rep.residual);
+        tu_free(&ws);
+        scene_free(&s);
+    }
+}
+END_TEST
+
+START_TEST(reprojection_rms_statuses)
+{
+    subsfm_sb_scene_options o = options(SUBSFM_MOTION_GENERAL, 5);
+    scene s = scene_alloc(o.np, o.nf);
+    unsigned char vis[8 * 20];
+    double rms = SENTINEL;
+    ck_assert_int_eq(scene_draw(&s, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_reprojection_rms(NULL, s.x, NULL, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, NULL, o.nf, o.np), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, s.Z, 1, o.np), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, s.Z, o.nf, 0), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, s.Z, INT_MAX, INT_MAX),
+                     SUBSFM_ERR_SIZE_OVERFLOW);
+    memset(vis, 1, sizeof vis);
+    vis[3] = 0; /* frame 0 holds the rays */
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, vis, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_ERR_BAD_OPTION);
+    vis[3] = 1;
+    vis[o.np + 3] = 2;
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, vis, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_ERR_BAD_OPTION);
+    memset(vis + o.np, 0, sizeof vis - (size_t)o.np);
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, vis, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_ERR_BAD_SIZE);
+    s.Z[4] = -s.Z[4];
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_ERR_POINT_AT_INFINITY);
+    s.Z[4] = NAN;
+    ck_assert_int_eq(subsfm_reprojection_rms(&rms, s.x, NULL, s.R, s.T, s.Z, o.nf, o.np), SUBSFM_ERR_NONFINITE);
+    ck_assert(rms == SENTINEL);
+    scene_free(&s);
+}
+END_TEST
+
 static Suite *eval_suite(void)
 {
     Suite *s = suite_create("eval");
@@ -723,6 +807,9 @@ static Suite *eval_suite(void)
     tcase_add_test(tc, scene_points_in_front_under_wide_motion);
     tcase_add_test(tc, scene_degenerate_leaves_outputs_untouched);
     tcase_add_test(tc, scene_statuses);
+    tcase_add_test(tc, reprojection_rms_of_the_truth);
+    tcase_add_test(tc, reprojection_rms_is_the_report_residual);
+    tcase_add_test(tc, reprojection_rms_statuses);
 #ifndef SUBSFM_ASAN
     tcase_add_test(tc, scene_allocates_nothing);
 #endif

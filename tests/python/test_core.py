@@ -46,7 +46,7 @@ def test_as_array_checks_shape_and_converts():
     np.array([1.0, None], dtype=object),
 ])
 def test_as_array_refuses_non_real_dtypes(value):
-    with pytest.raises(ValueError, match=r"v must be a real float array of shape \(2\)"):
+    with pytest.raises(ValueError, match=r"v must be a real float array of shape \(2,\)"):
         _lib.as_array(value, (2,), "v")
 
 

@@ -102,11 +102,11 @@ def test_bad_input():
     assert info.value.status == subsfm.lib.SUBSFM_ERR_BAD_OPTION
     with pytest.raises(ValueError, match=r"R_est must have shape \(3, 3\)"):
         subsfm.rotation_error(np.eye(3), np.eye(4))
-    with pytest.raises(ValueError, match=r"T_est must have shape \(4, 3\)"):
+    with pytest.raises(ValueError, match=r"T_est must have shape \(nf=4, 3\)"):
         subsfm.translation_error(np.zeros((4, 3)), np.zeros((3, 3)))
-    with pytest.raises(ValueError, match=r"n_true must have shape \(3\)"):
+    with pytest.raises(ValueError, match=r"n_true must have shape \(3,\)"):
         subsfm.normal_error([1.0, 0.0], [1.0, 0.0])
-    with pytest.raises(ValueError, match=r"errors must have shape \(n, n\)"):
+    with pytest.raises(ValueError, match=r"errors must have shape \(ntrials, nparams\), got \(5,\)"):
         subsfm.outliers(np.zeros(5))
     with pytest.raises(subsfm.Error) as info:
         subsfm.depth_error(np.zeros(3), np.ones(3))

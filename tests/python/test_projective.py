@@ -75,7 +75,7 @@ def test_not_converged_flag():
 
 def test_bad_inputs_raise():
     u, _, _ = _scene(m=6, n=12)
-    with pytest.raises(ValueError, match=r"u must have shape \(n, n, 2\)"):
+    with pytest.raises(ValueError, match=r"u must have shape \(m, n, 2\)"):
         subsfm.projective(np.zeros((6, 12, 3)))
     with pytest.raises(subsfm.Error) as e:
         subsfm.projective(u[:1])
@@ -156,7 +156,7 @@ def test_stream_bad_frames_leave_state_valid():
     for i in range(3):
         s.add_frame(u[i])
     before = (s.P.copy(), s.X.copy(), s.sigma_hat)
-    with pytest.raises(ValueError, match=r"\(12, 2\)"):
+    with pytest.raises(ValueError, match=r"\(n_points=12, 2\)"):
         s.add_frame(u[3, :11])
     bad = u[3].copy()
     bad[0, 0] = np.inf

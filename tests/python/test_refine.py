@@ -92,7 +92,7 @@ def test_robust_loss_ignores_gross_errors():
 
 def test_calibrated_bad_input():
     x, R, T, X, _ = _scene(7)
-    with pytest.raises(ValueError, match=r"R must have shape \(8, 3, 3\)"):
+    with pytest.raises(ValueError, match=r"R must have shape \(nf=8, 3, 3\)"):
         subsfm.refine(x, R[:3], T, X=X)
     with pytest.raises(ValueError, match="Z"):
         subsfm.refine(x, R, T)
@@ -174,24 +174,31 @@ def test_visible_bad_masks():
     x, R, T, X, _ = _scene(51)
     nf, np_ = x.shape[:2]
     ones = np.ones((nf, np_), bool)
-    with pytest.raises(ValueError, match=r"visible must have shape \(8, 20\)"):
+    with pytest.raises(ValueError, match=r"visible must have shape \(nf=8, np=20\)"):
         subsfm.refine(x, R, T, X=X, visible=ones[:, :5])
     with pytest.raises(ValueError, match="dtype"):
         subsfm.refine(x, R, T, X=X, visible=ones.astype(float))
-    with pytest.raises(ValueError, match="0 or 1"):
-        subsfm.refine(x, R, T, X=X, visible=ones * 2)
+    # the rules are checked by the library; its statuses get the rule as a hint
+    L = subsfm.lib
+    for bad in (ones * 2, ones.astype(np.int64) * 257, -ones.astype(np.int16)):
+        with pytest.raises(subsfm.Error, match="every entry must be 0 or 1") as e:
+            subsfm.refine(x, R, T, X=X, visible=bad)
+        assert e.value.status == L.SUBSFM_ERR_BAD_OPTION
     v = ones.copy()
     v[0, 3] = False
-    with pytest.raises(ValueError, match=r"frame 0 must observe every point.*\[3\]"):
+    with pytest.raises(subsfm.Error, match=r"frame 0 must observe every point") as e:
         subsfm.refine(x, R, T, X=X, visible=v)
+    assert e.value.status == L.SUBSFM_ERR_BAD_OPTION
     v = ones.copy()
     v[1:, 7] = False
-    with pytest.raises(ValueError, match=r"points \[7\] are observed in no frame but frame 0"):
+    with pytest.raises(subsfm.Error, match=r"every point must be observed in a frame besides 0") as e:
         subsfm.refine(x, R, T, X=X, visible=v)
+    assert e.value.status == L.SUBSFM_ERR_DEGENERATE
     v = ones.copy()
     v[5, 2:] = False
-    with pytest.raises(ValueError, match=r"frames \[5\] observe fewer than 3 points"):
+    with pytest.raises(subsfm.Error, match=r"every frame besides 0 must observe at least 3 points") as e:
         subsfm.refine(x, R, T, X=X, visible=v)
+    assert e.value.status == L.SUBSFM_ERR_DEGENERATE
     # every per-frame and per-point rule met, yet fewer residuals than unknowns
     v = np.zeros((nf, np_), bool)
     v[0] = True
@@ -246,7 +253,7 @@ def test_projective_noise_free_and_contract():
 
 def test_projective_bad_input():
     u, P, X = _projective_scene(11)
-    with pytest.raises(ValueError, match=r"X must have shape \(4, 15\)"):
+    with pytest.raises(ValueError, match=r"X must have shape \(4, n=15\), got \(15, 4\)"):
         subsfm.refine_projective(u, P, X.T)
     Pd = P.copy()
     Pd[1] = 2 * P[0]

@@ -94,7 +94,8 @@ def test_bad_input_statuses():
     s = subsfm.scene_small_baseline(seed=3)
     x = s.x
     assert status_of(lambda: subsfm.small_baseline(x[:1])) == L.SUBSFM_ERR_BAD_SIZE
-    assert status_of(lambda: subsfm.small_baseline(x[:, :7])) == L.SUBSFM_ERR_BAD_SIZE
+    with pytest.warns(subsfm.InputWarning, match="8 frames of 7 points"):
+        assert status_of(lambda: subsfm.small_baseline(x[:, :7])) == L.SUBSFM_ERR_BAD_SIZE
     assert status_of(lambda: subsfm.small_baseline(x[:3], motion="general")) == L.SUBSFM_ERR_BAD_SIZE
     bad = x.copy()
     bad[2, 3, 0] = np.nan
@@ -127,7 +128,7 @@ def test_bad_python_arguments():
         subsfm.small_baseline(s.x, motion="spiral")
     with pytest.raises(ValueError, match="method"):
         subsfm.small_baseline(s.x, method="magic")
-    with pytest.raises(ValueError, match=r"shape \(n, n, 2\)"):
+    with pytest.raises(ValueError, match=r"x must have shape \(nf, np, 2\), got \(8, 20, 3\)"):
         subsfm.small_baseline(np.zeros((8, 20, 3)))
     with pytest.raises(ValueError, match="initial_rotations"):
         subsfm.small_baseline(s.x, initial_rotations=np.zeros((7, 3, 3)))

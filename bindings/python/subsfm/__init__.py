@@ -5,13 +5,14 @@ numpy.ascontiguousarray turns into float64 of the documented shape) and
 returns new numpy arrays. A C status that is an error raises subsfm.Error
 carrying `.status` and the library's text."""
 from ._lib import Error, ffi, lib, status_string
+from ._checks import InputWarning
 
 __version__ = ffi.string(lib.subsfm_version_string()).decode()
 version_number = lib.subsfm_version_number()
 
 # ---- eval (error measures and scene generators) ----
-from .eval import (SmallBaselineScene, depth_error, normal_error, outliers, rotation_error,
-                   rotation_error_mean, scene_small_baseline, translation_error,
+from .eval import (SmallBaselineScene, depth_error, normal_error, outliers, reprojection_rms,
+                   rotation_error, rotation_error_mean, scene_small_baseline, translation_error,
                    vector_angle_error)
 
 # ---- smallbase (paper 000) ----

@@ -1,10 +1,16 @@
 """Projective iterative factorization (paper 001): batch solve, recursive
 stream, and the evaluation helpers of its section 5 (scene generator,
 Euclidean fit, five-point invariant). No algorithm lives here."""
-import numpy as np
+from __future__ import annotations
 
-from . import _lib
-from ._lib import as_array, check, dptr, ffi, lib, set_option
+import copy as _copy
+from typing import Optional
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from . import _checks, _lib
+from ._lib import as_array, as_bool, check, dptr, ffi, lib, set_flag, set_option
 
 _DEPTHS = {"balanced": lib.SUBSFM_PROJ_DEPTHS_BALANCED,
            "relative": lib.SUBSFM_PROJ_DEPTHS_RELATIVE,
@@ -51,8 +57,10 @@ def _depths_code(kinetic, depths):
     return _DEPTHS[depths]
 
 
-def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False, depths="balanced",
-               refine=False, refine_options=None, acceleration=None):
+def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10,
+               dual: bool = False, kinetic: bool = False, depths: str = "balanced",
+               refine: bool = False, refine_options: Optional[dict] = None,
+               acceleration: Optional[int] = None) -> ProjectiveResult:
     """Projective structure and motion from pixel tracks u of shape (m, n, 2)
     (m >= 2 images, n >= 6 points, 2mn - 3n - 11m + 15 > 0). `depths`:
     "balanced" (default: each point's depths balanced to unit rms, a fixed
@@ -65,19 +73,28 @@ def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False
     its keyword arguments): P, X, depths (= (P_i X_j)_3) and sigma_hat are
     the refined ones. `acceleration`: Anderson acceleration depth of the
     depth iteration, 0 for the plain iteration (None: the C default, 5);
-    the same fixed point in far fewer iterations."""
-    u = as_array(u, (None, None, 2), "u")
+    the same fixed point in far fewer iterations.
+    Raises ValueError for (-1, -1) missing-data markers; an error status on
+    a u with more images than points mentions a likely transposition."""
+    u = as_array(u, ("m", "n", 2), "u")
     m, n = u.shape[0], u.shape[1]
+    _checks.refuse_missing_markers(u, "u", "projective")
+    refine = as_bool(refine, "refine")
+    if refine_options is not None and not isinstance(refine_options, dict):
+        raise ValueError("projective: refine_options must be a dict of refine_projective() "
+                         "keyword arguments, got %r" % (refine_options,))
     opts = ffi.new("subsfm_proj_options *")
     lib.subsfm_proj_options_init(opts)
     set_option(opts, "max_iterations", max_iterations, int)
     set_option(opts, "tolerance", tolerance, float)
-    opts.depths = _depths_code(kinetic, depths)
-    opts.dual = 1 if dual else 0
+    opts.depths = _depths_code(as_bool(kinetic, "kinetic"), depths)
+    set_flag(opts, "dual", dual)
     if acceleration is not None:
         set_option(opts, "acceleration", acceleration, int)
     size = ffi.new("size_t *")
-    check(lib.subsfm_proj_workspace_size(size, m, n, opts), "projective")
+    hint = _checks.track_hint(u, "u", ("m", "n"), " (the solver needs m >= 2 images, n >= 6 "
+                              "points and 2mn - 3n - 11m + 15 > 0)")
+    check(lib.subsfm_proj_workspace_size(size, m, n, opts), "projective", hint)
     buf, work = _lib.workspace(size[0])
     P = np.empty((m, 3, 4))
     X = np.empty((4, n))
@@ -85,7 +102,7 @@ def projective(u, max_iterations=200, tolerance=1e-10, dual=False, kinetic=False
     hist = np.empty(max(opts.max_iterations, 1))
     info = _new_info()
     st = check(lib.subsfm_proj_solve(dptr(P), dptr(X), dptr(lam), dptr(hist), info, dptr(u), m, n,
-                                     opts, work, size[0]), "projective")
+                                     opts, work, size[0]), "projective", hint)
     result = ProjectiveResult(P, X, lam, info, hist[:info.iterations].copy(), st)
     if refine:
         from .refine import _refine_projective_result
@@ -103,7 +120,8 @@ class ProjectiveStream:
     history (proximity after each frame from the second on, length frames-1),
     sigma_hat_history (likewise), and frames."""
 
-    def __init__(self, n_points, window=10, capacity=100, iterations_per_frame=1, depths="balanced"):
+    def __init__(self, n_points: int, window: int = 10, capacity: int = 100,
+                 iterations_per_frame: int = 1, depths: str = "balanced"):
         self.n_points = _lib.as_int(n_points, "n_points")
         self.capacity = _lib.as_int(capacity, "capacity")
         size = ffi.new("size_t *")
@@ -119,10 +137,29 @@ class ProjectiveStream:
               "ProjectiveStream")
         self._cached = None
 
-    def add_frame(self, u):
+    def __copy__(self):
+        """An independent stream with the same frames: the state buffer is
+        copied (the C state is position independent: a plain memcpy of it is a
+        working stream, include/subsfm.h)."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new._buf, new._state = _lib.workspace(self._size)
+        new._buf[:] = self._buf
+        new._cached = None
+        return new
+
+    def __deepcopy__(self, memo):
+        new = self.__copy__()
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            if key not in ("_buf", "_state", "_cached"):
+                setattr(new, key, _copy.deepcopy(value, memo))
+        return new
+
+    def add_frame(self, u: ArrayLike) -> "ProjectiveStream":
         """Adds one frame of pixel coordinates, shape (n_points, 2). On error
         (subsfm.Error or ValueError) the stream is unchanged."""
-        u = as_array(u, (self.n_points, 2), "u")
+        u = as_array(u, (("n_points", self.n_points), 2), "u")
         check(lib.subsfm_proj_stream_add_frame(self._state, dptr(u), self.n_points), "add_frame")
         self._cached = None
         return self
@@ -161,7 +198,8 @@ class ProjectiveStream:
     sigma_hat_history = property(lambda self: self.result().sigma_hat_history)
 
 
-def scene_projective(n=15, m=10, slowly_varying=False, noise_px=0.0, seed=0, **params):
+def scene_projective(n: int = 15, m: int = 10, slowly_varying: bool = False,
+                     noise_px: float = 0.0, seed: int = 0, **params):
     """A scene of paper 001, section 5.1 (slowly_varying=False) or 5.2. Extra
     keyword arguments set the other fields of subsfm_proj_scene_options
     (box_side, distance, focal_mean, focal_std, skew_mean, skew_std,
@@ -171,7 +209,7 @@ def scene_projective(n=15, m=10, slowly_varying=False, noise_px=0.0, seed=0, **p
     lib.subsfm_proj_scene_options_init(opts)
     set_option(opts, "n", n, int)
     set_option(opts, "m", m, int)
-    opts.slowly_varying = 1 if slowly_varying else 0
+    set_flag(opts, "slowly_varying", slowly_varying)
     set_option(opts, "noise_px", noise_px, float)
     set_option(opts, "seed", seed, int)
     for key, value in params.items():
@@ -187,13 +225,13 @@ def scene_projective(n=15, m=10, slowly_varying=False, noise_px=0.0, seed=0, **p
     return u, P, X
 
 
-def euclidean_fit(X_hat, X_true):
+def euclidean_fit(X_hat: ArrayLike, X_true: ArrayLike):
     """Least-squares fit M X_hat = X_true diag(gamma) (paper 001, section 5.1).
     X_hat, X_true of shape (4, n), X_true with a non-zero last row. Returns
     (rms, M (4,4), X_fit (3,n))."""
-    X_hat = as_array(X_hat, (4, None), "X_hat")
+    X_hat = as_array(X_hat, (4, "n"), "X_hat")
     n = X_hat.shape[1]
-    X_true = as_array(X_true, (4, n), "X_true")
+    X_true = as_array(X_true, (4, ("n", n)), "X_true")
     rms = ffi.new("double *")
     M = np.empty((4, 4))
     X_fit = np.empty((3, n))
@@ -202,10 +240,10 @@ def euclidean_fit(X_hat, X_true):
     return float(rms[0]), M, X_fit
 
 
-def projective_invariant(X):
+def projective_invariant(X: ArrayLike) -> float:
     """x6 / z6 after mapping the first five points of X (4, n), n >= 6, to the
     canonical projective basis."""
-    X = as_array(X, (4, None), "X")
+    X = as_array(X, (4, "n"), "X")
     v = ffi.new("double *")
     check(lib.subsfm_proj_invariant(v, dptr(X), X.shape[1]), "projective_invariant")
     return float(v[0])

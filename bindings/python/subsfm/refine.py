@@ -5,11 +5,16 @@ projective (paper 001), with an optional robust loss.
 Every function is a thin call into the C library: arrays are checked and
 passed without copies, the workspace comes from the C size query, statuses
 become subsfm.Error. Model, gauge and losses: include/subsfm.h, refine section."""
+from __future__ import annotations
+
 import collections
+from typing import Optional
 
 import numpy
+from numpy.typing import ArrayLike
 
-from ._lib import as_array, check, dptr, ffi, lib, set_option, workspace
+from . import _checks
+from ._lib import as_array, as_bool, check, dptr, ffi, lib, set_flag, set_option, workspace
 
 LOSSES = {
     "none": lib.SUBSFM_LOSS_NONE,
@@ -27,7 +32,7 @@ TERMINATIONS = {
 
 Refinement = collections.namedtuple(
     "Refinement", "R T Z X normal cost initial_cost iterations accepted termination "
-                  "converged history observed")
+                  "converged history observed residual")
 Refinement.__doc__ = """Result of refine().
 
 R (nf, 3, 3), T (nf, 3)  cameras (R[0] = I, T[0] = 0), the scale of the start
@@ -39,8 +44,12 @@ iterations, accepted     step attempts made and steps accepted
 termination              "cost", "step", "gradient", "no_decrease" or "max_iterations"
 converged                False only when max_iterations was reached
 history                  (iterations + 1,) cost after each attempt (history=True), else None
-observed                 entries the cost sums over (nf * np without a mask): with
-                         loss "none" the RMS residual is sqrt(cost / (2 observed))"""
+observed                 entries the cost sums over (nf * np without a mask)
+residual                 RMS re-projection distance in normalised units of the returned
+                         (R, T, Z) (points on the frame-0 rays) over the observed entries
+                         of frames 1..nf-1 (subsfm.reprojection_rms): the definition of
+                         small_baseline()'s residual. `cost` is the minimised objective
+                         (every frame, points X free), a different figure"""
 
 ProjectiveRefinement = collections.namedtuple(
     "ProjectiveRefinement", "P X cost initial_cost iterations accepted termination converged "
@@ -65,7 +74,7 @@ def _options(max_iterations, function_tolerance, step_tolerance, gradient_tolera
     opts.loss = LOSSES[loss]
     set_option(opts, "loss_scale_px", loss_scale_px, float)
     set_option(opts, "focal_px", focal_px, float)
-    opts.planar = 1 if planar else 0
+    set_flag(opts, "planar", planar)
     set_option(opts, "initial_damping", initial_damping, float)
     return opts
 
@@ -77,48 +86,51 @@ def _report():
 
 
 def _history(opts, want):
-    if not want:
+    if not as_bool(want, "history"):
         return None, ffi.NULL
     h = numpy.empty(max(opts.max_iterations, 0) + 1)
     return h, dptr(h)
 
 
 def _visibility(visible, nf, np_):
-    """The mask `visible` (nf, np) as a C-contiguous uint8 array of 0/1, with the
-    rules of subsfm_refine_solve_visible() checked so that a bad mask gets a
-    ValueError naming the frame or point (the library checks them again)."""
+    """The mask `visible` (nf, np) as a C-contiguous uint8 array for the library,
+    which checks its rules (subsfm_refine_solve_visible()); entries other than
+    0 and 1 become 2, so that no integer wraps to a valid byte."""
     try:
         v = numpy.asarray(visible)
     except (TypeError, ValueError) as exc:
-        raise ValueError("visible must be a bool or 0/1 integer array of shape (%d, %d): %s"
+        raise ValueError("visible must be a bool or 0/1 integer array of shape (nf=%d, np=%d): %s"
                          % (nf, np_, exc))
     if v.dtype.kind not in "biu":
-        raise ValueError("visible must be a bool or 0/1 integer array of shape (%d, %d), got "
+        raise ValueError("visible must be a bool or 0/1 integer array of shape (nf=%d, np=%d), got "
                          "dtype %s" % (nf, np_, v.dtype))
     if v.shape != (nf, np_):
-        raise ValueError("visible must have shape (%d, %d) like x without its last axis, got %s"
-                         % (nf, np_, v.shape))
-    if v.dtype.kind != "b" and not numpy.all((v == 0) | (v == 1)):
-        raise ValueError("visible entries must be 0 or 1")
-    v = numpy.ascontiguousarray(v, dtype=numpy.uint8)
-    if not v[0].all():
-        raise ValueError("visible: frame 0 must observe every point (points are parameterised by "
-                         "their frame-0 depth); missing: points %s"
-                         % numpy.flatnonzero(v[0] == 0)[:10].tolist())
-    lone = numpy.flatnonzero(v[1:].sum(axis=0) == 0)
-    if lone.size:
-        raise ValueError("visible: points %s are observed in no frame but frame 0 (their depth is "
-                         "free)" % lone[:10].tolist())
-    few = numpy.flatnonzero(v[1:].sum(axis=1) < 3) + 1
-    if few.size:
-        raise ValueError("visible: frames %s observe fewer than 3 points (6 pose unknowns each)"
-                         % few[:10].tolist())
-    return v
+        raise ValueError("visible must have shape (nf=%d, np=%d) like x without its last axis, "
+                         "got %s" % (nf, np_, v.shape))
+    if v.dtype.kind != "b":
+        v = numpy.where((v == 0) | (v == 1), v, 2)
+    return numpy.ascontiguousarray(v, dtype=numpy.uint8)
 
 
-def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss_scale_px=1.0,
-           focal_px=1.0, max_iterations=100, function_tolerance=1e-12, step_tolerance=1e-12,
-           gradient_tolerance=1e-12, initial_damping=1e-4, history=False, visible=None):
+def _uint8_ptr(arr):
+    return ffi.cast("unsigned char *", ffi.from_buffer(arr)) if arr is not None else ffi.NULL
+
+
+def _residual(x, vis, R, T, Z, context):
+    """subsfm_reprojection_rms of (R, T, Z) on x (with the mask vis or None)."""
+    out = ffi.new("double *")
+    check(lib.subsfm_reprojection_rms(out, dptr(x), _uint8_ptr(vis), dptr(R), dptr(T), dptr(Z),
+                                      x.shape[0], x.shape[1]), context)
+    return float(out[0])
+
+
+def refine(x: ArrayLike, R: ArrayLike, T: ArrayLike, Z: Optional[ArrayLike] = None,
+           X: Optional[ArrayLike] = None, planar: bool = False,
+           normal: Optional[ArrayLike] = None, loss: str = "none", loss_scale_px: float = 1.0,
+           focal_px: float = 1.0, max_iterations: int = 100, function_tolerance: float = 1e-12,
+           step_tolerance: float = 1e-12, gradient_tolerance: float = 1e-12,
+           initial_damping: float = 1e-4, history: bool = False,
+           visible: Optional[ArrayLike] = None) -> Refinement:
     """Minimises the calibrated re-projection error of paper 000 (its
     "optimal" algorithm) from the start (R, T, Z) or (R, T, X).
 
@@ -137,15 +149,19 @@ def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss
     modified). Raises ValueError for wrong shapes, an unknown loss or a bad
     mask and subsfm.Error for statuses the library returns (BAD_SIZE,
     NONFINITE, POINT_AT_INFINITY, DEGENERATE, ...)."""
-    x = as_array(x, (None, None, 2), "x")
+    x = as_array(x, ("nf", "np", 2), "x")
     nf, np_ = x.shape[0], x.shape[1]
     vis = _visibility(visible, nf, np_) if visible is not None else None
-    R = as_array(R, (nf, 3, 3), "R")
-    T = as_array(T, (nf, 3), "T")
+    if vis is None:
+        _checks.refuse_missing_markers(x, "x", "refine")
+    _checks.refuse_pixels(x[numpy.broadcast_to(vis[..., None] == 1, x.shape)]
+                          if vis is not None else x, "x", "refine")
+    R = as_array(R, (("nf", nf), 3, 3), "R")
+    T = as_array(T, (("nf", nf), 3), "T")
     if X is None and Z is None:
         raise ValueError("refine needs start depths Z (np,) or start points X (np, 3)")
-    Xa = as_array(X, (np_, 3), "X") if X is not None else None
-    Za = as_array(Z, (np_,), "Z") if Xa is None else None
+    Xa = as_array(X, (("np", np_), 3), "X") if X is not None else None
+    Za = as_array(Z, (("np", np_),), "Z") if Xa is None else None
     na = as_array(normal, (3,), "normal") if normal is not None else None
     opts = _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
                     loss_scale_px, focal_px, planar, initial_damping)
@@ -159,34 +175,39 @@ def refine(x, R, T, Z=None, X=None, planar=False, normal=None, loss="none", loss
     n_out = numpy.empty(3)
     rep = _report()
     hist, hptr = _history(opts, history)
-    vptr = ffi.cast("unsigned char *", ffi.from_buffer(vis)) if vis is not None else ffi.NULL
+    vptr = _uint8_ptr(vis)
+    hint = _checks.visibility_hint if vis is not None else _checks.track_hint(x, "x")
     status = check(lib.subsfm_refine_solve_visible(
         dptr(R_out), dptr(T_out), dptr(Z_out), dptr(X_out), dptr(n_out), rep, hptr, dptr(x),
         vptr, dptr(R), dptr(T), dptr(Za) if Za is not None else ffi.NULL,
         dptr(Xa) if Xa is not None else ffi.NULL, dptr(na) if na is not None else ffi.NULL,
-        nf, np_, opts, ptr, size[0]), "refine")
+        nf, np_, opts, ptr, size[0]), "refine", hint)
     del buf
-    return Refinement(R_out, T_out, Z_out, X_out, n_out if planar else None, rep.final_cost,
+    return Refinement(R_out, T_out, Z_out, X_out, n_out if opts.planar else None, rep.final_cost,
                       rep.initial_cost, rep.iterations, rep.accepted,
                       TERMINATIONS.get(rep.termination, "unknown"),
                       status == lib.SUBSFM_OK,
                       hist[:rep.iterations + 1].copy() if hist is not None else None,
-                      int(vis.sum()) if vis is not None else nf * np_)
+                      int(vis.sum()) if vis is not None else nf * np_,
+                      _residual(x, vis, R_out, T_out, Z_out, "refine"))
 
 
-def refine_projective(u, P, X, loss="none", loss_scale_px=1.0, max_iterations=100,
-                      function_tolerance=1e-12, step_tolerance=1e-12, gradient_tolerance=1e-12,
-                      initial_damping=1e-4, history=False):
+def refine_projective(u: ArrayLike, P: ArrayLike, X: ArrayLike, loss: str = "none",
+                      loss_scale_px: float = 1.0, max_iterations: int = 100,
+                      function_tolerance: float = 1e-12, step_tolerance: float = 1e-12,
+                      gradient_tolerance: float = 1e-12, initial_damping: float = 1e-4,
+                      history: bool = False) -> ProjectiveRefinement:
     """Minimises the projective re-projection error in pixels from the start
     cameras P (m, 3, 4) and homogeneous points X (4, n), for the pixel
     coordinates u (m, n, 2). Gauge: P[0] fixed, each P_i and X_j on the sphere
     of its start norm, 4 directions of P[1] fixed (include/subsfm.h). loss and
     loss_scale_px as refine(). Returns a ProjectiveRefinement. Raises
     ValueError for wrong shapes and subsfm.Error for library statuses."""
-    u = as_array(u, (None, None, 2), "u")
+    u = as_array(u, ("m", "n", 2), "u")
     m, n = u.shape[0], u.shape[1]
-    P = as_array(P, (m, 3, 4), "P")
-    X = as_array(X, (4, n), "X")
+    _checks.refuse_missing_markers(u, "u", "refine_projective")
+    P = as_array(P, (("m", m), 3, 4), "P")
+    X = as_array(X, (4, ("n", n)), "X")
     opts = _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
                     loss_scale_px, 1.0, False, initial_damping)
     size = ffi.new("size_t *")
@@ -198,7 +219,7 @@ def refine_projective(u, P, X, loss="none", loss_scale_px=1.0, max_iterations=10
     hist, hptr = _history(opts, history)
     status = check(lib.subsfm_refine_projective_solve(
         dptr(P_out), dptr(X_out), rep, hptr, dptr(u), dptr(P), dptr(X), m, n, opts, ptr,
-        size[0]), "refine_projective")
+        size[0]), "refine_projective", _checks.track_hint(u, "u", ("m", "n")))
     del buf
     return ProjectiveRefinement(P_out, X_out, rep.final_cost, rep.initial_cost, rep.iterations,
                                 rep.accepted, TERMINATIONS.get(rep.termination, "unknown"),
@@ -227,8 +248,7 @@ def _refine_small_baseline(x, R, T, Z, normal, options):
         kw.setdefault("normal", normal)
     out = refine(x, R, T, Z=Z, **kw)
     s = float(numpy.mean(Z)) / float(numpy.mean(out.Z))
-    residual = float(numpy.sqrt(out.cost / (x.shape[0] * x.shape[1])))
-    return out.R, out.T * s, out.Z * s, out.normal if kw["planar"] else normal, residual
+    return out.R, out.T * s, out.Z * s, out.normal if kw["planar"] else normal, out.residual
 
 
 def _refine_projective_result(result, u, options):

@@ -3,11 +3,16 @@ iteration for general motion, the linear-motion solvers, automatic choice of
 the motion type. A thin call into src/smallbase: arrays are checked and passed
 without copies, the workspace comes from the C size query, statuses become
 subsfm.Error (errors) or fields of the result (ROTATION_ONLY, NOT_CONVERGED)."""
+from __future__ import annotations
+
 import collections
+from typing import Optional
 
 import numpy
+from numpy.typing import ArrayLike
 
-from ._lib import as_array, check, dptr, ffi, lib, set_option as _set, workspace
+from . import _checks
+from ._lib import as_array, as_bool, check, dptr, ffi, lib, set_flag, set_option as _set, workspace
 
 MOTIONS = {
     "auto": lib.SUBSFM_MOTION_AUTO,
@@ -48,7 +53,8 @@ motion                "general", "planar", "linear" or "rotation" (translation n
 method                the method used ("general", "linear", "linear_motion", ...)
 singular_values (3,)  s1 >= s2 >= s3 of H D W at the last iteration
 iterations, converged outer iterations run, whether the tolerance was met
-residual              RMS reprojection distance in normalised units
+residual              RMS re-projection distance in normalised units over frames 1..nf-1
+                      (subsfm.reprojection_rms, the C report's field), also after refine=True
 noise_level           the noise level detection used (normalised units; 0 if none)
 status                the C status: 0 ok, 1 ROTATION_ONLY, 2 NOT_CONVERGED
 far_points            points whose inverse depth sits at the floor (no parallax within the
@@ -56,10 +62,14 @@ far_points            points whose inverse depth sits at the floor (no parallax 
                       are left out of the mean(Z) = 1 scale (subsfm_sb_solve)"""
 
 
-def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=1e-9,
-                   correct_approximation=True, initial_rotations=None, noise_sigma=None, seed=0,
-                   whiten=True, refit_steps=1, known_normal=None, multiple_b_count=3,
-                   multiple_b_alpha_deg=37.0, refine=False, refine_options=None, planar_restarts=6):
+def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = None,
+                   max_iterations: int = 100, tolerance: float = 1e-9,
+                   correct_approximation: bool = True, initial_rotations: Optional[ArrayLike] = None,
+                   noise_sigma: Optional[float] = None, seed: int = 0, whiten: bool = True,
+                   refit_steps: int = 1, known_normal: Optional[ArrayLike] = None,
+                   multiple_b_count: int = 3, multiple_b_alpha_deg: float = 37.0,
+                   refine: bool = False, refine_options: Optional[dict] = None,
+                   planar_restarts: int = 6) -> SmallBaselineResult:
     """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
     the reference (subsfm_sb_solve in include/subsfm.h documents every step).
 
@@ -77,11 +87,22 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     refine=True: then minimise the re-projection error from the answer
     (subsfm.refine; the planar model with its normal for planar motion; the
     same mean depth), refine_options a dict of refine() keyword arguments;
-    residual is then the refined one. Not applied to motion "rotation".
-    Returns a SmallBaselineResult. Raises ValueError for an unknown name or a
-    wrong shape, subsfm.Error for every error status of the library."""
-    xa = as_array(x, (None, None, 2), "x")
+    residual is then the refined solution's (same definition). Not applied to
+    motion "rotation".
+    Returns a SmallBaselineResult. Raises ValueError for an unknown name, a
+    wrong shape or type, (-1, -1) missing-data markers and pixel coordinates
+    (|x| > 10); subsfm.Error for every error status of the library, with a
+    hint where Python can tell the likely cause. Warns (subsfm.InputWarning)
+    when x has more frames than points (likely transposed)."""
+    xa = as_array(x, ("nf", "np", 2), "x")
     nf, np_ = xa.shape[0], xa.shape[1]
+    _checks.refuse_missing_markers(xa, "x", "small_baseline")
+    _checks.refuse_pixels(xa, "x", "small_baseline")
+    _checks.warn_if_transposed(xa, "x", "small_baseline")
+    refine = as_bool(refine, "refine")
+    if refine_options is not None and not isinstance(refine_options, dict):
+        raise ValueError("small_baseline: refine_options must be a dict of refine() keyword "
+                         "arguments, got %r" % (refine_options,))
     if motion not in MOTIONS:
         raise ValueError("motion must be one of %s, got %r" % (sorted(MOTIONS), motion))
     if method is None:
@@ -94,8 +115,8 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     opts.method = METHODS[method]
     _set(opts, "max_iterations", max_iterations, int)
     _set(opts, "tolerance", tolerance, float)
-    opts.correct_approximation = 1 if correct_approximation else 0
-    opts.whiten = 1 if whiten else 0
+    set_flag(opts, "correct_approximation", correct_approximation)
+    set_flag(opts, "whiten", whiten)
     _set(opts, "refit_steps", refit_steps, int)
     _set(opts, "noise_sigma", 0.0 if noise_sigma is None else noise_sigma, float)
     _set(opts, "seed", seed, int)
@@ -109,10 +130,12 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
             opts.known_normal[i] = n[i]
     R_init = ffi.NULL
     if initial_rotations is not None:
-        Ri = as_array(initial_rotations, (nf, 3, 3), "initial_rotations")
+        Ri = as_array(initial_rotations, (("nf", nf), 3, 3), "initial_rotations")
         R_init = dptr(Ri)
     size = ffi.new("size_t *")
-    check(lib.subsfm_sb_workspace_size(size, nf, np_, opts), "small_baseline")
+    hint = _checks.track_hint(xa, "x", minimum=" (the solvers need nf >= 2, np >= %d; forced "
+                              "general or planar motion more frames)" % lib.SUBSFM_SB_MIN_POINTS)
+    check(lib.subsfm_sb_workspace_size(size, nf, np_, opts), "small_baseline", hint)
     buf, ws = workspace(size[0])
     R = numpy.empty((max(nf, 1), 3, 3))
     T = numpy.empty((max(nf, 1), 3))
@@ -120,7 +143,7 @@ def small_baseline(x, motion="auto", method=None, max_iterations=100, tolerance=
     rep = ffi.new("subsfm_sb_report *")
     lib.subsfm_sb_report_init(rep)
     status = check(lib.subsfm_sb_solve(dptr(R), dptr(T), dptr(Z), rep, dptr(xa), nf, np_, R_init,
-                                       opts, ws, size[0]), "small_baseline")
+                                       opts, ws, size[0]), "small_baseline", hint)
     del buf
     motion_used = MOTION_NAMES.get(rep.motion, "general")
     normal = None

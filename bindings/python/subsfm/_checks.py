@@ -1,0 +1,103 @@
+"""Diagnosis of track arrays for clearer errors: missing-data markers, pixel
+coordinates where normalised ones are expected, likely transposed axes, and
+hints added to the library's statuses. Python decides nothing the C library
+decides: these checks only catch inputs no call could mean (a -1 marker, a
+170-degree ray) and explain the statuses C returns."""
+import warnings
+
+import numpy
+
+from ._lib import lib
+
+# Normalised coordinates beyond this are rays more than 84 degrees off the
+# optical axis (a 168-degree field of view): pixels, not K^-1 (u, v, 1).
+PIXEL_LIMIT = 10.0
+
+
+class InputWarning(UserWarning):
+    """An input that is probably not what the caller meant (e.g. transposed
+    axes); the call goes ahead."""
+
+
+def _first_index(mask):
+    return tuple(int(i) for i in numpy.argwhere(mask)[0])
+
+
+def refuse_missing_markers(x, name, caller):
+    """ValueError if an entry of the track array x (..., 2) is (-1, -1), the
+    missing-data marker of several track formats (e.g. the VGG viff.xy)."""
+    marks = numpy.all(x == -1.0, axis=-1)
+    if marks.any():
+        f, p = _first_index(marks)[:2]
+        raise ValueError(
+            "%s: %s[%d, %d] = (-1, -1) and %d entries like it look like missing-data markers: "
+            "%s needs complete tracks. Keep the tracks seen in every frame of the window "
+            "(subsfm.io.Tracks.window), or give calibrated refinement a visibility mask "
+            "(subsfm.refine(..., visible=mask))." % (caller, name, f, p, int(marks.sum()) - 1,
+                                                     caller))
+
+
+def refuse_pixels(x, name, caller):
+    """ValueError if most coordinates of x lie far outside the normalised
+    range (the median |coordinate| above PIXEL_LIMIT: pixels; a few wild
+    entries are left to the library, which refuses rays beyond 1e4)."""
+    finite = numpy.abs(x[numpy.isfinite(x)])
+    if finite.size and numpy.median(finite) > PIXEL_LIMIT:
+        raise ValueError(
+            "%s: %s looks like pixel coordinates (median |%s| %.4g; normalised coordinates beyond "
+            "%g are rays over 84 degrees off axis): %s needs normalised coordinates "
+            "K^-1 (u, v, 1); convert with subsfm.io.normalize(u, K)."
+            % (caller, name, name, numpy.median(finite), PIXEL_LIMIT, caller))
+
+
+def warn_if_transposed(x, name, caller, axes=("nf", "np")):
+    """InputWarning when the track array has more frames than points (a window
+    of frames is short; the (np, nf, 2) layout is a common slip)."""
+    if x.ndim == 3 and x.shape[0] > x.shape[1]:
+        warnings.warn(transposed_text(x, name, axes), InputWarning, stacklevel=3)
+
+
+def transposed_text(x, name, axes=("nf", "np")):
+    return ("%s has shape %s: %d frames of %d points; if its axes are (%s, %s, 2), pass "
+            "%s.transpose(1, 0, 2)" % (name, x.shape, x.shape[0], x.shape[1], axes[1], axes[0],
+                                       name))
+
+
+def track_hint(x, name, axes=("nf", "np"), minimum=""):
+    """A function of a status (for _lib.check) explaining a solver's error on
+    the track array x."""
+    def hint(status):
+        if status == lib.SUBSFM_ERR_NONFINITE:
+            bad = ~numpy.all(numpy.isfinite(x), axis=-1)
+            if bad.any():
+                f, p = _first_index(bad)[:2]
+                return ("%s[%d, %d] is not finite (%d entries): the solver needs complete "
+                        "tracks; missing entries belong out of the window "
+                        "(subsfm.io.Tracks.window) or in refine(..., visible=mask)"
+                        % (name, f, p, int(bad.sum())))
+        if status == lib.SUBSFM_ERR_BAD_SIZE:
+            text = "%s has %s = %d, %s = %d%s" % (name, axes[0], x.shape[0], axes[1], x.shape[1],
+                                                   minimum)
+            if x.shape[0] > x.shape[1]:
+                text += "; " + transposed_text(x, name, axes)
+            return text
+        if status == lib.SUBSFM_ERR_DUPLICATE_POINTS:
+            return "two columns of %s hold the same track" % name
+        return ""
+    return hint
+
+
+def visibility_hint(status):
+    """The rules of subsfm_refine_solve_visible() behind its statuses."""
+    if status == lib.SUBSFM_ERR_BAD_OPTION:
+        return ("visible: every entry must be 0 or 1 and frame 0 must observe every point "
+                "(points are parameterised by their frame-0 depth)")
+    if status == lib.SUBSFM_ERR_DEGENERATE:
+        return ("with a visibility mask: every point must be observed in a frame besides 0 and "
+                "every frame besides 0 must observe at least 3 points (or the geometry is "
+                "degenerate)")
+    if status == lib.SUBSFM_ERR_BAD_SIZE:
+        return "visible: fewer observed residuals than unknowns"
+    if status == lib.SUBSFM_ERR_NONFINITE:
+        return "x is not finite where visible marks it observed"
+    return ""

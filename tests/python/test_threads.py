@@ -1,0 +1,89 @@
+"""Solves in several Python threads run in parallel: cffi releases the GIL
+around every library call (issue 15). Shown by event order, not by timing: a
+pure-Python heartbeat thread can only record timestamps while it holds the GIL,
+so heartbeats inside the middle third of a solve in another thread prove that
+the solve did not hold the GIL (the only windows where a GIL-holding call could
+let the heartbeat run are before and after its C part, a few milliseconds)."""
+import ctypes
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+import subsfm
+
+
+def _long_scene():
+    # about 0.1-0.3 s per solve on the development machine
+    return subsfm.scene_small_baseline(np=4000, nf=8, noise_px=1.0, seed=1).x
+
+
+def _heartbeats_inside(call, rounds):
+    """Heartbeats recorded inside the middle third of each of `rounds` calls
+    of call() in another thread, and the calls' durations."""
+    intervals, beats, done = [], [], threading.Event()
+
+    def heartbeat():
+        while not done.is_set():
+            beats.append(time.perf_counter())
+            sum(range(300))  # pure Python: needs the GIL
+
+    def solver():
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            call()
+            intervals.append((t0, time.perf_counter()))
+        done.set()
+
+    hb = threading.Thread(target=heartbeat)
+    sv = threading.Thread(target=solver)
+    hb.start()
+    sv.start()
+    sv.join()
+    hb.join()
+    beats = np.array(beats)
+    inside = [int(np.sum((beats > a + (b - a) / 3) & (beats < b - (b - a) / 3)))
+              for a, b in intervals]
+    return inside, [round(b - a, 3) for a, b in intervals]
+
+
+def test_heartbeats_run_inside_a_solve():
+    x = _long_scene()
+    inside, durations = _heartbeats_inside(lambda: subsfm.small_baseline(x, motion="general"), 4)
+    assert sum(inside) > 0, ("no heartbeat inside the middle thirds of solves of %s s: the "
+                             "solves held the GIL" % durations)
+
+
+def test_the_heartbeat_sees_a_call_that_holds_the_gil():
+    # control: ctypes.PyDLL calls C without releasing the GIL; 0.1 s of usleep
+    libc = ctypes.PyDLL(None)
+    inside, durations = _heartbeats_inside(lambda: libc.usleep(100000), 3)
+    assert sum(inside) == 0, (inside, durations)
+
+
+def test_thread_pool_results_equal_serial_and_overlap():
+    xs = [subsfm.scene_small_baseline(np=3000, nf=8, noise_px=1.0, seed=s).x for s in range(4)]
+    t = time.perf_counter()
+    serial = [subsfm.small_baseline(x, motion="general") for x in xs]
+    serial_wall = time.perf_counter() - t
+    spans = {}
+
+    def solve(k):
+        t0 = time.perf_counter()
+        r = subsfm.small_baseline(xs[k], motion="general")
+        spans[k] = (t0, time.perf_counter(), threading.get_ident())
+        return r
+
+    t = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        pooled = list(pool.map(solve, range(4)))
+    pool_wall = time.perf_counter() - t
+    for a, b in zip(serial, pooled):
+        assert np.array_equal(a.R, b.R) and np.array_equal(a.T, b.T) and np.array_equal(a.Z, b.Z)
+    # two worker threads each ran solves, and some solves of different threads overlapped
+    threads = {s[2] for s in spans.values()}
+    overlap = [(i, j) for i in spans for j in spans
+               if spans[i][2] != spans[j][2] and spans[i][0] < spans[j][1] and spans[j][0] < spans[i][1]]
+    print("4 solves: serial %.3f s, 2 threads %.3f s" % (serial_wall, pool_wall))
+    assert len(threads) == 2 and overlap
