@@ -28,4 +28,11 @@ assert r.status == 0 and err < 1e-6, (r.status, err)
 print("check-python-install: subsfm %s from %s, library %s; noise-free solve: rotation "
       "error %.1e deg" % (subsfm.__version__, subsfm.__file__, subsfm._lib.LIBRARY, err))
 PY
+# a Python solve and the command-line tool on the fixture (corridor frames 0-4),
+# the written poses checked against the provided cameras
+fix="$root/tests/fixtures/corridor"
+"$scratch/venv/bin/subsfm" solve "$fix/tracks.txt" --cameras "$fix/cameras" --frames 0-4 \
+  --out "$scratch/out" > "$scratch/summary.txt"
+cat "$scratch/summary.txt"
+"$scratch/venv/bin/python" "$root/scripts/check_fixture_poses.py" "$fix" "$scratch/out/poses-0-4.json"
 echo "check-python-install: ok"

@@ -12,7 +12,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
 import datasets  # noqa: E402
 
 needs_data = pytest.mark.skipif(datasets.data_dir() is None,
-                                reason="no ../shared/data (set SUBSFM_DATA)")
+                                reason="needs the full VGG data sets (SUBSFM_DATA=folder, or ../shared/data); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
 
 # INDEX.md: frames, 3D points / tracks, observations, tracks complete over all frames.
 COUNTS = {"corridor": (11, 737, 4035, 104), "model_house": (10, 672, 2846, 7),

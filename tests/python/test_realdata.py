@@ -24,7 +24,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
 import datasets  # noqa: E402
 
 pytestmark = pytest.mark.skipif(datasets.data_dir() is None,
-                                reason="no ../shared/data (set SUBSFM_DATA)")
+                                reason="needs the full VGG data sets (SUBSFM_DATA=folder, or ../shared/data); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
 
 # Every window of 5 consecutive corridor frames (7 windows, 145-269 complete tracks, tau
 # 0.27-0.34). motion="auto" with the noise estimated from s4 (nf >= 5). Measured:
