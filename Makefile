@@ -1,13 +1,34 @@
-# subsfm - plain GNU Makefile. Honours CC, CFLAGS, LDFLAGS, PREFIX, LIBDIR, DESTDIR.
+# subsfm - plain GNU Makefile. Honours CC, AR, CFLAGS, LDFLAGS, PKG_CONFIG, CROSS,
+# PREFIX, LIBDIR, DESTDIR.
+#
+# Cross builds: CROSS=aarch64-linux-gnu- sets CC, AR and PKG_CONFIG to the
+# prefixed tools (each may still be given on its own); PKG_CONFIG must answer
+# for the target (its .pc files, no host directories): see docs/port.md and
+# scripts/check-targets.sh, which builds and runs the suites on i386, armhf, arm64.
 #
 #   make            static and shared library in build/
 #   make test       install what is missing, build, run the Check and pytest suites
 #   make demo       run the main example
 #   make bench      accuracy and speed benchmarks (bench/)
 #   make check-asan C suites under AddressSanitizer and UBSan
+#   make check-tsan the thread test under ThreadSanitizer
+#   make check-targets  library and C suites built for i386, armhf, arm64 and run
+#   make check-stack    stack usage, recursion and writable statics of src/
 #   make install / uninstall   (PYTHON=python3: also pip-installs bindings/python)
 
+CROSS   ?=
+ifneq ($(CROSS),)
+ifeq ($(origin CC),default)
+CC      := $(CROSS)gcc
+endif
+ifeq ($(origin AR),default)
+AR      := $(CROSS)ar
+endif
+PKG_CONFIG ?= $(CROSS)pkg-config
+endif
 CC      ?= cc
+AR      ?= ar
+PKG_CONFIG ?= pkg-config
 CFLAGS  ?= -O2 -g
 LDFLAGS ?=
 PREFIX  ?= /usr/local
@@ -26,10 +47,10 @@ PATCH := $(call version_field,PATCH)
 VERSION := $(MAJOR).$(MINOR).$(PATCH)
 
 PKG_LIBS := lapacke blas
-DEPS_CFLAGS := $(shell pkg-config --cflags $(PKG_LIBS) 2>/dev/null)
-DEPS_LIBS := $(shell pkg-config --libs $(PKG_LIBS) 2>/dev/null) -lm
-CHECK_CFLAGS := $(shell pkg-config --cflags check 2>/dev/null)
-CHECK_LIBS := $(shell pkg-config --libs check 2>/dev/null)
+DEPS_CFLAGS := $(shell $(PKG_CONFIG) --cflags $(PKG_LIBS) 2>/dev/null)
+DEPS_LIBS := $(shell $(PKG_CONFIG) --libs $(PKG_LIBS) 2>/dev/null) -lm
+CHECK_CFLAGS := $(shell $(PKG_CONFIG) --cflags check 2>/dev/null)
+CHECK_LIBS := $(shell $(PKG_CONFIG) --libs check 2>/dev/null)
 
 WARN := -std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror
 LIB_CFLAGS := $(WARN) -fPIC -fvisibility=hidden -DSUBSFM_BUILDING_LIBRARY -Iinclude -Isrc $(DEPS_CFLAGS)
@@ -56,7 +77,7 @@ PY := $(VENV)/bin/python
 RUNENV := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 
 .PHONY: all lib deps venv test test-c test-python check-symbols check-install check-python-install demo bench \
-        check-asan check-abi check-cross check-fuzz examples install uninstall clean
+        check-asan check-abi check-cross check-fuzz check-targets target-bins test-firmware check-stack check-tsan examples install uninstall clean
 
 all: lib
 
@@ -75,7 +96,7 @@ $(BUILD)/obj/%.o: src/%.c $(HDRS)
 $(STATIC): $(OBJS)
 	@mkdir -p $(dir $@)
 	rm -f $@
-	ar rcs $@ $(OBJS)
+	$(AR) rcs $@ $(OBJS)
 
 $(SHARED): $(OBJS) src/subsfm.map
 	$(CC) -shared -Wl,-soname,$(SONAME) -Wl,--version-script=src/subsfm.map -Wl,-z,defs \
@@ -141,10 +162,39 @@ check-asan: deps
 	  CFLAGS="-O1 -g -DSUBSFM_ASAN -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
 	  LDFLAGS="-fsanitize=address,undefined" test-c
 
+# tests/c/test_threads.c (4 threads, different solvers at once, bits equal to
+# serial) with the library and the test under ThreadSanitizer; any report fails.
+check-tsan: deps
+	@$(MAKE) --no-print-directory BUILD=build-tsan CFLAGS="-O1 -g -fsanitize=thread" \
+	  LDFLAGS="-fsanitize=thread" build-tsan/tests/test_threads
+	$(RUNENV) TSAN_OPTIONS="halt_on_error=1 exitcode=66" CK_DEFAULT_TIMEOUT=1800 build-tsan/tests/test_threads
+
 # libFuzzer over the public solvers (tests/fuzz/), with ASan and UBSan.
 FUZZ_SECONDS ?= 60
 check-fuzz: deps
 	@sh scripts/check-fuzz.sh $(FUZZ_SECONDS)
+
+# The library, the Check suites and the firmware examples built for i386,
+# armhf and arm64 and run there (natively, qemu-arm, qemu-aarch64);
+# TARGETS="arm64" for one. Installs what it needs (scripts/check-targets.sh).
+TARGETS ?= i386 armhf arm64
+check-targets:
+	@sh scripts/check-targets.sh $(TARGETS)
+
+# What check-targets builds for one target (with CROSS= and PKG_CONFIG=).
+target-bins: lib $(TEST_BINS) $(filter $(BUILD)/examples/firmware%,$(EXAMPLE_BINS))
+
+# Stack and statics of src/ at -O2 (scripts/check-stack.py): frames of static
+# size, no recursion, the deepest chain and largest frame within these bounds
+# (bytes of the library's own frames; README "Firmware"), no .data/.bss.
+STACK_CHAIN_MAX ?= 12288
+STACK_FRAME_MAX ?= 11264
+check-stack:
+	@$(MAKE) --no-print-directory BUILD=build-stack CFLAGS="-O2 -g -fstack-usage -fcallgraph-info=su" \
+	  build-stack/libsubsfm.a
+	@python3 scripts/check-stack.py build-stack/obj $(STACK_CHAIN_MAX) $(STACK_FRAME_MAX) \
+	  --report build-stack/stack-usage.txt
+	@echo "check-stack: every function's frame: build-stack/stack-usage.txt"
 
 # src/ compiled for a Cortex-M7 (compile only: firmware links its own LAPACK).
 check-cross:
@@ -181,5 +231,5 @@ uninstall:
 	      $(DESTDIR)$(LIBDIR)/libsubsfm.so $(DESTDIR)$(PKGCONFIGDIR)/subsfm.pc
 
 clean:
-	rm -rf $(BUILD) build-asan build-abi build-fuzz build-fuzz-faults $(CDEF) \
+	rm -rf $(BUILD) build-asan build-abi build-targets build-stack build-tsan build-fuzz build-fuzz-faults $(CDEF) \
 	  bindings/python/build bindings/python/subsfm.egg-info

@@ -34,13 +34,22 @@ static subsfm_status status_from_info(lapack_int info)
     return info < 0 ? SUBSFM_ERR_INTERNAL : SUBSFM_ERR_LAPACK;
 }
 
-/* A workspace length from a LAPACK query, never below the documented minimum. */
-static subsfm_status lwork_from_query(double query, int minimum, lapack_int info, size_t *lwork)
+/* Workspace lengths are the library's own closed forms, not LAPACK's lwork =
+ * -1 answers, so that a workspace size is the same on every LAPACK build and
+ * can be written in the header as a formula (SUBSFM_*_WORKSPACE_MAX). Each is
+ * LAPACK 3.11's optimal length for a block size SF_LAPACK_NB (reference
+ * ilaenv's 32 for dgeqrf, dormqr, dsytrd, dgebrd, dgelqf): at least every
+ * minimum LAPACK documents, and at least the query of reference LAPACK 3.11
+ * and OpenBLAS 0.3.21 (x86-64 and aarch64), checked over a grid of shapes and
+ * jobs. A LAPACK that wants larger blocks runs with smaller ones: the same
+ * answer to rounding, at most a little slower. */
+#define SF_LAPACK_NB 32
+#define SF_LAPACK_TSIZE 4160 /* dormqr's T: (NBMAX + 1) NBMAX, NBMAX = 64 */
+
+static subsfm_status lwork_fits(double length, size_t *lwork)
 {
-    double q = query;
-    if (info != 0) return status_from_info(info);
-    if (!(q >= 0.0) || q > (double)INT_MAX) return SUBSFM_ERR_INTERNAL;
-    *lwork = (size_t)q < (size_t)minimum ? (size_t)minimum : (size_t)q;
+    if (length > (double)INT_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
+    *lwork = (size_t)length;
     return SUBSFM_OK;
 }
 
@@ -59,16 +68,23 @@ static int svd_min_lwork(int m, int n)
     return max_int(1, max_int(3 * mn + max_int(m, n), 5 * mn));
 }
 
+/* dgesvd's paths (m >= n; m < n mirrors): QR or LQ first, then dgebrd,
+ * dorgbr and dbdsqr, 5 mn + 3 mn NB in all; a copy of the triangle (2 mn^2
+ * for the paths that keep two) unless the long side's factor is not wanted;
+ * m n more for it overwriting A ('O'); dorgqr of the full m x m Q ('A'). */
 subsfm_status sf_svd_lwork(char jobu, char jobvt, int m, int n, size_t *lwork)
 {
-    double q = 0.0, dummy = 0.0;
-    lapack_int info;
+    double mn = min_int(m, n), mx = max_int(m, n), length;
+    char long_job = m >= n ? jobu : jobvt;
     if (m < 0 || n < 0 || !is_job(jobu, "ASON") || !is_job(jobvt, "ASON") || (jobu == 'O' && jobvt == 'O'))
         return SUBSFM_ERR_INTERNAL;
     if (m == 0 || n == 0) { *lwork = 1; return SUBSFM_OK; }
-    info = LAPACKE_dgesvd_work(LAPACK_COL_MAJOR, jobu, jobvt, m, n, &dummy, m, &dummy, &dummy, m,
-                               &dummy, n, &q, -1);
-    return lwork_from_query(q, svd_min_lwork(m, n), info, lwork);
+    length = 5.0 * mn + 3.0 * mn * SF_LAPACK_NB;
+    if (long_job != 'N') length += 2.0 * mn * mn;
+    if (long_job == 'O') length += mn * mx + mn;
+    if (long_job == 'A') length += mx * SF_LAPACK_NB;
+    if (length < svd_min_lwork(m, n)) length = svd_min_lwork(m, n);
+    return lwork_fits(length, lwork);
 }
 
 subsfm_status sf_svd(char jobu, char jobvt, int m, int n, double *a, int lda, double *s, double *u,
@@ -95,14 +111,12 @@ subsfm_status sf_svd(char jobu, char jobvt, int m, int n, double *a, int lda, do
     }
 }
 
+/* dgeqrf: n NB. */
 subsfm_status sf_qr_lwork(int m, int n, size_t *lwork)
 {
-    double q = 0.0, dummy = 0.0;
-    lapack_int info;
     if (m < 0 || n < 0) return SUBSFM_ERR_INTERNAL;
     if (m == 0 || n == 0) { *lwork = 1; return SUBSFM_OK; }
-    info = LAPACKE_dgeqrf_work(LAPACK_COL_MAJOR, m, n, &dummy, m, &dummy, &q, -1);
-    return lwork_from_query(q, max_int(1, n), info, lwork);
+    return lwork_fits((double)n * SF_LAPACK_NB, lwork);
 }
 
 subsfm_status sf_qr(int m, int n, double *a, int lda, double *tau, double *work, size_t lwork)
@@ -121,16 +135,12 @@ static int qr_apply_args_ok(char side, char trans, int m, int n, int k)
            k >= 0 && k <= nq;
 }
 
+/* dormqr: nw NB + TSIZE, nw the side of C that Q does not act on. */
 subsfm_status sf_qr_apply_lwork(char side, char trans, int m, int n, int k, size_t *lwork)
 {
-    double q = 0.0, dummy = 0.0;
-    lapack_int info;
-    int nq;
     if (!qr_apply_args_ok(side, trans, m, n, k)) return SUBSFM_ERR_INTERNAL;
     if (m == 0 || n == 0 || k == 0) { *lwork = 1; return SUBSFM_OK; }
-    nq = side == 'L' ? m : n;
-    info = LAPACKE_dormqr_work(LAPACK_COL_MAJOR, side, trans, m, n, k, &dummy, nq, &dummy, &dummy, m, &q, -1);
-    return lwork_from_query(q, max_int(1, side == 'L' ? n : m), info, lwork);
+    return lwork_fits((double)(side == 'L' ? n : m) * SF_LAPACK_NB + SF_LAPACK_TSIZE, lwork);
 }
 
 subsfm_status sf_qr_apply(char side, char trans, int m, int n, int k, const double *a, int lda,
@@ -148,14 +158,12 @@ subsfm_status sf_qr_apply(char side, char trans, int m, int n, int k, const doub
                                                 tau, c, ldc, work, (lapack_int)lwork));
 }
 
+/* dsyev: (NB + 2) n for dsytrd (above its minimum 3 n - 1). */
 subsfm_status sf_sym_eig_lwork(char jobz, int n, size_t *lwork)
 {
-    double q = 0.0, dummy = 0.0;
-    lapack_int info;
     if (n < 0 || (jobz != 'N' && jobz != 'V')) return SUBSFM_ERR_INTERNAL;
     if (n == 0) { *lwork = 1; return SUBSFM_OK; }
-    info = LAPACKE_dsyev_work(LAPACK_COL_MAJOR, jobz, 'U', n, &dummy, n, &dummy, &q, -1);
-    return lwork_from_query(q, max_int(1, 3 * n - 1), info, lwork);
+    return lwork_fits((SF_LAPACK_NB + 2.0) * n, lwork);
 }
 
 /* One Jacobi rotation in the (p, q) plane that zeroes A_pq of the symmetric
@@ -264,14 +272,13 @@ static int lstsq_min_lwork(int m, int n, int nrhs)
     return max_int(1, mn + max_int(mn, nrhs));
 }
 
+/* dgels: mn + max(mn, nrhs) NB. */
 subsfm_status sf_lstsq_lwork(int m, int n, int nrhs, size_t *lwork)
 {
-    double q = 0.0, dummy = 0.0;
-    lapack_int info;
+    int mn = min_int(m, n);
     if (m < 0 || n < 0 || nrhs < 0) return SUBSFM_ERR_INTERNAL;
     if (m == 0 || n == 0 || nrhs == 0) { *lwork = 1; return SUBSFM_OK; }
-    info = LAPACKE_dgels_work(LAPACK_COL_MAJOR, 'N', m, n, nrhs, &dummy, m, &dummy, max_int(m, n), &q, -1);
-    return lwork_from_query(q, lstsq_min_lwork(m, n, nrhs), info, lwork);
+    return lwork_fits(mn + (double)max_int(mn, nrhs) * SF_LAPACK_NB, lwork);
 }
 
 /* dgels's answer for n <= SF_SMALL_LSTSQ columns: Householder QR, each

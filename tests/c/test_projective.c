@@ -325,11 +325,11 @@ START_TEST(bad_inputs_get_their_statuses)
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, NULL), SUBSFM_ERR_BAD_SIZE);
     subsfm_proj_options_init(&o);
     o.acceleration = 0;
-    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), SUBSFM_OK);
-    ck_assert(need > (size_t)65536 * 65538 * 8);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), TU_OK_IF_64BIT);
+    if (TU_OK_IF_64BIT == SUBSFM_OK) ck_assert(need > (size_t)65536 * 65538 * 8);
     o.acceleration = 1;
     o.depths = SUBSFM_PROJ_DEPTHS_RELATIVE;
-    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), TU_OK_IF_64BIT);
 
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 6, 12, NULL), SUBSFM_OK);
     w = tu_alloc(need + 64, 0);

@@ -187,7 +187,7 @@ START_TEST(bad_input_statuses)
     /* the planar methods' dense refit matrix (np + 3 nf)^2 must stay within int
      * indexing (the general and linear paths: test_smallbase_scale.c) */
     o.method = SUBSFM_SB_METHOD_HYBRID;
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 46340 - 3 * NF, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 46340 - 3 * NF, &o), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 46341 - 3 * NF, &o), SUBSFM_ERR_SIZE_OVERFLOW);
     o.method = SUBSFM_SB_METHOD_AUTO;
     ck_assert_int_eq(solve_status(s.x, 1, NP, NULL, &o), SUBSFM_ERR_BAD_SIZE);

@@ -551,14 +551,14 @@ END_TEST
 START_TEST(size_limits_by_method)
 {
     /* the planar methods keep np + 3 nf <= 46340; the others go to 2 np nf <= INT_MAX
-     * and np <= 10^8 */
+     * and np <= 10^8 (on a 32-bit target the largest of these overflow size_t) */
     subsfm_sb_options o;
     size_t bytes = 0;
     int m;
     subsfm_sb_options_init(&o);
     for (m = SUBSFM_SB_METHOD_SINGLE_B; m <= SUBSFM_SB_METHOD_HYBRID; ++m) {
         o.method = m;
-        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46340 - 24, &o), SUBSFM_OK);
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46340 - 24, &o), TU_OK_IF_64BIT);
         ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46341 - 24, &o), SUBSFM_ERR_SIZE_OVERFLOW);
     }
     o.method = SUBSFM_SB_METHOD_AUTO;
@@ -569,10 +569,10 @@ START_TEST(size_limits_by_method)
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
     o.motion = SUBSFM_MOTION_GENERAL;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000000, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000000, &o), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
     /* 2 np nf: 2 * 2^20 * 1024 = 2^31 */
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1023, 1 << 20, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1023, 1 << 20, &o), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1024, 1 << 20, &o), SUBSFM_ERR_SIZE_OVERFLOW);
     o.motion = SUBSFM_MOTION_LINEAR;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);

@@ -40,6 +40,11 @@ static int tu_run_suite(Suite *s)
     return failed == 0 ? EXIT_SUCCESS : EXIT_FAILURE;
 }
 
+/* The status of a size query whose byte count needs more than 32 bits: OK
+ * where size_t has 64 bits, SUBSFM_ERR_SIZE_OVERFLOW on a 32-bit target
+ * (make check-targets runs the suites on i386 and armhf). */
+#define TU_OK_IF_64BIT ((uint64_t)SIZE_MAX > 0xFFFFFFFFu ? SUBSFM_OK : SUBSFM_ERR_SIZE_OVERFLOW)
+
 static double tu_max_abs_diff(const double *a, const double *b, size_t n)
 {
     double m = 0.0;
