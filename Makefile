@@ -125,12 +125,16 @@ examples: $(EXAMPLE_BINS)
 
 test: venv
 	@$(MAKE) --no-print-directory lib
-	@$(MAKE) --no-print-directory test-c check-symbols check-install
+	@$(MAKE) --no-print-directory test-c test-firmware check-symbols check-install
 	@$(MAKE) --no-print-directory test-python
 
 test-c: $(TEST_BINS)
 	@fail=0; for t in $(TEST_BINS); do echo "== $$t"; $(RUNENV) CK_DEFAULT_TIMEOUT=120 $$t || fail=1; done; \
 	  if [ $$fail -ne 0 ]; then echo "C tests FAILED"; exit 1; fi
+
+# The firmware-style examples (static workspaces sized by the header's bounds).
+test-firmware: $(filter $(BUILD)/examples/firmware%,$(EXAMPLE_BINS))
+	@for e in $^; do echo "== $$e"; $(RUNENV) $$e || exit 1; done
 
 # -rs: the summary lists every skipped test with its reason.
 test-python: lib examples

@@ -1052,6 +1052,50 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X
 
 /* ==== end refine =========================================================== */
 
+/* ==== workspace bounds at compile time ===================================== */
+/* (section owned by the firmware build: tests/c/test_workspace.c)
+ *
+ * Upper bounds, in bytes, of what each *_workspace_size() / state-size query
+ * returns, as integer constant expressions: a firmware build can declare
+ *     static unsigned char ws[SUBSFM_SB_WORKSPACE_MAX(8, 20)]
+ *         __attribute__((aligned(SUBSFM_WORKSPACE_ALIGNMENT)));
+ * for its fixed window (examples/firmware_window.c) and still pass
+ * sizeof ws as the workspace size. The query is the exact figure; these
+ * bounds hold for every option set the name says, on every platform and
+ * LAPACK build (the library's LAPACK workspace lengths are its own closed
+ * forms, not LAPACK's lwork answers). Each is a polynomial in the sizes
+ * whose coefficients cover the layout's terms (doubles of 8 bytes, 7% and a
+ * constant of margin); tests/c/test_workspace.c checks bound >= query over a
+ * grid of sizes and every method on x86-64, i386, armhf and arm64. Arguments
+ * are evaluated more than once and must be constants for a static array;
+ * the products are size_t (a 32-bit size_t wraps above 4 GiB, where no
+ * static array fits anyway). README "Firmware" tabulates typical windows. */
+
+/* subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, motion
+ * GENERAL or LINEAR, or method AUTO with np > SUBSFM_SB_AUTO_PLANAR_MAX_POINTS
+ * (no planar method can run): O(np nf). */
+#define SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ((size_t)8 * ((size_t)10 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)69 * (size_t)(np) + (size_t)21 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)4348))
+/* The planar methods' part (SINGLE_B .. HYBRID, INTERSECTION included, and
+ * AUTO with planar motion possible): O(np^2 + np nf). */
+#define SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) ((size_t)8 * ((size_t)22 * (size_t)(np) * (size_t)(np) + (size_t)6 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)84 * (size_t)(np) + (size_t)22 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)13 * (size_t)(nf) + (size_t)2913))
+/* subsfm_sb_solve() with any options. */
+#define SUBSFM_SB_WORKSPACE_MAX(nf, np) (SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) > SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) : SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np))
+
+/* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the
+ * default is SUBSFM_PROJ_ACCEL_DEFAULT), any depths: O((26 + 4 k) m n). */
+#define SUBSFM_PROJ_WORKSPACE_MAX(m, n, k) ((size_t)8 * ((size_t)(26 + 4 * (k)) * (size_t)(m) * (size_t)(n) + (size_t)11 * (size_t)(n) + (size_t)36 * (size_t)(k) + (size_t)3496))
+/* subsfm_proj_solve(), dual form (n <= SUBSFM_PROJ_DUAL_MAX_POINTS): O(n^2 + m n). */
+#define SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)4 * (size_t)(n) * (size_t)(n) + (size_t)38 * (size_t)(m) * (size_t)(n) + (size_t)69 * (size_t)(n) + (size_t)(m) * (size_t)(m) + (size_t)13 * (size_t)(m) + (size_t)1117))
+/* subsfm_proj_stream_state_size() for n points and `capacity` frames. */
+#define SUBSFM_PROJ_STREAM_STATE_MAX(n, capacity) ((size_t)8 * ((size_t)29 * (size_t)(capacity) * (size_t)(n) + (size_t)15 * (size_t)(n) + (size_t)3396))
+
+/* subsfm_refine_solve() and subsfm_refine_solve_visible(), planar or not. */
+#define SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)64 * (size_t)(np) * (size_t)(nf) + (size_t)5 * (size_t)(np) + (size_t)77 * (size_t)(nf) * (size_t)(nf) + (size_t)15))
+/* subsfm_refine_projective_solve(). */
+#define SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)(n) * (size_t)(m) * (size_t)(m) + (size_t)105 * (size_t)(m) * (size_t)(n) + (size_t)259 * (size_t)(m) * (size_t)(m) + (size_t)4279))
+
+/* ==== end workspace bounds ================================================= */
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,198 @@
+/* test_workspace.c - the header's compile-time workspace bounds
+ * (SUBSFM_*_WORKSPACE_MAX) against the size queries over a grid of sizes and
+ * every method and option that changes a layout; and the 32-bit size_t
+ * guards: sizes whose byte counts wrap a 32-bit size_t are SIZE_OVERFLOW there
+ * and OK on 64 bits (make check-targets runs this suite on i386 and armhf). */
+#include "testutil.h"
+
+/* The bounds are constant expressions: a firmware build sizes static arrays. */
+static unsigned char sb_static[SUBSFM_SB_WORKSPACE_MAX(8, 20)]
+    __attribute__((aligned(SUBSFM_WORKSPACE_ALIGNMENT)));
+static unsigned char proj_static[SUBSFM_PROJ_WORKSPACE_MAX(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT)]
+    __attribute__((aligned(SUBSFM_WORKSPACE_ALIGNMENT)));
+
+static const int NFS[] = {2, 3, 4, 5, 6, 7, 8, 10, 13, 16, 25, 40, 64, 100, 150};
+static const int NPS[] = {8, 9, 10, 11, 13, 17, 20, 31, 50, 100, 269, 500, 999, 1000, 1001, 1500, 3000, 10000, 50000};
+static const int MS[] = {2, 3, 4, 5, 7, 8, 10, 16, 20, 36, 64, 100, 250, 700};
+static const int NS[] = {6, 7, 8, 9, 11, 15, 20, 33, 50, 100, 300, 999, 1000, 1001, 4000, 20000, 70000};
+#define COUNT(a) ((int)(sizeof(a) / sizeof((a)[0])))
+
+/* Sizes whose bound fits this platform's size_t with room (the bound's own
+ * size_t arithmetic wraps beyond): the estimate is the bound in double. */
+static int fits(double bytes) { return bytes < 0.5 * (double)SIZE_MAX; }
+
+START_TEST(small_baseline_bounds_cover_every_method)
+{
+    subsfm_sb_options o;
+    int a, b, method, motion, checked = 0;
+    for (a = 0; a < COUNT(NFS); ++a)
+        for (b = 0; b < COUNT(NPS); ++b) {
+            const int nf = NFS[a], np = NPS[b];
+            const size_t nonplanar = SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np);
+            const size_t any = SUBSFM_SB_WORKSPACE_MAX(nf, np);
+            if (!fits(8.0 * (22.0 * np * np + 10.0 * np * nf + 21.0 * nf * nf + 1e4))) continue;
+            for (method = SUBSFM_SB_METHOD_AUTO; method <= SUBSFM_SB_METHOD_HYBRID; ++method)
+                for (motion = SUBSFM_MOTION_AUTO; motion <= SUBSFM_MOTION_LINEAR; ++motion) {
+                    size_t q = 0;
+                    int planar_possible;
+                    subsfm_sb_options_init(&o);
+                    o.method = method;
+                    o.motion = motion;
+                    if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
+                    ck_assert_msg(q <= any, "sb method %d motion %d nf %d np %d: query %zu > bound %zu",
+                                  method, motion, nf, np, q, any);
+                    planar_possible = method >= SUBSFM_SB_METHOD_SINGLE_B ||
+                                      (method == SUBSFM_SB_METHOD_AUTO && np <= SUBSFM_SB_AUTO_PLANAR_MAX_POINTS &&
+                                       (motion == SUBSFM_MOTION_AUTO || motion == SUBSFM_MOTION_PLANAR));
+                    if (!planar_possible)
+                        ck_assert_msg(q <= nonplanar, "sb method %d motion %d nf %d np %d: query %zu > "
+                                      "non-planar bound %zu", method, motion, nf, np, q, nonplanar);
+                    ++checked;
+                }
+        }
+    ck_assert_int_gt(checked, 1000);
+}
+END_TEST
+
+START_TEST(projective_bounds_cover_every_form)
+{
+    subsfm_proj_options o;
+    int a, b, k, depths, checked = 0;
+    for (a = 0; a < COUNT(MS); ++a)
+        for (b = 0; b < COUNT(NS); ++b) {
+            const int m = MS[a], n = NS[b];
+            size_t q = 0;
+            if (!fits(8.0 * (60.0 * m * n + 4.0 * n * n + 1e4))) continue;
+            for (k = 0; k <= SUBSFM_PROJ_ACCEL_MAX_DEPTH; ++k)
+                for (depths = SUBSFM_PROJ_DEPTHS_BALANCED; depths <= SUBSFM_PROJ_DEPTHS_KINETIC; ++depths) {
+                    subsfm_proj_options_init(&o);
+                    o.acceleration = k;
+                    o.depths = depths;
+                    if (subsfm_proj_workspace_size(&q, m, n, &o) != SUBSFM_OK) continue;
+                    ck_assert_msg(q <= SUBSFM_PROJ_WORKSPACE_MAX(m, n, k), "proj m %d n %d k %d depths %d: "
+                                  "query %zu > bound %zu", m, n, k, depths, q, SUBSFM_PROJ_WORKSPACE_MAX(m, n, k));
+                    ++checked;
+                    if (depths == SUBSFM_PROJ_DEPTHS_KINETIC || n > SUBSFM_PROJ_DUAL_MAX_POINTS) continue;
+                    o.dual = 1;
+                    if (subsfm_proj_workspace_size(&q, m, n, &o) != SUBSFM_OK) continue;
+                    ck_assert_msg(q <= SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n), "dual m %d n %d: query %zu > "
+                                  "bound %zu", m, n, q, SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n));
+                }
+            if (subsfm_proj_stream_state_size(&q, n, m) == SUBSFM_OK) {
+                ck_assert_msg(q <= SUBSFM_PROJ_STREAM_STATE_MAX(n, m), "stream n %d capacity %d: %zu > %zu",
+                              n, m, q, SUBSFM_PROJ_STREAM_STATE_MAX(n, m));
+                ++checked;
+            }
+        }
+    ck_assert_int_gt(checked, 1000);
+}
+END_TEST
+
+START_TEST(refine_bounds_cover_both_problems)
+{
+    subsfm_refine_options o;
+    int a, b, planar, checked = 0;
+    size_t q = 0;
+    for (a = 0; a < COUNT(NFS); ++a)
+        for (b = 0; b < COUNT(NPS); ++b) {
+            const int nf = NFS[a], np = NPS[b];
+            if (!fits(8.0 * (64.0 * np * nf + 77.0 * nf * nf + 1e4))) continue;
+            for (planar = 0; planar <= 1; ++planar) {
+                subsfm_refine_options_init(&o);
+                o.planar = planar;
+                if (subsfm_refine_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
+                ck_assert_msg(q <= SUBSFM_REFINE_WORKSPACE_MAX(nf, np), "refine planar %d nf %d np %d: "
+                              "%zu > %zu", planar, nf, np, q, SUBSFM_REFINE_WORKSPACE_MAX(nf, np));
+                ++checked;
+            }
+        }
+    for (a = 0; a < COUNT(MS); ++a)
+        for (b = 0; b < COUNT(NS); ++b) {
+            const int m = MS[a], n = NS[b];
+            if (!fits(8.0 * ((double)n * m * m + 105.0 * m * n + 259.0 * m * m + 1e4))) continue;
+            if (subsfm_refine_projective_workspace_size(&q, m, n, NULL) != SUBSFM_OK) continue;
+            ck_assert_msg(q <= SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n), "refine projective m %d n %d: "
+                          "%zu > %zu", m, n, q, SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n));
+            ++checked;
+        }
+    ck_assert_int_gt(checked, 300);
+}
+END_TEST
+
+START_TEST(static_workspaces_solve)
+{
+    /* a window solved in the static arrays the macros size: the bits of a
+     * solve in a heap buffer of exactly the queried size */
+    double x[8 * 20 * 2], R[8 * 9], T[8 * 3], Z[20], u[10 * 50 * 2], out[2][8 * 9 + 8 * 3 + 20];
+    subsfm_sb_scene_options so;
+    subsfm_proj_scene_options po;
+    subsfm_proj_info info;
+    size_t q = 0;
+    tu_buffer exact;
+    subsfm_sb_scene_options_init(&so);
+    so.noise_px = 0.5;
+    ck_assert_int_eq(subsfm_sb_scene_generate(x, R, T, Z, NULL, NULL, &so), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&q, 8, 20, NULL), SUBSFM_OK);
+    ck_assert_uint_le(q, sizeof sb_static);
+    exact = tu_alloc(q, 0);
+    ck_assert_int_ge(subsfm_sb_solve(out[0], out[0] + 72, out[0] + 96, NULL, x, 8, 20, NULL, NULL, exact.ptr, q), 0);
+    tu_free(&exact);
+    ck_assert_int_ge(subsfm_sb_solve(out[1], out[1] + 72, out[1] + 96, NULL, x, 8, 20, NULL, NULL, sb_static,
+                                     sizeof sb_static), 0);
+    ck_assert(tu_max_abs_diff(out[0], out[1], sizeof out[0] / sizeof out[0][0]) == 0.0);
+    subsfm_proj_scene_options_init(&po);
+    po.m = 10;
+    po.n = 50;
+    po.noise_px = 0.5;
+    ck_assert_int_eq(subsfm_proj_scene_generate(u, NULL, NULL, &po), SUBSFM_OK);
+    memset(&info, 0, sizeof info);
+    info.struct_size = sizeof info;
+    ck_assert_int_ge(subsfm_proj_solve(NULL, NULL, NULL, NULL, &info, u, 10, 50, NULL, proj_static,
+                                       sizeof proj_static), 0);
+}
+END_TEST
+
+/* Byte counts past 4 GiB within the documented index limits: OK with a
+ * 64-bit size_t, SUBSFM_ERR_SIZE_OVERFLOW with a 32-bit one, never a
+ * wrapped small figure. */
+START_TEST(byte_counts_that_wrap_32_bits)
+{
+    subsfm_sb_options o;
+    subsfm_proj_options po;
+    size_t q = 0;
+    if ((uint64_t)SIZE_MAX > 0xFFFFFFFFu)
+        fprintf(stderr, "test_workspace: 64-bit size_t: the wrap cases expect OK here "
+                        "(SIZE_OVERFLOW is checked on i386 and armhf by make check-targets)\n");
+    subsfm_sb_options_init(&o);
+    o.motion = SUBSFM_MOTION_GENERAL;
+    /* 2 np nf = 1.6e9 <= INT_MAX; about 5.6 GB of workspace */
+    ck_assert_int_eq(subsfm_sb_workspace_size(&q, 8, 100000000, &o), TU_OK_IF_64BIT);
+    if (TU_OK_IF_64BIT == SUBSFM_OK) ck_assert(q > (size_t)0xFFFFFFFFu);
+    /* np nf = 2^31: 2 np nf wraps a 32-bit size_t to 0 in a naive pre-check */
+    ck_assert_int_eq(subsfm_sb_workspace_size(&q, 32768, 65536, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&q, 8, 20000000, NULL), TU_OK_IF_64BIT);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&q, 10, 10000000, NULL), TU_OK_IF_64BIT);
+    subsfm_proj_options_init(&po);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&q, 36, 10000000, &po), TU_OK_IF_64BIT);
+    ck_assert_int_eq(subsfm_proj_stream_state_size(&q, 10000000, 100), TU_OK_IF_64BIT);
+    subsfm_sb_options_init(&o);
+    o.method = SUBSFM_SB_METHOD_HYBRID; /* dense: 22 np^2 doubles, np = 30000: 0.16 TB */
+    ck_assert_int_eq(subsfm_sb_workspace_size(&q, 8, 30000, &o), TU_OK_IF_64BIT);
+}
+END_TEST
+
+static Suite *workspace_suite(void)
+{
+    Suite *s = suite_create("workspace");
+    TCase *tc = tcase_create("bounds");
+    tcase_set_timeout(tc, 600);
+    tcase_add_test(tc, small_baseline_bounds_cover_every_method);
+    tcase_add_test(tc, projective_bounds_cover_every_form);
+    tcase_add_test(tc, refine_bounds_cover_both_problems);
+    tcase_add_test(tc, static_workspaces_solve);
+    tcase_add_test(tc, byte_counts_that_wrap_32_bits);
+    suite_add_tcase(s, tc);
+    return s;
+}
+
+int main(void) { return tu_run_suite(workspace_suite()); }
