@@ -66,6 +66,7 @@ bench "refine C: wall time of the refinement in C and its growth with the number
 bench "smallbase: accuracy against noise, against the optimal algorithm, motion detection, correction on/off (paper 000)" "$PY" bench/bench_smallbase.py
 bench "smallbase C: median solve time and workspace, 20 x 8 and 100 x 10" "$BIN/bench_smallbase" ${SUBSFM_BENCH_QUICK:+quick}
 bench "smallbase C scale: solve time and workspace against the number of points, 20 to 10^5 x 8" "$BIN/bench_smallbase_scale" ${SUBSFM_BENCH_QUICK:+quick}
+bench "throughput C: 20 x 8 windows per second on 1 and 2 threads, each with its own workspace" "$BIN/bench_throughput"
 
 bench "planar: paper 000 Table 2 and Figs. 3-5 (bench/figures/planar_*.png), optimal and peers" sh -c '"$0" bench/bench_planar.py && "$0" bench/plot_planar.py' "$PY"
 bench "planar C: median solve time of each planar method (paper Table 3 ratios) and workspace, 20 x 8" "$BIN/bench_planar" ${SUBSFM_BENCH_QUICK:+quick}

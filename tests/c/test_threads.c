@@ -5,7 +5,11 @@
  * workspace refilled with a pattern of its own. Every result (statuses, every
  * output array, the reports) is compared byte for byte with the serial one.
  * make check-tsan runs this suite under ThreadSanitizer.
- * SUBSFM_THREAD_ROUNDS overrides ROUNDS (make check-targets under qemu). */
+ * SUBSFM_THREAD_ROUNDS overrides ROUNDS (make check-targets under qemu).
+ * A second case measures each solve's stack, LAPACK and BLAS included: the
+ * solve runs in a thread on a painted stack of our own, and the bytes it
+ * touched are counted. */
+#define _POSIX_C_SOURCE 200809L
 #include "testutil.h"
 #include <pthread.h>
 
@@ -227,12 +231,71 @@ START_TEST(concurrent_solves_match_serial_bits)
 }
 END_TEST
 
+#define STACK_BYTES ((size_t)1 << 20)
+#define STACK_PAINT 0xA5
+#define STACK_LIMIT ((size_t)128 * 1024) /* asserted: what a firmware thread must give a solve */
+
+typedef struct stack_job { int kind; void *ws; result r; } stack_job;
+
+static void *solve_on_stack(void *arg)
+{
+    stack_job *j = (stack_job *)arg;
+    if (j->kind >= 0) run_kind(&j->r, j->kind, j->ws, 0);
+    return NULL;
+}
+
+/* Bytes of a painted stack that a thread running kind (-1: nothing) touched. */
+static size_t stack_touched(int kind, void *ws)
+{
+    unsigned char *raw = (unsigned char *)malloc(STACK_BYTES + 4096), *stack;
+    pthread_attr_t attr;
+    pthread_t th;
+    stack_job j;
+    size_t i;
+    ck_assert_ptr_nonnull(raw);
+    stack = (unsigned char *)(((uintptr_t)raw + 4095u) & ~(uintptr_t)4095u);
+    memset(stack, STACK_PAINT, STACK_BYTES);
+    j.kind = kind;
+    j.ws = ws;
+    ck_assert_int_eq(pthread_attr_init(&attr), 0);
+    ck_assert_int_eq(pthread_attr_setstack(&attr, stack, STACK_BYTES), 0);
+    ck_assert_int_eq(pthread_create(&th, &attr, solve_on_stack, &j), 0);
+    ck_assert_int_eq(pthread_join(th, NULL), 0);
+    pthread_attr_destroy(&attr);
+    for (i = 0; i < STACK_BYTES && stack[i] == STACK_PAINT; ++i) continue;
+    free(raw);
+    if (kind >= 0) ck_assert_int_ge(j.r.status, 0);
+    return STACK_BYTES - i;
+}
+
+START_TEST(each_solve_fits_a_small_stack)
+{
+    static const char *names[KINDS] = {"sb general", "sb planar (hybrid)", "sb linear", "proj batch",
+                                       "proj stream", "refine", "refine projective"};
+    tu_buffer ws;
+    size_t base, used;
+    int k;
+    scenes();
+    in.ws_bytes = workspace_bytes();
+    ws = tu_alloc(in.ws_bytes, 0);
+    base = stack_touched(-1, ws.ptr); /* the thread's own start-up and TLS */
+    for (k = 0; k < KINDS; ++k) {
+        used = stack_touched(k, ws.ptr) - base;
+        fprintf(stderr, "stack of one solve, LAPACK and BLAS included: %-20s %6lu bytes\n", names[k],
+                (unsigned long)used);
+        ck_assert_msg(used < STACK_LIMIT, "%s used %lu bytes of stack", names[k], (unsigned long)used);
+    }
+    tu_free(&ws);
+}
+END_TEST
+
 static Suite *threads_suite(void)
 {
     Suite *s = suite_create("threads");
     TCase *tc = tcase_create("threads");
     tcase_set_timeout(tc, 1800);
     tcase_add_test(tc, concurrent_solves_match_serial_bits);
+    tcase_add_test(tc, each_solve_fits_a_small_stack);
     suite_add_tcase(s, tc);
     return s;
 }
