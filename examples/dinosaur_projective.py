@@ -7,9 +7,10 @@ guess.
    error estimate (41) in pixels, with the proximity measure sigma_5(T);
 2. subsfm.refine_projective (Levenberg-Marquardt on the re-projection error in pixels) from
    that answer: sigma-hat = sqrt(cost / d), d = 2mn - 3n - 11m + 15 the degrees of freedom;
-3. for comparison, the same measure for the provided cameras on the same tracks (points
-   triangulated from all their views by DLT, bench/datasets.py): they were fitted to the
-   whole sequence, ours to the window.
+3. for comparison, the same measure for the provided cameras on the same tracks, like for
+   like: points triangulated (DLT) from the window's own views; and, for reference only,
+   from every view of each track (up to 21, bench/datasets.py), which is not like for like
+   (the provided cameras then answer for views outside the window).
 
     make lib && PYTHONPATH=bindings/python python examples/dinosaur_projective.py [--start 21 --frames 3]
 """
@@ -21,6 +22,7 @@ import time
 import numpy as np
 
 import subsfm
+import subsfm.io
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "bench"))
 import datasets  # noqa: E402  (numpy-only loaders of the real data sets)
@@ -64,8 +66,12 @@ def main():
           % (f.iterations, f.accepted, f.termination, 1e3 * (t1 - t0)))
     print("  sigma-hat after refinement        %.3f px" % np.sqrt(f.cost / d))
 
-    X_given = w.X.T  # (4, n) homogeneous, DLT from every view of each track
-    print("provided cameras on the same tracks %.3f px" % reprojection_sigma_hat(w.u, w.P, X_given))
+    X_window = subsfm.io.triangulate(w.P, w.u)  # (4, n), DLT from the window's own views
+    print("provided cameras, points from the window's views %.3f px (like for like)"
+          % reprojection_sigma_hat(w.u, w.P, X_window))
+    X_all = w.X.T  # (4, n) homogeneous, DLT from every view of each track
+    print("provided cameras, points from all views of each track %.3f px (not like for like)"
+          % reprojection_sigma_hat(w.u, w.P, X_all))
 
 
 if __name__ == "__main__":

@@ -89,5 +89,7 @@ def test_dinosaur_projective_script():
     assert "dinosaur images 21-23: 297 tracks" in out
     shat = float(re.search(r"sigma-hat \(41\)\s+([0-9.]+) px", out).group(1))
     refined = float(re.search(r"sigma-hat after refinement\s+([0-9.]+) px", out).group(1))
-    given = float(re.search(r"provided cameras on the same tracks ([0-9.]+) px", out).group(1))
-    assert refined <= shat < given
+    window = float(re.search(r"points from the window's views ([0-9.]+) px", out).group(1))
+    every = float(re.search(r"points from all views of each track ([0-9.]+) px", out).group(1))
+    # like for like the provided cameras fit the window as well (measured 0.589 vs 0.593)
+    assert refined <= window <= shat < 1.05 * window < every

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import subsfm
+import subsfm.io
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
 import datasets  # noqa: E402
@@ -86,7 +87,10 @@ def reprojection_sigma_hat(u, P, X):
 #   dinosaur 17-24 (43)          1.017 / 0.392 / 0.365
 #   house     2-4  (344)         0.708 / 0.287 / 0.241
 #   house     0-4  (182)         0.517 / 0.434 / 0.392
-# factorization / provided: 0.38-0.84 (theirs fit the whole sequence, ours the window).
+# factorization / provided: 0.38-0.84, but "provided" there uses points triangulated from
+# every view of each track (or the house's given points): not like for like. With the
+# points triangulated from the window's own views the provided cameras give 0.589, 0.330,
+# 0.427, 0.341, 0.595: factorization / provided 0.73-1.02 (docs/examples.md).
 PROJECTIVE_WINDOWS = [("dinosaur", 21, 3), ("dinosaur", 20, 5), ("dinosaur", 17, 8),
                       ("model_house", 2, 3), ("model_house", 0, 5)]
 PROJECTIVE_FACTOR = 1.2  # sigma-hat < 1.2 x the provided cameras' (worst measured ratio 0.84)
@@ -99,6 +103,8 @@ def test_projective_sigma_hat_below_the_provided_cameras(name, start, nf):
     r = subsfm.projective(w.u)
     assert np.isfinite(r.sigma_hat) and r.sigma_hat > 0
     assert r.sigma_hat < PROJECTIVE_FACTOR * given
+    local = reprojection_sigma_hat(w.u, w.P, subsfm.io.triangulate(w.P, w.u))
+    assert r.sigma_hat < 1.05 * local  # like for like, measured ratio 0.73-1.02
     # the cameras and points it returns re-project as sigma-hat says (within 1%)
     assert reprojection_sigma_hat(w.u, r.P, r.X) == pytest.approx(r.sigma_hat, rel=0.01)
     f = subsfm.refine_projective(w.u, r.P, r.X)
