@@ -569,8 +569,11 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
  *
  * Sizes.  m >= 2 images, n >= 6 points and d = 2mn - 3n - 11m + 15 > 0 (the
  * degrees of freedom of (41)); for m = 2 that is n >= 8. LAPACK's int
- * dimensions bound 12 n and 6 m by INT_MAX, and with acceleration (depths
- * other than RELATIVE and acceleration > 0) m n too; beyond: SUBSFM_ERR_BAD_SIZE.
+ * dimensions bound 12 n, 6 m and min(n, 3m)^2 (the Gram matrix of the stack:
+ * min(n, 3m) <= 46340) by INT_MAX, and with acceleration (depths other than
+ * RELATIVE and acceleration > 0) m n too; beyond: SUBSFM_ERR_BAD_SIZE (an
+ * int-indexing limit is a count out of range, never SUBSFM_ERR_SIZE_OVERFLOW,
+ * which means that the bytes do not fit size_t).
  */
 
 /** Depth parametrisation and gauge of the depth update. Explicit values. */
@@ -662,10 +665,12 @@ SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
  *    SUBSFM_ERR_NO_CONVERGENCE (non-finite iterate or back-projection),
  *    SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
  *    SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_LAPACK.
- *  Cost per iteration: primal O(n m^2) for the thin SVD of the n x 3m stack
- *    plus O(n) per image for the depth update (about ten 144 n products of
- *    the secular solve), plus O(n m k^2) for the acceleration of depth k
- *    (an mn x k least-squares problem); dual O(m n^3). */
+ *  Cost per iteration: primal O(n m min(n, m)) for the Gram matrix of the
+ *    n x 3m stack and its five leading eigenpairs (no SVD), plus O(n) per
+ *    image for the depth update (one 78 n product and a few 30 n inverse
+ *    iteration steps, warm-started from the previous iteration), plus
+ *    O(n m k^2) for the acceleration of depth k (an mn x k least-squares
+ *    problem); dual O(m n^3). */
 SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *history,
                                            subsfm_proj_info *info, const double *u, int m, int n,
                                            const subsfm_proj_options *opts, void *work,
@@ -677,8 +682,10 @@ SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths,
  *    scratch included, lives in one caller buffer: it carries a header (magic,
  *    layout version, sizes, checksum) so that a buffer that was not initialised
  *    by subsfm_proj_stream_init(), or was overwritten, gets
- *    SUBSFM_ERR_BAD_STATE. A call that fails leaves the state as it was. The
- *    buffer holds no pointers: it may be copied (memcpy) to save a stream. */
+ *    SUBSFM_ERR_BAD_STATE. A call that fails leaves every byte of the state
+ *    as it was (scratch included: scratch at rest is zero, so two states that
+ *    hold the same frames compare equal with memcmp). The buffer holds no
+ *    pointers: it may be copied (memcpy) to save a stream. */
 
 /** Options of a stream. Fill with subsfm_proj_stream_options_init(). */
 typedef struct subsfm_proj_stream_options {
@@ -715,9 +722,10 @@ SUBSFM_API subsfm_status subsfm_proj_stream_init(void *state, size_t state_size,
  *  SUBSFM_ERR_NO_MOTION (the frame equals every frame held),
  *  SUBSFM_ERR_DEGENERATE (collinear points in the frame, or rank(T) < 4 once
  *  the frames differ), SUBSFM_ERR_NO_CONVERGENCE, SUBSFM_ERR_LAPACK: on every
- *  error the frame is not added and the state is unchanged. Cost O(n k^2) for k
- *  frames held (the SVD), plus O(n) per depth update: `window` of them per step
- *  and one per older frame for the result. */
+ *  error the frame is not added and the state's bytes are unchanged. Cost
+ *  O(n k min(n, k)) for k frames held (the Gram matrix of the stack), plus
+ *  O(n) per depth update: `window` of them per step and one per older frame
+ *  for the result (so the cost per frame still grows with the frames held). */
 SUBSFM_API subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n);
 
 /** Frames held (0 .. capacity). Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE. */

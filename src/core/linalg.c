@@ -461,3 +461,31 @@ void sf_syrk_lower(char trans, int n, int k, double alpha, const double *a, int 
     cblas_dsyrk(CblasColMajor, CblasLower, trans == 'T' ? CblasTrans : CblasNoTrans, n, k, alpha, a,
                 lda, beta, c, ldc);
 }
+
+subsfm_status sf_sym_eig_top_lwork(int n, size_t *lwork, size_t *liwork)
+{
+    subsfm_status st;
+    if (n < 0) return SUBSFM_ERR_INTERNAL;
+    if (n == 0) { *lwork = *liwork = 1; return SUBSFM_OK; }
+    /* dsyevr: optimal lwork (NB + 6) n with NB the larger of dsytrd's and
+     * dormtr's block sizes (minimum 26 n), liwork 10 n */
+    if ((st = lwork_fits((SF_LAPACK_NB + 6.0) * n, lwork)) != SUBSFM_OK) return st;
+    return lwork_fits(10.0 * n, liwork);
+}
+
+subsfm_status sf_sym_eig_top(int n, int count, double *a, int lda, double *w, double *z, int ldz,
+                             int *isuppz, double *work, size_t lwork, int *iwork, size_t liwork)
+{
+    lapack_int found = 0;
+    lapack_int info;
+    if (n < 1 || count < 1 || count > n || a == NULL || w == NULL || z == NULL || isuppz == NULL ||
+        work == NULL || iwork == NULL || lda < n || ldz < n || !lwork_ok(lwork, max_int(1, 26 * n)) ||
+        liwork < (size_t)(10 * n) || liwork > (size_t)INT_MAX)
+        return SUBSFM_ERR_INTERNAL;
+    SF_FAULT_POINT(SUBSFM_ERR_LAPACK);
+    info = LAPACKE_dsyevr_work(LAPACK_COL_MAJOR, 'V', 'I', 'U', n, a, lda, 0.0, 0.0, n - count + 1, n, 0.0,
+                               &found, w, z, ldz, (lapack_int *)isuppz, work, (lapack_int)lwork,
+                               (lapack_int *)iwork, (lapack_int)liwork);
+    if (info == 0 && found != count) return SUBSFM_ERR_LAPACK;
+    return status_from_info(info);
+}

@@ -51,6 +51,16 @@ SF_INTERNAL subsfm_status sf_sym_eig_lwork(char jobz, int n, size_t *lwork);
 SF_INTERNAL subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w,
                                      double *work, size_t lwork);
 
+/* The `count` largest eigenpairs of the symmetric n x n matrix a (dsyevr,
+ * RANGE 'I', upper triangle used, a destroyed): eigenvalues w[count]
+ * ascending, eigenvectors in the columns of z (n x count, ldz >= n);
+ * isuppz[2 count]. Far cheaper than sf_sym_eig when count << n (the
+ * projective reconstruction needs 5 of 3m). */
+SF_INTERNAL subsfm_status sf_sym_eig_top_lwork(int n, size_t *lwork, size_t *liwork);
+SF_INTERNAL subsfm_status sf_sym_eig_top(int n, int count, double *a, int lda, double *w, double *z,
+                                         int ldz, int *isuppz, double *work, size_t lwork, int *iwork,
+                                         size_t liwork);
+
 /* Least squares min ||A X - B|| for the full-rank m x n matrix a (dgels,
  * trans 'N'); b is max(m,n) x nrhs and holds X in its first n rows on exit.
  * A rank-deficient a gives SUBSFM_ERR_RANK_DEFICIENT. Up to SF_SMALL_LSTSQ

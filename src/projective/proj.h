@@ -10,9 +10,9 @@
 
 /* Scratch of one depth update (38), reserved by sf_proj_depth_layout(). */
 typedef struct sf_proj_depth_scratch {
-    double *F;     /* n x 12: column 4k + c is B(:,k) .* E(:,c) */
-    double *G;     /* n x 12: F scaled by (h - mu)^(-1/2) */
+    double *G;     /* n x 12: F = [B(:,k) .* E(:,c)] scaled by (h - mu)^(-1/2) */
     double *h;     /* n: row norms^2 of B (the diagonal of (38)) */
+    double *v;     /* n x 3: vectors of the solvers */
     double *K;     /* 12 x 12 secular matrix F^T (D - mu I)^-1 F */
     double *w;     /* 12 eigenvalues */
     double *work;  /* dsyev workspace */
@@ -34,6 +34,42 @@ SF_INTERNAL subsfm_status sf_proj_image_basis(double *Q, const double *u, const 
  * largest eigenvalue of F^T (diag(h) - mu I)^-1 F. */
 SF_INTERNAL subsfm_status sf_proj_depth_update(double *lam, const double *B, const double *E, int n,
                                                const sf_proj_depth_scratch *s);
+
+/* The same depths from the previous answer: start[n] the image's previous
+ * depths (any scale) and *mu the previous smallest eigenvalue (in; out: the
+ * new one). Inverse iteration through Woodbury's identity with a certified
+ * shift (proj_depth.c); *mu < 0 or a stall falls back to the secular solve
+ * above (which then sets *mu). start may not alias lam. */
+SF_INTERNAL subsfm_status sf_proj_depth_update_warm(double *lam, double *mu, const double *start,
+                                                    const double *B, const double *E, int n,
+                                                    const sf_proj_depth_scratch *s);
+
+/* Scratch of sf_proj_leading_subspace() for an n x c stack, k = min(n, c). */
+typedef struct sf_proj_gram {
+    double *G;     /* k x k */
+    double *ev;    /* 5 */
+    double *Z;     /* k x 5 eigenvectors */
+    double *C;     /* 4 x c */
+    double *work;  /* sf_sym_eig_top workspace for k */
+    size_t lwork;
+    int *iwork;    /* liwork ints and the 10 of isuppz */
+    size_t liwork;
+    int *isuppz;
+} sf_proj_gram;
+
+/* 1 when LAPACK's int indexing reaches every entry of the min(n, c)^2 Gram
+ * matrix. */
+SF_INTERNAL int sf_proj_gram_size_ok(int n, int c);
+
+/* Reserves the scratch of sf_proj_leading_subspace() for an n x c stack. */
+SF_INTERNAL subsfm_status sf_proj_gram_layout(sf_arena *a, sf_proj_gram *g, int n, int c);
+
+/* The four leading left singular vectors of A (n x c, destroyed) into E
+ * (n x 4, orthonormal, descending) and the squares gamma4, gamma5 of the
+ * fourth and fifth singular values, through the Gram matrix of A's smaller
+ * side (proj_gram.c, with its conditioning note). */
+SF_INTERNAL subsfm_status sf_proj_leading_subspace(double *E, double *gamma4, double *gamma5, double *A,
+                                                   int n, int c, const sf_proj_gram *g);
 
 /* Gauge of a depth array lam[m][n] (row i = image i), see subsfm_proj_depths.
  * Every image row has unit norm on entry. SUBSFM_ERR_NO_CONVERGENCE when a

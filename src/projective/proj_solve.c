@@ -56,6 +56,8 @@ static subsfm_status check_sizes(int m, int n, const subsfm_proj_options *o)
     /* LAPACK takes int dimensions: the n x 3m stack must be addressable, and
      * so must the mn x depth least-squares problem of the acceleration */
     if ((double)n * 12.0 > (double)INT_MAX || 3.0 * m > (double)INT_MAX / 2) return SUBSFM_ERR_BAD_SIZE;
+    /* and the Gram matrix of the stack's smaller side, min(n, 3m)^2 entries */
+    if (!sf_proj_gram_size_ok(n, 3 * m)) return SUBSFM_ERR_BAD_SIZE;
     if (acceleration_depth(o) > 0 && (double)m * n > (double)INT_MAX) return SUBSFM_ERR_BAD_SIZE;
     if (o->dual && n > SUBSFM_PROJ_DUAL_MAX_POINTS) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;
@@ -65,16 +67,16 @@ typedef struct solve_layout {
     double *B;        /* m blocks of n x 3: orthonormal bases of the image rows */
     double *lam;      /* lam[m][n] current depths */
     double *lam_new;  /* lam[m][n] next depths */
-    double *Wt;       /* n x 3m: bases of Lambda_i D_i (W^T); destroyed by the SVD */
-    double *Ul;       /* n x min(n, 3m): left singular vectors */
-    double *s;        /* min(n, 3m) singular values */
+    double *Wt;       /* n x 3m: bases of Lambda_i D_i (W^T) */
+    sf_proj_gram gram; /* primal: the leading subspace of the stack */
+    double *mu;       /* m: smallest eigenvalue of each image's last depth update */
     double *E;        /* n x 4: reconstruction X^T */
     double *hist;     /* max_iterations proximities */
     double *Pw;       /* m x 12 cameras */
     int *idx;         /* n: duplicate check */
     double *lwork_buf; size_t lwork; /* SVD (primal) or dsyev n (dual) */
     sf_proj_depth_scratch ds;
-    double *Mm, *C, *Ad, *ev; /* dual: n x n M and eigenvectors, S S^T, (40) matrix; n eigenvalues */
+    double *Mm, *Cd, *Ad, *ev; /* dual: n x n M and eigenvectors, S S^T, (40) matrix; n eigenvalues */
     /* Anderson acceleration (depth > 0): mn x depth rings of residual and map
      * differences, the previous map value and residual, least-squares copies */
     int depth;
@@ -85,7 +87,6 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
                                           const subsfm_proj_options *o)
 {
     size_t mn = sf_size_mul((size_t)m, (size_t)n, &a->overflow); /* can exceed a 32-bit size_t */
-    int k = n < 3 * m ? n : 3 * m;
     subsfm_status st;
     L->B = sf_arena_doubles(a, sf_size_mul(mn, 3, &a->overflow));
     L->lam = sf_arena_doubles(a, mn);
@@ -96,16 +97,16 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     L->Pw = sf_arena_doubles(a, (size_t)m * 12);
     L->idx = sf_arena_ints(a, (size_t)n);
     sf_proj_depth_layout(a, &L->ds, n);
+    L->mu = sf_arena_doubles(a, (size_t)m);
     if (!o->dual) {
-        L->Ul = sf_arena_doubles(a, sf_size_mul((size_t)n, (size_t)k, &a->overflow));
-        L->s = sf_arena_doubles(a, (size_t)k);
-        st = sf_svd_lwork('S', 'N', n, 3 * m, &L->lwork);
-        L->Mm = L->C = L->Ad = L->ev = NULL;
+        st = sf_proj_gram_layout(a, &L->gram, n, 3 * m);
+        L->lwork = 1;
+        L->Mm = L->Cd = L->Ad = L->ev = NULL;
     } else {
         size_t nn = (size_t)n * n;
-        L->Ul = L->s = NULL;
+        memset(&L->gram, 0, sizeof L->gram);
         L->Mm = sf_arena_doubles(a, nn);
-        L->C = sf_arena_doubles(a, nn);
+        L->Cd = sf_arena_doubles(a, nn);
         L->Ad = sf_arena_doubles(a, nn);
         L->ev = sf_arena_doubles(a, (size_t)n);
         st = sf_sym_eig_lwork('V', n, &L->lwork);
@@ -161,17 +162,17 @@ static subsfm_status stack_depth_weighted_bases(double *Wt, const double *u, con
 }
 
 /* Primal reconstruction (26)-(32): T = W^T W / m, so sigma_k(T) = s_k(W)^2 / m
- * and the eigenvectors of T are the left singular vectors of W^T. */
+ * and the eigenvectors of T are the left singular vectors of W^T (n x 3m).
+ * Only four of them and sigma_5 are used, so no SVD: the eigenvectors of the
+ * Gram matrix of the smaller side (proj_gram.c). */
 static subsfm_status reconstruct_primal(const solve_layout *L, const double *u, int m, int n,
                                         double *sig4, double *sig5)
 {
     subsfm_status st = stack_depth_weighted_bases(L->Wt, u, L->lam, m, n);
     if (st != SUBSFM_OK) return st;
-    st = sf_svd('S', 'N', n, 3 * m, L->Wt, n, L->s, L->Ul, n, NULL, 1, L->lwork_buf, L->lwork);
-    if (st != SUBSFM_OK) return st;
-    memcpy(L->E, L->Ul, sizeof(double) * (size_t)n * 4);
-    *sig4 = L->s[3] * L->s[3] / m;
-    *sig5 = L->s[4] * L->s[4] / m;
+    if ((st = sf_proj_leading_subspace(L->E, sig4, sig5, L->Wt, n, 3 * m, &L->gram)) != SUBSFM_OK) return st;
+    *sig4 /= m;
+    *sig5 /= m;
     return SUBSFM_OK;
 }
 
@@ -193,7 +194,7 @@ static subsfm_status reconstruct_dual(const solve_layout *L, const double *u, in
     *sig4 = 1.0 - L->ev[3];
     *sig5 = 1.0 - L->ev[4];
     /* C = S S^T from the n - 4 shape vectors */
-    sf_gemm('N', 'T', n, n, n - 4, 1.0, L->Mm + (size_t)n * 4, n, L->Mm + (size_t)n * 4, n, 0.0, L->C, n);
+    sf_gemm('N', 'T', n, n, n - 4, 1.0, L->Mm + (size_t)n * 4, n, L->Mm + (size_t)n * 4, n, 0.0, L->Cd, n);
     return SUBSFM_OK;
 }
 
@@ -207,7 +208,7 @@ static subsfm_status depth_update_dual(double *lam, const double *B, const solve
     double norm = 0.0, sum = 0.0;
     subsfm_status st;
     sf_gemm('N', 'T', n, n, 3, 1.0, B, n, B, n, 0.0, L->Ad, n);
-    for (k = 0; k < nn; ++k) L->Ad[k] *= L->C[k];
+    for (k = 0; k < nn; ++k) L->Ad[k] *= L->Cd[k];
     st = sf_sym_eig('V', n, L->Ad, n, L->ev, L->lwork_buf, L->lwork);
     if (st != SUBSFM_OK) return st;
     for (j = 0; j < n; ++j) { norm += L->Ad[j] * L->Ad[j]; sum += L->Ad[j]; }
@@ -340,6 +341,7 @@ subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *hi
         st = sf_proj_image_basis(L.B + (size_t)i * n * 3, u + (size_t)i * n * 2, NULL, n);
         if (st != SUBSFM_OK) return st;
     }
+    for (i = 0; i < m; ++i) L.mu[i] = 0.0; /* a shift just below 0 for the first update */
     /* step 1: q_ij = 1, the affine approximation */
     for (i = 0; i < m; ++i)
         for (j = 0; j < n; ++j) L.lam[(size_t)i * n + j] = 1.0 / sqrt((double)n);
@@ -369,7 +371,8 @@ subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *hi
         for (i = 0; i < m; ++i) {
             double *li = L.lam_new + (size_t)i * n;
             const double *Bi = L.B + (size_t)i * n * 3;
-            st = o.dual ? depth_update_dual(li, Bi, &L, n) : sf_proj_depth_update(li, Bi, L.E, n, &L.ds);
+            st = o.dual ? depth_update_dual(li, Bi, &L, n)
+                        : sf_proj_depth_update_warm(li, L.mu + i, L.lam + (size_t)i * n, Bi, L.E, n, &L.ds);
             if (st != SUBSFM_OK) break;
         }
         /* step 7 (kinetic) or the balancing gauge */

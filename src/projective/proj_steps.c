@@ -1,22 +1,9 @@
 /* proj_steps.c - the numerical steps of paper 001 shared by the batch solver,
- * the dual form and the stream: image bases, the depth update (37)-(38), the
- * depth gauge, cameras and sigma-hat (41), the duplicate-track check. */
+ * the dual form and the stream: image bases, the depth gauge, cameras and
+ * sigma-hat (41), the duplicate-track check (the depth update is proj_depth.c). */
 #include "projective/proj.h"
 #include "core/linalg.h"
 #include <math.h>
-
-void sf_proj_depth_layout(sf_arena *a, sf_proj_depth_scratch *s, int n)
-{
-    size_t lw = 0;
-    s->F = sf_arena_doubles(a, (size_t)n * 12);
-    s->G = sf_arena_doubles(a, (size_t)n * 12);
-    s->h = sf_arena_doubles(a, (size_t)n);
-    s->K = sf_arena_doubles(a, 144);
-    s->w = sf_arena_doubles(a, 12);
-    if (sf_sym_eig_lwork('V', 12, &lw) != SUBSFM_OK) lw = 12 * 12 * 3;
-    s->lwork = lw;
-    s->work = sf_arena_doubles(a, lw);
-}
 
 /* q -= (q . p) p, twice (classical Gram-Schmidt with re-orthogonalisation
  * keeps the basis orthonormal to rounding even for pixel-sized columns). */
@@ -29,7 +16,8 @@ static void remove_component(double *q, const double *p, int n)
     }
 }
 
-subsfm_status sf_proj_image_basis(double *Q, const double *u, const double *w, int n)
+/* The basis by Gram-Schmidt, with the rank test (the reference path). */
+static subsfm_status basis_gram_schmidt(double *Q, const double *u, const double *w, int n)
 {
     int k, j;
     for (j = 0; j < n; ++j) {
@@ -51,82 +39,61 @@ subsfm_status sf_proj_image_basis(double *Q, const double *u, const double *w, i
     return SUBSFM_OK;
 }
 
-/* rho(mu) = largest eigenvalue of K(mu) = F^T (D - mu)^-1 F, its eigenvector c
- * (in s->K column 11) and rho'(mu) = ||(D - mu)^-1 F c||^2. */
-static subsfm_status secular_eval(double *rho, double *drho, double mu, int n,
-                                  const sf_proj_depth_scratch *s)
+/* Q <- Q R^-1 for the Cholesky factor R of Q^T Q (3 columns): one
+ * Cholesky-QR pass. 0 when a pivot falls below 1e-6 of its column's norm
+ * (the Gram matrix squares the conditioning, and its rounding, about 1e-16
+ * of the squared norm, must stay far below the pivot; the caller then takes
+ * Gram-Schmidt with its own rank test). */
+static int cholesky_qr_pass(double *Q, int n)
 {
-    int j, c;
-    subsfm_status st;
-    double d = 0.0;
-    for (c = 0; c < 12; ++c)
-        for (j = 0; j < n; ++j) s->G[(size_t)c * n + j] = s->F[(size_t)c * n + j] / sqrt(s->h[j] - mu);
-    sf_gemm('T', 'N', 12, 12, n, 1.0, s->G, n, s->G, n, 0.0, s->K, 12);
-    st = sf_sym_eig('V', 12, s->K, 12, s->w, s->work, s->lwork);
-    if (st != SUBSFM_OK) return st;
-    *rho = s->w[11];
+    double g[9] = { 0.0 }, diag[3], r00, r10, r20, r11, r21, r22;
+    double *q0 = Q, *q1 = Q + n, *q2 = Q + 2 * (size_t)n;
+    int j, k;
+    /* lower triangle of the column-major 3 x 3 Gram matrix */
     for (j = 0; j < n; ++j) {
-        double fc = 0.0;
-        for (c = 0; c < 12; ++c) fc += s->F[(size_t)c * n + j] * s->K[11 * 12 + c];
-        fc /= s->h[j] - mu;
-        d += fc * fc;
+        g[0] += q0[j] * q0[j]; g[1] += q1[j] * q0[j]; g[2] += q2[j] * q0[j];
+        g[4] += q1[j] * q1[j]; g[5] += q2[j] * q1[j]; g[8] += q2[j] * q2[j];
     }
-    *drho = d;
-    return SUBSFM_OK;
+    diag[0] = g[0], diag[1] = g[4], diag[2] = g[8];
+    if (!isfinite(g[0] + g[4] + g[8]) || sf_cholesky(3, g, 3) != SUBSFM_OK) return 0;
+    for (k = 0; k < 3; ++k)
+        if (!(g[4 * k] * g[4 * k] > 1e-12 * diag[k])) return 0;
+    r00 = g[0], r10 = g[1], r20 = g[2], r11 = g[4], r21 = g[5], r22 = g[8];
+    for (j = 0; j < n; ++j) {
+        double a = q0[j] / r00, b = (q1[j] - r10 * a) / r11;
+        q2[j] = (q2[j] - r20 * a - r21 * b) / r22;
+        q0[j] = a;
+        q1[j] = b;
+    }
+    return 1;
 }
 
-subsfm_status sf_proj_depth_update(double *lam, const double *B, const double *E, int n,
-                                   const sf_proj_depth_scratch *s)
+subsfm_status sf_proj_image_basis(double *Q, const double *u, const double *w, int n)
 {
-    int j, k, c, it;
-    double hmin = INFINITY, lo = 0.0, hi, mu = 0.0, rho = 0.0, drho = 0.0, norm = 0.0, sum = 0.0;
-    subsfm_status st;
-    /* (38) written out: sum_k diag(b_k) (I - E E^T) diag(b_k) = diag(h) - F F^T
-     * with h_j = sum_k B_jk^2 and F = [diag(b_1) E, diag(b_2) E, diag(b_3) E]. */
+    double sw = 0.0, su = 0.0, sv = 0.0, ubar, vbar;
+    int j;
+    /* span(w, w u, w v) = span(w, w (u - ubar), w (v - vbar)): centring at
+     * the weighted mean makes the columns nearly orthogonal, so that two
+     * Cholesky-QR passes give the Gram-Schmidt basis to rounding (the same
+     * Q in exact arithmetic: the centring is a unit upper-triangular change
+     * of the columns) in five passes over the data instead of about 14 */
     for (j = 0; j < n; ++j) {
-        double h = 0.0;
-        for (k = 0; k < 3; ++k) h += B[(size_t)k * n + j] * B[(size_t)k * n + j];
-        s->h[j] = h;
-        if (h < hmin) hmin = h;
+        double w2 = w ? w[j] * w[j] : 1.0;
+        sw += w2;
+        su += w2 * u[2 * j];
+        sv += w2 * u[2 * j + 1];
     }
-    for (k = 0; k < 3; ++k)
-        for (c = 0; c < 4; ++c)
-            for (j = 0; j < n; ++j)
-                s->F[(size_t)(4 * k + c) * n + j] = B[(size_t)k * n + j] * E[(size_t)c * n + j];
-    if (!(hmin > 0.0)) return SUBSFM_ERR_DEGENERATE;
-    /* The smallest eigenvalue mu* of diag(h) - F F^T lies in [0, min h) (the
-     * matrix is positive semi-definite and F F^T >= 0), where it is the root of
-     * rho(mu) = 1; rho is increasing and convex there, so Newton steps from
-     * the right of the root converge monotonically. Safeguarded by bisection. */
-    hi = hmin;
-    for (it = 0; it < 100; ++it) {
-        double next;
-        st = secular_eval(&rho, &drho, mu, n, s);
-        if (st != SUBSFM_OK) return st;
-        /* noise-free data put the root at 0 (to rounding) */
-        if (fabs(1.0 - rho) <= 4e-16 || (mu == 0.0 && rho >= 1.0)) break;
-        if (rho > 1.0) hi = mu;
-        else lo = mu;
-        next = mu + (1.0 - rho) / drho;
-        if (!(drho > 0.0) || !(next >= lo && next <= hi)) next = 0.5 * (lo + hi);
-        if (fabs(next - mu) <= 4e-16 * fabs(mu) || hi - lo <= 4e-16 * hi) break;
-        mu = next;
-    }
-    st = secular_eval(&rho, &drho, mu, n, s);
-    if (st != SUBSFM_OK) return st;
-    /* eigenvector: lam = (D - mu)^-1 F c */
+    if (!(sw > 0.0) || !isfinite(su + sv)) return basis_gram_schmidt(Q, u, w, n);
+    ubar = su / sw;
+    vbar = sv / sw;
     for (j = 0; j < n; ++j) {
-        double fc = 0.0;
-        for (c = 0; c < 12; ++c) fc += s->F[(size_t)c * n + j] * s->K[11 * 12 + c];
-        lam[j] = fc / (s->h[j] - mu);
-        norm += lam[j] * lam[j];
-        sum += lam[j];
+        double wj = w ? w[j] : 1.0;
+        Q[j] = wj;
+        Q[n + j] = wj * (u[2 * j] - ubar);
+        Q[2 * n + j] = wj * (u[2 * j + 1] - vbar);
     }
-    norm = sqrt(norm);
-    if (!(norm > 0.0) || !isfinite(norm)) return SUBSFM_ERR_NO_CONVERGENCE;
-    if (sum < 0.0) norm = -norm;
-    for (j = 0; j < n; ++j) lam[j] /= norm;
-    return SUBSFM_OK;
+    if (cholesky_qr_pass(Q, n) && cholesky_qr_pass(Q, n)) return SUBSFM_OK;
+    return basis_gram_schmidt(Q, u, w, n);
 }
 
 subsfm_status sf_proj_fix_gauge(double *lam, int m, int n, int depths)

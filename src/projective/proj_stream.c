@@ -10,13 +10,14 @@
 #include <string.h>
 
 #define STREAM_MAGIC 0x53465053u /* "SFPS" */
-#define STREAM_LAYOUT_VERSION 3u
+#define STREAM_LAYOUT_VERSION 4u
 
 typedef struct stream_header {
     uint32_t magic;
     uint32_t layout_version;
     uint64_t state_bytes;     /* bytes the layout needs for (n, capacity) */
-    uint64_t svd_lwork;       /* doubles of SVD workspace in the layout */
+    uint64_t eig_lwork;       /* doubles of eigensolver workspace in the layout */
+    uint64_t eig_liwork;      /* its ints */
     int32_t n, capacity, window, iterations_per_frame, depths, frames, last_iterations, pad;
     double proximity, sigma4, sigma_hat, depth_change;
     uint64_t checksum;        /* FNV-1a of every field above */
@@ -31,30 +32,27 @@ typedef struct stream_layout {
     double *E;        /* n x 4 reconstruction */
     double *P;        /* capacity x 12 cameras */
     double *trace;    /* capacity x 2: proximity and sigma-hat after frame i (i >= 1) */
+    double *mu;       /* capacity: smallest eigenvalue of each frame's last depth update */
+    double *mu_out;   /* capacity: the same for the result's re-estimated frames */
     /* scratch */
-    double *lam_new, *lam_prev, *lam_eval, *E_new, *P_new, *Wt, *Ul, *s, *svd_work;
-    size_t svd_lwork;
+    double *lam_new, *lam_prev, *lam_eval, *E_new, *P_new, *Wt, *mu_new, *mu_out_new;
     int *idx;
     sf_proj_depth_scratch ds;
+    sf_proj_gram gram;
 } stream_layout;
 
-/* The SVD's optimal workspace depends on the shape: the largest over every
- * frame count the stream will see (queried once, by the size query and init;
- * the state records it). */
-static subsfm_status stream_svd_lwork(size_t *lwork, int n, int cap)
+/* The eigensolver's workspace depends on the Gram matrix's size min(n, 3k):
+ * the largest over every frame count the stream will see (queried once, by
+ * the size query and init; the state records it). The query's answer grows
+ * with the size, so the largest size is the one to ask about. */
+static subsfm_status stream_eig_lwork(size_t *lwork, size_t *liwork, int n, int cap)
 {
-    int k;
-    *lwork = 1;
-    for (k = 2; k <= cap; ++k) {
-        size_t lw = 0;
-        subsfm_status st = sf_svd_lwork('S', 'N', n, 3 * k, &lw);
-        if (st != SUBSFM_OK) return st;
-        if (lw > *lwork) *lwork = lw;
-    }
-    return SUBSFM_OK;
+    int kmax = n < 3 * cap ? n : 3 * cap;
+    return sf_sym_eig_top_lwork(kmax, lwork, liwork);
 }
 
-static void stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap, size_t svd_lwork)
+static void stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap, size_t lwork,
+                                  size_t liwork)
 {
     size_t cn = sf_size_mul((size_t)cap, (size_t)n, &a->overflow); /* can exceed a 32-bit size_t */
     int kmax = n < 3 * cap ? n : 3 * cap;
@@ -66,18 +64,27 @@ static void stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap,
     L->E = sf_arena_doubles(a, (size_t)n * 4);
     L->P = sf_arena_doubles(a, (size_t)cap * 12);
     L->trace = sf_arena_doubles(a, (size_t)cap * 2);
+    L->mu = sf_arena_doubles(a, (size_t)cap);
+    L->mu_out = sf_arena_doubles(a, (size_t)cap);
     L->lam_new = sf_arena_doubles(a, cn);
     L->lam_prev = sf_arena_doubles(a, cn);
     L->lam_eval = sf_arena_doubles(a, cn);
     L->E_new = sf_arena_doubles(a, (size_t)n * 4);
     L->P_new = sf_arena_doubles(a, (size_t)cap * 12);
     L->Wt = sf_arena_doubles(a, sf_size_mul(cn, 3, &a->overflow));
-    L->Ul = sf_arena_doubles(a, sf_size_mul((size_t)n, (size_t)kmax, &a->overflow));
-    L->s = sf_arena_doubles(a, (size_t)kmax);
+    L->mu_new = sf_arena_doubles(a, (size_t)cap);
+    L->mu_out_new = sf_arena_doubles(a, (size_t)cap);
     L->idx = sf_arena_ints(a, (size_t)n);
     sf_proj_depth_layout(a, &L->ds, n);
-    L->svd_lwork = svd_lwork;
-    L->svd_work = sf_arena_doubles(a, svd_lwork);
+    L->gram.lwork = lwork;
+    L->gram.liwork = liwork;
+    L->gram.G = sf_arena_doubles(a, sf_size_mul((size_t)kmax, (size_t)kmax, &a->overflow));
+    L->gram.ev = sf_arena_doubles(a, 5);
+    L->gram.Z = sf_arena_doubles(a, sf_size_mul((size_t)kmax, 5, &a->overflow));
+    L->gram.C = sf_arena_doubles(a, sf_size_mul((size_t)cap, 12, &a->overflow));
+    L->gram.work = sf_arena_doubles(a, lwork);
+    L->gram.iwork = sf_arena_ints(a, liwork);
+    L->gram.isuppz = sf_arena_ints(a, 10);
 }
 
 static uint64_t header_checksum(const stream_header *h)
@@ -102,6 +109,7 @@ static subsfm_status stream_sizes_ok(int n, int cap)
 {
     if (n < 6 || cap < 2) return SUBSFM_ERR_BAD_SIZE;
     if ((double)n * 12.0 > (double)INT_MAX || 3.0 * cap > (double)INT_MAX / 2) return SUBSFM_ERR_BAD_SIZE;
+    if (!sf_proj_gram_size_ok(n, 3 * cap)) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;
 }
 
@@ -110,12 +118,12 @@ subsfm_status subsfm_proj_stream_state_size(size_t *bytes, int n, int capacity)
     sf_arena a;
     stream_layout L;
     subsfm_status st;
-    size_t lw = 0;
+    size_t lw = 0, liw = 0;
     if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
     if ((st = stream_sizes_ok(n, capacity)) != SUBSFM_OK) return st;
-    if ((st = stream_svd_lwork(&lw, n, capacity)) != SUBSFM_OK) return st;
+    if ((st = stream_eig_lwork(&lw, &liw, n, capacity)) != SUBSFM_OK) return st;
     sf_arena_measure(&a);
-    stream_layout_compute(&a, &L, n, capacity, lw);
+    stream_layout_compute(&a, &L, n, capacity, lw, liw);
     if (sf_arena_total(&a) == SIZE_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
     *bytes = sf_arena_total(&a);
     return SUBSFM_OK;
@@ -125,7 +133,7 @@ subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n, int
                                       const subsfm_proj_stream_options *opts)
 {
     subsfm_proj_stream_options o;
-    size_t need = 0, lw = 0;
+    size_t need = 0, lw = 0, liw = 0;
     sf_arena a;
     stream_layout L;
     subsfm_status st;
@@ -140,11 +148,14 @@ subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n, int
         return SUBSFM_ERR_BAD_OPTION;
     if ((st = subsfm_proj_stream_state_size(&need, n, capacity)) != SUBSFM_OK) return st;
     if ((st = sf_workspace_check(state, state_size, need)) != SUBSFM_OK) return st;
-    if ((st = stream_svd_lwork(&lw, n, capacity)) != SUBSFM_OK) return st;
+    if ((st = stream_eig_lwork(&lw, &liw, n, capacity)) != SUBSFM_OK) return st;
     sf_arena_init(&a, state, state_size);
-    stream_layout_compute(&a, &L, n, capacity, lw);
-    memset(L.h, 0, sizeof *L.h);
-    L.h->svd_lwork = lw;
+    stream_layout_compute(&a, &L, n, capacity, lw, liw);
+    /* every byte of the layout zero: scratch at rest stays zero (add_frame
+     * scrubs what it wrote), so that states compare byte for byte */
+    memset(state, 0, need);
+    L.h->eig_lwork = lw;
+    L.h->eig_liwork = liw;
     L.h->magic = STREAM_MAGIC;
     L.h->layout_version = STREAM_LAYOUT_VERSION;
     L.h->state_bytes = need;
@@ -172,13 +183,15 @@ static subsfm_status open_state(stream_layout *L, const void *state)
         h->window < 1 || h->iterations_per_frame < 1 || h->depths < SUBSFM_PROJ_DEPTHS_BALANCED ||
         h->depths > SUBSFM_PROJ_DEPTHS_KINETIC)
         return SUBSFM_ERR_BAD_STATE;
-    if (h->svd_lwork < 1 || h->svd_lwork > (uint64_t)INT_MAX) return SUBSFM_ERR_BAD_STATE;
+    if (h->eig_lwork < 1 || h->eig_lwork > (uint64_t)INT_MAX || h->eig_liwork < 1 ||
+        h->eig_liwork > (uint64_t)INT_MAX)
+        return SUBSFM_ERR_BAD_STATE;
     /* the layout the header describes must be the one its sizes give */
     sf_arena_measure(&a);
-    stream_layout_compute(&a, L, h->n, h->capacity, (size_t)h->svd_lwork);
+    stream_layout_compute(&a, L, h->n, h->capacity, (size_t)h->eig_lwork, (size_t)h->eig_liwork);
     if (sf_arena_total(&a) != h->state_bytes) return SUBSFM_ERR_BAD_STATE;
     sf_arena_init(&a, (void *)(uintptr_t)state, (size_t)h->state_bytes);
-    stream_layout_compute(&a, L, h->n, h->capacity, (size_t)h->svd_lwork);
+    stream_layout_compute(&a, L, h->n, h->capacity, (size_t)h->eig_lwork, (size_t)h->eig_liwork);
     return a.exhausted ? SUBSFM_ERR_BAD_STATE : SUBSFM_OK;
 }
 
@@ -202,11 +215,10 @@ static subsfm_status stream_reconstruct(const stream_layout *L, int k, int n, do
                                  L->lam_new + (size_t)i * n, n);
         if (st != SUBSFM_OK) return st;
     }
-    st = sf_svd('S', 'N', n, 3 * k, L->Wt, n, L->s, L->Ul, n, NULL, 1, L->svd_work, L->svd_lwork);
+    st = sf_proj_leading_subspace(L->E_new, sig4, sig5, L->Wt, n, 3 * k, &L->gram);
     if (st != SUBSFM_OK) return st;
-    memcpy(L->E_new, L->Ul, sizeof(double) * (size_t)n * 4);
-    *sig4 = L->s[3] * L->s[3] / k;
-    *sig5 = L->s[4] * L->s[4] / k;
+    *sig4 /= k;
+    *sig5 /= k;
     return SUBSFM_OK;
 }
 
@@ -219,90 +231,167 @@ static int frame_equals_all_held(const stream_layout *L, int k, int n)
     return 1;
 }
 
-subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n)
+/* Zeroes every scratch byte add_frame may have written for a new frame k (and,
+ * when the frame was not committed, its free slot), so that the state's
+ * bytes at rest depend only on the frames committed: a failed call leaves
+ * the state byte-identical (init zeroes the whole buffer). */
+static void scrub_scratch(const stream_layout *L, int k, int committed)
 {
-    stream_layout L;
-    subsfm_status st;
-    stream_header *h;
-    int k, i, j, it, first;
-    size_t kn;
-    double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = 0.0;
-    if (u == NULL) return SUBSFM_ERR_NULL_POINTER;
-    if ((st = open_state(&L, state)) != SUBSFM_OK) return st;
-    h = L.h;
-    if (n != h->n) return SUBSFM_ERR_BAD_SIZE;
-    if (h->frames >= h->capacity) return SUBSFM_ERR_STREAM_FULL;
-    if (!sf_all_finite(u, (size_t)n * 2)) return SUBSFM_ERR_NONFINITE;
-    k = h->frames; /* index of the new frame; slots >= frames are free scratch */
-    kn = (size_t)(k + 1) * n;
-    memcpy(L.u + (size_t)k * n * 2, u, sizeof(double) * (size_t)n * 2);
-    if (sf_proj_has_duplicates(L.u, k + 1, n, L.idx)) return SUBSFM_ERR_DUPLICATE_POINTS;
-    if ((st = sf_proj_image_basis(L.B + (size_t)k * n * 3, u, NULL, n)) != SUBSFM_OK) return st;
-    if (k == 0) {
-        for (j = 0; j < n; ++j) L.lam[j] = 1.0;
-        h->frames = 1;
-        h->checksum = header_checksum(h);
-        return SUBSFM_OK;
+    const stream_header *h = L->h;
+    size_t n = (size_t)h->n, kn = (size_t)(k + 1) * n, c = (size_t)3 * (k + 1);
+    size_t kg = n < c ? n : c;
+    if (!committed) {
+        memset(L->u + (size_t)k * n * 2, 0, sizeof(double) * n * 2);
+        memset(L->B + (size_t)k * n * 3, 0, sizeof(double) * n * 3);
     }
-    if (frame_equals_all_held(&L, k, n)) return SUBSFM_ERR_NO_MOTION;
-    /* work on copies; commit only when everything succeeded */
-    memcpy(L.lam_new, L.lam, sizeof(double) * (size_t)k * n);
-    first = (k == 1);
-    if (first) {
+    memset(L->lam_new, 0, sizeof(double) * kn);
+    memset(L->lam_prev, 0, sizeof(double) * kn);
+    memset(L->lam_eval, 0, sizeof(double) * kn);
+    memset(L->E_new, 0, sizeof(double) * n * 4);
+    memset(L->P_new, 0, sizeof(double) * (size_t)(k + 1) * 12);
+    memset(L->Wt, 0, sizeof(double) * kn * 3);
+    memset(L->mu_new, 0, sizeof(double) * (size_t)(k + 1));
+    memset(L->mu_out_new, 0, sizeof(double) * (size_t)(k + 1));
+    memset(L->idx, 0, sizeof(int) * n);
+    memset(L->ds.G, 0, sizeof(double) * n * 12);
+    memset(L->ds.h, 0, sizeof(double) * n);
+    memset(L->ds.v, 0, sizeof(double) * n * 3);
+    memset(L->ds.K, 0, sizeof(double) * 144);
+    memset(L->ds.w, 0, sizeof(double) * 12);
+    memset(L->ds.work, 0, sizeof(double) * L->ds.lwork);
+    memset(L->gram.G, 0, sizeof(double) * kg * kg);
+    memset(L->gram.ev, 0, sizeof(double) * 5);
+    memset(L->gram.Z, 0, sizeof(double) * kg * 5);
+    memset(L->gram.C, 0, sizeof(double) * 4 * c);
+    memset(L->gram.work, 0, sizeof(double) * L->gram.lwork);
+    memset(L->gram.iwork, 0, sizeof(int) * L->gram.liwork);
+    memset(L->gram.isuppz, 0, sizeof(int) * 10);
+}
+
+/* The recursion's steps for the new frame k >= 1 (held in slot k), on the
+ * scratch copies lam_new, mu_new; nothing committed. */
+static subsfm_status recursion_step(const stream_layout *L, int k, double *sig4, double *sig5,
+                                    double *change)
+{
+    const stream_header *h = L->h;
+    int n = h->n, i, it;
+    size_t kn = (size_t)(k + 1) * n;
+    subsfm_status st;
+    memcpy(L->lam_new, L->lam, sizeof(double) * (size_t)k * n);
+    memcpy(L->mu_new, L->mu, sizeof(double) * (size_t)k);
+    if (k == 1) {
         /* step 1: q = 1 for the first two images */
-        for (j = 0; j < n; ++j) L.lam_new[(size_t)n + j] = 1.0;
+        for (i = 0; i < n; ++i) L->lam_new[(size_t)n + i] = 1.0;
+        L->mu_new[0] = L->mu_new[1] = 0.0;
     } else {
-        /* steps 5-6: the new image's depths from the current reconstruction */
-        st = sf_proj_depth_update(L.lam_new + (size_t)k * n, L.B + (size_t)k * n * 3, L.E, n, &L.ds);
+        /* steps 5-6: the new image's depths from the current reconstruction,
+         * from the previous image's depths */
+        L->mu_new[k] = L->mu_new[k - 1];
+        st = sf_proj_depth_update_warm(L->lam_new + (size_t)k * n, L->mu_new + k, L->lam_new + (size_t)(k - 1) * n,
+                                       L->B + (size_t)k * n * 3, L->E, n, &L->ds);
         if (st != SUBSFM_OK) return st;
-        if ((st = sf_proj_fix_gauge(L.lam_new, k + 1, n, h->depths)) != SUBSFM_OK) return st;
+        if ((st = sf_proj_fix_gauge(L->lam_new, k + 1, n, h->depths)) != SUBSFM_OK) return st;
     }
     for (it = 0; it < h->iterations_per_frame; ++it) {
         int lo = (k + 1) - h->window;
         if (lo < 0) lo = 0;
         /* steps 2-4 with every frame held */
-        if ((st = stream_reconstruct(&L, k + 1, n, &sig4, &sig5)) != SUBSFM_OK) return st;
-        if (!(sig4 > SF_PROJ_RANK_TOL)) return SUBSFM_ERR_DEGENERATE;
+        if ((st = stream_reconstruct(L, k + 1, n, sig4, sig5)) != SUBSFM_OK) return st;
+        if (!(*sig4 > SF_PROJ_RANK_TOL)) return SUBSFM_ERR_DEGENERATE;
         /* step 6 over the window of the latest frames */
-        memcpy(L.lam_prev, L.lam_new, sizeof(double) * kn);
+        memcpy(L->lam_prev, L->lam_new, sizeof(double) * kn);
         for (i = lo; i <= k; ++i) {
-            st = sf_proj_depth_update(L.lam_new + (size_t)i * n, L.B + (size_t)i * n * 3, L.E_new, n, &L.ds);
+            st = sf_proj_depth_update_warm(L->lam_new + (size_t)i * n, L->mu_new + i, L->lam_prev + (size_t)i * n,
+                                           L->B + (size_t)i * n * 3, L->E_new, n, &L->ds);
             if (st != SUBSFM_OK) return st;
         }
-        if ((st = sf_proj_fix_gauge(L.lam_new, k + 1, n, h->depths)) != SUBSFM_OK) return st;
-        change = sf_proj_relative_change(L.lam_new, L.lam_prev, kn);
+        if ((st = sf_proj_fix_gauge(L->lam_new, k + 1, n, h->depths)) != SUBSFM_OK) return st;
+        *change = sf_proj_relative_change(L->lam_new, L->lam_prev, kn);
     }
-    if (!sf_all_finite(L.lam_new, kn)) return SUBSFM_ERR_NO_CONVERGENCE;
-    /* The result follows section 5.1: depths of every image from the current
-     * reconstruction (step 6), then cameras and sigma-hat. The window's depths
-     * are already that; the frozen frames outside it are re-estimated for the
-     * result only (the recursion keeps its own). */
-    memcpy(L.lam_eval, L.lam_new, sizeof(double) * kn);
+    if (!sf_all_finite(L->lam_new, kn)) return SUBSFM_ERR_NO_CONVERGENCE;
+    return SUBSFM_OK;
+}
+
+/* The result follows section 5.1: depths of every image from the current
+ * reconstruction (step 6), then cameras and sigma-hat. The window's depths
+ * are already that; the frozen frames outside it are re-estimated for the
+ * result only (the recursion keeps its own), into lam_eval, mu_out_new. */
+static subsfm_status result_step(const stream_layout *L, int k, double *sse)
+{
+    const stream_header *h = L->h;
+    int n = h->n, i, j;
+    size_t kn = (size_t)(k + 1) * n;
+    subsfm_status st;
+    memcpy(L->lam_eval, L->lam_new, sizeof(double) * kn);
+    memcpy(L->mu_out_new, L->mu_out, sizeof(double) * (size_t)(k + 1));
     for (i = 0; i + h->window <= k; ++i) {
-        double *li = L.lam_eval + (size_t)i * n, norm_keep = 0.0, norm_new = 0.0;
+        double *li = L->lam_eval + (size_t)i * n, norm_keep = 0.0, norm_new = 0.0;
         for (j = 0; j < n; ++j) norm_keep += li[j] * li[j];
-        st = sf_proj_depth_update(li, L.B + (size_t)i * n * 3, L.E_new, n, &L.ds);
+        /* first time out of the window: start from the recursion's eigenvalue */
+        if (i + h->window == k) L->mu_out_new[i] = L->mu_new[i];
+        st = sf_proj_depth_update_warm(li, L->mu_out_new + i, L->lam_new + (size_t)i * n, L->B + (size_t)i * n * 3,
+                                       L->E_new, n, &L->ds);
         if (st != SUBSFM_OK) return st;
         /* keep the image's scale, so that frames keep comparable cameras */
         for (j = 0; j < n; ++j) norm_new += li[j] * li[j];
         for (j = 0; j < n; ++j) li[j] *= sqrt(norm_keep / norm_new);
     }
-    if ((st = sf_proj_cameras(L.P_new, &sse, L.u, L.lam_eval, L.E_new, k + 1, n)) != SUBSFM_OK) return st;
+    return sf_proj_cameras(L->P_new, sse, L->u, L->lam_eval, L->E_new, k + 1, n);
+}
+
+/* Everything after the argument checks; commits on success only. */
+static subsfm_status add_frame_steps(const stream_layout *L, const double *u)
+{
+    stream_header *h = L->h;
+    int n = h->n, k = h->frames, j; /* k: index of the new frame; slots >= frames are free */
+    size_t kn = (size_t)(k + 1) * n;
+    double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = 0.0;
+    subsfm_status st;
+    memcpy(L->u + (size_t)k * n * 2, u, sizeof(double) * (size_t)n * 2);
+    if (sf_proj_has_duplicates(L->u, k + 1, n, L->idx)) return SUBSFM_ERR_DUPLICATE_POINTS;
+    if ((st = sf_proj_image_basis(L->B + (size_t)k * n * 3, u, NULL, n)) != SUBSFM_OK) return st;
+    if (k == 0) {
+        for (j = 0; j < n; ++j) L->lam[j] = 1.0;
+        h->frames = 1;
+        h->checksum = header_checksum(h);
+        return SUBSFM_OK;
+    }
+    if (frame_equals_all_held(L, k, n)) return SUBSFM_ERR_NO_MOTION;
+    if ((st = recursion_step(L, k, &sig4, &sig5, &change)) != SUBSFM_OK) return st;
+    if ((st = result_step(L, k, &sse)) != SUBSFM_OK) return st;
     /* commit */
-    memcpy(L.lam, L.lam_new, sizeof(double) * kn);
-    memcpy(L.lam_out, L.lam_eval, sizeof(double) * kn);
-    memcpy(L.E, L.E_new, sizeof(double) * (size_t)n * 4);
-    memcpy(L.P, L.P_new, sizeof(double) * (size_t)(k + 1) * 12);
+    memcpy(L->lam, L->lam_new, sizeof(double) * kn);
+    memcpy(L->mu, L->mu_new, sizeof(double) * (size_t)(k + 1));
+    memcpy(L->lam_out, L->lam_eval, sizeof(double) * kn);
+    memcpy(L->mu_out, L->mu_out_new, sizeof(double) * (size_t)(k + 1));
+    memcpy(L->E, L->E_new, sizeof(double) * (size_t)n * 4);
+    memcpy(L->P, L->P_new, sizeof(double) * (size_t)(k + 1) * 12);
     h->frames = k + 1;
     h->last_iterations = h->iterations_per_frame;
     h->proximity = sig5;
     h->sigma4 = sig4;
     h->sigma_hat = sf_proj_sigma_hat(sse, k + 1, n);
     h->depth_change = change;
-    L.trace[2 * k] = sig5;
-    L.trace[2 * k + 1] = h->sigma_hat;
+    L->trace[2 * k] = sig5;
+    L->trace[2 * k + 1] = h->sigma_hat;
     h->checksum = header_checksum(h);
     return SUBSFM_OK;
+}
+
+subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n)
+{
+    stream_layout L;
+    subsfm_status st;
+    int k;
+    if (u == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if ((st = open_state(&L, state)) != SUBSFM_OK) return st;
+    if (n != L.h->n) return SUBSFM_ERR_BAD_SIZE;
+    if (L.h->frames >= L.h->capacity) return SUBSFM_ERR_STREAM_FULL;
+    if (!sf_all_finite(u, (size_t)n * 2)) return SUBSFM_ERR_NONFINITE;
+    k = L.h->frames;
+    st = add_frame_steps(&L, u);
+    scrub_scratch(&L, k, st == SUBSFM_OK);
+    return st;
 }
 
 subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths, subsfm_proj_info *info,

@@ -319,17 +319,32 @@ START_TEST(bad_inputs_get_their_statuses)
     o.dual = 2;
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 6, 12, &o), SUBSFM_ERR_BAD_OPTION);
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 1 << 30, 1 << 30, NULL), SUBSFM_ERR_BAD_SIZE);
-    /* m n = 2^32 + 2^17 rows of the acceleration's least squares do not fit
-     * LAPACK's int (a cast to int made them 2^17); the plain iteration has no
+    /* m n = 2^32 + 2^21 rows of the acceleration's least squares do not fit
+     * LAPACK's int (a cast to int made them 2^21); the plain iteration has no
      * such matrix */
-    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 1 << 20, 4098, NULL), SUBSFM_ERR_BAD_SIZE);
     subsfm_proj_options_init(&o);
     o.acceleration = 0;
-    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), TU_OK_IF_64BIT);
-    if (TU_OK_IF_64BIT == SUBSFM_OK) ck_assert(need > (size_t)65536 * 65538 * 8);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 1 << 20, 4098, &o), TU_OK_IF_64BIT);
+    if (TU_OK_IF_64BIT == SUBSFM_OK) ck_assert(need > (size_t)(1 << 20) * 4098 * 8);
     o.acceleration = 1;
     o.depths = SUBSFM_PROJ_DEPTHS_RELATIVE;
-    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 65536, 65538, &o), TU_OK_IF_64BIT);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 1 << 20, 4098, &o), TU_OK_IF_64BIT);
+    /* every int-indexing limit is a count out of range (BAD_SIZE), never
+     * SIZE_OVERFLOW (which means the bytes do not fit size_t): 12 n, 6 m and
+     * the min(n, 3m)^2 Gram matrix of the stack (46341^2 > INT_MAX) */
+    o.acceleration = 0;
+    o.depths = SUBSFM_PROJ_DEPTHS_BALANCED;
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 46341, 46341, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 15447, 46341, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 15446, 46341, &o), TU_OK_IF_64BIT);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 46341, 46340, &o), TU_OK_IF_64BIT);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 10, 178956971, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_proj_workspace_size(&need, 357913942, 10, &o), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_proj_stream_state_size(&need, 46341, 15447), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_proj_stream_state_size(&need, 46340, 15447), TU_OK_IF_64BIT);
+    ck_assert_int_eq(subsfm_proj_stream_state_size(&need, 178956971, 2), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_proj_stream_state_size(&need, 10, 357913942), SUBSFM_ERR_BAD_SIZE);
 
     ck_assert_int_eq(subsfm_proj_workspace_size(&need, 6, 12, NULL), SUBSFM_OK);
     w = tu_alloc(need + 64, 0);
@@ -702,16 +717,19 @@ START_TEST(stream_rejects_bad_frames_and_states)
     memcpy(saved, st, need);
     info.struct_size = sizeof info;
     ck_assert_int_eq(subsfm_proj_stream_result(P1, X1, L1, &info, st), SUBSFM_OK);
-    /* bad frames: each refused, state byte-identical afterwards */
+    /* bad frames: each refused, every byte of the state (scratch and free
+     * slots included) identical afterwards */
     ck_assert_int_eq(subsfm_proj_stream_add_frame(st, NULL, 12), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(memcmp(saved, st, need), 0);
     ck_assert_int_eq(subsfm_proj_stream_add_frame(st, s.u + 3 * 24, 11), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(memcmp(saved, st, need), 0);
     memcpy(frame, s.u + 3 * 24, sizeof(double) * 24);
     frame[5] = NAN;
     ck_assert_int_eq(subsfm_proj_stream_add_frame(st, frame, 12), SUBSFM_ERR_NONFINITE);
+    ck_assert_int_eq(memcmp(saved, st, need), 0);
     for (k = 0; k < 12; ++k) { frame[2 * k] = 3.0 * k; frame[2 * k + 1] = 2.0 * frame[2 * k] - 1.0; }
     ck_assert_int_eq(subsfm_proj_stream_add_frame(st, frame, 12), SUBSFM_ERR_DEGENERATE);
-    /* the header and every committed array are as before (scratch may differ) */
-    ck_assert_int_eq(memcmp(saved, st, 64), 0);
+    ck_assert_int_eq(memcmp(saved, st, need), 0);
     ck_assert_int_eq(subsfm_proj_stream_result(P2, X2, L2, &info, st), SUBSFM_OK);
     ck_assert_int_eq(memcmp(P1, P2, sizeof(double) * 3 * 12), 0);
     ck_assert_int_eq(memcmp(X1, X2, sizeof(double) * 4 * 12), 0);
@@ -739,9 +757,23 @@ START_TEST(stream_rejects_bad_frames_and_states)
         memcpy(frame, s.u, sizeof(double) * 24);
         frame[2] = frame[0];
         frame[3] = frame[1];
+        memcpy(saved, s2, need);
         ck_assert_int_eq(subsfm_proj_stream_add_frame(s2, frame, 12), SUBSFM_ERR_DUPLICATE_POINTS);
+        ck_assert_int_eq(memcmp(saved, s2, need), 0);
         ck_assert_int_eq(subsfm_proj_stream_add_frame(s2, s.u, 12), SUBSFM_OK);
+        memcpy(saved, s2, need);
         ck_assert_int_eq(subsfm_proj_stream_add_frame(s2, s.u, 12), SUBSFM_ERR_NO_MOTION);
+        ck_assert_int_eq(memcmp(saved, s2, need), 0);
+        tu_free(&b2);
+        /* a failure deep in the recursion, after the reconstruction wrote its
+         * scratch: a second image that is an affine map of the first gives
+         * rank(T) < 4 */
+        s2 = new_stream(&b2, 12, 6, NULL);
+        ck_assert_int_eq(subsfm_proj_stream_add_frame(s2, s.u, 12), SUBSFM_OK);
+        for (k = 0; k < 24; ++k) frame[k] = 2.0 * s.u[k] + 1.0;
+        memcpy(saved, s2, need);
+        ck_assert_int_eq(subsfm_proj_stream_add_frame(s2, frame, 12), SUBSFM_ERR_DEGENERATE);
+        ck_assert_int_eq(memcmp(saved, s2, need), 0);
         tu_free(&b2);
     }
     tu_free(&buf);

@@ -1,0 +1,282 @@
+/* proj_depth.c - the depth update (37)-(38) of paper 001: the depths of one
+ * image are the smallest eigenvector of M = diag(h) - F F^T (n x n, never
+ * formed), F = [diag(b_1) E, diag(b_2) E, diag(b_3) E] (n x 12) for the
+ * orthonormal image basis B = [b_1 b_2 b_3] and reconstruction basis E.
+ *
+ * Two solvers of the same eigenproblem:
+ *  - cold (no previous answer): the secular equation rho(mu) = 1, rho the
+ *    largest eigenvalue of K(mu) = F^T (diag(h) - mu)^-1 F (12 x 12), by a
+ *    safeguarded Newton iteration; about ten 12 x 12 eigenproblems;
+ *  - warm (the previous iteration's depths and eigenvalue of this image):
+ *    inverse iteration with a shift s just below the smallest eigenvalue,
+ *    (M - s)^-1 applied through Woodbury's identity with the one 12 x 12
+ *    factor of I - K(s). The factor exists exactly when s lies below every
+ *    eigenvalue of M (Sylvester's inertia of the 2 x 2 block matrix
+ *    [[diag(h) - s, F], [F^T, I]]), so a successful factorisation certifies
+ *    that the iteration converges to the smallest eigenvector; a failed one
+ *    lowers the shift, and a stall falls back to the cold solver. */
+#include "projective/proj.h"
+#include "core/linalg.h"
+#include <math.h>
+#include <string.h>
+
+void sf_proj_depth_layout(sf_arena *a, sf_proj_depth_scratch *s, int n)
+{
+    size_t lw = 0;
+    s->G = sf_arena_doubles(a, (size_t)n * 12);
+    s->h = sf_arena_doubles(a, (size_t)n);
+    s->v = sf_arena_doubles(a, (size_t)n * 3);
+    s->K = sf_arena_doubles(a, 144);
+    s->w = sf_arena_doubles(a, 12);
+    if (sf_sym_eig_lwork('V', 12, &lw) != SUBSFM_OK) lw = 12 * 12 * 3;
+    s->lwork = lw;
+    s->work = sf_arena_doubles(a, lw);
+}
+
+/* h_j = |row j of B|^2, the diagonal of (38); returns min h. F is never
+ * formed: its columns are products of B's and E's. */
+static double depth_diagonal(const double *B, int n, const sf_proj_depth_scratch *s)
+{
+    int j;
+    double hmin = INFINITY;
+    for (j = 0; j < n; ++j) {
+        double h = B[j] * B[j] + B[(size_t)n + j] * B[(size_t)n + j] +
+                   B[(size_t)2 * n + j] * B[(size_t)2 * n + j];
+        s->h[j] = h;
+        if (!(h >= hmin)) hmin = h;
+    }
+    return hmin;
+}
+
+/* K = F^T diag(d) F with d_j = 1 / (h_j - mu), both triangles, through
+ * G = diag(d)^(1/2) F, column 4k + c of G = b_k .* e_c .* d^(1/2) (one square
+ * root per row); v column 0 is scratch. */
+static void shifted_gram(double mu, const double *B, const double *E, int n, const sf_proj_depth_scratch *s)
+{
+    int j, k, c, r;
+    double *root = s->v;
+    for (j = 0; j < n; ++j) root[j] = 1.0 / sqrt(s->h[j] - mu);
+    for (k = 0; k < 3; ++k) {
+        const double *bk = B + (size_t)k * n;
+        double *bw = s->G + (size_t)(4 * k + 3) * n; /* b_k .* root, overwritten last */
+        for (j = 0; j < n; ++j) bw[j] = bk[j] * root[j];
+        for (c = 0; c < 4; ++c) {
+            const double *ec = E + (size_t)c * n;
+            double *g = s->G + (size_t)(4 * k + c) * n;
+            for (j = 0; j < n; ++j) g[j] = bw[j] * ec[j];
+        }
+    }
+    sf_syrk_lower('T', 12, n, 1.0, s->G, n, 0.0, s->K, 12);
+    for (c = 0; c < 12; ++c)
+        for (r = c + 1; r < 12; ++r) s->K[(size_t)r * 12 + c] = s->K[(size_t)c * 12 + r];
+}
+
+/* t = F^T v (12): t[4k + c] = sum_j B_jk E_jc v_j, one pass over B and E. */
+static void f_transpose_times(double t[12], const double *v, const double *B, const double *E, int n)
+{
+    const double *b0 = B, *b1 = B + n, *b2 = B + 2 * (size_t)n;
+    const double *e0 = E, *e1 = E + n, *e2 = E + 2 * (size_t)n, *e3 = E + 3 * (size_t)n;
+    double a[12] = { 0.0 };
+    int j, c;
+    for (j = 0; j < n; ++j) {
+        const double x0 = b0[j] * v[j], x1 = b1[j] * v[j], x2 = b2[j] * v[j];
+        const double f0 = e0[j], f1 = e1[j], f2 = e2[j], f3 = e3[j];
+        a[0] += x0 * f0; a[1] += x0 * f1; a[2] += x0 * f2; a[3] += x0 * f3;
+        a[4] += x1 * f0; a[5] += x1 * f1; a[6] += x1 * f2; a[7] += x1 * f3;
+        a[8] += x2 * f0; a[9] += x2 * f1; a[10] += x2 * f2; a[11] += x2 * f3;
+    }
+    for (c = 0; c < 12; ++c) t[c] = a[c];
+}
+
+/* (F z)_j = sum_k B_jk sum_c E_jc z[4k + c] */
+static double f_row_times(const double z[12], const double *B, const double *E, int n, int j)
+{
+    const double f0 = E[j], f1 = E[(size_t)n + j], f2 = E[(size_t)2 * n + j], f3 = E[(size_t)3 * n + j];
+    return B[j] * (z[0] * f0 + z[1] * f1 + z[2] * f2 + z[3] * f3) +
+           B[(size_t)n + j] * (z[4] * f0 + z[5] * f1 + z[6] * f2 + z[7] * f3) +
+           B[(size_t)2 * n + j] * (z[8] * f0 + z[9] * f1 + z[10] * f2 + z[11] * f3);
+}
+
+/* (D - mu)^-1 F c into out, with the sum of squares of the result. */
+static double resolvent_times_fc(double *out, double mu, const double *cvec, const double *B,
+                                 const double *E, int n, const sf_proj_depth_scratch *s)
+{
+    int j;
+    double ss = 0.0;
+    for (j = 0; j < n; ++j) {
+        out[j] = f_row_times(cvec, B, E, n, j) / (s->h[j] - mu);
+        ss += out[j] * out[j];
+    }
+    return ss;
+}
+
+/* rho(mu) = largest eigenvalue of K(mu), its eigenvector c (in s->K column
+ * 11) and rho'(mu) = ||(D - mu)^-1 F c||^2. */
+static subsfm_status secular_eval(double *rho, double *drho, double mu, const double *B,
+                                  const double *E, int n, const sf_proj_depth_scratch *s)
+{
+    subsfm_status st;
+    shifted_gram(mu, B, E, n, s);
+    st = sf_sym_eig('V', 12, s->K, 12, s->w, s->work, s->lwork);
+    if (st != SUBSFM_OK) return st;
+    *rho = s->w[11];
+    *drho = resolvent_times_fc(s->v, mu, s->K + 11 * 12, B, E, n, s);
+    return SUBSFM_OK;
+}
+
+/* lam = v / |v| with a positive sum; SUBSFM_ERR_NO_CONVERGENCE for v = 0. */
+static subsfm_status unit_positive(double *lam, const double *v, int n)
+{
+    int j;
+    double norm = 0.0, sum = 0.0;
+    for (j = 0; j < n; ++j) { norm += v[j] * v[j]; sum += v[j]; }
+    norm = sqrt(norm);
+    if (!(norm > 0.0) || !isfinite(norm)) return SUBSFM_ERR_NO_CONVERGENCE;
+    if (sum < 0.0) norm = -norm;
+    norm = 1.0 / norm;
+    for (j = 0; j < n; ++j) lam[j] = v[j] * norm;
+    return SUBSFM_OK;
+}
+
+/* The cold solver on a system already formed by depth_system(). */
+static subsfm_status depth_update_secular(double *lam, double *mu_out, double hmin, const double *B,
+                                          const double *E, int n, const sf_proj_depth_scratch *s)
+{
+    int it;
+    double lo = 0.0, hi, mu = 0.0, rho = 0.0, drho = 0.0;
+    subsfm_status st;
+    if (!(hmin > 0.0)) return SUBSFM_ERR_DEGENERATE;
+    /* The smallest eigenvalue mu* of diag(h) - F F^T lies in [0, min h) (the
+     * matrix is positive semi-definite and F F^T >= 0), where it is the root of
+     * rho(mu) = 1; rho is increasing and convex there, so Newton steps from
+     * the right of the root converge monotonically. Safeguarded by bisection. */
+    hi = hmin;
+    for (it = 0; it < 100; ++it) {
+        double next;
+        st = secular_eval(&rho, &drho, mu, B, E, n, s);
+        if (st != SUBSFM_OK) return st;
+        /* noise-free data put the root at 0 (to rounding) */
+        if (fabs(1.0 - rho) <= 4e-16 || (mu == 0.0 && rho >= 1.0)) break;
+        if (rho > 1.0) hi = mu;
+        else lo = mu;
+        next = mu + (1.0 - rho) / drho;
+        if (!(drho > 0.0) || !(next >= lo && next <= hi)) next = 0.5 * (lo + hi);
+        if (fabs(next - mu) <= 4e-16 * fabs(mu) || hi - lo <= 4e-16 * hi) break;
+        mu = next;
+    }
+    st = secular_eval(&rho, &drho, mu, B, E, n, s);
+    if (st != SUBSFM_OK) return st;
+    /* eigenvector: lam = (D - mu)^-1 F c (left in v column 0 by secular_eval) */
+    if (mu_out) *mu_out = mu;
+    return unit_positive(lam, s->v, n);
+}
+
+subsfm_status sf_proj_depth_update(double *lam, const double *B, const double *E, int n,
+                                   const sf_proj_depth_scratch *s)
+{
+    double hmin = depth_diagonal(B, n, s);
+    return depth_update_secular(lam, NULL, hmin, B, E, n, s);
+}
+
+/* Rayleigh quotient of the unit vector x: x^T diag(h) x - |F^T x|^2. */
+static double rayleigh_quotient(const double *x, const double *B, const double *E, int n,
+                                const sf_proj_depth_scratch *s)
+{
+    double t[12], q = 0.0;
+    int j, c;
+    for (j = 0; j < n; ++j) q += s->h[j] * x[j] * x[j];
+    f_transpose_times(t, x, B, E, n);
+    for (c = 0; c < 12; ++c) q -= t[c] * t[c];
+    return q;
+}
+
+/* Factor I - K(shift) into s->K (Cholesky); fails exactly when the shift is
+ * not below every eigenvalue of M (to rounding). */
+static subsfm_status factor_shifted(double shift, const double *B, const double *E, int n,
+                                    const sf_proj_depth_scratch *s)
+{
+    int c, r;
+    shifted_gram(shift, B, E, n, s);
+    for (c = 0; c < 12; ++c)
+        for (r = 0; r < 12; ++r) s->K[(size_t)c * 12 + r] = (r == c) - s->K[(size_t)c * 12 + r];
+    return sf_cholesky(12, s->K, 12);
+}
+
+/* One step y <- (M - shift)^-1 x = D_s^-1 (x + F (I - K)^-1 F^T D_s^-1 x)
+ * (Woodbury; d = diag(D_s^-1)), normalised to unit length and a positive
+ * sum; returns |y - x| (INFINITY on failure). x and y distinct. */
+static double inverse_step(double *y, const double *x, const double *d, const double *B, const double *E,
+                           int n, const sf_proj_depth_scratch *s)
+{
+    double z[12], ss = 0.0, sum = 0.0, change = 0.0, scale;
+    int j;
+    for (j = 0; j < n; ++j) y[j] = x[j] * d[j];
+    f_transpose_times(z, y, B, E, n);
+    if (sf_cholesky_solve(12, 1, s->K, 12, z, 12) != SUBSFM_OK) return INFINITY;
+    for (j = 0; j < n; ++j) {
+        y[j] += d[j] * f_row_times(z, B, E, n, j);
+        ss += y[j] * y[j];
+        sum += y[j];
+    }
+    if (!(ss > 0.0) || !isfinite(ss)) return INFINITY;
+    scale = (sum < 0.0 ? -1.0 : 1.0) / sqrt(ss);
+    for (j = 0; j < n; ++j) {
+        double dj;
+        y[j] *= scale;
+        dj = y[j] - x[j];
+        change += dj * dj;
+    }
+    return sqrt(change);
+}
+
+#define WARM_MAX_STEPS 40
+#define WARM_MAX_SHIFTS 4
+
+/* Inverse iteration from the unit vector in v column 1 with the factor of
+ * I - K(shift) in s->K; 1 when it converged (result in lam). The error of
+ * the iterate after a step is about r / (1 - r) times that step's change, r
+ * the measured contraction (ratio of successive changes): it stops once that
+ * is below 1e-15, or at the rounding floor (the change stopped falling). */
+static int inverse_iteration(double *lam, double shift, const double *B, const double *E, int n,
+                             const sf_proj_depth_scratch *s)
+{
+    double *d = s->v, *x = s->v + (size_t)n, *y = s->v + (size_t)2 * n, prev = INFINITY;
+    int it, j;
+    for (j = 0; j < n; ++j) d[j] = 1.0 / (s->h[j] - shift);
+    for (it = 0; it < WARM_MAX_STEPS; ++it) {
+        double dx = inverse_step(y, x, d, B, E, n, s), *swap, r;
+        if (!(dx < INFINITY)) return 0;
+        swap = x, x = y, y = swap;
+        r = dx / prev; /* 0 after the first step: no contraction measured yet */
+        if (dx <= 1e-15 || (it > 0 && ((r < 0.5 && r / (1.0 - r) * dx <= 1e-15) || (dx <= 1e-11 && r > 0.5)))) {
+            memcpy(lam, x, sizeof(double) * (size_t)n);
+            return 1;
+        }
+        prev = dx;
+    }
+    return 0;
+}
+
+subsfm_status sf_proj_depth_update_warm(double *lam, double *mu, const double *start, const double *B,
+                                        const double *E, int n, const sf_proj_depth_scratch *s)
+{
+    double hmin = depth_diagonal(B, n, s), *x = s->v + (size_t)n, shift, q;
+    int attempt;
+    if (!(hmin > 0.0)) return SUBSFM_ERR_DEGENERATE;
+    if (!(*mu >= 0.0) || !(*mu < hmin) || unit_positive(x, start, n) != SUBSFM_OK)
+        return depth_update_secular(lam, mu, hmin, B, E, n, s);
+    /* mu* <= the Rayleigh quotient of any vector; aim just below the smaller
+     * of that and the previous eigenvalue */
+    q = rayleigh_quotient(x, B, E, n, s);
+    shift = 0.95 * (q < *mu ? q : *mu) - 1e-6 * hmin;
+    for (attempt = 0; attempt < WARM_MAX_SHIFTS; ++attempt) {
+        if (factor_shifted(shift, B, E, n, s) == SUBSFM_OK) break;
+        shift = (shift > 0.0 ? 0.5 * shift : 2.0 * shift) - 1e-3 * hmin;
+    }
+    /* x (v column 1) is intact: factor_shifted writes v column 0 only */
+    if (attempt == WARM_MAX_SHIFTS || !inverse_iteration(lam, shift, B, E, n, s))
+        return depth_update_secular(lam, mu, hmin, B, E, n, s);
+    q = rayleigh_quotient(lam, B, E, n, s);
+    *mu = q > 0.0 ? q : 0.0;
+    return SUBSFM_OK;
+}

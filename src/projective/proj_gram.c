@@ -1,0 +1,132 @@
+/* proj_gram.c - the leading four-dimensional subspace of the stacked image
+ * bases (26)-(32) without a thin SVD: eigenvectors of the Gram matrix of the
+ * smaller side of W^T (n x c, c = 3m).
+ *
+ * Conditioning. The Gram matrix squares the singular values: an eigenvalue
+ * gamma_k = s_k^2 carries an absolute error of about eps gamma_1, so the four
+ * leading eigenvectors (separated from the rest by gamma_4 - gamma_5, about
+ * gamma_1 / 4 whenever the scene has its rank-4 structure) are as accurate
+ * as the SVD's, but sigma_5 = gamma_5 loses its relative accuracy once it
+ * falls below about 1e-8 gamma_1 (noise-free data: sigma_5 ~ 1e-31 would read
+ * as ~1e-16). Then sigma_5 is recomputed from the residual R = W^T - E E^T W^T,
+ * whose Gram matrix has the small eigenvalues at full relative accuracy
+ * (their absolute error is eps |R|^2). */
+#include "projective/proj.h"
+#include "core/linalg.h"
+#include <limits.h>
+#include <math.h>
+#include <string.h>
+
+/* Below this ratio gamma_5 / gamma_1 sigma_5 comes from the residual. */
+#define GRAM_ACCURATE_RATIO 1e-8
+
+static void mirror_lower(double *G, int k)
+{
+    int c, r;
+    for (c = 0; c < k; ++c)
+        for (r = c + 1; r < k; ++r) G[(size_t)r * k + c] = G[(size_t)c * k + r];
+}
+
+/* Lower-triangle Gram matrix of the smaller side of A (n x c) into G (k x k). */
+static int gram_of_smaller_side(double *G, const double *A, int n, int c)
+{
+    if (n <= c) {
+        sf_syrk_lower('N', n, c, 1.0, A, n, 0.0, G, n);
+        mirror_lower(G, n);
+        return n;
+    }
+    sf_syrk_lower('T', c, n, 1.0, A, n, 0.0, G, c);
+    mirror_lower(G, c);
+    return c;
+}
+
+/* Orthonormalise the four columns of E (modified Gram-Schmidt). */
+static subsfm_status orthonormalise4(double *E, int n)
+{
+    int a, b, j;
+    for (a = 0; a < 4; ++a) {
+        double *ea = E + (size_t)a * n, norm;
+        for (b = 0; b < a; ++b) {
+            const double *eb = E + (size_t)b * n;
+            double d = sf_dot(ea, eb, (size_t)n);
+            for (j = 0; j < n; ++j) ea[j] -= d * eb[j];
+        }
+        norm = sf_norm(ea, (size_t)n);
+        if (!(norm > 0.0) || !isfinite(norm)) return SUBSFM_ERR_DEGENERATE;
+        for (j = 0; j < n; ++j) ea[j] /= norm;
+    }
+    return SUBSFM_OK;
+}
+
+int sf_proj_gram_size_ok(int n, int c)
+{
+    double k = n < c ? n : c;
+    return k * k <= (double)INT_MAX;
+}
+
+subsfm_status sf_proj_gram_layout(sf_arena *a, sf_proj_gram *g, int n, int c)
+{
+    int k = n < c ? n : c;
+    subsfm_status st = sf_sym_eig_top_lwork(k, &g->lwork, &g->liwork);
+    if (st != SUBSFM_OK) return st;
+    g->G = sf_arena_doubles(a, sf_size_mul((size_t)k, (size_t)k, &a->overflow));
+    g->ev = sf_arena_doubles(a, 5);
+    g->Z = sf_arena_doubles(a, (size_t)k * 5);
+    g->C = sf_arena_doubles(a, (size_t)4 * c);
+    g->work = sf_arena_doubles(a, g->lwork);
+    g->iwork = sf_arena_ints(a, g->liwork);
+    g->isuppz = sf_arena_ints(a, 10);
+    return SUBSFM_OK;
+}
+
+/* The `count` largest eigenpairs of the k x k Gram matrix in g->G. */
+static subsfm_status gram_top(int k, int count, const sf_proj_gram *g)
+{
+    return sf_sym_eig_top(k, count, g->G, k, g->ev, g->Z, k, g->isuppz, g->work, g->lwork, g->iwork,
+                          g->liwork);
+}
+
+/* sigma_5 from the residual of W^T after removing span(E) (A is overwritten). */
+static subsfm_status residual_largest(double *gamma5, double *A, const double *E, int n, int c,
+                                      const sf_proj_gram *g)
+{
+    int k;
+    subsfm_status st;
+    sf_gemm('T', 'N', 4, c, n, 1.0, E, n, A, n, 0.0, g->C, 4);
+    sf_gemm('N', 'N', n, c, 4, -1.0, E, n, g->C, 4, 1.0, A, n);
+    k = gram_of_smaller_side(g->G, A, n, c);
+    if ((st = gram_top(k, 1, g)) != SUBSFM_OK) return st;
+    *gamma5 = g->ev[0] > 0.0 ? g->ev[0] : 0.0;
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_proj_leading_subspace(double *E, double *gamma4, double *gamma5, double *A, int n,
+                                       int c, const sf_proj_gram *g)
+{
+    int k, q, j;
+    double gamma1;
+    subsfm_status st;
+    k = gram_of_smaller_side(g->G, A, n, c);
+    if ((st = gram_top(k, 5, g)) != SUBSFM_OK) return st;
+    /* ascending eigenvalues: the leading four are the last, E in descending order */
+    for (q = 0; q < 4; ++q) {
+        const double *v = g->Z + (size_t)(4 - q) * k;
+        double *e = E + (size_t)q * n;
+        if (k == n) {
+            memcpy(e, v, sizeof(double) * (size_t)n);
+        } else {
+            /* e = W^T v / s_q */
+            double s = sqrt(g->ev[4 - q]);
+            if (!(s > 0.0)) return SUBSFM_ERR_DEGENERATE;
+            sf_gemm('N', 'N', n, 1, c, 1.0 / s, A, n, v, c, 0.0, e, n);
+        }
+    }
+    gamma1 = g->ev[4];
+    *gamma4 = g->ev[1];
+    *gamma5 = g->ev[0] > 0.0 ? g->ev[0] : 0.0;
+    if (k != n && (st = orthonormalise4(E, n)) != SUBSFM_OK) return st;
+    for (j = 0; j < 4 * n; ++j)
+        if (!isfinite(E[j])) return SUBSFM_ERR_NO_CONVERGENCE;
+    if (*gamma5 <= GRAM_ACCURATE_RATIO * gamma1) return residual_largest(gamma5, A, E, n, c, g);
+    return SUBSFM_OK;
+}

@@ -1,0 +1,210 @@
+/* test_projective_steps.c - the internal steps of the projective solver
+ * against their definitions: the warm depth update (inverse iteration) and
+ * the cold one (secular equation) give the same smallest eigenvector of
+ * (38); the Gram-matrix leading subspace equals the SVD's; the centred
+ * Cholesky-QR image basis equals Gram-Schmidt's. */
+#include <check.h>
+#include "testutil.h"
+#include "projective/proj.h"
+#include "core/linalg.h"
+#include <math.h>
+#include <string.h>
+
+#define N 40
+#define M 6
+
+typedef struct fixture {
+    double u[M * N * 2], B[N * 3], E[N * 4], lam[N];
+    tu_buffer ws;
+} fixture;
+
+/* A section 5.1 scene, the basis of image 0, and an orthonormal E close to
+ * the true depth space (the true X^T plus noise, orthonormalised). */
+static void make_fixture(fixture *f, double noise, uint64_t seed)
+{
+    subsfm_proj_scene_options o;
+    double X[4 * N];
+    int j, a, b;
+    subsfm_proj_scene_options_init(&o);
+    o.n = N;
+    o.m = M;
+    o.noise_px = noise;
+    o.seed = seed;
+    ck_assert_int_eq(subsfm_proj_scene_generate(f->u, NULL, X, &o), SUBSFM_OK);
+    ck_assert_int_eq(sf_proj_image_basis(f->B, f->u, NULL, N), SUBSFM_OK);
+    for (a = 0; a < 4; ++a)
+        for (j = 0; j < N; ++j) f->E[a * N + j] = X[a * N + j] / (a == 3 ? 1.0 : 400.0) + 1e-3 * sin(7.0 * j + a);
+    for (a = 0; a < 4; ++a) {
+        double *ea = f->E + a * N, norm = 0.0;
+        for (b = 0; b < a; ++b) {
+            double d = 0.0;
+            for (j = 0; j < N; ++j) d += ea[j] * f->E[b * N + j];
+            for (j = 0; j < N; ++j) ea[j] -= d * f->E[b * N + j];
+        }
+        for (j = 0; j < N; ++j) norm += ea[j] * ea[j];
+        for (j = 0; j < N; ++j) ea[j] /= sqrt(norm);
+    }
+}
+
+static void layout(sf_proj_depth_scratch *s, fixture *f)
+{
+    sf_arena a;
+    if (f->ws.ptr == NULL) f->ws = tu_alloc(1 << 16, 0);
+    sf_arena_init(&a, f->ws.ptr, 1 << 16);
+    sf_proj_depth_layout(&a, s, N);
+    ck_assert(!a.exhausted);
+}
+
+/* lam^T M lam for M = sum_k diag(b_k) (I - E E^T) diag(b_k), formed directly. */
+static double objective(const double *lam, const double *B, const double *E)
+{
+    double total = 0.0;
+    int k, j, c;
+    for (k = 0; k < 3; ++k) {
+        double v[N], p[4];
+        for (j = 0; j < N; ++j) v[j] = B[k * N + j] * lam[j];
+        for (c = 0; c < 4; ++c) {
+            p[c] = 0.0;
+            for (j = 0; j < N; ++j) p[c] += E[c * N + j] * v[j];
+        }
+        for (j = 0; j < N; ++j) {
+            double r = v[j];
+            for (c = 0; c < 4; ++c) r -= E[c * N + j] * p[c];
+            total += r * r;
+        }
+    }
+    return total;
+}
+
+START_TEST(warm_and_cold_depth_updates_agree)
+{
+    static fixture f;
+    static double cold[N], warm[N], start[N];
+    sf_proj_depth_scratch s;
+    double mu, noises[3] = { 0.0, 1.0, 5.0 };
+    int t, j;
+    for (t = 0; t < 3; ++t) {
+        make_fixture(&f, noises[t], 11 + t);
+        layout(&s, &f);
+        ck_assert_int_eq(sf_proj_depth_update(cold, f.B, f.E, N, &s), SUBSFM_OK);
+        /* from far (all ones, shift below 0) and from near (a perturbed answer) */
+        for (j = 0; j < N; ++j) start[j] = 1.0;
+        mu = 0.0;
+        ck_assert_int_eq(sf_proj_depth_update_warm(warm, &mu, start, f.B, f.E, N, &s), SUBSFM_OK);
+        ck_assert_double_lt(tu_max_abs_diff(cold, warm, N), 1e-10);
+        ck_assert_double_eq_tol(mu, objective(warm, f.B, f.E), 1e-14);
+        for (j = 0; j < N; ++j) start[j] = cold[j] * (1.0 + 1e-3 * cos(3.0 * j));
+        mu *= 1.2; /* a previous eigenvalue above this one: the shift must come down */
+        ck_assert_int_eq(sf_proj_depth_update_warm(warm, &mu, start, f.B, f.E, N, &s), SUBSFM_OK);
+        ck_assert_double_lt(tu_max_abs_diff(cold, warm, N), 1e-10);
+        /* no other unit vector does better: the answer is the minimum */
+        for (j = 0; j < N; ++j) start[j] = warm[j] + 1e-4 * sin(5.0 * j);
+        {
+            double norm = 0.0;
+            for (j = 0; j < N; ++j) norm += start[j] * start[j];
+            for (j = 0; j < N; ++j) start[j] /= sqrt(norm);
+        }
+        ck_assert_double_ge(objective(start, f.B, f.E), objective(warm, f.B, f.E));
+        /* an unknown previous eigenvalue falls back to the secular solve */
+        mu = -1.0;
+        ck_assert_int_eq(sf_proj_depth_update_warm(warm, &mu, start, f.B, f.E, N, &s), SUBSFM_OK);
+        ck_assert_double_lt(tu_max_abs_diff(cold, warm, N), 1e-12);
+        ck_assert_double_ge(mu, 0.0);
+    }
+    tu_free(&f.ws);
+}
+END_TEST
+
+START_TEST(gram_subspace_equals_the_svd)
+{
+    static fixture f;
+    static double A[N * 18], A2[N * 18], E[N * 4], U[N * 18], sv[18], work[4096];
+    tu_buffer ws = tu_alloc(1 << 17, 0);
+    sf_proj_gram g;
+    sf_arena a;
+    size_t lw = 0;
+    double g4, g5;
+    int i, c, cols[2] = { 18, 12 }, rows[2] = { N, 10 };
+    make_fixture(&f, 1.0, 5);
+    for (c = 0; c < 2; ++c) {
+        int n = rows[c], k = cols[c], r, kk = n < k ? n : k;
+        /* the stack of the first k / 3 images' bases at unit depths */
+        for (i = 0; i < k / 3; ++i) ck_assert_int_eq(sf_proj_image_basis(A + i * 3 * n, f.u + i * N * 2, NULL, n), SUBSFM_OK);
+        memcpy(A2, A, sizeof(double) * n * k);
+        sf_arena_init(&a, ws.ptr, 1 << 17);
+        ck_assert_int_eq(sf_proj_gram_layout(&a, &g, n, k), SUBSFM_OK);
+        ck_assert(!a.exhausted);
+        ck_assert_int_eq(sf_proj_leading_subspace(E, &g4, &g5, A, n, k, &g), SUBSFM_OK);
+        ck_assert_int_eq(sf_svd_lwork('S', 'N', n, k, &lw), SUBSFM_OK);
+        ck_assert_uint_le(lw, 4096);
+        ck_assert_int_eq(sf_svd('S', 'N', n, k, A2, n, sv, U, n, NULL, 1, work, lw), SUBSFM_OK);
+        ck_assert_double_eq_tol(g4, sv[3] * sv[3], 1e-13 * sv[0] * sv[0]);
+        ck_assert_double_eq_tol(g5, sv[4] * sv[4], 1e-12 * sv[4] * sv[4] + 1e-15);
+        /* the same subspace: |E^T u_r| = 1 for the four leading left vectors */
+        for (r = 0; r < 4; ++r) {
+            double p = 0.0;
+            int q;
+            for (q = 0; q < 4; ++q) {
+                double d = 0.0;
+                int j;
+                for (j = 0; j < n; ++j) d += E[q * n + j] * U[r * n + j];
+                p += d * d;
+            }
+            ck_assert_double_eq_tol(p, 1.0, 1e-12);
+        }
+        (void)kk;
+    }
+    tu_free(&ws);
+}
+END_TEST
+
+START_TEST(cholesky_qr_basis_equals_gram_schmidt)
+{
+    static double u[N * 2], w[N], Q[N * 3], R[N * 3];
+    int j, k, l;
+    /* pixels far from the origin (an offset of 1e6) and uneven weights */
+    for (j = 0; j < N; ++j) {
+        u[2 * j] = 1e6 + 300.0 * sin(1.3 * j);
+        u[2 * j + 1] = -2e5 + 200.0 * cos(0.7 * j * j);
+        w[j] = 0.5 + 0.4 * sin(2.1 * j);
+    }
+    ck_assert_int_eq(sf_proj_image_basis(Q, u, w, N), SUBSFM_OK);
+    /* reference: classical Gram-Schmidt, twice, on (w, w u, w v) */
+    for (j = 0; j < N; ++j) { R[j] = w[j]; R[N + j] = w[j] * u[2 * j]; R[2 * N + j] = w[j] * u[2 * j + 1]; }
+    for (k = 0; k < 3; ++k) {
+        double *q = R + k * N, norm = 0.0;
+        int pass;
+        for (pass = 0; pass < 2; ++pass)
+            for (l = 0; l < k; ++l) {
+                double d = 0.0;
+                for (j = 0; j < N; ++j) d += q[j] * R[l * N + j];
+                for (j = 0; j < N; ++j) q[j] -= d * R[l * N + j];
+            }
+        for (j = 0; j < N; ++j) norm += q[j] * q[j];
+        for (j = 0; j < N; ++j) q[j] /= sqrt(norm);
+    }
+    /* the same columns (positive diagonal of R in both) up to the offset's rounding */
+    ck_assert_double_lt(tu_max_abs_diff(Q, R, N * 3), 1e-8);
+    /* orthonormal to rounding */
+    for (k = 0; k < 3; ++k)
+        for (l = 0; l < 3; ++l) {
+            double d = 0.0;
+            for (j = 0; j < N; ++j) d += Q[k * N + j] * Q[l * N + j];
+            ck_assert_double_eq_tol(d, k == l ? 1.0 : 0.0, 1e-14);
+        }
+    /* collinear points are still refused */
+    for (j = 0; j < N; ++j) u[2 * j + 1] = 3.0 * u[2 * j] - 7.0;
+    ck_assert_int_eq(sf_proj_image_basis(Q, u, w, N), SUBSFM_ERR_DEGENERATE);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("projective_steps");
+    TCase *tc = tcase_create("core");
+    tcase_add_test(tc, warm_and_cold_depth_updates_agree);
+    tcase_add_test(tc, gram_subspace_equals_the_svd);
+    tcase_add_test(tc, cholesky_qr_basis_equals_gram_schmidt);
+    suite_add_tcase(s, tc);
+    return tu_run_suite(s);
+}
