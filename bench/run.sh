@@ -72,6 +72,7 @@ bench "planar: paper 000 Table 2 and Figs. 3-5 (bench/figures/planar_*.png), opt
 bench "planar C: median solve time of each planar method (paper Table 3 ratios) and workspace, 20 x 8" "$BIN/bench_planar" ${SUBSFM_BENCH_QUICK:+quick}
 bench "realwin: the default solve on the 56 corridor and model-house windows of 3-6 frames against the re-projection optimum, with PoseLib and OpenCV" "$PY" bench/realwin.py
 bench "planar corridor: the planar methods on the VGG corridor windows of 3-6 frames against the GT, with the peers" "$PY" bench/corridor_planar.py
+bench "speed: issue 12 table, C time (median, one core) and instructions (callgrind) of every solver row and size beside the baseline commit, output differences to it, log-log slope against np" sh bench/bench_speed.sh "$BIN" "$build/libsubsfm.so" ${SUBSFM_BENCH_QUICK:+quick}
 bench "smallbase linear statuses: linear scenes, statuses per 1000 windows (far points, failures)" "$PY" bench/linear_statuses.py
 bench "refine visible: missing observations, accuracy against the fraction missing (Table 1 scenes) and on real windows with incomplete tracks" "$PY" bench/bench_refine_visible.py
 
