@@ -301,21 +301,13 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
  *   linear motion, >= 3 for planar motion (two translations span the plane),
  *   >= 4 for general motion (three translations span 3-D); motion detection
  *   (SUBSFM_MOTION_AUTO) never picks a type the frame count cannot support.
- *   The general and linear methods (GENERAL, LINEAR, LINEAR_MOTION) take time
- *   and workspace linear in np (no np x np matrix): np <= 10^8 and
- *   2 np nf <= INT_MAX. The planar methods (SINGLE_B .. HYBRID) are dense
- *   (O(np^2) workspace, O(np^3) time) and need np + 3 nf <= 46340 (their
- *   refit's (np + 3 nf)^2 normal equations are indexed with int); beyond
- *   either limit SUBSFM_ERR_SIZE_OVERFLOW. Method AUTO uses the planar HYBRID
- *   only for 9 <= np <= SUBSFM_SB_AUTO_PLANAR_MAX_POINTS; otherwise planar
- *   motion (detected or forced) is solved by LINEAR_MOTION on the two leading
- *   singular vectors (reported as that method) and the workspace holds no
- *   planar part, so AUTO stays linear in np for dense tracks.
+ *   Every method takes time and workspace linear in np (no np x np matrix:
+ *   each system is a diagonal minus low rank): np <= 10^8 and
+ *   2 np nf <= INT_MAX, beyond either SUBSFM_ERR_SIZE_OVERFLOW. Method AUTO
+ *   solves planar motion (detected or forced) with HYBRID for np >= 9 (with
+ *   np = 8 by LINEAR_MOTION on the two leading singular vectors).
  */
 #define SUBSFM_SB_MIN_POINTS 8
-/* Largest np for which method AUTO solves planar motion with HYBRID (1000
- * points: about 2 s and 50 MB on one core, against 15 ms for LINEAR_MOTION). */
-#define SUBSFM_SB_AUTO_PLANAR_MAX_POINTS 1000
 
 /** Methods of the translation and depth step (explicit values, never reused). */
 typedef enum subsfm_sb_method {
@@ -399,11 +391,8 @@ SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
 
 /** Bytes of workspace subsfm_sb_solve() needs for nf frames of np points
  *  with the options' method and motion (opts may be NULL for the defaults):
- *  O(np nf) doubles when no planar method can run (motion GENERAL or LINEAR,
- *  method GENERAL, LINEAR or LINEAR_MOTION, or method AUTO with np above
- *  SUBSFM_SB_AUTO_PLANAR_MAX_POINTS), O(np^2 + np nf) with the planar methods;
- *  for 20 points x 8 frames 52032 bytes (auto; 51200 general), for 100 x 10
- *  0.45 MiB (auto; 129 KiB general), for 10^4 x 8 8.8 MiB (about 920 bytes per point).
+ *  O(np (nf + m)) doubles (m = multiple_b_count, when a planar method can
+ *  run: the system (10) has 10 m low-rank columns). SIZES_TABLE
  *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS),
  *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
@@ -439,11 +428,11 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  at 1 px (1000 scenes per type): 99.7 / 99.8 / 99.4 % right for general /
  *  planar / linear at tau 0.2-0.3, 97.0 / 99.4 / 97.8 % at tau 0.1-0.2.
  *  Planar motion (paper 000 section 3): AUTO uses HYBRID (with np = 8, below
- *  what the planar methods accept, and above SUBSFM_SB_AUTO_PLANAR_MAX_POINTS,
- *  LINEAR_MOTION on the two leading singular vectors). The planar methods, when asked for, need np >= 9
+ *  what the planar methods accept, LINEAR_MOTION on the two leading singular
+ *  vectors). The planar methods, when asked for, need np >= 9
  *  (SUBSFM_ERR_BAD_SIZE below that) and nf >= 3; INTERSECTION
- *  solves a system of 3np unknowns and needs about twice the workspace of the
- *  others (size the workspace with method = INTERSECTION in opts). With
+ *  solves a system of 3np unknowns (size the workspace with the method and
+ *  multiple_b_count of the solve in opts). With
  *  use_known_normal the plane is fixed and only depths and in-plane
  *  translations are solved. refit_steps = 0 runs the paper's linear steps
  *  alone (no safeguard then: a rejected step would look converged).
@@ -514,7 +503,7 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  Cost per iteration O(nf np) for steps 1-3 and, for the general and linear
  *  methods, O(np (nf + 20^2)) for step 4 (the depths and the Gauss-Newton step
  *  are diagonal-minus-low-rank solves: no np x np matrix); the planar methods'
- *  step is O(np^3 + nf np^2) (dense np x np factorizations); about 10
+ *  step O(np m^2) (their systems are diagonal minus rank 10 m at most); about 10
  *  iterations at tau 0.1-0.2 (20 at tau 0.5). Measured 20 x 8 at 1 px: about 0.26 ms
  *  on one core (bench/bench_smallbase.c). */
 SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,

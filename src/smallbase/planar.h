@@ -21,9 +21,10 @@
  *   the systems with V fixed, (13) and (15) are diagonal-minus-low-rank too:
  *   no step forms H.
  *   [b.(x, y, 1); 0; 0] is an exact null vector of G (8) for any data.
- *   Every homogeneous system is solved from its normal equations (np x np, or
- *   3np for (15)): sigma_max / sigma_2 of these projected systems was measured
- *   at about 2.5, so squaring the condition number costs nothing.
+ *   Every homogeneous system is solved from its normal equations, each a
+ *   diagonal minus low rank (planar_structured.h: no np x np matrix):
+ *   sigma_max / sigma_2 of these projected systems was measured at about 2.5,
+ *   so squaring the condition number costs nothing.
  *
  * Departure from the paper, everywhere: the nuisance unknowns U are
  * eliminated (variable projection: each block's residual is projected off
@@ -41,6 +42,7 @@
 #define SUBSFM_SMALLBASE_PLANAR_H
 
 #include "core/core.h"
+#include "smallbase/planar_structured.h"
 
 typedef enum sf_planar_method {
     SF_PLANAR_SINGLE_B = 0,      /* one b: the best of X, Y, Z (smallest v1^2 + v2^2) */
@@ -76,7 +78,8 @@ typedef struct sf_planar_state {
     int have_phase;
 } sf_planar_state;
 
-/* Workspace slices of one planar step (filled by sf_planar_layout). */
+/* Workspace slices of one planar step (filled by sf_planar_layout): O(np m)
+ * doubles, no np x np matrix (planar_structured.h). */
 typedef struct sf_planar_ws {
     int np, kmax;
     size_t lwork;
@@ -85,15 +88,18 @@ typedef struct sf_planar_ws {
     double *s_full;              /* copy of S_full (2np x 2) */
     double *s_h;                 /* Q_psi^T S_full (2np x 2): rows 3.. are S in H coordinates */
     double *qs;                  /* orthonormal basis of S in H coordinates ((2np-3) x 2) */
-    double *cbuf;                /* np x (2np+2) scratch: the normal-equation pieces of one b */
+    double *bbuf;                /* 12 np: the pieces of one b's blocks */
+    double *rot;                 /* 2np: the per-point rotations of (15) */
     double *vecs;                /* 2np x 12 scratch vectors */
-    double *gram, *sol, *sv;     /* normal equations
-                                    (2 kmax^2: G and its factor), solution, eigenvalues */
+    double *sol;                 /* kmax + 3: the null vector of the last system */
     double *ls_a, *ls_b;         /* 2(2np-3) x 3 least squares and its right-hand side */
     double *zkeep;               /* np: depths kept aside between sub-steps */
     double *zeta1;               /* np: the extra null vector b.(x, y, 1) of single b */
     double *w5;                  /* 2np x 5: orthonormal [Q1, S~], H^T (I - P_S) H = I - W W^T */
     double *work;                /* LAPACK scratch, lwork doubles */
+    sf_planar_frame frame;       /* np, xs, ys, w5 for the systems (set by sf_planar_solve_system) */
+    sf_dlr sys;                  /* the system being solved (planar_structured.h) */
+    sf_dlr_solver solve;         /* its solver: sf_dlr_smallest (the tests put a dense reference) */
 } sf_planar_ws;
 
 /* Columns of ws->vecs: single b uses 12 (hv 0-5, q3 6-8, its source 9-11). */
@@ -123,19 +129,9 @@ SF_INTERNAL subsfm_status sf_planar_leading_left_vector(double *out, const doubl
 /* z := -z when sum(z) < 0 (depths positive); SUBSFM_ERR_DEGENERATE when the sum is 0. */
 SF_INTERNAL subsfm_status sf_planar_make_depths_positive(double *z, int np);
 
-/* Homogeneous least squares by normal equations: the systems (8)-(15) are
- * summed block by block into their Gram matrix G = sum_blocks B^T B (k x k),
- * each block formed directly as diagonal minus low rank; the null vector is
- * the eigenvector of the smallest eigenvalue (planar_algebra.c). */
-typedef struct sf_planar_acc {
-    double *g;       /* G (k x k, ld k) */
-    int k, rows;     /* rows: of the stacked system, for the rank check */
-} sf_planar_acc;
-SF_INTERNAL void sf_planar_acc_start(sf_planar_acc *acc, sf_planar_ws *ws, int k);
-/* G (symmetric, ld ldg) -= C C^T for C (n x 5, ld n). */
-SF_INTERNAL void sf_planar_subtract_gram5(double *G, int ldg, const double *C, int n);
-/* Unit eigenvector of the smallest eigenvalue of G into ws->sol[0..k). */
-SF_INTERNAL subsfm_status sf_planar_acc_null_vector(sf_planar_acc *acc, sf_planar_ws *ws);
+/* The null vector of the system in ws->sys (planar_structured.h: every
+ * system (8)-(15) is a diagonal minus low rank) into ws->sol. */
+SF_INTERNAL subsfm_status sf_planar_system_null_vector(sf_planar_ws *ws);
 
 /* A = V U^-1 with U from (5) given z: T = V U^-1 M^T. */
 SF_INTERNAL subsfm_status sf_planar_translations_for_basis(double A[6], const double V[6],
@@ -146,9 +142,9 @@ SF_INTERNAL subsfm_status sf_planar_translations_for_normal(double A[6], const d
 /* The sign rule of the output normal: unit, its largest-magnitude component positive. */
 SF_INTERNAL void sf_planar_orient_normal(double n[3]);
 
-/* Reserves every slice a step of this method needs for np points (the size
- * does not depend on m). */
-SF_INTERNAL void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws);
+/* Reserves every slice a step of this method needs for np points and m b's
+ * (the columns of (10) grow with m: 10 m). */
+SF_INTERNAL void sf_planar_layout(sf_arena *a, int np, int method, int m, sf_planar_ws *ws);
 
 SF_INTERNAL void sf_planar_state_init(sf_planar_state *st, uint64_t seed);
 
@@ -162,8 +158,8 @@ SF_INTERNAL void sf_planar_state_init(sf_planar_state *st, uint64_t seed);
  * Statuses: SUBSFM_OK, SUBSFM_ERR_DEGENERATE (no finite answer: b in the plane,
  * a singular U, a rank-1 S), SUBSFM_ERR_LAPACK, SUBSFM_ERR_INTERNAL. Outputs
  * are written only on SUBSFM_OK; the state is updated then too. Cost
- * O(m np^2) plus an np x np eigenvector (inverse iteration on a Cholesky
- * factor, O(np^3)); intersection O(np^3) for its 3np unknowns. Memory O(np^2). */
+ * O(np m^2) (the capacitance of (10): 10 m columns) plus O(np m) per
+ * inverse-iteration step; memory O(np m). */
 SF_INTERNAL subsfm_status sf_planar_solve_system(double *z, double A[6], double normal[3], const double *xs,
                                          const double *ys, int np, const double *qr,
                                          const double *qtau, const double *S_full,

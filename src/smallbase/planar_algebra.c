@@ -1,7 +1,7 @@
 /* planar_algebra.c - the linear algebra the planar systems of paper 000,
  * section 3 share (planar_steps.c): plane bases, translational flows, H
  * applied with the reflectors of Psi, Gram-Schmidt, the homogeneous least
- * squares by normal equations, U and A from (5), the sign rule of the normal,
+ * squares' null vector (planar_structured.c), U and A from (5), the sign rule of the normal,
  * and the workspace of one planar solve. Notation in planar.h. */
 #include "planar.h"
 #include "core/linalg.h"
@@ -117,87 +117,19 @@ subsfm_status sf_planar_make_depths_positive(double *z, int np)
     return SUBSFM_OK;
 }
 
-/* ---- homogeneous least squares by normal equations ------------------------------
- * The systems (8)-(15) are summed block by block into their Gram matrix
- * G = sum_blocks B^T B (k x k), each block formed directly as diagonal minus
- * low rank, whose eigenvector of the smallest eigenvalue is the null vector.
+/* ---- the homogeneous systems ------------------------------------------------------
+ * The systems (8)-(15) are never stacked: planar_structured.c forms their
+ * normal equations as a diagonal minus low rank and finds the eigenvector of
+ * the smallest eigenvalue (the null vector) without an np x np matrix.
  * Normal equations square the condition number, but what sets the error of
  * that eigenvector is sigma_max / sigma_2 of the stacked system (the smallest
  * is ~0), measured at about 2.5 for these projected systems: the noise-free
- * answers stay exact to ~1e-14. No block of rows is ever stored. */
+ * answers stay exact to ~1e-14. */
 
-void sf_planar_acc_start(sf_planar_acc *acc, sf_planar_ws *ws, int k)
+subsfm_status sf_planar_system_null_vector(sf_planar_ws *ws)
 {
-    acc->g = ws->gram;
-    acc->k = k;
-    acc->rows = 0;
-    memset(acc->g, 0, sizeof(double) * (size_t)k * (size_t)k);
+    return ws->solve != NULL ? ws->solve(ws->sol, &ws->sys) : sf_dlr_smallest(ws->sol, &ws->sys);
 }
-
-/* G (symmetric, ld ldg) -= C C^T for C (n x 5, ld n), the upper triangle
- * mirrored. Row b of C is held in locals (as far as the compiler knows G
- * could alias C, so it reloaded them after every store) and each sum runs
- * over the five columns in order, as the loops it replaces did: same bits. */
-void sf_planar_subtract_gram5(double *G, int ldg, const double *C, int n)
-{
-    int a, b;
-    for (b = 0; b < n; ++b) {
-        const double c0 = C[b], c1 = C[b + (size_t)n], c2 = C[b + 2 * (size_t)n],
-                     c3 = C[b + 3 * (size_t)n], c4 = C[b + 4 * (size_t)n];
-        for (a = 0; a <= b; ++a) {
-            double d = 0.0;
-            d += C[a] * c0;
-            d += C[a + (size_t)n] * c1;
-            d += C[a + 2 * (size_t)n] * c2;
-            d += C[a + 3 * (size_t)n] * c3;
-            d += C[a + 4 * (size_t)n] * c4;
-            G[a + (size_t)b * ldg] -= d;
-            if (a != b) G[b + (size_t)a * ldg] -= d;
-        }
-    }
-}
-
-/* Unit eigenvector of the smallest eigenvalue of G into ws->sol[0..k):
- * inverse iteration with the Cholesky factor of G + delta I (the shift
- * leaves the eigenvectors unchanged and keeps the factor defined when G is
- * singular, the noise-free case), from the vector of ones; the full
- * eigen-decomposition when it has not settled after 60 steps. In a null
- * space of two dimensions the iterates settle on some vector of it. */
-subsfm_status sf_planar_acc_null_vector(sf_planar_acc *acc, sf_planar_ws *ws)
-{
-    int i, j, k = acc->k, it;
-    double dmax = 0.0, *x = ws->sol, *prev = ws->sv, *f = ws->gram + (size_t)k * k;
-    subsfm_status st;
-    if (acc->rows < k - 1) return SUBSFM_ERR_DEGENERATE;
-    for (i = 0; i < k; ++i)
-        if (acc->g[i + (size_t)i * k] > dmax) dmax = acc->g[i + (size_t)i * k];
-    if (!(dmax > 0.0) || !isfinite(dmax)) return SUBSFM_ERR_DEGENERATE;
-    memcpy(f, acc->g, sizeof(double) * (size_t)k * k);
-    for (i = 0; i < k; ++i) f[i + (size_t)i * k] += 1e-12 * dmax;
-    if (sf_cholesky(k, f, k) == SUBSFM_OK) {
-        for (i = 0; i < k; ++i) x[i] = 1.0 / sqrt((double)k);
-        for (it = 0; it < 60; ++it) {
-            double n, diff = 0.0, sgn;
-            memcpy(prev, x, sizeof(double) * (size_t)k);
-            if (sf_cholesky_solve(k, 1, f, k, x, k) != SUBSFM_OK) break;
-            n = sqrt(sf_dot(x, x, k));
-            if (!(n > 0.0) || !isfinite(n)) break;
-            sgn = sf_dot(x, prev, k) < 0.0 ? -1.0 : 1.0;
-            for (i = 0; i < k; ++i) {
-                double e;
-                x[i] /= n;
-                e = x[i] - sgn * prev[i];
-                diff += e * e;
-            }
-            if (diff < 1e-28) return SUBSFM_OK;
-        }
-    }
-    memcpy(f, acc->g, sizeof(double) * (size_t)k * k);
-    if ((st = sf_sym_eig('V', k, f, k, ws->sv, ws->work, ws->lwork)) != SUBSFM_OK) return st;
-    for (j = 0; j < k; ++j) x[j] = f[j];
-    return SUBSFM_OK;
-}
-
 
 /* ---- U, A and the normal ----------------------------------------------------- */
 
@@ -273,30 +205,31 @@ void sf_planar_state_init(sf_planar_state *st, uint64_t seed)
     sf_rng_seed(&st->rng, seed);
 }
 
-void sf_planar_layout(sf_arena *a, int np, int method, sf_planar_ws *ws)
+void sf_planar_layout(sf_arena *a, int np, int method, int m, sf_planar_ws *ws)
 {
-    int n2 = 2 * np, r = n2 - 3, kmax = np + 3;
+    int n2 = 2 * np, r = n2 - 3, kmax = np, qmax = 18; /* (13): 15 columns and pi */
     size_t lw;
-    int *ov = &a->overflow; /* products of counts can exceed a 32-bit size_t */
-    if (method == SF_PLANAR_INTERSECTION) kmax = max_i(kmax, 3 * np);
+    if (method == SF_PLANAR_INTERSECTION) kmax = 3 * np;
+    if ((method == SF_PLANAR_MULTIPLE_B || method == SF_PLANAR_HYBRID) && 10 * m > qmax) qmax = 10 * m;
     ws->np = np;
     ws->kmax = kmax;
+    ws->solve = NULL;
     /* Minimal LAPACK scratch (the unblocked paths are as fast at these sizes):
-     * dormqr ncols, dgeqrf ncols, dgels mn + max(mn, nrhs), dsyev 3k - 1. */
-    lw = (size_t)max_i(max_i(n2 + 2, SF_PLANAR_VEC_COLS), max_i(3 * kmax, 8));
+     * dormqr ncols, dgeqrf ncols, dgels mn + max(mn, nrhs), dsyev of 3 x 3. */
+    lw = (size_t)max_i(max_i(n2 + 2, SF_PLANAR_VEC_COLS), 9);
     ws->lwork = lw;
     ws->s_full = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->s_h = sf_arena_doubles(a, (size_t)n2 * 2);
     ws->qs = sf_arena_doubles(a, (size_t)r * 2);
-    ws->cbuf = sf_arena_doubles(a, sf_size_mul((size_t)np, (size_t)n2 + 2, ov));
+    ws->bbuf = sf_arena_doubles(a, (size_t)12 * np);
+    ws->rot = sf_arena_doubles(a, (size_t)n2);
     ws->vecs = sf_arena_doubles(a, (size_t)n2 * SF_PLANAR_VEC_COLS);
-    ws->gram = sf_arena_doubles(a, sf_size_mul3(2, (size_t)kmax, (size_t)kmax, ov)); /* G and its factor */
-    ws->sol = sf_arena_doubles(a, (size_t)kmax);
-    ws->sv = sf_arena_doubles(a, (size_t)kmax);
+    ws->sol = sf_arena_doubles(a, (size_t)kmax + 3);
     ws->ls_a = sf_arena_doubles(a, (size_t)6 * r);
     ws->ls_b = sf_arena_doubles(a, (size_t)2 * r);
     ws->zkeep = sf_arena_doubles(a, (size_t)np);
     ws->zeta1 = sf_arena_doubles(a, (size_t)np);
     ws->w5 = sf_arena_doubles(a, (size_t)n2 * 5);
     ws->work = sf_arena_doubles(a, lw);
+    sf_dlr_layout(a, kmax, qmax, &ws->sys);
 }

@@ -27,7 +27,7 @@ static int planar_method_of(int sb_method)
     }
 }
 
-subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_doubles,
+subsfm_status sf_sb_planar_sizes(int method, int np, int nf, int m, size_t *scratch_doubles,
                                  size_t *persist_doubles)
 {
     sf_arena a;
@@ -37,7 +37,7 @@ subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_dou
     if (pm < 0) return SUBSFM_ERR_BAD_OPTION;
     sf_arena_measure(&a);
     sf_arena_doubles(&a, (size_t)4 * np); /* S_full */
-    sf_planar_layout(&a, np, pm, &ws);
+    sf_planar_layout(&a, np, pm, m, &ws);
     if (a.overflow) return SUBSFM_ERR_SIZE_OVERFLOW;
     *scratch_doubles = a.used / sizeof(double) + 1;
     *persist_doubles = state_doubles() + 12 + 4 * n + (size_t)np + 3 * n + 9 * (n + 1) + 3 * n + np;
@@ -184,7 +184,7 @@ static subsfm_status planar_candidate(subsfm_status *step, double *zc, double *V
     prm.axis = -1;
     sf_arena_init(&a, st->scratch, st->scratch_doubles * sizeof(double));
     S_full = sf_arena_doubles(&a, (size_t)4 * np);
-    sf_planar_layout(&a, np, pm, &ws);
+    sf_planar_layout(&a, np, pm, o->multiple_b_count, &ws);
     if (a.exhausted || a.overflow || S_full == NULL) return SUBSFM_ERR_INTERNAL;
     /* S_full = H^T S diag(s): the left factor of A = P D W in 2np-space. */
     for (j = 0; j < 2; ++j)

@@ -19,117 +19,51 @@ static subsfm_status depths_for_bases(const double *Vs, int mv, sf_planar_ws *ws
 {
     /* H^T (I - P_S) H = I - W W^T with W = [Q1, S~] (2np x 5, orthonormal: the
      * rotational flows and the structure factor), and B(v) has two entries
-     * per column, so each block adds diag(|t_q|^2) - C C^T with C = B(v)^T W
-     * (np x 5): O(np^2) with no H at all (DESIGN.md "Scale"). */
-    int np = ws->np, n2 = 2 * np, i, j, q, c;
-    double *C = ws->vecs;
-    sf_planar_acc acc;
-    subsfm_status st;
-    sf_planar_acc_start(&acc, ws, np);
-    for (i = 0; i < mv; ++i)
-        for (j = 0; j < 2; ++j) {
-            const double *v = Vs + 6 * i + 3 * j;
-            for (q = 0; q < np; ++q) {
-                double dx = v[2] * ws->xs[q] - v[0], dy = v[2] * ws->ys[q] - v[1];
-                acc.g[q + (size_t)q * np] += dx * dx + dy * dy;
-                for (c = 0; c < 5; ++c)
-                    C[q + (size_t)c * np] = dx * ws->w5[q + (size_t)c * n2] + dy * ws->w5[np + q + (size_t)c * n2];
-            }
-            sf_planar_subtract_gram5(acc.g, np, C, np);
-            acc.rows += n2 - 3;
-        }
-    if ((st = sf_planar_acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
-    return sf_planar_make_depths_positive(ws->sol, np);
+     * per column, so the normal equations are diagonal minus rank 10 (one V)
+     * or 15 (several: sf_planar_bases_system), with no H at all. */
+    subsfm_status st = sf_planar_bases_system(&ws->sys, Vs, mv, &ws->frame);
+    if (st == SUBSFM_OK) st = sf_planar_system_null_vector(ws);
+    return st != SUBSFM_OK ? st : sf_planar_make_depths_positive(ws->sol, ws->np);
 }
 
 /* The blocks N_b H_a1 and N_b H_a2 of (8)-(10), each projected off N_b S
- * (U eliminated), as normal equations. ||N_b H r|| is the norm of r
- * projected off range([Psi B(b)]); the columns of B(b) have disjoint supports
- * (point p: t_p = (b_z x_p - b_x, b_z y_p - b_y)), so the complement of
- * range(B(b)) has the orthonormal basis n_p = (-t_py, t_px) / |t_p| at each
- * point, in whose coordinates c(r)_p = n_p . r_p the operator B(a) is the
- * diagonal g(a). The block is then (I - W' W'^T) diag(g(a_j)) with W' the
- * orthonormal basis of [c(Psi), c(S)] (np x 5), and its normal equations
- * diag(g^2) - (g o W')(g o W')^T: O(np^2), no H, no QR of size np. A point at
- * the focus of expansion of b (t_p = 0) keeps only its x coordinate. */
-static subsfm_status b_normal_equations(double *G, int ldg, const double a1[3], const double a2[3],
-                                        const double b[3], sf_planar_ws *ws)
+ * (U eliminated), added to ws->sys (sf_planar_b_system_add): in the per-point
+ * basis n_p of the complement of range(B(b)) each block is diagonal minus
+ * rank 5, no H and no QR of size np. */
+static subsfm_status add_b_blocks(const double a1[3], const double a2[3], const double b[3], sf_planar_ws *ws)
 {
-    int np = ws->np, p, q, j, c;
-    double *g = ws->cbuf, *src = ws->cbuf + 2 * (size_t)np, *wq = src + 5 * (size_t)np;
-    double *gw = wq + 5 * (size_t)np;
-    subsfm_status st;
-    for (p = 0; p < np; ++p) {
-        double x = ws->xs[p], y = ws->ys[p], tx = b[2] * x - b[0], ty = b[2] * y - b[1];
-        double l = sqrt(tx * tx + ty * ty), n0 = 1.0, n1 = 0.0;
-        if (l > 1e-300) { n0 = -ty / l; n1 = tx / l; }
-        src[p] = n0 * (-x * y) + n1 * (-(1.0 + y * y));
-        src[p + np] = n0 * (1.0 + x * x) + n1 * (x * y);
-        src[p + 2 * (size_t)np] = n0 * (-y) + n1 * x;
-        for (q = 0; q < 2; ++q)
-            src[p + (size_t)(3 + q) * np] =
-                n0 * ws->s_full[p + (size_t)q * 2 * np] + n1 * ws->s_full[np + p + (size_t)q * 2 * np];
-        g[p] = n0 * (a1[2] * x - a1[0]) + n1 * (a1[2] * y - a1[1]);
-        g[np + p] = n0 * (a2[2] * x - a2[0]) + n1 * (a2[2] * y - a2[1]);
-    }
-    if ((st = sf_planar_orthonormal_columns(wq, np, src, np, np, 5)) != SUBSFM_OK) return st;
-    for (j = 0; j < 2; ++j) {
-        const double *gj = g + (size_t)j * np;
-        for (c = 0; c < 5; ++c)
-            for (p = 0; p < np; ++p) gw[p + (size_t)c * np] = gj[p] * wq[p + (size_t)c * np];
-        for (q = 0; q < np; ++q) {
-            G[q + (size_t)q * ldg] += gj[q] * gj[q];
-        }
-        sf_planar_subtract_gram5(G, ldg, gw, np);
-    }
-    return SUBSFM_OK;
+    return sf_planar_b_system_add(&ws->sys, a1, a2, b, ws->s_full, &ws->frame, ws->bbuf);
 }
 
 /* Single b, paper 000 (6)-(9) for any b: z (unit, positive) into ws->sol,
  * the plane basis V, and v1^2 + v2^2. */
 static subsfm_status single_b(double V[6], double *vsq, const double bin[3], sf_planar_ws *ws)
 {
-    int np = ws->np, n2 = 2 * np, r = n2 - 3, nr = np - 3, i, q, j;
-    double a1[3], a2[3], b[3], *zeta1 = ws->zeta1, *gv, *g, vtv, nz, lam, v1, v2;
-    sf_planar_acc acc;
+    int np = ws->np, n2 = 2 * np, r = n2 - 3, i, j;
+    double a1[3], a2[3], b[3], *zeta1 = ws->zeta1, *u = ws->vecs + 2 * (size_t)n2, *start, nz, vtv, d, lam, v1, v2;
     subsfm_status st;
     sf_planar_basis_around(a1, a2, b, bin);
-    sf_planar_acc_start(&acc, ws, np);
-    if ((st = b_normal_equations(acc.g, np, a1, a2, b, ws)) != SUBSFM_OK) return st;
+    sf_planar_b_system_start(&ws->sys, np);
+    if ((st = add_b_blocks(a1, a2, b, ws)) != SUBSFM_OK) return st;
     /* zeta1 = b . (x, y, 1) is an exact null vector of G for any data (the
-     * additional solution of (8)): project it out with the Householder
-     * reflector P0 that maps e_0 to it, rather than rely on the order of
-     * eigenvectors, and take the null vector zeta2 in its complement: the
-     * trailing (np-1) x (np-1) block of P0 G P0. */
+     * additional solution of (8)): it is left out of the system (rather than
+     * relying on the order of eigenvectors), and the null vector zeta2 is taken
+     * in its complement. The first iterate is that of the dense path, which
+     * deflated zeta1 by the Householder reflector P0 (P0 e_0 = +-zeta1 / |zeta1|)
+     * and started from the ones of the trailing block: P0 [0; 1] / sqrt(np - 1). */
     for (i = 0; i < np; ++i) zeta1[i] = b[0] * ws->xs[i] + b[1] * ws->ys[i] + b[2];
     nz = sqrt(sf_dot(zeta1, zeta1, np));
     if (!(nz > 0.0)) return SUBSFM_ERR_DEGENERATE;
-    gv = ws->vecs + 2 * (size_t)n2;
-    for (i = 0; i < np; ++i) gv[i] = zeta1[i] / nz;
-    gv[0] += gv[0] >= 0.0 ? 1.0 : -1.0;
-    vtv = sf_dot(gv, gv, np);
-    {
-        double *u = ws->vecs + 3 * (size_t)n2, beta = 2.0 / vtv, cvu;
-        g = acc.g;
-        for (i = 0; i < np; ++i) u[i] = sf_dot(g + (size_t)i * np, gv, np); /* G symmetric: row = column */
-        cvu = sf_dot(gv, u, np);
-        for (q = 0; q < np; ++q)
-            for (i = 0; i < np; ++i)
-                g[i + (size_t)q * np] += -beta * (gv[i] * u[q] + u[i] * gv[q]) + beta * beta * cvu * gv[i] * gv[q];
-        for (q = 1; q < np; ++q) /* compact the trailing block to leading dimension np - 1 */
-            for (i = 1; i < np; ++i) g[(i - 1) + (size_t)(q - 1) * (np - 1)] = g[i + (size_t)q * np];
-    }
-    acc.k = np - 1;
-    acc.rows = 2 * nr;
-    if ((st = sf_planar_acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
-    {
-        double *s = ws->vecs + 4 * (size_t)n2, d = 0.0; /* zeta2 = P0 [0; y] */
-        s[0] = 0.0;
-        for (i = 1; i < np; ++i) s[i] = ws->sol[i - 1];
-        for (i = 1; i < np; ++i) d += gv[i] * s[i];
-        for (i = 0; i < np; ++i) s[i] -= 2.0 * d / vtv * gv[i];
-        memcpy(ws->sol, s, sizeof(double) * (size_t)np);
-    }
+    for (i = 0; i < np; ++i) u[i] = zeta1[i] / nz;
+    start = ws->sys.start;
+    start[0] = 0.0;
+    for (i = 1; i < np; ++i) start[i] = 1.0 / sqrt((double)(np - 1));
+    vtv = 2.0 + 2.0 * fabs(u[0]); /* |u + sign(u_0) e_0|^2 */
+    for (i = 1, d = 0.0; i < np; ++i) d += u[i] * start[i];
+    for (i = 0; i < np; ++i) start[i] -= 2.0 * d / vtv * (u[i] + (i == 0 ? (u[0] >= 0.0 ? 1.0 : -1.0) : 0.0));
+    ws->sys.u = u;
+    ws->sys.have_start = 1;
+    if ((st = sf_planar_system_null_vector(ws)) != SUBSFM_OK) return st;
     /* lambda, v1, v2 from (9) with z = lambda zeta1 + zeta2:
      *   lambda H_aj zeta1 + v_j H_b zeta2 + lambda v_j H_b zeta1 + H_aj zeta2 = S U_j;
      * the projector off w = H_b zeta1 and off S cancels the bilinear term and
@@ -198,16 +132,14 @@ static void cone_of_b(double *bs, int m, double alpha, const double n[3], double
 static subsfm_status multiple_b_depths(double *basis, const double *bs, int m, sf_planar_ws *ws)
 {
     int np = ws->np, i;
-    sf_planar_acc acc;
     subsfm_status st;
-    sf_planar_acc_start(&acc, ws, np);
+    sf_planar_b_system_start(&ws->sys, np); /* diagonal minus rank 10 m */
     for (i = 0; i < m; ++i) {
         double *a1 = basis + 9 * i, *a2 = a1 + 3, *b = a1 + 6;
         sf_planar_basis_around(a1, a2, b, bs + 3 * i);
-        if ((st = b_normal_equations(acc.g, np, a1, a2, b, ws)) != SUBSFM_OK) return st;
-        acc.rows += 2 * (np - 3);
+        if ((st = add_b_blocks(a1, a2, b, ws)) != SUBSFM_OK) return st;
     }
-    if ((st = sf_planar_acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
+    if ((st = sf_planar_system_null_vector(ws)) != SUBSFM_OK) return st;
     return sf_planar_make_depths_positive(ws->sol, np);
 }
 
@@ -287,45 +219,19 @@ static subsfm_status multiple_b(double A[6], double normal[3], const double *bs,
 
 /* (15) with U eliminated: (I - P_S)[H_x -H_y 0; H_x 0 H_z][Y_x; Y_y; Y_z] = 0,
  * then z (ws->sol[0..np), unit, positive) as the leading left singular vector
- * of [Y_x Y_y Y_z]. With M = H^T (I - P_S) H = I - W W^T the two block rows
- * B_0 = [E_x, -E_y, 0] and B_1 = [E_x, 0, E_z] give the normal equations
- *   G = B_0^T B_0 + B_1^T B_1 - C_0 C_0^T - C_1 C_1^T,  C_j = B_j^T W (3np x 5),
- * where B_0^T B_0 + B_1^T B_1 = [2I 0 diag(x); 0 I 0; diag(x) 0 diag(x^2 + y^2)]
- * (E_x^T E_y = 0, E_x^T E_z = diag(x)): O(np^2), no H formed. When a
+ * of [Y_x Y_y Y_z]. With M = H^T (I - P_S) H = I - W W^T the normal equations
+ * are per point a 3 x 3 block minus rank 10 (sf_planar_intersection_system,
+ * which rotates each block to diagonal): no H, no 3np x 3np matrix. When a
  * component of pi is zero the null space has two dimensions ((15) has the
  * two solutions of the paper); every vector in it still gives [Y_x Y_y Y_z]
  * of rank one along z, so any null vector will do. */
 static subsfm_status intersection_depths(sf_planar_ws *ws)
 {
-    int np = ws->np, n2 = 2 * np, k = 3 * np, q, c;
-    double *C = ws->cbuf; /* 3np x 5: fits np (2np + 2) for np >= 7 */
-    sf_planar_acc acc;
+    int np = ws->np;
     subsfm_status st;
-    sf_planar_acc_start(&acc, ws, k);
-    for (q = 0; q < np; ++q) {
-        double x = ws->xs[q], y = ws->ys[q];
-        acc.g[q + (size_t)q * k] = 2.0;
-        acc.g[np + q + (size_t)(np + q) * k] = 1.0;
-        acc.g[2 * np + q + (size_t)(2 * np + q) * k] = x * x + y * y;
-        acc.g[q + (size_t)(2 * np + q) * k] = acc.g[2 * np + q + (size_t)q * k] = x;
-    }
-    for (c = 0; c < 5; ++c) /* C_0 = [W_x; -W_y; 0] */
-        for (q = 0; q < np; ++q) {
-            C[q + (size_t)c * k] = ws->w5[q + (size_t)c * n2];
-            C[np + q + (size_t)c * k] = -ws->w5[np + q + (size_t)c * n2];
-            C[2 * np + q + (size_t)c * k] = 0.0;
-        }
-    sf_planar_subtract_gram5(acc.g, k, C, k);
-    for (c = 0; c < 5; ++c) /* C_1 = [W_x; 0; x W_x + y W_y] */
-        for (q = 0; q < np; ++q) {
-            double wx = ws->w5[q + (size_t)c * n2], wy = ws->w5[np + q + (size_t)c * n2];
-            C[q + (size_t)c * k] = wx;
-            C[np + q + (size_t)c * k] = 0.0;
-            C[2 * np + q + (size_t)c * k] = ws->xs[q] * wx + ws->ys[q] * wy;
-        }
-    sf_planar_subtract_gram5(acc.g, k, C, k);
-    acc.rows = 2 * (n2 - 3);
-    if ((st = sf_planar_acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
+    sf_planar_intersection_system(&ws->sys, ws->rot, &ws->frame);
+    if ((st = sf_planar_system_null_vector(ws)) != SUBSFM_OK) return st;
+    sf_planar_intersection_unrotate(ws->sol, ws->rot, np);
     memcpy(ws->vecs, ws->sol, sizeof(double) * 3 * (size_t)np);
     if ((st = sf_planar_leading_left_vector(ws->sol, ws->vecs, np, np, ws)) != SUBSFM_OK) return st;
     return sf_planar_make_depths_positive(ws->sol, np);
@@ -360,12 +266,10 @@ static void e_times(double *out, int w, const double *z, const sf_planar_ws *ws)
  * replaces ws->sol[0..np); the unit pi goes to normal. */
 static subsfm_status intersection_normal(double normal[3], sf_planar_ws *ws)
 {
-    int np = ws->np, n2 = 2 * np, k = np + 3, q, p, w, v, c;
+    int np = ws->np, n2 = 2 * np, q, p, w, v;
     const double sgn[3] = { 1.0, 1.0, -1.0 };
     double *ez = ws->vecs, *mez = ws->vecs + 3 * (size_t)n2, *bt = ws->vecs + 6 * (size_t)n2;
-    double *ew = ws->vecs + 7 * (size_t)n2; /* E_w^T W, np x 5, for one w */
     double g3[9], cvec[3], nb, nn;
-    sf_planar_acc acc;
     subsfm_status st;
     for (w = 0; w < 3; ++w) {
         e_times(ez + (size_t)w * n2, w, ws->sol, ws);
@@ -380,23 +284,8 @@ static subsfm_status intersection_normal(double normal[3], sf_planar_ws *ws)
     nb = sqrt(sf_dot(bt, bt, n2));
     if (!(nb > 0.0) || !isfinite(nb)) return SUBSFM_ERR_DEGENERATE;
     for (p = 0; p < n2; ++p) bt[p] /= nb;
-    sf_planar_acc_start(&acc, ws, k);
-    for (w = 0; w < 3; ++w) {
-        for (q = 0; q < np; ++q) {
-            double ex = w == 0 ? 1.0 : w == 1 ? 0.0 : ws->xs[q];
-            double ey = w == 0 ? 0.0 : w == 1 ? 1.0 : ws->ys[q];
-            acc.g[q + (size_t)q * k] += ex * ex + ey * ey;
-            for (c = 0; c < 5; ++c)
-                ew[q + (size_t)c * np] = ex * ws->w5[q + (size_t)c * n2] + ey * ws->w5[np + q + (size_t)c * n2];
-            /* -s_w E_w^T B */
-            acc.g[q + (size_t)(np + w) * k] = acc.g[np + w + (size_t)q * k] =
-                -sgn[w] * (ex * bt[q] + ey * bt[np + q]);
-        }
-        sf_planar_subtract_gram5(acc.g, k, ew, np);
-        acc.g[np + w + (size_t)(np + w) * k] = 1.0;
-    }
-    acc.rows = 3 * (n2 - 3);
-    if ((st = sf_planar_acc_null_vector(&acc, ws)) != SUBSFM_OK) return st;
+    sf_planar_normal_system(&ws->sys, bt, &ws->frame); /* diagonal minus rank 15, and pi */
+    if ((st = sf_planar_system_null_vector(ws)) != SUBSFM_OK) return st;
     for (q = 0; q < 3; ++q) normal[q] = ws->sol[np + q];
     nn = sf_norm3(normal);
     if (!(nn > 0.0) || !isfinite(nn)) return SUBSFM_ERR_DEGENERATE;
@@ -458,6 +347,10 @@ static subsfm_status prepare_structure(const double *qr, const double *qtau, con
     s = sf_qr_apply('L', 'N', n2, 3, 3, qr, n2, qtau, src, n2, ws->work, ws->lwork);
     if (s != SUBSFM_OK) return s;
     memcpy(src + (size_t)3 * n2, S_full, sizeof(double) * (size_t)n2 * 2);
+    ws->frame.np = ws->np;
+    ws->frame.xs = ws->xs;
+    ws->frame.ys = ws->ys;
+    ws->frame.w5 = ws->w5;
     return sf_planar_orthonormal_columns(ws->w5, n2, src, n2, n2, 5);
 }
 
@@ -550,6 +443,8 @@ subsfm_status sf_planar_solve_system(double *z, double A[6], double normal[3], c
     subsfm_status s;
     if (np < SF_PLANAR_MIN_POINTS || np != ws->np || p->m < 1 || p->m > SF_PLANAR_MAX_B) return SUBSFM_ERR_INTERNAL;
     if (p->method == SF_PLANAR_INTERSECTION && ws->kmax < 3 * np) return SUBSFM_ERR_INTERNAL;
+    if (p->m > 1 && (p->method == SF_PLANAR_MULTIPLE_B || p->method == SF_PLANAR_HYBRID) && 10 * p->m > ws->sys.qmax)
+        return SUBSFM_ERR_INTERNAL;
     ws->xs = xs;
     ws->ys = ys;
     ws->qr = qr;

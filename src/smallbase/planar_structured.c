@@ -2,7 +2,7 @@
  * minus low rank, and their smallest eigenvector by Woodbury inverse iteration
  * or the secular equation (see planar_structured.h). No matrix of the size of
  * the unknowns is formed: O(k (c + e)) memory, O(k (c + e)^2) time. */
-#include "planar_structured.h"
+#include "planar.h"
 #include "core/linalg.h"
 #include <math.h>
 #include <string.h>
@@ -235,26 +235,6 @@ subsfm_status sf_dlr_smallest(double *x, sf_dlr *s)
 
 /* ---- the planar systems ----------------------------------------------------------- */
 
-subsfm_status sf_orthonormal_columns(double *q, int ldq, const double *src, int lds, int rows, int ncols)
-{
-    int i, j, c, pass;
-    for (j = 0; j < ncols; ++j) {
-        double *v = q + (size_t)j * ldq, n0, n;
-        for (i = 0; i < rows; ++i) v[i] = src[i + (size_t)j * lds];
-        n0 = sqrt(sf_dot(v, v, (size_t)rows));
-        for (pass = 0; pass < 2; ++pass)
-            for (c = 0; c < j; ++c) {
-                const double *u = q + (size_t)c * ldq;
-                double d = sf_dot(u, v, (size_t)rows);
-                for (i = 0; i < rows; ++i) v[i] -= d * u[i];
-            }
-        n = sqrt(sf_dot(v, v, (size_t)rows));
-        if (!(n > 1e-14 * n0) || !(n > 0.0)) return SUBSFM_ERR_DEGENERATE;
-        for (i = 0; i < rows; ++i) v[i] /= n;
-    }
-    return SUBSFM_OK;
-}
-
 static void system_start(sf_dlr *s, int k, int e)
 {
     s->k = k;
@@ -343,7 +323,7 @@ subsfm_status sf_planar_b_system_add(sf_dlr *s, const double a1[3], const double
         g[p] = n0 * (a1[2] * x - a1[0]) + n1 * (a1[2] * y - a1[1]);
         g[np + p] = n0 * (a2[2] * x - a2[0]) + n1 * (a2[2] * y - a2[1]);
     }
-    if ((st = sf_orthonormal_columns(wq, np, src, np, np, 5)) != SUBSFM_OK) return st;
+    if ((st = sf_planar_orthonormal_columns(wq, np, src, np, np, 5)) != SUBSFM_OK) return st;
     for (j = 0; j < 2; ++j) {
         const double *gj = g + (size_t)j * np;
         for (c = 0; c < 5; ++c) {

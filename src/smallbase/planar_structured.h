@@ -108,10 +108,4 @@ SF_INTERNAL void sf_planar_intersection_unrotate(double *y, const double *rot, i
  * F = the coupling (np x 3). */
 SF_INTERNAL void sf_planar_normal_system(sf_dlr *s, const double *bt, const sf_planar_frame *f);
 
-/* q (rows x ncols, ld ldq) := an orthonormal basis of the columns of src (ld
- * lds), Gram-Schmidt applied twice. SUBSFM_ERR_DEGENERATE when a column is
- * dependent on the earlier ones (below 1e-14 of its norm). */
-SF_INTERNAL subsfm_status sf_orthonormal_columns(double *q, int ldq, const double *src, int lds,
-                                                 int rows, int ncols);
-
 #endif /* SUBSFM_SMALLBASE_PLANAR_STRUCTURED_H */

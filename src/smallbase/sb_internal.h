@@ -359,7 +359,8 @@ static inline int sf_sb_refit_only(const sf_sb_state *st)
 }
 
 /* Planar methods (planar_method.c, issue 4). scratch and persist sizes in doubles for
- * a method of SUBSFM_SB_METHOD_SINGLE_B .. _HYBRID, and the step itself. The
+ * a method of SUBSFM_SB_METHOD_SINGLE_B .. _HYBRID with m = multiple_b_count
+ * b's (linear in np: O(np m)), and the step itself. The
  * step may return SUBSFM_ERR_BAD_OPTION for a method it does not build.
  * The driver reserves the sizes of HYBRID (what AUTO uses for planar motion)
  * and of the method in the options. The step is called once per iteration with
@@ -367,7 +368,7 @@ static inline int sf_sb_refit_only(const sf_sb_state *st)
  * normal. The planar tools: sf_sb_apply_h /
  * _ht, sf_sb_refit with SF_SB_REFIT_BASIS and r = 2 (V spans the plane:
  * normal = V1 x V2), sf_sb_fit_translations, sf_sb_cost. */
-SF_INTERNAL subsfm_status sf_sb_planar_sizes(int method, int np, int nf, size_t *scratch_doubles,
+SF_INTERNAL subsfm_status sf_sb_planar_sizes(int method, int np, int nf, int m, size_t *scratch_doubles,
                                              size_t *persist_doubles);
 SF_INTERNAL subsfm_status sf_sb_step_planar(int method, sf_sb_state *st);
 

@@ -117,15 +117,13 @@ static int method_for_motion(int motion, int method_opt, int np)
     if (motion == SUBSFM_MOTION_GENERAL) return SUBSFM_SB_METHOD_GENERAL;
     if (motion == SUBSFM_MOTION_LINEAR) return SUBSFM_SB_METHOD_LINEAR;
     /* planar: hybrid (section 3.3) where the planar step accepts np points
-     * (it needs one more than SUBSFM_SB_MIN_POINTS) and its dense steps stay
-     * affordable (SUBSFM_SB_AUTO_PLANAR_MAX_POINTS); else the linear-motion
-     * algorithm on the two leading singular vectors (linear in np). */
-    return np >= SF_PLANAR_MIN_POINTS && np <= SUBSFM_SB_AUTO_PLANAR_MAX_POINTS ? SUBSFM_SB_METHOD_HYBRID
-                                                                                : SUBSFM_SB_METHOD_LINEAR_MOTION;
+     * (it needs one more than SUBSFM_SB_MIN_POINTS); else the linear-motion
+     * algorithm on the two leading singular vectors. */
+    return np >= SF_PLANAR_MIN_POINTS ? SUBSFM_SB_METHOD_HYBRID : SUBSFM_SB_METHOD_LINEAR_MOTION;
 }
 
-/* Whether a solve with these options can run a planar method (dense: O(np^2)
- * workspace): one asked for, or method AUTO where planar motion can be
+/* Whether a solve with these options can run a planar method (its workspace
+ * is then reserved): one asked for, or method AUTO where planar motion can be
  * detected or is forced and np lets AUTO pick HYBRID. */
 static int planar_possible(int motion_opt, int method_opt, int np)
 {
@@ -140,17 +138,13 @@ static subsfm_status check_sizes(int nf, int np, const subsfm_sb_options *o)
     int forced = o->motion != SUBSFM_MOTION_AUTO ? o->motion : motion_of_method(o->method);
     if (nf < 2 || np < SUBSFM_SB_MIN_POINTS) return SUBSFM_ERR_BAD_SIZE;
     if (forced != SUBSFM_MOTION_AUTO && nf < min_frames(forced)) return SUBSFM_ERR_BAD_SIZE;
-    /* LAPACK and BLAS index with int. The general and linear paths hold no
-     * np x np matrix: their largest are A (2np x (nf - 1)) and the point blocks
-     * of the depth step and the refit (np x 18, np x 20), so 2 np nf and 20 np
-     * must stay below INT_MAX. The planar methods' dense matrices (the refit's
-     * (np + 3 nf)^2 normal equations) need np + 3 nf <= 46340. */
+    /* LAPACK and BLAS index with int. No path holds an np x np matrix: the
+     * largest are A (2np x (nf - 1)) and the point blocks of the depth step,
+     * the refit and the planar systems (np x 20, np x 10 m, 3np x 10, indexed
+     * with size_t; LAPACK and BLAS see 3 np rows at most), so 2 np nf must
+     * stay below INT_MAX. */
     if (np > 100000000 || nf > 1000000) return SUBSFM_ERR_SIZE_OVERFLOW;
     if (2 * (size_t)np * (size_t)nf > (size_t)INT_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
-    if (planar_possible(o->motion, o->method, np)) {
-        size_t side = (size_t)np + 3 * (size_t)nf;
-        if (side * side > (size_t)INT_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
-    }
     return SUBSFM_OK;
 }
 
@@ -176,7 +170,7 @@ static size_t max_size(size_t a, size_t b) { return a > b ? a : b; }
 /* method_opt, motion_opt: the options'. The planar part (dense) is sized only
  * when a planar method can run (planar_possible), for the methods it can
  * select: HYBRID (what AUTO uses for planar motion) and method_opt. */
-static subsfm_status scratch_need(int np, int nf, int method_opt, int motion_opt, size_t *scratch,
+static subsfm_status scratch_need(int np, int nf, int method_opt, int motion_opt, int nb, size_t *scratch,
                                   size_t *persist)
 {
     const int planar = planar_possible(motion_opt, method_opt, np);
@@ -208,7 +202,7 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, int motion_opt
         size_t a = 0, b = 0;
         if (!planar || (r != method_opt && !(r == SUBSFM_SB_METHOD_HYBRID && method_opt == SUBSFM_SB_METHOD_AUTO)))
             continue;
-        st = sf_sb_planar_sizes(r, np, nf, &a, &b);
+        st = sf_sb_planar_sizes(r, np, nf, nb, &a, &b);
         if (st != SUBSFM_OK) return st;
         pl_s = max_size(pl_s, a);
         pl_p = max_size(pl_p, b);
@@ -221,12 +215,12 @@ static subsfm_status scratch_need(int np, int nf, int method_opt, int motion_opt
     return SUBSFM_OK;
 }
 
-static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int method_opt, int motion_opt)
+static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int method_opt, int motion_opt, int nb)
 {
     const size_t n = (size_t)nf - 1, m = (size_t)2 * np;
     const size_t kmin = m < n ? m : n;
     int *ov = &a->overflow; /* products of counts can exceed a 32-bit size_t */
-    subsfm_status st = scratch_need(np, nf, method_opt, motion_opt, &w->scratch_doubles, &w->persist_doubles);
+    subsfm_status st = scratch_need(np, nf, method_opt, motion_opt, nb, &w->scratch_doubles, &w->persist_doubles);
     if (st != SUBSFM_OK) return st;
     w->xs = sf_arena_doubles(a, np);
     w->ys = sf_arena_doubles(a, np);
@@ -256,13 +250,13 @@ static subsfm_status sb_layout(sf_arena *a, sb_work *w, int np, int nf, int meth
     return SUBSFM_OK;
 }
 
-static subsfm_status measure(size_t *bytes, int np, int nf, int method_opt, int motion_opt)
+static subsfm_status measure(size_t *bytes, int np, int nf, int method_opt, int motion_opt, int nb)
 {
     sf_arena a;
     sb_work w;
     subsfm_status st;
     sf_arena_measure(&a);
-    st = sb_layout(&a, &w, np, nf, method_opt, motion_opt);
+    st = sb_layout(&a, &w, np, nf, method_opt, motion_opt, nb);
     if (st != SUBSFM_OK) return st;
     *bytes = sf_arena_total(&a);
     return *bytes == SIZE_MAX ? SUBSFM_ERR_SIZE_OVERFLOW : SUBSFM_OK;
@@ -279,7 +273,7 @@ subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subs
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &o);
     if (st != SUBSFM_OK) return st;
-    return measure(bytes, np, nf, o.method, o.motion);
+    return measure(bytes, np, nf, o.method, o.motion, o.multiple_b_count);
 }
 
 /* ---- Input checks ----------------------------------------------------------------------- */
@@ -1203,12 +1197,12 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &pb.o);
     if (st != SUBSFM_OK) return st;
-    st = measure(&needed, np, nf, pb.o.method, pb.o.motion);
+    st = measure(&needed, np, nf, pb.o.method, pb.o.motion, pb.o.multiple_b_count);
     if (st != SUBSFM_OK) return st;
     st = sf_workspace_check(workspace, workspace_size, needed);
     if (st != SUBSFM_OK) return st;
     sf_arena_init(&arena, workspace, workspace_size);
-    st = sb_layout(&arena, &pb.w, np, nf, pb.o.method, pb.o.motion);
+    st = sb_layout(&arena, &pb.w, np, nf, pb.o.method, pb.o.motion, pb.o.multiple_b_count);
     if (st != SUBSFM_OK) return st;
     if (arena.exhausted || arena.overflow) return SUBSFM_ERR_INTERNAL;
     st = check_input(x, nf, np, R_init, pb.w.order);

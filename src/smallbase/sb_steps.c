@@ -832,10 +832,11 @@ static int refit_nparams(int np, int n, int mode, int r)
     return mode == SF_SB_REFIT_FREE ? np + 3 * n : np + 3 * r + r * n;
 }
 
-/* FREE and rank-1 BASIS (linear motion) refits take the structured step (no
- * np x np matrix); BASIS with r >= 2 (the planar methods, whose other steps are
- * dense too) the dense normal equations. */
-static int refit_structured(int mode, int r) { return mode == SF_SB_REFIT_FREE || r == 1; }
+/* Every refit takes the structured step (no np x np matrix): FREE, BASIS with
+ * r = 1 (linear motion) and r = 2 (the planar methods; the step equals the
+ * dense one to rounding: tests/c/test_smallbase_scale.c). The dense normal
+ * equations below are no longer used by the solver. */
+static int refit_structured(int mode, int r) { return mode == SF_SB_REFIT_FREE || r >= 1; }
 
 static size_t structured_doubles(int np, int n, int mode, int r, int *ov);
 

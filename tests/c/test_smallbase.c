@@ -184,11 +184,11 @@ START_TEST(bad_input_statuses)
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1, NP, &o), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, SUBSFM_SB_MIN_POINTS - 1, &o), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 2000000000, &o), SUBSFM_ERR_SIZE_OVERFLOW);
-    /* the planar methods' dense refit matrix (np + 3 nf)^2 must stay within int
-     * indexing (the general and linear paths: test_smallbase_scale.c) */
+    /* the planar methods share the limits of the others (np <= 10^8, 2 np nf <=
+     * INT_MAX: test_smallbase_scale.c); they had np + 3 nf <= 46340 while dense */
     o.method = SUBSFM_SB_METHOD_HYBRID;
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 46340 - 3 * NF, &o), TU_OK_IF_64BIT);
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 46341 - 3 * NF, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 46341 - 3 * NF, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
     o.method = SUBSFM_SB_METHOD_AUTO;
     ck_assert_int_eq(solve_status(s.x, 1, NP, NULL, &o), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(solve_status(s.x, NF, 7, NULL, &o), SUBSFM_ERR_BAD_SIZE);
@@ -287,7 +287,7 @@ START_TEST(bad_input_statuses)
     /* planar methods are placeholders until planar.c builds them: never a silent answer */
     {
         size_t a = 0, b = 0;
-        ck_assert_int_eq(sf_sb_planar_sizes(SUBSFM_SB_METHOD_HYBRID, NP, NF, &a, &b), SUBSFM_OK);
+        ck_assert_int_eq(sf_sb_planar_sizes(SUBSFM_SB_METHOD_HYBRID, NP, NF, 3, &a, &b), SUBSFM_OK);
         if (a == 0) {
             subsfm_sb_options_init(&o);
             o.method = SUBSFM_SB_METHOD_HYBRID;

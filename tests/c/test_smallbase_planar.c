@@ -115,11 +115,11 @@ static void run_step(int method, uint64_t seed, const double *normal, double tol
     prm.alpha = 37.0 * 3.14159265358979323846 / 180.0;
     memcpy(prm.known_normal, s.normal, sizeof prm.known_normal);
     sf_arena_measure(&a);
-    sf_planar_layout(&a, NP, method, &ws);
+    sf_planar_layout(&a, NP, method, 3, &ws);
     need = sf_arena_total(&a);
     buf = tu_alloc(need, 0);
     sf_arena_init(&a, buf.ptr, need);
-    sf_planar_layout(&a, NP, method, &ws);
+    sf_planar_layout(&a, NP, method, 3, &ws);
     ck_assert_int_eq(a.exhausted, 0);
     sf_planar_state_init(&st, 7);
     memcpy(S_copy, S_full, sizeof S_copy);
@@ -443,10 +443,11 @@ START_TEST(planar_sizes_options_and_workspace)
     o.method = SUBSFM_SB_METHOD_HYBRID;
     o.motion = SUBSFM_MOTION_GENERAL;
     ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_BAD_OPTION);
-    /* a workspace sized for the defaults is too small for intersection (its
-     * (15) has 3np unknowns) */
+    /* a workspace sized for the defaults (m = 3) is too small for 16 b's (the
+     * system (10) has 10 m low-rank columns) */
     o.motion = SUBSFM_MOTION_AUTO;
-    o.method = SUBSFM_SB_METHOD_INTERSECTION;
+    o.method = SUBSFM_SB_METHOD_MULTIPLE_B;
+    o.multiple_b_count = 16;
     ck_assert_int_eq(solve_status_default_size(s.x, &o), SUBSFM_ERR_WORKSPACE_TOO_SMALL);
 }
 END_TEST

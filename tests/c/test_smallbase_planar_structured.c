@@ -6,7 +6,7 @@
 #include "testutil.h"
 #include "core/core.h"
 #include "core/linalg.h"
-#include "smallbase/planar_structured.h"
+#include "smallbase/planar.h"
 #include "planar_dense_ref.h"
 #include <math.h>
 
@@ -54,7 +54,7 @@ static void random_system(sf_dlr *s, int k, int c, int e, double gap0, double ga
     s->k = k; s->c = c; s->e = e; s->rows = 4 * k; s->u = NULL; s->have_start = 0;
     for (p = 0; p < k; ++p) s->d[p] = 1.0 + 2.0 * fabs(rnd(&seed));
     for (j = 0; j < k * q; ++j) src[j] = rnd(&seed);
-    ck_assert_int_eq(sf_orthonormal_columns(Q, k, src, k, k, q), SUBSFM_OK);
+    ck_assert_int_eq(sf_planar_orthonormal_columns(Q, k, src, k, k, q), SUBSFM_OK);
     for (j = 0; j < q; ++j) {
         double sig = j == 0 ? 1.0 - gap0 : j == 1 ? 1.0 - gap1 : 0.3 + 0.5 * fabs(rnd(&seed));
         for (p = 0; p < k; ++p) s->K[p + (size_t)j * k] = sqrt(s->d[p]) * Q[p + (size_t)j * k] * sig;
@@ -150,7 +150,7 @@ static void frame_alloc(frame_buf *fb, int np, uint64_t seed)
     for (i = 0; i < np; ++i) { fb->xs[i] = rnd(&seed); fb->ys[i] = rnd(&seed); }
     for (i = 0; i < n2 * 5; ++i) src[i] = rnd(&seed);
     for (i = 0; i < n2 * 2; ++i) fb->s_full[i] = rnd(&seed);
-    ck_assert_int_eq(sf_orthonormal_columns(fb->w5, n2, src, n2, n2, 5), SUBSFM_OK);
+    ck_assert_int_eq(sf_planar_orthonormal_columns(fb->w5, n2, src, n2, n2, 5), SUBSFM_OK);
     fb->f.np = np;
     fb->f.xs = fb->xs;
     fb->f.ys = fb->ys;
@@ -367,6 +367,139 @@ START_TEST(degenerate_systems_are_reported)
 }
 END_TEST
 
+
+/* ---- the planar steps on a grid of scenes: structured against dense ------------------ */
+
+#include "smallbase/sb_internal.h"
+
+/* A planar window reduced to what a step sees (paper 000 Table 1 depths and
+ * field of view): D = Phi(z) T + noise (2np x n), its rotational flow projected
+ * out, and S_full = the two leading left singular vectors times the singular
+ * values. */
+typedef struct step_scene {
+    int np, n;
+    double *xs, *ys, *qr, *q1, qtau[3], *S_full, normal[3];
+} step_scene;
+
+static void step_scene_make(step_scene *sc, int np, double tau, double noise, uint64_t seed)
+{
+    const int n = 7, n2 = 2 * np;
+    double *D = malloc(sizeof(double) * n2 * n), *U = malloc(sizeof(double) * n2 * n), sv[7], vt[49];
+    double *z = malloc(sizeof(double) * np), T[21], e1[3], e2[3], t[3], zmin = 1.0, tmax = 0.0, work[4096];
+    double *big = malloc(sizeof(double) * 64 * n2);
+    sf_rng r;
+    int p, i, k;
+    sf_rng_seed(&r, seed);
+    sc->np = np;
+    sc->n = n;
+    sc->xs = malloc(sizeof(double) * np);
+    sc->ys = malloc(sizeof(double) * np);
+    sc->qr = malloc(sizeof(double) * 3 * n2);
+    sc->q1 = malloc(sizeof(double) * 3 * n2);
+    sc->S_full = malloc(sizeof(double) * 2 * n2);
+    for (p = 0; p < np; ++p) {
+        double Z = sf_rng_uniform_in(&r, 100.0, 400.0);
+        sc->xs[p] = sf_rng_uniform_in(&r, -1.0, 1.0);
+        sc->ys[p] = sf_rng_uniform_in(&r, -1.0, 1.0);
+        z[p] = 1.0 / Z;
+        if (p == 0 || Z < zmin) zmin = Z;
+    }
+    sf_rng_unit_vector3(&r, sc->normal);
+    sf_rng_unit_vector3(&r, t);
+    sf_cross3(e1, sc->normal, t);
+    for (k = 0, tmax = sf_norm3(e1); k < 3; ++k) e1[k] /= tmax;
+    sf_cross3(e2, sc->normal, e1);
+    tmax = 0.0;
+    for (i = 0; i < n; ++i) {
+        double c1 = sf_rng_normal(&r), c2 = sf_rng_normal(&r);
+        for (k = 0; k < 3; ++k) T[3 * i + k] = c1 * e1[k] + c2 * e2[k];
+        if (sf_norm3(T + 3 * i) > tmax) tmax = sf_norm3(T + 3 * i);
+    }
+    for (i = 0; i < 3 * n; ++i) T[i] *= tau * zmin / tmax; /* the largest baseline tau Z_min */
+    for (i = 0; i < n; ++i)
+        for (p = 0; p < np; ++p) {
+            D[p + i * n2] = (-T[3 * i] + sc->xs[p] * T[3 * i + 2]) * z[p] + noise * sf_rng_normal(&r) / 500.0;
+            D[np + p + i * n2] = (-T[3 * i + 1] + sc->ys[p] * T[3 * i + 2]) * z[p] + noise * sf_rng_normal(&r) / 500.0;
+        }
+    ck_assert_int_eq(sf_sb_annihilator_factor(sc->qr, sc->qtau, sc->q1, sc->xs, sc->ys, np, big, 64 * n2), SUBSFM_OK);
+    sf_sb_project_rotation_out(D, n, sc->q1, np);
+    ck_assert_int_eq(sf_svd('S', 'S', n2, n, D, n2, sv, U, n2, vt, n, work, 4096), SUBSFM_OK);
+    for (i = 0; i < 2; ++i)
+        for (p = 0; p < n2; ++p) sc->S_full[p + i * n2] = U[p + i * n2] * sv[i];
+    free(D); free(U); free(z); free(big);
+}
+
+static void step_scene_free(step_scene *sc) { free(sc->xs); free(sc->ys); free(sc->qr); free(sc->q1); free(sc->S_full); }
+
+/* One planar step (fresh state, same seed) with the given solver. */
+static subsfm_status planar_step_with(double *z, double A[6], double nrm[3], const step_scene *sc, int method,
+                                      sf_dlr_solver solver)
+{
+    sf_planar_params prm;
+    sf_planar_state st;
+    sf_planar_ws ws;
+    sf_arena a;
+    tu_buffer buf;
+    subsfm_status status;
+    prm.method = method;
+    prm.m = 3;
+    prm.axis = -1;
+    prm.alpha = 37.0 * 3.14159265358979323846 / 180.0;
+    memcpy(prm.known_normal, sc->normal, sizeof prm.known_normal);
+    sf_arena_measure(&a);
+    sf_planar_layout(&a, sc->np, method, 3, &ws);
+    buf = tu_alloc(sf_arena_total(&a), 0);
+    sf_arena_init(&a, buf.ptr, buf.size);
+    sf_planar_layout(&a, sc->np, method, 3, &ws);
+    ck_assert(!a.exhausted);
+    ws.solve = solver;
+    sf_planar_state_init(&st, 5);
+    status = sf_planar_solve_system(z, A, nrm, sc->xs, sc->ys, sc->np, sc->qr, sc->qtau, sc->S_full, &prm, &st, &ws);
+    tu_free(&buf);
+    return status;
+}
+
+START_TEST(planar_steps_match_the_dense_path_on_a_grid)
+{
+    /* every method x np 12, 40 x tau 0.1, 0.3 x noise 0, 0.5, 2 px x 3 seeds:
+     * z, A and the normal of the structured systems equal the dense path's to 1e-9 */
+    static const int nps[2] = { 12, 40 };
+    static const double taus[2] = { 0.1, 0.3 }, noises[3] = { 0.0, 0.5, 2.0 };
+    double worst = 0.0;
+    int method, ni, ti, wi, seed, count = 0;
+    for (method = SF_PLANAR_SINGLE_B; method <= SF_PLANAR_KNOWN_NORMAL; ++method)
+        for (ni = 0; ni < 2; ++ni)
+            for (ti = 0; ti < 2; ++ti)
+                for (wi = 0; wi < 3; ++wi)
+                    for (seed = 1; seed <= 3; ++seed) {
+                        const int np = nps[ni];
+                        step_scene sc;
+                        double *z = malloc(sizeof(double) * np), *zd = malloc(sizeof(double) * np);
+                        double A[6], Ad[6], n[3], nd[3], d;
+                        subsfm_status s1, s2;
+                        step_scene_make(&sc, np, taus[ti], noises[wi], 100 * (uint64_t)seed + 7 * ni + ti);
+                        s1 = planar_step_with(z, A, n, &sc, method, NULL);
+                        s2 = planar_step_with(zd, Ad, nd, &sc, method, planar_dense_ref_smallest);
+                        ck_assert_int_eq(s1, s2);
+                        if (s1 == SUBSFM_OK) {
+                            /* z is unit: relative to its typical entry 1 / sqrt(np) */
+                            d = fmax(tu_max_abs_diff(z, zd, np) * sqrt((double)np),
+                                     fmax(tu_max_abs_diff(A, Ad, 6) / (fabs(Ad[0]) + fabs(Ad[1]) + fabs(Ad[2]) + fabs(Ad[3]) +
+                                                                       fabs(Ad[4]) + fabs(Ad[5])),
+                                          tu_max_abs_diff(n, nd, 3)));
+                            ck_assert_msg(d < 1e-9, "method %d np %d tau %g noise %g seed %d: %g", method, np,
+                                          taus[ti], noises[wi], seed, d);
+                            if (d > worst) worst = d;
+                            ++count;
+                        }
+                        free(z); free(zd);
+                        step_scene_free(&sc);
+                    }
+    if (getenv("DLR_VERBOSE")) fprintf(stderr, "grid: %d steps, largest difference %g\n", count, worst);
+    ck_assert_int_ge(count, 5 * 2 * 2 * 3 * 3 - 10);
+}
+END_TEST
+
 static Suite *structured_suite(void)
 {
     Suite *s = suite_create("smallbase-planar-structured");
@@ -378,6 +511,10 @@ static Suite *structured_suite(void)
     tcase_add_test(tc, normal_system_is_13);
     tcase_add_test(tc, b_system_accumulates_ten_columns_per_b);
     tcase_add_test(tc, degenerate_systems_are_reported);
+    suite_add_tcase(s, tc);
+    tc = tcase_create("steps");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, planar_steps_match_the_dense_path_on_a_grid);
     suite_add_tcase(s, tc);
     return s;
 }

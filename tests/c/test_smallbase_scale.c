@@ -357,17 +357,22 @@ END_TEST
  * formed column by column, N = Jm^T Jm with the gauge penalties of the refit
  * (FREE: mu = the mean diagonal of the Schur complement onto zeta; BASIS: mu =
  * the mean diagonal of N, and the V gauge), delta = N^-1 Jm^T r. theta = [zeta | m]. */
-static void dense_refit_step(double *delta, const double *theta, int mode, const double *A, const double *q1,
-                             const double *xs, const double *ys, int np, int n)
+static void dense_refit_step(double *delta, const double *theta, int mode, int rb, const double *A,
+                             const double *q1, const double *xs, const double *ys, int np, int n)
 {
-    const int m2 = 2 * np, qm = mode == SF_SB_REFIT_FREE ? 3 * n : 3 + n, q = np + qm, rows = m2 * n;
+    const int m2 = 2 * np, qm = mode == SF_SB_REFIT_FREE ? 3 * n : 3 * rb + rb * n, q = np + qm, rows = m2 * n;
     double *J = calloc((size_t)rows * q, sizeof(double)), *r = malloc(sizeof(double) * rows);
     double *N = malloc(sizeof(double) * q * q), *g = malloc(sizeof(double) * q), *Tw = malloc(sizeof(double) * 3 * n);
     double *phi = malloc(sizeof(double) * 3 * m2), mu = 0.0, zn = 0.0;
     int k, p, a, i, j;
     for (k = 0; k < n; ++k)
         for (a = 0; a < 3; ++a)
-            Tw[3 * k + a] = mode == SF_SB_REFIT_FREE ? theta[np + 3 * k + a] : theta[np + a] * theta[np + 3 + k];
+            if (mode == SF_SB_REFIT_FREE) {
+                Tw[3 * k + a] = theta[np + 3 * k + a];
+            } else {
+                Tw[3 * k + a] = 0.0;
+                for (j = 0; j < rb; ++j) Tw[3 * k + a] += theta[np + 3 * j + a] * theta[np + 3 * rb + rb * k + j];
+            }
     for (p = 0; p < np; ++p) {
         phi[p] = -theta[p]; phi[np + p] = 0.0;
         phi[m2 + p] = 0.0; phi[m2 + np + p] = -theta[p];
@@ -393,8 +398,10 @@ static void dense_refit_step(double *delta, const double *theta, int mode, const
                 if (mode == SF_SB_REFIT_FREE) {
                     J[(size_t)(np + 3 * k + a) * rows + (size_t)k * m2 + i] = phi[i + a * m2];
                 } else {
-                    J[(size_t)(np + a) * rows + (size_t)k * m2 + i] = phi[i + a * m2] * theta[np + 3 + k];
-                    J[(size_t)(np + 3 + k) * rows + (size_t)k * m2 + i] += phi[i + a * m2] * theta[np + a];
+                    for (j = 0; j < rb; ++j) { /* d(V m_k)/dV_aj = m_kj e_a, d(V m_k)/dm_kj = V_j */
+                        J[(size_t)(np + 3 * j + a) * rows + (size_t)k * m2 + i] = phi[i + a * m2] * theta[np + 3 * rb + rb * k + j];
+                        J[(size_t)(np + 3 * rb + rb * k + j) * rows + (size_t)k * m2 + i] += phi[i + a * m2] * theta[np + 3 * j + a];
+                    }
                 }
             }
     }
@@ -436,9 +443,16 @@ static void dense_refit_step(double *delta, const double *theta, int mode, const
         for (i = 0; i < q; ++i) mu += N[i + i * q];
         mu /= q;
         {
-            double vn = theta[np] * theta[np] + theta[np + 1] * theta[np + 1] + theta[np + 2] * theta[np + 2];
-            for (a = 0; a < 3; ++a)
-                for (i = 0; i < 3; ++i) N[(np + a) + (np + i) * q] += mu * theta[np + a] * theta[np + i] / vn;
+            /* the GL(r) gauge of (V, M): mu V V^T / |V|^2 on each column block of V */
+            double vn = 0.0, vv;
+            int b;
+            for (a = 0; a < 3 * rb; ++a) vn += theta[np + a] * theta[np + a];
+            for (b = 0; b < rb; ++b)
+                for (a = 0; a < 3; ++a)
+                    for (i = 0; i < 3; ++i) {
+                        for (j = 0, vv = 0.0; j < rb; ++j) vv += theta[np + 3 * j + a] * theta[np + 3 * j + i];
+                        N[(np + 3 * b + a) + (np + 3 * b + i) * q] += mu * vv / vn;
+                    }
         }
     }
     for (p = 0; p < np; ++p) zn += theta[p] * theta[p];
@@ -452,22 +466,32 @@ static void dense_refit_step(double *delta, const double *theta, int mode, const
 
 START_TEST(refit_step_matches_the_dense_normal_equations)
 {
-    /* one step from a perturbed start, FREE (general) and BASIS r = 1 (linear),
-     * against the dense Gauss-Newton step formed here */
+    /* one step from a perturbed start, FREE (general), BASIS r = 1 (linear)
+     * and BASIS r = 2 (planar), against the dense Gauss-Newton step formed here */
     enum { np = 30, n = 5 };
+    static const int modes[3] = { SF_SB_REFIT_FREE, SF_SB_REFIT_BASIS, SF_SB_REFIT_BASIS }, ranks[3] = { 3, 1, 2 };
     const int m2 = 2 * np;
     double xs[np], ys[np], qr[6 * np], qtau[3], q1[6 * np], zeta[np], T[3 * n], A[2 * np * n];
-    double theta[np + 3 * n], start[np + 3 * n], delta[np + 3 * n], Tw[3 * n], z1[np], V[3], M[n], cost, *scratch;
+    double theta[np + 3 * n], start[np + 3 * n], delta[np + 3 * n], Tw[3 * n], z1[np], V[6], M[2 * n], cost, *scratch;
     size_t doubles = 0;
     uint64_t seed = 77;
-    int mode, p, k, a, i;
+    int c, p, k, a, i, b;
     make_points(xs, ys, qr, qtau, q1, np, 6);
     for (p = 0; p < np; ++p) zeta[p] = 1.0 + 0.5 * rnd(&seed);
-    for (mode = 0; mode < 2; ++mode) {
-        const int qm = mode == SF_SB_REFIT_FREE ? 3 * n : 3 + n;
-        double worst = 0.0, scale = 0.0;
+    for (c = 0; c < 3; ++c) {
+        const int mode = modes[c], rb = ranks[c], qm = mode == SF_SB_REFIT_FREE ? 3 * n : 3 * rb + rb * n;
+        double worst = 0.0, scale = 0.0, V0[6] = { 0.3, 0.4, 0.5, -0.2, 0.1, 0.35 }, M0[2 * n];
         for (k = 0; k < n; ++k)
-            for (a = 0; a < 3; ++a) T[3 * k + a] = mode == SF_SB_REFIT_FREE ? 0.1 * rnd(&seed) : (0.3 + 0.1 * a) * (0.05 + 0.1 * (k + 1) / n);
+            for (b = 0; b < 2; ++b) M0[2 * k + b] = b == 0 ? 0.05 + 0.1 * (k + 1) / n : 0.08 * ((k % 3) - 1.0);
+        for (k = 0; k < n; ++k)
+            for (a = 0; a < 3; ++a) {
+                if (mode == SF_SB_REFIT_FREE) {
+                    T[3 * k + a] = 0.1 * rnd(&seed);
+                } else {
+                    T[3 * k + a] = 0.0;
+                    for (b = 0; b < rb; ++b) T[3 * k + a] += V0[3 * b + a] * M0[2 * k + b];
+                }
+            }
         /* A = P B(t_k) zeta + noise, in range(P) */
         for (k = 0; k < n; ++k) {
             double *ak = A + (size_t)k * m2;
@@ -481,10 +505,11 @@ START_TEST(refit_step_matches_the_dense_normal_equations)
         if (mode == SF_SB_REFIT_FREE) {
             for (i = 0; i < 3 * n; ++i) start[np + i] = T[i] + 0.002 * rnd(&seed);
         } else {
-            for (a = 0; a < 3; ++a) start[np + a] = (0.3 + 0.1 * a) * (1.0 + 0.02 * rnd(&seed));
-            for (k = 0; k < n; ++k) start[np + 3 + k] = (0.05 + 0.1 * (k + 1) / n) * (1.0 + 0.02 * rnd(&seed));
+            for (i = 0; i < 3 * rb; ++i) start[np + i] = V0[i] * (1.0 + 0.02 * rnd(&seed));
+            for (k = 0; k < n; ++k)
+                for (b = 0; b < rb; ++b) start[np + 3 * rb + rb * k + b] = M0[2 * k + b] * (1.0 + 0.02 * rnd(&seed));
         }
-        ck_assert_int_eq(sf_sb_refit_scratch(np, n, mode, 1, &doubles), SUBSFM_OK);
+        ck_assert_int_eq(sf_sb_refit_scratch(np, n, mode, rb, &doubles), SUBSFM_OK);
         scratch = malloc(sizeof(double) * doubles);
         memcpy(z1, start, sizeof z1);
         if (mode == SF_SB_REFIT_FREE) {
@@ -492,19 +517,20 @@ START_TEST(refit_step_matches_the_dense_normal_equations)
             ck_assert_int_eq(sf_sb_refit(z1, NULL, Tw, Tw, &cost, mode, 3, 1, A, q1, xs, ys, np, n, scratch, doubles), SUBSFM_OK);
             memcpy(theta + np, Tw, sizeof Tw);
         } else {
-            memcpy(V, start + np, sizeof V);
-            memcpy(M, start + np + 3, sizeof M);
-            ck_assert_int_eq(sf_sb_refit(z1, V, M, Tw, &cost, mode, 1, 1, A, q1, xs, ys, np, n, scratch, doubles), SUBSFM_OK);
-            memcpy(theta + np, V, sizeof V);
-            memcpy(theta + np + 3, M, sizeof M);
+            memcpy(V, start + np, sizeof(double) * 3 * rb);
+            memcpy(M, start + np + 3 * rb, sizeof(double) * rb * n);
+            ck_assert_int_eq(sf_sb_refit(z1, V, M, Tw, &cost, mode, rb, 1, A, q1, xs, ys, np, n, scratch, doubles), SUBSFM_OK);
+            memcpy(theta + np, V, sizeof(double) * 3 * rb);
+            memcpy(theta + np + 3 * rb, M, sizeof(double) * rb * n);
         }
         memcpy(theta, z1, sizeof z1);
-        dense_refit_step(delta, start, mode, A, q1, xs, ys, np, n);
+        dense_refit_step(delta, start, mode, rb, A, q1, xs, ys, np, n);
         for (i = 0; i < np + qm; ++i) {
             worst = fmax(worst, fabs(theta[i] - start[i] - delta[i]));
             scale = fmax(scale, fabs(delta[i]));
         }
-        ck_assert_msg(scale > 1e-4 && worst < 1e-10 * (1.0 + scale), "mode %d: step %g, difference %g", mode, scale, worst);
+        ck_assert_msg(scale > 1e-4 && worst < 1e-10 * (1.0 + scale), "mode %d r %d: step %g, difference %g", mode, rb,
+                      scale, worst);
         free(scratch);
     }
 }
@@ -523,57 +549,56 @@ static size_t ws_bytes(int nf, int np, int motion, int method)
 
 START_TEST(workspace_grows_linearly_in_np)
 {
-    /* every configuration that runs no planar method: size(2 np) < 2.1 size(np) + c */
-    static const int cases[5][2] = {
+    /* every configuration, the planar methods included: size(2 np) < 2.1 size(np) + c */
+    static const int cases[9][2] = {
         { SUBSFM_MOTION_GENERAL, SUBSFM_SB_METHOD_AUTO }, { SUBSFM_MOTION_LINEAR, SUBSFM_SB_METHOD_AUTO },
         { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_GENERAL }, { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_LINEAR_MOTION },
-        { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO } /* above SUBSFM_SB_AUTO_PLANAR_MAX_POINTS */
+        { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO }, { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_HYBRID },
+        { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_MULTIPLE_B }, { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_SINGLE_B },
+        { SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_INTERSECTION }
     };
     int c, np;
-    for (c = 0; c < 5; ++c) {
-        const int np0 = c == 4 ? SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1 : 20;
-        size_t c0 = ws_bytes(8, np0, cases[c][0], cases[c][1]);
-        for (np = np0; np <= 200000; np *= 2) {
+    for (c = 0; c < 9; ++c) {
+        size_t c0 = ws_bytes(8, 20, cases[c][0], cases[c][1]);
+        for (np = 20; np <= 200000; np *= 2) {
             size_t a = ws_bytes(8, np, cases[c][0], cases[c][1]), b = ws_bytes(8, 2 * np, cases[c][0], cases[c][1]);
             ck_assert_msg((double)b < 2.1 * (double)a + (double)c0, "case %d np %d: %zu -> %zu", c, np, a, b);
         }
-        /* about 1 KiB per point with 8 frames */
-        ck_assert_uint_lt(ws_bytes(8, 100000, cases[c][0], cases[c][1]), (size_t)1200 * 100000);
+        /* about 1 KiB per point with 8 frames (2 KiB with a planar method) */
+        ck_assert_uint_lt(ws_bytes(8, 100000, cases[c][0], cases[c][1]), (size_t)(c < 4 ? 1200 : 2400) * 100000);
     }
-    /* AUTO up to the limit keeps the planar (dense) part: more than linear */
-    ck_assert_uint_gt(ws_bytes(8, SUBSFM_SB_AUTO_PLANAR_MAX_POINTS, SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO),
-                      (size_t)8 * SUBSFM_SB_AUTO_PLANAR_MAX_POINTS * SUBSFM_SB_AUTO_PLANAR_MAX_POINTS);
-    ck_assert_uint_lt(ws_bytes(8, SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1, SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO),
-                      (size_t)1200 * (SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1));
 }
 END_TEST
 
 START_TEST(size_limits_by_method)
 {
-    /* the planar methods keep np + 3 nf <= 46340; the others go to 2 np nf <= INT_MAX
-     * and np <= 10^8 (on a 32-bit target the largest of these overflow size_t) */
+    /* every method: 2 np nf <= INT_MAX and np <= 10^8 (the planar methods had
+     * np + 3 nf <= 46340 while they were dense) */
     subsfm_sb_options o;
     size_t bytes = 0;
     int m;
     subsfm_sb_options_init(&o);
     for (m = SUBSFM_SB_METHOD_SINGLE_B; m <= SUBSFM_SB_METHOD_HYBRID; ++m) {
         o.method = m;
-        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46340 - 24, &o), TU_OK_IF_64BIT);
-        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46341 - 24, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46341 - 24, &o), SUBSFM_OK);
+        ck_assert_uint_lt(bytes, (size_t)2400 * 46341);
     }
     o.method = SUBSFM_SB_METHOD_AUTO;
     o.motion = SUBSFM_MOTION_PLANAR;
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 46341 - 24, &o), SUBSFM_OK); /* LINEAR_MOTION */
-    ck_assert_uint_lt(bytes, (size_t)1200 * 46341);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
     o.motion = SUBSFM_MOTION_AUTO;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
     o.motion = SUBSFM_MOTION_GENERAL;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000000, &o), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    o.motion = SUBSFM_MOTION_AUTO;
+    o.method = SUBSFM_SB_METHOD_HYBRID;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
     /* 2 np nf: 2 * 2^20 * 1024 = 2^31 */
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1023, 1 << 20, &o), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1024, 1 << 20, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    o.method = SUBSFM_SB_METHOD_AUTO;
     o.motion = SUBSFM_MOTION_LINEAR;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
 }
@@ -606,6 +631,7 @@ static void solve_large(int np, int nf, int motion, int scene_motion, double tol
     ck_assert_int_eq(subsfm_translation_error(&et, T, Te, nf), SUBSFM_OK);
     ck_assert_int_eq(subsfm_depth_error(&ez, Z, Ze, np), SUBSFM_OK);
     ck_assert_msg(er < tol && et < tol && ez < tol, "np %d motion %d: %g %g %g", np, motion, er, et, ez);
+    if (getenv("SCALE_VERBOSE")) fprintf(stderr, "np %d motion %d: %g %g %g\n", np, motion, er, et, ez);
     free(x); free(Z); free(Ze);
 }
 
@@ -619,15 +645,13 @@ START_TEST(large_windows_noise_free)
 }
 END_TEST
 
-START_TEST(auto_planar_above_the_limit_uses_linear_motion)
+START_TEST(auto_planar_with_many_points_uses_hybrid)
 {
-    /* planar motion with more points than AUTO gives the dense planar methods:
-     * detected as planar, solved by LINEAR_MOTION (the paper's baseline; exact
-     * without noise) in a linear-size workspace (workspace_grows_linearly_in_np) */
-    solve_large(SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1, 8, SUBSFM_MOTION_AUTO, SUBSFM_MOTION_PLANAR, 1e-6,
-                SUBSFM_MOTION_PLANAR, SUBSFM_SB_METHOD_LINEAR_MOTION);
-    solve_large(SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1, 8, SUBSFM_MOTION_PLANAR, SUBSFM_MOTION_PLANAR, 1e-6,
-                SUBSFM_MOTION_PLANAR, SUBSFM_SB_METHOD_LINEAR_MOTION);
+    /* planar motion with 5000 points (AUTO gave LINEAR_MOTION above 1000 while
+     * the planar methods were dense): detected as planar and solved by HYBRID,
+     * exact without noise, in a workspace linear in np */
+    solve_large(5000, 8, SUBSFM_MOTION_AUTO, SUBSFM_MOTION_PLANAR, 1e-6, SUBSFM_MOTION_PLANAR, SUBSFM_SB_METHOD_HYBRID);
+    solve_large(5000, 8, SUBSFM_MOTION_PLANAR, SUBSFM_MOTION_PLANAR, 1e-6, SUBSFM_MOTION_PLANAR, SUBSFM_SB_METHOD_HYBRID);
 }
 END_TEST
 
@@ -644,7 +668,7 @@ static Suite *scale_suite(void)
     tcase_add_test(tc, workspace_grows_linearly_in_np);
     tcase_add_test(tc, size_limits_by_method);
     tcase_add_test(tc, large_windows_noise_free);
-    tcase_add_test(tc, auto_planar_above_the_limit_uses_linear_motion);
+    tcase_add_test(tc, auto_planar_with_many_points_uses_hybrid);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -166,10 +166,11 @@ def test_corridor_planar_solve_leaves_a_wrong_basin(start, seed):
 
 
 def test_corridor_planar_restarts_are_the_callers_choice():
-    """planar_restarts=0 bounds the time and keeps the first basin (window 6, seed 4:
-    the wrong one); out of range is refused."""
+    """planar_restarts=0 bounds the time and keeps the first basin (window 6, seed 5:
+    the wrong one; seed 4's first solve never converges and ends in either basin
+    depending on rounding); out of range is refused."""
     w, focal = corridor_window(6, 5)
-    r = subsfm.small_baseline(w.x, motion="planar", seed=4, planar_restarts=0)
+    r = subsfm.small_baseline(w.x, motion="planar", seed=5, planar_restarts=0)
     assert r.residual * focal > 2.0
     with pytest.raises(subsfm.Error):
         subsfm.small_baseline(w.x, motion="planar", planar_restarts=33)

@@ -1,7 +1,6 @@
-"""subsfm.small_baseline on large windows through the public Python API: the general and
-linear paths are linear in np (no np x np matrix); the planar methods keep their dense
-limit (np + 3 nf <= 46340) with a SIZE_OVERFLOW error; method "auto" solves planar motion
-above SUBSFM_SB_AUTO_PLANAR_MAX_POINTS with "linear_motion"."""
+"""subsfm.small_baseline on large windows through the public Python API: every method is
+linear in np (no np x np matrix), and method "auto" solves planar motion with "hybrid" at
+any size (before issue 12 the dense planar methods stopped at 1000 points for "auto")."""
 import numpy as np
 import pytest
 
@@ -26,16 +25,15 @@ def test_large_window_noise_free(motion):
     assert np.array_equal(x, s.x)
 
 
-def test_auto_planar_above_the_limit_uses_linear_motion():
-    n = L.SUBSFM_SB_AUTO_PLANAR_MAX_POINTS + 1
-    s = subsfm.scene_small_baseline(np=n, motion="planar", tau=(0.2, 0.3), seed=99)
+def test_auto_planar_with_many_points_uses_hybrid():
+    s = subsfm.scene_small_baseline(np=3001, motion="planar", tau=(0.2, 0.3), seed=99)
     r = subsfm.small_baseline(s.x)
-    assert r.status == 0 and r.motion == "planar" and r.method == "linear_motion"
+    assert r.status == 0 and r.motion == "planar" and r.method == "hybrid"
     assert max(errors(s, r)) < 1e-6
 
 
-def test_planar_methods_keep_their_size_limit():
-    x = np.zeros((8, 46341 - 24, 2))
-    with pytest.raises(subsfm.Error) as info:
-        subsfm.small_baseline(x, method="hybrid")
-    assert info.value.status == L.SUBSFM_ERR_SIZE_OVERFLOW
+def test_planar_methods_have_no_dense_size_limit():
+    s = subsfm.scene_small_baseline(np=46341 - 24, motion="planar", tau=(0.2, 0.3), seed=5)
+    r = subsfm.small_baseline(s.x, method="hybrid")
+    assert r.status == 0 and r.method == "hybrid"
+    assert max(errors(s, r)) < 1e-6
