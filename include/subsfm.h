@@ -392,7 +392,13 @@ SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
 /** Bytes of workspace subsfm_sb_solve() needs for nf frames of np points
  *  with the options' method and motion (opts may be NULL for the defaults):
  *  O(np (nf + m)) doubles (m = multiple_b_count, when a planar method can
- *  run: the system (10) has 10 m low-rank columns). SIZES_TABLE
+ *  run: the system (10) has 10 m low-rank columns). With 8 frames and m = 3:
+ *      np        GENERAL / LINEAR_MOTION    AUTO / HYBRID     INTERSECTION
+ *      20        51 200                     60 944            53 840
+ *      100       114 128                    187 344           203 280
+ *      10^4      9.18 MB (918 B/point)      15.9 MB (1591)    18.8 MB (1878)
+ *      10^5      91.6 MB (916 B/point)      159 MB (1588)     188 MB (1876)
+ *  (HYBRID with m = 16: 516 464 bytes at 20 points, 2.6 KiB per point).
  *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS),
  *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */

@@ -472,7 +472,7 @@ START_TEST(refit_step_matches_the_dense_normal_equations)
     static const int modes[3] = { SF_SB_REFIT_FREE, SF_SB_REFIT_BASIS, SF_SB_REFIT_BASIS }, ranks[3] = { 3, 1, 2 };
     const int m2 = 2 * np;
     double xs[np], ys[np], qr[6 * np], qtau[3], q1[6 * np], zeta[np], T[3 * n], A[2 * np * n];
-    double theta[np + 3 * n], start[np + 3 * n], delta[np + 3 * n], Tw[3 * n], z1[np], V[6], M[2 * n], cost, *scratch;
+    double theta[np + 3 * n + 6], start[np + 3 * n + 6], delta[np + 3 * n + 6], Tw[3 * n], z1[np], V[6], M[2 * n], cost, *scratch;
     size_t doubles = 0;
     uint64_t seed = 77;
     int c, p, k, a, i, b;
