@@ -1074,14 +1074,17 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X
  * the products are size_t (a 32-bit size_t wraps above 4 GiB, where no
  * static array fits anyway). README "Firmware" tabulates typical windows. */
 
-/* subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, motion
- * GENERAL or LINEAR, or method AUTO with np > SUBSFM_SB_AUTO_PLANAR_MAX_POINTS
- * (no planar method can run): O(np nf). */
+/* subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, or motion
+ * GENERAL or LINEAR (no planar method can run): O(np nf). */
 #define SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ((size_t)8 * ((size_t)10 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)69 * (size_t)(np) + (size_t)21 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)4348))
-/* The planar methods' part (SINGLE_B .. HYBRID, INTERSECTION included, and
- * AUTO with planar motion possible): O(np^2 + np nf). */
-#define SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) ((size_t)8 * ((size_t)22 * (size_t)(np) * (size_t)(np) + (size_t)6 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)84 * (size_t)(np) + (size_t)22 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)13 * (size_t)(nf) + (size_t)2913))
-/* subsfm_sb_solve() with any options. */
+/* The planar methods (SINGLE_B .. HYBRID, INTERSECTION included, and AUTO
+ * with planar motion possible) with multiple_b_count = m: O(np (nf + m))
+ * (the system (10) has 10 m low-rank columns); the _PLANAR form for m <= 3
+ * (the default). */
+#define SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, m) ((size_t)8 * ((size_t)10 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)(190 + 10 * (m)) * (size_t)(np) + (size_t)22 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)13 * (size_t)(nf) + (size_t)230 * (size_t)(m) * (size_t)(m) + (size_t)5000))
+#define SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, 3)
+/* subsfm_sb_solve() with any options and multiple_b_count <= 3 (the default;
+ * more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
 #define SUBSFM_SB_WORKSPACE_MAX(nf, np) (SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) > SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) : SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np))
 
 /* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the

@@ -30,7 +30,7 @@ START_TEST(small_baseline_bounds_cover_every_method)
             const int nf = NFS[a], np = NPS[b];
             const size_t nonplanar = SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np);
             const size_t any = SUBSFM_SB_WORKSPACE_MAX(nf, np);
-            if (!fits(8.0 * (22.0 * np * np + 10.0 * np * nf + 21.0 * nf * nf + 1e4))) continue;
+            if (!fits(8.0 * (360.0 * np + 10.0 * np * nf + 22.0 * nf * nf + 7e4))) continue;
             for (method = SUBSFM_SB_METHOD_AUTO; method <= SUBSFM_SB_METHOD_HYBRID; ++method)
                 for (motion = SUBSFM_MOTION_AUTO; motion <= SUBSFM_MOTION_LINEAR; ++motion) {
                     size_t q = 0;
@@ -42,12 +42,24 @@ START_TEST(small_baseline_bounds_cover_every_method)
                     ck_assert_msg(q <= any, "sb method %d motion %d nf %d np %d: query %zu > bound %zu",
                                   method, motion, nf, np, q, any);
                     planar_possible = method >= SUBSFM_SB_METHOD_SINGLE_B ||
-                                      (method == SUBSFM_SB_METHOD_AUTO && np <= SUBSFM_SB_AUTO_PLANAR_MAX_POINTS &&
+                                      (method == SUBSFM_SB_METHOD_AUTO &&
                                        (motion == SUBSFM_MOTION_AUTO || motion == SUBSFM_MOTION_PLANAR));
                     if (!planar_possible)
                         ck_assert_msg(q <= nonplanar, "sb method %d motion %d nf %d np %d: query %zu > "
                                       "non-planar bound %zu", method, motion, nf, np, q, nonplanar);
                     ++checked;
+                    if (!planar_possible) continue;
+                    { /* the planar systems grow with the number of b's (planar: 10 m columns) */
+                        static const int nbs[4] = { 1, 4, 8, 16 };
+                        int i;
+                        for (i = 0; i < 4; ++i) {
+                            const size_t bound = SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, nbs[i]);
+                            o.multiple_b_count = nbs[i];
+                            if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
+                            ck_assert_msg(q <= bound, "sb method %d motion %d nf %d np %d m %d: query %zu > "
+                                          "bound %zu", method, motion, nf, np, nbs[i], q, bound);
+                        }
+                    }
                 }
         }
     ck_assert_int_gt(checked, 1000);
