@@ -187,3 +187,22 @@ def test_residual_means_the_same_with_refine(motion):
     # and refine() reports it too, with the definition of the solver's report
     r = subsfm.refine(s.x, a.R, a.T, Z=a.Z)
     assert r.residual == pytest.approx(subsfm.reprojection_rms(s.x, r.R, r.T, r.Z), rel=1e-12)
+
+
+def _sigma_hat_numpy(u, P, X):
+    h = np.einsum("mij,jn->mni", P, X)
+    r = h[..., :2] / h[..., 2:3] - u
+    m, n = u.shape[:2]
+    return float(np.sqrt(np.sum(r * r) / (2 * m * n - 3 * n - 11 * m + 15)))
+
+
+@pytest.mark.parametrize("options", [None, {"loss": "cauchy", "loss_scale_px": 0.5}])
+def test_projective_sigma_hat_keeps_its_meaning_with_refine(options):
+    u, _, _ = subsfm.scene_projective(n=20, m=6, noise_px=1.0, seed=3)
+    a = subsfm.projective(u)
+    assert a.sigma_hat == pytest.approx(_sigma_hat_numpy(u, a.P, a.X), rel=1e-2)
+    assert subsfm.projective_sigma_hat(u, a.P, a.X) == pytest.approx(_sigma_hat_numpy(u, a.P, a.X),
+                                                                       rel=1e-12)
+    b = subsfm.projective(u, refine=True, refine_options=options)
+    # (41) of the refined cameras and points, not sqrt(robust cost / d)
+    assert b.sigma_hat == pytest.approx(_sigma_hat_numpy(u, b.P, b.X), rel=1e-12)

@@ -152,3 +152,14 @@ def test_writers(tmp_path):
     text = (tmp_path / "p.ply").read_text().splitlines()
     assert text[:3] == ["ply", "format ascii 1.0", "element vertex %d" % len(s.Z)]
     assert len(text) == 7 + len(s.Z)
+
+
+def test_result_points():
+    s = subsfm.scene_small_baseline(seed=6)
+    r = subsfm.small_baseline(s.x)
+    X = r.points(s.x)
+    assert X.shape == (20, 3) and np.allclose(X[:, 2], r.Z)
+    assert np.allclose(X[:, :2], s.x[0] * r.Z[:, None])
+    u, _, _ = subsfm.scene_projective(n=15, m=5, seed=2)
+    p = subsfm.projective(u)
+    assert np.allclose(p.points(), sio.dehomogenize(p.X))

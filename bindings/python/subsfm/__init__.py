@@ -23,4 +23,5 @@ from .projective import (ProjectiveResult, ProjectiveStream, euclidean_fit, proj
                          projective_invariant, scene_projective)
 
 # ---- refine ----
-from .refine import Refinement, ProjectiveRefinement, refine, refine_projective  # noqa: E402,F401
+from .refine import (Refinement, ProjectiveRefinement, projective_sigma_hat, refine,
+                     refine_projective)  # noqa: E402,F401

@@ -16,7 +16,7 @@ from . import io as sio
 from ._lib import Error
 from .eval import depth_error, rotation_error_mean, translation_error
 from .projective import projective
-from .refine import refine_projective
+from .refine import projective_sigma_hat
 from .smallbase import small_baseline
 
 
@@ -241,11 +241,8 @@ def _projective_window(args, tracks, truth, first, last):
 def provided_sigma_hat(P, uv):
     """sigma-hat (paper 001, (41)) of given cameras on a window's tracks, the
     points triangulated (DLT) from the window's own views: like for like with
-    the factorization. The cost is the library's (refine_projective, 0 steps)."""
-    m, n = uv.shape[0], uv.shape[1]
-    X = sio.triangulate(P, uv)
-    cost = refine_projective(uv, P, X, max_iterations=0).initial_cost
-    return float(numpy.sqrt(cost / (2 * m * n - 3 * n - 11 * m + 15)))
+    the factorization."""
+    return projective_sigma_hat(uv, P, sio.triangulate(P, uv))
 
 
 def cmd_projective(args):

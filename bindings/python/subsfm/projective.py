@@ -37,6 +37,11 @@ class ProjectiveResult:
         self.history = history
         self.status = int(status)
 
+    def points(self) -> np.ndarray:
+        """The points (n, 3) of X (4, n), divided by their last coordinate (a
+        projective reconstruction: defined up to a 4 x 4 homography)."""
+        return (self.X[:3] / self.X[3]).T
+
     def __repr__(self):
         return ("ProjectiveResult(m=%d, n=%d, iterations=%d, converged=%s, sigma_hat=%.4g, proximity=%.3g)"
                 % (self.P.shape[0], self.X.shape[1], self.iterations, self.converged, self.sigma_hat,

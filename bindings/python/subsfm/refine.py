@@ -251,16 +251,31 @@ def _refine_small_baseline(x, R, T, Z, normal, options):
     return out.R, out.T * s, out.Z * s, out.normal if kw["planar"] else normal, out.residual
 
 
+def projective_sigma_hat(u: ArrayLike, P: ArrayLike, X: ArrayLike) -> float:
+    """sigma-hat of paper 001, (41), in pixels, for cameras P (m, 3, 4) and
+    homogeneous points X (4, n) on the tracks u (m, n, 2): sqrt(F / d) with F
+    the sum of squared re-projection distances, computed by the library (the
+    initial cost of subsfm_refine_projective_solve with no loss and no step)
+    and d = 2mn - 3n - 11m + 15 the degrees of freedom (> 0)."""
+    ua = as_array(u, ("m", "n", 2), "u")
+    m, n = ua.shape[0], ua.shape[1]
+    d = 2 * m * n - 3 * n - 11 * m + 15
+    if d <= 0:
+        raise ValueError("projective_sigma_hat: d = 2mn - 3n - 11m + 15 = %d for m = %d, n = %d: "
+                         "needs d > 0" % (d, m, n))
+    F = refine_projective(ua, P, X, max_iterations=0).initial_cost
+    return float(numpy.sqrt(F / d))
+
+
 def _refine_projective_result(result, u, options):
     """The refinement projective(refine=True) applies to a ProjectiveResult, in place:
-    P and X from subsfm.refine_projective, depths = (P_i X_j)_3, sigma_hat = sqrt(F / d)
-    (paper 001 (41)). Returns the result."""
+    P and X from subsfm.refine_projective, depths = (P_i X_j)_3, sigma_hat (41) of
+    the refined P, X (projective_sigma_hat: the squared distances, also when the
+    refinement used a robust loss). Returns the result."""
     kw = _options_kwargs(options, "projective")
     out = refine_projective(u, result.P, result.X, **kw)
-    m, n = u.shape[0], u.shape[1]
-    d = 2 * m * n - 3 * n - 11 * m + 15
     result.P = out.P
     result.X = out.X
     result.depths = numpy.einsum("mk,kn->mn", out.P[:, 2, :], out.X)
-    result.sigma_hat = float(numpy.sqrt(out.cost / d)) if d > 0 else float("nan")
+    result.sigma_hat = projective_sigma_hat(u, out.P, out.X)
     return result

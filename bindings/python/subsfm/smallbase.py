@@ -38,11 +38,20 @@ METHODS = {
 }
 METHOD_NAMES = {v: k for k, v in METHODS.items()}
 
-SmallBaselineResult = collections.namedtuple(
-    "SmallBaselineResult",
-    "R T Z normal motion method singular_values iterations converged residual noise_level status "
-    "far_points")
-SmallBaselineResult.__doc__ = """The answer of small_baseline().
+class SmallBaselineResult(collections.namedtuple(
+        "SmallBaselineResult",
+        "R T Z normal motion method singular_values iterations converged residual noise_level "
+        "status far_points")):
+    __slots__ = ()
+
+    def points(self, x: ArrayLike) -> numpy.ndarray:
+        """The 3-D points (np, 3) in frame-0 coordinates, Z_p (x_p, y_p, 1), for the
+        normalised tracks x (nf, np, 2) that were solved (subsfm.io.points_frame0)."""
+        from .io.cameras import points_frame0
+        return points_frame0(x, self.Z)
+
+
+SmallBaselineResult.__doc__ = """The answer of small_baseline(); .points(x) gives its 3-D points.
 
 R (nf, 3, 3)          rotations, R[0] = I
 T (nf, 3)             camera centres in frame-0 coordinates, T[0] = 0; mean(Z) = 1 sets the scale
