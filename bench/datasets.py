@@ -1,6 +1,7 @@
-"""Loaders for the real multi-frame datasets in ../shared/data (Oxford VGG multi-view data).
-
-numpy only, so that the pytest suite can use it as well as the benchmarks.
+"""Loaders for the real multi-frame datasets (Oxford VGG multi-view data) in the folder
+$SUBSFM_DATA, for the benchmarks and the pytest suite. The files are read by subsfm.io
+(a bad token or index is a FormatError naming the file and line); this module adds the
+known folder names, caching, and windows with their ground truth.
 
     import datasets
     seq = datasets.load("corridor")          # one Sequence: P, X, observations, K, R, t, C
@@ -41,6 +42,8 @@ import pathlib
 
 import numpy as np
 
+import subsfm.io as sio
+
 # Folder name -> (file prefix, mirrored world frame). The prefix is what precedes the
 # frame number and the shared files (bt.000.P, bt.nview-corners, bt.p3d).
 _VGG = {
@@ -65,8 +68,7 @@ INDEX_RMS = {"corridor": 0.554, "model_house": 0.625, "dinosaur": 1.762,
              "merton_college_3": 0.198, "university_library": 0.245,
              "wadham_college": 0.192}
 
-MIRROR3 = np.diag([1.0, 1.0, -1.0])
-MIRROR4 = np.diag([1.0, 1.0, -1.0, 1.0])
+MIRROR3, MIRROR4 = sio.vgg.MIRROR3, sio.vgg.MIRROR4  # the fix read_vgg applies
 
 
 def data_dir():
@@ -95,23 +97,10 @@ def canonical_name(name):
 def rq_camera(P):
     """P (3,4) -> (K, R, t, s) with P = s K [R | t], K upper triangular, positive
     diagonal, K[2,2] = 1, det R = +1, s a nonzero scale (negative if P's sign was
-    flipped to make det P[:, :3] > 0)."""
+    flipped to make det P[:, :3] > 0): subsfm.io.decompose_P and the scale."""
     P = np.asarray(P, dtype=float)
-    s = 1.0
-    if np.linalg.det(P[:, :3]) < 0:
-        s = -1.0
-    M = s * P[:, :3]
-    flip = np.eye(3)[::-1]
-    # (flip M)^T = Q U  =>  M = (flip U^T flip)(flip Q^T): upper triangular times orthogonal.
-    Q, U = np.linalg.qr((flip @ M).T)
-    K = flip @ U.T @ flip
-    R = flip @ Q.T
-    D = np.diag(np.sign(np.diag(K)))
-    K = K @ D
-    R = D @ R
-    t = np.linalg.solve(K, s * P[:, 3])  # P = s K [R | K^-1 s p4] before K is scaled
-    scale = K[2, 2]
-    return K / scale, R, t, s * scale
+    K, R, t = sio.decompose_P(P)
+    return K, R, t, float(P[2, :3] @ R[2])
 
 
 def project(P, X):
@@ -199,51 +188,23 @@ class Sequence:
             self.name, self.n_frames, self.n_points, int(self.seen.sum()))
 
 
-def _read_nview(path, m):
-    rows = [line.split() for line in path.read_text().splitlines() if line.strip()]
-    idx = np.full((len(rows), m), -1, dtype=int)
-    for j, row in enumerate(rows):
-        if len(row) != m:
-            raise ValueError("%s row %d: %d columns, expected %d" % (path, j, len(row), m))
-        for i, tok in enumerate(row):
-            if tok != "*":
-                idx[j, i] = int(tok)
-    return idx
-
-
 def _load_vgg(folder, name, mirror_fix):
     prefix, mirrored = _VGG[name]
-    pfiles = sorted(folder.glob(prefix + "[0-9][0-9][0-9].P"))
-    m = len(pfiles)
-    P = np.stack([np.loadtxt(f).reshape(3, 4) for f in pfiles])
-    corners = [np.loadtxt(f.with_suffix(".corners"), ndmin=2) for f in pfiles]
-    idx = _read_nview(folder / (prefix + "nview-corners"), m)
-    X = np.loadtxt(folder / (prefix + "p3d"), ndmin=2)
-    n = len(idx)
-    if X.shape != (n, 3):
-        raise ValueError("%s: p3d has shape %s, nview-corners %d rows" % (name, X.shape, n))
-    seen = (idx >= 0).T.copy()
-    uv = np.full((m, n, 2), np.nan)
-    for i in range(m):
-        j = seen[i]
-        uv[i, j] = corners[i][idx[j, i]]
-    if mirrored and mirror_fix:
-        X = X @ MIRROR3
-        P = P @ MIRROR4
-    return Sequence(name, P, X, uv, seen, mirrored and mirror_fix, True, True)
+    v = sio.read_vgg(folder, prefix=prefix, mirror_fix=mirror_fix)
+    if v.points is None:
+        raise ValueError("%s: no %sp3d file" % (name, prefix))
+    if v.mirrored != (mirrored and mirror_fix):
+        raise ValueError("%s: the mirrored world frame was %sdetected" % (
+            name, "not " if mirrored and mirror_fix else ""))
+    return Sequence(name, v.P, v.points, v.tracks.uv, v.tracks.seen, v.mirrored, True, True)
 
 
 def _load_dinosaur(folder):
-    rows = np.loadtxt(folder / "dino_Ps_from_mat_108x4.txt")
-    P = rows.reshape(-1, 3, 4)
-    xy = np.loadtxt(folder / "viff.xy", ndmin=2)
-    m = P.shape[0]
-    n = xy.shape[0]
-    if xy.shape[1] != 2 * m:
-        raise ValueError("viff.xy: %d columns for %d cameras" % (xy.shape[1], m))
-    uv = xy.reshape(n, m, 2).transpose(1, 0, 2).copy()
-    seen = ~np.all(uv == -1.0, axis=2)
-    uv[~seen] = np.nan
+    P = sio.read_cameras(folder / "dino_Ps_from_mat_108x4.txt")
+    tracks = sio.read_viff(folder / "viff.xy")
+    if tracks.n_frames != P.shape[0]:
+        raise ValueError("viff.xy: %d frames for %d cameras" % (tracks.n_frames, P.shape[0]))
+    uv, seen = tracks.uv, tracks.seen
     X = triangulate_dlt(P, uv, seen)[:, :3]
     return Sequence("dinosaur", P, X, uv, seen, False, False, False)
 
