@@ -75,6 +75,7 @@ bench "planar corridor: the planar methods on the VGG corridor windows of 3-6 fr
 bench "speed: issue 12 table, C time (median, one core) and instructions (callgrind) of every solver row and size beside the baseline commit, output differences to it, log-log slope against np" sh bench/bench_speed.sh "$BIN" "$build/libsubsfm.so" ${SUBSFM_BENCH_QUICK:+quick}
 bench "smallbase linear statuses: linear scenes, statuses per 1000 windows (far points, failures)" "$PY" bench/linear_statuses.py
 bench "refine visible: missing observations, accuracy against the fraction missing (Table 1 scenes) and on real windows with incomplete tracks" "$PY" bench/bench_refine_visible.py
+bench "refine dinosaur: the whole dinosaur sequence refined projectively with its visibility mask (RMS, iterations, time)" "$PY" bench/bench_refine_dinosaur.py
 
 # ---------------------------------------------------------------------------------------
 if [ -n "$failed" ]; then

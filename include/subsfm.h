@@ -929,8 +929,8 @@ SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
 
 /** Bytes of workspace subsfm_refine_solve() needs for nf frames, np points
  *  and the options (only `planar` matters; NULL means the defaults): about
- *  (6 c + 30) np + 23 nf np + 2 c^2 doubles, c = 6 nf - 7 the camera
- *  unknowns (20 points x 8 frames: 0.1 MB; 10^4 x 8: 36 MB).
+ *  30 nf np + 40 np + 54 nf^2 doubles (planar 34 nf np + 40 np + 96 nf^2;
+ *  20 points x 8 frames: 0.07 MB; 10^4 x 8: 21 MB): linear in np.
  *  Statuses: SUBSFM_ERR_NULL_POINTER (size), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_OPTION (also the robust scale: top of this section),
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer
@@ -967,8 +967,9 @@ SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int 
  *  (a start point not in front of every camera), SUBSFM_ERR_DEGENERATE (all
  *  start translations zero: no scale to fix; a zero normal; too few distinct
  *  tracks, top of this section),
- *  SUBSFM_ERR_LAPACK. Cost per iteration O(nf np c^2 + c^3) with
- *  c = 6 (nf - 1) the camera unknowns. */
+ *  SUBSFM_ERR_LAPACK. Cost per iteration O(nf^2 np + c^3) with c = 6 nf - 7
+ *  the camera unknowns (the Schur complement point by point over the pairs of
+ *  frames that see it): linear in np. */
 SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, double *Z_out,
                                              double *X_out, double *normal_out,
                                              subsfm_refine_report *report, double *cost_history,
@@ -1020,7 +1021,7 @@ SUBSFM_API subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_ou
  *  validated as by the solver), SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
  *  residuals 2 m n than unknowns 11 m - 15 + 3 n; m > 4214), SUBSFM_ERR_SIZE_OVERFLOW
  *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Workspace: about
- *  (6 c + 30) n + 35 m n + 2 c^2 doubles, c = 11 m - 15. */
+ *  42 m n + 52 n + 193 m^2 doubles. */
 SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
                                                                  const subsfm_refine_options *opts);
 
@@ -1039,13 +1040,51 @@ SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, i
  *  (a start point projects to infinity in some image), SUBSFM_ERR_DEGENERATE
  *  (P_0 of rank < 3, cameras 0 and 1 with one centre, a zero P_i or X_j, too
  *  few distinct tracks),
- *  SUBSFM_ERR_LAPACK. Cost per iteration O(m n c^2 + c^3), c = 11 m - 15. */
+ *  SUBSFM_ERR_LAPACK. Cost per iteration O(m^2 n + c^3), c = 11 m - 15. */
 SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X_out,
                                                         subsfm_refine_report *report,
                                                         double *cost_history, const double *u,
                                                         const double *P, const double *X, int m,
                                                         int n, const subsfm_refine_options *opts,
                                                         void *workspace, size_t workspace_size);
+
+/** Bytes of workspace subsfm_refine_projective_solve_visible() needs for the
+ *  mask visible[m][n] (NULL: every entry observed; then the same as
+ *  subsfm_refine_projective_workspace_size()): about 42 n_obs + 52 n + 193 m^2
+ *  doubles for the n_obs observations the mask marks (the dinosaur, 36 x 4983
+ *  with 16432 observations: 9.1 MB). The dense query's size is always enough
+ *  for any mask of the same m, n. Statuses: those of
+ *  subsfm_refine_projective_workspace_size(), and SUBSFM_ERR_BAD_OPTION for a
+ *  mask entry other than 0 or 1. */
+SUBSFM_API subsfm_status subsfm_refine_projective_visible_workspace_size(
+    size_t *size, const unsigned char *visible, int m, int n, const subsfm_refine_options *opts);
+
+/** Projective refinement with missing observations: subsfm_refine_projective_solve()
+ *  (same arguments, outputs and statuses) over the observations the mask
+ *  marks, the others contributing nothing (the cost, cost_history and report
+ *  sum over the observed entries only). subsfm_refine_projective_solve() is
+ *  this function with visible = NULL, bit for bit.
+ *    visible[m][n]  1 = u[i][j] observed, 0 = not; NULL: every entry observed.
+ *                   Caller-owned, never modified.
+ *  u[i][j] of an unobserved entry is never read (it may be NaN or garbage), and
+ *  an unobserved point may project to infinity in that image.
+ *  Rules (P_0 and the 4 directions of P_1 fix the gauge, so every image counts):
+ *    - every entry is 0 or 1, else SUBSFM_ERR_BAD_OPTION;
+ *    - every point is observed in at least 2 images, and every image i >= 1
+ *      observes at least 6 points (12 residuals for its 11 degrees of freedom),
+ *      else SUBSFM_ERR_DEGENERATE;
+ *    - the observed residuals 2 n_obs are at least the unknowns
+ *      11 m - 15 + 3 n, else SUBSFM_ERR_BAD_SIZE.
+ *  The rules are necessary, not sufficient (images whose tracks form two sets
+ *  that share no point): a singular system is handled by the damping.
+ *  Workspace: subsfm_refine_projective_visible_workspace_size() for this mask
+ *  (or the dense query). Cost per iteration O(sum_j n_j^2 + n_obs + m^3),
+ *  n_j the images that see point j: linear in the observations for tracks of
+ *  bounded length, plus O(m n) byte reads of the mask per solve. */
+SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
+    double *P_out, double *X_out, subsfm_refine_report *report, double *cost_history,
+    const double *u, const unsigned char *visible, const double *P, const double *X, int m,
+    int n, const subsfm_refine_options *opts, void *workspace, size_t workspace_size);
 
 /* Both solvers validate every argument and the whole input before they
  * write anything; cost_history is written as the iterations proceed, so

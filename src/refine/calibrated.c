@@ -21,13 +21,14 @@
 
 /* Camera unknowns per observation: w (3) and T (3), or w (3), a (2) and the normal (2). */
 #define NNZ_GENERAL 6
-#define NNZ_PLANAR 7
+#define NNZ_PLANAR 8 /* the 7, padded to an even count (lm_schur.c) */
 
 typedef struct calib_ctx {
     int nf, np, planar, nnz;
     const double *x;  /* observations x[nf][np][2], the caller's */
-    const unsigned char *visible; /* [nf][np] 1 = observed, or NULL: all; the caller's */
+    const sf_lm_obs *obs; /* the observations made, point by point */
     int *cam_index;   /* [nf][nnz] */
+    double *RQ, *RQE; /* [nf][9] each, planar: R^i Q and R^i Q [e^i]_x at the last linearisation */
     /* offsets of the blocks in a state */
     size_t oR, oT, oX, oQ, oA;
     int scale_exp;    /* the state's T and X are the caller's times 2^-scale_exp */
@@ -36,6 +37,8 @@ typedef struct calib_ctx {
 typedef struct calib_slices {
     int *cam_index;
     int *order;       /* [np] scratch of the distinct-track count */
+    double *RQ, *RQE; /* [nf][9] each */
+    sf_lm_obs obs;
     double *eig_work;
     size_t eig_lwork;
 } calib_slices;
@@ -68,7 +71,12 @@ static void calibrated_layout(sf_arena *a, int nf, int np, int planar, calib_sli
     s->cam_index = sf_arena_ints(a, sf_size_mul((size_t)nf, (size_t)nnz_of(planar), &a->overflow));
     s->order = sf_arena_ints(a, (size_t)np);
     s->eig_work = sf_arena_doubles(a, lw + 9 + 3);
-    sf_lm_layout(a, nf, np, (int)camera_unknowns(nf, planar), nnz_of(planar), state_len, w);
+    s->RQ = sf_arena_doubles(a, sf_size_mul(9, (size_t)nf, &a->overflow));
+    s->RQE = sf_arena_doubles(a, sf_size_mul(9, (size_t)nf, &a->overflow));
+    /* the dense count: a mask only shortens the lists (the header's one workspace) */
+    sf_lm_obs_layout(a, np, sf_size_mul((size_t)nf, (size_t)np, &a->overflow), &s->obs);
+    sf_lm_layout(a, nf, np, s->obs.n_obs, (int)camera_unknowns(nf, planar), nnz_of(planar),
+                 state_len, w);
 }
 
 static subsfm_status check_sizes(int nf, int np, int planar)
@@ -123,38 +131,28 @@ static void camera_point(double Y[3], const calib_ctx *c, const double *s, int i
     d[0] = X[0] - T[0];
     d[1] = X[1] - T[1];
     d[2] = X[2] - T[2];
-    sf_mat3_apply(Y, R, d);
+    Y[0] = R[0] * d[0] + R[1] * d[1] + R[2] * d[2];
+    Y[1] = R[3] * d[0] + R[4] * d[1] + R[5] * d[2];
+    Y[2] = R[6] * d[0] + R[7] * d[1] + R[8] * d[2];
 }
 
 static int calib_residuals(void *ctx, const double *s, double *r)
 {
     const calib_ctx *c = (const calib_ctx *)ctx;
-    int i, p;
-    for (i = 0; i < c->nf; ++i)
-        for (p = 0; p < c->np; ++p) {
-            size_t k = (size_t)i * c->np + p;
+    const sf_lm_obs *ob = c->obs;
+    int p;
+    for (p = 0; p < c->np; ++p) {
+        size_t k;
+        for (k = ob->first[p]; k < ob->first[p + 1]; ++k) {
+            const double *xk = c->x + 2 * ((size_t)ob->cam[k] * c->np + p);
             double Y[3];
-            if (c->visible != NULL && !c->visible[k]) {
-                /* not observed: no residual, x never read, the point may be behind camera i */
-                r[2 * k] = 0.0;
-                r[2 * k + 1] = 0.0;
-                continue;
-            }
-            camera_point(Y, c, s, i, p);
-            if (!(Y[2] > 0.0)) return 1; /* behind camera i: not admissible */
-            r[2 * k] = Y[0] / Y[2] - c->x[2 * k];
-            r[2 * k + 1] = Y[1] / Y[2] - c->x[2 * k + 1];
+            camera_point(Y, c, s, ob->cam[k], p);
+            if (!(Y[2] > 0.0)) return 1; /* behind a camera that sees it: not admissible */
+            r[2 * k] = Y[0] / Y[2] - xk[0];
+            r[2 * k + 1] = Y[1] / Y[2] - xk[1];
         }
+    }
     return 0;
-}
-
-/* out[2][3] = P M for P[2][3] and M[3][3] (row-major). */
-static void mul23_33(double out[6], const double P[6], const double M[9])
-{
-    int a, b;
-    for (a = 0; a < 2; ++a)
-        for (b = 0; b < 3; ++b)
-            out[3 * a + b] = P[3 * a] * M[b] + P[3 * a + 1] * M[3 + b] + P[3 * a + 2] * M[6 + b];
 }
 
 static void skew(double K[9], const double v[3])
@@ -164,63 +162,81 @@ static void skew(double K[9], const double v[3])
     K[6] = -v[1]; K[7] = v[0];  K[8] = 0.0;
 }
 
+/* Planar: R^i Q and R^i Q [e^i]_x (e^i = (a^i_1, a^i_2, 0)) of every frame. */
+static void planar_products(calib_ctx *c, const double *s)
+{
+    const double *Q = s + c->oQ;
+    int i;
+    for (i = 0; i < c->nf; ++i) {
+        const double *ai = s + c->oA + 2 * (size_t)i;
+        double E[9], e[3];
+        e[0] = ai[0];
+        e[1] = ai[1];
+        e[2] = 0.0;
+        skew(E, e);
+        sf_mat3_mul(c->RQ + 9 * (size_t)i, s + c->oR + 9 * (size_t)i, Q);
+        sf_mat3_mul(c->RQE + 9 * (size_t)i, c->RQ + 9 * (size_t)i, E);
+    }
+}
+
+/* out[2][3] = P M for P = d pi / dY at Y, with (xn, yn) = pi(Y) and iz = 1 / Y_3:
+ * the rows iz (M_1 - xn M_3) and iz (M_2 - yn M_3). */
+static void projection_times(double out[6], const double M[9], double xn, double yn, double iz)
+{
+    int b;
+    for (b = 0; b < 3; ++b) {
+        out[b] = iz * (M[b] - xn * M[6 + b]);
+        out[3 + b] = iz * (M[3 + b] - yn * M[6 + b]);
+    }
+}
+
+/* Jc (2 x nnz) and Jp (2 x 3) of observation (i, p) at Y = R^i (X_p - T^i)
+ * (the derivatives at the top of the file; -P [Y]_x in closed form). */
+static void observation_jacobian(double *Jc, double *Jp, const calib_ctx *c, const double *s,
+                                 int i, const double Y[3])
+{
+    const int nnz = c->nnz;
+    const double iz = 1.0 / Y[2], xn = Y[0] * iz, yn = Y[1] * iz;
+    int a, b;
+    projection_times(Jp, s + c->oR + 9 * (size_t)i, xn, yn, iz); /* P R */
+    for (a = 0; a < 2 * nnz; ++a) Jc[a] = 0.0;
+    if (i == 0) return; /* frame 0 is fixed */
+    /* dr/dw = -P [Y]_x */
+    Jc[0] = -xn * yn;
+    Jc[1] = 1.0 + xn * xn;
+    Jc[2] = -yn;
+    Jc[nnz] = -(1.0 + yn * yn);
+    Jc[nnz + 1] = xn * yn;
+    Jc[nnz + 2] = xn;
+    if (!c->planar) {
+        for (a = 0; a < 2; ++a)
+            for (b = 0; b < 3; ++b) Jc[a * nnz + 3 + b] = -Jp[3 * a + b];
+    } else {
+        double PRQ[6], PRQE[6];
+        projection_times(PRQ, c->RQ + 9 * (size_t)i, xn, yn, iz);
+        projection_times(PRQE, c->RQE + 9 * (size_t)i, xn, yn, iz);
+        for (a = 0; a < 2; ++a) {
+            Jc[a * nnz + 3] = -PRQ[3 * a];
+            Jc[a * nnz + 4] = -PRQ[3 * a + 1];
+            Jc[a * nnz + 5] = PRQE[3 * a];
+            Jc[a * nnz + 6] = PRQE[3 * a + 1];
+        }
+    }
+}
+
 static subsfm_status calib_linearize(void *ctx, const double *s, double *r, double *Jc, double *Jp)
 {
-    const calib_ctx *c = (const calib_ctx *)ctx;
-    const int nnz = c->nnz;
-    const double *Q = s + c->oQ;
-    int i, p, a, b;
+    calib_ctx *c = (calib_ctx *)ctx;
+    const sf_lm_obs *ob = c->obs;
+    int p;
     if (calib_residuals(ctx, s, r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
-    for (i = 0; i < c->nf; ++i) {
-        const double *R = s + c->oR + 9 * (size_t)i;
-        double RQ[9], RQE[9], E[9], e[3];
-        if (c->planar) {
-            const double *ai = s + c->oA + 2 * (size_t)i;
-            e[0] = ai[0];
-            e[1] = ai[1];
-            e[2] = 0.0;
-            skew(E, e);
-            sf_mat3_mul(RQ, R, Q);
-            sf_mat3_mul(RQE, RQ, E);
-        }
-        for (p = 0; p < c->np; ++p) {
-            size_t k = (size_t)i * c->np + p;
-            double Y[3], P[6], PR[6], jc[2 * SF_LM_MAX_CAM_NNZ];
-            double iz;
-            if (c->visible != NULL && !c->visible[k]) {
-                for (a = 0; a < 6; ++a) Jp[6 * k + a] = 0.0;
-                for (a = 0; a < 2 * nnz; ++a) Jc[k * 2 * nnz + a] = 0.0;
-                continue;
-            }
-            camera_point(Y, c, s, i, p);
-            iz = 1.0 / Y[2];
-            P[0] = iz; P[1] = 0.0; P[2] = -Y[0] * iz * iz;
-            P[3] = 0.0; P[4] = iz; P[5] = -Y[1] * iz * iz;
-            mul23_33(PR, P, R);
-            for (a = 0; a < 6; ++a) Jp[6 * k + a] = PR[a];
-            for (a = 0; a < 2 * nnz; ++a) jc[a] = 0.0;
-            if (i > 0) {
-                double K[9], PK[6];
-                skew(K, Y);
-                mul23_33(PK, P, K);
-                for (a = 0; a < 2; ++a)
-                    for (b = 0; b < 3; ++b) jc[a * nnz + b] = -PK[3 * a + b];
-                if (!c->planar) {
-                    for (a = 0; a < 2; ++a)
-                        for (b = 0; b < 3; ++b) jc[a * nnz + 3 + b] = -PR[3 * a + b];
-                } else {
-                    double PRQ[6], PRQE[6];
-                    mul23_33(PRQ, P, RQ);
-                    mul23_33(PRQE, P, RQE);
-                    for (a = 0; a < 2; ++a) {
-                        jc[a * nnz + 3] = -PRQ[3 * a];
-                        jc[a * nnz + 4] = -PRQ[3 * a + 1];
-                        jc[a * nnz + 5] = PRQE[3 * a];
-                        jc[a * nnz + 6] = PRQE[3 * a + 1];
-                    }
-                }
-            }
-            for (a = 0; a < 2 * nnz; ++a) Jc[k * 2 * nnz + a] = jc[a];
+    if (c->planar) planar_products(c, s);
+    for (p = 0; p < c->np; ++p) {
+        size_t k;
+        for (k = ob->first[p]; k < ob->first[p + 1]; ++k) {
+            double Y[3];
+            camera_point(Y, c, s, ob->cam[k], p);
+            observation_jacobian(Jc + 2 * (size_t)c->nnz * k, Jp + 6 * k, c, s, ob->cam[k], Y);
         }
     }
     return SUBSFM_OK;
@@ -396,7 +412,7 @@ static void normalise_scale(calib_ctx *c, double *s, double big)
 
 /* Fills ctx, the problem and the start state in w->state_a; indexes the camera
  * unknowns with the scale gauge of the header. */
-static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const calib_slices *sl,
+static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, calib_slices *sl,
                                       sf_lm_work *w, const double *x,
                                       const unsigned char *visible, const double *R,
                                       const double *T, const double *Z, const double *X,
@@ -410,8 +426,11 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const cal
     c->planar = planar;
     c->nnz = nnz_of(planar);
     c->x = x;
-    c->visible = visible;
     c->cam_index = sl->cam_index;
+    c->RQ = sl->RQ;
+    c->RQE = sl->RQE;
+    sf_lm_obs_build(&sl->obs, visible, nf, np);
+    c->obs = &sl->obs;
     c->oR = 0;
     c->oT = 9 * (size_t)nf;
     c->oX = 12 * (size_t)nf;
@@ -460,7 +479,7 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const cal
         }
     if (!(big > 0.0)) return SUBSFM_ERR_DEGENERATE;
     normalise_scale(c, s, big);
-    for (a = 0; a < c->nnz; ++a) c->cam_index[a] = -1;
+    for (a = 0; a < nf * c->nnz; ++a) c->cam_index[a] = -1;
     for (i = 1; i < nf; ++i)
         for (a = 0; a < 3 + nslot; ++a)
             c->cam_index[(size_t)i * c->nnz + a] = (i == fixed_frame && a == fixed_slot) ? -1 : next++;
@@ -474,7 +493,7 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, const cal
     pb->nc = (int)camera_unknowns(nf, planar);
     pb->nnz = c->nnz;
     pb->cam_index = c->cam_index;
-    pb->visible = visible;
+    pb->obs = c->obs;
     pb->state_len = c->oA + 2 * (size_t)nf;
     pb->ctx = c;
     pb->residuals = calib_residuals;
@@ -600,21 +619,29 @@ subsfm_status sf_refine_calibrated_probe(double *r, double *J, int *n_unknowns, 
         calib_retract(&c, w.state_b, w.state_a, delta, delta + pb.nc);
         for (j = 0; j < pb.state_len; ++j) w.state_a[j] = w.state_b[j];
     }
-    if (J == NULL) return calib_residuals(&c, w.state_a, r) ? SUBSFM_ERR_POINT_AT_INFINITY : SUBSFM_OK;
-    st = calib_linearize(&c, w.state_a, r, w.Jc, w.Jp);
-    if (st != SUBSFM_OK) return st;
-    for (i = 0; i < 2 * nf * np * nu; ++i) J[i] = 0.0;
-    for (i = 0; i < nf; ++i)
-        for (p = 0; p < np; ++p) {
-            size_t k = (size_t)i * np + p;
+    if (J == NULL) {
+        if (calib_residuals(&c, w.state_a, w.r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
+    } else {
+        st = calib_linearize(&c, w.state_a, w.r, w.Jc, w.Jp);
+        if (st != SUBSFM_OK) return st;
+        for (i = 0; i < 2 * nf * np * nu; ++i) J[i] = 0.0;
+    }
+    /* from the engine's order (point by point) to the dense rows (frame by frame) */
+    for (p = 0; p < np; ++p) {
+        size_t k;
+        for (k = sl.obs.first[p]; k < sl.obs.first[p + 1]; ++k) {
+            size_t d = (size_t)sl.obs.cam[k] * np + p;
+            const int *idx = c.cam_index + (size_t)sl.obs.cam[k] * c.nnz;
             for (a = 0; a < 2; ++a) {
-                double *row = J + (2 * k + a) * (size_t)nu;
-                for (b = 0; b < c.nnz; ++b) {
-                    int ib = c.cam_index[(size_t)i * c.nnz + b];
-                    if (ib >= 0) row[ib] += w.Jc[k * 2 * c.nnz + (size_t)a * c.nnz + b];
-                }
+                double *row;
+                r[2 * d + a] = w.r[2 * k + a];
+                if (J == NULL) continue;
+                row = J + (2 * d + a) * (size_t)nu;
+                for (b = 0; b < c.nnz; ++b)
+                    if (idx[b] >= 0) row[idx[b]] += w.Jc[k * 2 * c.nnz + (size_t)a * c.nnz + b];
                 for (b = 0; b < 3; ++b) row[pb.nc + 3 * p + b] = w.Jp[6 * k + 3 * a + b];
             }
         }
+    }
     return SUBSFM_OK;
 }

@@ -8,7 +8,8 @@
  * (Marquardt's scaling, floored). V is block diagonal (3x3 per point): with
  * V_p + mu D_p = L_p L_p^T and A_p = W_p L_p^{-T}, h_p = L_p^{-1} g_p,
  *     (U + mu Dc - A A^T) dc = -gc + A h,   dp_p = -L_p^{-T} (h_p + A_p^T dc),
- * one gemm for the reduced camera system, solved by Cholesky. The damping mu
+ * the reduced camera system, formed over the observations point by point
+ * (lm_schur.c) and solved by Cholesky. The damping mu
  * follows Nielsen's rule: after an accepted step with gain ratio rho,
  * mu *= max(1/3, 1 - (2 rho - 1)^3); after a rejected one mu *= nu, nu *= 2.
  *
@@ -25,8 +26,6 @@
 
 /* A damping this large relative to diag(J^T J) moves nothing: no decrease. */
 #define LM_MU_MAX 1e20
-/* Floor of the Marquardt scaling, relative to the largest diagonal entry. */
-#define LM_DIAG_FLOOR 1e-12
 
 void subsfm_refine_options_init(subsfm_refine_options *opts)
 {
@@ -93,35 +92,41 @@ void sf_refine_write_report(subsfm_refine_report *report, const sf_lm_result *re
     report->termination = res->termination;
 }
 
-void sf_lm_layout(sf_arena *a, int nf, int np, int nc, int nnz, size_t state_len, sf_lm_work *w)
+void sf_lm_layout(sf_arena *a, int nf, int np, size_t n_obs, int nc, int nnz, size_t state_len,
+                  sf_lm_work *w)
 {
     int ov = 0;
-    size_t nobs = sf_size_mul((size_t)nf, (size_t)np, &ov);
     size_t ncc = sf_size_mul((size_t)nc, (size_t)nc, &ov);
     size_t n3 = sf_size_mul(3, (size_t)np, &ov);
-    size_t ncp = sf_size_mul3((size_t)nc, 3, (size_t)np, &ov);
+    size_t slots = sf_size_mul((size_t)nf, (size_t)nnz, &ov);
+    size_t blocks = sf_size_mul3((size_t)nf, (size_t)nf + 1, (size_t)nnz * nnz, &ov) / 2;
     if (ov) a->overflow = 1;
     w->state_a = sf_arena_doubles(a, state_len);
     w->state_b = sf_arena_doubles(a, state_len);
-    w->r = sf_arena_doubles(a, sf_size_mul(nobs, 2, &a->overflow));
-    w->r_new = sf_arena_doubles(a, sf_size_mul(nobs, 2, &a->overflow));
-    w->weight = sf_arena_doubles(a, nobs);
-    w->Jc = sf_arena_doubles(a, sf_size_mul3(nobs, 2, (size_t)nnz, &a->overflow));
-    w->Jp = sf_arena_doubles(a, sf_size_mul(nobs, 6, &a->overflow));
-    w->U = sf_arena_doubles(a, ncc);
-    w->S = sf_arena_doubles(a, ncc);
-    w->W = sf_arena_doubles(a, ncp);
-    w->A = sf_arena_doubles(a, ncp);
+    w->r = sf_arena_doubles(a, sf_size_mul(n_obs, 2, &a->overflow));
+    w->r_new = sf_arena_doubles(a, sf_size_mul(n_obs, 2, &a->overflow));
+    w->weight = sf_arena_doubles(a, n_obs);
+    w->Jc = sf_arena_doubles(a, sf_size_mul3(n_obs, 2, (size_t)nnz, &a->overflow));
+    w->Jp = sf_arena_doubles(a, sf_size_mul(n_obs, 6, &a->overflow));
+    w->G = sf_arena_doubles(a, sf_size_mul(n_obs, 6, &a->overflow));
     w->V = sf_arena_doubles(a, sf_size_mul(9, (size_t)np, &a->overflow));
     w->L = sf_arena_doubles(a, sf_size_mul(9, (size_t)np, &a->overflow));
-    w->gc = sf_arena_doubles(a, (size_t)nc);
     w->gp = sf_arena_doubles(a, n3);
-    w->Dc = sf_arena_doubles(a, (size_t)nc);
     w->Dp = sf_arena_doubles(a, n3);
     w->h = sf_arena_doubles(a, n3);
-    w->dc = sf_arena_doubles(a, (size_t)nc);
     w->dp = sf_arena_doubles(a, n3);
+    w->gcb = sf_arena_doubles(a, slots);
+    w->ucb = sf_arena_doubles(a, slots);
+    w->dcb = sf_arena_doubles(a, slots);
+    w->rhsb = sf_arena_doubles(a, slots);
+    w->Sb = sf_arena_doubles(a, blocks);
+    w->S = sf_arena_doubles(a, ncc);
+    w->gc = sf_arena_doubles(a, (size_t)nc);
+    w->Dc = sf_arena_doubles(a, (size_t)nc);
+    w->Uc = sf_arena_doubles(a, (size_t)nc);
+    w->dc = sf_arena_doubles(a, (size_t)nc);
     w->rhs = sf_arena_doubles(a, (size_t)nc);
+    w->free_cam = sf_arena_ints(a, (size_t)nf);
 }
 
 subsfm_status sf_lm_loss_init(sf_lm_loss *loss, int type, double scale)
@@ -149,105 +154,13 @@ static double loss_value(const sf_lm_loss *l, double s)
     }
 }
 
-static double loss_weight(const sf_lm_loss *l, double s)
-{
-    switch (l->type) {
-    case SUBSFM_LOSS_HUBER: return s <= l->c2 ? 1.0 : sqrt(l->c2 / s);
-    case SUBSFM_LOSS_CAUCHY: return 1.0 / (1.0 + s / l->c2);
-    default: return 1.0;
-    }
-}
-
-/* Observation k is made (problem's visibility mask; NULL: all are). */
-static int observed(const sf_lm_problem *pb, size_t k)
-{
-    return pb->visible == NULL || pb->visible[k] != 0;
-}
-
 /* sum rho(s) over the observations made. */
-static double robust_cost(const sf_lm_problem *pb, const sf_lm_loss *l, const double *r,
-                          size_t nobs)
+static double robust_cost(const sf_lm_loss *l, const double *r, size_t nobs)
 {
     double c = 0.0;
     size_t k;
-    for (k = 0; k < nobs; ++k)
-        if (observed(pb, k)) c += loss_value(l, r[2 * k] * r[2 * k] + r[2 * k + 1] * r[2 * k + 1]);
+    for (k = 0; k < nobs; ++k) c += loss_value(l, r[2 * k] * r[2 * k] + r[2 * k + 1] * r[2 * k + 1]);
     return c;
-}
-
-static void zero(double *v, size_t n)
-{
-    size_t i;
-    for (i = 0; i < n; ++i) v[i] = 0.0;
-}
-
-/* U, V, W, g and D from the Jacobians and the weights rho'(s); returns the
- * weighted sum of squares sum w s (for the gradient test). */
-static double accumulate_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss,
-                                          sf_lm_work *w)
-{
-    const int nc = pb->nc, np = pb->np, nnz = pb->nnz;
-    double wss = 0.0;
-    int i, p;
-    zero(w->U, (size_t)nc * nc);
-    zero(w->W, (size_t)nc * 3 * np);
-    zero(w->V, (size_t)9 * np);
-    zero(w->gc, (size_t)nc);
-    zero(w->gp, (size_t)3 * np);
-    for (i = 0; i < pb->nf; ++i) {
-        const int *idx = pb->cam_index + (size_t)i * nnz;
-        for (p = 0; p < np; ++p) {
-            size_t k = (size_t)i * np + p;
-            const double *r = w->r + 2 * k;
-            const double *jc = w->Jc + k * 2 * nnz; /* rows 0 and 1, nnz columns each */
-            const double *jp = w->Jp + k * 6;
-            double s = r[0] * r[0] + r[1] * r[1];
-            double wt;
-            double *V = w->V + 9 * (size_t)p, *gp = w->gp + 3 * (size_t)p;
-            int a, b;
-            if (!observed(pb, k)) {
-                w->weight[k] = 0.0; /* a missing observation adds nothing */
-                continue;
-            }
-            wt = loss_weight(loss, s);
-            w->weight[k] = wt;
-            wss += wt * s;
-            for (a = 0; a < 3; ++a) {
-                gp[a] += wt * (jp[a] * r[0] + jp[3 + a] * r[1]);
-                for (b = 0; b < 3; ++b) V[3 * a + b] += wt * (jp[a] * jp[b] + jp[3 + a] * jp[3 + b]);
-            }
-            for (a = 0; a < nnz; ++a) {
-                int ia = idx[a];
-                double j0 = jc[a], j1 = jc[nnz + a];
-                if (ia < 0) continue;
-                w->gc[ia] += wt * (j0 * r[0] + j1 * r[1]);
-                for (b = 0; b < nnz; ++b) {
-                    int ib = idx[b];
-                    if (ib < 0) continue;
-                    w->U[(size_t)ib * nc + ia] += wt * (j0 * jc[b] + j1 * jc[nnz + b]);
-                }
-                for (b = 0; b < 3; ++b)
-                    w->W[(size_t)(3 * p + b) * nc + ia] += wt * (j0 * jp[b] + j1 * jp[3 + b]);
-            }
-        }
-    }
-    return wss;
-}
-
-/* Marquardt's scaling: the diagonal of J^T w J, floored so that a parameter
- * the data barely see still gets a positive damping. */
-static void scaling_diagonal(const sf_lm_problem *pb, sf_lm_work *w)
-{
-    const int nc = pb->nc, np = pb->np;
-    double dmax = 0.0, floor_v;
-    int j, p, a;
-    for (j = 0; j < nc; ++j) dmax = fmax(dmax, w->U[(size_t)j * nc + j]);
-    for (p = 0; p < np; ++p)
-        for (a = 0; a < 3; ++a) dmax = fmax(dmax, w->V[9 * (size_t)p + 4 * a]);
-    floor_v = fmax(dmax * LM_DIAG_FLOOR, DBL_MIN);
-    for (j = 0; j < nc; ++j) w->Dc[j] = fmax(w->U[(size_t)j * nc + j], floor_v);
-    for (p = 0; p < np; ++p)
-        for (a = 0; a < 3; ++a) w->Dp[3 * p + a] = fmax(w->V[9 * (size_t)p + 4 * a], floor_v);
 }
 
 /* MINPACK's gradient test: the largest cosine between a column of the
@@ -259,7 +172,7 @@ static double gradient_cosine(const sf_lm_problem *pb, const sf_lm_work *w, doub
     int j, p, a;
     if (!(rn > 0.0)) return 0.0;
     for (j = 0; j < nc; ++j) {
-        double d = w->U[(size_t)j * nc + j];
+        double d = w->Uc[j];
         if (d > 0.0) m = fmax(m, fabs(w->gc[j]) / (sqrt(d) * rn));
     }
     for (p = 0; p < np; ++p)
@@ -270,89 +183,15 @@ static double gradient_cosine(const sf_lm_problem *pb, const sf_lm_work *w, doub
     return m;
 }
 
-/* Lower Cholesky factor of a symmetric 3x3 (row-major); 0 if not positive definite. */
-static int cholesky3(double L[9], const double M[9])
+/* A camera moves when one of its slots is an unknown. */
+static void mark_free_cameras(const sf_lm_problem *pb, sf_lm_work *w)
 {
-    double l00, l10, l11, l20, l21, l22, t;
-    if (!(M[0] > 0.0)) return 0;
-    l00 = sqrt(M[0]);
-    l10 = M[3] / l00;
-    l20 = M[6] / l00;
-    t = M[4] - l10 * l10;
-    if (!(t > 0.0)) return 0;
-    l11 = sqrt(t);
-    l21 = (M[7] - l20 * l10) / l11;
-    t = M[8] - l20 * l20 - l21 * l21;
-    if (!(t > 0.0)) return 0;
-    l22 = sqrt(t);
-    L[0] = l00; L[1] = 0.0; L[2] = 0.0;
-    L[3] = l10; L[4] = l11; L[5] = 0.0;
-    L[6] = l20; L[7] = l21; L[8] = l22;
-    return 1;
-}
-
-/* y = L^{-1} b (forward substitution) and y = L^{-T} b (back substitution). */
-static void lower_solve3(double y[3], const double L[9], const double b[3])
-{
-    y[0] = b[0] / L[0];
-    y[1] = (b[1] - L[3] * y[0]) / L[4];
-    y[2] = (b[2] - L[6] * y[0] - L[7] * y[1]) / L[8];
-}
-
-static void lower_t_solve3(double y[3], const double L[9], const double b[3])
-{
-    y[2] = b[2] / L[8];
-    y[1] = (b[1] - L[7] * y[2]) / L[4];
-    y[0] = (b[0] - L[3] * y[1] - L[6] * y[2]) / L[0];
-}
-
-/* The damped step (dc, dp) by the Schur complement of the point blocks
- * (top of file). SUBSFM_ERR_RANK_DEFICIENT when a damped block is not
- * positive definite (the caller raises the damping). */
-static subsfm_status damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *w)
-{
-    const int nc = pb->nc, np = pb->np;
-    subsfm_status st;
-    int p, j, a;
-    for (p = 0; p < np; ++p) {
-        double M[9], *L = w->L + 9 * (size_t)p, y[3];
-        for (a = 0; a < 9; ++a) M[a] = w->V[9 * (size_t)p + a];
-        for (a = 0; a < 3; ++a) M[4 * a] += mu * w->Dp[3 * p + a];
-        if (!cholesky3(L, M)) return SUBSFM_ERR_RANK_DEFICIENT;
-        lower_solve3(w->h + 3 * p, L, w->gp + 3 * p);
-        /* row c of A_p solves L a = (row c of W_p)^T */
-        for (j = 0; j < nc; ++j) {
-            double b[3];
-            for (a = 0; a < 3; ++a) b[a] = w->W[(size_t)(3 * p + a) * nc + j];
-            lower_solve3(y, L, b);
-            for (a = 0; a < 3; ++a) w->A[(size_t)(3 * p + a) * nc + j] = y[a];
-        }
+    int i, a;
+    for (i = 0; i < pb->nf; ++i) {
+        w->free_cam[i] = 0;
+        for (a = 0; a < pb->nnz; ++a)
+            if (pb->cam_index[(size_t)i * pb->nnz + a] >= 0) w->free_cam[i] = 1;
     }
-    if (nc > 0) {
-        size_t e, ncc = (size_t)nc * nc;
-        for (e = 0; e < ncc; ++e) w->S[e] = w->U[e];
-        for (j = 0; j < nc; ++j) {
-            w->S[(size_t)j * nc + j] += mu * w->Dc[j];
-            w->rhs[j] = -w->gc[j];
-        }
-        sf_gemm('N', 'T', nc, nc, 3 * np, -1.0, w->A, nc, w->A, nc, 1.0, w->S, nc);
-        sf_gemm('N', 'N', nc, 1, 3 * np, 1.0, w->A, nc, w->h, 3 * np, 1.0, w->rhs, nc);
-        st = sf_cholesky(nc, w->S, nc);
-        if (st != SUBSFM_OK) return st;
-        st = sf_cholesky_solve(nc, 1, w->S, nc, w->rhs, nc);
-        if (st != SUBSFM_OK) return st;
-        for (j = 0; j < nc; ++j) w->dc[j] = w->rhs[j];
-    }
-    for (p = 0; p < np; ++p) {
-        double b[3];
-        for (a = 0; a < 3; ++a) {
-            double s = w->h[3 * p + a];
-            for (j = 0; j < nc; ++j) s += w->A[(size_t)(3 * p + a) * nc + j] * w->dc[j];
-            b[a] = -s;
-        }
-        lower_t_solve3(w->dp + 3 * p, w->L + 9 * (size_t)p, b);
-    }
-    return SUBSFM_OK;
 }
 
 /* Decrease of the quadratic model: mu dx^T D dx - g^T dx (both terms >= 0). */
@@ -375,14 +214,15 @@ static double predicted_decrease(const sf_lm_problem *pb, double mu, const sf_lm
 subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_problem *pb,
                         const sf_lm_loss *loss, const subsfm_refine_options *opts, sf_lm_work *w)
 {
-    const size_t nobs = (size_t)pb->nf * pb->np;
+    const size_t nobs = pb->obs->n_obs;
     double *x = w->state_a, *xn = w->state_b;
     double cost, mu = opts->initial_damping, nu = 2.0;
     int relinearize = 1, it, stop = 0;
     subsfm_status st;
 
+    mark_free_cameras(pb, w);
     if (pb->residuals(pb->ctx, x, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
-    cost = robust_cost(pb, loss, w->r, nobs);
+    cost = robust_cost(loss, w->r, nobs);
     if (!isfinite(cost)) return SUBSFM_ERR_POINT_AT_INFINITY;
     res->initial_cost = cost;
     res->accepted = 0;
@@ -395,8 +235,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             double wss;
             st = pb->linearize(pb->ctx, x, w->r, w->Jc, w->Jp);
             if (st != SUBSFM_OK) return st;
-            wss = accumulate_normal_equations(pb, loss, w);
-            scaling_diagonal(pb, w);
+            wss = sf_lm_normal_equations(pb, loss, w);
             relinearize = 0;
             if (cost == 0.0 || gradient_cosine(pb, w, wss) <= opts->gradient_tolerance) {
                 stop = SUBSFM_REFINE_STOP_GRADIENT;
@@ -404,7 +243,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             }
         }
         res->iterations = it + 1;
-        st = damped_step(pb, mu, w);
+        st = sf_lm_damped_step(pb, mu, w);
         if (st == SUBSFM_ERR_RANK_DEFICIENT || st == SUBSFM_ERR_LAPACK) {
             /* Not positive definite at this damping: raise it, as for a rejected step. */
             cost_new = HUGE_VAL;
@@ -414,7 +253,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
         } else {
             size = pb->retract(pb->ctx, xn, x, w->dc, w->dp);
             cost_new = pb->residuals(pb->ctx, xn, w->r_new) != 0 ? HUGE_VAL
-                                                                  : robust_cost(pb, loss, w->r_new, nobs);
+                                                                  : robust_cost(loss, w->r_new, nobs);
         }
         pred = isfinite(cost_new) ? predicted_decrease(pb, mu, w) : 0.0;
         if (isfinite(cost_new) && cost_new < cost) {

@@ -10,36 +10,14 @@
  * of P_1 and of the 4 gauge directions e e_k^T (e = P_1 C_0, C_0 the centre
  * of camera 0): moving P_1 along e e_k^T is the change of P_1 under the
  * projective maps H = I + C_0 w^T that leave P_0 fixed (P_0 C_0 = 0). */
-#include "refine.h"
+#include "projective.h"
 #include "core/linalg.h"
 #include <math.h>
 
-#define NNZ_P 11
-#define GAUGE_COLS 5 /* vec(P_1) and the 4 vec(e e_k^T) */
+long sf_proj_camera_unknowns(int m) { return 11L * m - 15; }
 
-typedef struct proj_ctx {
-    int m, n;
-    int *expP, *expX;    /* the state's P_i, X_j are the caller's times 2^-exp */
-    const double *u;     /* u[m][n][2], the caller's */
-    int *cam_index;      /* [m][11] */
-    double C0[4];        /* centre of camera 0 */
-    double *BP;          /* [m][12][11] bases of the P_i (row-major); frame 0 unused */
-    double *BX;          /* [n][4][3] bases of the X_j */
-    double *gauge;       /* 12 x 5, then 12 x 12 (column-major) */
-    double *Q, *tau, *work;
-    size_t lwork;
-    size_t oX;           /* offset of the points in a state: P[m][12] then X[n][4] */
-} proj_ctx;
-
-typedef struct proj_slices {
-    int *cam_index, *order, *expP, *expX;
-    double *BP, *BX, *gauge, *Q, *tau, *work;
-    size_t lwork;
-} proj_slices;
-
-static long proj_camera_unknowns(int m) { return 11L * m - 15; }
-
-static void projective_layout(sf_arena *a, int m, int n, proj_slices *s, sf_lm_work *w)
+/* n_obs: the observations a mask marks (m n without one). */
+void sf_proj_layout(sf_arena *a, int m, int n, size_t n_obs, sf_proj_slices *s, sf_lm_work *w)
 {
     size_t l1 = 0, l2 = 0, state_len;
     int ov = 0;
@@ -49,7 +27,7 @@ static void projective_layout(sf_arena *a, int m, int n, proj_slices *s, sf_lm_w
     s->lwork = l1 > l2 ? l1 : l2;
     state_len = sf_size_add(sf_size_mul(12, (size_t)m, &ov), sf_size_mul(4, (size_t)n, &ov), &ov);
     if (ov) a->overflow = 1;
-    s->cam_index = sf_arena_ints(a, sf_size_mul((size_t)m, NNZ_P, &a->overflow));
+    s->cam_index = sf_arena_ints(a, sf_size_mul((size_t)m, NNZ_SLOTS, &a->overflow));
     s->order = sf_arena_ints(a, (size_t)n);
     s->expP = sf_arena_ints(a, (size_t)m);
     s->expX = sf_arena_ints(a, (size_t)n);
@@ -59,38 +37,16 @@ static void projective_layout(sf_arena *a, int m, int n, proj_slices *s, sf_lm_w
     s->Q = sf_arena_doubles(a, 144);
     s->tau = sf_arena_doubles(a, GAUGE_COLS);
     s->work = sf_arena_doubles(a, s->lwork);
-    sf_lm_layout(a, m, n, (int)proj_camera_unknowns(m), NNZ_P, state_len, w);
+    sf_lm_obs_layout(a, n, n_obs, &s->obs);
+    sf_lm_layout(a, m, n, n_obs, (int)sf_proj_camera_unknowns(m), NNZ_SLOTS, state_len, w);
 }
 
-static subsfm_status proj_check_sizes(int m, int n)
+subsfm_status sf_proj_check_sizes(int m, int n)
 {
     if (m < 2 || n < 1) return SUBSFM_ERR_BAD_SIZE;
     if (m > 100000 || n > 100000000 || (double)m * n * 2.0 > 2e9) return SUBSFM_ERR_SIZE_OVERFLOW;
-    if (2L * m * n < proj_camera_unknowns(m) + 3L * n) return SUBSFM_ERR_BAD_SIZE;
-    if (proj_camera_unknowns(m) > SF_LM_MAX_CAMERA_UNKNOWNS) return SUBSFM_ERR_BAD_SIZE;
-    return SUBSFM_OK;
-}
-
-subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
-                                                      const subsfm_refine_options *opts)
-{
-    subsfm_refine_options o;
-    subsfm_status st;
-    sf_arena a;
-    proj_slices s;
-    sf_lm_work w;
-    sf_lm_loss loss;
-    if (size == NULL) return SUBSFM_ERR_NULL_POINTER;
-    st = sf_refine_read_options(&o, opts);
-    if (st != SUBSFM_OK) return st;
-    st = sf_lm_loss_init(&loss, o.loss, o.loss_scale_px);
-    if (st != SUBSFM_OK) return st;
-    st = proj_check_sizes(m, n);
-    if (st != SUBSFM_OK) return st;
-    sf_arena_measure(&a);
-    projective_layout(&a, m, n, &s, &w);
-    if (a.overflow) return SUBSFM_ERR_SIZE_OVERFLOW;
-    *size = sf_arena_total(&a);
+    if (2L * m * n < sf_proj_camera_unknowns(m) + 3L * n) return SUBSFM_ERR_BAD_SIZE;
+    if (sf_proj_camera_unknowns(m) > SF_LM_MAX_CAMERA_UNKNOWNS) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;
 }
 
@@ -115,7 +71,7 @@ static void tangent_basis(double *B, const double *v, int len)
 }
 
 /* The basis of P_1: the 7 directions orthogonal to P_1 and to e e_k^T. */
-static subsfm_status gauge_basis_p1(proj_ctx *c, const double *P1)
+static subsfm_status gauge_basis_p1(sf_proj_ctx *c, const double *P1)
 {
     double e[3];
     int r, k;
@@ -137,7 +93,7 @@ static subsfm_status gauge_basis_p1(proj_ctx *c, const double *P1)
     return SUBSFM_OK;
 }
 
-static subsfm_status update_bases(proj_ctx *c, const double *s)
+static subsfm_status update_bases(sf_proj_ctx *c, const double *s)
 {
     int i, j;
     for (i = 2; i < c->m; ++i) tangent_basis(c->BP + (size_t)i * 12 * NNZ_P, s + 12 * (size_t)i, 12);
@@ -159,57 +115,77 @@ static int at_infinity(const double y[3], const double *P, const double *X)
 
 static int proj_residuals(void *ctx, const double *s, double *r)
 {
-    const proj_ctx *c = (const proj_ctx *)ctx;
-    int i, j;
-    for (i = 0; i < c->m; ++i)
-        for (j = 0; j < c->n; ++j) {
-            size_t k = (size_t)i * c->n + j;
-            const double *P = s + 12 * (size_t)i, *X = s + c->oX + 4 * (size_t)j;
+    const sf_proj_ctx *c = (const sf_proj_ctx *)ctx;
+    const sf_lm_obs *ob = c->obs;
+    int j;
+    for (j = 0; j < c->n; ++j) {
+        const double *X = s + c->oX + 4 * (size_t)j;
+        size_t k;
+        for (k = ob->first[j]; k < ob->first[j + 1]; ++k) {
+            const int i = ob->cam[k];
+            const double *P = s + 12 * (size_t)i, *uk = c->u + 2 * ((size_t)i * c->n + j);
             double y[3];
             project(y, P, X);
             if (at_infinity(y, P, X)) return 1;
-            r[2 * k] = y[0] / y[2] - c->u[2 * k];
-            r[2 * k + 1] = y[1] / y[2] - c->u[2 * k + 1];
+            r[2 * k] = y[0] / y[2] - uk[0];
+            r[2 * k + 1] = y[1] / y[2] - uk[1];
         }
+    }
     return 0;
 }
 
-static subsfm_status proj_linearize(void *ctx, const double *s, double *r, double *Jc, double *Jp)
+/* Jc = (dr/dvec P_i) B_i (2 x 11) and Jp = (dr/dX_j) B_j (2 x 3) of one
+ * observation. dr/dP_i[a][b] = D[:, a] X_b, so (dr/dvec P) B = D (X-weighted
+ * rows of B): XB[a][q] = sum_b X_b B[4a + b][q]. */
+static void observation_jacobian(double *Jc, double *Jp, const double *P, const double *B,
+                                 const double *X, const double *BX, int moving)
 {
-    proj_ctx *c = (proj_ctx *)ctx;
+    double y[3], D[6], PP[8], XB[3 * NNZ_P], iz;
+    int a, b, q;
+    project(y, P, X);
+    iz = 1.0 / y[2];
+    D[0] = iz; D[1] = 0.0; D[2] = -y[0] * iz * iz;
+    D[3] = 0.0; D[4] = iz; D[5] = -y[1] * iz * iz;
+    for (a = 0; a < 2; ++a)
+        for (b = 0; b < 4; ++b) PP[4 * a + b] = D[3 * a] * P[b] + D[3 * a + 1] * P[4 + b] + D[3 * a + 2] * P[8 + b];
+    for (a = 0; a < 2; ++a)
+        for (q = 0; q < 3; ++q) {
+            double v = 0.0;
+            for (b = 0; b < 4; ++b) v += PP[4 * a + b] * BX[3 * b + q];
+            Jp[3 * a + q] = v;
+        }
+    if (!moving) {
+        for (q = 0; q < 2 * NNZ_SLOTS; ++q) Jc[q] = 0.0;
+        return;
+    }
+    for (a = 0; a < 3; ++a)
+        for (q = 0; q < NNZ_P; ++q) {
+            const double *Bq = B + 4 * a * NNZ_P + q;
+            XB[NNZ_P * a + q] = X[0] * Bq[0] + X[1] * Bq[NNZ_P] + X[2] * Bq[2 * NNZ_P] + X[3] * Bq[3 * NNZ_P];
+        }
+    for (q = 0; q < NNZ_P; ++q) {
+        Jc[q] = D[0] * XB[q] + D[2] * XB[2 * NNZ_P + q];
+        Jc[NNZ_SLOTS + q] = D[4] * XB[NNZ_P + q] + D[5] * XB[2 * NNZ_P + q];
+    }
+    Jc[NNZ_P] = Jc[NNZ_SLOTS + NNZ_P] = 0.0; /* the padding slot */
+}
+
+subsfm_status sf_proj_linearize(void *ctx, const double *s, double *r, double *Jc, double *Jp)
+{
+    sf_proj_ctx *c = (sf_proj_ctx *)ctx;
+    const sf_lm_obs *ob = c->obs;
     subsfm_status st;
-    int i, j, a, b, q;
+    int j;
     if (proj_residuals(ctx, s, r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     st = update_bases(c, s);
     if (st != SUBSFM_OK) return st;
-    for (i = 0; i < c->m; ++i) {
-        const double *P = s + 12 * (size_t)i, *B = c->BP + (size_t)i * 12 * NNZ_P;
-        for (j = 0; j < c->n; ++j) {
-            size_t k = (size_t)i * c->n + j;
-            const double *X = s + c->oX + 4 * (size_t)j, *BX = c->BX + 12 * (size_t)j;
-            double y[3], D[6], dP[24], PP[8], iz;
-            project(y, P, X);
-            iz = 1.0 / y[2];
-            D[0] = iz; D[1] = 0.0; D[2] = -y[0] * iz * iz;
-            D[3] = 0.0; D[4] = iz; D[5] = -y[1] * iz * iz;
-            /* dr/dvec(P) (2 x 12) and dr/dX = D P (2 x 4) */
-            for (a = 0; a < 2; ++a)
-                for (b = 0; b < 12; ++b) dP[12 * a + b] = D[3 * a + b / 4] * X[b % 4];
-            for (a = 0; a < 2; ++a)
-                for (b = 0; b < 4; ++b) PP[4 * a + b] = D[3 * a] * P[b] + D[3 * a + 1] * P[4 + b] + D[3 * a + 2] * P[8 + b];
-            for (a = 0; a < 2; ++a) {
-                for (q = 0; q < NNZ_P; ++q) {
-                    double v = 0.0;
-                    if (i > 0)
-                        for (b = 0; b < 12; ++b) v += dP[12 * a + b] * B[b * NNZ_P + q];
-                    Jc[k * 2 * NNZ_P + (size_t)a * NNZ_P + q] = v;
-                }
-                for (q = 0; q < 3; ++q) {
-                    double v = 0.0;
-                    for (b = 0; b < 4; ++b) v += PP[4 * a + b] * BX[3 * b + q];
-                    Jp[6 * k + 3 * a + q] = v;
-                }
-            }
+    for (j = 0; j < c->n; ++j) {
+        const double *X = s + c->oX + 4 * (size_t)j, *BX = c->BX + 12 * (size_t)j;
+        size_t k;
+        for (k = ob->first[j]; k < ob->first[j + 1]; ++k) {
+            const int i = ob->cam[k];
+            observation_jacobian(Jc + 2 * NNZ_SLOTS * k, Jp + 6 * k, s + 12 * (size_t)i,
+                                 c->BP + (size_t)i * 12 * NNZ_P, X, BX, i > 0);
         }
     }
     return SUBSFM_OK;
@@ -231,14 +207,14 @@ static double sphere_step(double *out, const double *v, const double *B, const d
     return dn / l;
 }
 
-static double proj_retract(void *ctx, double *out, const double *in, const double *dc, const double *dp)
+double sf_proj_retract(void *ctx, double *out, const double *in, const double *dc, const double *dp)
 {
-    const proj_ctx *c = (const proj_ctx *)ctx;
+    const sf_proj_ctx *c = (const sf_proj_ctx *)ctx;
     double size = 0.0, d[NNZ_P];
     int i, j, q;
     for (q = 0; q < 12; ++q) out[q] = in[q];
     for (i = 1; i < c->m; ++i) {
-        const int *idx = c->cam_index + (size_t)i * NNZ_P;
+        const int *idx = c->cam_index + (size_t)i * NNZ_SLOTS;
         for (q = 0; q < NNZ_P; ++q) d[q] = idx[q] < 0 ? 0.0 : dc[idx[q]];
         size = fmax(size, sphere_step(out + 12 * (size_t)i, in + 12 * (size_t)i,
                                       c->BP + (size_t)i * 12 * NNZ_P, d, 12, NNZ_P));
@@ -256,18 +232,6 @@ static double det3_cols(const double *P, int c0, int c1, int c2)
            P[c2] * (P[4 + c0] * P[8 + c1] - P[4 + c1] * P[8 + c0]);
 }
 
-/* Tracks repeated bit for bit count once (tracks.c): the distinct ones must
- * give at least as many residuals as they have unknowns. */
-static subsfm_status check_distinct_tracks(const proj_slices *sl, const double *u,
-                                           const unsigned char *visible, int m, int n)
-{
-    int nd;
-    long od;
-    sf_refine_distinct_tracks(&nd, &od, sl->order, u, visible, m, n);
-    if (2 * od < proj_camera_unknowns(m) + 3L * nd) return SUBSFM_ERR_DEGENERATE;
-    return SUBSFM_OK;
-}
-
 /* The exponent e of 2^e with max |v_k| 2^-e in [0.5, 1) (no overflow of a norm). */
 static int magnitude_exponent(const double *v, int len)
 {
@@ -283,7 +247,7 @@ static int magnitude_exponent(const double *v, int len)
  * and the Jacobian's columns no longer depend on the caller's units (P in
  * units 1e12 times larger than X would put the camera columns 1e24 below
  * the point columns, under the floor of Marquardt's scaling). */
-static void normalise_norms(proj_ctx *c, double *s)
+static void normalise_norms(sf_proj_ctx *c, double *s)
 {
     int i, j, q;
     for (i = 0; i < c->m; ++i) {
@@ -297,15 +261,17 @@ static void normalise_norms(proj_ctx *c, double *s)
     }
 }
 
-static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj_slices *sl,
-                                      sf_lm_work *w, const double *u, const double *P,
-                                      const double *X, int m, int n)
+subsfm_status sf_proj_setup(sf_proj_ctx *c, sf_lm_problem *pb, sf_proj_slices *sl, sf_lm_work *w,
+                            const double *u, const unsigned char *visible, const double *P,
+                            const double *X, int m, int n)
 {
     double *s = w->state_a, e[3], p0n, p1n;
     int i, j, q, next = 0;
     c->m = m;
     c->n = n;
     c->u = u;
+    sf_lm_obs_build(&sl->obs, visible, m, n);
+    c->obs = &sl->obs;
     c->cam_index = sl->cam_index;
     c->expP = sl->expP;
     c->expX = sl->expX;
@@ -336,127 +302,37 @@ static subsfm_status projective_setup(proj_ctx *c, sf_lm_problem *pb, const proj
     if (!(sf_norm(c->C0, 4) > 1e-12 * p0n * p0n * p0n)) return SUBSFM_ERR_DEGENERATE;
     project(e, P + 12, c->C0);
     if (!(sf_norm3(e) > 1e-10 * p1n * sf_norm(c->C0, 4))) return SUBSFM_ERR_DEGENERATE;
-    for (q = 0; q < NNZ_P; ++q) c->cam_index[q] = -1;
+    for (q = 0; q < NNZ_SLOTS; ++q) c->cam_index[q] = -1;
     for (i = 1; i < m; ++i)
-        for (q = 0; q < NNZ_P; ++q)
-            c->cam_index[(size_t)i * NNZ_P + q] = (i == 1 && q >= 12 - GAUGE_COLS) ? -1 : next++;
+        for (q = 0; q < NNZ_SLOTS; ++q)
+            c->cam_index[(size_t)i * NNZ_SLOTS + q] =
+                (q == NNZ_P || (i == 1 && q >= 12 - GAUGE_COLS)) ? -1 : next++;
     pb->nf = m;
     pb->np = n;
-    pb->nc = (int)proj_camera_unknowns(m);
-    pb->nnz = NNZ_P;
+    pb->nc = (int)sf_proj_camera_unknowns(m);
+    pb->nnz = NNZ_SLOTS;
     pb->cam_index = c->cam_index;
-    pb->visible = NULL;
+    pb->obs = c->obs;
     pb->state_len = c->oX + 4 * (size_t)n;
     pb->ctx = c;
     pb->residuals = proj_residuals;
-    pb->linearize = proj_linearize;
-    pb->retract = proj_retract;
+    pb->linearize = sf_proj_linearize;
+    pb->retract = sf_proj_retract;
     if (proj_residuals(c, s, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     return SUBSFM_OK;
 }
 
-static subsfm_status proj_bind_workspace(proj_slices *sl, sf_lm_work *w, int m, int n, void *ws,
-                                         size_t ws_size)
+subsfm_status sf_proj_bind_workspace(sf_proj_slices *sl, sf_lm_work *w, int m, int n, size_t n_obs,
+                                     void *ws, size_t ws_size)
 {
     sf_arena a;
     subsfm_status st;
     sf_arena_measure(&a);
-    projective_layout(&a, m, n, sl, w);
+    sf_proj_layout(&a, m, n, n_obs, sl, w);
     st = sf_workspace_check(ws, ws_size, sf_arena_total(&a));
     if (st != SUBSFM_OK) return st;
     sf_arena_init(&a, ws, ws_size);
-    projective_layout(&a, m, n, sl, w);
+    sf_proj_layout(&a, m, n, n_obs, sl, w);
     return a.exhausted || a.overflow ? SUBSFM_ERR_INTERNAL : SUBSFM_OK;
 }
 
-subsfm_status subsfm_refine_projective_solve(double *P_out, double *X_out, subsfm_refine_report *report,
-                                             double *cost_history, const double *u, const double *P,
-                                             const double *X, int m, int n,
-                                             const subsfm_refine_options *opts, void *workspace,
-                                             size_t workspace_size)
-{
-    subsfm_refine_options o;
-    subsfm_status st, run;
-    proj_slices sl;
-    sf_lm_work w;
-    proj_ctx c;
-    sf_lm_problem pb;
-    sf_lm_loss loss;
-    sf_lm_result res;
-    int i, j, q;
-    if (P_out == NULL || X_out == NULL || u == NULL || P == NULL || X == NULL || workspace == NULL)
-        return SUBSFM_ERR_NULL_POINTER;
-    st = sf_refine_read_options(&o, opts);
-    if (st != SUBSFM_OK) return st;
-    st = sf_lm_loss_init(&loss, o.loss, o.loss_scale_px);
-    if (st != SUBSFM_OK) return st;
-    st = sf_refine_check_report(report);
-    if (st != SUBSFM_OK) return st;
-    st = proj_check_sizes(m, n);
-    if (st != SUBSFM_OK) return st;
-    st = proj_bind_workspace(&sl, &w, m, n, workspace, workspace_size);
-    if (st != SUBSFM_OK) return st;
-    if (!sf_refine_observations_usable(u, NULL, m, n) || !sf_all_finite(P, 12 * (size_t)m) ||
-        !sf_all_finite(X, 4 * (size_t)n))
-        return SUBSFM_ERR_NONFINITE;
-    st = check_distinct_tracks(&sl, u, NULL, m, n);
-    if (st != SUBSFM_OK) return st;
-    st = projective_setup(&c, &pb, &sl, &w, u, P, X, m, n);
-    if (st != SUBSFM_OK) return st;
-    run = sf_lm_run(&res, cost_history, &pb, &loss, &o, &w);
-    if (run < 0) return run;
-    for (i = 0; i < m; ++i)
-        for (q = 0; q < 12; ++q) P_out[12 * i + q] = ldexp(res.state[12 * (size_t)i + q], c.expP[i]);
-    for (j = 0; j < n; ++j)
-        for (q = 0; q < 4; ++q)
-            X_out[(size_t)q * n + j] = ldexp(res.state[c.oX + 4 * (size_t)j + q], c.expX[j]);
-    sf_refine_write_report(report, &res);
-    return run;
-}
-
-subsfm_status sf_refine_projective_probe(double *r, double *J, int *n_unknowns, const double *delta,
-                                         const double *u, const double *P, const double *X, int m,
-                                         int n, void *ws, size_t ws_size)
-{
-    proj_slices sl;
-    sf_lm_work w;
-    proj_ctx c;
-    sf_lm_problem pb;
-    subsfm_status st;
-    int i, j, a, b, nu;
-    if (n_unknowns == NULL || u == NULL || P == NULL || X == NULL) return SUBSFM_ERR_NULL_POINTER;
-    st = proj_check_sizes(m, n);
-    if (st != SUBSFM_OK) return st;
-    nu = (int)proj_camera_unknowns(m) + 3 * n;
-    *n_unknowns = nu;
-    if (r == NULL) return SUBSFM_OK;
-    st = proj_bind_workspace(&sl, &w, m, n, ws, ws_size);
-    if (st != SUBSFM_OK) return st;
-    st = projective_setup(&c, &pb, &sl, &w, u, P, X, m, n);
-    if (st != SUBSFM_OK) return st;
-    st = proj_linearize(&c, w.state_a, w.r, w.Jc, w.Jp);
-    if (st != SUBSFM_OK) return st;
-    if (delta != NULL) {
-        size_t k;
-        proj_retract(&c, w.state_b, w.state_a, delta, delta + pb.nc);
-        for (k = 0; k < pb.state_len; ++k) w.state_a[k] = w.state_b[k];
-        st = proj_linearize(&c, w.state_a, w.r, w.Jc, w.Jp);
-        if (st != SUBSFM_OK) return st;
-    }
-    for (i = 0; i < 2 * m * n; ++i) r[i] = w.r[i];
-    if (J == NULL) return SUBSFM_OK;
-    for (i = 0; i < 2 * m * n * nu; ++i) J[i] = 0.0;
-    for (i = 0; i < m; ++i)
-        for (j = 0; j < n; ++j) {
-            size_t k = (size_t)i * n + j;
-            for (a = 0; a < 2; ++a) {
-                double *row = J + (2 * k + a) * (size_t)nu;
-                for (b = 0; b < NNZ_P; ++b) {
-                    int ib = c.cam_index[(size_t)i * NNZ_P + b];
-                    if (ib >= 0) row[ib] += w.Jc[k * 2 * NNZ_P + (size_t)a * NNZ_P + b];
-                }
-                for (b = 0; b < 3; ++b) row[pb.nc + 3 * j + b] = w.Jp[6 * k + 3 * a + b];
-            }
-        }
-    return SUBSFM_OK;
-}

@@ -13,7 +13,7 @@
 #include "core/core.h"
 
 /* Largest number of camera unknowns one observation depends on. */
-#define SF_LM_MAX_CAM_NNZ 11
+#define SF_LM_MAX_CAM_NNZ 12
 /* Largest reduced camera system: LAPACK indexes its nc x nc matrix with an
  * int, so nc^2 must stay below 2^31 (46340^2 = 2147395600). */
 #define SF_LM_MAX_CAMERA_UNKNOWNS 46340
@@ -21,21 +21,29 @@
  * projective: pixels): beyond it a squared residual could overflow. */
 #define SF_REFINE_MAX_OBSERVATION 1e100
 
+/* The observations, point by point: those of point p are k = first[p] ..
+ * first[p+1] - 1, made by the cameras cam[k] in increasing order. Only the
+ * observations made are listed (a visibility mask drops the others), so the
+ * engine's cost is linear in their number. */
+typedef struct sf_lm_obs {
+    size_t n_obs;
+    size_t *first; /* [np + 1] */
+    int *cam;      /* [n_obs] */
+} sf_lm_obs;
+
 typedef struct sf_lm_problem {
-    int nf;               /* cameras; observation k = i * np + p */
+    int nf;               /* cameras */
     int np;               /* points, 3 unknowns each */
     int nc;               /* unknowns of the reduced camera system */
     int nnz;              /* camera unknowns per observation, <= SF_LM_MAX_CAM_NNZ */
     const int *cam_index; /* [nf][nnz]: index into the camera unknowns, -1 for none */
-    /* visible[nf*np]: 1 where observation k is made, 0 where not (its residual
-     * and Jacobian are zero and it gets weight 0); NULL: every one is made. */
-    const unsigned char *visible;
+    const sf_lm_obs *obs; /* the observations made */
     size_t state_len;     /* doubles of one state */
     void *ctx;
-    /* r[nf*np][2] at state; 0, or nonzero when the state is not admissible
+    /* r[n_obs][2] at state; 0, or nonzero when the state is not admissible
      * (a point behind a camera or at infinity). */
     int (*residuals)(void *ctx, const double *state, double *r);
-    /* r, Jc[nf*np][2][nnz] (columns as cam_index of the camera), Jp[nf*np][2][3]
+    /* r, Jc[n_obs][2][nnz] (columns as cam_index of the camera), Jp[n_obs][2][3]
      * at state; may update ctx (local bases) for the next retract. */
     subsfm_status (*linearize)(void *ctx, const double *state, double *r, double *Jc,
                                double *Jp);
@@ -51,19 +59,39 @@ typedef struct sf_lm_loss {
     double c2;    /* squared scale, in the units of the squared residuals */
 } sf_lm_loss;
 
-/* Slices of the engine's workspace (NULL while measuring). */
+/* Slices of the engine's workspace (NULL while measuring). Per observation
+ * k: r, Jc, Jp, weight and G_k = w_k Jp_k L_p^{-T}; per point: the 3x3 blocks
+ * V_p and their damped Cholesky factors L_p; per camera slot (nf x nnz):
+ * gradient, diagonal of U and the step; the reduced camera system in camera
+ * blocks (the lower block triangle, nnz x nnz each) and gathered (nc x nc). */
 typedef struct sf_lm_work {
     double *state_a, *state_b;
-    double *r, *r_new, *weight;
-    double *Jc, *Jp;
-    double *U, *S, *W, *A;          /* nc x nc, nc x nc, nc x 3np, nc x 3np (column-major) */
+    double *r, *r_new, *weight;     /* n_obs x 2, n_obs x 2, n_obs */
+    double *Jc, *Jp, *G;            /* n_obs x 2 x nnz, n_obs x 2 x 3, n_obs x 2 x 3 */
     double *V, *L;                  /* np x 3 x 3 */
-    double *gc, *gp, *Dc, *Dp, *h;  /* nc, 3np, nc, 3np, 3np */
-    double *dc, *dp, *rhs;          /* nc, 3np, nc */
+    double *gp, *Dp, *h, *dp;       /* 3 np each */
+    double *gcb, *ucb, *dcb, *rhsb; /* nf x nnz each */
+    double *Sb;                     /* nf (nf + 1) / 2 blocks of nnz x nnz */
+    double *S;                      /* nc x nc (column-major, lower triangle) */
+    double *gc, *Dc, *Uc, *dc, *rhs;/* nc each */
+    int *free_cam;                  /* nf: 1 when the camera has unknowns */
 } sf_lm_work;
 
-SF_INTERNAL void sf_lm_layout(sf_arena *a, int nf, int np, int nc, int nnz, size_t state_len,
-                              sf_lm_work *w);
+SF_INTERNAL void sf_lm_layout(sf_arena *a, int nf, int np, size_t n_obs, int nc, int nnz,
+                              size_t state_len, sf_lm_work *w);
+
+/* Observation lists in the workspace (nf np entries at most). */
+SF_INTERNAL void sf_lm_obs_layout(sf_arena *a, int np, size_t n_obs, sf_lm_obs *o);
+/* The list of the observations visible[nf][np] marks (NULL: all), point by point. */
+SF_INTERNAL void sf_lm_obs_build(sf_lm_obs *o, const unsigned char *visible, int nf, int np);
+/* The number of entries visible marks (NULL: nf np). */
+SF_INTERNAL size_t sf_lm_obs_count(const unsigned char *visible, int nf, int np);
+
+/* The engine's normal equations and damped step (lm_schur.c). */
+SF_INTERNAL double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss,
+                                          sf_lm_work *w);
+SF_INTERNAL subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *w);
+SF_INTERNAL double sf_lm_loss_weight(const sf_lm_loss *l, double s);
 
 typedef struct sf_lm_result {
     double initial_cost, final_cost;

@@ -71,3 +71,33 @@ int sf_refine_observations_usable(const double *obs, const unsigned char *visibl
     }
     return 1;
 }
+
+/* ---- observation lists of the engine (refine.h, sf_lm_obs) ------------------ */
+
+size_t sf_lm_obs_count(const unsigned char *visible, int nf, int np)
+{
+    size_t k, n = 0, nobs = (size_t)nf * np;
+    if (visible == NULL) return nobs;
+    for (k = 0; k < nobs; ++k) n += visible[k] != 0;
+    return n;
+}
+
+void sf_lm_obs_layout(sf_arena *a, int np, size_t n_obs, sf_lm_obs *o)
+{
+    o->n_obs = n_obs;
+    o->first = (size_t *)sf_arena_bytes(a, sf_size_add((size_t)np, 1, &a->overflow), sizeof(size_t));
+    o->cam = sf_arena_ints(a, n_obs);
+}
+
+void sf_lm_obs_build(sf_lm_obs *o, const unsigned char *visible, int nf, int np)
+{
+    size_t k = 0;
+    int i, p;
+    for (p = 0; p < np; ++p) {
+        o->first[p] = k;
+        for (i = 0; i < nf; ++i)
+            if (visible == NULL || visible[(size_t)i * np + p]) o->cam[k++] = i;
+    }
+    o->first[np] = k;
+    o->n_obs = k;
+}

@@ -196,30 +196,39 @@ def refine_projective(u: ArrayLike, P: ArrayLike, X: ArrayLike, loss: str = "non
                       loss_scale_px: float = 1.0, max_iterations: int = 100,
                       function_tolerance: float = 1e-12, step_tolerance: float = 1e-12,
                       gradient_tolerance: float = 1e-12, initial_damping: float = 1e-4,
-                      history: bool = False) -> ProjectiveRefinement:
+                      history: bool = False,
+                      visible: Optional[ArrayLike] = None) -> ProjectiveRefinement:
     """Minimises the projective re-projection error in pixels from the start
     cameras P (m, 3, 4) and homogeneous points X (4, n), for the pixel
     coordinates u (m, n, 2). Gauge: P[0] fixed, each P_i and X_j on the sphere
     of its start norm, 4 directions of P[1] fixed (include/subsfm.h). loss and
-    loss_scale_px as refine(). Returns a ProjectiveRefinement. Raises
-    ValueError for wrong shapes and subsfm.Error for library statuses."""
+    loss_scale_px as refine(). visible (m, n) bool or 0/1 marks the observed
+    entries (u may be NaN elsewhere; every point seen in >= 2 images, every
+    image but the first sees >= 6 points:
+    subsfm_refine_projective_solve_visible()); the cost then sums over them.
+    Returns a ProjectiveRefinement. Raises ValueError for wrong shapes and
+    subsfm.Error for library statuses (a mask breaking the rules: DEGENERATE,
+    BAD_SIZE)."""
     u = as_array(u, ("m", "n", 2), "u")
     m, n = u.shape[0], u.shape[1]
-    _checks.refuse_missing_markers(u, "u", "refine_projective")
+    vis = _visibility(visible, m, n) if visible is not None else None
+    if vis is None:
+        _checks.refuse_missing_markers(u, "u", "refine_projective")
     P = as_array(P, (("m", m), 3, 4), "P")
     X = as_array(X, (4, ("n", n)), "X")
     opts = _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
                     loss_scale_px, 1.0, False, initial_damping)
     size = ffi.new("size_t *")
-    check(lib.subsfm_refine_projective_workspace_size(size, m, n, opts), "refine_projective")
+    check(lib.subsfm_refine_projective_visible_workspace_size(size, _uint8_ptr(vis), m, n, opts),
+          "refine_projective")
     buf, ptr = workspace(size[0])
     P_out = numpy.empty((m, 3, 4))
     X_out = numpy.empty((4, n))
     rep = _report()
     hist, hptr = _history(opts, history)
-    status = check(lib.subsfm_refine_projective_solve(
-        dptr(P_out), dptr(X_out), rep, hptr, dptr(u), dptr(P), dptr(X), m, n, opts, ptr,
-        size[0]), "refine_projective", _checks.track_hint(u, "u", ("m", "n")))
+    status = check(lib.subsfm_refine_projective_solve_visible(
+        dptr(P_out), dptr(X_out), rep, hptr, dptr(u), _uint8_ptr(vis), dptr(P), dptr(X), m, n,
+        opts, ptr, size[0]), "refine_projective", _checks.track_hint(u, "u", ("m", "n")))
     del buf
     return ProjectiveRefinement(P_out, X_out, rep.final_cost, rep.initial_cost, rep.iterations,
                                 rep.accepted, TERMINATIONS.get(rep.termination, "unknown"),
