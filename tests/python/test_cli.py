@@ -1,15 +1,14 @@
 """The command-line tool on the fixtures: summary, written files, exit
 statuses; bad files give a message naming the file and line, exit 2, no
 traceback."""
-import json
 import pathlib
+import re
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-import subsfm
 import subsfm.io as sio
 
 FIX = pathlib.Path(__file__).resolve().parents[1] / "fixtures"
@@ -64,7 +63,7 @@ def test_bad_file_exit_2_without_traceback(tmp_path, content, message):
     bad.write_text(content)
     r = run("solve", bad, "--K", "500,500,250,250")
     assert r.returncode == 2 and "Traceback" not in r.stderr
-    assert r.stderr.startswith("subsfm: error: ") and __import__("re").search(message, r.stderr)
+    assert r.stderr.startswith("subsfm: error: ") and re.search(message, r.stderr)
 
 
 def test_bad_arguments_exit_2(tmp_path):

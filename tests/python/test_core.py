@@ -1,4 +1,6 @@
 """The shim itself: loading, version, status texts, errors."""
+import os
+
 import numpy as np
 import pytest
 
@@ -93,3 +95,14 @@ def test_workspace_is_aligned():
         buf, ptr = _lib.workspace(n)
         assert buf.ctypes.data % _lib.lib.SUBSFM_WORKSPACE_ALIGNMENT == 0
         assert buf.nbytes == n
+
+
+def test_missing_library_says_where_it_looked(tmp_path):
+    import subprocess
+    import sys
+    env = dict(os.environ, SUBSFM_LIBRARY=str(tmp_path / "libsubsfm.so.0"))
+    r = subprocess.run([sys.executable, "-c", "import subsfm"], capture_output=True, text=True,
+                       env=env)
+    assert r.returncode != 0
+    assert ("cannot load the C library; tried: %s (absent). Build and install it with "
+            "`make && make install`" % (tmp_path / "libsubsfm.so.0")) in r.stderr

@@ -1,7 +1,6 @@
 """The messages a user sees for the common slips (issue 14) and the argument
 corners of the shim (issue 15), each checked on its text."""
 import copy
-import pickle
 
 import numpy as np
 import pytest

@@ -1,6 +1,5 @@
 """subsfm.io: track formats, VGG readers, camera conventions, writers; each bad
 file gets a FormatError naming the file and the line."""
-import json
 
 import numpy as np
 import pytest

@@ -215,8 +215,7 @@ def _footer(args, truth, n, failed, t0):
 
 def _projective_window(args, tracks, truth, first, last):
     uv, ids = tracks.window(first, last)
-    m, n = uv.shape[0], uv.shape[1]
-    label = ["%d-%d" % (first, last), "%d" % n]
+    label = ["%d-%d" % (first, last), "%d" % uv.shape[1]]
     try:
         p = projective(uv, refine=args.refine)
     except Error as exc:
