@@ -106,3 +106,15 @@ def test_missing_library_says_where_it_looked(tmp_path):
     assert r.returncode != 0
     assert ("cannot load the C library; tried: %s (absent). Build and install it with "
             "`make && make install`" % (tmp_path / "libsubsfm.so.0")) in r.stderr
+
+
+def test_openblas_pinned_to_one_thread_unless_set():
+    import subprocess
+    import sys
+    code = "import os, subsfm; print(os.environ['OPENBLAS_NUM_THREADS'])"
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.stdout.strip() == "1", out.stderr
+    env["OPENBLAS_NUM_THREADS"] = "2"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.stdout.strip() == "2", out.stderr
