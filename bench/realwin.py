@@ -106,18 +106,23 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rows", action="store_true")
     ap.add_argument("--only", choices=SEQUENCES)
+    ap.add_argument("--solvers", default="", help="comma-separated prefixes of solver names "
+                    "(default: all), e.g. 'subsfm default,PoseLib'")
     args = ap.parse_args()
+    solvers = [(n, f) for n, f in SOLVERS
+               if not args.solvers or any(n == s or (s != "subsfm default" and n.startswith(s))
+                                          for s in args.solvers.split(","))]
     if datasets.data_dir() is None:
         print("(no ../shared/data: real windows skipped)")
         return
     t_all = time.perf_counter()
-    rows, tally = [], {name: [0, 0, [], []] for name, _ in SOLVERS}
+    rows, tally = [], {name: [0, 0, [], []] for name, _ in solvers}
     count = 0
     for label, w in windows(args.only):
         count += 1
         opt = optimum(w)
         rows.append([label, "optimum", opt[0], opt[1], "", "", ""])
-        for name, run in SOLVERS:
+        for name, run in solvers:
             e, note, secs = run(w)
             within, at = judge(e, opt)
             t = tally[name]
@@ -136,9 +141,9 @@ def main():
         print(common.markdown_table(["window", "solver", "rotation", "translation dir",
                                      "within", "at optimum", "note"], rows))
         print()
-    base = np.median(tally["PoseLib per pair"][2])
+    base = np.median(tally["PoseLib per pair"][2]) if "PoseLib per pair" in tally else np.nan
     srows = []
-    for name, _ in SOLVERS:
+    for name, _ in solvers:
         within, at, secs, missed = tally[name]
         med = np.median(secs)
         srows.append(["%s" % name, "%d / %d" % (within, count), "%d / %d" % (at, count),

@@ -308,6 +308,10 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
  *   np = 8 by LINEAR_MOTION on the two leading singular vectors).
  */
 #define SUBSFM_SB_MIN_POINTS 8
+/* Largest np for which the default solve runs (its refinement's workspace is
+ * about 4 KB per point at 8 frames); above, motion AUTO takes the paper's
+ * detection path, as with select = 0. */
+#define SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS 1000
 
 /** Methods of the translation and depth step (explicit values, never reused). */
 typedef enum subsfm_sb_method {
@@ -364,6 +368,15 @@ typedef struct subsfm_sb_options {
                                     converged solution re-projects worse than 4 sigma_hat (see
                                     subsfm_sb_solve: at most 2 max_iterations in all), in
                                     [0, 32] (6); 0: none */
+    /* appended in 0.1.x for the default solve (issue 11) */
+    int select;                  /* motion AUTO with method AUTO: 1 (default) the default solve:
+                                    a candidate of every motion type the window allows, each
+                                    refined, the model chosen by its re-projection fit with a
+                                    complexity penalty (see subsfm_sb_solve, Default solve);
+                                    0: the paper's detection from the singular values of H D W */
+    int refine_iterations;       /* default solve: step attempts of each refinement, in
+                                    [0, 1000] (20); 0: the bare algebraic answers, selected by
+                                    their own fits (a hard time budget) */
 } subsfm_sb_options;
 
 /** What subsfm_sb_solve() found besides R, T, Z. Fill with subsfm_sb_report_init();
@@ -384,7 +397,23 @@ typedef struct subsfm_sb_report {
                                     or the estimate from s4..s_{nf-1}, or 0 when neither */
     int far_points;              /* points whose inverse depth sits at the floor (far points, see
                                     subsfm_sb_solve): they share the largest Z */
+    /* appended in 0.1.x for the default solve (0 on the other paths) */
+    int stages;                  /* SUBSFM_SB_STAGE_* bits of the stages that ran */
+    int runner_up_motion;        /* the motion type with the second-best criterion, 0 if none */
+    double criterion_margin;     /* the runner-up's criterion minus the chosen's (>= 0, in
+                                    units of the estimated noise variance: above ~10 the data
+                                    clearly prefer the chosen model) */
+    double cost_before;          /* sum over frames 0..nf-1 of the squared image residuals
+                                    (normalised units) of the chosen model's best start ... */
+    double cost_after;           /* ... and of its refinement (the answer returned) */
 } subsfm_sb_report;
+
+/* Stages of the default solve (subsfm_sb_report.stages). */
+#define SUBSFM_SB_STAGE_GENERAL 1    /* the general-motion iteration ran (nf >= 4) */
+#define SUBSFM_SB_STAGE_PLANAR 2     /* the planar iteration ran (nf >= 3) */
+#define SUBSFM_SB_STAGE_LINEAR 4     /* the linear-motion iteration ran */
+#define SUBSFM_SB_STAGE_ROTATION 8   /* the rotation-only fit (points at infinity) */
+#define SUBSFM_SB_STAGE_REFINE 16    /* the candidates were refined (refine_iterations > 0) */
 
 SUBSFM_API void subsfm_sb_options_init(subsfm_sb_options *opts);
 SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
@@ -399,6 +428,9 @@ SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
  *      10^4      9.18 MB (918 B/point)      15.9 MB (1591)    18.8 MB (1878)
  *      10^5      91.6 MB (916 B/point)      159 MB (1588)     188 MB (1876)
  *  (HYBRID with m = 16: 516 464 bytes at 20 points, 2.6 KiB per point).
+ *  That is the paper's path (select = 0); the default solve (select = 1,
+ *  np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) adds its candidates and the
+ *  refinement's workspace (about 4 KB per point at 8 frames).
  *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS),
  *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
@@ -406,9 +438,28 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
                                                   const subsfm_sb_options *opts);
 
 /** Small-baseline SfM of np points tracked over nf frames (frame 0 the
- *  reference): Algorithm 1 of paper 000 with the translation/depth step of
- *  the chosen method, iterated until (R, T, {Z}) change by less than the
- *  tolerance:
+ *  reference).
+ *  Default solve (motion AUTO, method AUTO, select = 1, no known normal,
+ *  np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS): the forced solves below for each
+ *  motion type the window allows (general for nf >= 4, planar for nf >= 3,
+ *  linear) and a rotation-only fit are the starts; each start is refined on
+ *  the re-projection error (subsfm_refine_solve, refine_iterations steps:
+ *  unconstrained, and in the plane for the planar model; the linear and
+ *  rotation-only models by alternating point and camera steps); the model
+ *  with the smallest GRIC (sum_p min(e_p / s2, 2 (2 nf - d)) + log(2 nf) d np
+ *  + log(2 nf np) k: e_p the track's squared residual, d = 3 (2 for rotation
+ *  only), k the model's motion parameters, s2 = noise_sigma^2 or the smallest
+ *  residual variance of the fitted models) wins, a simpler model displacing a
+ *  richer one only by more than log(2 nf np); its fit is returned, with Z_p the
+ *  depth of the refined point. The report holds the chosen type, the runner-up
+ *  and the margin, the stages, the cost before and after; noise_level is
+ *  sqrt(s2). Rotation only gives SUBSFM_ROTATION_ONLY; answers whose points
+ *  lie on one line within the noise give SUBSFM_ERR_DEGENERATE; when no start
+ *  gives an answer, the first start's error. docs/smallbase.md derives the
+ *  criterion and measures it.
+ *  Forced solves (and select = 0): Algorithm 1 of paper 000 with the
+ *  translation/depth step of the chosen method, iterated until (R, T, {Z})
+ *  change by less than the tolerance:
  *    1. R^i from (1) given T and Z (T = 0 at the start, or R_init);
  *    2. D (2) warped to frame 0, rescaled by (1 - T_z/Z) (correct_approximation);
  *    3. the SVD of H D W (H Psi = 0, never formed; W whitens the columns);

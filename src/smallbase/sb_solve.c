@@ -2,6 +2,7 @@
  * per-method translation/depth step), its options, validation and workspace. */
 #include "smallbase/sb_internal.h"
 #include "smallbase/planar.h"
+#include "smallbase/sb_select.h"
 #include <limits.h>
 #include <math.h>
 #include <stddef.h>
@@ -44,6 +45,8 @@ void subsfm_sb_options_init(subsfm_sb_options *o)
     o->multiple_b_alpha_deg = 37.0;
     o->seed = 0;
     o->planar_restarts = SB_PLANAR_RESTARTS;
+    o->select = 1;
+    o->refine_iterations = 20;
 }
 
 void subsfm_sb_report_init(subsfm_sb_report *r)
@@ -97,6 +100,8 @@ static subsfm_status check_options(const subsfm_sb_options *o)
     if (o->multiple_b_count < 1 || o->multiple_b_count > 16) return SUBSFM_ERR_BAD_OPTION;
     if (!(o->multiple_b_alpha_deg > 0.0 && o->multiple_b_alpha_deg < 90.0)) return SUBSFM_ERR_BAD_OPTION;
     if (o->planar_restarts < 0 || o->planar_restarts > 32) return SUBSFM_ERR_BAD_OPTION;
+    if (o->select != 0 && o->select != 1) return SUBSFM_ERR_BAD_OPTION;
+    if (o->refine_iterations < 0 || o->refine_iterations > 1000) return SUBSFM_ERR_BAD_OPTION;
     implied = motion_of_method(o->method);
     if (implied != SUBSFM_MOTION_AUTO && o->motion != SUBSFM_MOTION_AUTO && o->motion != implied)
         return SUBSFM_ERR_BAD_OPTION;
@@ -273,6 +278,7 @@ subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subs
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &o);
     if (st != SUBSFM_OK) return st;
+    if (sf_sb_pipeline_applies_to(&o, np)) return sf_sb_pipeline_workspace(bytes, nf, np, &o);
     return measure(bytes, np, nf, o.method, o.motion, o.multiple_b_count);
 }
 
@@ -1197,6 +1203,9 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &pb.o);
     if (st != SUBSFM_OK) return st;
+    if (sf_sb_pipeline_applies_to(&pb.o, np))   /* the default solve (sb_pipeline.c) */
+        return sf_sb_pipeline_solve(R, T, Z, report, x, nf, np, R_init, &pb.o, workspace,
+                                    workspace_size);
     st = measure(&needed, np, nf, pb.o.method, pb.o.motion, pb.o.multiple_b_count);
     if (st != SUBSFM_OK) return st;
     st = sf_workspace_check(workspace, workspace_size, needed);

@@ -91,7 +91,10 @@ START_TEST(workspace_rules)
     subsfm_sb_options_init(&o);
     make_scene(&s, SUBSFM_MOTION_GENERAL, 0.2, 0.3, 0.0, 7);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
-    ck_assert_uint_le(bytes, 65536);
+    ck_assert_uint_le(bytes, 131072);   /* the default solve: candidates and refinement */
+    o.select = 0;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ck_assert_uint_le(bytes, 65536);    /* the paper's detection path */
     ws = tu_alloc(bytes, 0);
     ck_assert_int_eq(subsfm_sb_solve(r.R, r.T, r.Z, NULL, s.x, NF, NP, NULL, &o, ws.ptr, bytes - 1),
                      SUBSFM_ERR_WORKSPACE_TOO_SMALL);
@@ -353,6 +356,7 @@ START_TEST(rotation_only_and_not_converged)
     /* iteration limit */
     subsfm_sb_options_init(&o);
     o.max_iterations = 2;
+    o.select = 0;   /* the paper's path (the default solve refines the unfinished starts) */
     solve(&r, &s, &o, NULL);
     ck_assert_int_eq(r.status, SUBSFM_NOT_CONVERGED);
     ck_assert_int_eq(r.rep.converged, 0);
@@ -381,6 +385,7 @@ START_TEST(initial_rotations_and_options)
     /* without the correction the small-baseline approximation leaves an error
      * that grows with tau (paper 000 section 4) */
     o.correct_approximation = 0;
+    o.select = 0;   /* the paper's path (the default solve refines the answer) */
     solve(&c, &s, &o, NULL);
     ck_assert_int_ge(c.status, 0);
     errors(e_off, &s, &c);

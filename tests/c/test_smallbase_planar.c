@@ -193,8 +193,11 @@ static int solve_status_default_size(const double *x, const subsfm_sb_options *o
     double R[NF * 9], T[NF * 3], Z[NP];
     size_t bytes = 0;
     tu_buffer ws;
+    subsfm_sb_options d;
     int st;
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, NULL), SUBSFM_OK);
+    subsfm_sb_options_init(&d);
+    d.select = 0;   /* the paper's detection path (the default solve needs more) */
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &d), SUBSFM_OK);
     ws = tu_alloc(bytes, 0);
     st = subsfm_sb_solve(R, T, Z, NULL, x, NF, NP, NULL, o, ws.ptr, bytes);
     tu_free(&ws);
@@ -307,6 +310,7 @@ START_TEST(auto_uses_hybrid_for_planar_motion)
         solved r;
         double e[4];
         subsfm_sb_options_init(&o);
+        o.select = 0;   /* the paper's detection path (test_smallbase_select.c: the default) */
         make_scene(&s, SUBSFM_MOTION_PLANAR, 0.2, 0.3, 0.0, 800 + seed);
         solve(&r, s.x, NF, NP, &o);
         ck_assert_int_eq(r.status, SUBSFM_OK);

@@ -567,6 +567,12 @@ START_TEST(workspace_grows_linearly_in_np)
         /* about 1 KiB per point with 8 frames (2 KiB with a planar method) */
         ck_assert_uint_lt(ws_bytes(8, 100000, cases[c][0], cases[c][1]), (size_t)(c < 4 ? 1200 : 2400) * 100000);
     }
+    /* the default solve up to its limit: candidates and refinement, about 4 KB
+     * per point; above it the paper's path */
+    ck_assert_uint_lt(ws_bytes(8, SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS, SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO),
+                      (size_t)4500 * SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS);
+    ck_assert_uint_lt(ws_bytes(8, SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS + 1, SUBSFM_MOTION_AUTO, SUBSFM_SB_METHOD_AUTO),
+                      (size_t)2400 * (SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS + 1));
 }
 END_TEST
 

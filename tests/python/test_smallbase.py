@@ -80,7 +80,7 @@ def test_rotation_only():
 
 def test_not_converged_is_reported():
     s = subsfm.scene_small_baseline(tau=(0.2, 0.3), seed=1)
-    r = subsfm.small_baseline(s.x, max_iterations=2)
+    r = subsfm.small_baseline(s.x, max_iterations=2, select=False)   # the paper's path
     assert r.status == L.SUBSFM_NOT_CONVERGED and not r.converged and r.iterations == 2
 
 

@@ -41,7 +41,8 @@ METHOD_NAMES = {v: k for k, v in METHODS.items()}
 class SmallBaselineResult(collections.namedtuple(
         "SmallBaselineResult",
         "R T Z normal motion method singular_values iterations converged residual noise_level "
-        "status far_points")):
+        "status far_points stages runner_up criterion_margin cost_before cost_after",
+        defaults=(0, None, 0.0, 0.0, 0.0))):
     __slots__ = ()
 
     def points(self, x: ArrayLike) -> numpy.ndarray:
@@ -68,7 +69,12 @@ noise_level           the noise level detection used (normalised units; 0 if non
 status                the C status: 0 ok, 1 ROTATION_ONLY, 2 NOT_CONVERGED
 far_points            points whose inverse depth sits at the floor (no parallax within the
                       noise, e.g. at the focus of expansion): they share the largest Z and
-                      are left out of the mean(Z) = 1 scale (subsfm_sb_solve)"""
+                      are left out of the mean(Z) = 1 scale (subsfm_sb_solve)
+stages                the default solve's SUBSFM_SB_STAGE_* bits (0 on the forced paths)
+runner_up             the motion type with the second-best criterion (None if none)
+criterion_margin      the runner-up's criterion minus the chosen's (noise-variance units)
+cost_before, cost_after  sum of squared residuals (normalised, every frame) of the chosen
+                      model's start and of the answer"""
 
 
 def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = None,
@@ -78,7 +84,8 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
                    refit_steps: int = 1, known_normal: Optional[ArrayLike] = None,
                    multiple_b_count: int = 3, multiple_b_alpha_deg: float = 37.0,
                    refine: bool = False, refine_options: Optional[dict] = None,
-                   planar_restarts: int = 6) -> SmallBaselineResult:
+                   planar_restarts: int = 6, select: bool = True,
+                   refine_iterations: int = 20) -> SmallBaselineResult:
     """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
     the reference (subsfm_sb_solve in include/subsfm.h documents every step).
 
@@ -98,6 +105,10 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     same mean depth), refine_options a dict of refine() keyword arguments;
     residual is then the refined solution's (same definition). Not applied to
     motion "rotation".
+    select (motion and method "auto"): the default solve, every motion type fitted and
+    the model chosen by its re-projection fit (subsfm_sb_solve); False: the paper's
+    detection. refine_iterations: the default solve's refinement steps (0: the bare
+    algebraic answers).
     Returns a SmallBaselineResult. Raises ValueError for an unknown name, a
     wrong shape or type, (-1, -1) missing-data markers and pixel coordinates
     (|x| > 10); subsfm.Error for every error status of the library, with a
@@ -130,6 +141,8 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     _set(opts, "noise_sigma", 0.0 if noise_sigma is None else noise_sigma, float)
     _set(opts, "seed", seed, int)
     _set(opts, "planar_restarts", planar_restarts, int)
+    set_flag(opts, "select", select)
+    _set(opts, "refine_iterations", refine_iterations, int)
     _set(opts, "multiple_b_count", multiple_b_count, int)
     _set(opts, "multiple_b_alpha_deg", multiple_b_alpha_deg, float)
     if known_normal is not None:
@@ -165,4 +178,6 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     return SmallBaselineResult(
         R, T, Z, normal, motion_used, METHOD_NAMES.get(rep.method, "auto"),
         numpy.array([rep.singular_values[i] for i in range(3)]), int(rep.iterations),
-        bool(rep.converged), residual, float(rep.noise_level), int(status), int(rep.far_points))
+        bool(rep.converged), residual, float(rep.noise_level), int(status), int(rep.far_points),
+        int(rep.stages), MOTION_NAMES.get(rep.runner_up_motion), float(rep.criterion_margin),
+        float(rep.cost_before), float(rep.cost_after))

@@ -1,0 +1,103 @@
+/*
+ * sb_select.h - the default solve of subsfm_sb_solve (issue 11): candidates of
+ * every motion type, each fitted to the re-projection error, one model chosen
+ * by a fit-plus-complexity criterion (Torr's GRIC), an honest report.
+ * Nothing here is exported.
+ *
+ * Notation: a candidate is (R[nf][9], T[nf][3], X[np][3]) in the library's
+ * convention (frame 0 the reference, R^0 = I, T^0 = 0, camera-i coordinates
+ * R^i (X_p - T^i)), X the points in frame-0 coordinates. Its cost is
+ *     F = sum_i sum_p || x_p^i - pi(R^i (X_p - T^i)) ||^2,  frames 0..nf-1,
+ * the quantity the refinement (src/refine) minimises.
+ */
+#ifndef SUBSFM_SB_SELECT_H
+#define SUBSFM_SB_SELECT_H
+
+#include "core/core.h"
+
+/* Models a candidate can stand for: the subsfm_motion values GENERAL, PLANAR,
+ * LINEAR and ROTATION (points at infinity, T = 0). */
+#define SF_SB_MODELS 5
+
+/* One candidate answer: where it came from, the model it is fitted under, its
+ * arrays (slices of the pipeline's workspace) and its fit. */
+typedef struct sf_sb_candidate {
+    int motion;           /* the model (subsfm_motion) it is fitted under */
+    int method;           /* the subsfm_sb_method that started it */
+    subsfm_status status; /* < 0: no answer */
+    int converged;        /* its start's iteration met the tolerance */
+    double *R, *T, *X;    /* nf x 9, nf x 3, np x 3 */
+    double normal[3];     /* planar: the plane normal; else 0 */
+    double cost;          /* F above; +inf when a point is behind a camera */
+} sf_sb_candidate;
+
+/* ---- The criterion (sb_select_criterion.c) ------------------------------------ */
+
+/* Motion parameters k of a model over nf frames, the global scale removed:
+ * general 6 (nf-1) - 1, planar 5 (nf-1) + 1 (the normal: 2), linear
+ * 4 (nf-1) + 1 (the direction: 2), rotation 3 (nf-1). nf = 3: planar and
+ * general are one model (two translations span a plane). */
+SF_INTERNAL int sf_sb_motion_parameters(int motion, int nf);
+
+/* Dimension d of the structure of one track: 3 (a point), 2 for rotation
+ * only (a direction). */
+SF_INTERNAL int sf_sb_structure_dimension(int motion);
+
+/* e[np]: each track's sum over the frames of its squared image residual
+ * under (R, T, X). Returns the total F, or +inf when a point lies at or
+ * behind a camera. Cost O(nf np). */
+SF_INTERNAL double sf_sb_track_costs(double *e, const double *x, int nf, int np,
+                                     const double *R, const double *T, const double *X);
+
+/* The noise variance the fits imply: min over the fitted models of
+ * F_m / (N - P_m), N = 2 nf np observations, P_m = k_m + d_m np the
+ * model's parameters (the unbiased estimate of the richest model that fits;
+ * a model in the wrong basin only raises its own F). fits[m] = F_m or +inf. */
+SF_INTERNAL double sf_sb_noise_variance(const double fits[SF_SB_MODELS], int nf, int np);
+
+/* Torr's GRIC for nf views: sum_p min(e_p / s2, 2 (r - d)) + log(r) d np
+ * + log(r np) k, r = 2 nf the dimension of one track, d and k as above. */
+SF_INTERNAL double sf_sb_gric(const double *e, int nf, int np, int motion, double s2);
+
+/* ---- Fits under a model (sb_select_fit.c) ------------------------------------- */
+
+/* Lowers F of a candidate under the models that the calibrated refinement
+ * does not cover: LINEAR (T^i = m_i t, t fixed) and ROTATION (T = 0) by
+ * alternating Gauss-Newton steps on each point (X_p) and each frame (the
+ * rotation and m_i), `rounds` times, keeping only rounds that lower F.
+ * Returns the final F. Cost O(rounds nf np). */
+SF_INTERNAL double sf_sb_fit_alternating(sf_sb_candidate *c, const double *x, int nf, int np,
+                                         int rounds);
+
+/* A rotation-only candidate from the data alone: R^i by orthogonal
+ * Procrustes of the rays of frame i on those of frame 0 (the T = 0 rotation
+ * step), X_p the frame-0 rays; then sf_sb_fit_alternating. */
+SF_INTERNAL subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const double *x, int nf,
+                                                   int np, int rounds);
+
+/* DEGENERATE when the points of the answer lie on one line within the noise
+ * (RMS distance from their best line below 3 sigma times their mean depth,
+ * sigma the noise in normalised units): the images then fix no rotation about
+ * that line (paper 000's motion is not determined). */
+SF_INTERNAL subsfm_status sf_sb_structure_check(const double *X, int np, double sigma);
+
+/* ---- The default solve (sb_pipeline.c) ---------------------------------------- */
+
+/* Whether subsfm_sb_solve runs the default solve for these options (and,
+ * _to, for np points). */
+SF_INTERNAL int sf_sb_pipeline_applies(const subsfm_sb_options *o);
+SF_INTERNAL int sf_sb_pipeline_applies_to(const subsfm_sb_options *o, int np);
+
+/* Workspace bytes of sf_sb_pipeline_solve (o already validated). */
+SF_INTERNAL subsfm_status sf_sb_pipeline_workspace(size_t *bytes, int nf, int np,
+                                                   const subsfm_sb_options *o);
+
+/* The default solve; the arguments as subsfm_sb_solve, o adopted and
+ * checked, sizes checked. */
+SF_INTERNAL subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z,
+                                               subsfm_sb_report *report, const double *x, int nf,
+                                               int np, const double *R_init,
+                                               const subsfm_sb_options *o, void *workspace,
+                                               size_t workspace_size);
+
+#endif

@@ -1,0 +1,228 @@
+/* test_smallbase_select.c - the default solve of subsfm_sb_solve (issue 11):
+ * candidates of every motion type, selection by the fitted answers (GRIC),
+ * the refinement as the last stage, the report; the cases where the paper's
+ * detection path returned OK with a wrong answer. */
+#include <check.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "subsfm.h"
+#include "testutil.h"
+
+typedef struct window {
+    int nf, np;
+    double x[8 * 60 * 2], R[8 * 9], T[8 * 3], Z[60], tau;
+} window;
+
+static void make_window(window *s, int nf, int np, int motion, double tau_min, double tau_max,
+                        double noise_px, uint64_t seed)
+{
+    subsfm_sb_scene_options so;
+    subsfm_sb_scene_options_init(&so);
+    so.np = s->np = np;
+    so.nf = s->nf = nf;
+    so.motion = motion;
+    so.tau_min = tau_min;
+    so.tau_max = tau_max;
+    so.noise_px = noise_px;
+    so.seed = seed;
+    ck_assert_int_eq(subsfm_sb_scene_generate(s->x, s->R, s->T, s->Z, NULL, &s->tau, &so), SUBSFM_OK);
+}
+
+typedef struct answer {
+    double R[8 * 9], T[8 * 3], Z[60], rot_deg, tr_deg;
+    subsfm_sb_report rep;
+    int status;
+} answer;
+
+static void solve_default(answer *a, const window *s, const subsfm_sb_options *o)
+{
+    size_t bytes;
+    tu_buffer ws;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, s->nf, s->np, o), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    subsfm_sb_report_init(&a->rep);
+    a->status = subsfm_sb_solve(a->R, a->T, a->Z, &a->rep, s->x, s->nf, s->np, NULL, o, ws.ptr, bytes);
+    a->rot_deg = a->tr_deg = -1.0;
+    if (a->status == SUBSFM_OK || a->status == SUBSFM_NOT_CONVERGED) {
+        ck_assert_int_eq(subsfm_rotation_error_mean(&a->rot_deg, s->R, a->R, s->nf), SUBSFM_OK);
+        ck_assert_int_eq(subsfm_translation_error(&a->tr_deg, s->T, a->T, s->nf), SUBSFM_OK);
+    }
+    tu_free(&ws);
+}
+
+START_TEST(noise_free_windows_exact_with_their_type)
+{
+    /* every type at 3, 4, 5 and 8 frames: the simplest exact model wins */
+    static const int frames[] = { 3, 4, 5, 8 };
+    int f, motion;
+    for (f = 0; f < 4; ++f)
+        for (motion = SUBSFM_MOTION_GENERAL; motion <= SUBSFM_MOTION_LINEAR; ++motion) {
+            window s;
+            answer a;
+            int nf = frames[f], expect = motion == SUBSFM_MOTION_GENERAL && nf == 3
+                                             ? SUBSFM_MOTION_PLANAR : motion;
+            make_window(&s, nf, 20, motion, 0.1, 0.3, 0.0, (uint64_t)(11 + f));
+            solve_default(&a, &s, NULL);
+            ck_assert_msg(a.status == SUBSFM_OK, "nf %d motion %d status %d", nf, motion, a.status);
+            ck_assert_msg(a.rep.motion == expect, "nf %d motion %d chose %d", nf, motion, a.rep.motion);
+            ck_assert_msg(a.rot_deg < 1e-8 && a.tr_deg < 1e-6, "nf %d motion %d: %g %g deg", nf,
+                          motion, a.rot_deg, a.tr_deg);
+            ck_assert(a.rep.stages & SUBSFM_SB_STAGE_REFINE);
+            ck_assert(a.rep.stages & SUBSFM_SB_STAGE_LINEAR);
+            ck_assert(!(a.rep.stages & SUBSFM_SB_STAGE_GENERAL) == (nf < 4));
+            ck_assert(a.rep.criterion_margin > 0.0 && a.rep.runner_up_motion != a.rep.motion);
+            ck_assert(a.rep.cost_after <= a.rep.cost_before);
+        }
+}
+END_TEST
+
+START_TEST(three_frames_are_not_called_linear)
+{
+    /* 3 frames, planar motion at 1 px: the paper's ratio rule (no noise level
+     * below 5 frames) called such windows linear; the fitted answers do not */
+    int seed, planar = 0;
+    for (seed = 0; seed < 10; ++seed) {
+        window s;
+        answer a;
+        make_window(&s, 3, 40, SUBSFM_MOTION_PLANAR, 0.15, 0.3, 1.0, (uint64_t)(100 + seed));
+        solve_default(&a, &s, NULL);
+        ck_assert_int_eq(a.status, SUBSFM_OK);
+        planar += a.rep.motion == SUBSFM_MOTION_PLANAR;
+    }
+    ck_assert_msg(planar >= 9, "planar chosen in %d of 10", planar);
+}
+END_TEST
+
+START_TEST(tiny_translation_is_rotation_only)
+{
+    /* tau 0.001-0.002 at 1 px, 8 frames, no noise_sigma: the detection path
+     * returned OK with the translation 20-116 degrees off (issue 11) */
+    int seed;
+    for (seed = 0; seed < 6; ++seed) {
+        window s;
+        answer a;
+        double err;
+        make_window(&s, 8, 20, SUBSFM_MOTION_GENERAL, 0.001, 0.002, 1.0, (uint64_t)seed);
+        solve_default(&a, &s, NULL);
+        ck_assert_msg(a.status == SUBSFM_ROTATION_ONLY, "seed %d status %d", seed, a.status);
+        ck_assert_int_eq(a.rep.motion, SUBSFM_MOTION_ROTATION);
+        ck_assert_int_eq(subsfm_rotation_error_mean(&err, s.R, a.R, s.nf), SUBSFM_OK);
+        ck_assert_msg(err < 0.5, "rotation %g deg", err);
+        ck_assert(a.T[3] == 0.0 && a.Z[0] == 1.0);
+    }
+}
+END_TEST
+
+START_TEST(collinear_points_are_degenerate)
+{
+    /* D2 of the reliability probe: 20 points on one 3-D line, no noise; some
+     * other motion re-projects them exactly */
+    enum { F = 8, P = 20 };
+    double x[F * P * 2], Rt[F * 9], Tt[F * 3], R[F * 9], T[F * 3], Z[P];
+    size_t bytes;
+    tu_buffer ws;
+    int i, p, k;
+    for (i = 0; i < F; ++i) {
+        /* a small rotation about a varying axis: I + [w]x + [w]x^2 / 2 with
+         * w = (0.02 i, 0.01 i, 0.01 i), rows orthonormalised */
+        double a = 0.02 * i, b = 0.01 * i, c = 0.01 * i, Ri[9];
+        Ri[0] = 1 - (b * b + c * c) / 2; Ri[1] = -c + a * b / 2; Ri[2] = b + a * c / 2;
+        Ri[3] = c + a * b / 2; Ri[4] = 1 - (a * a + c * c) / 2; Ri[5] = -a + b * c / 2;
+        Ri[6] = -b + a * c / 2; Ri[7] = a + b * c / 2; Ri[8] = 1 - (a * a + b * b) / 2;
+        {   /* orthonormalise the rows */
+            double *r0 = Ri, *r1 = Ri + 3, *r2 = Ri + 6, n, d;
+            n = sqrt(r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2]);
+            for (k = 0; k < 3; ++k) r0[k] /= n;
+            d = r1[0] * r0[0] + r1[1] * r0[1] + r1[2] * r0[2];
+            for (k = 0; k < 3; ++k) r1[k] -= d * r0[k];
+            n = sqrt(r1[0] * r1[0] + r1[1] * r1[1] + r1[2] * r1[2]);
+            for (k = 0; k < 3; ++k) r1[k] /= n;
+            r2[0] = r0[1] * r1[2] - r0[2] * r1[1];
+            r2[1] = r0[2] * r1[0] - r0[0] * r1[2];
+            r2[2] = r0[0] * r1[1] - r0[1] * r1[0];
+        }
+        memcpy(Rt + 9 * i, Ri, sizeof Ri);
+        Tt[3 * i] = i ? 0.3 * cos(1.3 * i) : 0;
+        Tt[3 * i + 1] = i ? 0.3 * sin(0.7 * i) : 0;
+        Tt[3 * i + 2] = i ? 0.1 * cos(2.1 * i) : 0;
+        for (p = 0; p < P; ++p) {   /* equation (1) */
+            double t = -0.9 + 0.09 * p;
+            double X[3] = { 0.5 + t, -0.2 + 0.7 * t, 2.5 + 0.8 * t }, d3[3], y[3];
+            for (k = 0; k < 3; ++k) d3[k] = X[k] - Tt[3 * i + k];
+            for (k = 0; k < 3; ++k) y[k] = Ri[3 * k] * d3[0] + Ri[3 * k + 1] * d3[1] + Ri[3 * k + 2] * d3[2];
+            x[(i * P + p) * 2] = y[0] / y[2];
+            x[(i * P + p) * 2 + 1] = y[1] / y[2];
+        }
+    }
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, F, P, NULL), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, x, F, P, NULL, NULL, ws.ptr, bytes),
+                     SUBSFM_ERR_DEGENERATE);
+    tu_free(&ws);
+}
+END_TEST
+
+START_TEST(bare_algebraic_answer_and_the_old_detection)
+{
+    window s;
+    answer a, b, c;
+    subsfm_sb_options o;
+    make_window(&s, 8, 20, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 5);
+    solve_default(&a, &s, NULL);
+    subsfm_sb_options_init(&o);
+    o.refine_iterations = 0;
+    solve_default(&b, &s, &o);
+    ck_assert_int_eq(a.status, SUBSFM_OK);
+    ck_assert_int_eq(b.status, SUBSFM_OK);
+    ck_assert(!(b.rep.stages & SUBSFM_SB_STAGE_REFINE) && (a.rep.stages & SUBSFM_SB_STAGE_REFINE));
+    ck_assert(a.rep.cost_after < b.rep.cost_after);
+    o.refine_iterations = 20;
+    o.select = 0;
+    solve_default(&c, &s, &o);
+    ck_assert_int_eq(c.status, SUBSFM_OK);
+    ck_assert_int_eq(c.rep.stages, 0);
+    o.select = 2;
+    {
+        size_t bytes;
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 20, &o), SUBSFM_ERR_BAD_OPTION);
+        o.select = 1;
+        o.refine_iterations = 1001;
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 20, &o), SUBSFM_ERR_BAD_OPTION);
+    }
+}
+END_TEST
+
+START_TEST(workspace_rules_of_the_default_solve)
+{
+    window s;
+    double R[8 * 9], T[8 * 3], Z[60], R2[8 * 9];
+    size_t bytes;
+    tu_buffer ws;
+    make_window(&s, 5, 20, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 1.0, 3);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 5, 20, NULL), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, s.x, 5, 20, NULL, NULL, ws.ptr, bytes - 1),
+                     SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, s.x, 5, 20, NULL, NULL, ws.ptr, bytes), SUBSFM_OK);
+    memset(ws.ptr, 0xA5, bytes);
+    ck_assert_int_eq(subsfm_sb_solve(R2, T, Z, NULL, s.x, 5, 20, NULL, NULL, ws.ptr, bytes), SUBSFM_OK);
+    ck_assert(tu_max_abs_diff(R, R2, 9 * 5) == 0.0 && memcmp(R, R2, sizeof(double) * 9 * 5) == 0);
+    tu_free(&ws);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("smallbase_select");
+    TCase *tc = tcase_create("select");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, noise_free_windows_exact_with_their_type);
+    tcase_add_test(tc, three_frames_are_not_called_linear);
+    tcase_add_test(tc, tiny_translation_is_rotation_only);
+    tcase_add_test(tc, collinear_points_are_degenerate);
+    tcase_add_test(tc, bare_algebraic_answer_and_the_old_detection);
+    tcase_add_test(tc, workspace_rules_of_the_default_solve);
+    suite_add_tcase(s, tc);
+    return tu_run_suite(s);
+}
