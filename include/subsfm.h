@@ -1173,9 +1173,13 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * (the default). */
 #define SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, m) ((size_t)8 * ((size_t)10 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)(190 + 10 * (m)) * (size_t)(np) + (size_t)22 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)13 * (size_t)(nf) + (size_t)230 * (size_t)(m) * (size_t)(m) + (size_t)5000))
 #define SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, 3)
-/* subsfm_sb_solve() with any options and multiple_b_count <= 3 (the default;
- * more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
-#define SUBSFM_SB_WORKSPACE_MAX(nf, np) (SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) > SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) : SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np))
+/* subsfm_sb_solve() with select = 0 (the paper's path), any other options and
+ * multiple_b_count <= 3 (the default; more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
+#define SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) (SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) > SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) : SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np))
+/* subsfm_sb_solve() with any options and multiple_b_count <= 3 (the default
+ * solve: its candidates, then one sub-workspace for the forced solves and the
+ * refinement). */
+#define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)104 * (size_t)(nf) + (size_t)28 * (size_t)(np) + (size_t)64) + (SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) > SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np)))
 
 /* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the
  * default is SUBSFM_PROJ_ACCEL_DEFAULT), any depths: O((26 + 4 k) m n). */

@@ -177,9 +177,11 @@ def test_stream_copies_are_independent():
 @pytest.mark.parametrize("motion", ["general", "planar", "linear"])
 def test_residual_means_the_same_with_refine(motion):
     s = subsfm.scene_small_baseline(seed=8, motion=motion, noise_px=1.0)
-    a = subsfm.small_baseline(s.x)
+    a = subsfm.small_baseline(s.x, select=False)   # the paper's path: the algebraic answer
     assert a.residual == pytest.approx(subsfm.reprojection_rms(s.x, a.R, a.T, a.Z), rel=1e-12)
-    b = subsfm.small_baseline(s.x, refine=True)
+    d = subsfm.small_baseline(s.x)                  # the default solve: refined already
+    assert d.residual == pytest.approx(subsfm.reprojection_rms(s.x, d.R, d.T, d.Z), rel=1e-12)
+    b = subsfm.small_baseline(s.x, refine=True, select=False)
     assert b.residual == pytest.approx(subsfm.reprojection_rms(s.x, b.R, b.T, b.Z), rel=1e-12)
     # the refinement lowers the re-projection error (measured on these seeds)
     assert b.residual <= a.residual * (1 + 1e-9)
