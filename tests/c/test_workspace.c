@@ -55,6 +55,7 @@ START_TEST(small_baseline_bounds_cover_every_method)
                         for (i = 0; i < 4; ++i) {
                             const size_t bound = SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, nbs[i]);
                             o.multiple_b_count = nbs[i];
+                            o.select = 0;   /* the paper's path: the default solve's is _MAX */
                             if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
                             ck_assert_msg(q <= bound, "sb method %d motion %d nf %d np %d m %d: query %zu > "
                                           "bound %zu", method, motion, nf, np, nbs[i], q, bound);
