@@ -316,15 +316,6 @@ static subsfm_status write_answer(double *R, double *T, double *Z, const sf_sb_c
     return SUBSFM_OK;
 }
 
-static void write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
-{
-    size_t size;
-    if (rep == NULL) return;
-    size = rep->struct_size;
-    memcpy(rep, full, size);
-    rep->struct_size = size;
-}
-
 static int coordinates_in_range(const double *x, int nf, int np)
 {
     size_t k, count = 2 * (size_t)nf * np;
@@ -412,7 +403,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
         for (p = 0; p < np; ++p) Z[p] = 1.0;
         rep.cost_before = rep.cost_after;
         rep.converged = 1;
-        write_report(report, &rep);
+        sf_sb_write_report(report, &rep);
         return SUBSFM_ROTATION_ONLY;
     }
     st = sf_sb_structure_check(chosen->X, np, rep.noise_level);
@@ -437,6 +428,6 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
         for (p = 0; p < np; ++p) w.Z[p] = 1.0 / Z[p];
         rep.residual = sf_sb_reprojection_rms(x, np, nf, R, T + 3, w.Z);
     }
-    write_report(report, &rep);
+    sf_sb_write_report(report, &rep);
     return SUBSFM_OK;
 }

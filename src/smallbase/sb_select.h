@@ -77,8 +77,8 @@ SF_INTERNAL subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const dou
 
 /* DEGENERATE when the points of the answer lie on one line within the noise
  * (RMS distance from their best line below 3 sigma times their mean depth,
- * sigma the noise in normalised units): the images then fix no rotation about
- * that line (paper 000's motion is not determined). */
+ * sigma the noise in normalised units, or below 1e-6 of their RMS spread
+ * along it): the images then fix no rotation about that line. */
 SF_INTERNAL subsfm_status sf_sb_structure_check(const double *X, int np, double sigma);
 
 /* ---- The default solve (sb_pipeline.c) ---------------------------------------- */
@@ -91,6 +91,10 @@ SF_INTERNAL int sf_sb_pipeline_applies_to(const subsfm_sb_options *o, int np);
 /* Workspace bytes of sf_sb_pipeline_solve (o already validated). */
 SF_INTERNAL subsfm_status sf_sb_pipeline_workspace(size_t *bytes, int nf, int np,
                                                    const subsfm_sb_options *o);
+
+/* Writes the report `full` into the caller's `rep` (may be NULL) up to the
+ * caller's struct_size (sb_solve.c; shared with the default solve). */
+SF_INTERNAL void sf_sb_write_report(subsfm_sb_report *rep, const subsfm_sb_report *full);
 
 /* The default solve; the arguments as subsfm_sb_solve, o adopted and
  * checked, sizes checked. */

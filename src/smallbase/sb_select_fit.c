@@ -241,7 +241,11 @@ subsfm_status sf_sb_structure_check(const double *X, int np, double sigma)
     if (st != SUBSFM_OK) return st;
     /* ascending: w[1] + w[0] is the spread off the best line */
     off_line = sqrt((w[0] > 0.0 ? w[0] : 0.0) + (w[1] > 0.0 ? w[1] : 0.0)) / sqrt((double)np);
-    if (!(off_line > 3.0 * sigma * depth) || !(off_line > 1e-9 * sqrt(w[2] > 0.0 ? w[2] : 0.0)))
+    /* off the line within the noise, or within 1e-6 of the spread along it
+     * (what the refinement resolves on noise-free data: its cost stops near
+     * machine precision, the points' positions near its square root) */
+    if (!(off_line > 3.0 * sigma * depth) ||
+        !(off_line > 1e-6 * sqrt((w[2] > 0.0 ? w[2] : 0.0) / np)))
         return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
 }

@@ -1172,7 +1172,7 @@ static subsfm_status far_points_check(sb_problem *pb, double sigma, int *far)
  * and the current size (STYLE.md: structs only grow). */
 #define SB_REPORT_FIRST_SIZE (offsetof(subsfm_sb_report, noise_level) + sizeof(double))
 
-static void write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
+void sf_sb_write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
 {
     size_t size;
     if (rep == NULL) return;
@@ -1273,7 +1273,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
                 memset(pb.w.T, 0, sizeof(double) * 3 * (size_t)pb.n);
                 rep.residual = sf_sb_reprojection_rms(x, np, nf, pb.w.R, pb.w.T, zt);
             }
-            write_report(report, &rep);
+            sf_sb_write_report(report, &rep);
             return SUBSFM_ROTATION_ONLY;
         }
     }
@@ -1379,6 +1379,6 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
         for (i = 0; i < 3 * pb.n; ++i) T[3 + i] = pb.w.T[i] / meanZ;
         for (p = 0; p < np; ++p) Z[p] = 1.0 / (pb.w.zeta[p] * meanZ);
     }
-    write_report(report, &rep);
+    sf_sb_write_report(report, &rep);
     return final_status;
 }
