@@ -722,6 +722,41 @@ SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths,
                                            const subsfm_proj_options *opts, void *work,
                                            size_t work_size);
 
+/** Workspace bytes subsfm_proj_solve_visible() needs for m images and n
+ *  tracks (any mask): O(m n). Statuses as subsfm_proj_workspace_size(), and
+ *  SUBSFM_ERR_BAD_OPTION for the depths KINETIC or the dual form. */
+SUBSFM_API subsfm_status subsfm_proj_visible_workspace_size(size_t *bytes, int m, int n,
+                                                            const subsfm_proj_options *opts);
+
+/** Batch projective reconstruction from incomplete tracks: the iterative
+ *  factorization with unobserved entries weighted out (docs/projective.md,
+ *  "Missing entries", derives it): for fixed depths the reconstruction is
+ *  the rank-4 fit of the visible rows of every image's basis by alternating
+ *  least squares (with every entry visible, a step of subspace iteration on
+ *  T); the depth update (38) of each image runs on its visible rows.
+ *    visible[m][n]  1 = u[i][j] observed, 0 = not (u[i][j] never read then;
+ *                   it may be NaN). Other values: SUBSFM_ERR_BAD_OPTION.
+ *  Which tracks count: those seen in at least 2 images; the others are left
+ *  out (their X column and depths are 0). Every image must see at least 6
+ *  counted tracks (else SUBSFM_ERR_DEGENERATE), and d = 2 n_obs - 3 n_used
+ *  - 11 m + 15 > 0 over the counted observations (else SUBSFM_ERR_BAD_SIZE).
+ *  Outputs as subsfm_proj_solve() (depths 0 where not counted); info:
+ *  proximity is the objective sum_i |(I - P_{E_i}) Q_i|^2 / m (with every
+ *  entry visible, sum_{k >= 5} sigma_k(T) rather than sigma_5), history the
+ *  same per iteration, sigma4 and proximity_ratio 0, sigma_hat (41) over the
+ *  counted observations. Options: as subsfm_proj_solve(), depths BALANCED or
+ *  RELATIVE, primal only; acceleration is not applied (plain iteration).
+ *  Statuses: those of subsfm_proj_solve() (no DUPLICATE_POINTS / NO_MOTION
+ *  checks), SUBSFM_ERR_DEGENERATE also when an image's visible points or a
+ *  point's cameras do not determine the least-squares fits. Cost per
+ *  iteration O(n_obs) for the fits and depth updates, plus the first
+ *  iteration's O(n m min(n, m)) start. */
+SUBSFM_API subsfm_status subsfm_proj_solve_visible(double *P, double *X, double *depths, double *history,
+                                                   subsfm_proj_info *info, const double *u,
+                                                   const unsigned char *visible, int m, int n,
+                                                   const subsfm_proj_options *opts, void *work,
+                                                   size_t work_size);
+
 /* -- Recursive stream (section 4). Frames arrive one at a time; after each the
  *    depths of the latest `window` frames are updated from the current
  *    reconstruction, then the reconstruction from all frames. The whole state,

@@ -198,3 +198,24 @@ def test_stream_sizes_beyond_a_c_int_raise_value_error():
     for kwargs in ({"n_points": 10**12}, {"n_points": 15, "capacity": 2**40}):
         with pytest.raises(ValueError, match="does not fit a C int"):
             subsfm.ProjectiveStream(**kwargs)
+
+
+def test_visible_mask_incomplete_tracks():
+    u, _, _ = subsfm.scene_projective(n=30, m=8, noise_px=0.0, seed=4)
+    rng = np.random.default_rng(3)
+    vis = rng.random(u.shape[:2]) > 0.3
+    vis[0, ::2] = vis[1, 1::2] = vis[2, :] = True
+    u = u.copy()
+    u[~vis] = np.nan
+    r = subsfm.projective(u, visible=vis, max_iterations=2000)
+    assert r.converged and r.sigma_hat < 1e-7
+    assert np.all(r.depths[~vis] == 0.0)
+    with pytest.raises(ValueError, match="bool"):
+        subsfm.projective(u, visible=vis.astype(int))
+    with pytest.raises(ValueError, match="shape"):
+        subsfm.projective(u, visible=vis[:, :5])
+    few = vis.copy()
+    few[3, 5:] = False
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.projective(u, visible=few)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_DEGENERATE

@@ -65,7 +65,7 @@ def _depths_code(kinetic, depths):
 def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10,
                dual: bool = False, kinetic: bool = False, depths: str = "balanced",
                refine: bool = False, refine_options: Optional[dict] = None,
-               acceleration: Optional[int] = None) -> ProjectiveResult:
+               acceleration: Optional[int] = None, visible: Optional[ArrayLike] = None) -> ProjectiveResult:
     """Projective structure and motion from pixel tracks u of shape (m, n, 2)
     (m >= 2 images, n >= 6 points, 2mn - 3n - 11m + 15 > 0). `depths`:
     "balanced" (default: each point's depths balanced to unit rms, a fixed
@@ -80,7 +80,13 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     depth iteration, 0 for the plain iteration (None: the C default, 5);
     the same fixed point in far fewer iterations.
     Raises ValueError for (-1, -1) missing-data markers; an error status on
-    a u with more images than points mentions a likely transposition."""
+    a u with more images than points mentions a likely transposition.
+    `visible` (m, n) bool: incomplete tracks (subsfm_proj_solve_visible):
+    u[i, j] is read only where visible; tracks seen in fewer than 2 images
+    are left out (X column and depths 0); every image must see >= 6 counted
+    tracks; proximity is then the masked objective per image."""
+    if visible is not None:
+        return _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options)
     u = as_array(u, ("m", "n", 2), "u")
     m, n = u.shape[0], u.shape[1]
     _checks.refuse_missing_markers(u, "u", "projective")
@@ -112,6 +118,40 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     if refine:
         from .refine import _refine_projective_result
         _refine_projective_result(result, u, refine_options)
+    return result
+
+
+def _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options):
+    u = np.array(u, dtype=np.float64, order="C")
+    if u.ndim != 3 or u.shape[2] != 2:
+        raise ValueError("projective: u must have shape (m, n, 2), got %s" % (u.shape,))
+    m, n = u.shape[0], u.shape[1]
+    vis = np.asarray(visible)
+    if vis.shape != (m, n):
+        raise ValueError("projective: visible must have shape (m, n) = (%d, %d), got %s" % (m, n, vis.shape))
+    if vis.dtype != np.bool_:
+        raise ValueError("projective: visible must be a bool array, got dtype %s" % vis.dtype)
+    vis8 = np.ascontiguousarray(vis, dtype=np.uint8)
+    opts = ffi.new("subsfm_proj_options *")
+    lib.subsfm_proj_options_init(opts)
+    set_option(opts, "max_iterations", max_iterations, int)
+    set_option(opts, "tolerance", tolerance, float)
+    opts.depths = _depths_code(False, depths)
+    size = ffi.new("size_t *")
+    check(lib.subsfm_proj_visible_workspace_size(size, m, n, opts), "projective")
+    buf, work = _lib.workspace(size[0])
+    P = np.empty((m, 3, 4))
+    X = np.empty((4, n))
+    lam = np.empty((m, n))
+    hist = np.empty(max(opts.max_iterations, 1))
+    info = _new_info()
+    st = check(lib.subsfm_proj_solve_visible(dptr(P), dptr(X), dptr(lam), dptr(hist), info, dptr(u),
+                                             ffi.from_buffer("unsigned char[]", vis8), m, n, opts, work,
+                                             size[0]), "projective")
+    result = ProjectiveResult(P, X, lam, info, hist[:info.iterations].copy(), st)
+    if refine:
+        from .refine import _refine_projective_result
+        _refine_projective_result(result, u, dict(refine_options or {}, visible=vis))
     return result
 
 
