@@ -423,8 +423,8 @@ SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
  *  O(np (nf + m)) doubles (m = multiple_b_count, when a planar method can
  *  run: the system (10) has 10 m low-rank columns). With 8 frames and m = 3:
  *      np        GENERAL / LINEAR_MOTION    AUTO / HYBRID     INTERSECTION
- *      20        51 200                     60 944            53 840
- *      100       114 128                    187 344           203 280
+ *      20        51 200                     60 944            54 784
+ *      100       114 128                    188 864           204 224
  *      10^4      9.18 MB (918 B/point)      15.9 MB (1591)    18.8 MB (1878)
  *      10^5      91.6 MB (916 B/point)      159 MB (1588)     188 MB (1876)
  *  (HYBRID with m = 16: 516 464 bytes at 20 points, 2.6 KiB per point).

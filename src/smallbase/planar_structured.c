@@ -14,6 +14,10 @@
 /* D_p at or below this fraction of max D: a coordinate the system does not
  * observe (its row of K is zero too); left out of the secular equation. */
 #define DLR_UNOBSERVED 1e-28
+/* Systems of at most this many unknowns may be solved with G itself formed
+ * (in the capacitance's slot, s->dense_max) when that is cheaper: the
+ * plain-loop Cholesky's limit (SF_SMALL_CHOLESKY). */
+#define DLR_DENSE_MAX 64
 
 void sf_dlr_layout(sf_arena *a, int kmax, int qmax, sf_dlr *s)
 {
@@ -32,7 +36,11 @@ void sf_dlr_layout(sf_arena *a, int kmax, int qmax, sf_dlr *s)
     s->dh = sf_arena_doubles(a, (size_t)kmax);
     s->w = sf_arena_doubles(a, n);
     s->prev = sf_arena_doubles(a, n);
-    s->C = sf_arena_doubles(a, (size_t)qmax * qmax);
+    /* the dense path pays for k up to about q: room for G of qmax + 3 unknowns */
+    s->dense_max = kmax + 3 < qmax + 3 ? kmax + 3 : qmax + 3;
+    if (s->dense_max > DLR_DENSE_MAX) s->dense_max = DLR_DENSE_MAX;
+    s->C = sf_arena_doubles(a, (size_t)(s->dense_max > qmax ? s->dense_max : qmax) *
+                                   (size_t)(s->dense_max > qmax ? s->dense_max : qmax));
     s->M = sf_arena_doubles(a, q1 * q1);
     s->ev = sf_arena_doubles(a, q1);
     s->kp = sf_arena_doubles(a, q1);
@@ -145,6 +153,61 @@ static int inverse_iteration(sf_dlr *s, double shift)
     return 0;
 }
 
+/* Whether forming G (n = k + e unknowns) and iterating with its Cholesky
+ * factor costs fewer flops than the capacitance (k q^2 / 2 + q^3 / 6, then
+ * 2 k q + q^2 per step) for about 10 steps: small k against many columns (at
+ * 20 points (10) has 30). G then lives in the capacitance's slot. */
+static int dense_is_cheaper(const sf_dlr *s)
+{
+    const double k = s->k, q = s->c + s->e, n = s->k + s->e;
+    if (s->k + s->e > s->dense_max) return 0;
+    return k * k * s->c / 2.0 + n * n * n / 6.0 + 10.0 * n * n < k * q * q / 2.0 + q * q * q / 6.0 + 10.0 * (2.0 * k * q + q * q);
+}
+
+/* The lower triangle of G + shift I into s->C (ld n) and its Cholesky factor;
+ * then the inverse iteration of inverse_iteration with it. 1 when it settled. */
+static int dense_inverse_iteration(sf_dlr *s, double shift)
+{
+    const int k = s->k, c = s->c, e = s->e, n = k + e;
+    double *G = s->C, *x = s->w, *prev = s->prev;
+    int i, j, it;
+    if (c > 0) sf_syrk_lower('N', k, c, -1.0, s->K, k, 0.0, G, n);
+    else
+        for (j = 0; j < k; ++j)
+            for (i = j; i < k; ++i) G[i + (size_t)j * n] = 0.0;
+    for (i = 0; i < k; ++i) G[i + (size_t)i * n] += s->d[i] + shift;
+    for (j = 0; j < e; ++j) {
+        for (i = 0; i < k; ++i) G[k + j + (size_t)i * n] = s->K[i + (size_t)(c + j) * k];
+        for (i = j; i < e; ++i) G[k + i + (size_t)(k + j) * n] = i == j ? 1.0 + shift : 0.0;
+    }
+    if (sf_cholesky(n, G, n) != SUBSFM_OK) return 0;
+    if (s->have_start) {
+        memcpy(x, s->start, sizeof(double) * (size_t)n);
+    } else {
+        for (i = 0; i < n; ++i) x[i] = 1.0 / sqrt((double)n);
+    }
+    for (it = 0; it < DLR_INVERSE_STEPS; ++it) {
+        double nrm, diff = 0.0, sgn;
+        memcpy(prev, x, sizeof(double) * (size_t)n);
+        (void)sf_cholesky_solve(n, 1, G, n, x, n);
+        if (s->u != NULL) {
+            double a = sf_dot(s->u, x, (size_t)k);
+            for (i = 0; i < k; ++i) x[i] -= a * s->u[i];
+        }
+        nrm = sqrt(sf_dot(x, x, (size_t)n));
+        if (!(nrm > 0.0) || !isfinite(nrm)) return 0;
+        sgn = sf_dot(x, prev, (size_t)n) < 0.0 ? -1.0 : 1.0;
+        for (i = 0; i < n; ++i) {
+            double d;
+            x[i] /= nrm;
+            d = x[i] - sgn * prev[i];
+            diff += d * d;
+        }
+        if (diff < DLR_SETTLED) return 1;
+    }
+    return 0;
+}
+
 /* Row p of K' = [J, F, u] (qs entries) into kp, undoing the Woodbury scaling. */
 static void secular_row(double *kp, const sf_dlr *s, int p, int scaled, double shift)
 {
@@ -223,9 +286,13 @@ subsfm_status sf_dlr_smallest(double *x, sf_dlr *s)
     dmax = largest_diagonal(s);
     if (!(dmax > 0.0) || !isfinite(dmax)) return SUBSFM_ERR_DEGENERATE;
     shift = 1e-12 * dmax;
-    scaled = woodbury_factor(s, shift, &chol);
-    if (!(scaled && chol && !s->secular_only && inverse_iteration(s, shift))) {
-        if ((st = secular_smallest(s, scaled, shift)) != SUBSFM_OK) return st;
+    if (dense_is_cheaper(s)) {
+        if (s->secular_only || !dense_inverse_iteration(s, shift))
+            if ((st = secular_smallest(s, 0, shift)) != SUBSFM_OK) return st;
+    } else {
+        scaled = woodbury_factor(s, shift, &chol);
+        if (!(scaled && chol && !s->secular_only && inverse_iteration(s, shift)))
+            if ((st = secular_smallest(s, scaled, shift)) != SUBSFM_OK) return st;
     }
     nrm = sqrt(sf_dot(s->w, s->w, (size_t)n));
     if (!(nrm > 0.0) || !isfinite(nrm)) return SUBSFM_ERR_DEGENERATE;

@@ -24,7 +24,10 @@
  * whose eigenvalues all decrease in lambda; the root of its (u ? 2nd : 1st)
  * smallest eigenvalue below min(D, 1) is the smallest eigenvalue of G (left
  * out of u). Cost O(k (c + e)^2) for the capacitance plus O(k (c + e)) per
- * inverse-iteration step; memory O(k (c + e)).
+ * inverse-iteration step; memory O(k (c + e)). A small system with many
+ * columns (k + e <= 64 and k about q or fewer: (10) at 20 points has 30) is
+ * cheaper with G formed: it then is, in the capacitance's slot, and the
+ * inverse iteration runs on its Cholesky factor (the dense path's own way).
  */
 #ifndef SUBSFM_SMALLBASE_PLANAR_STRUCTURED_H
 #define SUBSFM_SMALLBASE_PLANAR_STRUCTURED_H
@@ -48,7 +51,7 @@ typedef struct sf_dlr {
     int have_start;
     int secular_only;     /* tests: skip the inverse iteration (sf_dlr_layout sets 0) */
     /* scratch (sf_dlr_layout) */
-    int kmax, qmax;
+    int kmax, qmax, dense_max;     /* dense_max: most unknowns of the dense small-system path */
     double *dh, *w, *prev, *C, *M, *ev, *kp, *work;
     size_t lwork;
 } sf_dlr;

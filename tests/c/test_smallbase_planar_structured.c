@@ -463,12 +463,12 @@ START_TEST(planar_steps_match_the_dense_path_on_a_grid)
 {
     /* every method x np 12, 40 x tau 0.1, 0.3 x noise 0, 0.5, 2 px x 3 seeds:
      * z, A and the normal of the structured systems equal the dense path's to 1e-9 */
-    static const int nps[2] = { 12, 40 };
+    static const int nps[3] = { 12, 40, 80 }; /* 80: above DLR_DENSE_MAX, the Woodbury path */
     static const double taus[2] = { 0.1, 0.3 }, noises[3] = { 0.0, 0.5, 2.0 };
     double worst = 0.0;
     int method, ni, ti, wi, seed, count = 0;
     for (method = SF_PLANAR_SINGLE_B; method <= SF_PLANAR_KNOWN_NORMAL; ++method)
-        for (ni = 0; ni < 2; ++ni)
+        for (ni = 0; ni < 3; ++ni)
             for (ti = 0; ti < 2; ++ti)
                 for (wi = 0; wi < 3; ++wi)
                     for (seed = 1; seed <= 3; ++seed) {
@@ -496,7 +496,7 @@ START_TEST(planar_steps_match_the_dense_path_on_a_grid)
                         step_scene_free(&sc);
                     }
     if (getenv("DLR_VERBOSE")) fprintf(stderr, "grid: %d steps, largest difference %g\n", count, worst);
-    ck_assert_int_ge(count, 5 * 2 * 2 * 3 * 3 - 10);
+    ck_assert_int_ge(count, 5 * 3 * 2 * 3 * 3 - 10);
 }
 END_TEST
 
