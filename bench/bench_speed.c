@@ -19,7 +19,8 @@
  * needs with dlsym, draw a scene, solve it, compare two answers) and append
  * rows naming it to `rows` below; a library that lacks a symbol skips the row
  * ("-" in the table). Scenes are drawn with the NEW library's generator, so
- * both libraries solve the same data. */
+ * both libraries solve the same data. SUBSFM_SPEED_ROWS=TEXT runs only the
+ * rows whose name contains TEXT. */
 #define _POSIX_C_SOURCE 200112L
 #include <dlfcn.h>
 #include <math.h>
@@ -283,8 +284,11 @@ int main(int argc, char **argv)
         } else maxnp = atoi(argv[a]);
     }
     printf("lib\trow\tnp\tnf\tscenes\tok\tcpu_us\twall_us\tbytes\tmax_rel_diff\n");
-    for (ri = 0; ri < sizeof rows / sizeof rows[0]; ++ri)
+    for (ri = 0; ri < sizeof rows / sizeof rows[0]; ++ri) {
+        const char *only = getenv("SUBSFM_SPEED_ROWS"); /* a substring of the row names to run */
+        if (only && *only && !strstr(rows[ri].name, only)) continue;
         for (i = 0; i < (int)(sizeof sizes / sizeof sizes[0]); ++i)
             if (sizes[i] <= maxnp) run_row(&rows[ri], libs, nl, sizes[i], quick, counting);
+    }
     return 0;
 }

@@ -9,7 +9,8 @@
 # and the fitted log-log slope against np.
 # Environment: SUBSFM_SPEED_BASE (commit, default f712dd9: issue 12's start),
 #   SUBSFM_SPEED_MAXNP (largest np timed, default 100000),
-#   SUBSFM_SPEED_COUNT_MAXNP (largest np counted under callgrind, default 10000).
+#   SUBSFM_SPEED_COUNT_MAXNP (largest np counted under callgrind, default 10000),
+#   SUBSFM_SPEED_ROWS (only the rows whose name contains it, e.g. "hybrid").
 set -eu
 bin=$1
 lib=$(cd "$(dirname "$2")" && pwd)/$(basename "$2")
