@@ -123,9 +123,26 @@ static void apply_shifted_inverse(double *out, const double *r, const sf_dlr *s,
     }
 }
 
-/* Inverse iteration from the start (or ones): 1 when it settled, the unit
- * iterate in s->w. */
-static int inverse_iteration(sf_dlr *s, double shift)
+/* out := (G + shift)^-1 r with the Cholesky factor of G + shift in s->C (the
+ * dense small-system path), then off u. */
+static void apply_dense_inverse(double *out, const double *r, const sf_dlr *s, double shift)
+{
+    const int n = s->k + s->e;
+    (void)shift;
+    memcpy(out, r, sizeof(double) * (size_t)n);
+    (void)sf_cholesky_solve(n, 1, s->C, n, out, n);
+    if (s->u != NULL) {
+        double a = sf_dot(s->u, out, (size_t)s->k);
+        int p;
+        for (p = 0; p < s->k; ++p) out[p] -= a * s->u[p];
+    }
+}
+
+typedef void (*dlr_apply)(double *out, const double *r, const sf_dlr *s, double shift);
+
+/* Inverse iteration from the start (or ones) with `apply` = (G + shift)^-1:
+ * 1 when it settled, the unit iterate in s->w. */
+static int inverse_iteration(sf_dlr *s, double shift, dlr_apply apply)
 {
     const int n = s->k + s->e;
     double *x = s->w, *prev = s->prev;
@@ -138,7 +155,7 @@ static int inverse_iteration(sf_dlr *s, double shift)
     for (it = 0; it < DLR_INVERSE_STEPS; ++it) {
         double nrm, diff = 0.0, sgn;
         memcpy(prev, x, sizeof(double) * (size_t)n);
-        apply_shifted_inverse(x, prev, s, shift);
+        apply(x, prev, s, shift);
         nrm = sqrt(sf_dot(x, x, (size_t)n));
         if (!(nrm > 0.0) || !isfinite(nrm)) return 0;
         sgn = sf_dot(x, prev, (size_t)n) < 0.0 ? -1.0 : 1.0;
@@ -165,12 +182,12 @@ static int dense_is_cheaper(const sf_dlr *s)
 }
 
 /* The lower triangle of G + shift I into s->C (ld n) and its Cholesky factor;
- * then the inverse iteration of inverse_iteration with it. 1 when it settled. */
+ * then the inverse iteration with it. 1 when it settled. */
 static int dense_inverse_iteration(sf_dlr *s, double shift)
 {
     const int k = s->k, c = s->c, e = s->e, n = k + e;
-    double *G = s->C, *x = s->w, *prev = s->prev;
-    int i, j, it;
+    double *G = s->C;
+    int i, j;
     if (c > 0) sf_syrk_lower('N', k, c, -1.0, s->K, k, 0.0, G, n);
     else
         for (j = 0; j < k; ++j)
@@ -181,31 +198,7 @@ static int dense_inverse_iteration(sf_dlr *s, double shift)
         for (i = j; i < e; ++i) G[k + i + (size_t)(k + j) * n] = i == j ? 1.0 + shift : 0.0;
     }
     if (sf_cholesky(n, G, n) != SUBSFM_OK) return 0;
-    if (s->have_start) {
-        memcpy(x, s->start, sizeof(double) * (size_t)n);
-    } else {
-        for (i = 0; i < n; ++i) x[i] = 1.0 / sqrt((double)n);
-    }
-    for (it = 0; it < DLR_INVERSE_STEPS; ++it) {
-        double nrm, diff = 0.0, sgn;
-        memcpy(prev, x, sizeof(double) * (size_t)n);
-        (void)sf_cholesky_solve(n, 1, G, n, x, n);
-        if (s->u != NULL) {
-            double a = sf_dot(s->u, x, (size_t)k);
-            for (i = 0; i < k; ++i) x[i] -= a * s->u[i];
-        }
-        nrm = sqrt(sf_dot(x, x, (size_t)n));
-        if (!(nrm > 0.0) || !isfinite(nrm)) return 0;
-        sgn = sf_dot(x, prev, (size_t)n) < 0.0 ? -1.0 : 1.0;
-        for (i = 0; i < n; ++i) {
-            double d;
-            x[i] /= nrm;
-            d = x[i] - sgn * prev[i];
-            diff += d * d;
-        }
-        if (diff < DLR_SETTLED) return 1;
-    }
-    return 0;
+    return inverse_iteration(s, shift, apply_dense_inverse);
 }
 
 /* Row p of K' = [J, F, u] (qs entries) into kp, undoing the Woodbury scaling. */
@@ -291,7 +284,7 @@ subsfm_status sf_dlr_smallest(double *x, sf_dlr *s)
             if ((st = secular_smallest(s, 0, shift)) != SUBSFM_OK) return st;
     } else {
         scaled = woodbury_factor(s, shift, &chol);
-        if (!(scaled && chol && !s->secular_only && inverse_iteration(s, shift)))
+        if (!(scaled && chol && !s->secular_only && inverse_iteration(s, shift, apply_shifted_inverse)))
             if ((st = secular_smallest(s, scaled, shift)) != SUBSFM_OK) return st;
     }
     nrm = sqrt(sf_dot(s->w, s->w, (size_t)n));
