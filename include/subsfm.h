@@ -658,7 +658,30 @@ typedef struct subsfm_proj_options {
                              rule, far fewer iterations; see "Acceleration" above. Appended in
                              version 2 of this struct: a caller passing the older, shorter
                              struct gets the default. */
+    /* Robust mode (issue 13; appended in version 3, older structs get these
+     * defaults): outlier tracks found and left out. A consensus stage solves
+     * `robust_subsets` random subsets of the fewest tracks the sizes allow
+     * plus one (seeded by robust_seed: deterministic) for at most 50
+     * iterations each, triangulates every track with each subset's cameras
+     * and keeps the cameras with the least median track residual (RMS over
+     * its 2m coordinates); then the tracks below robust_threshold times the
+     * scale (3 x that median first, then the inliers' sigma-hat) are solved
+     * again with these options, at most 4 times, until the set is stable.
+     * Outputs then: P, history, info from the last inlier solve (sigma_hat on
+     * the inliers, info->inliers their count), X with the outlier columns
+     * triangulated by the final cameras, depths 0 for outliers. Worst case:
+     * robust_subsets solves of k tracks (50 iterations) + robust_subsets m n
+     * triangulations + 4 full solves. */
+    int robust;                  /* 0 off (default), 1 on; not with dual */
+    uint64_t robust_seed;        /* seed of the subset draws (0) */
+    double robust_threshold;     /* inlier threshold in units of the scale, in [1, 100] (3) */
+    int robust_subsets;          /* subsets drawn, 1..SUBSFM_PROJ_ROBUST_MAX_SUBSETS (100) */
+    unsigned char *inlier_mask;  /* output: n bytes, 1 inlier / 0 outlier, written on success
+                                    when not NULL (NULL); without robust mode every byte 1 */
 } subsfm_proj_options;
+
+/** Most subsets subsfm_proj_options.robust_subsets accepts. */
+#define SUBSFM_PROJ_ROBUST_MAX_SUBSETS 10000
 
 SUBSFM_API void subsfm_proj_options_init(subsfm_proj_options *opts);
 
@@ -675,6 +698,9 @@ typedef struct subsfm_proj_info {
     double sigma4;          /* sigma_4(T): below 1e-10 the scene is degenerate */
     double sigma_hat;       /* (41), pixels */
     double depth_change;    /* the last relative depth change (see tolerance) */
+    int inliers;            /* tracks used: n, the inliers of the robust mode, the counted
+                               tracks of subsfm_proj_solve_visible() (appended in version 2;
+                               a caller passing the older struct gets the fields before) */
 } subsfm_proj_info;
 
 /** Workspace bytes subsfm_proj_solve() needs for m images and n points with

@@ -92,6 +92,22 @@ SF_INTERNAL double sf_proj_sigma_hat(double sse, int m, int n);
 /* 1 when two tracks of u[m][n][2] are equal in every image; idx[n] scratch. */
 SF_INTERNAL int sf_proj_has_duplicates(const double *u, int m, int n, int *idx);
 
+/* The batch solve after the public checks (options read, inputs finite,
+ * workspace of sf_proj_dense_workspace_size() bytes for these m, n): the
+ * outputs written only on success (status OK or NOT_CONVERGED), *out filled. */
+SF_INTERNAL subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *history,
+                                              subsfm_proj_info *out, const double *u, int m, int n,
+                                              const subsfm_proj_options *o, void *work, size_t work_size);
+SF_INTERNAL subsfm_status sf_proj_dense_workspace_size(size_t *bytes, int m, int n,
+                                                       const subsfm_proj_options *o);
+
+/* Robust mode (proj_robust.c): the extra workspace bytes, placed before the
+ * dense solve's region, and the solve itself (same contract as above). */
+SF_INTERNAL size_t sf_proj_robust_extra_bytes(int m, int n, const subsfm_proj_options *o);
+SF_INTERNAL subsfm_status sf_proj_solve_robust(double *P, double *X, double *depths, double *history,
+                                               subsfm_proj_info *out, const double *u, int m, int n,
+                                               const subsfm_proj_options *o, void *work, size_t work_size);
+
 /* Threshold on sigma_4(T) (trace T = 3) below which rank(T) < 4. */
 #define SF_PROJ_RANK_TOL 1e-10
 

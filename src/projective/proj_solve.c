@@ -17,10 +17,19 @@ void subsfm_proj_options_init(subsfm_proj_options *opts)
     opts->depths = SUBSFM_PROJ_DEPTHS_BALANCED;
     opts->dual = 0;
     opts->acceleration = SUBSFM_PROJ_ACCEL_DEFAULT;
+    opts->robust = 0;
+    opts->robust_seed = 0;
+    opts->robust_threshold = 3.0;
+    opts->robust_subsets = 100;
+    opts->inlier_mask = NULL;
 }
 
-/* sizeof(subsfm_proj_options) before the `acceleration` field was appended */
+/* sizeof(subsfm_proj_options) before the `acceleration` field was appended
+ * (version 1) and before the robust fields (version 2) */
 #define PROJ_OPTIONS_V1_SIZE offsetof(subsfm_proj_options, acceleration)
+#define PROJ_OPTIONS_V2_SIZE offsetof(subsfm_proj_options, robust)
+/* sizeof(subsfm_proj_info) before `inliers` was appended */
+#define PROJ_INFO_V1_SIZE offsetof(subsfm_proj_info, inliers)
 
 /* Options with defaults for the fields a shorter (older) struct lacks. */
 static subsfm_status read_options(subsfm_proj_options *o, const subsfm_proj_options *in)
@@ -31,14 +40,17 @@ static subsfm_status read_options(subsfm_proj_options *o, const subsfm_proj_opti
     *o = defaults;
     if (in == NULL) return SUBSFM_OK;
     /* the known layouts: before `acceleration` (version 1) and the current one */
-    if (in->struct_size != PROJ_OPTIONS_V1_SIZE && in->struct_size != sizeof(*in))
+    if (in->struct_size != PROJ_OPTIONS_V1_SIZE && in->struct_size != PROJ_OPTIONS_V2_SIZE &&
+        in->struct_size != sizeof(*in))
         return SUBSFM_ERR_BAD_STRUCT_SIZE;
     st = sf_options_adopt(o, &defaults, sizeof defaults, in, PROJ_OPTIONS_V1_SIZE);
     if (st != SUBSFM_OK) return st;
     if (o->max_iterations < 1 || !(o->tolerance > 0.0 && o->tolerance < 1.0) ||
         o->depths < SUBSFM_PROJ_DEPTHS_BALANCED || o->depths > SUBSFM_PROJ_DEPTHS_KINETIC ||
         (o->dual != 0 && o->dual != 1) || o->acceleration < 0 ||
-        o->acceleration > SUBSFM_PROJ_ACCEL_MAX_DEPTH)
+        o->acceleration > SUBSFM_PROJ_ACCEL_MAX_DEPTH || (o->robust != 0 && o->robust != 1) ||
+        !(o->robust_threshold >= 1.0 && o->robust_threshold <= 100.0) || o->robust_subsets < 1 ||
+        o->robust_subsets > SUBSFM_PROJ_ROBUST_MAX_SUBSETS || (o->robust && o->dual))
         return SUBSFM_ERR_BAD_OPTION;
     return SUBSFM_OK;
 }
@@ -142,6 +154,24 @@ subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n, const subs
     if ((st = check_sizes(m, n, &o)) != SUBSFM_OK) return st;
     sf_arena_measure(&a);
     if ((st = solve_layout_compute(&a, &L, m, n, &o)) != SUBSFM_OK) return st;
+    if (sf_arena_total(&a) == SIZE_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
+    *bytes = sf_arena_total(&a);
+    if (o.robust) {
+        size_t extra = sf_proj_robust_extra_bytes(m, n, &o);
+        if (extra == SIZE_MAX || *bytes > SIZE_MAX - extra) return SUBSFM_ERR_SIZE_OVERFLOW;
+        *bytes += extra;
+    }
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_proj_dense_workspace_size(size_t *bytes, int m, int n, const subsfm_proj_options *o)
+{
+    solve_layout L;
+    sf_arena a;
+    subsfm_status st;
+    if ((st = check_sizes(m, n, o)) != SUBSFM_OK) return st;
+    sf_arena_measure(&a);
+    if ((st = solve_layout_compute(&a, &L, m, n, o)) != SUBSFM_OK) return st;
     if (sf_arena_total(&a) == SIZE_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
     *bytes = sf_arena_total(&a);
     return SUBSFM_OK;
@@ -314,25 +344,43 @@ subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *hi
                                 const subsfm_proj_options *opts, void *work, size_t work_size)
 {
     subsfm_proj_options o;
+    subsfm_proj_info res;
+    subsfm_status st;
+    size_t need;
+    if (u == NULL || info == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if (info->struct_size != sizeof(subsfm_proj_info) && info->struct_size != PROJ_INFO_V1_SIZE)
+        return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    if ((st = subsfm_proj_workspace_size(&need, m, n, opts)) != SUBSFM_OK) return st;
+    read_options(&o, opts);
+    if ((st = sf_workspace_check(work, work_size, need)) != SUBSFM_OK) return st;
+    if (!sf_all_finite(u, (size_t)m * n * 2)) return SUBSFM_ERR_NONFINITE;
+    memset(&res, 0, sizeof res);
+    st = o.robust ? sf_proj_solve_robust(P, X, depths, history, &res, u, m, n, &o, work, work_size)
+                  : sf_proj_solve_dense(P, X, depths, history, &res, u, m, n, &o, work, work_size);
+    if (st >= 0) {
+        if (!o.robust && o.inlier_mask) memset(o.inlier_mask, 1, (size_t)n);
+        write_info(info, &res);
+    }
+    return st;
+}
+
+subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *history,
+                                  subsfm_proj_info *out, const double *u, int m, int n,
+                                  const subsfm_proj_options *opts, void *work, size_t work_size)
+{
+    subsfm_proj_options o = *opts;
     solve_layout L;
     sf_arena a;
     subsfm_proj_info res;
     subsfm_status st;
-    size_t need, mn;
+    size_t mn;
     int i, j, it, c;
     double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = INFINITY, accept_change = INFINITY;
     anderson an;
     int extrapolated = 0;
 
-    if (u == NULL || info == NULL) return SUBSFM_ERR_NULL_POINTER;
-    if (info->struct_size != sizeof(subsfm_proj_info)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
-    if ((st = subsfm_proj_workspace_size(&need, m, n, opts)) != SUBSFM_OK) return st;
-    read_options(&o, opts);
-    if ((st = sf_workspace_check(work, work_size, need)) != SUBSFM_OK) return st;
     mn = (size_t)m * n;
-    if (!sf_all_finite(u, mn * 2)) return SUBSFM_ERR_NONFINITE;
     if (all_images_identical(u, m, n)) return SUBSFM_ERR_NO_MOTION;
-
     sf_arena_init(&a, work, work_size);
     if ((st = solve_layout_compute(&a, &L, m, n, &o)) != SUBSFM_OK) return st;
     if (a.exhausted || a.overflow) return SUBSFM_ERR_INTERNAL;
@@ -404,6 +452,7 @@ subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *hi
     res.sigma4 = sig4;
     res.sigma_hat = sf_proj_sigma_hat(sse, m, n);
     res.depth_change = change;
+    res.inliers = n;
 
     if (P) memcpy(P, L.Pw, sizeof(double) * (size_t)m * 12);
     if (X)
@@ -411,6 +460,6 @@ subsfm_status subsfm_proj_solve(double *P, double *X, double *depths, double *hi
             for (j = 0; j < n; ++j) X[(size_t)c * n + j] = L.E[(size_t)c * n + j];
     if (depths) memcpy(depths, L.lam, sizeof(double) * mn);
     if (history) memcpy(history, L.hist, sizeof(double) * (size_t)res.iterations);
-    write_info(info, &res);
+    *out = res;
     return res.converged ? SUBSFM_OK : SUBSFM_NOT_CONVERGED;
 }

@@ -401,7 +401,8 @@ subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths, su
     subsfm_status st;
     int k, n, c, j;
     if ((st = open_state(&L, state)) != SUBSFM_OK) return st;
-    if (info != NULL && info->struct_size != sizeof(*info)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    if (info != NULL && info->struct_size != sizeof(*info) && info->struct_size != offsetof(subsfm_proj_info, inliers))
+        return SUBSFM_ERR_BAD_STRUCT_SIZE;
     k = L.h->frames;
     n = L.h->n;
     if (k < 2) return SUBSFM_ERR_STREAM_TOO_SHORT;
@@ -418,6 +419,7 @@ subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths, su
         info->sigma4 = L.h->sigma4;
         info->sigma_hat = L.h->sigma_hat;
         info->depth_change = L.h->depth_change;
+        if (info->struct_size == sizeof(*info)) info->inliers = n;
     }
     return SUBSFM_OK;
 }

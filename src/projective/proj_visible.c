@@ -37,6 +37,7 @@
 #include "projective/proj.h"
 #include "core/linalg.h"
 #include <limits.h>
+#include <stddef.h>
 #include <math.h>
 #include <string.h>
 
@@ -440,7 +441,8 @@ subsfm_status subsfm_proj_solve_visible(double *P, double *X, double *depths, do
     int n_obs = 0, n_used = 0, i, r, c;
     double sse = 0.0, d;
     if (u == NULL || visible == NULL || info == NULL) return SUBSFM_ERR_NULL_POINTER;
-    if (info->struct_size != sizeof(subsfm_proj_info)) return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    if (info->struct_size != sizeof(subsfm_proj_info) && info->struct_size != offsetof(subsfm_proj_info, inliers))
+        return SUBSFM_ERR_BAD_STRUCT_SIZE;
     if ((st = subsfm_proj_visible_workspace_size(&need, m, n, opts)) != SUBSFM_OK) return st;
     read_visible_options(&o, opts);
     if ((st = sf_workspace_check(work, work_size, need)) != SUBSFM_OK) return st;
@@ -466,7 +468,8 @@ subsfm_status subsfm_proj_solve_visible(double *P, double *X, double *depths, do
             for (r = L.img_start[i]; r < L.img_start[i + 1]; ++r) depths[(size_t)i * n + L.img_point[r]] = L.lam[r];
     }
     if (history) memcpy(history, L.hist, sizeof(double) * (size_t)res.iterations);
+    res.inliers = n_used;
     c = (int)(sizeof(size_t));
-    memcpy((unsigned char *)info + c, (const unsigned char *)&res + c, sizeof res - (size_t)c);
+    memcpy((unsigned char *)info + c, (const unsigned char *)&res + c, info->struct_size - (size_t)c);
     return res.converged ? SUBSFM_OK : SUBSFM_NOT_CONVERGED;
 }

@@ -219,3 +219,19 @@ def test_visible_mask_incomplete_tracks():
     with pytest.raises(subsfm.Error) as e:
         subsfm.projective(u, visible=few)
     assert e.value.status == subsfm.lib.SUBSFM_ERR_DEGENERATE
+
+
+def test_robust_mode_reports_inliers():
+    u, _, _ = subsfm.scene_projective(n=40, m=8, noise_px=1.0, seed=12)
+    moved = u.copy()
+    bad = np.arange(40) % 5 == 1
+    moved[:, bad] += 20.0 * np.stack([np.cos(np.arange(8))[:, None] * np.ones(bad.sum()),
+                                      np.sin(np.arange(8))[:, None] * np.ones(bad.sum())], -1)
+    r = subsfm.projective(moved, robust=True, robust_seed=3)
+    assert r.inliers.dtype == bool and r.inliers.shape == (40,)
+    assert np.array_equal(r.inliers, ~bad) and r.inlier_count == 32
+    clean = subsfm.projective(u[:, ~bad])
+    assert abs(r.sigma_hat / clean.sigma_hat - 1.0) < 1e-9
+    assert subsfm.projective(u).inliers is None
+    with pytest.raises(subsfm.Error):
+        subsfm.projective(moved, robust=True, robust_threshold=0.1)

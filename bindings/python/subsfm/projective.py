@@ -36,6 +36,8 @@ class ProjectiveResult:
         self.converged = bool(info.converged)
         self.history = history
         self.status = int(status)
+        self.inliers = None   # robust mode: (n,) bool inlier mask
+        self.inlier_count = int(info.inliers)
 
     def points(self) -> np.ndarray:
         """The points (n, 3) of X (4, n), divided by their last coordinate (a
@@ -65,7 +67,9 @@ def _depths_code(kinetic, depths):
 def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10,
                dual: bool = False, kinetic: bool = False, depths: str = "balanced",
                refine: bool = False, refine_options: Optional[dict] = None,
-               acceleration: Optional[int] = None, visible: Optional[ArrayLike] = None) -> ProjectiveResult:
+               acceleration: Optional[int] = None, visible: Optional[ArrayLike] = None,
+               robust: bool = False, robust_seed: int = 0, robust_threshold: float = 3.0,
+               robust_subsets: int = 100) -> ProjectiveResult:
     """Projective structure and motion from pixel tracks u of shape (m, n, 2)
     (m >= 2 images, n >= 6 points, 2mn - 3n - 11m + 15 > 0). `depths`:
     "balanced" (default: each point's depths balanced to unit rms, a fixed
@@ -84,7 +88,11 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     `visible` (m, n) bool: incomplete tracks (subsfm_proj_solve_visible):
     u[i, j] is read only where visible; tracks seen in fewer than 2 images
     are left out (X column and depths 0); every image must see >= 6 counted
-    tracks; proximity is then the masked objective per image."""
+    tracks; proximity is then the masked objective per image.
+    robust=True: outlier tracks found by consensus over `robust_subsets`
+    random track subsets (seeded by robust_seed: deterministic) and left out
+    (C: subsfm_proj_options.robust); `.inliers` is then the (n,) bool mask,
+    `.inlier_count` its count, sigma_hat over the inliers."""
     if visible is not None:
         return _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options)
     u = as_array(u, ("m", "n", 2), "u")
@@ -102,6 +110,14 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     set_flag(opts, "dual", dual)
     if acceleration is not None:
         set_option(opts, "acceleration", acceleration, int)
+    mask = None
+    if as_bool(robust, "robust"):
+        opts.robust = 1
+        set_option(opts, "robust_seed", robust_seed, int)
+        set_option(opts, "robust_threshold", robust_threshold, float)
+        set_option(opts, "robust_subsets", robust_subsets, int)
+        mask = np.zeros(n, dtype=np.uint8)
+        opts.inlier_mask = ffi.from_buffer("unsigned char[]", mask)
     size = ffi.new("size_t *")
     hint = _checks.track_hint(u, "u", ("m", "n"), " (the solver needs m >= 2 images, n >= 6 "
                               "points and 2mn - 3n - 11m + 15 > 0)")
@@ -115,6 +131,8 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     st = check(lib.subsfm_proj_solve(dptr(P), dptr(X), dptr(lam), dptr(hist), info, dptr(u), m, n,
                                      opts, work, size[0]), "projective", hint)
     result = ProjectiveResult(P, X, lam, info, hist[:info.iterations].copy(), st)
+    if mask is not None:
+        result.inliers = mask.astype(bool)
     if refine:
         from .refine import _refine_projective_result
         _refine_projective_result(result, u, refine_options)
