@@ -377,6 +377,13 @@ typedef struct subsfm_sb_options {
     int refine_iterations;       /* default solve: step attempts of each refinement, in
                                     [0, 1000] (20); 0: the bare algebraic answers, selected by
                                     their own fits (a hard time budget) */
+    /* appended in 0.1.x (robust mode, issue 13) */
+    int robust;                  /* 1: find gross outlier tracks by consensus over small track
+                                    subsets, solve again on the inliers and refine (see
+                                    subsfm_sb_solve_visible); 0: every track is used (0) */
+    int robust_hypotheses;       /* robust mode: most subset solves of the consensus, in
+                                    [1, 10000] (200); fewer when the inlier fraction found
+                                    makes more needless (99% confidence) */
 } subsfm_sb_options;
 
 /** What subsfm_sb_solve() found besides R, T, Z. Fill with subsfm_sb_report_init();
@@ -406,6 +413,10 @@ typedef struct subsfm_sb_report {
     double cost_before;          /* sum over frames 0..nf-1 of the squared image residuals
                                     (normalised units) of the chosen model's best start ... */
     double cost_after;           /* ... and of its refinement (the answer returned) */
+    /* appended in 0.1.x (issue 13) */
+    int inliers;                 /* tracks the answer rests on: np for a plain solve; in robust
+                                    mode or with a mask the tracks kept (subsfm_sb_solve_visible) */
+    int hypotheses;              /* robust mode: consensus subset solves made (0 otherwise) */
 } subsfm_sb_report;
 
 /* Stages of the default solve (subsfm_sb_report.stages). */
@@ -567,6 +578,69 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
                                          const double *x, int nf, int np, const double *R_init,
                                          const subsfm_sb_options *opts, void *workspace,
                                          size_t workspace_size);
+
+/** Bytes of workspace subsfm_sb_solve_visible() needs (and subsfm_sb_solve()
+ *  with opts->robust = 1, whose subsfm_sb_workspace_size() returns the same):
+ *  subsfm_sb_workspace_size() of the plain solve or
+ *  subsfm_refine_workspace_size() (planar), whichever is larger, plus
+ *  O(nf np) for the compacted tracks: 8 x 20: about 0.2 MB. Statuses as
+ *  subsfm_sb_workspace_size(). */
+SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf, int np,
+                                                          const subsfm_sb_options *opts);
+
+/** Small-baseline SfM of tracks that need not be seen in every frame, and
+ *  (opts->robust = 1) that may hold gross outliers; subsfm_sb_solve() with
+ *  opts->robust = 1 is this function with visible = NULL and inliers = NULL.
+ *  Missing entries (a two-stage method, not a per-equation weighting of
+ *  Algorithm 1): a track counts when frame 0 and at least one other frame
+ *  observe it. Stage 1 solves (subsfm_sb_solve) on the tracks observed in
+ *  every frame (at least SUBSFM_SB_MIN_POINTS of them, else
+ *  SUBSFM_ERR_DEGENERATE); stage 2 triangulates the incomplete tracks from
+ *  its cameras and minimises the re-projection error over every observed entry
+ *  of the counted tracks (subsfm_refine_solve_visible; the planar model with
+ *  the solve's normal for planar motion). Why two stages: the SVD of H D W
+ *  (steps 3-4) has no closed form with holes in D; the refinement's cost
+ *  is the maximum-likelihood criterion the incomplete tracks add to.
+ *  Robust mode (opts->robust = 1):
+ *    1. consensus: up to opts->robust_hypotheses solves of random subsets of
+ *       SUBSFM_SB_MIN_POINTS complete tracks (generator seeded by opts->seed);
+ *       each hypothesis triangulates every counted track from its cameras and
+ *       is scored by the trimmed sum of the 60% smallest per-track mean squared
+ *       residuals; the count stops early once 99% confidence of one clean
+ *       subset is reached for the inlier fraction found (at least 3);
+ *    2. classification: a track is an outlier when its largest residual
+ *       distance over its observed frames exceeds sigma sqrt(2 ln(k / 1e-3))
+ *       (k its observed moving frames; sigma = the median residual distance
+ *       of the inliers / 1.1774, the Rayleigh median; floored at 1e-9);
+ *    3. the inlier solve: subsfm_sb_solve on the complete inliers, then step 2
+ *       again, repeated until the set is stable (at most 4 solves);
+ *    4. refinement over the inliers with the Huber loss at 2 sigma, then
+ *       step 2 once more for the reported mask.
+ *  Worst case: robust_hypotheses solves of 8 tracks plus O(nf np) scoring each,
+ *  4 solves of np tracks and one refinement (20 x 8 at 1 px: see
+ *  docs/smallbase.md for the measured cost).
+ *  Outputs (caller-owned; fully written on success and on the positive
+ *  statuses, untouched on error): R, T as subsfm_sb_solve() (the refined
+ *  cameras); Z[np] the refined depths of the inliers, mean 1 over them; a
+ *  track outside the inliers gets its triangulation from the cameras when it
+ *  is positive, else 0 (no depth); inliers[np] 1 = used, 0 = an outlier or a
+ *  track not counted, may be NULL; report as subsfm_sb_solve() with
+ *  residual the RMS over the observed moving entries of the inliers,
+ *  inliers and hypotheses set; iterations, converged and singular_values
+ *  are those of the last solve.
+ *  Inputs: visible[nf][np] 1 = observed, 0 = not (x never read there), NULL
+ *  for all; frame 0 must observe every track (entries 0 or 1, else
+ *  SUBSFM_ERR_BAD_OPTION). Without a mask and with robust = 0 the result is
+ *  subsfm_sb_solve()'s followed by the refinement.
+ *  Statuses: those of subsfm_sb_solve() (of the stage-1 solve) and
+ *  SUBSFM_ERR_DEGENERATE (fewer than SUBSFM_SB_MIN_POINTS complete tracks).
+ *  A failed refinement leaves the stage-1 answer (status unchanged). */
+SUBSFM_API subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z,
+                                                 unsigned char *inliers, subsfm_sb_report *report,
+                                                 const double *x, const unsigned char *visible,
+                                                 int nf, int np, const double *R_init,
+                                                 const subsfm_sb_options *opts, void *workspace,
+                                                 size_t workspace_size);
 
 /* ==== end smallbase ======================================================== */
 
@@ -1237,10 +1311,14 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
 /* subsfm_sb_solve() with select = 0 (the paper's path), any other options and
  * multiple_b_count <= 3 (the default; more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
 #define SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) (SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) > SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) : SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np))
-/* subsfm_sb_solve() with any options and multiple_b_count <= 3 (the default
- * solve: its candidates, then one sub-workspace for the forced solves and the
- * refinement). */
+/* subsfm_sb_solve() with any options but robust = 1 and multiple_b_count <= 3
+ * (the default solve: its candidates, then one sub-workspace for the forced
+ * solves and the refinement). */
 #define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)104 * (size_t)(nf) + (size_t)28 * (size_t)(np) + (size_t)64) + (SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) > SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np)))
+/* subsfm_sb_solve_visible() and subsfm_sb_solve() with robust = 1, any
+ * options, multiple_b_count <= 3: the plain solve's bound plus the compacted
+ * tracks, their fits and cameras, O(nf np). */
+#define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_SB_WORKSPACE_MAX(nf, np) + (size_t)8 * ((size_t)5 * (size_t)(nf) * (size_t)(np) + (size_t)36 * (size_t)(nf) + (size_t)7 * (size_t)(np) + (size_t)200))
 
 /* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the
  * default is SUBSFM_PROJ_ACCEL_DEFAULT), any depths: O((26 + 4 k) m n). */

@@ -73,6 +73,13 @@
 #include "core/core.h"
 #include "core/linalg.h"
 
+/* The first published layouts (0.1.0) of subsfm_sb_options (it ends with
+ * seed) and subsfm_sb_report (it ends with noise_level): callers built against
+ * them get the defaults of the fields appended since, and a caller's
+ * struct_size must lie between these and the current sizes. */
+#define SF_SB_OPTIONS_FIRST_SIZE (offsetof(subsfm_sb_options, seed) + sizeof(uint64_t))
+#define SF_SB_REPORT_FIRST_SIZE (offsetof(subsfm_sb_report, noise_level) + sizeof(double))
+
 /* ---- Rotation step ---------------------------------------------------------- */
 
 /* R (row-major 3x3) from (1) for frame `frame` of x[nf][np][2]: maximises

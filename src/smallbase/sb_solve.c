@@ -3,6 +3,7 @@
 #include "smallbase/sb_internal.h"
 #include "smallbase/planar.h"
 #include "smallbase/sb_select.h"
+#include "smallbase/sb_tracks.h"
 #include <limits.h>
 #include <math.h>
 #include <stddef.h>
@@ -21,9 +22,6 @@
 
 /* Restarts of a planar solve that misfits (solve_motion, measured there). */
 #define SB_PLANAR_RESTARTS 6
-/* The first published layout of subsfm_sb_options (0.1.0) ends with seed:
- * callers built against it get the defaults of the fields appended since. */
-#define SB_OPTIONS_FIRST_SIZE (offsetof(subsfm_sb_options, seed) + sizeof(uint64_t))
 
 void subsfm_sb_options_init(subsfm_sb_options *o)
 {
@@ -47,6 +45,8 @@ void subsfm_sb_options_init(subsfm_sb_options *o)
     o->planar_restarts = SB_PLANAR_RESTARTS;
     o->select = 1;
     o->refine_iterations = 20;
+    o->robust = 0;
+    o->robust_hypotheses = SB_ROBUST_HYPOTHESES;
 }
 
 void subsfm_sb_report_init(subsfm_sb_report *r)
@@ -63,7 +63,7 @@ static subsfm_status adopt_options(subsfm_sb_options *o, const subsfm_sb_options
     subsfm_sb_options defaults;
     subsfm_sb_options_init(&defaults);
     if (caller == NULL) { *o = defaults; return SUBSFM_OK; }
-    return sf_options_adopt(o, &defaults, sizeof defaults, caller, SB_OPTIONS_FIRST_SIZE);
+    return sf_options_adopt(o, &defaults, sizeof defaults, caller, SF_SB_OPTIONS_FIRST_SIZE);
 }
 
 static int is_planar_method(int m)
@@ -102,6 +102,8 @@ static subsfm_status check_options(const subsfm_sb_options *o)
     if (o->planar_restarts < 0 || o->planar_restarts > 32) return SUBSFM_ERR_BAD_OPTION;
     if (o->select != 0 && o->select != 1) return SUBSFM_ERR_BAD_OPTION;
     if (o->refine_iterations < 0 || o->refine_iterations > 1000) return SUBSFM_ERR_BAD_OPTION;
+    if (o->robust != 0 && o->robust != 1) return SUBSFM_ERR_BAD_OPTION;
+    if (o->robust_hypotheses < 1 || o->robust_hypotheses > SB_ROBUST_HYPOTHESES_MAX) return SUBSFM_ERR_BAD_OPTION;
     implied = motion_of_method(o->method);
     if (implied != SUBSFM_MOTION_AUTO && o->motion != SUBSFM_MOTION_AUTO && o->motion != implied)
         return SUBSFM_ERR_BAD_OPTION;
@@ -278,6 +280,7 @@ subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subs
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &o);
     if (st != SUBSFM_OK) return st;
+    if (o.robust) return subsfm_sb_visible_workspace_size(bytes, nf, np, &o); /* sb_tracks.c */
     if (sf_sb_pipeline_applies_to(&o, np)) return sf_sb_pipeline_workspace(bytes, nf, np, &o);
     return measure(bytes, np, nf, o.method, o.motion, o.multiple_b_count);
 }
@@ -1167,10 +1170,6 @@ static subsfm_status far_points_check(sb_problem *pb, double sigma, int *far)
     return SUBSFM_OK;
 }
 
-/* The size of the first published report layout (0.1.0): its last field ends
- * here whatever is appended later. A caller's struct_size must lie between it
- * and the current size (STYLE.md: structs only grow). */
-#define SB_REPORT_FIRST_SIZE (offsetof(subsfm_sb_report, noise_level) + sizeof(double))
 
 void sf_sb_write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
 {
@@ -1197,7 +1196,10 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = adopt_options(&pb.o, opts);
     if (st != SUBSFM_OK) return st;
-    if (report != NULL && (report->struct_size < SB_REPORT_FIRST_SIZE || report->struct_size > sizeof rep))
+    if (pb.o.robust == 1) /* the robust mode (sb_tracks.c, sb_robust.c) */
+        return subsfm_sb_solve_visible(R, T, Z, NULL, report, x, NULL, nf, np, R_init, opts,
+                                       workspace, workspace_size);
+    if (report != NULL && (report->struct_size < SF_SB_REPORT_FIRST_SIZE || report->struct_size > sizeof rep))
         return SUBSFM_ERR_BAD_STRUCT_SIZE;
     st = check_options(&pb.o);
     if (st != SUBSFM_OK) return st;
@@ -1266,6 +1268,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
             rep.method = pb.o.method;
             for (i = 0; i < 3 && i < pb.kmin; ++i) rep.singular_values[i] = pb.w.s[i];
             rep.noise_level = pb.o.noise_sigma;
+            rep.inliers = np;
             rep.residual = 0.0;
             {
                 double *zt = pb.w.zeta;
@@ -1364,6 +1367,7 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     memcpy(rep.normal, out.normal, sizeof rep.normal);
     rep.noise_level = sigma;
     rep.far_points = far;
+    rep.inliers = np;
 
     /* outputs: Z = 1/zeta with mean(Z) = 1 over the points that are not far,
      * T with the same scale */

@@ -101,3 +101,16 @@ def visibility_hint(status):
     if status == lib.SUBSFM_ERR_NONFINITE:
         return "x is not finite where visible marks it observed"
     return ""
+
+
+def sb_visibility_hint(hint):
+    """`hint` (a track_hint) with the mask rules of subsfm_sb_solve_visible()."""
+    def with_mask(status):
+        if status == lib.SUBSFM_ERR_BAD_OPTION:
+            return ("visible: every entry must be 0 or 1 and frame 0 must observe every track "
+                    "(or an option is out of range)")
+        if status == lib.SUBSFM_ERR_DEGENERATE:
+            return ("visible: fewer than %d tracks are observed in every frame (the first stage "
+                    "solves on them)" % lib.SUBSFM_SB_MIN_POINTS)
+        return hint(status)
+    return with_mask

@@ -41,8 +41,9 @@ METHOD_NAMES = {v: k for k, v in METHODS.items()}
 class SmallBaselineResult(collections.namedtuple(
         "SmallBaselineResult",
         "R T Z normal motion method singular_values iterations converged residual noise_level "
-        "status far_points stages runner_up criterion_margin cost_before cost_after",
-        defaults=(0, None, 0.0, 0.0, 0.0))):
+        "status far_points stages runner_up criterion_margin cost_before cost_after "
+        "inliers hypotheses",
+        defaults=(0, None, 0.0, 0.0, 0.0, None, 0))):
     __slots__ = ()
 
     def points(self, x: ArrayLike) -> numpy.ndarray:
@@ -74,7 +75,10 @@ stages                the default solve's SUBSFM_SB_STAGE_* bits (0 on the force
 runner_up             the motion type with the second-best criterion (None if none)
 criterion_margin      the runner-up's criterion minus the chosen's (noise-variance units)
 cost_before, cost_after  sum of squared residuals (normalised, every frame) of the chosen
-                      model's start and of the answer"""
+                      model's start and of the answer
+inliers               (np,) bool: the tracks the answer rests on (robust=True or visible=:
+                      outlier tracks and tracks not counted are False; all True otherwise)
+hypotheses            consensus subset solves made (robust=True), else 0"""
 
 
 def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = None,
@@ -85,7 +89,8 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
                    multiple_b_count: int = 3, multiple_b_alpha_deg: float = 37.0,
                    refine: bool = False, refine_options: Optional[dict] = None,
                    planar_restarts: int = 6, select: bool = True,
-                   refine_iterations: int = 20) -> SmallBaselineResult:
+                   refine_iterations: int = 20, robust: bool = False, robust_hypotheses: int = 200,
+                   visible: Optional[ArrayLike] = None) -> SmallBaselineResult:
     """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
     the reference (subsfm_sb_solve in include/subsfm.h documents every step).
 
@@ -109,6 +114,13 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     the model chosen by its re-projection fit (subsfm_sb_solve); False: the paper's
     detection. refine_iterations: the default solve's refinement steps (0: the bare
     algebraic answers).
+    robust=True: find gross outlier tracks (a consensus over subsets of 8 tracks,
+    at most robust_hypotheses solves, seeded by seed), solve on the inliers and
+    refine with the Huber loss; result.inliers marks the tracks kept.
+    visible (nf, np) bool or 0/1: the observed entries (frame 0 must see every
+    track; a track counts when it is seen in another frame too): the solve on the
+    complete tracks, then the masked refinement over every counted track
+    (subsfm_sb_solve_visible). x is never read where visible is 0.
     Returns a SmallBaselineResult. Raises ValueError for an unknown name, a
     wrong shape or type, (-1, -1) missing-data markers and pixel coordinates
     (|x| > 10); subsfm.Error for every error status of the library, with a
@@ -116,10 +128,16 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     when x has more frames than points (likely transposed)."""
     xa = as_array(x, ("nf", "np", 2), "x")
     nf, np_ = xa.shape[0], xa.shape[1]
+    vis = None
+    if visible is not None:
+        from .refine import _visibility
+        vis = _visibility(visible, nf, np_)
+        xa = numpy.where(vis[:, :, None] == 1, xa, 0.0)  # unobserved entries never reach C
     _checks.refuse_missing_markers(xa, "x", "small_baseline")
     _checks.refuse_pixels(xa, "x", "small_baseline")
     _checks.warn_if_transposed(xa, "x", "small_baseline")
     refine = as_bool(refine, "refine")
+    robust = as_bool(robust, "robust")
     if refine_options is not None and not isinstance(refine_options, dict):
         raise ValueError("small_baseline: refine_options must be a dict of refine() keyword "
                          "arguments, got %r" % (refine_options,))
@@ -143,6 +161,8 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     _set(opts, "planar_restarts", planar_restarts, int)
     set_flag(opts, "select", select)
     _set(opts, "refine_iterations", refine_iterations, int)
+    opts.robust = int(robust)
+    _set(opts, "robust_hypotheses", robust_hypotheses, int)
     _set(opts, "multiple_b_count", multiple_b_count, int)
     _set(opts, "multiple_b_alpha_deg", multiple_b_alpha_deg, float)
     if known_normal is not None:
@@ -157,22 +177,34 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     size = ffi.new("size_t *")
     hint = _checks.track_hint(xa, "x", minimum=" (the solvers need nf >= 2, np >= %d; forced "
                               "general or planar motion more frames)" % lib.SUBSFM_SB_MIN_POINTS)
-    check(lib.subsfm_sb_workspace_size(size, nf, np_, opts), "small_baseline", hint)
+    tracks = robust or vis is not None
+    if tracks:
+        check(lib.subsfm_sb_visible_workspace_size(size, nf, np_, opts), "small_baseline", hint)
+    else:
+        check(lib.subsfm_sb_workspace_size(size, nf, np_, opts), "small_baseline", hint)
     buf, ws = workspace(size[0])
     R = numpy.empty((max(nf, 1), 3, 3))
     T = numpy.empty((max(nf, 1), 3))
     Z = numpy.empty(max(np_, 1))
+    inl = numpy.ones(max(np_, 1), dtype=numpy.uint8)
     rep = ffi.new("subsfm_sb_report *")
     lib.subsfm_sb_report_init(rep)
-    status = check(lib.subsfm_sb_solve(dptr(R), dptr(T), dptr(Z), rep, dptr(xa), nf, np_, R_init,
-                                       opts, ws, size[0]), "small_baseline", hint)
+    if tracks:
+        vptr = ffi.cast("unsigned char *", ffi.from_buffer(vis)) if vis is not None else ffi.NULL
+        status = check(lib.subsfm_sb_solve_visible(
+            dptr(R), dptr(T), dptr(Z), ffi.cast("unsigned char *", ffi.from_buffer(inl)), rep,
+            dptr(xa), vptr, nf, np_, R_init, opts, ws, size[0]), "small_baseline",
+            _checks.sb_visibility_hint(hint) if vis is not None else hint)
+    else:
+        status = check(lib.subsfm_sb_solve(dptr(R), dptr(T), dptr(Z), rep, dptr(xa), nf, np_,
+                                           R_init, opts, ws, size[0]), "small_baseline", hint)
     del buf
     motion_used = MOTION_NAMES.get(rep.motion, "general")
     normal = None
     if motion_used == "planar":
         normal = numpy.array([rep.normal[i] for i in range(3)])
     residual = float(rep.residual)
-    if refine and motion_used != "rotation":
+    if refine and motion_used != "rotation" and not tracks:
         from .refine import _refine_small_baseline
         R, T, Z, normal, residual = _refine_small_baseline(xa, R, T, Z, normal, refine_options)
     return SmallBaselineResult(
@@ -180,4 +212,5 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
         numpy.array([rep.singular_values[i] for i in range(3)]), int(rep.iterations),
         bool(rep.converged), residual, float(rep.noise_level), int(status), int(rep.far_points),
         int(rep.stages), MOTION_NAMES.get(rep.runner_up_motion), float(rep.criterion_margin),
-        float(rep.cost_before), float(rep.cost_after))
+        float(rep.cost_before), float(rep.cost_after), inl[:np_].astype(bool), int(rep.hypotheses))
+

@@ -1,0 +1,181 @@
+"""Issue 13, small baseline: gross outlier tracks and missing entries.
+
+Table A (outliers): Table 1 scenes (20 points x 8 frames, general motion, tau
+0.1-0.2, 1 px), a fraction of the tracks made gross outliers: each outlier track
+jumps at a frame j uniform in 1..nf-1 by a displacement of 5-50 px in a uniform
+direction and keeps it in frames j..nf-1 (a tracker that latched onto another
+corner). Columns: the plain solve on the clean scene (the reference), on the
+clean scene's inlier tracks alone (what a perfect mask could give), the plain
+solve on the corrupted one, the robust mode on it; mean errors (rotation,
+translation, depth in degrees, depth over the true inliers), paper 000's 8-sigma
+outlier trials left out; the mask's detection and false-alarm rates.
+
+Table B (missing entries): the same scenes with 50 points; tracks leave the
+view: each track, with probability q, is lost from a frame j uniform in
+1..nf-1 on (frame 0 sees every track), q set so that the given fraction of the
+moving frames' entries is missing. Columns: the plain solve on the complete
+scene, the solve on the complete tracks only, subsfm_sb_solve_visible; Zc is
+the depth error over the complete tracks (Z over all: a track seen in frames 0
+and 1 only has one small baseline, its depth is poorly fixed by any method).
+
+    .venv/bin/python bench/bench_sb_tracks.py [trials]      (default 200)
+"""
+import sys
+import time
+
+import numpy as np
+
+import common
+import subsfm
+
+F = 250.0  # pixels per normalised unit (Table 1)
+
+
+def corrupt(x, frac, rng):
+    """x with round(frac np) tracks jumping 5-50 px at a random frame; their mask."""
+    nf, np_ = x.shape[:2]
+    y = x.copy()
+    out = np.zeros(np_, bool)
+    k = int(round(frac * np_))
+    for p in rng.choice(np_, k, replace=False):
+        j = rng.integers(1, nf)
+        ang = rng.uniform(0, 2 * np.pi)
+        mag = rng.uniform(5.0, 50.0) / F
+        y[j:, p, 0] += mag * np.cos(ang)
+        y[j:, p, 1] += mag * np.sin(ang)
+        out[p] = True
+    return y, out
+
+
+def drop(nf, np_, frac, rng):
+    """Visibility (nf, np): tracks lost from a random frame on, frac of the moving entries."""
+    vis = np.ones((nf, np_), np.uint8)
+    mean_lost = nf / (2.0 * (nf - 1))  # mean of (nf - j) / (nf - 1), j uniform in 1..nf-1
+    q = min(1.0, frac / mean_lost)
+    for p in range(np_):
+        if rng.uniform() < q:
+            vis[rng.integers(1, nf):, p] = 0
+    return vis
+
+
+def errors(s, r, keep=None):
+    keep = np.ones(len(s.Z), bool) if keep is None else keep
+    return [subsfm.rotation_error_mean(s.R, r.R), subsfm.translation_error(s.T, r.T),
+            subsfm.depth_error(s.Z[keep], r.Z[keep])]
+
+
+def solve(x, **kw):
+    try:
+        return subsfm.small_baseline(x, **kw)
+    except subsfm.Error:
+        return None
+
+
+def mean_errors(rows, width=3):
+    e = np.array([r if r is not None else [np.inf] * width for r in rows])
+    mask, count = subsfm.outliers(e)
+    return e[~mask].mean(axis=0), count
+
+
+def fmt(m):
+    return "%.3f / %.3f / %.3f" % tuple(m)
+
+
+def outlier_table(n):
+    rows = []
+    for frac in [0.0, 0.05, 0.10, 0.20, 0.30]:
+        clean, plain, rob, oracle = [], [], [], []
+        found = total = false = inl_total = 0
+        t_plain = t_rob = 0.0
+        for k in range(n):
+            s = subsfm.scene_small_baseline(noise_px=1.0, seed=1000 + k)
+            rng = np.random.default_rng(7000 + k)
+            y, out = corrupt(s.x, frac, rng)
+            keep = ~out
+            r0 = solve(s.x)
+            clean.append(errors(s, r0, keep) if r0 is not None and r0.motion != "rotation" else None)
+            ro = solve(s.x[:, keep])
+            oracle.append([subsfm.rotation_error_mean(s.R, ro.R), subsfm.translation_error(s.T, ro.T),
+                           subsfm.depth_error(s.Z[keep], ro.Z)]
+                          if ro is not None and ro.motion != "rotation" else None)
+            t0 = time.process_time()
+            r1 = solve(y)
+            t_plain += time.process_time() - t0
+            plain.append(errors(s, r1, keep) if r1 is not None and r1.motion != "rotation" else None)
+            t0 = time.process_time()
+            r2 = solve(y, robust=True, seed=k)
+            t_rob += time.process_time() - t0
+            if r2 is None or r2.motion == "rotation":
+                rob.append(None)
+                continue
+            rob.append(errors(s, r2, keep))
+            found += int(np.sum(out & ~r2.inliers))
+            total += int(out.sum())
+            false += int(np.sum(~out & ~r2.inliers))
+            inl_total += int((~out).sum())
+        mc, oc = mean_errors(clean)
+        mp, op = mean_errors(plain)
+        mr, orr = mean_errors(rob)
+        mo, _ = mean_errors(oracle)
+        ratio = np.max(mr / mc)
+        rows.append(["%d%%" % round(100 * frac), fmt(mc), fmt(mo), fmt(mp), fmt(mr), "%.2f" % ratio,
+                     "%.1f%%" % (100.0 * found / total) if total else "-",
+                     "%.2f%%" % (100.0 * false / inl_total), "%d / %d / %d" % (oc, op, orr),
+                     "%.2f / %.2f" % (1e3 * t_plain / n, 1e3 * t_rob / n)])
+    return common.markdown_table(
+        ["outliers", "clean plain R/T/Z (deg)", "clean, inlier tracks only", "corrupted plain", "corrupted robust",
+         "robust / clean (worst)", "outliers found", "false alarms", "8-sigma trials left out",
+         "ms plain / robust"], rows)
+
+
+def missing_table(n):
+    rows = []
+    for frac in [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]:
+        full, comp, vis_rows = [], [], []
+        for k in range(n):
+            s = subsfm.scene_small_baseline(np=50, noise_px=1.0, seed=3000 + k)
+            rng = np.random.default_rng(9000 + k)
+            vis = drop(s.x.shape[0], s.x.shape[1], frac, rng)
+            r0 = solve(s.x)
+            full.append(errors(s, r0) if r0 is not None and r0.motion != "rotation" else None)
+            c = np.all(vis == 1, axis=0)
+            r1 = solve(s.x[:, c]) if c.sum() >= 8 else None
+            if r1 is not None and r1.motion != "rotation":
+                comp.append([subsfm.rotation_error_mean(s.R, r1.R),
+                             subsfm.translation_error(s.T, r1.T), 0.0])
+            else:
+                comp.append(None)
+            r2 = solve(s.x, visible=vis)
+            if r2 is not None and r2.motion != "rotation":
+                e = errors(s, r2)
+                vis_rows.append(e + [subsfm.depth_error(s.Z[c], r2.Z[c]) if c.sum() else 0.0])
+            else:
+                vis_rows.append(None)
+            full[-1] = full[-1] + [subsfm.depth_error(s.Z[c], r0.Z[c]) if c.sum() else 0.0] \
+                if full[-1] is not None else None
+        mf, of = mean_errors(full, 4)
+        mc, oc = mean_errors(comp)
+        mv, ov = mean_errors(vis_rows, 4)
+        fails = sum(r is None for r in comp)
+        rows.append(["%d%%" % round(100 * frac), fmt4(mf), "%.3f / %.3f (%d failed)" % (mc[0], mc[1], fails),
+                     fmt4(mv), "%.2f / %.2f" % (mv[0] / mf[0], mv[1] / mf[1]),
+                     "%d / %d / %d" % (of, oc, ov)])
+    return common.markdown_table(
+        ["missing", "complete scene R/T/Z/Zc (deg)", "complete tracks only R/T", "visible= (two-stage)",
+         "visible / complete scene R, T", "8-sigma left out"], rows)
+
+
+def fmt4(m):
+    return "%.3f / %.3f / %.2f / %.3f" % tuple(m)
+
+
+def main(argv):
+    n = int(argv[1]) if len(argv) > 1 else common.trials(200, 10)
+    print("## Outlier tracks (20 x 8, general, tau 0.1-0.2, 1 px; %d scenes per row)\n" % n)
+    print(outlier_table(n))
+    print("\n## Missing entries (50 x 8, general, tau 0.1-0.2, 1 px; %d scenes per row)\n" % n)
+    print(missing_table(n))
+
+
+if __name__ == "__main__":
+    main(sys.argv)

@@ -1,0 +1,347 @@
+/*
+ * sb_robust.c - gross outlier tracks of a small-baseline window (issue 13):
+ * the fit of every track to given cameras, the inlier rule, and the consensus
+ * over small subsets of complete tracks (steps 1-3 of subsfm_sb_solve_visible
+ * in include/subsfm.h).
+ */
+#include "sb_tracks.h"
+
+#include <math.h>
+#include <string.h>
+
+/* A residual standing for "behind the camera": larger than any image distance
+ * a ray within the solver's 1e4 limit can give, small enough to square. */
+#define SB_FIT_BEHIND 1e6
+/* Per-track false-alarm rate of the inlier rule. */
+#define SB_FALSE_ALARM 1e-4
+/* The median of the Rayleigh distribution of a 2-D residual of std sigma per
+ * coordinate is sigma sqrt(2 ln 2). */
+#define SB_RAYLEIGH_MEDIAN 1.1774100225154747
+/* Noise floor of the inlier rule (normalised units): noise-free windows. */
+#define SB_SIGMA_FLOOR 1e-9
+/* Trimmed score: the fraction of tracks whose fit counts. */
+#define SB_TRIM 0.6
+/* Consensus: hypotheses at least, and the confidence of one clean subset. */
+#define SB_MIN_HYPOTHESES 3
+#define SB_CONFIDENCE 0.99
+
+static int observed(const sb_tracks *t, int i, int p)
+{
+    return t->visible == NULL || t->visible[(size_t)i * t->np + p];
+}
+
+subsfm_status sf_sbt_solve_subset(sb_tracks *t, const int *pick, int k, const subsfm_sb_options *o,
+                                  subsfm_sb_report *rep)
+{
+    int i, j;
+    for (i = 0; i < t->nf; ++i)
+        for (j = 0; j < k; ++j) {
+            const double *u = t->x + ((size_t)i * t->np + pick[j]) * 2;
+            double *v = t->xs + ((size_t)i * k + j) * 2;
+            v[0] = u[0];
+            v[1] = u[1];
+        }
+    return subsfm_sb_solve(t->Rs, t->Ts, t->Zs, rep, t->xs, t->nf, k, NULL, o, t->inner,
+                           t->inner_bytes);
+}
+
+/* a = R^i x0 and b = R^i T^i: the frame-i point of inverse depth w is
+ * proportional to a - w b (model (1) of paper 000 times w). */
+static void ray_and_baseline(double a[3], double b[3], const double *R, const double *T,
+                             const double x0[2])
+{
+    int r;
+    for (r = 0; r < 3; ++r) {
+        a[r] = R[3 * r] * x0[0] + R[3 * r + 1] * x0[1] + R[3 * r + 2];
+        b[r] = R[3 * r] * T[0] + R[3 * r + 1] * T[1] + R[3 * r + 2] * T[2];
+    }
+}
+
+/* The inverse depth of track p: the linear equations
+ *     w (u b_3 - b_1) = u a_3 - a_1,  w (v b_3 - b_2) = v a_3 - a_2
+ * of every observed moving frame, weighted by 1 / (a_3 - w b_3)^2 at the
+ * previous estimate (the first pass at w = 0), so that the second pass
+ * minimises image distances to first order. */
+static double triangulate(const sb_tracks *t, int p, const double *R, const double *T)
+{
+    const double *x0 = t->x + 2 * (size_t)p;
+    double w = 0.0;
+    int pass, i;
+    for (pass = 0; pass < 2; ++pass) {
+        double num = 0.0, den = 0.0;
+        for (i = 1; i < t->nf; ++i) {
+            const double *u = t->x + ((size_t)i * t->np + p) * 2;
+            double a[3], b[3], c1, c2, d1, d2, s, g;
+            if (!observed(t, i, p)) continue;
+            ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, x0);
+            s = a[2] - w * b[2];
+            g = s != 0.0 ? 1.0 / (s * s) : 0.0;
+            c1 = u[0] * b[2] - b[0];
+            c2 = u[1] * b[2] - b[1];
+            d1 = u[0] * a[2] - a[0];
+            d2 = u[1] * a[2] - a[1];
+            num += g * (c1 * d1 + c2 * d2);
+            den += g * (c1 * c1 + c2 * c2);
+        }
+        w = den > 0.0 ? num / den : 0.0;
+    }
+    return w;
+}
+
+void sf_sbt_track_fit(sb_tracks *t, const double *R, const double *T)
+{
+    int i, p;
+    for (p = 0; p < t->np; ++p) {
+        double sum = 0.0, big = 0.0, w;
+        int k = 0;
+        if (!t->counted[p]) { t->zeta[p] = 0.0; t->fit[p] = t->worst[p] = SB_FIT_BEHIND; continue; }
+        w = triangulate(t, p, R, T);
+        for (i = 1; i < t->nf; ++i) {
+            const double *u = t->x + ((size_t)i * t->np + p) * 2;
+            double a[3], b[3], s, d;
+            if (!observed(t, i, p)) continue;
+            ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, t->x + 2 * (size_t)p);
+            s = a[2] - w * b[2];
+            if (s > 0.0) d = hypot((a[0] - w * b[0]) / s - u[0], (a[1] - w * b[1]) / s - u[1]);
+            else d = SB_FIT_BEHIND;
+            if (!(d < SB_FIT_BEHIND)) d = SB_FIT_BEHIND;
+            t->dist[(size_t)i * t->np + p] = d;
+            sum += d * d;
+            if (d > big) big = d;
+            ++k;
+        }
+        t->zeta[p] = w;
+        t->fit[p] = sum / k;
+        t->worst[p] = big;
+    }
+}
+
+/* The k-th smallest (k from 0) of v[0..n-1], v reordered so that v[0..k] are
+ * the k+1 smallest (Hoare's selection, median-of-three pivots). */
+static double kth_smallest(double *v, size_t n, size_t k)
+{
+    size_t lo = 0, hi = n - 1;
+    while (lo < hi) {
+        size_t i = lo, j = hi, mid = lo + (hi - lo) / 2;
+        double a = v[lo], b = v[mid], c = v[hi], pivot;
+        pivot = a < b ? (b < c ? b : (a < c ? c : a)) : (a < c ? a : (b < c ? c : b));
+        while (i <= j) {
+            while (v[i] < pivot) ++i;
+            while (v[j] > pivot) --j;
+            if (i <= j) {
+                double s = v[i];
+                v[i] = v[j];
+                v[j] = s;
+                ++i;
+                if (j == 0) break;
+                --j;
+            }
+        }
+        if (k <= j) hi = j;
+        else if (k >= i) lo = i;
+        else break;
+    }
+    return v[k];
+}
+
+/* sigma: the median residual distance of the tracks in `among` over their
+ * observed moving frames, as the Rayleigh median (2-D Gaussian noise). */
+static double noise_from_residuals(sb_tracks *t, const unsigned char *among)
+{
+    size_t n = 0;
+    int i, p;
+    double *s = t->scratch;
+    for (p = 0; p < t->np; ++p) {
+        if (!t->counted[p] || (among != NULL && !among[p])) continue;
+        for (i = 1; i < t->nf; ++i)
+            if (observed(t, i, p)) s[n++] = t->dist[(size_t)i * t->np + p];
+    }
+    if (n == 0) return SB_SIGMA_FLOOR;
+    {
+        double med = kth_smallest(s, n, n / 2) / SB_RAYLEIGH_MEDIAN;
+        return med > SB_SIGMA_FLOOR ? med : SB_SIGMA_FLOOR;
+    }
+}
+
+/* The rule at a given sigma: the largest residual distance of a track is
+ * below sigma sqrt(2 ln(k / alpha)) for k observed moving frames (the chance
+ * that one of k Rayleigh distances exceeds it is at most alpha). */
+static int classify_at(sb_tracks *t, double sigma)
+{
+    int p, i, count = 0;
+    for (p = 0; p < t->np; ++p) {
+        int k = 0;
+        if (!t->counted[p]) { t->inl[p] = 0; continue; }
+        for (i = 1; i < t->nf; ++i) k += observed(t, i, p);
+        t->inl[p] = t->worst[p] <= sigma * sqrt(2.0 * log(k / SB_FALSE_ALARM));
+        count += t->inl[p];
+    }
+    return count;
+}
+
+int sf_sbt_classify(sb_tracks *t, const unsigned char *among, double *sigma)
+{
+    double s = noise_from_residuals(t, among);
+    int count = classify_at(t, s);
+    if (among == NULL) { /* once more with the noise of the inliers alone */
+        memcpy(t->keep, t->inl, (size_t)t->np);
+        s = noise_from_residuals(t, t->keep);
+        count = classify_at(t, s);
+    }
+    *sigma = s;
+    return count;
+}
+
+/* Trimmed score of a hypothesis: the sum of the SB_TRIM smallest per-track
+ * mean squared residuals (lower is better). */
+static double trimmed_score(sb_tracks *t)
+{
+    size_t n = 0, h, j;
+    double sum = 0.0;
+    int p;
+    for (p = 0; p < t->np; ++p)
+        if (t->counted[p]) t->scratch[n++] = t->fit[p];
+    h = (size_t)(SB_TRIM * (double)n) + 1;
+    if (h < SB_ROBUST_SUBSET) h = n < SB_ROBUST_SUBSET ? n : SB_ROBUST_SUBSET;
+    kth_smallest(t->scratch, n, h - 1);
+    for (j = 0; j < h; ++j) sum += t->scratch[j];
+    return sum;
+}
+
+/* Subset solves still needed for SB_CONFIDENCE of one clean subset when a
+ * fraction w of the complete tracks are inliers. */
+static double hypotheses_needed(double w)
+{
+    double clean = 1.0;
+    int j;
+    for (j = 0; j < SB_ROBUST_SUBSET; ++j) clean *= w;
+    if (clean >= 1.0) return 1.0;
+    if (clean <= 0.0) return HUGE_VAL;
+    return log(1.0 - SB_CONFIDENCE) / log(1.0 - clean);
+}
+
+/* A uniform random subset of SB_ROBUST_SUBSET complete tracks (partial
+ * Fisher-Yates over the list of complete tracks). */
+static void draw_subset(sb_tracks *t, sf_rng *rng)
+{
+    int j;
+    for (j = 0; j < SB_ROBUST_SUBSET; ++j) {
+        int r = j + (int)(sf_rng_uniform(rng) * (double)(t->ncomplete - j));
+        int s;
+        if (r >= t->ncomplete) r = t->ncomplete - 1;
+        s = t->complete[j];
+        t->complete[j] = t->complete[r];
+        t->complete[r] = s;
+    }
+    memcpy(t->pick, t->complete, sizeof(int) * SB_ROBUST_SUBSET);
+}
+
+static int complete_inliers(sb_tracks *t)
+{
+    int j, k = 0;
+    for (j = 0; j < t->np; ++j) {
+        int complete = t->counted[j], i;
+        for (i = 1; i < t->nf && complete; ++i) complete = observed(t, i, j);
+        if (complete && t->inl[j]) t->pick[k++] = j;
+    }
+    return k;
+}
+
+static int usable(subsfm_status st) { return st == SUBSFM_OK || st == SUBSFM_NOT_CONVERGED; }
+
+/* A new best hypothesis (cameras in Rb, Tb, score `best`): its inliers are
+ * solved once (local optimisation, Chum, Matas and Kittler, "Locally optimized
+ * RANSAC", DAGM 2003), and that solve replaces it when it scores better; the
+ * inlier fraction of the result sets the hypotheses still needed. Returns the
+ * best score. */
+static double locally_optimise(sb_tracks *t, double best)
+{
+    const size_t cam = sizeof(double) * 9 * (size_t)t->nf, tr = sizeof(double) * 3 * (size_t)t->nf;
+    double sigma;
+    int k;
+    sf_sbt_track_fit(t, t->Rb, t->Tb);
+    sf_sbt_classify(t, NULL, &sigma);
+    k = complete_inliers(t);
+    if (k >= SUBSFM_SB_MIN_POINTS && k > SB_ROBUST_SUBSET &&
+        usable(sf_sbt_solve_subset(t, t->pick, k, &t->o_local, NULL))) {
+        double score;
+        sf_sbt_track_fit(t, t->Rs, t->Ts);
+        score = trimmed_score(t);
+        if (score < best) {
+            best = score;
+            memcpy(t->Rb, t->Rs, cam);
+            memcpy(t->Tb, t->Ts, tr);
+        }
+        sf_sbt_track_fit(t, t->Rb, t->Tb);
+        sf_sbt_classify(t, NULL, &sigma);
+        k = complete_inliers(t);
+    }
+    t->needed = hypotheses_needed((double)k / t->ncomplete);
+    return best;
+}
+
+/* Step 1: the consensus; leaves the best hypothesis in Rb, Tb. Returns the
+ * subset solves made; 0 when none succeeded. */
+static int consensus(sb_tracks *t, int *made)
+{
+    const size_t cam = sizeof(double) * 9 * (size_t)t->nf, tr = sizeof(double) * 3 * (size_t)t->nf;
+    double best = HUGE_VAL;
+    int h, found = 0;
+    sf_rng rng;
+    sf_rng_seed(&rng, t->o->seed);
+    for (h = 0; h < t->o->robust_hypotheses; ++h) {
+        double score;
+        draw_subset(t, &rng);
+        if (!usable(sf_sbt_solve_subset(t, t->pick, SB_ROBUST_SUBSET, &t->o_subset, NULL))) continue;
+        sf_sbt_track_fit(t, t->Rs, t->Ts);
+        score = trimmed_score(t);
+        if (score < best) {
+            best = score;
+            found = 1;
+            memcpy(t->Rb, t->Rs, cam);
+            memcpy(t->Tb, t->Ts, tr);
+            best = locally_optimise(t, best);
+        }
+        if (found && h + 1 >= SB_MIN_HYPOTHESES && (double)(h + 1) >= t->needed) { ++h; break; }
+    }
+    *made = h;
+    return found;
+}
+
+subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses, double *sigma)
+{
+    const size_t cam = sizeof(double) * 9 * (size_t)t->nf, tr = sizeof(double) * 3 * (size_t)t->nf;
+    subsfm_status st, last = SUBSFM_ERR_NO_CONVERGENCE;
+    int solves, k, have = 0;
+    if (consensus(t, hypotheses)) {
+        sf_sbt_track_fit(t, t->Rb, t->Tb);
+        sf_sbt_classify(t, NULL, sigma);
+    } else {
+        memset(t->inl, 1, (size_t)t->np); /* no hypothesis: start from every track */
+    }
+    /* Step 3: solve on the complete inliers until the set is stable. */
+    for (solves = 0; solves < SB_ROBUST_MAX_SOLVES; ++solves) {
+        k = complete_inliers(t);
+        if (k < SUBSFM_SB_MIN_POINTS) break;
+        st = sf_sbt_solve_subset(t, t->pick, k, t->o, rep);
+        if (!usable(st)) {
+            if (!have) last = st;
+            break;
+        }
+        last = st;
+        have = 1;
+        memcpy(t->Rb, t->Rs, cam);
+        memcpy(t->Tb, t->Ts, tr);
+        memcpy(t->keep, t->inl, (size_t)t->np);
+        sf_sbt_track_fit(t, t->Rs, t->Ts);
+        sf_sbt_classify(t, NULL, sigma);
+        if (memcmp(t->keep, t->inl, (size_t)t->np) == 0) break;
+    }
+    if (!have) return last;
+    /* the cameras of the last inlier solve and the mask they give */
+    memcpy(t->Rs, t->Rb, cam);
+    memcpy(t->Ts, t->Tb, tr);
+    sf_sbt_track_fit(t, t->Rs, t->Ts);
+    sf_sbt_classify(t, NULL, sigma);
+    return last;
+}

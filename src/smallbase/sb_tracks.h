@@ -1,0 +1,83 @@
+/*
+ * sb_tracks.h - small-baseline SfM of real tracks (issue 13): tracks that are
+ * not seen in every frame (a visibility mask) and gross outlier tracks (the
+ * robust mode). The solver of paper 000 (subsfm_sb_solve) runs on the complete
+ * tracks, or on subsets of them; these files score every track against its
+ * cameras, keep the inliers and finish with the masked refinement.
+ *
+ *   sb_tracks.c   the driver subsfm_sb_solve_visible: checks, workspace layout,
+ *                 stage 1 (solve on the complete tracks), stage 2 (refinement).
+ *   sb_robust.c   the consensus over small subsets, the per-track fit of given
+ *                 cameras (triangulated inverse depth, residual distances) and
+ *                 the inlier rule.
+ * Nothing here is exported.
+ */
+#ifndef SUBSFM_SB_TRACKS_H
+#define SUBSFM_SB_TRACKS_H
+
+#include "subsfm.h"
+#include "core/core.h"
+
+/* Consensus subset size: the solver's floor (SUBSFM_SB_MIN_POINTS). */
+#define SB_ROBUST_SUBSET SUBSFM_SB_MIN_POINTS
+/* Iterations of a hypothesis' solve at most. */
+#define SB_SUBSET_ITERATIONS 30
+/* Inlier solves of step 3 at most. */
+#define SB_ROBUST_MAX_SOLVES 4
+/* Default and largest robust_hypotheses. */
+#define SB_ROBUST_HYPOTHESES 200
+#define SB_ROBUST_HYPOTHESES_MAX 10000
+
+/* What the driver hands the robust stage: the tracks, their mask, the
+ * workspace slices both use. Arrays in the public layouts. */
+typedef struct sb_tracks {
+    const double *x;              /* [nf][np][2] */
+    const unsigned char *visible; /* [nf][np] or NULL */
+    int nf, np;
+    const subsfm_sb_options *o;   /* the plain solve's options (robust = 0) */
+    subsfm_sb_options o_subset;   /* a hypothesis' (the paper's path: select = 0; bounded
+                                     iterations, no restarts) */
+    subsfm_sb_options o_local;    /* a hypothesis' inliers (the paper's path) */
+    /* workspace */
+    double *xs;                   /* [nf][np][2] a compacted sub-problem */
+    unsigned char *vis_s;         /* [nf][np] its mask */
+    double *Rs, *Ts, *Zs;         /* its solution [nf][9], [nf][3], [np] */
+    double *Rb, *Tb;              /* the best hypothesis' cameras */
+    double *Rr, *Tr, *Zr;         /* the refinement's cameras, depths [np] (0: not refined) */
+    double *zeta;                 /* [np] triangulated inverse depths */
+    double *fit;                  /* [np] per-track mean squared residual */
+    double *worst;                /* [np] per-track largest residual distance */
+    double *dist;                 /* [nf][np] residual distances of the observed entries */
+    double *scratch;              /* [nf np] selection scratch */
+    unsigned char *keep;          /* [np] the previous inliers */
+    double needed;                /* consensus: hypotheses needed so far */
+    int *complete;                /* [np] indices of the complete tracks */
+    int *pick;                    /* [np] a subset / a compaction order */
+    unsigned char *counted;       /* [np] 1 = seen in frame 0 and another frame */
+    unsigned char *inl;           /* [np] current inliers */
+    void *inner;                  /* the plain solve's or the refinement's workspace */
+    size_t inner_bytes;
+    int ncomplete;
+} sb_tracks;
+
+/* Solves the tracks pick[0..k-1] (all complete) with subsfm_sb_solve and the
+ * options o into Rs, Ts (public layouts); rep may be NULL. */
+SF_INTERNAL subsfm_status sf_sbt_solve_subset(sb_tracks *t, const int *pick, int k,
+                                              const subsfm_sb_options *o, subsfm_sb_report *rep);
+
+/* The fit of every counted track to the cameras R, T: zeta[p] by linear
+ * triangulation over its observed frames (two reweighted passes), fit[p] the
+ * mean squared residual distance, worst[p] the largest. */
+SF_INTERNAL void sf_sbt_track_fit(sb_tracks *t, const double *R, const double *T);
+
+/* Inlier rule (sb_robust.c, step 2 of subsfm_sb_solve_visible) on the current
+ * fit: writes inl, returns the inlier count; *sigma the noise estimate.
+ * `among`: the tracks the noise is estimated from (NULL: every counted one). */
+SF_INTERNAL int sf_sbt_classify(sb_tracks *t, const unsigned char *among, double *sigma);
+
+/* Robust stage (steps 1-3): inl and the cameras Rs, Ts of the last inlier
+ * solve, *rep of it, *hypotheses the subset solves made. */
+SF_INTERNAL subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses,
+                                        double *sigma);
+
+#endif

@@ -1,0 +1,290 @@
+/* test_smallbase_tracks.c - subsfm_sb_solve_visible and the robust mode of
+ * subsfm_sb_solve (issue 13): noise-free recovery with outlier tracks and with
+ * tracks that leave the view, the inlier mask, determinism, every status. */
+#include "testutil.h"
+#include "sb_scene_util.h"
+
+#define FOCAL 250.0
+
+/* Track p jumps by (dx, dy) pixels from frame j on. */
+static void jump(scene *s, int p, int j, double dx, double dy)
+{
+    int i;
+    for (i = j; i < NF; ++i) {
+        s->x[(i * NP + p) * 2] += dx / FOCAL;
+        s->x[(i * NP + p) * 2 + 1] += dy / FOCAL;
+    }
+}
+
+typedef struct tracked {
+    double R[NF * 9], T[NF * 3], Z[NP];
+    unsigned char inl[NP];
+    subsfm_sb_report rep;
+    int status;
+} tracked;
+
+static void solve_tracks(tracked *r, const scene *s, const unsigned char *vis, int robust, uint64_t seed)
+{
+    subsfm_sb_options o;
+    size_t bytes = 0;
+    tu_buffer b;
+    subsfm_sb_options_init(&o);
+    o.robust = robust;
+    o.seed = seed;
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    b = tu_alloc(bytes, 0);
+    subsfm_sb_report_init(&r->rep);
+    r->status = subsfm_sb_solve_visible(r->R, r->T, r->Z, r->inl, &r->rep, s->x, vis, NF, NP, NULL, &o,
+                                        b.ptr, bytes);
+    tu_free(&b);
+}
+
+/* Largest rotation-entry, translation and depth differences to the truth,
+ * the truth scaled to mean(Z) = 1 over the tracks in `keep` (NULL: all). */
+static double truth_gap(const tracked *r, const scene *s, const unsigned char *keep)
+{
+    double mean = 0.0, gap;
+    int p, i, n = 0;
+    for (p = 0; p < NP; ++p)
+        if (keep == NULL || keep[p]) { mean += s->Z[p]; ++n; }
+    mean /= n;
+    gap = tu_max_abs_diff(r->R, s->R, 9 * NF);
+    for (i = 3; i < 3 * NF; ++i) {
+        double d = fabs(r->T[i] - s->T[i] / mean);
+        if (!(d <= gap)) gap = d;
+    }
+    for (p = 0; p < NP; ++p) {
+        double d;
+        if (keep != NULL && !keep[p]) continue;
+        d = fabs(r->Z[p] - s->Z[p] / mean);
+        if (!(d <= gap)) gap = d;
+    }
+    return gap;
+}
+
+START_TEST(robust_noise_free_clean_is_exact)
+{
+    scene s;
+    tracked r;
+    int p;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 11);
+    solve_tracks(&r, &s, NULL, 1, 0);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    ck_assert_int_eq(r.rep.inliers, NP);
+    ck_assert_int_ge(r.rep.hypotheses, 3);
+    for (p = 0; p < NP; ++p) ck_assert_int_eq(r.inl[p], 1);
+    ck_assert_msg(truth_gap(&r, &s, NULL) < 1e-9, "gap %g", truth_gap(&r, &s, NULL));
+    ck_assert(r.rep.residual < 1e-10);
+}
+END_TEST
+
+START_TEST(robust_finds_the_outlier_tracks_noise_free)
+{
+    static const int bad[4] = {2, 7, 13, 19};
+    scene s;
+    tracked r;
+    unsigned char keep[NP];
+    int p, k;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 12);
+    memset(keep, 1, sizeof keep);
+    for (k = 0; k < 4; ++k) {
+        jump(&s, bad[k], 1 + 2 * k, 6.0 + 10 * k, -5.0);
+        keep[bad[k]] = 0;
+    }
+    solve_tracks(&r, &s, NULL, 1, 3);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    for (p = 0; p < NP; ++p) ck_assert_msg(r.inl[p] == keep[p], "track %d", p);
+    ck_assert_int_eq(r.rep.inliers, NP - 4);
+    ck_assert_msg(truth_gap(&r, &s, keep) < 1e-8, "gap %g", truth_gap(&r, &s, keep));
+    {   /* the plain solve is pulled away by the same tracks */
+        tracked plain;
+        solve_tracks(&plain, &s, NULL, 0, 3);
+        ck_assert(plain.status >= 0);
+        ck_assert(truth_gap(&plain, &s, keep) > 1e-4);
+    }
+}
+END_TEST
+
+START_TEST(robust_is_deterministic_and_the_solve_option_matches)
+{
+    scene s;
+    tracked a, b;
+    subsfm_sb_options o;
+    subsfm_sb_report rep;
+    double R[NF * 9], T[NF * 3], Z[NP];
+    size_t bytes = 0, bytes2 = 0;
+    tu_buffer w;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 13);
+    jump(&s, 4, 2, 20.0, 15.0);
+    jump(&s, 9, 1, -8.0, 30.0);
+    solve_tracks(&a, &s, NULL, 1, 5);
+    solve_tracks(&b, &s, NULL, 1, 5);
+    ck_assert_int_eq(a.status, SUBSFM_OK);
+    ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0 &&
+              memcmp(a.Z, b.Z, sizeof a.Z) == 0 && memcmp(a.inl, b.inl, sizeof a.inl) == 0);
+    ck_assert(!a.inl[4] && !a.inl[9]);
+    subsfm_sb_options_init(&o);
+    o.robust = 1;
+    o.seed = 5;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes2, NF, NP, &o), SUBSFM_OK);
+    ck_assert_uint_eq(bytes, bytes2);
+    w = tu_alloc(bytes, 0);
+    subsfm_sb_report_init(&rep);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, w.ptr, bytes), SUBSFM_OK);
+    ck_assert(memcmp(a.R, R, sizeof R) == 0 && memcmp(a.T, T, sizeof T) == 0 && memcmp(a.Z, Z, sizeof Z) == 0);
+    ck_assert_int_eq(rep.inliers, a.rep.inliers);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, w.ptr, bytes - 1),
+                     SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    tu_free(&w);
+}
+END_TEST
+
+/* Tracks 12..19 leave the view at frames 2..7 (frames 0 and 1 see them all). */
+static void leaving_tracks(unsigned char vis[NF * NP], scene *s)
+{
+    int i, p;
+    memset(vis, 1, NF * NP);
+    for (p = 12; p < NP; ++p)
+        for (i = 2 + (p - 12) % (NF - 2); i < NF; ++i) {
+            vis[i * NP + p] = 0;
+            s->x[(i * NP + p) * 2] = NAN; /* never read */
+            s->x[(i * NP + p) * 2 + 1] = NAN;
+        }
+}
+
+START_TEST(visible_noise_free_is_exact)
+{
+    scene s;
+    tracked r;
+    unsigned char vis[NF * NP];
+    int p;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 14);
+    leaving_tracks(vis, &s);
+    solve_tracks(&r, &s, vis, 0, 0);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    ck_assert_int_eq(r.rep.inliers, NP);
+    for (p = 0; p < NP; ++p) ck_assert(r.inl[p] == 1);
+    ck_assert_msg(truth_gap(&r, &s, NULL) < 1e-9, "gap %g", truth_gap(&r, &s, NULL));
+    solve_tracks(&r, &s, vis, 1, 0); /* and robust with the mask */
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    ck_assert_int_eq(r.rep.inliers, NP);
+    ck_assert_msg(truth_gap(&r, &s, NULL) < 1e-9, "gap %g", truth_gap(&r, &s, NULL));
+}
+END_TEST
+
+START_TEST(visible_track_seen_only_in_frame_0_is_not_counted)
+{
+    scene s;
+    tracked r;
+    unsigned char vis[NF * NP], keep[NP];
+    int i;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 15);
+    memset(vis, 1, sizeof vis);
+    memset(keep, 1, sizeof keep);
+    for (i = 1; i < NF; ++i) vis[i * NP + 3] = 0;
+    keep[3] = 0;
+    solve_tracks(&r, &s, vis, 0, 0);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    ck_assert_int_eq(r.inl[3], 0);
+    ck_assert_int_eq(r.rep.inliers, NP - 1);
+    ck_assert(r.Z[3] == 0.0);
+    ck_assert_msg(truth_gap(&r, &s, keep) < 1e-9, "gap %g", truth_gap(&r, &s, keep));
+}
+END_TEST
+
+START_TEST(statuses)
+{
+    scene s;
+    subsfm_sb_options o;
+    subsfm_sb_report rep;
+    double R[NF * 9], T[NF * 3], Z[NP], R0[NF * 9];
+    unsigned char vis[NF * NP], inl[NP];
+    size_t bytes = 0;
+    tu_buffer w;
+    int p, i;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.5, 16);
+    subsfm_sb_options_init(&o);
+    ck_assert_int_eq(o.robust, 0);
+    ck_assert_int_eq(o.robust_hypotheses, 200);
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(NULL, NF, NP, &o), SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, 7, &o), SUBSFM_ERR_BAD_SIZE);
+    o.robust = 2;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+    o.robust = 1;
+    o.robust_hypotheses = 0;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+    o.robust_hypotheses = 10001;
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+    o.robust_hypotheses = 200;
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    w = tu_alloc(bytes, 0);
+    subsfm_sb_report_init(&rep);
+    ck_assert_int_eq(subsfm_sb_solve_visible(NULL, T, Z, inl, &rep, s.x, NULL, NF, NP, NULL, &o, w.ptr, bytes),
+                     SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, NULL, NF, NP, NULL, &o, NULL, bytes),
+                     SUBSFM_ERR_NULL_POINTER);
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, NULL, NF, NP, NULL, &o, w.ptr, bytes - 1),
+                     SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    memset(vis, 1, sizeof vis);
+    for (i = 0; i < NF * 9; ++i) R[i] = R0[i] = -7.0;
+    vis[5] = 0; /* frame 0 must see every track */
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, vis, NF, NP, NULL, &o, w.ptr, bytes),
+                     SUBSFM_ERR_BAD_OPTION);
+    vis[5] = 1;
+    vis[NP + 5] = 2;
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, vis, NF, NP, NULL, &o, w.ptr, bytes),
+                     SUBSFM_ERR_BAD_OPTION);
+    vis[NP + 5] = 1;
+    s.x[(3 * NP + 6) * 2] = NAN; /* observed: refused */
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, vis, NF, NP, NULL, &o, w.ptr, bytes),
+                     SUBSFM_ERR_NONFINITE);
+    ck_assert(memcmp(R, R0, sizeof R) == 0); /* untouched on error */
+    vis[3 * NP + 6] = 0; /* unobserved: never read */
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, vis, NF, NP, NULL, &o, w.ptr, bytes),
+                     SUBSFM_OK);
+    for (p = 0; p < 13; ++p) vis[(NF - 1) * NP + p] = 0; /* 7 complete tracks */
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, vis, NF, NP, NULL, &o, w.ptr, bytes),
+                     SUBSFM_ERR_DEGENERATE);
+    rep.struct_size = 3;
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, &rep, s.x, NULL, NF, NP, NULL, &o, w.ptr, bytes),
+                     SUBSFM_ERR_BAD_STRUCT_SIZE);
+    tu_free(&w);
+}
+END_TEST
+
+START_TEST(workspace_bound_holds)
+{
+    static const int sizes[][2] = {{3, 8}, {4, 20}, {8, 20}, {8, 100}, {20, 9}, {6, 1000}};
+    subsfm_sb_options o;
+    int k, robust, motion;
+    subsfm_sb_options_init(&o);
+    for (k = 0; k < (int)(sizeof sizes / sizeof sizes[0]); ++k)
+        for (robust = 0; robust <= 1; ++robust)
+            for (motion = SUBSFM_MOTION_AUTO; motion <= SUBSFM_MOTION_LINEAR; ++motion) {
+                size_t bytes = 0;
+                const int nf = sizes[k][0], np = sizes[k][1];
+                o.robust = robust;
+                o.motion = motion;
+                if (subsfm_sb_visible_workspace_size(&bytes, nf, np, &o) != SUBSFM_OK) continue;
+                ck_assert_msg(bytes <= SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np), "%d x %d: %zu > %zu", nf,
+                              np, bytes, (size_t)SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np));
+            }
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("smallbase_tracks");
+    TCase *tc = tcase_create("tracks");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, robust_noise_free_clean_is_exact);
+    tcase_add_test(tc, robust_finds_the_outlier_tracks_noise_free);
+    tcase_add_test(tc, robust_is_deterministic_and_the_solve_option_matches);
+    tcase_add_test(tc, visible_noise_free_is_exact);
+    tcase_add_test(tc, visible_track_seen_only_in_frame_0_is_not_counted);
+    tcase_add_test(tc, statuses);
+    tcase_add_test(tc, workspace_bound_holds);
+    suite_add_tcase(s, tc);
+    return tu_run_suite(s);
+}
