@@ -35,7 +35,7 @@ void cblas_dsyrk(enum CBLAS_ORDER, enum CBLAS_UPLO, enum CBLAS_TRANSPOSE, int, i
                  double, const double *, int, double, double *, int);
 H
 flags="-std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror -mcpu=cortex-m7 -mthumb \
- -mfpu=fpv5-d16 -mfloat-abi=hard -Os -ffunction-sections -fvisibility=hidden \
+ -mfpu=fpv5-d16 -mfloat-abi=hard -Os -ffunction-sections -fvisibility=hidden -fstack-usage -fcallgraph-info=su \
  -DSUBSFM_BUILDING_LIBRARY -Iinclude -Isrc -I$stage"
 fail=0
 for f in src/*/*.c; do
@@ -48,3 +48,12 @@ bad=$(arm-none-eabi-nm -u "$stage"/*.o | awk '{print $NF}' | sort -u | \
 if [ -n "$bad" ]; then echo "check-cross: FAIL: objects reference $bad"; exit 1; fi
 text=$(arm-none-eabi-size -t "$stage"/*.o | awk 'END {print $1}')
 echo "check-cross: ok: src/ compiles for Cortex-M7 (-Os, hard double float); code size $text bytes of .text"
+# the stack and statics checks of make check-stack on the Cortex-M7 objects
+# (the same bounds; frames are smaller than x86-64's at -O2)
+out=$(python3 scripts/check-stack.py "$stage" 12288 11264 --report "$stage/stack-usage.txt")
+st=$?
+printf '%s\n' "$out" | sed 's/^check-stack:/check-cross: Cortex-M7 stack:/'
+sed -n '/deepest chain per entry point/,/^$/p' "$stage/stack-usage.txt" | \
+  grep -E ' (subsfm_sb_solve|subsfm_proj_solve|subsfm_proj_stream_add_frame|subsfm_refine_solve|subsfm_refine_projective_solve):' | \
+  awk '{print "check-cross: Cortex-M7 deepest chain of " $2 " " $1 " bytes"}'
+exit $st

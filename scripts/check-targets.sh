@@ -5,7 +5,9 @@
 #   i386   i686-linux-gnu-gcc (a real 32-bit size_t), run natively
 #   armhf  arm-linux-gnueabihf-gcc, run under qemu-arm -L /
 #   arm64  aarch64-linux-gnu-gcc, run under qemu-aarch64 -L /
-# Every run is under `timeout`, with OPENBLAS_NUM_THREADS=1.
+# Every run is under `timeout`, with OPENBLAS_NUM_THREADS=1. Under qemu the
+# thread test runs 40 of its 200 rounds (SUBSFM_THREAD_ROUNDS; the same code
+# paths: 200 rounds took 382 s under qemu-arm); i386 runs all 200.
 # Usage: sh scripts/check-targets.sh [i386] [armhf] [arm64]   (default: all three)
 #
 # What it installs (as root, with apt-get, only what is missing; it first adds
@@ -102,11 +104,13 @@ check_target() {
   built=$(date +%s)
   bits=$(file -L "$out/$t/build/tests/test_core" | cut -d, -f1,2 | sed 's/^[^:]*: *//')
   echo "check-targets: $t: built with $tr-gcc in $((built - start)) s ($bits)"
-  suites=0 cases=0 fail=0
+  suites=0 cases=0 fail=0 rounds=200
+  [ -n "$run" ] && rounds=40
   for bin in "$out/$t/build/tests"/test_*; do
     name=$(basename "$bin")
     s0=$(date +%s)
     OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 CK_DEFAULT_TIMEOUT=$run_timeout \
+      SUBSFM_THREAD_ROUNDS=$rounds \
       timeout "$run_timeout" $run "$bin" > "$out/$t/$name.log" 2>&1
     rc=$?
     line=$(grep -E '^[0-9]+%: Checks: ' "$out/$t/$name.log" | tail -1)

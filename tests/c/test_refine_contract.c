@@ -181,18 +181,19 @@ END_TEST
 /* D6: the reduced camera system (6 nf - 7 unknowns, planar 5 nf - 4,
  * projective 11 m - 15) is indexed by LAPACK with an int: its size is
  * limited to 46340 unknowns (nc^2 < 2^31). Past it the queries gave a size
- * (34 GB) and the solver computed nc * nc in int. */
+ * (34 GB) and the solver computed nc * nc in int. (Just inside the limit the
+ * workspace passes 4 GiB: SIZE_OVERFLOW with a 32-bit size_t.) */
 START_TEST(reduced_camera_system_size_limit)
 {
     subsfm_refine_options o;
     size_t sz;
     subsfm_refine_options_init(&o);
-    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 7724, 4, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 7724, 4, &o), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 7725, 4, &o), SUBSFM_ERR_BAD_SIZE);
     o.planar = 1;
-    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 9268, 4, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 9268, 4, &o), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 9269, 4, &o), SUBSFM_ERR_BAD_SIZE);
-    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, 4214, 8, NULL), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, 4214, 8, NULL), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, 4215, 8, NULL), SUBSFM_ERR_BAD_SIZE);
 }
 END_TEST
