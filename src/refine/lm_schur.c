@@ -204,9 +204,11 @@ SF_KERNEL void add_pair_block(double *restrict B, const double *restrict jk,
     }
 }
 
-#if defined(__GNUC__)
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
 /* The same for an even nnz with two-lane vectors (GCC's vector extension:
- * SSE2 on x86-64, NEON on ARM; the same operations in the same order as
+ * SSE2 on x86, NEON on aarch64; targets without two-lane double vectors
+ * (i686 without SSE2, armhf, Cortex-M) use add_pair_block(); the same
+ * operations in the same order as
  * add_pair_block(), so the same bits). Loads and stores go through memcpy,
  * which compiles to unaligned vector moves. */
 typedef double sf_v2 __attribute__((vector_size(16)));

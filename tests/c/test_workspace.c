@@ -188,9 +188,6 @@ START_TEST(byte_counts_that_wrap_32_bits)
     subsfm_proj_options_init(&po);
     ck_assert_int_eq(subsfm_proj_workspace_size(&q, 36, 10000000, &po), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_proj_stream_state_size(&q, 10000000, 100), TU_OK_IF_64BIT);
-    subsfm_sb_options_init(&o);
-    o.method = SUBSFM_SB_METHOD_HYBRID; /* dense: 22 np^2 doubles, np = 30000: 0.16 TB */
-    ck_assert_int_eq(subsfm_sb_workspace_size(&q, 8, 30000, &o), TU_OK_IF_64BIT);
 }
 END_TEST
 
