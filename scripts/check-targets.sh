@@ -93,6 +93,10 @@ check_target() {
   write_pkg_config "$t"
   start=$(date +%s)
   log="$out/$t/build.log"
+  # the Makefile does not track flags: a build with other flags starts afresh
+  flags="$tr -O2 -g"
+  [ "$(cat "$out/$t/flags" 2>/dev/null)" = "$flags" ] || rm -rf "$out/$t/build"
+  echo "$flags" > "$out/$t/flags"
   make --no-print-directory BUILD="$out/$t/build" CROSS="$tr-" PKG_CONFIG="$CURDIR/$out/$t/pkg-config" \
     CFLAGS="-O2 -g" \
     LDFLAGS="-Wl,-rpath-link,/usr/lib/$ma:/usr/lib/$ma/openblas-pthread" \
@@ -104,7 +108,7 @@ check_target() {
   built=$(date +%s)
   bits=$(file -L "$out/$t/build/tests/test_core" | cut -d, -f1,2 | sed 's/^[^:]*: *//')
   echo "check-targets: $t: built with $tr-gcc in $((built - start)) s ($bits)"
-  suites=0 cases=0 fail=0 rounds=200
+  suites=0 cases=0 fail=0 rounds=200 nknown=0
   [ -n "$run" ] && rounds=40
   for bin in "$out/$t/build/tests"/test_*; do
     name=$(basename "$bin")
@@ -116,7 +120,20 @@ check_target() {
     line=$(grep -E '^[0-9]+%: Checks: ' "$out/$t/$name.log" | tail -1)
     n=$(echo "$line" | sed -n 's/.*Checks: \([0-9]*\).*/\1/p')
     suites=$((suites + 1)); cases=$((cases + ${n:-0}))
-    if [ $rc -ne 0 ]; then
+    failed=$(sed -n 's/^[^:]*:[0-9]*:[EF]:[^:]*:\([^:]*\):.*/\1/p' "$out/$t/$name.log" | sort -u)
+    known=$(awk -v t="$t" -v s="$name" '$1 == t && $2 == s {print $3}' scripts/check-targets-known.txt | sort -u)
+    unknown=""
+    for f in $failed; do printf '%s\n' "$known" | grep -qxF "$f" || unknown="$unknown $f"; done
+    for k in $known; do
+      if printf '%s\n' "$failed" | grep -qxF "$k"; then
+        echo "check-targets: KNOWN: $t $name $k: $(awk -v t="$t" -v s="$name" -v c="$k" \
+          '$1 == t && $2 == s && $3 == c {$1 = $2 = $3 = ""; sub(/^ +/, ""); print}' scripts/check-targets-known.txt)"
+        nknown=$((nknown + 1))
+      else
+        echo "check-targets: $t $name $k passes now: remove it from scripts/check-targets-known.txt"
+      fi
+    done
+    if [ $rc -ne 0 ] && { [ -n "$unknown" ] || [ -z "$failed" ]; }; then
       fail=1; grep -E ':[EF]:' "$out/$t/$name.log" | head -10
       echo "check-targets: FAIL: $t $name (exit $rc${line:+, $line})"
     else
@@ -132,7 +149,9 @@ check_target() {
   done
   total=$(( $(date +%s) - start ))
   if [ $fail -eq 0 ]; then
-    echo "check-targets: ok: $t: $suites suites, $cases cases pass ($total s: build $((built - start)) s, run $((total - built + start)) s)"
+    note=""
+    [ $nknown -gt 0 ] && note=" and $nknown listed in scripts/check-targets-known.txt fail"
+    echo "check-targets: ok: $t: $suites suites, $cases cases: $((cases - nknown)) pass$note ($total s: build $((built - start)) s, run $((total - built + start)) s)"
   fi
   return $fail
 }
