@@ -1329,9 +1329,9 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
 #define SUBSFM_PROJ_STREAM_STATE_MAX(n, capacity) ((size_t)8 * ((size_t)29 * (size_t)(capacity) * (size_t)(n) + (size_t)15 * (size_t)(n) + (size_t)3396))
 
 /* subsfm_refine_solve() and subsfm_refine_solve_visible(), planar or not. */
-#define SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)36 * (size_t)(np) * (size_t)(nf) + (size_t)41 * (size_t)(np) + (size_t)62 * (size_t)(nf) * (size_t)(nf) + (size_t)124 * (size_t)(nf) + (size_t)300))
+#define SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)36 * (size_t)(np) * (size_t)(nf) + (size_t)41 * (size_t)(np) + (size_t)62 * (size_t)(nf) * (size_t)(nf) + (size_t)480 * (size_t)(nf) + (size_t)300))
 /* subsfm_refine_projective_solve(), and subsfm_refine_projective_solve_visible() with any mask. */
-#define SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)(n) * (size_t)(m) * (size_t)(m) + (size_t)105 * (size_t)(m) * (size_t)(n) + (size_t)259 * (size_t)(m) * (size_t)(m) + (size_t)4279))
+#define SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)(n) * (size_t)(m) * (size_t)(m) + (size_t)105 * (size_t)(m) * (size_t)(n) + (size_t)259 * (size_t)(m) * (size_t)(m) + (size_t)672 * (size_t)(m) + (size_t)4279))
 
 /* ==== end workspace bounds ================================================= */
 

@@ -15,10 +15,6 @@
 #include "core/linalg.h"
 #include <math.h>
 
-/* Fewest points a moving frame must observe: 3 give 6 residuals for its 6 pose
- * unknowns (5 planar), the count of a calibrated resection (P3P). */
-#define SF_REFINE_MIN_POINTS_PER_FRAME 3
-
 /* Camera unknowns per observation: w (3) and T (3), or w (3), a (2) and the normal (2). */
 #define NNZ_GENERAL 6
 #define NNZ_PLANAR 8 /* the 7, padded to an even count (lm_schur.c) */
@@ -305,34 +301,6 @@ static double calib_retract(void *ctx, double *out, const double *in, const doub
 
 /* ---- set-up shared by the solver and the probe ----------------------------- */
 
-/* The rules of subsfm_refine_solve_visible() for the mask (header). */
-static subsfm_status check_visibility(const unsigned char *visible, int nf, int np, int planar)
-{
-    size_t k, nobs = (size_t)nf * np;
-    long observed = 0;
-    int i, p;
-    if (visible == NULL) return SUBSFM_OK;
-    /* the values first, so that a bad value is BAD_OPTION whatever else is wrong */
-    for (p = 0; p < np; ++p)
-        if (visible[p] != 1) return SUBSFM_ERR_BAD_OPTION; /* frame 0 holds the depths */
-    for (k = (size_t)np; k < nobs; ++k)
-        if (visible[k] > 1) return SUBSFM_ERR_BAD_OPTION;
-    for (i = 1; i < nf; ++i) {
-        int seen = 0;
-        for (p = 0; p < np; ++p) seen += visible[(size_t)i * np + p];
-        if (seen < SF_REFINE_MIN_POINTS_PER_FRAME) return SUBSFM_ERR_DEGENERATE;
-        observed += seen;
-    }
-    for (p = 0; p < np; ++p) {
-        int seen = 0;
-        for (i = 1; i < nf && !seen; ++i) seen = visible[(size_t)i * np + p];
-        if (!seen) return SUBSFM_ERR_DEGENERATE; /* a ray alone: its depth is free */
-    }
-    observed += np;
-    if (2 * observed < camera_unknowns(nf, planar) + 3L * np) return SUBSFM_ERR_BAD_SIZE;
-    return SUBSFM_OK;
-}
-
 static subsfm_status check_inputs(const double *x, const unsigned char *visible, const double *R,
                                   const double *T, const double *Z, const double *X,
                                   const double *normal, int nf, int np)
@@ -343,19 +311,6 @@ static subsfm_status check_inputs(const double *x, const unsigned char *visible,
         (X != NULL ? !sf_all_finite(X, 3 * (size_t)np) : !sf_all_finite(Z, (size_t)np)) ||
         (normal != NULL && !sf_all_finite(normal, 3)))
         return SUBSFM_ERR_NONFINITE;
-    return SUBSFM_OK;
-}
-
-/* Tracks repeated bit for bit count once: the distinct ones must give at
- * least as many residuals as they have unknowns (all tracks identical:
- * nothing fixes the cameras). */
-static subsfm_status check_distinct_tracks(const calib_slices *sl, const double *x,
-                                           const unsigned char *visible, int nf, int np, int planar)
-{
-    int nd;
-    long od;
-    sf_refine_distinct_tracks(&nd, &od, sl->order, x, visible, nf, np);
-    if (2 * od < camera_unknowns(nf, planar) + 3L * nd) return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
 }
 
@@ -566,11 +521,11 @@ subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *
     if (st != SUBSFM_OK) return st;
     st = bind_workspace(&sl, &w, nf, np, o.planar, workspace, workspace_size);
     if (st != SUBSFM_OK) return st;
-    st = check_visibility(visible, nf, np, o.planar);
+    st = sf_refine_check_calibrated_mask(visible, nf, np, camera_unknowns(nf, o.planar));
     if (st != SUBSFM_OK) return st;
     st = check_inputs(x, visible, R, T, Z, X, normal, nf, np);
     if (st != SUBSFM_OK) return st;
-    st = check_distinct_tracks(&sl, x, visible, nf, np, o.planar);
+    st = sf_refine_check_distinct_tracks(sl.order, x, visible, nf, np, camera_unknowns(nf, o.planar));
     if (st != SUBSFM_OK) return st;
     st = calibrated_setup(&c, &pb, &sl, &w, x, visible, R, T, Z, X, normal, nf, np, o.planar);
     if (st != SUBSFM_OK) return st;

@@ -120,6 +120,8 @@ void sf_lm_layout(sf_arena *a, int nf, int np, size_t n_obs, int nc, int nnz, si
     w->dcb = sf_arena_doubles(a, slots);
     w->rhsb = sf_arena_doubles(a, slots);
     w->Sb = sf_arena_doubles(a, blocks);
+    w->Ub = sf_arena_doubles(a, sf_size_mul3((size_t)nf, (size_t)nnz, (size_t)nnz, &a->overflow));
+    w->panel = sf_arena_doubles(a, sf_size_mul3((size_t)nc, 3, SF_LM_PANEL_POINTS, &a->overflow));
     w->S = sf_arena_doubles(a, ncc);
     w->gc = sf_arena_doubles(a, (size_t)nc);
     w->Dc = sf_arena_doubles(a, (size_t)nc);
@@ -221,6 +223,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
     subsfm_status st;
 
     mark_free_cameras(pb, w);
+    w->dense = pb->obs->n_obs == (size_t)pb->nf * pb->np;
     if (pb->residuals(pb->ctx, x, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     cost = robust_cost(loss, w->r, nobs);
     if (!isfinite(cost)) return SUBSFM_ERR_POINT_AT_INFINITY;

@@ -72,6 +72,8 @@ static void scaling_diagonal(const sf_lm_problem *pb, sf_lm_work *w)
         for (a = 0; a < 3; ++a) w->Dp[3 * p + a] = fmax(w->V[9 * (size_t)p + 4 * a], floor_v);
 }
 
+static void add_camera_gram(double *U, const double *jc, double wt, int nnz);
+
 double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, sf_lm_work *w)
 {
     const int nnz = pb->nnz, np = pb->np;
@@ -82,6 +84,7 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, s
     zero(w->gp, 3 * (size_t)np);
     zero(w->gcb, (size_t)pb->nf * nnz);
     zero(w->ucb, (size_t)pb->nf * nnz);
+    if (w->dense) zero(w->Ub, (size_t)pb->nf * nnz * nnz);
     for (p = 0; p < np; ++p) {
         double *V = w->V + 9 * (size_t)p, *gp = w->gp + 3 * (size_t)p;
         size_t k;
@@ -101,6 +104,7 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, s
                 gc[a] += wt * (j0[a] * r[0] + j1[a] * r[1]);
                 uc[a] += wt * (j0[a] * j0[a] + j1[a] * j1[a]);
             }
+            if (w->dense) add_camera_gram(w->Ub + (size_t)ob->cam[k] * nnz * nnz, j0, wt, nnz);
         }
     }
     zero(w->gc, (size_t)pb->nc);
@@ -296,6 +300,20 @@ static void accumulate_point_pairs(const sf_lm_problem *pb, sf_lm_work *w, int p
     }
 }
 
+/* U_i += w Jc^T Jc for one observation of camera i: the pair kernel with N = w I. */
+static void add_camera_gram(double *U, const double *jc, double wt, int nnz)
+{
+    const double N[4] = { wt, 0.0, 0.0, wt };
+    switch (nnz) {
+#ifdef SF_HAVE_V2
+    case 6: add_pair_block_v2(U, jc, jc, N, 6); break;
+    case 8: add_pair_block_v2(U, jc, jc, N, 8); break;
+    case 12: add_pair_block_v2(U, jc, jc, N, 12); break;
+#endif
+    default: add_pair_block(U, jc, jc, N, nnz); break;
+    }
+}
+
 /* The lower triangle of S (column-major) from the camera blocks, through
  * cam_index; a slot pair of two cameras that share an unknown (the planar
  * normal) lands on S's diagonal from both halves of the symmetric sum. */
@@ -328,6 +346,54 @@ static void gather_reduced_system(const sf_lm_problem *pb, sf_lm_work *w)
     }
 }
 
+/* ---- dense visibility: S = U + mu Dc - A A^T by panels of points ----------
+ * When every camera sees every point the pairs of observations of a point
+ * cover the whole reduced system, and the Schur term is better formed as in
+ * the dense Schur complement: A_p = sum_k Jc_k^T G_k (nc x 3, the camera slots
+ * scattered through cam_index) for SF_LM_PANEL_POINTS points side by side,
+ * and one rank-3B update S -= A A^T (dsyrk). Memory O(nc) for the panel;
+ * U, which does not depend on the damping, was summed by camera in
+ * sf_lm_normal_equations. */
+
+/* S := U (lower triangle, gathered from the camera blocks Ub). */
+static void gather_camera_grams(const sf_lm_problem *pb, sf_lm_work *w)
+{
+    const int nnz = pb->nnz;
+    const size_t nc = (size_t)pb->nc;
+    int i, a, b;
+    zero(w->S, nc * nc);
+    for (i = 0; i < pb->nf; ++i) {
+        const int *idx = pb->cam_index + (size_t)i * nnz;
+        const double *U = w->Ub + (size_t)i * nnz * nnz;
+        if (!w->free_cam[i]) continue;
+        for (a = 0; a < nnz; ++a)
+            for (b = 0; b < nnz; ++b)
+                if (idx[a] >= 0 && idx[b] >= 0 && idx[a] >= idx[b])
+                    w->S[(size_t)idx[a] + (size_t)idx[b] * nc] += U[(size_t)a * nnz + b];
+    }
+}
+
+/* Columns 3q .. 3q + 2 of the panel := A_p = sum_k Jc_k^T G_k (nc x 3). */
+static void panel_columns(const sf_lm_problem *pb, sf_lm_work *w, int p, int q)
+{
+    const int nnz = pb->nnz;
+    const size_t nc = (size_t)pb->nc;
+    const sf_lm_obs *ob = pb->obs;
+    double *A = w->panel + 3 * (size_t)q * nc;
+    size_t k;
+    int a, c;
+    zero(A, 3 * nc);
+    for (k = ob->first[p]; k < ob->first[p + 1]; ++k) {
+        const int *idx = pb->cam_index + (size_t)ob->cam[k] * nnz;
+        const double *G = w->G + 6 * k, *j0 = w->Jc + 2 * (size_t)nnz * k, *j1 = j0 + nnz;
+        if (!w->free_cam[ob->cam[k]]) continue;
+        for (a = 0; a < nnz; ++a) {
+            if (idx[a] < 0) continue;
+            for (c = 0; c < 3; ++c) A[(size_t)c * nc + (size_t)idx[a]] += j0[a] * G[c] + j1[a] * G[3 + c];
+        }
+    }
+}
+
 /* dp_p = -L_p^{-T} (h_p + sum_k G_k^T Jc_k dc_k). */
 static void back_substitute_point(const sf_lm_problem *pb, sf_lm_work *w, int p)
 {
@@ -356,13 +422,23 @@ subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *
     const int nc = pb->nc, nnz = pb->nnz, nf = pb->nf;
     subsfm_status st;
     int p, i, j, a;
-    zero(w->Sb, (size_t)nf * (size_t)(nf + 1) / 2 * (size_t)nnz * nnz);
+    int q = 0;
+    if (w->dense) gather_camera_grams(pb, w);
+    else zero(w->Sb, (size_t)nf * (size_t)(nf + 1) / 2 * (size_t)nnz * nnz);
     zero(w->rhsb, (size_t)nf * nnz);
     for (p = 0; p < pb->np; ++p) {
         if (!eliminate_point(pb, mu, w, p)) return SUBSFM_ERR_RANK_DEFICIENT;
-        accumulate_point_pairs(pb, w, p);
+        if (!w->dense) {
+            accumulate_point_pairs(pb, w, p);
+            continue;
+        }
+        panel_columns(pb, w, p, q++);
+        if (q == SF_LM_PANEL_POINTS || p == pb->np - 1) {
+            sf_syrk_lower('N', nc, 3 * q, -1.0, w->panel, nc, 1.0, w->S, nc);
+            q = 0;
+        }
     }
-    gather_reduced_system(pb, w);
+    if (!w->dense) gather_reduced_system(pb, w);
     for (j = 0; j < nc; ++j) {
         w->S[(size_t)j * nc + j] += mu * w->Dc[j];
         w->rhs[j] = -w->gc[j];

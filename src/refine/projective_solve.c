@@ -40,18 +40,6 @@ static subsfm_status check_visibility(const unsigned char *visible, int m, int n
     return SUBSFM_OK;
 }
 
-/* Tracks repeated bit for bit count once (tracks.c): the distinct ones must
- * give at least as many residuals as they have unknowns. */
-static subsfm_status check_distinct_tracks(const sf_proj_slices *sl, const double *u,
-                                           const unsigned char *visible, int m, int n)
-{
-    int nd;
-    long od;
-    sf_refine_distinct_tracks(&nd, &od, sl->order, u, visible, m, n);
-    if (2 * od < sf_proj_camera_unknowns(m) + 3L * nd) return SUBSFM_ERR_DEGENERATE;
-    return SUBSFM_OK;
-}
-
 subsfm_status subsfm_refine_projective_visible_workspace_size(size_t *size,
                                                               const unsigned char *visible, int m,
                                                               int n,
@@ -132,7 +120,7 @@ subsfm_status subsfm_refine_projective_solve_visible(double *P_out, double *X_ou
     if (!sf_refine_observations_usable(u, visible, m, n) || !sf_all_finite(P, 12 * (size_t)m) ||
         !sf_all_finite(X, 4 * (size_t)n))
         return SUBSFM_ERR_NONFINITE;
-    st = check_distinct_tracks(&sl, u, visible, m, n);
+    st = sf_refine_check_distinct_tracks(sl.order, u, visible, m, n, sf_proj_camera_unknowns(m));
     if (st != SUBSFM_OK) return st;
     st = sf_proj_setup(&c, &pb, &sl, &w, u, visible, P, X, m, n);
     if (st != SUBSFM_OK) return st;

@@ -72,10 +72,16 @@ typedef struct sf_lm_work {
     double *gp, *Dp, *h, *dp;       /* 3 np each */
     double *gcb, *ucb, *dcb, *rhsb; /* nf x nnz each */
     double *Sb;                     /* nf (nf + 1) / 2 blocks of nnz x nnz */
+    double *Ub;                     /* nf blocks of nnz x nnz: U by camera (dense visibility) */
+    double *panel;                  /* nc x 3 SF_LM_PANEL_POINTS: A_p of a chunk of points */
     double *S;                      /* nc x nc (column-major, lower triangle) */
     double *gc, *Dc, *Uc, *dc, *rhs;/* nc each */
     int *free_cam;                  /* nf: 1 when the camera has unknowns */
+    int dense;                      /* every point observed by every camera (lm_schur.c) */
 } sf_lm_work;
+
+/* Points per panel of the dense Schur complement (lm_schur.c). */
+#define SF_LM_PANEL_POINTS 16
 
 SF_INTERNAL void sf_lm_layout(sf_arena *a, int nf, int np, size_t n_obs, int nc, int nnz,
                               size_t state_len, sf_lm_work *w);
@@ -127,6 +133,15 @@ SF_INTERNAL subsfm_status sf_lm_loss_init(sf_lm_loss *loss, int type, double sca
 SF_INTERNAL void sf_refine_distinct_tracks(int *n_distinct, long *obs_distinct, int *order,
                                            const double *obs, const unsigned char *visible,
                                            int nf, int np);
+/* SUBSFM_ERR_DEGENERATE when the distinct tracks give fewer residuals than
+ * their unknowns (camera_unknowns + 3 per distinct track); order[np] scratch. */
+SF_INTERNAL subsfm_status sf_refine_check_distinct_tracks(int *order, const double *obs,
+                                                          const unsigned char *visible, int nf,
+                                                          int np, long camera_unknowns);
+/* The rules of subsfm_refine_solve_visible() for its mask (header), with
+ * `unknowns` the camera unknowns; SUBSFM_OK for visible = NULL. */
+SF_INTERNAL subsfm_status sf_refine_check_calibrated_mask(const unsigned char *visible, int nf,
+                                                          int np, long unknowns);
 /* 1 when every observed coordinate is finite and at most
  * SF_REFINE_MAX_OBSERVATION in magnitude. */
 SF_INTERNAL int sf_refine_observations_usable(const double *obs, const unsigned char *visible,

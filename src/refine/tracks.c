@@ -59,6 +59,17 @@ void sf_refine_distinct_tracks(int *n_distinct, long *obs_distinct, int *order, 
     }
 }
 
+subsfm_status sf_refine_check_distinct_tracks(int *order, const double *obs,
+                                              const unsigned char *visible, int nf, int np,
+                                              long camera_unknowns)
+{
+    int nd;
+    long od;
+    sf_refine_distinct_tracks(&nd, &od, order, obs, visible, nf, np);
+    if (2 * od < camera_unknowns + 3L * nd) return SUBSFM_ERR_DEGENERATE;
+    return SUBSFM_OK;
+}
+
 int sf_refine_observations_usable(const double *obs, const unsigned char *visible, int nf, int np)
 {
     size_t k, nobs = (size_t)nf * np;
@@ -70,6 +81,39 @@ int sf_refine_observations_usable(const double *obs, const unsigned char *visibl
             return 0;
     }
     return 1;
+}
+
+/* ---- the calibrated mask's rules (subsfm_refine_solve_visible(), header) ---- */
+
+/* Fewest points a moving frame must observe: 3 give 6 residuals for its 6 pose
+ * unknowns (5 planar), the count of a calibrated resection (P3P). */
+#define SF_REFINE_MIN_POINTS_PER_FRAME 3
+
+subsfm_status sf_refine_check_calibrated_mask(const unsigned char *visible, int nf, int np, long unknowns)
+{
+    size_t k, nobs = (size_t)nf * np;
+    long observed = 0;
+    int i, p;
+    if (visible == NULL) return SUBSFM_OK;
+    /* the values first, so that a bad value is BAD_OPTION whatever else is wrong */
+    for (p = 0; p < np; ++p)
+        if (visible[p] != 1) return SUBSFM_ERR_BAD_OPTION; /* frame 0 holds the depths */
+    for (k = (size_t)np; k < nobs; ++k)
+        if (visible[k] > 1) return SUBSFM_ERR_BAD_OPTION;
+    for (i = 1; i < nf; ++i) {
+        int seen = 0;
+        for (p = 0; p < np; ++p) seen += visible[(size_t)i * np + p];
+        if (seen < SF_REFINE_MIN_POINTS_PER_FRAME) return SUBSFM_ERR_DEGENERATE;
+        observed += seen;
+    }
+    for (p = 0; p < np; ++p) {
+        int seen = 0;
+        for (i = 1; i < nf && !seen; ++i) seen = visible[(size_t)i * np + p];
+        if (!seen) return SUBSFM_ERR_DEGENERATE; /* a ray alone: its depth is free */
+    }
+    observed += np;
+    if (2 * observed < unknowns + 3L * np) return SUBSFM_ERR_BAD_SIZE;
+    return SUBSFM_OK;
 }
 
 /* ---- observation lists of the engine (refine.h, sf_lm_obs) ------------------ */

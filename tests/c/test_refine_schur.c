@@ -2,7 +2,8 @@
  * engine (issue 12: the Schur complement over observation lists). The
  * engine's outputs on six problems (calibrated general, planar, masked and
  * robust; projective plain and robust) must equal, to 1e-9, those of the
- * dense-W engine they replaced (commit be25600), kept in
+ * dense-W engine they replaced (commit be25600; projective: the cost and the
+ * re-projections, check_projective()), kept in
  * test_refine_reference.h. Running this binary with SUBSFM_PRINT_REFERENCE=1
  * prints the current outputs in that header's format instead of checking
  * them (how the header was made, on be25600). */
@@ -89,6 +90,33 @@ static void check_vector(const double *got, const double *want, int n)
     for (k = 2; k < n; ++k) ck_assert_double_eq_tol(got[k], want[k], 1e-9 * fmax(1.0, fabs(want[k])));
 }
 
+/* Projective: the minimum is flat along directions of P and X (run to the
+ * minimum, the two engines' P differ by 3e-7 relative for a cost equal to
+ * 4e-16), so the outputs compared are what the cost determines: the cost and
+ * the re-projections pi(P_i X_j), to 1e-9 of the image's extent. */
+static void check_projective(const double *got, const double *want)
+{
+    double worst = 0.0, extent = 0.0;
+    int i, j, a, b;
+    ck_assert_double_eq_tol(got[0], want[0], 1e-9 * want[0]);
+    for (i = 0; i < PM; ++i)
+        for (j = 0; j < PN; ++j) {
+            double yg[3], yw[3];
+            for (a = 0; a < 3; ++a) {
+                yg[a] = yw[a] = 0.0;
+                for (b = 0; b < 4; ++b) {
+                    yg[a] += got[2 + 12 * i + 4 * a + b] * got[2 + PM * 12 + b * PN + j];
+                    yw[a] += want[2 + 12 * i + 4 * a + b] * want[2 + PM * 12 + b * PN + j];
+                }
+            }
+            for (a = 0; a < 2; ++a) {
+                worst = fmax(worst, fabs(yg[a] / yg[2] - yw[a] / yw[2]));
+                extent = fmax(extent, fabs(yw[a] / yw[2]));
+            }
+        }
+    ck_assert_double_lt(worst, 1e-9 * extent);
+}
+
 static int printing(void)
 {
     (void)tu_max_abs_diff; /* testutil.h's, unused here */
@@ -118,7 +146,7 @@ START_TEST(engine_outputs_match_the_dense_engine)
             sprintf(name, "ref_proj_%d", k);
             print_vector(name, p, 2 + N_PROJ);
         } else {
-            check_vector(p, proj_ref[k], 2 + N_PROJ);
+            check_projective(p, proj_ref[k]);
         }
     }
 }
