@@ -1327,6 +1327,8 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
 #define SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)4 * (size_t)(n) * (size_t)(n) + (size_t)38 * (size_t)(m) * (size_t)(n) + (size_t)69 * (size_t)(n) + (size_t)(m) * (size_t)(m) + (size_t)13 * (size_t)(m) + (size_t)1117))
 /* subsfm_proj_stream_state_size() for n points and `capacity` frames. */
 #define SUBSFM_PROJ_STREAM_STATE_MAX(n, capacity) ((size_t)8 * ((size_t)29 * (size_t)(capacity) * (size_t)(n) + (size_t)15 * (size_t)(n) + (size_t)3396))
+/* subsfm_proj_visible_workspace_size(), any acceleration depth and mask. */
+#define SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)22 * (size_t)(m) * (size_t)(n) + (size_t)15 * (size_t)(n) + (size_t)5 * (size_t)(m) + (size_t)2314))
 
 /* subsfm_refine_solve() and subsfm_refine_solve_visible(), planar or not. */
 #define SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)36 * (size_t)(np) * (size_t)(nf) + (size_t)41 * (size_t)(np) + (size_t)62 * (size_t)(nf) * (size_t)(nf) + (size_t)480 * (size_t)(nf) + (size_t)300))

@@ -38,6 +38,12 @@ START_TEST(small_baseline_bounds_cover_every_method)
                     subsfm_sb_options_init(&o);
                     o.method = method;
                     o.motion = motion;
+                    for (o.robust = 0; o.robust <= 1; ++o.robust)
+                        if (subsfm_sb_visible_workspace_size(&q, nf, np, &o) == SUBSFM_OK)
+                            ck_assert_msg(q <= SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np), "sb visible method %d "
+                                          "motion %d nf %d np %d: %zu > %zu", method, motion, nf, np, q,
+                                          SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np));
+                    o.robust = 0;
                     if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
                     ck_assert_msg(q <= any, "sb method %d motion %d nf %d np %d: query %zu > bound %zu",
                                   method, motion, nf, np, q, any);
@@ -85,6 +91,10 @@ START_TEST(projective_bounds_cover_every_form)
                     ck_assert_msg(q <= SUBSFM_PROJ_WORKSPACE_MAX(m, n, k), "proj m %d n %d k %d depths %d: "
                                   "query %zu > bound %zu", m, n, k, depths, q, SUBSFM_PROJ_WORKSPACE_MAX(m, n, k));
                     ++checked;
+                    if (depths != SUBSFM_PROJ_DEPTHS_KINETIC &&
+                        subsfm_proj_visible_workspace_size(&q, m, n, &o) == SUBSFM_OK)
+                        ck_assert_msg(q <= SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n), "proj visible m %d n %d "
+                                      "k %d: %zu > %zu", m, n, k, q, SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n));
                     if (depths == SUBSFM_PROJ_DEPTHS_KINETIC || n > SUBSFM_PROJ_DUAL_MAX_POINTS) continue;
                     o.dual = 1;
                     if (subsfm_proj_workspace_size(&q, m, n, &o) != SUBSFM_OK) continue;
