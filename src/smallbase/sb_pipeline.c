@@ -23,6 +23,7 @@
 #define PIPE_MAX_COORDINATE 1e4  /* as subsfm_sb_solve: a ray at 90 degrees */
 #define PIPE_S2_FLOOR 1e-24      /* noise variance floor (noise-free data) */
 #define PIPE_HYBRID_MAX_POINTS 60 /* planar start by HYBRID up to this many points */
+#define PIPE_SCOUT_STEPS 4        /* refinement steps of every start before the best goes on */
 
 /* Candidate slots. */
 enum { SLOT_GENERAL, SLOT_PLANAR, SLOT_LINEAR, SLOT_ROTATION, SLOT_WORK, SLOT_BEST_GENERAL,
@@ -225,15 +226,23 @@ static void fit_models(pipe_work *w, const double *x, int nf, int np, int iterat
         keep_better(bl, &w->c[SLOT_LINEAR], nf, np);
         return;
     }
-    for (k = 0; k < 3; ++k) {   /* the general model from every start */
-        refine_into_work(w, &w->c[k], 0, x, nf, np, iterations);
+    /* the general model from every start, a few steps each (the losers stop
+     * early), then the best one to the end */
+    for (k = 0; k < 3; ++k) {
+        refine_into_work(w, &w->c[k], 0, x, nf, np, iterations < PIPE_SCOUT_STEPS ? iterations : PIPE_SCOUT_STEPS);
         keep_better(bg, work, nf, np);
     }
-    if (nf >= 4) {               /* the planar model from its start and from the best */
-        refine_into_work(w, &w->c[SLOT_PLANAR], 1, x, nf, np, iterations);
-        keep_better(bp, work, nf, np);
+    if (iterations > PIPE_SCOUT_STEPS && bg->status >= 0) {
+        refine_into_work(w, bg, 0, x, nf, np, iterations);
+        keep_better(bg, work, nf, np);
+    }
+    if (nf >= 4) {               /* the planar model from the best general answer */
         refine_into_work(w, bg, 1, x, nf, np, iterations);
         keep_better(bp, work, nf, np);
+        if (bp->status < 0) {     /* (or from its own start) */
+            refine_into_work(w, &w->c[SLOT_PLANAR], 1, x, nf, np, iterations);
+            keep_better(bp, work, nf, np);
+        }
     }
     for (k = 0; k < 2; ++k) {    /* the linear model from its start and from the best */
         const sf_sb_candidate *from = k == 0 ? &w->c[SLOT_LINEAR] : bg;
@@ -406,7 +415,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
         sf_sb_write_report(report, &rep);
         return SUBSFM_ROTATION_ONLY;
     }
-    st = sf_sb_structure_check(chosen->X, np, rep.noise_level);
+    st = sf_sb_structure_check(chosen->X, np, rep.noise_level, w.e);
     if (st != SUBSFM_OK) return st;
     st = write_answer(R, T, Z, chosen, nf, np);
     if (st != SUBSFM_OK) return st;

@@ -76,10 +76,12 @@ SF_INTERNAL subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const dou
                                                    int np, int rounds);
 
 /* DEGENERATE when the points of the answer lie on one line within the noise
- * (RMS distance from their best line below 3 sigma times their mean depth,
+ * (RMS distance from their best line below 3 sigma times their median depth,
  * sigma the noise in normalised units, or below 1e-6 of their RMS spread
- * along it): the images then fix no rotation about that line. */
-SF_INTERNAL subsfm_status sf_sb_structure_check(const double *X, int np, double sigma);
+ * along it; points beyond 10 median depths, far points, left out): the
+ * images then fix no rotation about that line. scratch: np doubles. */
+SF_INTERNAL subsfm_status sf_sb_structure_check(const double *X, int np, double sigma,
+                                              double *scratch);
 
 /* ---- The default solve (sb_pipeline.c) ---------------------------------------- */
 

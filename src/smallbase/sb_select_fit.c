@@ -220,32 +220,59 @@ subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const double *x, int 
     return c->status;
 }
 
-subsfm_status sf_sb_structure_check(const double *X, int np, double sigma)
+/* The k-th smallest of v[n] (v reordered; Hoare's selection). */
+static double kth_smallest(double *v, int n, int k)
 {
-    double mean[3] = { 0, 0, 0 }, C[9] = { 0 }, w[3], work[256], depth = 0.0, off_line;
+    int lo = 0, hi = n - 1;
+    while (lo < hi) {
+        double pivot = v[(lo + hi) / 2];
+        int i = lo, j = hi;
+        while (i <= j) {
+            while (v[i] < pivot) ++i;
+            while (v[j] > pivot) --j;
+            if (i <= j) { double t = v[i]; v[i] = v[j]; v[j] = t; ++i; --j; }
+        }
+        if (k <= j) hi = j;
+        else if (k >= i) lo = i;
+        else break;
+    }
+    return v[k];
+}
+
+subsfm_status sf_sb_structure_check(const double *X, int np, double sigma, double *scratch)
+{
+    double mean[3] = { 0, 0, 0 }, C[9] = { 0 }, w[3], work[256], depth, off_line;
     size_t lwork = 0;
     subsfm_status st;
-    int p, a, b;
+    int p, a, b, used = 0;
+    /* far points (beyond 10 median depths: no parallax) carry no shape */
+    for (p = 0; p < np; ++p) scratch[p] = X[3 * p + 2];
+    depth = kth_smallest(scratch, np, np / 2);
     for (p = 0; p < np; ++p)
-        for (a = 0; a < 3; ++a) mean[a] += X[3 * p + a] / np;
+        if (X[3 * p + 2] <= 10.0 * depth) {
+            for (a = 0; a < 3; ++a) mean[a] += X[3 * p + a];
+            ++used;
+        }
+    if (used < 3) return SUBSFM_ERR_DEGENERATE;
+    for (a = 0; a < 3; ++a) mean[a] /= used;
     for (p = 0; p < np; ++p) {
         double d[3] = { X[3 * p] - mean[0], X[3 * p + 1] - mean[1], X[3 * p + 2] - mean[2] };
+        if (!(X[3 * p + 2] <= 10.0 * depth)) continue;
         for (a = 0; a < 3; ++a)
             for (b = 0; b < 3; ++b) C[a * 3 + b] += d[a] * d[b];
-        depth += fabs(X[3 * p + 2]) / np;
     }
     st = sf_sym_eig_lwork('N', 3, &lwork);
     if (st != SUBSFM_OK) return st;
     if (lwork > sizeof work / sizeof work[0]) return SUBSFM_ERR_INTERNAL;
     st = sf_sym_eig('N', 3, C, 3, w, work, lwork);
     if (st != SUBSFM_OK) return st;
-    /* ascending: w[1] + w[0] is the spread off the best line */
-    off_line = sqrt((w[0] > 0.0 ? w[0] : 0.0) + (w[1] > 0.0 ? w[1] : 0.0)) / sqrt((double)np);
-    /* off the line within the noise, or within 1e-6 of the spread along it
-     * (what the refinement resolves on noise-free data: its cost stops near
-     * machine precision, the points' positions near its square root) */
+    /* ascending: w[1] + w[0] is the spread off the best line; off the line
+     * within the noise, or within 1e-6 of the spread along it (what the
+     * refinement resolves on noise-free data: its cost stops near machine
+     * precision, the points' positions near its square root) */
+    off_line = sqrt(((w[0] > 0.0 ? w[0] : 0.0) + (w[1] > 0.0 ? w[1] : 0.0)) / used);
     if (!(off_line > 3.0 * sigma * depth) ||
-        !(off_line > 1e-6 * sqrt((w[2] > 0.0 ? w[2] : 0.0) / np)))
+        !(off_line > 1e-6 * sqrt((w[2] > 0.0 ? w[2] : 0.0) / used)))
         return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
 }
