@@ -308,6 +308,26 @@ static void select_model(pipe_choice *ch, pipe_work *w, const sf_sb_candidate *c
         }
 }
 
+/* The unit normal of a planar answer, its largest-magnitude component
+ * positive (the report's convention): the refinement's, or for nf = 3 (the
+ * unconstrained fit) T^1 x T^2. */
+static void plane_normal(double n[3], const sf_sb_candidate *c, int nf)
+{
+    double len;
+    int a, big = 0;
+    if (sf_norm3(c->normal) > 0.0 || nf < 3) {
+        memcpy(n, c->normal, 3 * sizeof(double));
+    } else {
+        sf_cross3(n, c->T + 3, c->T + 6);
+    }
+    len = sf_norm3(n);
+    if (!(len > 0.0)) { n[0] = n[1] = n[2] = 0.0; return; }
+    for (a = 1; a < 3; ++a)
+        if (fabs(n[a]) > fabs(n[big])) big = a;
+    if (n[big] < 0.0) len = -len;
+    for (a = 0; a < 3; ++a) n[a] /= len;
+}
+
 /* Outputs in the library's convention: mean(Z) = 1, T with that scale. */
 static subsfm_status write_answer(double *R, double *T, double *Z, const sf_sb_candidate *c,
                                   int nf, int np)
@@ -431,7 +451,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     }
     rep.cost_before = start->status >= 0 ? start->cost : chosen->cost;
     rep.converged = chosen->converged;
-    memcpy(rep.normal, chosen->normal, sizeof rep.normal);
+    if (ch.motion == SUBSFM_MOTION_PLANAR) plane_normal(rep.normal, chosen, nf);
     {
         int p;
         for (p = 0; p < np; ++p) w.Z[p] = 1.0 / Z[p];

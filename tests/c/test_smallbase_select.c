@@ -73,6 +73,14 @@ START_TEST(noise_free_windows_exact_with_their_type)
             ck_assert(!(a.rep.stages & SUBSFM_SB_STAGE_GENERAL) == (nf < 4));
             ck_assert(a.rep.criterion_margin > 0.0 && a.rep.runner_up_motion != a.rep.motion);
             ck_assert(a.rep.cost_after <= a.rep.cost_before);
+            if (a.rep.motion == SUBSFM_MOTION_PLANAR) {   /* the plane of the centres */
+                const double *n = a.rep.normal;
+                int i;
+                ck_assert(fabs(n[0] * n[0] + n[1] * n[1] + n[2] * n[2] - 1.0) < 1e-12);
+                for (i = 1; i < nf; ++i)
+                    ck_assert(fabs(n[0] * a.T[3 * i] + n[1] * a.T[3 * i + 1] + n[2] * a.T[3 * i + 2]) <
+                              1e-9 * (1.0 + fabs(a.T[3 * i]) + fabs(a.T[3 * i + 1]) + fabs(a.T[3 * i + 2])));
+            }
         }
 }
 END_TEST
