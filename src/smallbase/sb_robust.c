@@ -5,6 +5,7 @@
  * in include/subsfm.h).
  */
 #include "sb_tracks.h"
+#include "sb_select.h"
 
 #include <math.h>
 #include <string.h>
@@ -118,7 +119,7 @@ void sf_sbt_track_fit(sb_tracks *t, const double *R, const double *T)
 
 /* The k-th smallest (k from 0) of v[0..n-1], v reordered so that v[0..k] are
  * the k+1 smallest (Hoare's selection, median-of-three pivots). */
-static double kth_smallest(double *v, size_t n, size_t k)
+double sf_sb_kth_smallest(double *v, size_t n, size_t k)
 {
     size_t lo = 0, hi = n - 1;
     while (lo < hi) {
@@ -158,7 +159,7 @@ static double noise_from_residuals(sb_tracks *t, const unsigned char *among)
     }
     if (n == 0) return SB_SIGMA_FLOOR;
     {
-        double med = kth_smallest(s, n, n / 2) / SB_RAYLEIGH_MEDIAN;
+        double med = sf_sb_kth_smallest(s, n, n / 2) / SB_RAYLEIGH_MEDIAN;
         return med > SB_SIGMA_FLOOR ? med : SB_SIGMA_FLOOR;
     }
 }
@@ -203,7 +204,7 @@ static double trimmed_score(sb_tracks *t)
         if (t->counted[p]) t->scratch[n++] = t->fit[p];
     h = (size_t)(SB_TRIM * (double)n) + 1;
     if (h < SB_ROBUST_SUBSET) h = n < SB_ROBUST_SUBSET ? n : SB_ROBUST_SUBSET;
-    kth_smallest(t->scratch, n, h - 1);
+    sf_sb_kth_smallest(t->scratch, n, h - 1);
     for (j = 0; j < h; ++j) sum += t->scratch[j];
     return sum;
 }

@@ -83,6 +83,9 @@ SF_INTERNAL subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const dou
 SF_INTERNAL subsfm_status sf_sb_structure_check(const double *X, int np, double sigma,
                                               double *scratch);
 
+/* The k-th smallest (k from 0) of v[0..n-1], v reordered (sb_robust.c). */
+SF_INTERNAL double sf_sb_kth_smallest(double *v, size_t n, size_t k);
+
 /* ---- The default solve (sb_pipeline.c) ---------------------------------------- */
 
 /* Whether subsfm_sb_solve runs the default solve for these options (and,

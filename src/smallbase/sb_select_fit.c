@@ -220,25 +220,6 @@ subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const double *x, int 
     return c->status;
 }
 
-/* The k-th smallest of v[n] (v reordered; Hoare's selection). */
-static double kth_smallest(double *v, int n, int k)
-{
-    int lo = 0, hi = n - 1;
-    while (lo < hi) {
-        double pivot = v[(lo + hi) / 2];
-        int i = lo, j = hi;
-        while (i <= j) {
-            while (v[i] < pivot) ++i;
-            while (v[j] > pivot) --j;
-            if (i <= j) { double t = v[i]; v[i] = v[j]; v[j] = t; ++i; --j; }
-        }
-        if (k <= j) hi = j;
-        else if (k >= i) lo = i;
-        else break;
-    }
-    return v[k];
-}
-
 subsfm_status sf_sb_structure_check(const double *X, int np, double sigma, double *scratch)
 {
     double mean[3] = { 0, 0, 0 }, C[9] = { 0 }, w[3], work[256], depth, off_line;
@@ -247,7 +228,7 @@ subsfm_status sf_sb_structure_check(const double *X, int np, double sigma, doubl
     int p, a, b, used = 0;
     /* far points (beyond 10 median depths: no parallax) carry no shape */
     for (p = 0; p < np; ++p) scratch[p] = X[3 * p + 2];
-    depth = kth_smallest(scratch, np, np / 2);
+    depth = sf_sb_kth_smallest(scratch, (size_t)np, (size_t)np / 2);
     for (p = 0; p < np; ++p)
         if (X[3 * p + 2] <= 10.0 * depth) {
             for (a = 0; a < 3; ++a) mean[a] += X[3 * p + a];
