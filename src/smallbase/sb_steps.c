@@ -832,12 +832,10 @@ static int refit_nparams(int np, int n, int mode, int r)
     return mode == SF_SB_REFIT_FREE ? np + 3 * n : np + 3 * r + r * n;
 }
 
-/* Every refit takes the structured step (no np x np matrix): FREE, BASIS with
- * r = 1 (linear motion) and r = 2 (the planar methods; the step equals the
- * dense one to rounding: tests/c/test_smallbase_scale.c). The dense normal
- * equations below are no longer used by the solver. */
-static int refit_structured(int mode, int r) { return mode == SF_SB_REFIT_FREE || r >= 1; }
-
+/* Every refit takes the structured step below (no np x np matrix): FREE, BASIS
+ * with r = 1 (linear motion) and r = 2 (the planar methods). The dense normal
+ * equations it replaced are the test reference (dense_refit_step in
+ * tests/c/test_smallbase_scale.c: one step equal to rounding). */
 static size_t structured_doubles(int np, int n, int mode, int r, int *ov);
 
 subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *doubles)
@@ -847,15 +845,8 @@ subsfm_status sf_sb_refit_scratch(int np, int n, int mode, int r, size_t *double
     if ((mode != SF_SB_REFIT_FREE && mode != SF_SB_REFIT_BASIS) || r < 1 || r > 3)
         return SUBSFM_ERR_INTERNAL;
     q = (size_t)refit_nparams(np, n, mode, r);
-    if (refit_structured(mode, r)) {
-        /* the structured step's work, then delta, theta, theta' (q), residual (2np), Tw' (3n) */
-        total = sf_size_add(structured_doubles(np, n, mode, r, &ov), 3 * q + 2 * (size_t)np + 3 * (size_t)n, &ov);
-    } else {
-        /* N, Nw (q x q); g, delta, theta, theta' (q); P Phi (6np); residual (2np);
-         * C, E (3np each); Tw' (3n) */
-        total = sf_size_mul3(2, q, q, &ov);
-        total = sf_size_add(total, 4 * q + (size_t)np * (6 + 2 + 3 + 3) + (size_t)3 * n, &ov);
-    }
+    /* the structured step's work, then delta, theta, theta' (q), residual (2np), Tw' (3n) */
+    total = sf_size_add(structured_doubles(np, n, mode, r, &ov), 3 * q + 2 * (size_t)np + 3 * (size_t)n, &ov);
     if (ov) return SUBSFM_ERR_SIZE_OVERFLOW;
     *doubles = total;
     return SUBSFM_OK;
@@ -907,84 +898,7 @@ static int motion_jacobian(double *Dt, int *idx, const double *theta, int k, int
     }
 }
 
-/* The normal equations J^T J (its lower half: what the Cholesky reads) and
- * J^T r of the cost at theta (Tw its translations), gauge penalties included. */
-static void refit_normal_equations(double *N, double *g, const double *theta, const double *Tw,
-                                   int q, int mode, int r, const double *A, const double *q1,
-                                   const double *xs, const double *ys, int np, int n,
-                                   double *phi, double *f, double *C, double *E)
-{
-    const size_t m = (size_t)2 * np;
-    double PtP[9], Dt[36], PD[36], mu = 0.0, znorm;
-    int idx[12], k, p, a, b, c, i, j;
-    memset(N, 0, sizeof(double) * (size_t)q * q);
-    memset(g, 0, sizeof(double) * q);
-    projected_phi(phi, theta, q1, xs, ys, np);
-    for (a = 0; a < 3; ++a)
-        for (b = 0; b < 3; ++b) PtP[a + 3 * b] = sf_dot(phi + a * m, phi + b * m, m);
-    for (k = 0; k < n; ++k) {
-        const double *t = Tw + 3 * k, *ak = A + (size_t)k * m;
-        double pr[3];
-        int qk = motion_jacobian(Dt, idx, theta, k, np, mode, r);
-        /* residual r_k = A_k - P B(t_k) zeta */
-        for (p = 0; p < np; ++p) {
-            f[p] = theta[p] * (t[2] * xs[p] - t[0]);
-            f[np + p] = theta[p] * (t[2] * ys[p] - t[1]);
-        }
-        sf_sb_project_rotation_out(f, 1, q1, np);
-        for (i = 0; i < (int)m; ++i) f[i] = ak[i] - f[i];
-        for (p = 0; p < np; ++p) {
-            double al = t[2] * xs[p] - t[0], be = t[2] * ys[p] - t[1];
-            N[p + (size_t)p * q] += al * al + be * be; /* B^T B */
-            g[p] += al * f[p] + be * f[np + p];        /* B^T P r = B^T r */
-            for (c = 0; c < 3; ++c) {
-                C[p + (size_t)c * np] = al * q1[p + c * m] + be * q1[np + p + c * m];   /* (Q1^T B)^T */
-                E[p + (size_t)c * np] = al * phi[p + c * m] + be * phi[np + p + c * m]; /* B^T P Phi */
-            }
-        }
-        for (j = 0; j < np; ++j) /* B^T P B = B^T B - C C^T (plain loops: too small for BLAS) */
-            for (i = j; i < np; ++i)
-                N[i + (size_t)j * q] -= C[i] * C[j] + C[np + i] * C[np + j] + C[2 * np + i] * C[2 * np + j];
-        for (j = 0; j < qk; ++j) { /* the (motion, zeta) block B^T P Phi Dt: rows idx[j] > p */
-            const double d0 = Dt[3 * j], d1 = Dt[3 * j + 1], d2 = Dt[3 * j + 2];
-            double *row = N + idx[j];
-            for (p = 0; p < np; ++p) row[(size_t)p * q] += E[p] * d0 + E[np + p] * d1 + E[2 * np + p] * d2;
-        }
-        for (c = 0; c < 3; ++c) pr[c] = sf_dot(phi + c * m, f, m);
-        for (j = 0; j < qk; ++j) /* PD = PtP Dt (3 x qk) */
-            for (a = 0; a < 3; ++a)
-                PD[a + 3 * j] = PtP[a] * Dt[3 * j] + PtP[a + 3] * Dt[3 * j + 1] + PtP[a + 6] * Dt[3 * j + 2];
-        for (i = 0; i < qk; ++i) {
-            g[idx[i]] += Dt[3 * i] * pr[0] + Dt[3 * i + 1] * pr[1] + Dt[3 * i + 2] * pr[2];
-            for (j = 0; j < qk; ++j) /* the (motion, motion) block Dt^T PtP Dt, lower half */
-                if (idx[i] >= idx[j])
-                    N[idx[i] + (size_t)idx[j] * q] += Dt[3 * i] * PD[3 * j] + Dt[3 * i + 1] * PD[3 * j + 1] +
-                                                      Dt[3 * i + 2] * PD[3 * j + 2];
-        }
-    }
-    /* gauge penalties: no step component along zeta (the scale shared by zeta
-     * and Tw), nor (BASIS) along V X for an r x r matrix X */
-    for (i = 0; i < q; ++i) mu += N[i + (size_t)i * q];
-    mu /= q;
-    znorm = sf_dot(theta, theta, np);
-    for (j = 0; j < np; ++j) {
-        const double wj = mu * theta[j] / znorm;
-        for (i = j; i < np; ++i) N[i + (size_t)j * q] += theta[i] * wj;
-    }
-    if (mode == SF_SB_REFIT_BASIS) {
-        const double *Vc = theta + np;
-        double vn = sf_dot(Vc, Vc, 3 * (size_t)r);
-        for (b = 0; b < r; ++b)
-            for (a = 0; a < 3; ++a)
-                for (c = 0; c < 3; ++c) {
-                    double s = 0.0;
-                    for (i = 0; i < r; ++i) s += Vc[3 * i + a] * Vc[3 * i + c];
-                    if (a >= c) N[np + 3 * b + a + (size_t)(np + 3 * b + c) * q] += mu * s / vn;
-                }
-    }
-}
-
-/* ---- The structured Gauss-Newton step (FREE, and BASIS with r = 1) -------------------------
+/* ---- The structured Gauss-Newton step (FREE, and BASIS with r = 1, 2) -------------------------
  *
  * The normal equations of the refit in zeta (np) and the motion parameters m
  * (qm: Tw for FREE, (V, M) for BASIS) are
@@ -1080,7 +994,8 @@ static void sg_layout(sg_system *s, double *work, size_t doubles, int np, int n,
 }
 
 /* Z, Dz, |W_p|^2, Le, N_mm and g_m at theta (Tw its translations), undamped;
- * the BASIS gauge weight and penalties (as refit_normal_equations). */
+ * the BASIS gauge weight and penalties (as the dense normal equations of the
+ * test reference). */
 static subsfm_status sg_assemble(sg_system *s, const double *theta, const double *Tw, int r, const double *A,
                                  const double *q1, const double *xs, const double *ys)
 {
@@ -1194,7 +1109,7 @@ static subsfm_status sg_assemble(sg_system *s, const double *theta, const double
     s->mu = 0.0;
     if (s->mode == SF_SB_REFIT_BASIS) {
         /* mu = the mean diagonal entry of the full normal equations; the GL(r)
-         * gauge of (V, M) penalised along V X (refit_normal_equations) */
+         * gauge of (V, M) penalised along V X, as the dense normal equations did */
         const double *Vc = theta + np;
         double vn = sf_dot(Vc, Vc, 3 * (size_t)r);
         for (i = 0; i < qm; ++i) trace += s->Nmm[i + (size_t)i * qm];
@@ -1420,9 +1335,8 @@ static subsfm_status refit_run(double *zeta, double *V, double *M, double *Tw, d
 {
     const int q = refit_nparams(np, n, mode, r);
     size_t need = 0;
-    double *N, *Nw, *g, *delta, *theta, *theta_n, *phi, *f, *C, *E, *Tn;
+    double *delta, *theta, *theta_n, *f, *Tn;
     double lambda = 0.0, F, floor = 0.0;
-    const int structured = refit_structured(mode, r);
     sg_system sys;
     int step, i, ov = 0; /* sf_sb_refit_scratch has checked the sizes */
     subsfm_status st = sf_sb_refit_scratch(np, n, mode, r, &need);
@@ -1435,27 +1349,12 @@ static subsfm_status refit_run(double *zeta, double *V, double *M, double *Tw, d
         if (!(floor > 0.0) || !isfinite(floor)) return SUBSFM_ERR_DEGENERATE;
     }
     memset(&sys, 0, sizeof sys);
-    if (structured) {
-        sg_layout(&sys, scratch, structured_doubles(np, n, mode, r, &ov), np, n, mode, r);
-        N = Nw = g = phi = C = E = NULL;
-        delta = scratch + structured_doubles(np, n, mode, r, &ov);
-        theta = delta + q;
-        theta_n = theta + q;
-        f = theta_n + q;
-        Tn = f + 2 * (size_t)np;
-    } else {
-        N = scratch;
-        Nw = N + (size_t)q * q;
-        g = Nw + (size_t)q * q;
-        delta = g + q;
-        theta = delta + q;
-        theta_n = theta + q;
-        phi = theta_n + q;
-        f = phi + 6 * (size_t)np;
-        C = f + 2 * (size_t)np;
-        E = C + 3 * (size_t)np;
-        Tn = E + 3 * (size_t)np;
-    }
+    sg_layout(&sys, scratch, structured_doubles(np, n, mode, r, &ov), np, n, mode, r);
+    delta = scratch + structured_doubles(np, n, mode, r, &ov);
+    theta = delta + q;
+    theta_n = theta + q;
+    f = theta_n + q;
+    Tn = f + 2 * (size_t)np;
 
     memcpy(theta, zeta, sizeof(double) * np);
     for (i = 0; i < np && floor > 0.0; ++i) /* a start below the bound: projected onto it */
@@ -1473,22 +1372,11 @@ static subsfm_status refit_run(double *zeta, double *V, double *M, double *Tw, d
     for (step = 0; step < steps && F > 0.0; ++step) {
         double Fprev = F;
         int tries, accepted = 0;
-        if (structured) {
-            st = sg_assemble(&sys, theta, Tw, r, A, q1, xs, ys);
-            if (st != SUBSFM_OK) return st;
-        } else
-            refit_normal_equations(N, g, theta, Tw, q, mode, r, A, q1, xs, ys, np, n, phi, f, C, E);
+        st = sg_assemble(&sys, theta, Tw, r, A, q1, xs, ys);
+        if (st != SUBSFM_OK) return st;
         for (tries = 0; tries < 7 && !accepted; ++tries) {
             double Fn;
-            if (structured) {
-                st = sg_solve(&sys, delta, lambda);
-            } else {
-                memcpy(Nw, N, sizeof(double) * (size_t)q * q);
-                for (i = 0; i < q; ++i) Nw[i + (size_t)i * q] *= 1.0 + lambda;
-                memcpy(delta, g, sizeof(double) * q);
-                st = sf_cholesky(q, Nw, q);
-                if (st == SUBSFM_OK) st = sf_cholesky_solve(q, 1, Nw, q, delta, q);
-            }
+            st = sg_solve(&sys, delta, lambda);
             if (st == SUBSFM_ERR_RANK_DEFICIENT) { lambda = lambda > 0.0 ? lambda * 10.0 : 1e-6; continue; }
             if (st != SUBSFM_OK) return st;
             for (i = 0; i < q; ++i) theta_n[i] = theta[i] + delta[i];
