@@ -1115,8 +1115,9 @@ SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
 
 /** Bytes of workspace subsfm_refine_solve() needs for nf frames, np points
  *  and the options (only `planar` matters; NULL means the defaults): about
- *  30 nf np + 40 np + 54 nf^2 doubles (planar 34 nf np + 40 np + 96 nf^2;
- *  20 points x 8 frames: 0.07 MB; 10^4 x 8: 21 MB): linear in np.
+ *  30 nf np + 40 np + 54 nf^2 + 330 nf doubles (planar 34 nf np + 40 np +
+ *  60 nf^2 + 330 nf; 20 points x 8 frames: 0.09 MB; 10^4 x 8: 21 MB): linear
+ *  in np.
  *  Statuses: SUBSFM_ERR_NULL_POINTER (size), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_OPTION (also the robust scale: top of this section),
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer
@@ -1207,7 +1208,7 @@ SUBSFM_API subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_ou
  *  validated as by the solver), SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
  *  residuals 2 m n than unknowns 11 m - 15 + 3 n; m > 4214), SUBSFM_ERR_SIZE_OVERFLOW
  *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Workspace: about
- *  42 m n + 52 n + 193 m^2 doubles. */
+ *  42 m n + 52 n + 193 m^2 + 700 m doubles. */
 SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
                                                                  const subsfm_refine_options *opts);
 
@@ -1237,8 +1238,8 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X
 /** Bytes of workspace subsfm_refine_projective_solve_visible() needs for the
  *  mask visible[m][n] (NULL: every entry observed; then the same as
  *  subsfm_refine_projective_workspace_size()): about 42 n_obs + 52 n + 193 m^2
- *  doubles for the n_obs observations the mask marks (the dinosaur, 36 x 4983
- *  with 16432 observations: 9.1 MB). The dense query's size is always enough
+ *  + 700 m doubles for the n_obs observations the mask marks (the dinosaur,
+ *  36 x 4983 with 16432 observations: 9.3 MB). The dense query's size is always enough
  *  for any mask of the same m, n. Statuses: those of
  *  subsfm_refine_projective_workspace_size(), and SUBSFM_ERR_BAD_OPTION for a
  *  mask entry other than 0 or 1. */
