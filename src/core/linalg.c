@@ -1,8 +1,10 @@
 /* linalg.c - the LAPACK layer: argument checks, workspace queries, info mapping.
- * Only column-major LAPACKE_*_work entry points: they neither allocate nor print. */
+ * Only column-major LAPACKE_*_work entry points: they neither allocate nor print.
+ * Every path whose bits depend on the BLAS thread count goes to the library's
+ * own kernels (kernels.h); what stays on LAPACK is listed in linalg.h. */
 #include "linalg.h"
+#include "kernels.h"
 #include <lapacke.h>
-#include <cblas.h>
 #include <float.h>
 #include <limits.h>
 #include <math.h>
@@ -46,9 +48,11 @@ static subsfm_status status_from_info(lapack_int info)
 #define SF_LAPACK_NB 32
 #define SF_LAPACK_TSIZE 4160 /* dormqr's T: (NBMAX + 1) NBMAX, NBMAX = 64 */
 
+/* A length beyond LAPACK's int is a size the library cannot index: a count
+ * out of range (SUBSFM_ERR_BAD_SIZE), not a size_t overflow. */
 static subsfm_status lwork_fits(double length, size_t *lwork)
 {
-    if (length > (double)INT_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
+    if (length > (double)INT_MAX) return SUBSFM_ERR_BAD_SIZE;
     *lwork = (size_t)length;
     return SUBSFM_OK;
 }
@@ -72,6 +76,16 @@ static int svd_min_lwork(int m, int n)
  * dorgbr and dbdsqr, 5 mn + 3 mn NB in all; a copy of the triangle (2 mn^2
  * for the paths that keep two) unless the long side's factor is not wanted;
  * m n more for it overwriting A ('O'); dorgqr of the full m x m Q ('A'). */
+/* The own Jacobi SVD computes thin factors: 'A' only where it is the thin
+ * one; and its workspace (2 min(m,n)^2 doubles and, for a wide a, a copy of
+ * it) must fit LAPACK's int, as LAPACK's own does, else dgesvd is called. */
+static int svd_is_own(char jobu, char jobvt, int m, int n)
+{
+    return (jobu == 'N' || jobu == 'S' || (jobu == 'A' && m <= n)) &&
+           (jobvt == 'N' || jobvt == 'S' || (jobvt == 'A' && n <= m)) &&
+           sf_kernel_svd_lwork(m, n) <= (size_t)INT_MAX;
+}
+
 subsfm_status sf_svd_lwork(char jobu, char jobvt, int m, int n, size_t *lwork)
 {
     double mn = min_int(m, n), mx = max_int(m, n), length;
@@ -84,6 +98,8 @@ subsfm_status sf_svd_lwork(char jobu, char jobvt, int m, int n, size_t *lwork)
     if (long_job == 'O') length += mn * mx + mn;
     if (long_job == 'A') length += mx * SF_LAPACK_NB;
     if (length < svd_min_lwork(m, n)) length = svd_min_lwork(m, n);
+    if (svd_is_own(jobu, jobvt, m, n) && (double)sf_kernel_svd_lwork(m, n) > length)
+        length = (double)sf_kernel_svd_lwork(m, n);
     return lwork_fits(length, lwork);
 }
 
@@ -102,6 +118,11 @@ subsfm_status sf_svd(char jobu, char jobvt, int m, int n, double *a, int lda, do
         !lwork_ok(lwork, svd_min_lwork(m, n)))
         return SUBSFM_ERR_INTERNAL;
     SF_FAULT_POINT(SUBSFM_ERR_LAPACK);
+    if (svd_is_own(jobu, jobvt, m, n)) {
+        if (lwork < sf_kernel_svd_lwork(m, n)) return SUBSFM_ERR_INTERNAL;
+        return sf_kernel_svd(jobu != 'N', jobvt != 'N', m, n, a, lda, s, u, ldu, vt, ldvt, work)
+                   ? SUBSFM_OK : SUBSFM_ERR_LAPACK;
+    }
     {
         double du = 0.0, dv = 0.0;
         if (u == NULL) { u = &du; ldu = max_int(1, m); }
@@ -125,6 +146,10 @@ subsfm_status sf_qr(int m, int n, double *a, int lda, double *tau, double *work,
     if (m == 0 || n == 0) return SUBSFM_OK;
     if (a == NULL || tau == NULL || work == NULL || lda < max_int(1, m) || !lwork_ok(lwork, max_int(1, n)))
         return SUBSFM_ERR_INTERNAL;
+    if (m >= n) {
+        sf_kernel_qr(m, n, a, lda, tau);
+        return SUBSFM_OK;
+    }
     return status_from_info(LAPACKE_dgeqrf_work(LAPACK_COL_MAJOR, m, n, a, lda, tau, work, (lapack_int)lwork));
 }
 
@@ -153,9 +178,8 @@ subsfm_status sf_qr_apply(char side, char trans, int m, int n, int k, const doub
     if (a == NULL || tau == NULL || c == NULL || work == NULL || lda < max_int(1, nq) ||
         ldc < max_int(1, m) || !lwork_ok(lwork, max_int(1, side == 'L' ? n : m)))
         return SUBSFM_ERR_INTERNAL;
-    /* dormqr does not write a (it restores what it touches), hence the cast. */
-    return status_from_info(LAPACKE_dormqr_work(LAPACK_COL_MAJOR, side, trans, m, n, k, (double *)a, lda,
-                                                tau, c, ldc, work, (lapack_int)lwork));
+    sf_kernel_qr_apply(side == 'L', trans == 'T', m, n, k, a, lda, tau, c, ldc);
+    return SUBSFM_OK;
 }
 
 /* dsyev: (NB + 2) n for dsytrd (above its minimum 3 n - 1). */
@@ -205,7 +229,7 @@ static void jacobi_rotate(double *A, double *V, int n, int p, int q)
  * off-diagonal entry below half an ulp of sqrt(|a_pp a_qq|) is dropped (the
  * eigenvalues are then accurate to working precision), an exact one is
  * rotated away. Returns 0 (a then untouched) when the matrix is not finite or
- * the sweeps do not settle, so that dsyev decides. */
+ * the sweeps do not settle, so that the tridiagonal QL kernel decides. */
 static int sym_eig_jacobi(char jobz, int n, double *a, int lda, double *w)
 {
     double A[SF_SMALL_EIG * SF_SMALL_EIG], V[SF_SMALL_EIG * SF_SMALL_EIG];
@@ -263,7 +287,7 @@ subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w, double
         return SUBSFM_ERR_INTERNAL;
     SF_FAULT_POINT(SUBSFM_ERR_LAPACK);
     if (n <= SF_SMALL_EIG && sym_eig_jacobi(jobz, n, a, lda, w)) return SUBSFM_OK;
-    return status_from_info(LAPACKE_dsyev_work(LAPACK_COL_MAJOR, jobz, 'U', n, a, lda, w, work, (lapack_int)lwork));
+    return sf_kernel_sym_eig(jobz == 'V', n, a, lda, w, work) ? SUBSFM_OK : SUBSFM_ERR_LAPACK;
 }
 
 static int lstsq_min_lwork(int m, int n, int nrhs)
@@ -338,7 +362,7 @@ subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, in
  * the earlier columns four at a time (one pass over column j per four
  * columns: contiguous loads, independent products), then is scaled by
  * 1 / l_jj. */
-static subsfm_status cholesky_small(int n, double *a, int lda)
+static subsfm_status cholesky_left_looking(int n, double *a, int lda)
 {
     int i, j, k;
     for (j = 0; j < n; ++j) {
@@ -365,7 +389,7 @@ static subsfm_status cholesky_small(int n, double *a, int lda)
 /* L y = b (column-oriented: each solved y_j updates the entries below it,
  * four columns per pass), then L^T x = y (each x_j a dot product of column
  * j with the solved entries, four partial sums), for one right-hand side. */
-static void cholesky_solve_small(int n, const double *a, int lda, double *b)
+static void cholesky_solve_one(int n, const double *a, int lda, double *b)
 {
     int i, j;
     for (j = 0; j + 4 <= n; j += 4) {
@@ -402,22 +426,11 @@ static void cholesky_solve_small(int n, const double *a, int lda, double *b)
 
 subsfm_status sf_cholesky(int n, double *a, int lda)
 {
-    lapack_int info;
     if (n < 0) return SUBSFM_ERR_INTERNAL;
     if (n == 0) return SUBSFM_OK;
     if (a == NULL || lda < max_int(1, n)) return SUBSFM_ERR_INTERNAL;
     SF_FAULT_POINT(SUBSFM_ERR_RANK_DEFICIENT);
-    if (n <= SF_SMALL_CHOLESKY) return cholesky_small(n, a, lda);
-    info = LAPACKE_dpotrf_work(LAPACK_COL_MAJOR, 'L', n, a, lda);
-    if (info > 0) return SUBSFM_ERR_RANK_DEFICIENT;
-    if (info == 0) {
-        /* OpenBLAS's dpotrf returns info = 0 for a NaN entry (measured): a
-         * NaN reaches the diagonal of L, so look there */
-        int j;
-        for (j = 0; j < n; ++j)
-            if (!(a[j + (size_t)j * lda] > 0.0) || !isfinite(a[j + (size_t)j * lda])) return SUBSFM_ERR_RANK_DEFICIENT;
-    }
-    return status_from_info(info);
+    return cholesky_left_looking(n, a, lda);
 }
 
 subsfm_status sf_cholesky_solve(int n, int nrhs, const double *a, int lda, double *b, int ldb)
@@ -426,8 +439,7 @@ subsfm_status sf_cholesky_solve(int n, int nrhs, const double *a, int lda, doubl
     if (n < 0 || nrhs < 0) return SUBSFM_ERR_INTERNAL;
     if (n == 0 || nrhs == 0) return SUBSFM_OK;
     if (a == NULL || b == NULL || lda < max_int(1, n) || ldb < max_int(1, n)) return SUBSFM_ERR_INTERNAL;
-    if (n > SF_SMALL_CHOLESKY) return status_from_info(LAPACKE_dpotrs_work(LAPACK_COL_MAJOR, 'L', n, nrhs, a, lda, b, ldb));
-    for (r = 0; r < nrhs; ++r) cholesky_solve_small(n, a, lda, b + (size_t)r * ldb);
+    for (r = 0; r < nrhs; ++r) cholesky_solve_one(n, a, lda, b + (size_t)r * ldb);
     return SUBSFM_OK;
 }
 
@@ -449,17 +461,13 @@ subsfm_status sf_lu_solve(int n, int nrhs, double *a, int lda, int *ipiv, double
 void sf_gemm(char transa, char transb, int m, int n, int k, double alpha, const double *a, int lda,
              const double *b, int ldb, double beta, double *c, int ldc)
 {
-    if (m <= 0 || n <= 0) return;
-    cblas_dgemm(CblasColMajor, transa == 'T' ? CblasTrans : CblasNoTrans,
-                transb == 'T' ? CblasTrans : CblasNoTrans, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+    sf_kernel_gemm(transa == 'T', transb == 'T', m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
 }
 
 void sf_syrk_lower(char trans, int n, int k, double alpha, const double *a, int lda, double beta,
                    double *c, int ldc)
 {
-    if (n <= 0) return;
-    cblas_dsyrk(CblasColMajor, CblasLower, trans == 'T' ? CblasTrans : CblasNoTrans, n, k, alpha, a,
-                lda, beta, c, ldc);
+    sf_kernel_syrk_lower(trans == 'T', n, k, alpha, a, lda, beta, c, ldc);
 }
 
 subsfm_status sf_sym_eig_top_lwork(int n, size_t *lwork, size_t *liwork)
@@ -473,19 +481,23 @@ subsfm_status sf_sym_eig_top_lwork(int n, size_t *lwork, size_t *liwork)
     return lwork_fits(10.0 * n, liwork);
 }
 
+/* All eigenpairs by the own tridiagonal QL (dsyevr's bits depend on the
+ * OpenBLAS thread count: its dsytrd), the `count` largest copied out;
+ * isuppz and iwork are not needed then. */
 subsfm_status sf_sym_eig_top(int n, int count, double *a, int lda, double *w, double *z, int ldz,
                              int *isuppz, double *work, size_t lwork, int *iwork, size_t liwork)
 {
-    lapack_int found = 0;
-    lapack_int info;
+    int j, i;
     if (n < 1 || count < 1 || count > n || a == NULL || w == NULL || z == NULL || isuppz == NULL ||
         work == NULL || iwork == NULL || lda < n || ldz < n || !lwork_ok(lwork, max_int(1, 26 * n)) ||
         liwork < (size_t)(10 * n) || liwork > (size_t)INT_MAX)
         return SUBSFM_ERR_INTERNAL;
     SF_FAULT_POINT(SUBSFM_ERR_LAPACK);
-    info = LAPACKE_dsyevr_work(LAPACK_COL_MAJOR, 'V', 'I', 'U', n, a, lda, 0.0, 0.0, n - count + 1, n, 0.0,
-                               &found, w, z, ldz, (lapack_int *)isuppz, work, (lapack_int)lwork,
-                               (lapack_int *)iwork, (lapack_int)liwork);
-    if (info == 0 && found != count) return SUBSFM_ERR_LAPACK;
-    return status_from_info(info);
+    if (!sf_kernel_sym_eig(1, n, a, lda, work + n, work)) return SUBSFM_ERR_LAPACK;
+    for (j = 0; j < count; ++j) {
+        const double *v = a + (size_t)(n - count + j) * lda;
+        w[j] = work[n + n - count + j];
+        for (i = 0; i < n; ++i) z[i + (size_t)j * ldz] = v[i];
+    }
+    return SUBSFM_OK;
 }

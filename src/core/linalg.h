@@ -6,6 +6,11 @@
  * process) and maps them to SUBSFM_ERR_INTERNAL, since a bad argument here is
  * a bug of the caller inside subsfm; info > 0 becomes SUBSFM_ERR_LAPACK.
  *
+ * Determinism: the routines whose OpenBLAS results depend on its thread
+ * count (dsyev, dgemm, dpotrf/dpotrs, dormqr, dgesvd with vectors; measured,
+ * docs/determinism.md) are the library's own kernels (kernels.h) behind the
+ * same names below; dgels, dgesv and dgesvd without vectors stay on LAPACK (measured thread-independent at the solvers' sizes).
+ *
  * Workspace: each routine that needs scratch has a *_lwork query that asks
  * LAPACK itself (lwork = -1) and returns the number of doubles; the caller's
  * layout function reserves them from its arena.
@@ -15,21 +20,24 @@
 
 #include "core.h"
 
-/* SVD A = U diag(s) V^T of the m x n matrix a (dgesvd; a is destroyed).
- * jobu, jobvt as dgesvd: 'A', 'S', 'O' or 'N'. s has min(m, n) entries,
- * descending. */
+/* SVD A = U diag(s) V^T of the m x n matrix a (a is destroyed). jobu,
+ * jobvt as dgesvd: 'A', 'S', 'O' or 'N'. s has min(m, n) entries,
+ * descending. The thin factors by the own Jacobi SVD (sf_kernel_svd); 'O',
+ * the full U of a tall or V of a wide matrix, and sizes whose workspace
+ * would pass INT_MAX doubles by dgesvd. */
 SF_INTERNAL subsfm_status sf_svd_lwork(char jobu, char jobvt, int m, int n, size_t *lwork);
 SF_INTERNAL subsfm_status sf_svd(char jobu, char jobvt, int m, int n, double *a, int lda,
                                  double *s, double *u, int ldu, double *vt, int ldvt,
                                  double *work, size_t lwork);
 
-/* Householder QR of the m x n matrix a, m >= n (dgeqrf): R in the upper
- * triangle, the reflectors below it and in tau[min(m,n)]. */
+/* Householder QR of the m x n matrix a, m >= n (dgeqrf's storage, the own
+ * kernel): R in the upper triangle, the reflectors below it and in
+ * tau[min(m,n)]. */
 SF_INTERNAL subsfm_status sf_qr_lwork(int m, int n, size_t *lwork);
 SF_INTERNAL subsfm_status sf_qr(int m, int n, double *a, int lda, double *tau,
                                 double *work, size_t lwork);
 
-/* C := op(Q) C or C op(Q) with Q = H(1)...H(k) from sf_qr (dormqr), without
+/* C := op(Q) C or C op(Q) with Q = H(1)...H(k) from sf_qr (dormqr's contract, own kernel), without
  * forming Q. side 'L' or 'R', trans 'N' or 'T'; c is m x n. `a` holds the k
  * reflectors, of length m (side 'L') or n (side 'R'). */
 SF_INTERNAL subsfm_status sf_qr_apply_lwork(char side, char trans, int m, int n, int k,
@@ -38,12 +46,13 @@ SF_INTERNAL subsfm_status sf_qr_apply(char side, char trans, int m, int n, int k
                                       const double *a, int lda, const double *tau,
                                       double *c, int ldc, double *work, size_t lwork);
 
-/* Eigen-decomposition of the symmetric n x n matrix a (dsyev, upper triangle
- * used): eigenvalues w[n] ascending; with jobz 'V' the eigenvectors replace a,
- * column j for w[j] (their signs are arbitrary). Up to SF_SMALL_EIG rows by
- * cyclic Jacobi (measured: dsyev takes ~10k instructions for a 3 x 3, mostly
- * set-up, Jacobi ~3k; at 7 x 7 both ~40k), falling back to dsyev if the sweeps
- * do not settle. Kept at 3: with Jacobi for the 4 x 4 of a 5-frame window's
+/* Eigen-decomposition of the symmetric n x n matrix a (dsyev's contract,
+ * upper triangle used): eigenvalues w[n] ascending; with jobz 'V' the
+ * eigenvectors replace a, column j for w[j] (their signs are arbitrary). Up to
+ * SF_SMALL_EIG rows by cyclic Jacobi (measured: dsyev takes ~10k instructions
+ * for a 3 x 3, mostly set-up, Jacobi ~3k; at 7 x 7 both ~40k), above it and
+ * when the sweeps do not settle by the own tridiagonal QL (tred2 / tql2;
+ * 0.62 of dsyev's instructions at 12 x 12, 1.4 at 300). Kept at 3: with Jacobi for the 4 x 4 of a 5-frame window's
  * factorization, corridor frames 6-10 (a planar solve that needs 80-90
  * iterations) were detected linear: that window sits on a knife edge. */
 #define SF_SMALL_EIG 3
@@ -51,8 +60,10 @@ SF_INTERNAL subsfm_status sf_sym_eig_lwork(char jobz, int n, size_t *lwork);
 SF_INTERNAL subsfm_status sf_sym_eig(char jobz, int n, double *a, int lda, double *w,
                                      double *work, size_t lwork);
 
-/* The `count` largest eigenpairs of the symmetric n x n matrix a (dsyevr,
- * RANGE 'I', upper triangle used, a destroyed): eigenvalues w[count]
+/* The `count` largest eigenpairs of the symmetric n x n matrix a (dsyevr's
+ * RANGE 'I' contract, upper triangle used, a destroyed; computed by the own
+ * tridiagonal QL, all pairs, since dsyevr's bits depend on the OpenBLAS
+ * thread count): eigenvalues w[count]
  * ascending, eigenvectors in the columns of z (n x count, ldz >= n);
  * isuppz[2 count]. Far cheaper than sf_sym_eig when count << n (the
  * projective reconstruction needs 5 of 3m). */
@@ -79,9 +90,12 @@ SF_INTERNAL subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda,
 /* Cholesky factorisation of the symmetric positive definite n x n matrix a
  * (lower triangle read, the factor L written over it) and solution of
  * A X = B with it. A matrix that is not positive definite gives
- * SUBSFM_ERR_RANK_DEFICIENT. Up to SF_SMALL_CHOLESKY rows a plain loop
+ * SUBSFM_ERR_RANK_DEFICIENT. A plain left-looking loop at every size
  * (measured: OpenBLAS dpotrf spends ~13k instructions on a 20 x 20 factor,
- * mostly in per-column calls, against ~3k here); above it dpotrf / dpotrs. */
+ * mostly in per-column calls, against ~3k here; above 64 rows dpotrf's bits
+ * depend on the OpenBLAS thread count, so it is no longer called: 3.7x its
+ * instructions at 173 rows, bench/kernels.sh). SF_SMALL_CHOLESKY, the old
+ * cut, is where the tests put sizes on both sides. */
 #define SF_SMALL_CHOLESKY 64
 SF_INTERNAL subsfm_status sf_cholesky(int n, double *a, int lda);
 SF_INTERNAL subsfm_status sf_cholesky_solve(int n, int nrhs, const double *a, int lda,

@@ -22,6 +22,7 @@
 #define PIPE_DEFAULT_ROUNDS 10   /* alternation rounds of the linear and rotation fits */
 #define PIPE_MAX_COORDINATE 1e4  /* as subsfm_sb_solve: a ray at 90 degrees */
 #define PIPE_S2_FLOOR 1e-24      /* noise variance floor (noise-free data) */
+#define PIPE_GRIC_TIE 1e-3       /* GRIC differences this small are ties (rounding) */
 #define PIPE_HYBRID_MAX_POINTS 60 /* planar start by HYBRID up to this many points */
 #define PIPE_SCOUT_STEPS 4        /* refinement steps of every start before the best goes on */
 
@@ -294,9 +295,12 @@ static void select_model(pipe_choice *ch, pipe_work *w, const sf_sb_candidate *c
     /* a constrained model displaces a richer fitted one only when it wins by
      * more than the price of one motion parameter, log(r np): within that the
      * data cannot tell them apart, and the richer model's optimum is the
-     * unbiased answer (nested order: rotation < linear < planar < general) */
+     * unbiased answer (nested order: rotation < linear < planar < general).
+     * A win by exactly that price (noise-free data that both models fit, e.g.
+     * planar against general at nf = 4: one parameter apart) is a tie that
+     * rounding would decide; PIPE_GRIC_TIE gives it to the simpler model. */
     for (m = ch->motion - 1; m >= SUBSFM_MOTION_GENERAL; --m)
-        if (g[m] - g[ch->motion] < log(2.0 * nf * np) && isfinite(g[m])) {
+        if (g[m] - g[ch->motion] < log(2.0 * nf * np) - PIPE_GRIC_TIE && isfinite(g[m])) {
             ch->runner_up = ch->motion;
             ch->motion = m;
         }
