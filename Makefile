@@ -14,6 +14,7 @@
 #   make check-tsan the thread test under ThreadSanitizer
 #   make check-targets  library and C suites built for i386, armhf, arm64 and run
 #   make check-stack    stack usage, recursion and writable statics of src/
+#   make check-determinism  the same solves under 1 and 2 BLAS threads: same bits
 #   make install / uninstall   (PYTHON=python3: also pip-installs bindings/python)
 
 CROSS   ?=
@@ -77,7 +78,7 @@ PY := $(VENV)/bin/python
 RUNENV := OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
 
 .PHONY: all lib deps venv test test-c test-python check-symbols check-install check-python-install demo bench \
-        check-asan check-abi check-cross check-fuzz check-targets target-bins test-firmware check-stack check-tsan examples install uninstall clean
+        check-asan check-abi check-cross check-fuzz check-targets target-bins test-firmware check-stack check-tsan check-determinism examples install uninstall clean
 
 all: lib
 
@@ -125,7 +126,7 @@ examples: $(EXAMPLE_BINS)
 
 test: venv
 	@$(MAKE) --no-print-directory lib
-	@$(MAKE) --no-print-directory test-c test-firmware check-symbols check-install
+	@$(MAKE) --no-print-directory test-c test-firmware check-determinism check-symbols check-install
 	@$(MAKE) --no-print-directory test-python
 
 test-c: $(TEST_BINS)
@@ -140,6 +141,14 @@ test-firmware: $(filter $(BUILD)/examples/firmware%,$(EXAMPLE_BINS))
 test-python: lib examples
 	$(RUNENV) SUBSFM_LIBRARY=$(CURDIR)/$(BUILD)/$(SONAME) PYTHONPATH=bindings/python \
 	  $(PY) -m pytest -q -rs tests/python
+
+# Output bits independent of the BLAS thread count (include/subsfm.h, Determinism).
+$(BUILD)/tests/solve_digest: tests/determinism/solve_digest.c $(STATIC)
+	@mkdir -p $(dir $@)
+	$(CC) $(WARN) -Iinclude $(CFLAGS) $< -o $@ $(STATIC) $(DEPS_LIBS) $(LDFLAGS)
+
+check-determinism: $(BUILD)/tests/solve_digest
+	@sh tests/determinism/run.sh $(BUILD)/tests/solve_digest $(BUILD)/determinism
 
 check-symbols: lib
 	@sh tests/check_symbols.sh $(STATIC) $(SHARED)

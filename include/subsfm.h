@@ -36,7 +36,17 @@
  * Threads.  No global or static mutable state: any number of threads may call
  *   any function at once, each with its own workspace.
  * Determinism.  The same input and options give the same output bits; random
- *   draws come from a seed in the options.
+ *   draws come from a seed in the options. The bits do not depend on the BLAS
+ *   thread count: every product and decomposition whose result would
+ *   (OpenBLAS threads gemm, dsyev, dpotrf, dormqr and dgesvd's vectors at the
+ *   sizes the solvers use) is the library's own sequential code; what stays
+ *   on LAPACK (dgels, dgesv, dgesvd without vectors, dgeqrf of a wide matrix)
+ *   was measured thread-independent (make check-determinism: 1 vs 2 threads,
+ *   every solver). They do depend on the LAPACK/BLAS build (another build may
+ *   round otherwise) and the compiler. Threaded OpenBLAS still costs time:
+ *   with concurrent callers, pin it to one thread (OPENBLAS_NUM_THREADS=1 or
+ *   openblas_set_num_threads(1) before the first call, or link the serial
+ *   libopenblas); README, Determinism and threads.
  */
 #ifndef SUBSFM_H
 #define SUBSFM_H
@@ -312,6 +322,14 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
  * about 4 KB per point at 8 frames); above, motion AUTO takes the paper's
  * detection path, as with select = 0. */
 #define SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS 1000
+/* Accuracy contract of subsfm_sb_solve: a SUBSFM_OK whose report has
+ * noise_level > 0 re-projects its own input (report->residual, the RMS image
+ * distance of (R, T, Z) under (1) over frames 1..nf-1) within this many times
+ * report->noise_level (a correct fit gives about 1.5). Checked by make
+ * check-fuzz; the known violations (motion AUTO falling back to a type that
+ * does not fit, issue 11) are listed in tests/fuzz/known/README.md until
+ * that lands. */
+#define SUBSFM_SB_OK_RESIDUAL_FACTOR 4.0
 
 /** Methods of the translation and depth step (explicit values, never reused). */
 typedef enum subsfm_sb_method {
@@ -770,7 +788,10 @@ typedef struct subsfm_proj_info {
     double proximity;       /* sigma_5(T) (29) at the final reconstruction */
     double proximity_ratio; /* sigma_5(T) / sigma_4(T); near 1 means no 4-D structure */
     double sigma4;          /* sigma_4(T): below 1e-10 the scene is degenerate */
-    double sigma_hat;       /* (41), pixels */
+    double sigma_hat;       /* (41), pixels: sqrt(sum_ij |pi(P_i X_j) - u_ij|^2 / d) of the
+                               returned P and X (d = 2mn - 3n - 11m + 15; 0 when d <= 0),
+                               so they re-project u with an RMS of sigma_hat sqrt(d / 2mn)
+                               <= sigma_hat per coordinate (checked by make check-fuzz) */
     double depth_change;    /* the last relative depth change (see tolerance) */
     int inliers;            /* tracks used: n, the inliers of the robust mode, the counted
                                tracks of subsfm_proj_solve_visible() (appended in version 2;
