@@ -1,11 +1,13 @@
 #!/bin/sh
-# Builds the library and tests/fuzz/fuzz_entry_points.c with clang's libFuzzer,
-# AddressSanitizer and UBSan, and fuzzes the public solvers for SECONDS seconds
+# Builds the library and the harness tests/fuzz/*.c with clang's libFuzzer,
+# AddressSanitizer and UBSan, and fuzzes every public function for SECONDS seconds
 # from a fixed seed; then a second build with -DSUBSFM_FAULT_INJECTION, where
 # the input also picks a numerical kernel call that fails (as LAPACK can), for
-# SECONDS / 2 seconds. Any crash, hang (10 s per input), sanitizer report or
-# broken contract (see the harness) fails. Installs clang with apt-get when
-# missing and run as root.
+# SECONDS / 2 seconds. Any crash, hang (30 s per input: a default small-baseline
+# solve under ASan with fault injection takes 2 s of CPU, 9 s of wall time on
+# the shared 2-core box), sanitizer report or
+# broken contract (see the harness) fails; the executions per entry point are
+# printed. Installs clang with apt-get when missing and run as root.
 set -u
 seconds=${1:-60}
 if ! command -v clang >/dev/null 2>&1; then
@@ -29,13 +31,16 @@ fuzz() {
   ( cd "$out" && clang $(echo "$flags" | sed "s|-I|-I$OLDPWD/|g") $extra \
       -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all \
       -DSUBSFM_BUILDING_LIBRARY -c "$OLDPWD"/src/*/*.c ) || { echo "check-fuzz: FAIL: library build ($what)"; exit 1; }
-  clang $flags $extra $san tests/fuzz/fuzz_entry_points.c "$out"/*.o -o "$out/fuzz_entry_points" $libs || \
+  clang $flags $extra $san tests/fuzz/*.c "$out"/*.o -o "$out/fuzz_entry_points" $libs || \
     { echo "check-fuzz: FAIL: harness build ($what)"; exit 1; }
   echo "check-fuzz: fuzzing the public solvers for $secs s ($what, seed 1)"
-  OPENBLAS_NUM_THREADS=1 "$out/fuzz_entry_points" -seed=1 -max_total_time="$secs" -timeout=10 \
-    -rss_limit_mb=4096 -max_len=256 -print_final_stats=1 "$out/corpus" > "$out/fuzz.log" 2>&1
+  OPENBLAS_NUM_THREADS=1 "$out/fuzz_entry_points" -seed=1 -max_total_time="$secs" -timeout=30 \
+    -rss_limit_mb=4096 -max_len=256 -len_control=0 -print_final_stats=1 "$out/corpus" > "$out/fuzz.log" 2>&1
   rc=$?
   grep -E 'stat::number_of_executed_units|stat::peak_rss_mb' "$out/fuzz.log"
+  echo "check-fuzz: executions per entry point ($what):"
+  sed -n 's/^fuzz-executions /  /p' "$out/fuzz.log"
+  grep '^fuzz-known-violations' "$out/fuzz.log" | sed 's/^/  /' || true
   if [ $rc -ne 0 ]; then
     echo "check-fuzz: FAIL ($what, exit $rc):"; grep -v '^#' "$out/fuzz.log" | tail -40; exit 1
   fi
