@@ -18,7 +18,11 @@ scene, the solve on the complete tracks only, subsfm_sb_solve_visible; Zc is
 the depth error over the complete tracks (Z over all: a track seen in frames 0
 and 1 only has one small baseline, its depth is poorly fixed by any method).
 
+Table C (--real): the real windows of bench/realwin.py with their incomplete
+tracks added.
+
     .venv/bin/python bench/bench_sb_tracks.py [trials]      (default 200)
+    .venv/bin/python bench/bench_sb_tracks.py --real
 """
 import sys
 import time
@@ -29,6 +33,7 @@ import common
 import subsfm
 
 F = 250.0  # pixels per normalised unit (Table 1)
+COMPLETE_KW, VISIBLE_KW = {}, {}
 
 
 def corrupt(x, frac, rng):
@@ -169,7 +174,56 @@ def fmt4(m):
     return "%.3f / %.3f / %.2f / %.3f" % tuple(m)
 
 
+def real_windows():
+    """Every window of bench/realwin.py (corridor and model house, 3-6 frames, >= 8
+    complete tracks): the default solve on the complete tracks, and
+    subsfm_sb_solve_visible on every track seen in the window's first frame and
+    another of its frames. Errors against the provided cameras (degrees)."""
+    import datasets
+    if datasets.data_dir() is None:
+        return "(no data: real windows skipped)"
+    rows = []
+    for name in ("corridor", "model_house"):
+        seq = datasets.load(name)
+        ec, ev, better, n_c, n_v, count = [], [], 0, [], [], 0
+        for nf in (3, 4, 5, 6):
+            for start, _ in datasets.complete_windows(seq, nf, min_points=8):
+                f = np.arange(start, start + nf)
+                seen = seq.seen[f]
+                pts = np.flatnonzero(seen[0] & (seen[1:].sum(axis=0) >= 1))
+                wc = datasets.window(seq, start, nf)
+                wv = datasets.Window(seq, start, nf, pts)
+                vis = seen[:, pts]
+                rc, rv = solve(wc.x, **COMPLETE_KW), solve(wv.x, visible=vis, **VISIBLE_KW)
+                count += 1
+                e1 = common.motion_errors(wc.R, wc.T, wc.Z, rc.R, rc.T) if rc else None
+                e2 = common.motion_errors(wv.R, wv.T, wv.Z, rv.R, rv.T) if rv else None
+                a = (e1["rotation"], e1["translation_per_frame"]) if e1 else (np.inf, np.inf)
+                b = (e2["rotation"], e2["translation_per_frame"]) if e2 else (np.inf, np.inf)
+                ec.append(a)
+                ev.append(b)
+                better += b[0] <= a[0] * 1.05 + 1e-6 and b[1] <= a[1] * 1.05 + 1e-6
+                n_c.append(wc.n_points)
+                n_v.append(len(pts))
+        ec, ev = np.array(ec), np.array(ev)
+        rows.append([name, count, "%d / %d" % (int(np.median(n_c)), int(np.median(n_v))),
+                     "%.3f / %.3f" % tuple(np.median(ec, axis=0)),
+                     "%.3f / %.3f" % tuple(np.median(ev, axis=0)),
+                     "%.3f / %.3f" % tuple(np.mean(np.minimum(ec, 90), axis=0)),
+                     "%.3f / %.3f" % tuple(np.mean(np.minimum(ev, 90), axis=0)),
+                     "%d / %d" % (better, count)])
+    return common.markdown_table(
+        ["sequence", "windows", "median tracks complete / counted",
+         "complete only: median R / T (deg)", "incomplete added: median R / T",
+         "complete only: mean R / T", "incomplete added: mean R / T",
+         "incomplete as accurate (within 1.05x in both)"], rows)
+
+
 def main(argv):
+    if len(argv) > 1 and argv[1] == "--real":
+        print("## Real windows with incomplete tracks\n")
+        print(real_windows())
+        return
     n = int(argv[1]) if len(argv) > 1 else common.trials(200, 10)
     print("## Outlier tracks (20 x 8, general, tau 0.1-0.2, 1 px; %d scenes per row)\n" % n)
     print(outlier_table(n))

@@ -601,7 +601,8 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
  *  with opts->robust = 1, whose subsfm_sb_workspace_size() returns the same):
  *  subsfm_sb_workspace_size() of the plain solve or
  *  subsfm_refine_workspace_size() (planar), whichever is larger, plus
- *  O(nf np) for the compacted tracks: 8 x 20: about 0.2 MB. Statuses as
+ *  O(nf np) for the compacted tracks (8 x 20: 104 432 bytes; bound:
+ *  SUBSFM_SB_VISIBLE_WORKSPACE_MAX). Statuses as
  *  subsfm_sb_workspace_size(). */
 SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf, int np,
                                                           const subsfm_sb_options *opts);
@@ -621,13 +622,14 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  is the maximum-likelihood criterion the incomplete tracks add to.
  *  Robust mode (opts->robust = 1):
  *    1. consensus: up to opts->robust_hypotheses solves of random subsets of
- *       SUBSFM_SB_MIN_POINTS complete tracks (generator seeded by opts->seed);
+ *       SUBSFM_SB_MIN_POINTS complete tracks (generator seeded by opts->seed),
+ *       each solved on the paper's path (select = 0, at most 30 iterations);
  *       each hypothesis triangulates every counted track from its cameras and
  *       is scored by the trimmed sum of the 60% smallest per-track mean squared
  *       residuals; the count stops early once 99% confidence of one clean
  *       subset is reached for the inlier fraction found (at least 3);
  *    2. classification: a track is an outlier when its largest residual
- *       distance over its observed frames exceeds sigma sqrt(2 ln(k / 1e-3))
+ *       distance over its observed frames exceeds sigma sqrt(2 ln(k / 1e-4))
  *       (k its observed moving frames; sigma = the median residual distance
  *       of the inliers / 1.1774, the Rayleigh median; floored at 1e-9);
  *    3. the inlier solve: subsfm_sb_solve on the complete inliers, then step 2
