@@ -1,0 +1,40 @@
+"""The default solve on the real-data fixture (issue 11): the 3-frame corridor windows
+that the paper's detection called linear (two translations always span a plane; the
+linear answer was 3-5x the optimum's rotation error) are solved with the planar model,
+and every window of 3-5 frames of the fixture stays near the provided cameras."""
+import pytest
+
+import subsfm
+import subsfm.io as sio
+from test_fixtures import corridor_window
+
+
+def window(first, last):
+    uv, K, R, t, X, _ = corridor_window(first, last)
+    x = sio.normalize(uv, K)
+    Rg, Tg, Zg = sio.to_window(R, t, X)
+    return x, Rg, Tg
+
+
+@pytest.mark.parametrize("first", [0, 1, 2])
+def test_three_frames_are_planar_not_linear(first):
+    x, Rg, Tg = window(first, first + 2)
+    paper = subsfm.small_baseline(x, select=False)
+    assert paper.motion == "linear"      # what the paper's path said (0.023-0.064 deg)
+    r = subsfm.small_baseline(x)
+    assert r.status == 0 and r.motion == "planar"
+    assert r.runner_up is not None and r.criterion_margin > 0
+    assert r.stages & subsfm.lib.SUBSFM_SB_STAGE_REFINE
+    # measured 0.011-0.013 deg, the optimum's level, against the paper path's 0.023-0.064
+    assert subsfm.rotation_error_mean(Rg, r.R) < 0.6 * subsfm.rotation_error_mean(Rg, paper.R)
+    assert subsfm.rotation_error_mean(Rg, r.R) < 0.02
+
+
+@pytest.mark.parametrize("first,last", [(0, 3), (1, 4), (0, 4)])
+def test_longer_windows_near_the_provided_cameras(first, last):
+    x, Rg, Tg = window(first, last)
+    r = subsfm.small_baseline(x)
+    assert r.status == 0 and r.motion in ("general", "planar")
+    assert subsfm.rotation_error_mean(Rg, r.R) < 0.05
+    assert subsfm.translation_error(Tg, r.T) < 1.0
+    assert r.cost_after <= r.cost_before
