@@ -3,6 +3,9 @@
  * tracks that leave the view, the inlier mask, determinism, every status. */
 #include "testutil.h"
 #include "sb_scene_util.h"
+#ifndef SUBSFM_ASAN
+#include "alloc_count.h"
+#endif
 
 #define FOCAL 250.0
 
@@ -273,6 +276,45 @@ START_TEST(workspace_bound_holds)
 }
 END_TEST
 
+START_TEST(no_allocation_and_the_buffer_edges_untouched)
+{
+    scene s;
+    subsfm_sb_options o;
+    double R[NF * 9], T[NF * 3], Z[NP];
+    unsigned char vis[NF * NP], inl[NP], *ws;
+    size_t bytes = 0;
+    tu_buffer big;
+    subsfm_status st;
+    int i;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 17);
+    jump(&s, 6, 3, 25.0, -10.0);
+    leaving_tracks(vis, &s);
+    subsfm_sb_options_init(&o);
+    o.robust = 1;
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    big = tu_alloc(bytes + 128, 0);
+    memset(big.ptr, 0xA5, bytes + 128);
+    ws = (unsigned char *)big.ptr + 64;
+    st = subsfm_sb_solve_visible(R, T, Z, inl, NULL, s.x, vis, NF, NP, NULL, &o, ws, bytes); /* warm-up */
+    ck_assert_int_ge(st, 0);
+#ifndef SUBSFM_ASAN
+    ac_reset();
+    st = subsfm_sb_solve_visible(R, T, Z, inl, NULL, s.x, vis, NF, NP, NULL, &o, ws, bytes);
+    {
+        long n_alloc = ac_count();
+        ck_assert_int_eq(n_alloc, 0);
+    }
+#endif
+    ck_assert_int_eq(st, SUBSFM_OK);
+    ck_assert_int_eq(inl[6], 0);
+    for (i = 0; i < 64; ++i) {
+        ck_assert_uint_eq(((unsigned char *)big.ptr)[i], 0xA5);
+        ck_assert_uint_eq(ws[bytes + i], 0xA5);
+    }
+    tu_free(&big);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("smallbase_tracks");
@@ -285,6 +327,7 @@ int main(void)
     tcase_add_test(tc, visible_track_seen_only_in_frame_0_is_not_counted);
     tcase_add_test(tc, statuses);
     tcase_add_test(tc, workspace_bound_holds);
+    tcase_add_test(tc, no_allocation_and_the_buffer_edges_untouched);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
 }
