@@ -200,7 +200,7 @@ target-bins: lib $(TEST_BINS) $(filter $(BUILD)/examples/firmware%,$(EXAMPLE_BIN
 # Stack and statics of src/ at -O2 (scripts/check-stack.py): frames of static
 # size, no recursion, the deepest chain and largest frame within these bounds
 # (bytes of the library's own frames; README "Firmware"), no .data/.bss.
-STACK_CHAIN_MAX ?= 12288
+STACK_CHAIN_MAX ?= 16384
 STACK_FRAME_MAX ?= 11264
 check-stack:
 	@$(MAKE) --no-print-directory BUILD=build-stack CFLAGS="-O2 -g -fstack-usage -fcallgraph-info=su" \

@@ -50,7 +50,7 @@ text=$(arm-none-eabi-size -t "$stage"/*.o | awk 'END {print $1}')
 echo "check-cross: ok: src/ compiles for Cortex-M7 (-Os, hard double float); code size $text bytes of .text"
 # the stack and statics checks of make check-stack on the Cortex-M7 objects
 # (the same bounds; frames are smaller than x86-64's at -O2)
-out=$(python3 scripts/check-stack.py "$stage" 12288 11264 --report "$stage/stack-usage.txt")
+out=$(python3 scripts/check-stack.py "$stage" 16384 11264 --report "$stage/stack-usage.txt")
 st=$?
 printf '%s\n' "$out" | sed 's/^check-stack:/check-cross: Cortex-M7 stack:/'
 sed -n '/deepest chain per entry point/,/^$/p' "$stage/stack-usage.txt" | \

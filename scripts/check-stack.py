@@ -12,6 +12,11 @@ compiler's own reports of a build with -fstack-usage -fcallgraph-info=su.
   4. no object has writable static data (.data, .bss, .tdata, .tbss of
      non-zero size; .data.rel.ro is read-only after relocation).
 
+A bounded re-entry (a library function calling a public entry point with
+options that turn off the branch that led there) is listed with its reason
+in scripts/check-stack-reentry.txt: such a call goes to a copy of the callee
+without that branch; any other cycle fails.
+
 Usage: check-stack.py OBJDIR CHAIN_BOUND FRAME_BOUND [--report FILE]
 OBJDIR holds the .o, .su and .ci files; the report lists every function.
 """
@@ -73,35 +78,57 @@ def resolve_indirect(frames, edges):
     return graph, callbacks
 
 
+def read_reentries(path):
+    """{(caller, callee): {(callee, edge_not_taken)}} from the listed lines."""
+    table = {}
+    if os.path.exists(path):
+        for line in open(path):
+            parts = line.split()
+            if len(parts) >= 3 and not parts[0].startswith("#"):
+                table.setdefault((parts[0], parts[1]), set()).add((parts[1], parts[2]))
+    return table
+
+
+def base(title):
+    """The source name of a function (without GCC's .constprop / .part / .isra clones)."""
+    return short(title).split(".")[0]
+
+
 def short(title):
     return title.rsplit(":", 1)[-1]
 
 
-def deepest(graph, frames):
-    """Longest frame sum along a call chain from each function; raises on a cycle."""
+def deepest(graph, frames, reentries):
+    """Longest frame sum along a call chain from each function; raises on a
+    cycle. A state is a function and the set of branches turned off by the
+    bounded re-entries on the way to it."""
     best, state = {}, {}
 
-    def visit(f, path):
-        if state.get(f) == 1:
-            cycle = path[path.index(f):] + [f]
+    def visit(f, off, path):
+        key = (f, off)
+        if state.get(key) == 1:
+            cycle = [p for p, _ in path[[k for k in path].index(key):]] + [f]
             raise RecursionError(" -> ".join(short(c) for c in cycle))
-        if state.get(f) == 2:
-            return best[f]
-        state[f] = 1
-        path.append(f)
+        if state.get(key) == 2:
+            return best[key]
+        state[key] = 1
+        path.append(key)
         total, chain = 0, []
         for t in graph[f]:
-            s, c = visit(t, path)
-            if s > total:
-                total, chain = s, c
+            if (base(f), base(t)) in off:
+                continue
+            extra = reentries.get((base(f), base(t)))
+            s_, c = visit(t, off | frozenset(extra) if extra else off, path)
+            if s_ > total:
+                total, chain = s_, c
         path.pop()
-        state[f] = 2
-        best[f] = (frames[f][0] + total, [f] + chain)
-        return best[f]
+        state[key] = 2
+        best[key] = (frames[f][0] + total, [f] + chain)
+        return best[key]
 
     for f in sorted(frames):
-        visit(f, [])
-    return best
+        visit(f, frozenset(), [])
+    return {f: v for (f, off), v in best.items() if not off}
 
 
 def writable_statics(objdir):
@@ -130,10 +157,12 @@ def main():
         print("check-stack: FAIL: frames of dynamic size: " + ", ".join(short(f) for f in dynamic))
         fail = 1
     graph, callbacks = resolve_indirect(frames, edges)
+    reentries = read_reentries(os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                            "check-stack-reentry.txt"))
     try:
-        best = deepest(graph, frames)
-        print("check-stack: ok: no recursion (%d functions; indirect calls may reach %d callbacks)"
-              % (len(frames), len(callbacks)))
+        best = deepest(graph, frames, reentries)
+        print("check-stack: ok: no recursion (%d functions; indirect calls may reach %d callbacks; "
+              "%d bounded re-entries listed in scripts/check-stack-reentry.txt)" % (len(frames), len(callbacks), len(reentries)))
     except RecursionError as e:
         print("check-stack: FAIL: recursion: %s" % e)
         return 1
