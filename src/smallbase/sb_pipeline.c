@@ -12,7 +12,7 @@
  *   4. the answer: that model's best fit (its re-projection optimum);
  *   5. the report: the residual, the chosen type with its margin over the
  *      runner-up, the stages that ran, the cost before and after.
- * The forced sub-solves go through subsfm_sb_solve itself (select = 0) and
+ * The forced sub-solves go through sf_sb_solve_paper (select = 0; no recursion) and
  * the refinements through subsfm_refine_solve, on one shared sub-workspace. */
 #include "smallbase/sb_select.h"
 #include "smallbase/sb_internal.h"
@@ -87,7 +87,7 @@ static subsfm_status sub_bytes_needed(size_t *bytes, int nf, int np, const subsf
     for (k = 0; k < 3; ++k) {
         if (!start_allowed(start_motion[k], nf)) continue;
         forced_options(&f, o, start_motion[k], np);
-        st = subsfm_sb_workspace_size(&b, nf, np, &f);
+        st = sf_sb_paper_workspace_size(&b, nf, np, &f);
         if (st != SUBSFM_OK) return st;
         if (b > *bytes) *bytes = b;
     }
@@ -169,7 +169,7 @@ static subsfm_status run_start(pipe_work *w, subsfm_sb_report *sub_rep, int moti
     int p;
     forced_options(&f, o, motion, np);
     subsfm_sb_report_init(sub_rep);
-    st = subsfm_sb_solve(c->R, c->T, w->Z, sub_rep, x, nf, np, R_init, &f, w->sub, w->sub_bytes);
+    st = sf_sb_solve_paper(c->R, c->T, w->Z, sub_rep, x, nf, np, R_init, &f, w->sub, w->sub_bytes);
     c->motion = motion;
     c->method = sub_rep->method;
     c->status = st == SUBSFM_ROTATION_ONLY ? SUBSFM_ERR_NO_CONVERGENCE : st;

@@ -42,7 +42,7 @@ subsfm_status sf_sbt_solve_subset(sb_tracks *t, const int *pick, int k, const su
             v[0] = u[0];
             v[1] = u[1];
         }
-    return subsfm_sb_solve(t->Rs, t->Ts, t->Zs, rep, t->xs, t->nf, k, NULL, o, t->inner,
+    return sf_sb_solve_complete(t->Rs, t->Ts, t->Zs, rep, t->xs, t->nf, k, NULL, o, t->inner,
                            t->inner_bytes);
 }
 

@@ -109,4 +109,25 @@ SF_INTERNAL subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z,
                                                const subsfm_sb_options *o, void *workspace,
                                                size_t workspace_size);
 
+
+/* The layers of subsfm_sb_solve (sb_solve.c), each calling only those below
+ * it: sf_sb_solve_complete is the default pipeline where it applies, else
+ * sf_sb_solve_paper, the paper's forced path (never the pipeline, never the
+ * robust mode). Arguments and statuses as subsfm_sb_solve; the size queries
+ * pair with them. */
+SF_INTERNAL subsfm_status sf_sb_solve_paper(double *R, double *T, double *Z,
+                                            subsfm_sb_report *report, const double *x, int nf,
+                                            int np, const double *R_init,
+                                            const subsfm_sb_options *opts, void *workspace,
+                                            size_t workspace_size);
+SF_INTERNAL subsfm_status sf_sb_solve_complete(double *R, double *T, double *Z,
+                                               subsfm_sb_report *report, const double *x, int nf,
+                                               int np, const double *R_init,
+                                               const subsfm_sb_options *opts, void *workspace,
+                                               size_t workspace_size);
+SF_INTERNAL subsfm_status sf_sb_paper_workspace_size(size_t *bytes, int nf, int np,
+                                                     const subsfm_sb_options *opts);
+SF_INTERNAL subsfm_status sf_sb_complete_workspace_size(size_t *bytes, int nf, int np,
+                                                        const subsfm_sb_options *opts);
+
 #endif

@@ -269,20 +269,46 @@ static subsfm_status measure(size_t *bytes, int np, int nf, int method_opt, int 
     return *bytes == SIZE_MAX ? SUBSFM_ERR_SIZE_OVERFLOW : SUBSFM_OK;
 }
 
+/* The layers of subsfm_sb_solve and of its size query, each calling only the
+ * layers below it (no recursion; make check-stack checks the call graph):
+ *   robust / masked front (sb_tracks.c, sb_robust.c)
+ *     -> sf_sb_solve_complete: the default pipeline (sb_pipeline.c) or
+ *     -> sf_sb_solve_paper: the paper's forced path of this file. */
+static subsfm_status adopt_and_check(subsfm_sb_options *o, const subsfm_sb_options *opts, int nf, int np)
+{
+    subsfm_status st = adopt_options(o, opts);
+    if (st != SUBSFM_OK) return st;
+    st = check_options(o);
+    if (st != SUBSFM_OK) return st;
+    return check_sizes(nf, np, o);
+}
+
+subsfm_status sf_sb_paper_workspace_size(size_t *bytes, int nf, int np, const subsfm_sb_options *opts)
+{
+    subsfm_sb_options o;
+    subsfm_status st = adopt_and_check(&o, opts, nf, np);
+    if (st != SUBSFM_OK) return st;
+    return measure(bytes, np, nf, o.method, o.motion, o.multiple_b_count);
+}
+
+subsfm_status sf_sb_complete_workspace_size(size_t *bytes, int nf, int np, const subsfm_sb_options *opts)
+{
+    subsfm_sb_options o;
+    subsfm_status st = adopt_and_check(&o, opts, nf, np);
+    if (st != SUBSFM_OK) return st;
+    if (sf_sb_pipeline_applies_to(&o, np)) return sf_sb_pipeline_workspace(bytes, nf, np, &o);
+    return measure(bytes, np, nf, o.method, o.motion, o.multiple_b_count);
+}
+
 subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subsfm_sb_options *opts)
 {
     subsfm_sb_options o;
     subsfm_status st;
     if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
-    st = adopt_options(&o, opts);
-    if (st != SUBSFM_OK) return st;
-    st = check_options(&o);
-    if (st != SUBSFM_OK) return st;
-    st = check_sizes(nf, np, &o);
+    st = adopt_and_check(&o, opts, nf, np);
     if (st != SUBSFM_OK) return st;
     if (o.robust) return subsfm_sb_visible_workspace_size(bytes, nf, np, &o); /* sb_tracks.c */
-    if (sf_sb_pipeline_applies_to(&o, np)) return sf_sb_pipeline_workspace(bytes, nf, np, &o);
-    return measure(bytes, np, nf, o.method, o.motion, o.multiple_b_count);
+    return sf_sb_complete_workspace_size(bytes, nf, np, &o);
 }
 
 /* ---- Input checks ----------------------------------------------------------------------- */
@@ -1180,9 +1206,9 @@ void sf_sb_write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
     rep->struct_size = size;
 }
 
-subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
-                              const double *x, int nf, int np, const double *R_init,
-                              const subsfm_sb_options *opts, void *workspace, size_t workspace_size)
+subsfm_status sf_sb_solve_paper(double *R, double *T, double *Z, subsfm_sb_report *report,
+                                const double *x, int nf, int np, const double *R_init,
+                                const subsfm_sb_options *opts, void *workspace, size_t workspace_size)
 {
     sb_problem pb;
     subsfm_sb_report rep;
@@ -1196,18 +1222,12 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = adopt_options(&pb.o, opts);
     if (st != SUBSFM_OK) return st;
-    if (pb.o.robust == 1) /* the robust mode (sb_tracks.c, sb_robust.c) */
-        return subsfm_sb_solve_visible(R, T, Z, NULL, report, x, NULL, nf, np, R_init, opts,
-                                       workspace, workspace_size);
     if (report != NULL && (report->struct_size < SF_SB_REPORT_FIRST_SIZE || report->struct_size > sizeof rep))
         return SUBSFM_ERR_BAD_STRUCT_SIZE;
     st = check_options(&pb.o);
     if (st != SUBSFM_OK) return st;
     st = check_sizes(nf, np, &pb.o);
     if (st != SUBSFM_OK) return st;
-    if (sf_sb_pipeline_applies_to(&pb.o, np))   /* the default solve (sb_pipeline.c) */
-        return sf_sb_pipeline_solve(R, T, Z, report, x, nf, np, R_init, &pb.o, workspace,
-                                    workspace_size);
     st = measure(&needed, np, nf, pb.o.method, pb.o.motion, pb.o.multiple_b_count);
     if (st != SUBSFM_OK) return st;
     st = sf_workspace_check(workspace, workspace_size, needed);
@@ -1385,4 +1405,39 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     }
     sf_sb_write_report(report, &rep);
     return final_status;
+}
+
+/* The default pipeline where it applies, else the paper's path (no robust mode). */
+subsfm_status sf_sb_solve_complete(double *R, double *T, double *Z, subsfm_sb_report *report,
+                                   const double *x, int nf, int np, const double *R_init,
+                                   const subsfm_sb_options *opts, void *workspace,
+                                   size_t workspace_size)
+{
+    subsfm_sb_options o;
+    subsfm_status st;
+    if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
+    st = adopt_and_check(&o, opts, nf, np);
+    if (st != SUBSFM_OK) return st;
+    if (report != NULL && (report->struct_size < SF_SB_REPORT_FIRST_SIZE ||
+                           report->struct_size > sizeof(subsfm_sb_report)))
+        return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    if (sf_sb_pipeline_applies_to(&o, np))   /* the default solve (sb_pipeline.c) */
+        return sf_sb_pipeline_solve(R, T, Z, report, x, nf, np, R_init, &o, workspace,
+                                    workspace_size);
+    return sf_sb_solve_paper(R, T, Z, report, x, nf, np, R_init, &o, workspace, workspace_size);
+}
+
+subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
+                              const double *x, int nf, int np, const double *R_init,
+                              const subsfm_sb_options *opts, void *workspace, size_t workspace_size)
+{
+    subsfm_sb_options o;
+    subsfm_status st;
+    if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
+    st = adopt_options(&o, opts);
+    if (st != SUBSFM_OK) return st;
+    if (o.robust == 1) /* the robust mode (sb_tracks.c, sb_robust.c) */
+        return subsfm_sb_solve_visible(R, T, Z, NULL, report, x, NULL, nf, np, R_init, opts,
+                                       workspace, workspace_size);
+    return sf_sb_solve_complete(R, T, Z, report, x, nf, np, R_init, &o, workspace, workspace_size);
 }

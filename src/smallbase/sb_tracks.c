@@ -33,7 +33,7 @@ static subsfm_status inner_bytes(size_t *need, int nf, int np, const subsfm_sb_o
     subsfm_refine_options ro;
     size_t b = 0;
     int planar;
-    subsfm_status st = subsfm_sb_workspace_size(need, nf, np, plain);
+    subsfm_status st = sf_sb_complete_workspace_size(need, nf, np, plain);
     if (st != SUBSFM_OK) return st;
     subsfm_refine_options_init(&ro);
     for (planar = 0; planar <= 1; ++planar) {
