@@ -648,7 +648,8 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  residual the RMS over the observed moving entries of the inliers,
  *  inliers and hypotheses set; iterations, converged and singular_values
  *  are those of the last solve.
- *  Inputs: visible[nf][np] 1 = observed, 0 = not (x never read there), NULL
+ *  Inputs: R_init is not used yet (every solve starts from its own T = 0
+ *  rotation step). visible[nf][np] 1 = observed, 0 = not (x never read there), NULL
  *  for all; frame 0 must observe every track (entries 0 or 1, else
  *  SUBSFM_ERR_BAD_OPTION). Without a mask and with robust = 0 the result is
  *  subsfm_sb_solve()'s followed by the refinement.
