@@ -801,6 +801,10 @@ typedef struct subsfm_proj_info {
                                a caller passing the older struct gets the fields before) */
 } subsfm_proj_info;
 
+/** Zeroes *info and sets its struct_size.
+ *  @param info  out, caller-owned; NULL: no-op. Cost O(1). */
+SUBSFM_API void subsfm_proj_info_init(subsfm_proj_info *info);
+
 /** Workspace bytes subsfm_proj_solve() needs for m images and n points with
  *  these options (NULL: defaults). O(n m) for the primal form: about
  *  96 n m bytes plain and 24 (k + 1) n m more for acceleration depth k

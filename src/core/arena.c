@@ -111,3 +111,57 @@ subsfm_status sf_options_adopt(void *out, const void *defaults, size_t current_s
     memcpy(out, &current_size, sizeof current_size);
     return SUBSFM_OK;
 }
+
+static int published_size(size_t size, const size_t *sizes, int count)
+{
+    int k;
+    if (size < sizeof(size_t)) return 0;
+    for (k = 0; k < count; ++k)
+        if (size == sizes[k]) return 1;
+    return 0;
+}
+
+subsfm_status sf_struct_check_layouts(const void *caller, const size_t *sizes, int count)
+{
+    size_t caller_size;
+    if (caller == NULL) return SUBSFM_ERR_NULL_POINTER;
+    memcpy(&caller_size, caller, sizeof caller_size);
+    return published_size(caller_size, sizes, count) ? SUBSFM_OK : SUBSFM_ERR_BAD_STRUCT_SIZE;
+}
+
+subsfm_status sf_options_adopt_layouts(void *out, const void *defaults, const void *caller,
+                                       const size_t *sizes, int count)
+{
+    const size_t current_size = sizes[count - 1];
+    size_t caller_size;
+    subsfm_status st = sf_struct_check_layouts(caller, sizes, count);
+    if (st != SUBSFM_OK) return st;
+    memcpy(&caller_size, caller, sizeof caller_size);
+    memcpy(out, defaults, current_size);
+    memcpy(out, caller, caller_size);
+    memcpy(out, &current_size, sizeof current_size);
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_struct_write_layouts(void *caller, const void *full, const size_t *sizes, int count)
+{
+    size_t caller_size;
+    subsfm_status st = sf_struct_check_layouts(caller, sizes, count);
+    if (st != SUBSFM_OK) return st;
+    memcpy(&caller_size, caller, sizeof caller_size);
+    memcpy((unsigned char *)caller + sizeof caller_size, (const unsigned char *)full + sizeof caller_size,
+           caller_size - sizeof caller_size);
+    return SUBSFM_OK;
+}
+
+subsfm_status sf_struct_check(const void *caller, size_t first_size, size_t current_size)
+{
+    const size_t sizes[2] = { first_size, current_size };
+    return sf_struct_check_layouts(caller, sizes, 2);
+}
+
+subsfm_status sf_struct_write(void *caller, const void *full, size_t first_size, size_t current_size)
+{
+    const size_t sizes[2] = { first_size, current_size };
+    return sf_struct_write_layouts(caller, full, sizes, 2);
+}

@@ -59,6 +59,24 @@ SF_INTERNAL subsfm_status sf_workspace_check(const void *buf, size_t size, size_
 SF_INTERNAL subsfm_status sf_options_adopt(void *out, const void *defaults, size_t current_size,
                                            const void *caller, size_t first_size);
 
+/* ---- Growing structs: only the published sizes (issue 10) -----------------
+ * sf_struct_check_layouts: SUBSFM_OK when the caller's struct_size is one of
+ * sizes[0..count) (ascending, the last the current layout), else
+ * SUBSFM_ERR_BAD_STRUCT_SIZE (a size between two layouts tears a field);
+ * SUBSFM_ERR_NULL_POINTER for NULL. sf_options_adopt_layouts: sf_options_adopt
+ * under that rule. sf_struct_write_layouts: copies the caller's layout's part
+ * of `full` (the current layout) into `caller`, keeping its struct_size, or
+ * writes nothing for a refused size. sf_struct_check / sf_struct_write: the
+ * same for two layouts (first_size, current_size). */
+SF_INTERNAL subsfm_status sf_struct_check_layouts(const void *caller, const size_t *sizes, int count);
+SF_INTERNAL subsfm_status sf_options_adopt_layouts(void *out, const void *defaults, const void *caller,
+                                                   const size_t *sizes, int count);
+SF_INTERNAL subsfm_status sf_struct_write_layouts(void *caller, const void *full, const size_t *sizes,
+                                                  int count);
+SF_INTERNAL subsfm_status sf_struct_check(const void *caller, size_t first_size, size_t current_size);
+SF_INTERNAL subsfm_status sf_struct_write(void *caller, const void *full, size_t first_size,
+                                          size_t current_size);
+
 /* ---- Input checks ---------------------------------------------------------- */
 /* 1 when all n values are finite. */
 SF_INTERNAL int sf_all_finite(const double *v, size_t n);

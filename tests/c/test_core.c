@@ -3,6 +3,7 @@
 #include "testutil.h"
 #include "core/core.h"
 #include "core/linalg.h"
+#include "core/dlr.h"
 #ifndef SUBSFM_ASAN
 #include "alloc_count.h"
 #endif
@@ -114,6 +115,133 @@ START_TEST(options_adopt_older_layouts)
                      SUBSFM_ERR_BAD_STRUCT_SIZE);
     ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, NULL, sizeof(opts_v1)),
                      SUBSFM_ERR_NULL_POINTER);
+}
+END_TEST
+
+/* G = diag(d) - J J^T, dense, for the checks below (column-major n x n). */
+static void dense_dlr(double *G, const double *d, const double *J, int n, int c)
+{
+    int p, q, a;
+    for (q = 0; q < n; ++q)
+        for (p = 0; p < n; ++p) {
+            double v = p == q ? d[p] : 0.0;
+            for (a = 0; a < c; ++a) v -= J[p + a * n] * J[q + a * n];
+            G[p + q * n] = v;
+        }
+}
+
+START_TEST(dlr_smallest_eigpair_matches_the_dense_matrix)
+{
+    /* the projective use: no row scale, G known semi-definite (lower = 0) */
+    enum { n = 30, c = 4 };
+    double d[n], J[n * c], G[n * n], ev[n], z[n], lambda = -1.0, buf[256];
+    double *work;
+    size_t lwork = 0;
+    sf_arena a;
+    sf_dlr_scratch s;
+    sf_dlr_matrix g;
+    uint64_t seed = 9;
+    sf_rng r;
+    double nz = 0.0, dot = 0.0;
+    int p, k;
+    sf_rng_seed(&r, seed);
+    for (p = 0; p < n; ++p) d[p] = 1.0 + sf_rng_uniform(&r);
+    for (k = 0; k < n * c; ++k) J[k] = 0.1 * sf_rng_normal(&r);
+    sf_arena_init(&a, buf, sizeof buf);
+    ck_assert_int_eq(sf_dlr_scratch_layout(&a, &s, c), SUBSFM_OK);
+    ck_assert_int_eq(a.exhausted, 0);
+    g.n = n; g.c = c; g.d = d; g.Y = J; g.r = NULL; g.lower = 0.0; g.tolerance = 1e-14;
+    ck_assert_int_eq(sf_dlr_smallest_eigpair(z, &lambda, &g, &s), SUBSFM_OK);
+    dense_dlr(G, d, J, n, c);
+    ck_assert_int_eq(sf_sym_eig_lwork('V', n, &lwork), SUBSFM_OK);
+    work = malloc(sizeof(double) * lwork);
+    ck_assert_int_eq(sf_sym_eig('V', n, G, n, ev, work, lwork), SUBSFM_OK);
+    ck_assert_msg(ev[0] > 0.0 && fabs(lambda - ev[0]) < 1e-13, "lambda %g dense %g", lambda, ev[0]);
+    for (p = 0; p < n; ++p) { nz += z[p] * z[p]; dot += z[p] * G[p]; }
+    ck_assert_msg(fabs(fabs(dot) / sqrt(nz) - 1.0) < 1e-12, "eigenvector %g", fabs(dot) / sqrt(nz));
+    {
+        /* exactly singular (the noise-free case): j_1 = D z0 / |D^1/2 z0| makes
+         * G z0 = 0; the root sits at the bound lambda = 0 at once */
+        double z0[n], dz = 0.0;
+        for (p = 0; p < n; ++p) { z0[p] = 1.0 + sf_rng_uniform(&r); dz += d[p] * z0[p] * z0[p]; }
+        for (p = 0; p < n; ++p) J[p] = d[p] * z0[p] / sqrt(dz);
+        for (k = n; k < n * c; ++k) J[k] = 0.0;
+        ck_assert_int_eq(sf_dlr_smallest_eigpair(z, &lambda, &g, &s), SUBSFM_OK);
+        ck_assert_double_eq(lambda, 0.0);
+        nz = dot = dz = 0.0;
+        for (p = 0; p < n; ++p) { nz += z[p] * z[p]; dot += z[p] * z0[p]; dz += z0[p] * z0[p]; }
+        ck_assert_msg(fabs(fabs(dot) / sqrt(nz * dz) - 1.0) < 1e-14, "null vector");
+    }
+    free(work);
+}
+END_TEST
+
+/* x -> A x + b with A = 0.9 I + a small skew part: the plain iteration gains
+ * a factor 0.9 per step; Anderson of depth dim is exact after dim + 1 pairs. */
+static void affine_map(double *gx, const double *x)
+{
+    static const double b[4] = { 1.0, -2.0, 0.5, 3.0 };
+    gx[0] = 0.9 * x[0] + 0.05 * x[1] + b[0];
+    gx[1] = -0.05 * x[0] + 0.9 * x[1] + b[1];
+    gx[2] = 0.9 * x[2] + 0.02 * x[3] + b[2];
+    gx[3] = -0.02 * x[2] + 0.9 * x[3] + b[3];
+}
+
+START_TEST(anderson_solves_an_affine_fixed_point)
+{
+    int solver;
+    for (solver = SF_ANDERSON_NORMAL; solver <= SF_ANDERSON_LSTSQ; ++solver) {
+        double buf[512], x[4] = { 0, 0, 0, 0 }, gx[4], out[4], err = 0.0;
+        sf_arena a;
+        sf_anderson an;
+        int k, i;
+        sf_arena_init(&a, buf, sizeof buf);
+        ck_assert_int_eq(sf_anderson_layout(&a, &an, 4, 4, solver), SUBSFM_OK);
+        ck_assert_int_eq(a.exhausted, 0);
+        ck_assert_int_eq(sf_anderson_mix(out, &an), 0); /* nothing held */
+        for (k = 0; k < 8; ++k) {
+            affine_map(gx, x);
+            sf_anderson_push(&an, x, gx);
+            if (k == 0) ck_assert_int_eq(sf_anderson_mix(out, &an), 0); /* one pair: declines */
+            if (!sf_anderson_mix(out, &an)) memcpy(out, gx, sizeof out);
+            memcpy(x, out, sizeof x);
+        }
+        affine_map(gx, x);
+        for (i = 0; i < 4; ++i) err = fmax(err, fabs(gx[i] - x[i]));
+        ck_assert_msg(err < 1e-10, "solver %d residual %g", solver, err);
+        ck_assert_ptr_eq(sf_anderson_newest_g(&an), an.g + (size_t)an.newest * 4);
+        sf_anderson_reset(&an);
+        ck_assert_ptr_null(sf_anderson_newest_g(&an));
+    }
+}
+END_TEST
+
+START_TEST(struct_write_keeps_the_callers_layout)
+{
+    typedef struct { size_t struct_size; int a; double b; int c; } rep_v2;
+    typedef struct { size_t struct_size; int a; double b; } rep_v1;
+    rep_v2 full = { sizeof(rep_v2), 1, 2.0, 3 }, cur = { sizeof(rep_v2), 0, 0.0, 0 };
+    struct { rep_v1 r; int after; } old = { { sizeof(rep_v1), 0, 0.0 }, -5 };
+    struct { size_t struct_size; unsigned char rest[24]; } torn;
+    subsfm_proj_info info;
+    ck_assert_int_eq(sf_struct_write(&old.r, &full, sizeof(rep_v1), sizeof(rep_v2)), SUBSFM_OK);
+    ck_assert_int_eq(old.r.a, 1);
+    ck_assert_double_eq(old.r.b, 2.0);
+    ck_assert_uint_eq(old.r.struct_size, sizeof(rep_v1));
+    ck_assert_int_eq(old.after, -5); /* nothing past the caller's layout */
+    ck_assert_int_eq(sf_struct_write(&cur, &full, sizeof(rep_v1), sizeof(rep_v2)), SUBSFM_OK);
+    ck_assert_int_eq(cur.c, 3);
+    memset(&torn, 0x5a, sizeof torn);
+    torn.struct_size = sizeof(rep_v1) + 4;
+    ck_assert_int_eq(sf_struct_write(&torn, &full, sizeof(rep_v1), sizeof(rep_v2)), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    ck_assert_int_eq(torn.rest[0], 0x5a); /* untouched */
+    /* the projective info now has an initialiser like every growing struct */
+    memset(&info, 0x5a, sizeof info);
+    subsfm_proj_info_init(&info);
+    ck_assert_uint_eq(info.struct_size, sizeof info);
+    ck_assert_int_eq(info.iterations, 0);
+    ck_assert_double_eq(info.depth_change, 0.0);
+    subsfm_proj_info_init(NULL);
 }
 END_TEST
 
@@ -467,6 +595,9 @@ static Suite *core_suite(void)
     tcase_add_test(tc, workspace_check_statuses);
     tcase_add_test(tc, options_adopt_older_layouts);
     tcase_add_test(tc, rng_is_deterministic_and_plausible);
+    tcase_add_test(tc, dlr_smallest_eigpair_matches_the_dense_matrix);
+    tcase_add_test(tc, anderson_solves_an_affine_fixed_point);
+    tcase_add_test(tc, struct_write_keeps_the_callers_layout);
     tcase_add_test(tc, vector_helpers);
     tcase_add_test(tc, sort_indices_orders_without_scratch);
     tcase_add_test(tc, rotation_exp_log_round_trip);
