@@ -19,9 +19,12 @@ def _long_scene():
     return subsfm.scene_small_baseline(np=4000, nf=8, noise_px=1.0, seed=1).x
 
 
-def _heartbeats_inside(call, rounds):
+def _heartbeats_inside(call, rounds, c_seconds=None):
     """Heartbeats recorded inside the middle third of each of `rounds` calls
-    of call() in another thread, and the calls' durations."""
+    of call() in another thread, and the calls' durations. With c_seconds (the
+    known least duration of the C part) the window is the last c_seconds of each
+    call: the Python steps before the C call may give the GIL away, for long on
+    a loaded machine, which would move the middle third out of the C part."""
     intervals, beats, done = [], [], threading.Event()
 
     def heartbeat():
@@ -43,6 +46,8 @@ def _heartbeats_inside(call, rounds):
     sv.join()
     hb.join()
     beats = np.array(beats)
+    if c_seconds is not None:
+        intervals = [(max(a, b - c_seconds), b) for a, b in intervals]
     inside = [int(np.sum((beats > a + (b - a) / 3) & (beats < b - (b - a) / 3)))
               for a, b in intervals]
     return inside, [round(b - a, 3) for a, b in intervals]
@@ -58,7 +63,7 @@ def test_heartbeats_run_inside_a_solve():
 def test_the_heartbeat_sees_a_call_that_holds_the_gil():
     # control: ctypes.PyDLL calls C without releasing the GIL; 0.1 s of usleep
     libc = ctypes.PyDLL(None)
-    inside, durations = _heartbeats_inside(lambda: libc.usleep(100000), 3)
+    inside, durations = _heartbeats_inside(lambda: libc.usleep(100000), 3, c_seconds=0.1)
     assert sum(inside) == 0, (inside, durations)
 
 
