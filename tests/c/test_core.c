@@ -232,7 +232,7 @@ START_TEST(struct_write_keeps_the_callers_layout)
     ck_assert_int_eq(sf_struct_write(&cur, &full, sizeof(rep_v1), sizeof(rep_v2)), SUBSFM_OK);
     ck_assert_int_eq(cur.c, 3);
     memset(&torn, 0x5a, sizeof torn);
-    torn.struct_size = sizeof(rep_v1) + 4;
+    torn.struct_size = sizeof(rep_v1) + 1; /* no layout (on i386 v1 + 4 is sizeof(rep_v2)) */
     ck_assert_int_eq(sf_struct_write(&torn, &full, sizeof(rep_v1), sizeof(rep_v2)), SUBSFM_ERR_BAD_STRUCT_SIZE);
     ck_assert_int_eq(torn.rest[0], 0x5a); /* untouched */
     /* the projective info now has an initialiser like every growing struct */

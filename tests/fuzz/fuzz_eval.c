@@ -55,7 +55,8 @@ static void fuzz_error_measures(reader *r)
                 "translation_error out of range");
     memset(err, SENTINEL, sizeof *err);
     fuzz_count(FE_DEPTH_ERROR);
-    check_angle(st = subsfm_depth_error(err, Z, Z2, which == 4 ? count : np), err, 180.0, "depth_error out of range");
+    check_angle(st = subsfm_depth_error(err, Z, Z2, which == 4 ? (count < np ? count : np) : np), err, 180.0,
+                "depth_error out of range"); /* count is clamped to nf, Z has np entries */
     memset(err, SENTINEL, sizeof *err);
     fuzz_count(FE_NORMAL_ERROR);
     check_angle(st = subsfm_normal_error(err, n1, n2), err, 90.0, "normal_error out of range");
