@@ -40,14 +40,15 @@ dump() {
 }
 
 name() { if [ "$1" = "." ]; then echo worktree; else git rev-parse --short=10 "$1"; fi; }
-fa="$out/bits-$(name "$base")${mode:+-$mode}.txt"
-fb="$out/bits-$(name "$new")${mode:+-$mode}.txt"
+na=$(name "$base") nb=$(name "$new")
+fa="$out/bits-$na${mode:+-$mode}.txt"
+fb="$out/bits-$nb${mode:+-$mode}.txt"
 [ -f "$fa" ] && [ "$base" != "." ] || dump "$base" "$fa"
 [ -f "$fb" ] && [ "$new" != "." ] || dump "$new" "$fb"
 
 total=$(grep -vc '^total' "$fa" || true)
 same=$(paste -d'\n' "$fa" "$fb" | awk 'NR % 2 == 1 { a = $0 } NR % 2 == 0 && $0 == a && a !~ /^total/ { n++ } END { print n + 0 }')
-echo "bits_compare: $(name "$base") vs $(name "$new"): $same of $total solves identical"
+echo "bits_compare: $na vs $nb: $same of $total solves identical"
 if [ "$same" -ne "$total" ] || [ "$(wc -l < "$fa")" -ne "$(wc -l < "$fb")" ]; then
   diff "$fa" "$fb" | head -n 40
   exit 1

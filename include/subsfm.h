@@ -444,7 +444,11 @@ typedef struct subsfm_sb_report {
 #define SUBSFM_SB_STAGE_ROTATION 8   /* the rotation-only fit (points at infinity) */
 #define SUBSFM_SB_STAGE_REFINE 16    /* the candidates were refined (refine_iterations > 0) */
 
+/** Fills *opts with the defaults given above and its struct_size.
+ *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_sb_options_init(subsfm_sb_options *opts);
+/** Zeroes *report and sets its struct_size (pass it to subsfm_sb_solve()).
+ *  @param report  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
 
 /** Bytes of workspace subsfm_sb_solve() needs for nf frames of np points
@@ -510,9 +514,7 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  fails). Without
  *  any noise level (nf < 5 and noise_sigma = 0) the paper's ratio rule is
  *  used: general when s3/s2 >= 0.1, linear when s2/s1 < 0.1. sigma_hat is
- *  floored at 1e-7 s1 (noise-free data). Measured on the Table 1 generator
- *  at 1 px (1000 scenes per type): 99.7 / 99.8 / 99.4 % right for general /
- *  planar / linear at tau 0.2-0.3, 97.0 / 99.4 / 97.8 % at tau 0.1-0.2.
+ *  floored at 1e-7 s1 (noise-free data). Detection rates: docs/smallbase.md.
  *  Planar motion (paper 000 section 3): AUTO uses HYBRID (with np = 8, below
  *  what the planar methods accept, LINEAR_MOTION on the two leading singular
  *  vectors). The planar methods, when asked for, need np >= 9
@@ -537,11 +539,9 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  SUBSFM_ERR_POINT_AT_INFINITY (the data contradict every positive depth: a
  *  track that does not follow the rigid motion). Far points share the largest
  *  Z, 1 / (1e-3 mean_q(1/Z_q)) (about 1000 typical depths), and are left out of
- *  the mean(Z) = 1 rule. Measured (bench/linear_statuses.py, 1000 linear
- *  scenes, tau 0.1-0.2, 2 px): 89 windows failed with POINT_AT_INFINITY
- *  before, 16 now with motion = LINEAR (65 and 7 with AUTO); a window with a
- *  far point has a large depth error by construction (the point is put at
- *  the floor), not a larger rotation or translation error.
+ *  the mean(Z) = 1 rule; a window with a far point has a large depth error
+ *  by construction (the point is put at the floor), not a larger rotation or
+ *  translation error (figures: docs/smallbase.md).
  *
  *  Outputs (caller-owned; fully written on success and on the positive
  *  statuses, untouched on error):
@@ -590,8 +590,7 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  methods, O(np (nf + 20^2)) for step 4 (the depths and the Gauss-Newton step
  *  are diagonal-minus-low-rank solves: no np x np matrix); the planar methods'
  *  step O(np m^2) (their systems are diagonal minus rank 10 m at most); about 10
- *  iterations at tau 0.1-0.2 (20 at tau 0.5). Measured 20 x 8 at 1 px: about 0.26 ms
- *  on one core (bench/bench_smallbase.c). */
+ *  iterations at tau 0.1-0.2 (20 at tau 0.5); timings: docs/smallbase.md. */
 SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
                                          const double *x, int nf, int np, const double *R_init,
                                          const subsfm_sb_options *opts, void *workspace,
@@ -778,12 +777,14 @@ typedef struct subsfm_proj_options {
 /** Most subsets subsfm_proj_options.robust_subsets accepts. */
 #define SUBSFM_PROJ_ROBUST_MAX_SUBSETS 10000
 
+/** Fills *opts with the defaults given above and its struct_size.
+ *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_proj_options_init(subsfm_proj_options *opts);
 
-/** Scalar results of a solve or of a stream. Set struct_size to
- *  sizeof(subsfm_proj_info) before the call; other sizes get
- *  SUBSFM_ERR_BAD_STRUCT_SIZE (later versions that append fields will keep
- *  accepting this layout and write only its fields). */
+/** Scalar results of a solve or of a stream. Fill with subsfm_proj_info_init()
+ *  (or set struct_size to sizeof(subsfm_proj_info)) before the call; other
+ *  sizes get SUBSFM_ERR_BAD_STRUCT_SIZE (later versions that append fields
+ *  will keep accepting this layout and write only its fields). */
 typedef struct subsfm_proj_info {
     size_t struct_size;
     int iterations;         /* reconstruction steps done (stream: in the last add_frame) */
@@ -906,6 +907,8 @@ typedef struct subsfm_proj_stream_options {
     int depths;                /* a subsfm_proj_depths (SUBSFM_PROJ_DEPTHS_BALANCED) */
 } subsfm_proj_stream_options;
 
+/** Fills *opts with the defaults given above and its struct_size.
+ *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_proj_stream_options_init(subsfm_proj_stream_options *opts);
 
 /** Bytes of a stream state for n points (>= 6) and up to `capacity` frames
@@ -983,6 +986,8 @@ typedef struct subsfm_proj_scene_options {
     uint64_t seed;          /* (0) */
 } subsfm_proj_scene_options;
 
+/** Fills *opts with the defaults given above (section 5.1) and its struct_size.
+ *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_proj_scene_options_init(subsfm_proj_scene_options *opts);
 
 /** Draws one scene. Section 5.1: a random rotation of the object per image,
@@ -1124,6 +1129,8 @@ typedef struct subsfm_refine_options {
     double initial_damping;    /* mu of the first step, relative to diag(J^T J), > 0 (1e-4) */
 } subsfm_refine_options;
 
+/** Fills *opts with the defaults given above and its struct_size.
+ *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_refine_options_init(subsfm_refine_options *opts);
 
 /** What a refinement did. Fill struct_size with subsfm_refine_report_init();
@@ -1139,6 +1146,8 @@ typedef struct subsfm_refine_report {
     int termination;      /* subsfm_refine_stop */
 } subsfm_refine_report;
 
+/** Zeroes *report and sets its struct_size.
+ *  @param report  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
 
 /** Bytes of workspace subsfm_refine_solve() needs for nf frames, np points

@@ -28,17 +28,42 @@ SF_INTERNAL size_t sf_size_mul3(size_t a, size_t b, size_t c, int *overflow);
  * SUBSFM_WORKSPACE_ALIGNMENT bytes relative to a base that must itself be so
  * aligned. With base == NULL the arena only measures: every request returns
  * NULL and advances `used`, so that one layout function serves both the size
- * query and the solver (STYLE.md, Memory). */
+ * query and the solver (STYLE.md, Memory).
+ *
+ * Layout of the buffer, as zstd's workspace manager (lib/compress/zstd_cwksp.h)
+ * draws its own:
+ *     [region 0][pad][redzone][region 1][pad][redzone] ... [unused]
+ * pad: the rounding of each region up to the alignment; redzone:
+ * SF_ARENA_REDZONE bytes, 0 in an ordinary build and 32 under AddressSanitizer
+ * (SUBSFM_ASAN or __SANITIZE_ADDRESS__), so that the size query counts them in
+ * that build only. A guarded arena (sf_arena_init_guarded, under ASan) poisons
+ * the whole buffer and unpoisons each region as it is carved, so an overrun
+ * that reaches outside a region but stays inside the workspace is caught;
+ * sf_arena_release unpoisons the buffer again before it goes back to the
+ * caller. Nested arenas over a region (sub-arenas) are not guarded. */
+#if defined(SUBSFM_ASAN) || defined(__SANITIZE_ADDRESS__)
+#define SF_ARENA_REDZONE 32
+#else
+#define SF_ARENA_REDZONE 0
+#endif
+
 typedef struct sf_arena {
     unsigned char *base;   /* NULL while measuring */
     size_t capacity;       /* bytes available at base */
     size_t used;           /* bytes handed out so far, padding included */
     int overflow;          /* set when a request does not fit in size_t */
     int exhausted;         /* set when a request does not fit in capacity */
+    int guarded;           /* poisons the gaps (ASan builds) */
 } sf_arena;
 
 SF_INTERNAL void sf_arena_measure(sf_arena *a);
 SF_INTERNAL void sf_arena_init(sf_arena *a, void *base, size_t capacity);
+SF_INTERNAL void sf_arena_init_guarded(sf_arena *a, void *base, size_t capacity);
+SF_INTERNAL void sf_arena_release(sf_arena *a);
+/* A measuring or carving arena over `doubles` doubles at `region` (NULL:
+ * measuring): the scratch carves of one step, laid out by the same code in
+ * the size query and in the solve. */
+SF_INTERNAL void sf_arena_sub(sf_arena *a, double *region, size_t doubles);
 SF_INTERNAL void *sf_arena_bytes(sf_arena *a, size_t count, size_t elem_size);
 SF_INTERNAL double *sf_arena_doubles(sf_arena *a, size_t count);
 SF_INTERNAL int *sf_arena_ints(sf_arena *a, size_t count);
@@ -48,34 +73,39 @@ SF_INTERNAL size_t sf_arena_total(const sf_arena *a);
  * than `needed`, or `needed` itself SIZE_MAX (overflow). */
 SF_INTERNAL subsfm_status sf_workspace_check(const void *buf, size_t size, size_t needed);
 
-/* ---- Options structs that only grow ---------------------------------------
- * `defaults` holds the current layout (current_size bytes) filled by the
- * *_init() function; `caller` is the caller's struct, whose first field is its
- * struct_size. A caller compiled against an older, shorter layout (struct_size
- * at least first_size, the size of the first published layout) gets its own
- * fields and the defaults for the fields it does not know. Writes the merged
- * struct to `out` (current_size bytes) and returns SUBSFM_OK, or
- * SUBSFM_ERR_NULL_POINTER / SUBSFM_ERR_BAD_STRUCT_SIZE. */
+/* ---- Structs that only grow ------------------------------------------------
+ * An options or report struct starts with its struct_size. A library accepts
+ * exactly the sizes it has published: the first layout (first_size) and the
+ * current one (current_size); any other value - one between the two tears a
+ * field in half - is SUBSFM_ERR_BAD_STRUCT_SIZE. A struct that has grown
+ * more than once lists every published size (the *_layouts variants).
+ *
+ * sf_options_adopt (the lenient form: any size from first_size to
+ * current_size; its callers check their published sizes first, as
+ * projective does, or use sf_options_adopt_layouts): `defaults` holds the
+ * current layout (current_size bytes)
+ * filled by the *_init() function; `caller` is the caller's struct. A caller
+ * compiled against the first layout gets its own fields and the defaults for
+ * the fields it does not know. Writes the merged struct to `out`
+ * (current_size bytes) and returns SUBSFM_OK, or SUBSFM_ERR_NULL_POINTER /
+ * SUBSFM_ERR_BAD_STRUCT_SIZE.
+ * sf_struct_check: the same size rule for a struct the library will write
+ * (a report): SUBSFM_OK, SUBSFM_ERR_NULL_POINTER or SUBSFM_ERR_BAD_STRUCT_SIZE.
+ * sf_struct_write: copies the caller's layout's part of `full` (the current
+ * layout) into `caller`, keeping its struct_size; writes nothing and returns
+ * SUBSFM_ERR_BAD_STRUCT_SIZE for a size sf_struct_check refuses. */
 SF_INTERNAL subsfm_status sf_options_adopt(void *out, const void *defaults, size_t current_size,
                                            const void *caller, size_t first_size);
-
-/* ---- Growing structs: only the published sizes (issue 10) -----------------
- * sf_struct_check_layouts: SUBSFM_OK when the caller's struct_size is one of
- * sizes[0..count) (ascending, the last the current layout), else
- * SUBSFM_ERR_BAD_STRUCT_SIZE (a size between two layouts tears a field);
- * SUBSFM_ERR_NULL_POINTER for NULL. sf_options_adopt_layouts: sf_options_adopt
- * under that rule. sf_struct_write_layouts: copies the caller's layout's part
- * of `full` (the current layout) into `caller`, keeping its struct_size, or
- * writes nothing for a refused size. sf_struct_check / sf_struct_write: the
- * same for two layouts (first_size, current_size). */
+SF_INTERNAL subsfm_status sf_struct_check(const void *caller, size_t first_size, size_t current_size);
+SF_INTERNAL subsfm_status sf_struct_write(void *caller, const void *full, size_t first_size,
+                                          size_t current_size);
+/* The same with the published sizes listed: sizes[0..count) ascending, the
+ * last one the current layout. */
 SF_INTERNAL subsfm_status sf_struct_check_layouts(const void *caller, const size_t *sizes, int count);
 SF_INTERNAL subsfm_status sf_options_adopt_layouts(void *out, const void *defaults, const void *caller,
                                                    const size_t *sizes, int count);
 SF_INTERNAL subsfm_status sf_struct_write_layouts(void *caller, const void *full, const size_t *sizes,
                                                   int count);
-SF_INTERNAL subsfm_status sf_struct_check(const void *caller, size_t first_size, size_t current_size);
-SF_INTERNAL subsfm_status sf_struct_write(void *caller, const void *full, size_t first_size,
-                                          size_t current_size);
 
 /* ---- Input checks ---------------------------------------------------------- */
 /* 1 when all n values are finite. */

@@ -165,6 +165,11 @@ SF_INTERNAL subsfm_status sf_sb_factor_displacements(double *S, double *s, doubl
                                                      const double *A, int np, int n,
                                                      double *scratch, double *work, size_t lwork);
 
+/* D_p at or below this fraction of max D: the point sits at the focus of expansion
+ * of every direction (to rounding), its row of J is zero as well, and its
+ * coordinate of zeta is not observed (the depth steps and the refit leave it out). */
+#define SB_UNOBSERVED 1e-28
+
 /* ---- Translation and depth ----------------------------------------------------------- */
 
 /* Scratch of the depth steps below (diagonal-minus-low-rank eigen-problems,
@@ -178,7 +183,7 @@ SF_INTERNAL subsfm_status sf_sb_depth_scratch(int np, int k, size_t *doubles);
  * singular vectors (ld 2np). The smallest eigenvector of the np x np matrix
  * G = D - J J^T (diagonal minus rank 18), never formed: inverse iteration by
  * Woodbury (an 18 x 18 capacitance matrix), the secular equation
- * (sf_sb_secular_smallest) when it does not settle. A point with D_p = 0 to
+ * (sf_dlr_smallest_eigpair, core/dlr.h) when it does not settle. A point with D_p = 0 to
  * rounding (D_p <= 1e-28 max D: at the focus of expansion of every direction)
  * is not observed by G: it is left out and gets the mean of the others.
  * O(np) time and memory. scratch: sf_sb_depth_scratch(np, 3). */
@@ -186,19 +191,6 @@ SF_INTERNAL subsfm_status sf_sb_inverse_depths_general(double *zeta, const doubl
                                                        const double *q1, const double *xs,
                                                        const double *ys, int np,
                                                        double *scratch, size_t scratch_doubles);
-
-/* The smallest eigenpair of G = D - J J^T over the points with dh_p > 0 (the
- * others are left out: z_p = 0), by its secular equation
- * det(I - J^T (D - lambda)^-1 J) = 0 (the smallest root lambda below min D)
- * and z = (D - lambda)^-1 J c, c the null vector of that c x c matrix; Newton
- * on its smallest eigenvalue inside a bisection bracket. Input Y = diag(dh) J
- * (np x c, ld np) with dh_p = (D_p + s)^-1/2 for any s >= 0 (what the inverse
- * iteration of the depth steps holds). z (np) unnormalised. M (c x c), ev (c)
- * and work (lwork >= sf_sym_eig_lwork('V', c)) scratch. SUBSFM_ERR_DEGENERATE
- * when no point has dh_p > 0. Cost O(np c^2) per Newton step. */
-SF_INTERNAL subsfm_status sf_sb_secular_smallest(double *z, const double *Y, const double *D,
-                                                 const double *dh, int np, int c, double *M,
-                                                 double *ev, double *work, size_t lwork);
 
 /* The same, with the inverse iteration started from `start` (np; e.g. the
  * previous iterate; NULL: the constant vector). */
@@ -278,7 +270,7 @@ enum {
  * mode FREE: V unused (NULL), M = Tw (3 x n). mode BASIS: V (3 x r), M (r x n),
  * Tw = V M on return. zeta, V, M are updated in place; Tw (3 x n) receives the
  * translations. *cost receives the final cost. scratch: sf_sb_refit_scratch.
- * FREE and BASIS with r = 1 take the structured step of sb_steps.c (the
+ * FREE and BASIS with r = 1 take the structured step of sb_refit_structured.c (the
  * zeta block diagonal minus rank 9 plus the gauge, eliminated by Woodbury and
  * Sherman-Morrison): cost per step O(np (n + 400) + n^3) (FREE: O(np (n + 400))),
  * memory O(np). BASIS with r >= 2: the dense normal equations, O(n np q + q^3),
@@ -324,7 +316,7 @@ SF_INTERNAL double sf_sb_reprojection_rms(const double *x, int np, int nf, const
                                           const double *T, const double *zeta);
 
 /* ---- The per-method translation/depth step ---------------------------------------
- * The driver (sb_solve.c) runs steps 1-3 of Algorithm 1 and calls one method
+ * The driver (sb_iterate.c) runs steps 1-3 of Algorithm 1 and calls one method
  * function per iteration with this state. A method reads A, S, s, Vt (and
  * may use qr/q1/xs/ys with the functions above), and writes zeta (np, mean 1)
  * and Tw (3 x n, T W) - and for planar methods `normal`. On entry zeta/Tw

@@ -100,6 +100,9 @@ SF_INTERNAL subsfm_status sf_sb_pipeline_workspace(size_t *bytes, int nf, int np
 /* Writes the report `full` into the caller's `rep` (may be NULL) up to the
  * caller's struct_size (sb_solve.c; shared with the default solve). */
 SF_INTERNAL void sf_sb_write_report(subsfm_sb_report *rep, const subsfm_sb_report *full);
+/* SUBSFM_OK when rep->struct_size is a published layout of subsfm_sb_report,
+ * else SUBSFM_ERR_BAD_STRUCT_SIZE. */
+SF_INTERNAL subsfm_status sf_sb_check_report_size(const subsfm_sb_report *rep);
 
 /* The default solve; the arguments as subsfm_sb_solve, o adopted and
  * checked, sizes checked. */

@@ -8,6 +8,7 @@
 #include "sb_tracks.h"
 #include "sb_internal.h"
 #include "sb_select.h"
+#include "sb_driver.h"
 
 #include <math.h>
 #include <string.h>
@@ -17,14 +18,6 @@
 /* A start depth of the refinement below this fraction of the mean inverse
  * depth is put there (a far point, as subsfm_sb_solve's floor). */
 #define SB_ZETA_FLOOR 1e-3
-
-static subsfm_status adopt(subsfm_sb_options *o, const subsfm_sb_options *caller)
-{
-    subsfm_sb_options defaults;
-    subsfm_sb_options_init(&defaults);
-    if (caller == NULL) { *o = defaults; return SUBSFM_OK; }
-    return sf_options_adopt(o, &defaults, sizeof defaults, caller, SF_SB_OPTIONS_FIRST_SIZE);
-}
 
 /* The larger of the plain solve's and the refinement's workspace (both
  * refinement models: the solve decides the motion type). */
@@ -89,7 +82,7 @@ subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf, int np, co
     size_t inner = 0;
     subsfm_status st;
     if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
-    st = adopt(&o, opts);
+    st = sf_sb_adopt_options(&o, opts);
     if (st != SUBSFM_OK) return st;
     o.robust = 0;
     return measure(bytes, &inner, nf, np, &o);
@@ -264,10 +257,9 @@ subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z, unsigned 
     const double *Rf, *Tf, *Zf;
 
     if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
-    st = adopt(&o, opts);
+    st = sf_sb_adopt_options(&o, opts);
     if (st != SUBSFM_OK) return st;
-    if (report != NULL && (report->struct_size < SF_SB_REPORT_FIRST_SIZE || report->struct_size > sizeof rep))
-        return SUBSFM_ERR_BAD_STRUCT_SIZE;
+    if (report != NULL && (st = sf_sb_check_report_size(report)) != SUBSFM_OK) return st;
     plain = o;
     plain.robust = 0;
     if (o.robust != 0 && o.robust != 1) return SUBSFM_ERR_BAD_OPTION;

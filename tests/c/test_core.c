@@ -40,20 +40,20 @@ END_TEST
 START_TEST(arena_measures_and_aligns)
 {
     sf_arena a;
-    double buf[64];
+    double buf[64 + 2 * SF_ARENA_REDZONE / 8];
     double *p, *q;
     int *r;
     sf_arena_measure(&a);
     ck_assert_ptr_null(sf_arena_doubles(&a, 3));
     ck_assert_ptr_null(sf_arena_ints(&a, 5));
-    ck_assert_uint_eq(sf_arena_total(&a), 32 + 32);
+    ck_assert_uint_eq(sf_arena_total(&a), 32 + 32 + 2 * SF_ARENA_REDZONE);
     /* a real arena hands out aligned, disjoint slices in the measured size */
-    sf_arena_init(&a, buf, 64);
+    sf_arena_init(&a, buf, 64 + 2 * SF_ARENA_REDZONE);
     p = sf_arena_doubles(&a, 3);
     r = sf_arena_ints(&a, 5);
     ck_assert_ptr_eq(p, buf);
-    ck_assert_ptr_eq((void *)r, (void *)((unsigned char *)buf + 32));
-    ck_assert_uint_eq(a.used, 64);
+    ck_assert_ptr_eq((void *)r, (void *)((unsigned char *)buf + 32 + SF_ARENA_REDZONE));
+    ck_assert_uint_eq(a.used, 64 + 2 * SF_ARENA_REDZONE);
     ck_assert_int_eq(a.exhausted, 0);
     q = sf_arena_doubles(&a, 1);
     ck_assert_ptr_null(q);
@@ -115,6 +115,17 @@ START_TEST(options_adopt_older_layouts)
                      SUBSFM_ERR_BAD_STRUCT_SIZE);
     ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, NULL, sizeof(opts_v1)),
                      SUBSFM_ERR_NULL_POINTER);
+    /* only the published sizes: one between the two layouts tears field c */
+    bogus = sizeof(opts_v1) + 4;
+    {
+        const size_t sizes[2] = { sizeof(opts_v1), sizeof(opts_v2) };
+        ck_assert_int_eq(sf_options_adopt_layouts(&out, &defaults, &bogus, sizes, 2), SUBSFM_ERR_BAD_STRUCT_SIZE);
+        ck_assert_int_eq(sf_options_adopt_layouts(&out, &defaults, &old, sizes, 2), SUBSFM_OK);
+        ck_assert_int_eq(out.c, 3);
+    }
+    ck_assert_int_eq(sf_struct_check(&bogus, sizeof(opts_v1), sizeof(opts_v2)), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    ck_assert_int_eq(sf_struct_check(&old, sizeof(opts_v1), sizeof(opts_v2)), SUBSFM_OK);
+    ck_assert_int_eq(sf_struct_check(NULL, sizeof(opts_v1), sizeof(opts_v2)), SUBSFM_ERR_NULL_POINTER);
 }
 END_TEST
 
@@ -584,6 +595,44 @@ START_TEST(lapack_layer_allocates_nothing)
 END_TEST
 #endif
 
+#if defined(__SANITIZE_ADDRESS__)
+/* make check-asan: one double written past a region carved from an exact-size
+ * workspace lands in the poisoned redzone before the next region (it stays
+ * inside the caller's buffer, where ASan alone would see nothing). Check runs
+ * the test in a child process, which ASan must end with its exit code 1
+ * (tcase_add_exit_test below); returning normally fails the test. */
+START_TEST(arena_redzone_catches_an_overrun_inside_the_workspace)
+{
+    sf_arena m, a;
+    tu_buffer b;
+    volatile double *first, *second;
+    sf_arena_measure(&m);
+    sf_arena_doubles(&m, 4);
+    sf_arena_doubles(&m, 4);
+    b = tu_alloc(sf_arena_total(&m), 0);
+    sf_arena_init_guarded(&a, b.ptr, b.size);
+    first = sf_arena_doubles(&a, 4);
+    second = sf_arena_doubles(&a, 4);
+    second[3] = 2.0; /* inside: fine */
+    first[3] = 1.0;
+    first[4] = 1.0;  /* one double past the region: ASan stops here */
+    tu_free(&b);
+}
+END_TEST
+
+START_TEST(guarded_arena_returns_the_buffer_unpoisoned)
+{
+    sf_arena a;
+    tu_buffer b = tu_alloc(4096, 0);
+    sf_arena_init_guarded(&a, b.ptr, b.size);
+    ck_assert_ptr_nonnull(sf_arena_doubles(&a, 5));
+    sf_arena_release(&a);
+    memset(b.ptr, 0, b.size); /* the caller may use every byte again */
+    tu_free(&b);
+}
+END_TEST
+#endif
+
 static Suite *core_suite(void)
 {
     Suite *s = suite_create("core");
@@ -606,6 +655,10 @@ static Suite *core_suite(void)
     tcase_add_test(tc, eig_lstsq_cholesky_lu);
     tcase_add_test(tc, cholesky_small_and_lapack_agree_with_the_matrix);
     tcase_add_test(tc, small_eigen_and_least_squares_paths);
+#if defined(__SANITIZE_ADDRESS__)
+    tcase_add_exit_test(tc, arena_redzone_catches_an_overrun_inside_the_workspace, 1);
+    tcase_add_test(tc, guarded_arena_returns_the_buffer_unpoisoned);
+#endif
 #ifndef SUBSFM_ASAN
     tcase_add_test(tc, lapack_layer_allocates_nothing);
 #endif

@@ -325,6 +325,95 @@ static void rotation_only_scene(scene *s)
         }
 }
 
+START_TEST(struct_sizes_only_published_layouts)
+{
+    /* reliability probe D4: only the published layouts are accepted (the first,
+     * 0.1.0, and the current one); a size between them tears a field in half
+     * (sizes 129..135 had been accepted for the options, with planar_restarts
+     * read in part, and 89..95 for the report, far_points written in part) */
+    const size_t opt_first = offsetof(subsfm_sb_options, seed) + sizeof(uint64_t);
+    const size_t rep_first = offsetof(subsfm_sb_report, noise_level) + sizeof(double);
+    subsfm_sb_options o;
+    subsfm_sb_report rep;
+    scene s;
+    double R[NF * 9], T[NF * 3], Z[NP];
+    size_t bytes = 0, size;
+    tu_buffer ws;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.2, 0.3, 0.0, 21);
+    subsfm_sb_options_init(&o);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    for (size = opt_first + 1; size < sizeof o; ++size) {
+        if (size == offsetof(subsfm_sb_options, select) || size == offsetof(subsfm_sb_options, robust))
+            continue; /* published middle layouts */
+        subsfm_sb_options_init(&o);
+        o.planar_restarts = 65536; /* out of range: must never be read in part */
+        o.struct_size = size;
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
+        ck_assert_int_eq(solve_status(s.x, NF, NP, NULL, &o), SUBSFM_ERR_BAD_STRUCT_SIZE);
+    }
+    subsfm_sb_options_init(&o);
+    for (size = rep_first + 1; size < sizeof rep; ++size) {
+        if (size == offsetof(subsfm_sb_report, stages) || size == offsetof(subsfm_sb_report, inliers))
+            continue; /* published middle layouts */
+        subsfm_sb_report_init(&rep);
+        rep.struct_size = size;
+        rep.far_points = -7;
+        ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes),
+                         SUBSFM_ERR_BAD_STRUCT_SIZE);
+        ck_assert_int_eq(rep.far_points, -7); /* untouched */
+    }
+    /* the two published report layouts are written up to their own size */
+    subsfm_sb_report_init(&rep);
+    rep.struct_size = rep_first;
+    rep.far_points = -7;
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_OK);
+    ck_assert_uint_eq(rep.struct_size, rep_first);
+    ck_assert_int_eq(rep.far_points, -7);
+    ck_assert_int_eq(rep.motion, SUBSFM_MOTION_GENERAL);
+    subsfm_sb_report_init(&rep);
+    rep.struct_size = offsetof(subsfm_sb_report, stages); /* the layout with far_points */
+    rep.stages = -7;
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_OK);
+    ck_assert_int_eq(rep.far_points, 0);
+    ck_assert_int_eq(rep.stages, -7);
+    subsfm_sb_report_init(&rep);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, &rep, s.x, NF, NP, NULL, &o, ws.ptr, bytes), SUBSFM_OK);
+    ck_assert_int_eq(rep.far_points, 0);
+    /* the options layout with planar_restarts (before select) gets the new defaults */
+    subsfm_sb_options_init(&o);
+    o.select = 7; /* beyond the caller's layout: never read */
+    o.struct_size = offsetof(subsfm_sb_options, select);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    tu_free(&ws);
+}
+END_TEST
+
+START_TEST(r_init_frame0_is_ignored)
+{
+    /* reliability probe W4: R_init[0] "is ignored" (frame 0 is the identity),
+     * so NaN there must not give SUBSFM_ERR_NONFINITE, and the answer is the
+     * one of R_init[0] = I; NaN in R_init[1] still does */
+    subsfm_sb_options o;
+    scene s;
+    solved a, b;
+    double R_init[NF * 9];
+    int k;
+    subsfm_sb_options_init(&o);
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.3, 0.4, 0.0, 31);
+    memcpy(R_init, s.R, sizeof R_init);
+    solve(&a, &s, &o, R_init);
+    for (k = 0; k < 9; ++k) R_init[k] = NAN;
+    solve(&b, &s, &o, R_init);
+    ck_assert_int_eq(a.status, SUBSFM_OK);
+    ck_assert_int_eq(b.status, SUBSFM_OK);
+    ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0 &&
+              memcmp(a.Z, b.Z, sizeof a.Z) == 0);
+    R_init[9 + 4] = NAN;
+    ck_assert_int_eq(solve_status(s.x, NF, NP, R_init, &o), SUBSFM_ERR_NONFINITE);
+}
+END_TEST
+
 START_TEST(rotation_only_and_not_converged)
 {
     subsfm_sb_options o;
@@ -514,6 +603,8 @@ static Suite *smallbase_suite(void)
     tcase_add_test(tc, linear_noise_free_is_exact);
     tcase_add_test(tc, workspace_rules);
     tcase_add_test(tc, bad_input_statuses);
+    tcase_add_test(tc, struct_sizes_only_published_layouts);
+    tcase_add_test(tc, r_init_frame0_is_ignored);
     tcase_add_test(tc, rotation_only_and_not_converged);
     tcase_add_test(tc, initial_rotations_and_options);
     tcase_add_test(tc, motion_detection_noise_free);

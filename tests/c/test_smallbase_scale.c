@@ -5,6 +5,7 @@
 #include "testutil.h"
 #include <stddef.h>
 #include "smallbase/sb_internal.h"
+#include "core/dlr.h"
 
 /* A deterministic pseudo-random number in [-1, 1). */
 static double rnd(uint64_t *s)
@@ -152,6 +153,16 @@ static double dense_smallest(double *z, const double *D, const double *J, int np
     return l0;
 }
 
+/* The depth steps' use of sf_dlr_smallest_eigpair: Y = diag(dh) J, rows with
+ * dh = 0 left out, no lower bound. */
+static subsfm_status secular_smallest(double *z, const double *Y, const double *D, const double *dh, int np,
+                                      int c, double *M, double *ev, double *work, size_t lwork)
+{
+    const sf_dlr_matrix g = { np, c, D, Y, dh, -HUGE_VAL, 1e-14 };
+    const sf_dlr_scratch s = { M, ev, work, lwork };
+    return sf_dlr_smallest_eigpair(z, NULL, &g, &s);
+}
+
 START_TEST(secular_equation_gives_the_smallest_eigenpair)
 {
     /* random D > 0 and J, a well separated and a near-double smallest eigenvalue,
@@ -176,7 +187,7 @@ START_TEST(secular_equation_gives_the_smallest_eigenpair)
             dh[p] = 1.0 / sqrt(D[p] + shift);
             for (a = 0; a < c; ++a) Y[p + a * np] = dh[p] * J[p + a * np];
         }
-        ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
+        ck_assert_int_eq(secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
         l0 = dense_smallest(ref, D, J, np, c);
         for (p = 0; p < np; ++p) { n += z[p] * z[p]; sum += z[p]; }
         n = sqrt(n);
@@ -217,7 +228,7 @@ START_TEST(secular_equation_gives_the_smallest_eigenpair)
             dh[p] = 1.0 / sqrt(D[p]);
             for (a = 0; a < c; ++a) Y[p + a * np] = dh[p] * J[p + a * np];
         }
-        ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
+        ck_assert_int_eq(secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
         for (p = 0; p < np; ++p) { n += z[p] * z[p]; sum += z[p]; }
         n = sqrt(n) * (sum < 0.0 ? -1.0 : 1.0);
         for (p = 0; p < np; ++p) { z[p] /= n; ref[p] = z0[p] / sqrt(n0); }
@@ -225,10 +236,10 @@ START_TEST(secular_equation_gives_the_smallest_eigenpair)
     }
     /* a point left out: z_p = 0 and the rest is the eigenvector of the others */
     dh[7] = 0.0;
-    ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
+    ck_assert_int_eq(secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_OK);
     ck_assert_double_eq(z[7], 0.0);
     for (p = 0; p < np; ++p) dh[p] = 0.0;
-    ck_assert_int_eq(sf_sb_secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_ERR_DEGENERATE);
+    ck_assert_int_eq(secular_smallest(z, Y, D, dh, np, c, M, ev, work, lwork), SUBSFM_ERR_DEGENERATE);
     free(work);
 }
 END_TEST
