@@ -312,12 +312,17 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
  *   >= 4 for general motion (three translations span 3-D); motion detection
  *   (SUBSFM_MOTION_AUTO) never picks a type the frame count cannot support.
  *   Every method takes time and workspace linear in np (no np x np matrix:
- *   each system is a diagonal minus low rank): np <= 10^8 and
- *   2 np nf <= INT_MAX, beyond either SUBSFM_ERR_SIZE_OVERFLOW. Method AUTO
+ *   each system is a diagonal minus low rank). Upper limits (LAPACK's int
+ *   indices): np <= SUBSFM_SB_MAX_POINTS, nf <= SUBSFM_SB_MAX_FRAMES and
+ *   2 np nf <= INT_MAX, beyond any of them SUBSFM_ERR_BAD_SIZE
+ *   (SUBSFM_ERR_SIZE_OVERFLOW is kept for byte counts that do not fit in
+ *   size_t, e.g. on a 32-bit target). Method AUTO
  *   solves planar motion (detected or forced) with HYBRID for np >= 9 (with
  *   np = 8 by LINEAR_MOTION on the two leading singular vectors).
  */
 #define SUBSFM_SB_MIN_POINTS 8
+#define SUBSFM_SB_MAX_POINTS 100000000
+#define SUBSFM_SB_MAX_FRAMES 1000000
 /* Largest np for which the default solve runs (its refinement's workspace is
  * about 4 KB per point at 8 frames); above, motion AUTO takes the paper's
  * detection path, as with select = 0. */
@@ -465,8 +470,9 @@ SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
  *  np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) adds its candidates and the
  *  refinement's workspace (about 4 KB per point at 8 frames).
  *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
- *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS),
- *  SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
+ *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS, or beyond the
+ *  upper limits above), SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW (the
+ *  byte count does not fit in size_t). */
 SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
                                                   const subsfm_sb_options *opts);
 

@@ -149,9 +149,10 @@ subsfm_status sf_sb_check_sizes(int nf, int np, const subsfm_sb_options *o)
      * largest are A (2np x (nf - 1)) and the point blocks of the depth step,
      * the refit and the planar systems (np x 20, np x 10 m, 3np x 10, indexed
      * with size_t; LAPACK and BLAS see 3 np rows at most), so 2 np nf must
-     * stay below INT_MAX. */
-    if (np > 100000000 || nf > 1000000) return SUBSFM_ERR_SIZE_OVERFLOW;
-    if (2 * (size_t)np * (size_t)nf > (size_t)INT_MAX) return SUBSFM_ERR_SIZE_OVERFLOW;
+     * stay below INT_MAX. These are limits of the API (SUBSFM_ERR_BAD_SIZE);
+     * SUBSFM_ERR_SIZE_OVERFLOW is for byte counts that do not fit in size_t. */
+    if (np > SUBSFM_SB_MAX_POINTS || nf > SUBSFM_SB_MAX_FRAMES) return SUBSFM_ERR_BAD_SIZE;
+    if (2 * (size_t)np * (size_t)nf > (size_t)INT_MAX) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;
 }
 

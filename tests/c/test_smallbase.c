@@ -186,12 +186,12 @@ START_TEST(bad_input_statuses)
     /* sizes */
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1, NP, &o), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, SUBSFM_SB_MIN_POINTS - 1, &o), SUBSFM_ERR_BAD_SIZE);
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 2000000000, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 2000000000, &o), SUBSFM_ERR_BAD_SIZE);
     /* the planar methods share the limits of the others (np <= 10^8, 2 np nf <=
      * INT_MAX: test_smallbase_scale.c); they had np + 3 nf <= 46340 while dense */
     o.method = SUBSFM_SB_METHOD_HYBRID;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 46341 - 3 * NF, &o), SUBSFM_OK);
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, 100000001, &o), SUBSFM_ERR_BAD_SIZE);
     o.method = SUBSFM_SB_METHOD_AUTO;
     ck_assert_int_eq(solve_status(s.x, 1, NP, NULL, &o), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(solve_status(s.x, NF, 7, NULL, &o), SUBSFM_ERR_BAD_SIZE);

@@ -608,13 +608,13 @@ START_TEST(size_limits_by_method)
     o.motion = SUBSFM_MOTION_GENERAL;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000000, &o), TU_OK_IF_64BIT);
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_BAD_SIZE);
     o.motion = SUBSFM_MOTION_AUTO;
     o.method = SUBSFM_SB_METHOD_HYBRID;
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 100000001, &o), SUBSFM_ERR_BAD_SIZE);
     /* 2 np nf: 2 * 2^20 * 1024 = 2^31 */
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1023, 1 << 20, &o), TU_OK_IF_64BIT);
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1024, 1 << 20, &o), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 1024, 1 << 20, &o), SUBSFM_ERR_BAD_SIZE);
     o.method = SUBSFM_SB_METHOD_AUTO;
     o.motion = SUBSFM_MOTION_LINEAR;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, 8, 1000000, &o), SUBSFM_OK);

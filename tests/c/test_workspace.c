@@ -193,12 +193,9 @@ START_TEST(byte_counts_that_wrap_32_bits)
     if (TU_OK_IF_64BIT == SUBSFM_OK) ck_assert(q > (size_t)0xFFFFFFFFu);
     /* np nf = 2^31: 2 np nf wraps a 32-bit size_t to 0 in a naive pre-check */
     {
-        /* never a wrapped small figure; with a 32-bit size_t the default solve's
-         * query answers BAD_SIZE here (its refinement part), with 64 bits
-         * SIZE_OVERFLOW: both refuse the size */
-        int st = subsfm_sb_workspace_size(&q, 32768, 65536, &o);
-        if ((uint64_t)SIZE_MAX > 0xFFFFFFFFu) ck_assert_int_eq(st, SUBSFM_ERR_SIZE_OVERFLOW);
-        else ck_assert(st == SUBSFM_ERR_SIZE_OVERFLOW || st == SUBSFM_ERR_BAD_SIZE);
+        /* never a wrapped small figure: 2 np nf > INT_MAX is beyond the
+         * documented index limit, SUBSFM_ERR_BAD_SIZE with any size_t */
+        ck_assert_int_eq(subsfm_sb_workspace_size(&q, 32768, 65536, &o), SUBSFM_ERR_BAD_SIZE);
     }
     ck_assert_int_eq(subsfm_refine_workspace_size(&q, 8, 20000000, NULL), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_refine_projective_workspace_size(&q, 10, 10000000, NULL), TU_OK_IF_64BIT);
