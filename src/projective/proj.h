@@ -7,16 +7,17 @@
 #define SUBSFM_PROJ_H
 
 #include "core/core.h"
+#include "core/dlr.h"
 
 /* Scratch of one depth update (38), reserved by sf_proj_depth_layout(). */
 typedef struct sf_proj_depth_scratch {
-    double *G;     /* n x 12: F = [B(:,k) .* E(:,c)] scaled by (h - mu)^(-1/2) */
+    double *G;     /* n x 12: F = [B(:,k) .* E(:,c)] (cold solver), or F scaled
+                      by (h - s)^(-1/2) (warm solver) */
     double *h;     /* n: row norms^2 of B (the diagonal of (38)) */
     double *v;     /* n x 3: vectors of the solvers */
-    double *K;     /* 12 x 12 secular matrix F^T (D - mu I)^-1 F */
-    double *w;     /* 12 eigenvalues */
-    double *work;  /* dsyev workspace */
-    size_t lwork;
+    sf_dlr_scratch dlr; /* the cold solver's secular equation (core/dlr.c) */
+    double *K;     /* 12 x 12 factor of I - F^T (D - s)^-1 F (warm solver; the
+                      same memory as dlr.M, never needed at the same time) */
 } sf_proj_depth_scratch;
 
 SF_INTERNAL void sf_proj_depth_layout(sf_arena *a, sf_proj_depth_scratch *s, int n);

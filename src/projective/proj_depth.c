@@ -4,9 +4,10 @@
  * orthonormal image basis B = [b_1 b_2 b_3] and reconstruction basis E.
  *
  * Two solvers of the same eigenproblem:
- *  - cold (no previous answer): the secular equation rho(mu) = 1, rho the
- *    largest eigenvalue of K(mu) = F^T (diag(h) - mu)^-1 F (12 x 12), by a
- *    safeguarded Newton iteration; about ten 12 x 12 eigenproblems;
+ *  - cold (no previous answer): the secular equation of diag(h) - F F^T,
+ *    lambda_min(I - K(mu)) = 0 with K(mu) = F^T (diag(h) - mu)^-1 F
+ *    (12 x 12), by the safeguarded Newton iteration of core/dlr.c (shared
+ *    with the small-baseline depth steps); about ten 12 x 12 eigenproblems;
  *  - warm (the previous iteration's depths and eigenvalue of this image):
  *    inverse iteration with a shift s just below the smallest eigenvalue,
  *    (M - s)^-1 applied through Woodbury's identity with the one 12 x 12
@@ -22,15 +23,12 @@
 
 void sf_proj_depth_layout(sf_arena *a, sf_proj_depth_scratch *s, int n)
 {
-    size_t lw = 0;
     s->G = sf_arena_doubles(a, (size_t)n * 12);
     s->h = sf_arena_doubles(a, (size_t)n);
     s->v = sf_arena_doubles(a, (size_t)n * 3);
-    s->K = sf_arena_doubles(a, 144);
-    s->w = sf_arena_doubles(a, 12);
-    if (sf_sym_eig_lwork('V', 12, &lw) != SUBSFM_OK) lw = 12 * 12 * 3;
-    s->lwork = lw;
-    s->work = sf_arena_doubles(a, lw);
+    /* c = 12 columns: the size query of its eigensolver cannot overflow */
+    (void)sf_dlr_scratch_layout(a, &s->dlr, 12);
+    s->K = s->dlr.M;
 }
 
 /* h_j = |row j of B|^2, the diagonal of (38); returns min h. F is never
@@ -97,33 +95,6 @@ static double f_row_times(const double z[12], const double *B, const double *E, 
            B[(size_t)2 * n + j] * (z[8] * f0 + z[9] * f1 + z[10] * f2 + z[11] * f3);
 }
 
-/* (D - mu)^-1 F c into out, with the sum of squares of the result. */
-static double resolvent_times_fc(double *out, double mu, const double *cvec, const double *B,
-                                 const double *E, int n, const sf_proj_depth_scratch *s)
-{
-    int j;
-    double ss = 0.0;
-    for (j = 0; j < n; ++j) {
-        out[j] = f_row_times(cvec, B, E, n, j) / (s->h[j] - mu);
-        ss += out[j] * out[j];
-    }
-    return ss;
-}
-
-/* rho(mu) = largest eigenvalue of K(mu), its eigenvector c (in s->K column
- * 11) and rho'(mu) = ||(D - mu)^-1 F c||^2. */
-static subsfm_status secular_eval(double *rho, double *drho, double mu, const double *B,
-                                  const double *E, int n, const sf_proj_depth_scratch *s)
-{
-    subsfm_status st;
-    shifted_gram(mu, B, E, n, s);
-    st = sf_sym_eig('V', 12, s->K, 12, s->w, s->work, s->lwork);
-    if (st != SUBSFM_OK) return st;
-    *rho = s->w[11];
-    *drho = resolvent_times_fc(s->v, mu, s->K + 11 * 12, B, E, n, s);
-    return SUBSFM_OK;
-}
-
 /* lam = v / |v| with a positive sum; SUBSFM_ERR_NO_CONVERGENCE for v = 0. */
 static subsfm_status unit_positive(double *lam, const double *v, int n)
 {
@@ -138,35 +109,41 @@ static subsfm_status unit_positive(double *lam, const double *v, int n)
     return SUBSFM_OK;
 }
 
-/* The cold solver on a system already formed by depth_system(). */
+/* F = [diag(b_k) E] (n x 12) into G, column 4k + c = b_k .* e_c. */
+static void depth_system(const double *B, const double *E, int n, const sf_proj_depth_scratch *s)
+{
+    int j, k, c;
+    for (k = 0; k < 3; ++k)
+        for (c = 0; c < 4; ++c) {
+            const double *bk = B + (size_t)k * n, *ec = E + (size_t)c * n;
+            double *g = s->G + (size_t)(4 * k + c) * n;
+            for (j = 0; j < n; ++j) g[j] = bk[j] * ec[j];
+        }
+}
+
+/* The cold solver: the smallest eigenpair of diag(h) - F F^T by its secular
+ * equation (core/dlr.c). The matrix is positive semi-definite (lower bound
+ * 0): noise-free data put the root at 0, to rounding, at once. The
+ * tolerance is the rounding level of I - F^T (D - mu)^-1 F, whose entries
+ * are of order 1. */
 static subsfm_status depth_update_secular(double *lam, double *mu_out, double hmin, const double *B,
                                           const double *E, int n, const sf_proj_depth_scratch *s)
 {
-    int it;
-    double lo = 0.0, hi, mu = 0.0, rho = 0.0, drho = 0.0;
+    sf_dlr_matrix g;
+    double mu = 0.0;
     subsfm_status st;
     if (!(hmin > 0.0)) return SUBSFM_ERR_DEGENERATE;
-    /* The smallest eigenvalue mu* of diag(h) - F F^T lies in [0, min h) (the
-     * matrix is positive semi-definite and F F^T >= 0), where it is the root of
-     * rho(mu) = 1; rho is increasing and convex there, so Newton steps from
-     * the right of the root converge monotonically. Safeguarded by bisection. */
-    hi = hmin;
-    for (it = 0; it < 100; ++it) {
-        double next;
-        st = secular_eval(&rho, &drho, mu, B, E, n, s);
-        if (st != SUBSFM_OK) return st;
-        /* noise-free data put the root at 0 (to rounding) */
-        if (fabs(1.0 - rho) <= 4e-16 || (mu == 0.0 && rho >= 1.0)) break;
-        if (rho > 1.0) hi = mu;
-        else lo = mu;
-        next = mu + (1.0 - rho) / drho;
-        if (!(drho > 0.0) || !(next >= lo && next <= hi)) next = 0.5 * (lo + hi);
-        if (fabs(next - mu) <= 4e-16 * fabs(mu) || hi - lo <= 4e-16 * hi) break;
-        mu = next;
-    }
-    st = secular_eval(&rho, &drho, mu, B, E, n, s);
+    depth_system(B, E, n, s);
+    g.n = n;
+    g.c = 12;
+    g.d = s->h;
+    g.Y = s->G;
+    g.r = NULL;
+    g.lower = 0.0;
+    g.tolerance = 4e-16;
+    st = sf_dlr_smallest_eigpair(s->v, &mu, &g, &s->dlr);
+    if (st == SUBSFM_ERR_DEGENERATE) return SUBSFM_ERR_NO_CONVERGENCE; /* z = 0 */
     if (st != SUBSFM_OK) return st;
-    /* eigenvector: lam = (D - mu)^-1 F c (left in v column 0 by secular_eval) */
     if (mu_out) *mu_out = mu;
     return unit_positive(lam, s->v, n);
 }

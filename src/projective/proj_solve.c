@@ -89,10 +89,11 @@ typedef struct solve_layout {
     double *lwork_buf; size_t lwork; /* SVD (primal) or dsyev n (dual) */
     sf_proj_depth_scratch ds;
     double *Mm, *Cd, *Ad, *ev; /* dual: n x n M and eigenvectors, S S^T, (40) matrix; n eigenvalues */
-    /* Anderson acceleration (depth > 0): mn x depth rings of residual and map
-     * differences, the previous map value and residual, least-squares copies */
+    /* Anderson acceleration (depth > 0, core/anderson.c): the last depth + 1
+     * pairs (f, G) of mn depths, and the iterate of the newest pair */
     int depth;
-    double *dF, *dG, *g_prev, *f_prev, *A, *b, *ls_work; size_t ls_lwork;
+    sf_anderson an;
+    double *x_prev;
 } solve_layout;
 
 static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, int n,
@@ -126,19 +127,13 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     if (st != SUBSFM_OK) return st;
     L->lwork_buf = sf_arena_doubles(a, L->lwork);
     L->depth = acceleration_depth(o);
-    L->dF = L->dG = L->g_prev = L->f_prev = L->A = L->b = L->ls_work = NULL;
-    L->ls_lwork = 0;
+    L->x_prev = NULL;
+    memset(&L->an, 0, sizeof L->an);
     if (L->depth > 0) {
-        size_t ring = sf_size_mul(mn, (size_t)L->depth, &a->overflow);
-        L->dF = sf_arena_doubles(a, ring);
-        L->dG = sf_arena_doubles(a, ring);
-        L->A = sf_arena_doubles(a, ring);
-        L->g_prev = sf_arena_doubles(a, mn);
-        L->f_prev = sf_arena_doubles(a, mn);
-        L->b = sf_arena_doubles(a, mn);
-        /* m n >= 2 n >= 12 > depth: the least-squares problem is overdetermined */
-        if ((st = sf_lstsq_lwork((int)mn, L->depth, 1, &L->ls_lwork)) != SUBSFM_OK) return st;
-        L->ls_work = sf_arena_doubles(a, L->ls_lwork);
+        /* m n >= 2 n >= 12 > depth: the least-squares problem is
+         * overdetermined, and check_sizes() kept m n within int */
+        if ((st = sf_anderson_layout(a, &L->an, L->depth, mn, SF_ANDERSON_LSTSQ)) != SUBSFM_OK) return st;
+        L->x_prev = sf_arena_doubles(a, mn);
     }
     return SUBSFM_OK;
 }
@@ -249,61 +244,36 @@ static subsfm_status depth_update_dual(double *lam, const double *B, const solve
     return SUBSFM_OK;
 }
 
-/* Anderson acceleration (type II, Walker and Ni 2011) of the depth fixed-point
- * map lam -> G(lam) (reconstruction, depth update (38), gauge). With x the
- * current depths, g = G(x) and the residual f = g - x, the past steps'
- * differences dF, dG (columns of a ring of L->depth) give gamma = argmin
- * ||f - dF gamma|| and the next depths g - dG gamma. A fixed point of G is a
- * fixed point of the accelerated iteration, so the answer is unchanged; the
- * stopping rule still measures ||G(x) - x||. Not in the paper: the plain
- * iteration converges linearly (about 0.47 per step noise-free, slower for
- * slowly varying sequences). */
-typedef struct anderson {
-    int count; /* columns held */
-    int next;  /* ring slot of the next column */
-    int have_prev;
-} anderson;
+/* Anderson acceleration (type II, Walker and Ni 2011; core/anderson.c) of
+ * the depth fixed-point map lam -> G(lam) (reconstruction, depth update (38),
+ * gauge): the next depths are G(x) extrapolated from the last steps' pairs
+ * (x_j, G(x_j)). A fixed point of G is a fixed point of the accelerated
+ * iteration, so the answer is unchanged; the stopping rule still measures
+ * ||G(x) - x||. Not in the paper: the plain iteration converges linearly
+ * (about 0.47 per step noise-free, slower for slowly varying sequences). */
+
+/* Forgets every pair but the step x -> g (the reference of the next one). */
+static void anderson_restart(solve_layout *L, const double *x, const double *g)
+{
+    sf_anderson_reset(&L->an);
+    sf_anderson_push(&L->an, x, g);
+}
 
 /* Records the step x -> g (x in lam, g in lam_new) and writes the next depths
- * into lam (extrapolated, or g itself while no difference is held or the
- * least-squares problem is rank-deficient). Returns 1 when lam is an
- * extrapolation. g is kept in L->g_prev for the safeguard. */
-static int anderson_step(const solve_layout *L, anderson *an, double *lam, const double *g, size_t mn)
+ * into lam: extrapolated, or g itself while fewer than two pairs are held or
+ * the mix declines (a rank-deficient or non-finite fit, which also restarts
+ * the history). Returns 1 when lam is an extrapolation; x is kept in x_prev
+ * for the safeguard. */
+static int anderson_step(solve_layout *L, double *lam, const double *g, size_t mn)
 {
-    size_t k;
-    int c, extrapolated = 0;
-    double *f = L->b;
-    for (k = 0; k < mn; ++k) f[k] = g[k] - lam[k];
-    if (an->have_prev) {
-        double *df = L->dF + (size_t)an->next * mn, *dg = L->dG + (size_t)an->next * mn;
-        for (k = 0; k < mn; ++k) { df[k] = f[k] - L->f_prev[k]; dg[k] = g[k] - L->g_prev[k]; }
-        an->next = (an->next + 1) % L->depth;
-        if (an->count < L->depth) ++an->count;
-    }
-    memcpy(L->f_prev, f, sizeof(double) * mn);
-    memcpy(L->g_prev, g, sizeof(double) * mn);
-    an->have_prev = 1;
+    int held;
+    sf_anderson_push(&L->an, lam, g);
+    memcpy(L->x_prev, lam, sizeof(double) * mn);
+    held = L->an.count;
+    if (sf_anderson_mix(lam, &L->an)) return 1;
     memcpy(lam, g, sizeof(double) * mn);
-    if (an->count > 0) {
-        /* gamma = argmin ||f - dF gamma|| (f is overwritten by the solution) */
-        memcpy(L->A, L->dF, sizeof(double) * mn * (size_t)an->count);
-        if (sf_lstsq((int)mn, an->count, 1, L->A, (int)mn, f, (int)mn, L->ls_work, L->ls_lwork) ==
-            SUBSFM_OK && sf_all_finite(f, (size_t)an->count)) {
-            for (c = 0; c < an->count; ++c) {
-                const double *dg = L->dG + (size_t)c * mn;
-                for (k = 0; k < mn; ++k) lam[k] -= f[c] * dg[k];
-            }
-            extrapolated = 1;
-        }
-        /* a rank-deficient history keeps the plain step; the next restart clears it */
-        if (!extrapolated) an->count = 0, an->next = 0;
-    }
-    if (extrapolated && !sf_all_finite(lam, mn)) {
-        memcpy(lam, g, sizeof(double) * mn);
-        an->count = an->next = 0;
-        extrapolated = 0;
-    }
-    return extrapolated;
+    if (held > 1) anderson_restart(L, L->x_prev, g);
+    return 0;
 }
 
 /* Safeguard: an extrapolation is kept when its residual (the relative depth
@@ -314,12 +284,12 @@ static int anderson_step(const solve_layout *L, anderson *an, double *lam, const
  * iterations) and changes nothing in the other cells; 10 is worse again. */
 #define PROJ_ACCEL_GROWTH 2.0
 
-/* Drops extrapolated depths for the plain step G(x_prev) kept in g_prev and
- * restarts the history (the previous step stays the reference). */
-static void reject_extrapolation(const solve_layout *L, anderson *an, size_t mn)
+/* Drops extrapolated depths for the plain step G(x_prev) of the newest pair
+ * and restarts the history (the previous step stays the reference). */
+static void reject_extrapolation(solve_layout *L, size_t mn)
 {
-    memcpy(L->lam, L->g_prev, sizeof(double) * mn);
-    an->count = an->next = 0;
+    memcpy(L->lam, sf_anderson_newest_g(&L->an), sizeof(double) * mn);
+    anderson_restart(L, L->x_prev, L->lam);
 }
 
 static int all_images_identical(const double *u, int m, int n)
@@ -376,7 +346,6 @@ subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *
     size_t mn;
     int i, j, it, c;
     double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = INFINITY, accept_change = INFINITY;
-    anderson an;
     int extrapolated = 0;
 
     mn = (size_t)m * n;
@@ -396,7 +365,6 @@ subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *
     if ((st = sf_proj_fix_gauge(L.lam, m, n, o.depths)) != SUBSFM_OK) return st;
 
     memset(&res, 0, sizeof res);
-    memset(&an, 0, sizeof an);
     for (it = 0; it < o.max_iterations; ++it) {
         /* steps 2-4: sum of projections, proximity measure, reconstruction */
         st = o.dual ? reconstruct_dual(&L, u, m, n, &sig4, &sig5)
@@ -408,7 +376,7 @@ subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *
          * plain step and the history restarts; the rejected step counts as
          * an iteration (it cost one). */
         if (extrapolated && (st != SUBSFM_OK || !(sig4 > SF_PROJ_RANK_TOL))) {
-            reject_extrapolation(&L, &an, mn);
+            reject_extrapolation(&L, mn);
             extrapolated = 0;
             res.iterations = it + 1;
             continue;
@@ -428,7 +396,7 @@ subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *
         change = st == SUBSFM_OK ? sf_proj_relative_change(L.lam_new, L.lam, mn) : INFINITY;
         res.iterations = it + 1;
         if (extrapolated && !(change <= accept_change)) {
-            reject_extrapolation(&L, &an, mn);
+            reject_extrapolation(&L, mn);
             extrapolated = 0;
             continue;
         }
@@ -440,7 +408,7 @@ subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *
             memcpy(L.lam, L.lam_new, sizeof(double) * mn);
             if (change < o.tolerance) { res.converged = 1; break; }
         } else {
-            extrapolated = anderson_step(&L, &an, L.lam, L.lam_new, mn);
+            extrapolated = anderson_step(&L, L.lam, L.lam_new, mn);
         }
     }
     if (!sf_all_finite(L.lam, mn)) return SUBSFM_ERR_NO_CONVERGENCE;

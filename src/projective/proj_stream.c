@@ -256,9 +256,9 @@ static void scrub_scratch(const stream_layout *L, int k, int committed)
     memset(L->ds.G, 0, sizeof(double) * n * 12);
     memset(L->ds.h, 0, sizeof(double) * n);
     memset(L->ds.v, 0, sizeof(double) * n * 3);
-    memset(L->ds.K, 0, sizeof(double) * 144);
-    memset(L->ds.w, 0, sizeof(double) * 12);
-    memset(L->ds.work, 0, sizeof(double) * L->ds.lwork);
+    memset(L->ds.dlr.M, 0, sizeof(double) * 144);
+    memset(L->ds.dlr.ev, 0, sizeof(double) * 12);
+    memset(L->ds.dlr.work, 0, sizeof(double) * L->ds.dlr.lwork);
     memset(L->gram.G, 0, sizeof(double) * kg * kg);
     memset(L->gram.ev, 0, sizeof(double) * 5);
     memset(L->gram.Z, 0, sizeof(double) * kg * 5);
