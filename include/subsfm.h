@@ -1028,6 +1028,27 @@ SUBSFM_API subsfm_status subsfm_proj_scene_generate(double *u, double *P, double
 SUBSFM_API subsfm_status subsfm_proj_euclidean_fit(double *rms, double *M, double *X_fit,
                                                    const double *X_hat, const double *X_E, int n);
 
+/** sigma-hat of paper 001, (41), in pixels, of any cameras and points: the
+ *  figure subsfm_proj_info.sigma_hat reports, for any P, X (a refined pair).
+ *  sqrt(F / d) with F the sum of squared distances |pi(P_i X_j) - u_ij|^2 over
+ *  the observed entries of the tracks seen in at least 2 images and
+ *  d = 2 n_obs - 3 n_used - 11 m + 15 (n_obs those entries, n_used those
+ *  tracks; without a mask 2mn - 3n - 11m + 15), as subsfm_proj_solve() and
+ *  subsfm_proj_solve_visible() count them.
+ *  @param sigma_hat  out: the figure (written only on SUBSFM_OK)
+ *  @param u          [m][n][2] pixel coordinates, caller-owned
+ *  @param visible    [m][n] 1 = observed, 0 = not (u never read there), or NULL
+ *                    for every entry
+ *  @param P          [m][3][4] cameras; X [4][n] homogeneous points
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (m < 2,
+ *  n < 1, d <= 0), SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_BAD_OPTION (a mask
+ *  entry not 0 or 1), SUBSFM_ERR_NONFINITE (P, X or an observed u),
+ *  SUBSFM_ERR_POINT_AT_INFINITY (an observed point whose image is at
+ *  infinity). Cost O(m n). */
+SUBSFM_API subsfm_status subsfm_proj_sigma_hat(double *sigma_hat, const double *u,
+                                               const unsigned char *visible, const double *P,
+                                               const double *X, int m, int n);
+
 /** The projective invariant of section 5.1: the projective map taking the
  *  first five points of X[4][n] (n >= 6) to (1,0,0,0), (0,1,0,0), (0,0,1,0),
  *  (0,0,0,1), (1,1,1,1), applied to point 6: *invariant = x6 / z6.

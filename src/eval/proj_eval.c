@@ -1,6 +1,6 @@
-/* proj_eval.c - evaluation measures of paper 001, section 5.1: the
- * projective-to-Euclidean fit M X = X_E diag(gamma) and the five-point
- * projective invariant x6 / z6. */
+/* proj_eval.c - evaluation measures of paper 001: sigma-hat (41) of any
+ * cameras and points, and those of section 5.1: the projective-to-Euclidean
+ * fit M X = X_E diag(gamma) and the five-point projective invariant x6 / z6. */
 #include "core/core.h"
 #include "core/linalg.h"
 #include <math.h>
@@ -134,5 +134,86 @@ subsfm_status subsfm_proj_invariant(double *invariant, const double *X, int n)
     v = (rhs[4] / rhs[0]) / (rhs[6] / rhs[2]);
     if (!isfinite(v)) return SUBSFM_ERR_DEGENERATE;
     *invariant = v;
+    return SUBSFM_OK;
+}
+
+/* Every entry of the mask (NULL: none) is 0 or 1. */
+static int mask_is_binary(const unsigned char *visible, size_t count)
+{
+    size_t k;
+    for (k = 0; visible != NULL && k < count; ++k)
+        if (visible[k] > 1) return 0;
+    return 1;
+}
+
+/* Images that observe track j (every image without a mask). */
+static int track_views(const unsigned char *visible, int m, int n, int j)
+{
+    int i, seen = 0;
+    if (visible == NULL) return m;
+    for (i = 0; i < m; ++i) seen += visible[(size_t)i * n + j];
+    return seen;
+}
+
+/* Squared pixel distance between u[2] and the image of point j of X[4][n]
+ * under Pi[3][4]; -1 when that image is at infinity. */
+static double squared_distance(const double *Pi, const double *X, int n, int j, const double *u)
+{
+    double h[3], du, dv;
+    int r;
+    for (r = 0; r < 3; ++r)
+        h[r] = Pi[4 * r] * X[j] + Pi[4 * r + 1] * X[(size_t)n + j] + Pi[4 * r + 2] * X[2 * (size_t)n + j] +
+               Pi[4 * r + 3] * X[3 * (size_t)n + j];
+    if (!(fabs(h[2]) > 0.0)) return -1.0;
+    du = h[0] / h[2] - u[0];
+    dv = h[1] / h[2] - u[1];
+    return du * du + dv * dv;
+}
+
+/* Sum of squared distances over the observed entries of the tracks seen in
+ * at least 2 images (those subsfm_proj_solve_visible() reconstructs), their
+ * observations n_obs and their number n_used. */
+static subsfm_status observed_sse(double *sse, int *n_obs, int *n_used, const double *u,
+                                  const unsigned char *visible, const double *P, const double *X,
+                                  int m, int n)
+{
+    int i, j;
+    *sse = 0.0;
+    *n_obs = *n_used = 0;
+    for (j = 0; j < n; ++j) {
+        int views = track_views(visible, m, n, j);
+        if (views < 2) continue;
+        *n_obs += views;
+        ++*n_used;
+        for (i = 0; i < m; ++i) {
+            const double *uij = u + ((size_t)i * n + j) * 2;
+            double s;
+            if (visible && !visible[(size_t)i * n + j]) continue;
+            if (!isfinite(uij[0]) || !isfinite(uij[1])) return SUBSFM_ERR_NONFINITE;
+            s = squared_distance(P + 12 * (size_t)i, X, n, j, uij);
+            if (s < 0.0) return SUBSFM_ERR_POINT_AT_INFINITY;
+            *sse += s;
+        }
+    }
+    return isfinite(*sse) ? SUBSFM_OK : SUBSFM_ERR_NONFINITE;
+}
+
+subsfm_status subsfm_proj_sigma_hat(double *sigma_hat, const double *u, const unsigned char *visible,
+                                    const double *P, const double *X, int m, int n)
+{
+    double sse, d;
+    int n_obs, n_used;
+    subsfm_status st;
+    if (sigma_hat == NULL || u == NULL || P == NULL || X == NULL) return SUBSFM_ERR_NULL_POINTER;
+    if (m < 2 || n < 1) return SUBSFM_ERR_BAD_SIZE;
+    if ((size_t)m > SIZE_MAX / (2 * sizeof(double)) / (size_t)n) return SUBSFM_ERR_SIZE_OVERFLOW;
+    if (!mask_is_binary(visible, (size_t)m * (size_t)n)) return SUBSFM_ERR_BAD_OPTION;
+    if (!sf_all_finite(P, (size_t)12 * m) || !sf_all_finite(X, (size_t)4 * n)) return SUBSFM_ERR_NONFINITE;
+    st = observed_sse(&sse, &n_obs, &n_used, u, visible, P, X, m, n);
+    if (st != SUBSFM_OK) return st;
+    /* (41): sqrt(F / d), d = 2mn - 3n - 11m + 15 over the counted observations */
+    d = 2.0 * n_obs - 3.0 * n_used - 11.0 * m + 15.0;
+    if (!(d > 0.0)) return SUBSFM_ERR_BAD_SIZE;
+    *sigma_hat = sqrt(sse / d);
     return SUBSFM_OK;
 }

@@ -210,8 +210,11 @@ def test_visible_mask_incomplete_tracks():
     r = subsfm.projective(u, visible=vis, max_iterations=2000)
     assert r.converged and r.sigma_hat < 1e-7
     assert np.all(r.depths[~vis] == 0.0)
-    with pytest.raises(ValueError, match="bool"):
-        subsfm.projective(u, visible=vis.astype(int))
+    # a 0/1 integer mask is the same mask (as refine() and small_baseline() take it)
+    r2 = subsfm.projective(u, visible=vis.astype(int), max_iterations=2000)
+    np.testing.assert_array_equal(r2.P, r.P)
+    with pytest.raises(ValueError, match="dtype"):
+        subsfm.projective(u, visible=vis.astype(float))
     with pytest.raises(ValueError, match="shape"):
         subsfm.projective(u, visible=vis[:, :5])
     few = vis.copy()

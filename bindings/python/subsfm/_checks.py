@@ -87,30 +87,77 @@ def track_hint(x, name, axes=("nf", "np"), minimum=""):
     return hint
 
 
-def visibility_hint(status):
-    """The rules of subsfm_refine_solve_visible() behind its statuses."""
-    if status == lib.SUBSFM_ERR_BAD_OPTION:
-        return ("visible: every entry must be 0 or 1 and frame 0 must observe every point "
-                "(points are parameterised by their frame-0 depth)")
-    if status == lib.SUBSFM_ERR_DEGENERATE:
-        return ("with a visibility mask: every point must be observed in a frame besides 0 and "
-                "every frame besides 0 must observe at least 3 points (or the geometry is "
-                "degenerate)")
-    if status == lib.SUBSFM_ERR_BAD_SIZE:
-        return "visible: fewer observed residuals than unknowns"
-    if status == lib.SUBSFM_ERR_NONFINITE:
-        return "x is not finite where visible marks it observed"
-    return ""
+def _status_texts(texts, otherwise=None):
+    """A hint (for _lib.check) giving texts[status], else otherwise(status) or ""."""
+    def hint(status):
+        if status in texts:
+            return texts[status]
+        return otherwise(status) if otherwise else ""
+    return hint
+
+
+# The rules of subsfm_refine_solve_visible() behind its statuses.
+visibility_hint = _status_texts({
+    lib.SUBSFM_ERR_BAD_OPTION: "visible: every entry must be 0 or 1 and frame 0 must observe "
+                               "every point (points are parameterised by their frame-0 depth; "
+                               "or an option is out of range)",
+    lib.SUBSFM_ERR_DEGENERATE: "with a visibility mask: every point must be observed in a frame "
+                               "besides 0 and every frame besides 0 must observe at least 3 "
+                               "points (or the geometry is degenerate)",
+    lib.SUBSFM_ERR_BAD_SIZE: "visible: fewer observed residuals than unknowns",
+    lib.SUBSFM_ERR_NONFINITE: "x is not finite where visible marks it observed",
+})
 
 
 def sb_visibility_hint(hint):
     """`hint` (a track_hint) with the mask rules of subsfm_sb_solve_visible()."""
-    def with_mask(status):
+    return _status_texts({
+        lib.SUBSFM_ERR_BAD_OPTION: "visible: every entry must be 0 or 1 and frame 0 must observe "
+                                   "every track (or an option is out of range)",
+        lib.SUBSFM_ERR_DEGENERATE: "visible: fewer than %d tracks are observed in every frame "
+                                   "(the first stage solves on them)" % lib.SUBSFM_SB_MIN_POINTS,
+    }, hint)
+
+
+def proj_visibility_hint(hint, vis):
+    """`hint` (a track_hint) with the mask rules of subsfm_proj_solve_visible()
+    behind its statuses (vis: the uint8 mask passed)."""
+    return _status_texts({
+        lib.SUBSFM_ERR_BAD_OPTION: "visible: every entry must be 0 or 1 (or an option is out of "
+                                   "range: depths 'kinetic' and dual=True do not take a mask)",
+        lib.SUBSFM_ERR_DEGENERATE: "visible: every image must see at least 6 of the tracks seen "
+                                   "in 2 or more images (or the geometry is degenerate)",
+        lib.SUBSFM_ERR_BAD_SIZE: "visible: d = 2 n_obs - 3 n_used - 11 m + 15 must be > 0 over "
+                                 "the tracks seen in 2 or more images (too few observations for "
+                                 "m = %d images)" % vis.shape[0],
+        lib.SUBSFM_ERR_NONFINITE: "u is not finite where visible marks it observed",
+    }, hint)
+
+
+# The rules of subsfm_refine_projective_solve_visible() behind its statuses.
+refine_projective_visibility_hint = _status_texts({
+    lib.SUBSFM_ERR_BAD_OPTION: "visible: every entry must be 0 or 1 (or an option is out of "
+                               "range)",
+    lib.SUBSFM_ERR_DEGENERATE: "with a visibility mask: every point must be observed in at least "
+                               "2 images and every image besides the first must observe at least "
+                               "6 points (or the geometry is degenerate)",
+    lib.SUBSFM_ERR_BAD_SIZE: "visible: fewer observed residuals 2 n_obs than unknowns "
+                             "11 m - 15 + 3 n",
+    lib.SUBSFM_ERR_NONFINITE: "u is not finite where visible marks it observed",
+})
+
+
+def sigma_hat_hint(m, n, vis):
+    """The statuses of subsfm_proj_sigma_hat() explained."""
+    def hint(status):
+        if status == lib.SUBSFM_ERR_BAD_SIZE:
+            what = ("over the observations of the tracks seen in 2 or more images"
+                    if vis is not None else "= %d" % (2 * m * n - 3 * n - 11 * m + 15))
+            return ("d = 2mn - 3n - 11m + 15 %s must be > 0 (m = %d images, n = %d points)"
+                    % (what, m, n))
         if status == lib.SUBSFM_ERR_BAD_OPTION:
-            return ("visible: every entry must be 0 or 1 and frame 0 must observe every track "
-                    "(or an option is out of range)")
-        if status == lib.SUBSFM_ERR_DEGENERATE:
-            return ("visible: fewer than %d tracks are observed in every frame (the first stage "
-                    "solves on them)" % lib.SUBSFM_SB_MIN_POINTS)
-        return hint(status)
-    return with_mask
+            return "visible: every entry must be 0 or 1"
+        if status == lib.SUBSFM_ERR_POINT_AT_INFINITY:
+            return "an observed point projects to infinity ((P_i X_j)_3 = 0)"
+        return ""
+    return hint

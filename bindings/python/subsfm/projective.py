@@ -85,16 +85,21 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     the same fixed point in far fewer iterations.
     Raises ValueError for (-1, -1) missing-data markers; an error status on
     a u with more images than points mentions a likely transposition.
-    `visible` (m, n) bool: incomplete tracks (subsfm_proj_solve_visible):
+    `visible` (m, n) bool or 0/1: incomplete tracks (subsfm_proj_solve_visible):
     u[i, j] is read only where visible; tracks seen in fewer than 2 images
     are left out (X column and depths 0); every image must see >= 6 counted
-    tracks; proximity is then the masked objective per image.
+    tracks; proximity is then the masked objective per image. The library
+    decides the mask rules (its statuses raise subsfm.Error naming the
+    rule); it takes no kinetic depths, dual form or robust mode with a mask.
+    refine=True with a mask refines over the observed entries and sigma_hat
+    is (41) over them (subsfm.projective_sigma_hat(..., visible=)).
     robust=True: outlier tracks found by consensus over `robust_subsets`
     random track subsets (seeded by robust_seed: deterministic) and left out
     (C: subsfm_proj_options.robust); `.inliers` is then the (n,) bool mask,
     `.inlier_count` its count, sigma_hat over the inliers."""
     if visible is not None:
-        return _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options)
+        return _projective_visible(u, visible, max_iterations, tolerance, depths, refine,
+                                   refine_options, dual, kinetic, acceleration, robust)
     u = as_array(u, ("m", "n", 2), "u")
     m, n = u.shape[0], u.shape[1]
     _checks.refuse_missing_markers(u, "u", "projective")
@@ -139,24 +144,31 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     return result
 
 
-def _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options):
-    u = np.array(u, dtype=np.float64, order="C")
-    if u.ndim != 3 or u.shape[2] != 2:
-        raise ValueError("projective: u must have shape (m, n, 2), got %s" % (u.shape,))
+def _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options,
+                        dual, kinetic, acceleration, robust):
+    from .refine import _visibility
+    u = as_array(u, ("m", "n", 2), "u")
     m, n = u.shape[0], u.shape[1]
-    vis = np.asarray(visible)
-    if vis.shape != (m, n):
-        raise ValueError("projective: visible must have shape (m, n) = (%d, %d), got %s" % (m, n, vis.shape))
-    if vis.dtype != np.bool_:
-        raise ValueError("projective: visible must be a bool array, got dtype %s" % vis.dtype)
-    vis8 = np.ascontiguousarray(vis, dtype=np.uint8)
+    vis8 = _visibility(visible, m, n)   # the library checks the rules (hints: _checks)
+    refine = as_bool(refine, "refine")
+    if refine_options is not None and not isinstance(refine_options, dict):
+        raise ValueError("projective: refine_options must be a dict of refine_projective() "
+                         "keyword arguments, got %r" % (refine_options,))
     opts = ffi.new("subsfm_proj_options *")
     lib.subsfm_proj_options_init(opts)
     set_option(opts, "max_iterations", max_iterations, int)
     set_option(opts, "tolerance", tolerance, float)
-    opts.depths = _depths_code(False, depths)
+    opts.depths = _depths_code(as_bool(kinetic, "kinetic"), depths)
+    set_flag(opts, "dual", dual)
+    if acceleration is not None:
+        set_option(opts, "acceleration", acceleration, int)
+    if as_bool(robust, "robust"):
+        # subsfm_proj_solve_visible() has no robust mode (it would ignore the flag)
+        raise ValueError("projective: robust=True does not take a visibility mask yet; pass "
+                         "complete tracks (visible=None) or robust=False")
     size = ffi.new("size_t *")
-    check(lib.subsfm_proj_visible_workspace_size(size, m, n, opts), "projective")
+    hint = _checks.proj_visibility_hint(_checks.track_hint(u, "u", ("m", "n")), vis8)
+    check(lib.subsfm_proj_visible_workspace_size(size, m, n, opts), "projective", hint)
     buf, work = _lib.workspace(size[0])
     P = np.empty((m, 3, 4))
     X = np.empty((4, n))
@@ -165,11 +177,11 @@ def _projective_visible(u, visible, max_iterations, tolerance, depths, refine, r
     info = _new_info()
     st = check(lib.subsfm_proj_solve_visible(dptr(P), dptr(X), dptr(lam), dptr(hist), info, dptr(u),
                                              ffi.from_buffer("unsigned char[]", vis8), m, n, opts, work,
-                                             size[0]), "projective")
+                                             size[0]), "projective", hint)
     result = ProjectiveResult(P, X, lam, info, hist[:info.iterations].copy(), st)
     if refine:
         from .refine import _refine_projective_result
-        _refine_projective_result(result, u, dict(refine_options or {}, visible=vis))
+        _refine_projective_result(result, u, refine_options, vis8)
     return result
 
 

@@ -220,7 +220,8 @@ def refine_projective(u: ArrayLike, P: ArrayLike, X: ArrayLike, loss: str = "non
                     loss_scale_px, 1.0, False, initial_damping)
     size = ffi.new("size_t *")
     check(lib.subsfm_refine_projective_visible_workspace_size(size, _uint8_ptr(vis), m, n, opts),
-          "refine_projective")
+          "refine_projective", _checks.refine_projective_visibility_hint if vis is not None
+          else _checks.track_hint(u, "u", ("m", "n")))
     buf, ptr = workspace(size[0])
     P_out = numpy.empty((m, 3, 4))
     X_out = numpy.empty((4, n))
@@ -228,7 +229,9 @@ def refine_projective(u: ArrayLike, P: ArrayLike, X: ArrayLike, loss: str = "non
     hist, hptr = _history(opts, history)
     status = check(lib.subsfm_refine_projective_solve_visible(
         dptr(P_out), dptr(X_out), rep, hptr, dptr(u), _uint8_ptr(vis), dptr(P), dptr(X), m, n,
-        opts, ptr, size[0]), "refine_projective", _checks.track_hint(u, "u", ("m", "n")))
+        opts, ptr, size[0]), "refine_projective",
+        _checks.refine_projective_visibility_hint if vis is not None
+        else _checks.track_hint(u, "u", ("m", "n")))
     del buf
     return ProjectiveRefinement(P_out, X_out, rep.final_cost, rep.initial_cost, rep.iterations,
                                 rep.accepted, TERMINATIONS.get(rep.termination, "unknown"),
@@ -250,41 +253,53 @@ def _refine_small_baseline(x, R, T, Z, normal, options):
     """The refinement small_baseline(refine=True) applies: subsfm.refine from the
     solver's R, T, Z (planar model with its normal when it found planar motion), rescaled
     to the solver's scale convention (the same mean depth). Returns (R, T, Z, normal,
-    residual) with residual the RMS re-projection distance in normalised units."""
+    residual), residual subsfm_reprojection_rms of the returned R, T, Z (the definition of
+    the C report's field, computed by the library on the arrays returned)."""
     kw = _options_kwargs(options, "small_baseline")
     kw.setdefault("planar", normal is not None)
     if kw["planar"] and normal is not None:
         kw.setdefault("normal", normal)
     out = refine(x, R, T, Z=Z, **kw)
     s = float(numpy.mean(Z)) / float(numpy.mean(out.Z))
-    return out.R, out.T * s, out.Z * s, out.normal if kw["planar"] else normal, out.residual
+    T, Z = out.T * s, out.Z * s
+    vis = _visibility(kw["visible"], *x.shape[:2]) if kw.get("visible") is not None else None
+    return (out.R, T, Z, out.normal if kw["planar"] else normal,
+            _residual(x, vis, out.R, T, Z, "small_baseline"))
 
 
-def projective_sigma_hat(u: ArrayLike, P: ArrayLike, X: ArrayLike) -> float:
+def projective_sigma_hat(u: ArrayLike, P: ArrayLike, X: ArrayLike,
+                         visible: Optional[ArrayLike] = None) -> float:
     """sigma-hat of paper 001, (41), in pixels, for cameras P (m, 3, 4) and
-    homogeneous points X (4, n) on the tracks u (m, n, 2): sqrt(F / d) with F
-    the sum of squared re-projection distances, computed by the library (the
-    initial cost of subsfm_refine_projective_solve with no loss and no step)
-    and d = 2mn - 3n - 11m + 15 the degrees of freedom (> 0)."""
+    homogeneous points X (4, n) on the tracks u (m, n, 2): the figure
+    projective() reports (subsfm_proj_sigma_hat). visible (m, n) bool or 0/1:
+    the observed entries (u is not read elsewhere); the sum and the degrees of
+    freedom d = 2 n_obs - 3 n_used - 11 m + 15 then count the observations of
+    the tracks seen in at least 2 images, as projective(visible=) does.
+    Raises subsfm.Error: BAD_SIZE when d <= 0, BAD_OPTION for a mask entry
+    other than 0 or 1, NONFINITE, POINT_AT_INFINITY."""
     ua = as_array(u, ("m", "n", 2), "u")
     m, n = ua.shape[0], ua.shape[1]
-    d = 2 * m * n - 3 * n - 11 * m + 15
-    if d <= 0:
-        raise ValueError("projective_sigma_hat: d = 2mn - 3n - 11m + 15 = %d for m = %d, n = %d: "
-                         "needs d > 0" % (d, m, n))
-    F = refine_projective(ua, P, X, max_iterations=0).initial_cost
-    return float(numpy.sqrt(F / d))
+    Pa = as_array(P, (("m", m), 3, 4), "P")
+    Xa = as_array(X, (4, ("n", n)), "X")
+    vis = _visibility(visible, m, n) if visible is not None else None
+    out = ffi.new("double *")
+    check(lib.subsfm_proj_sigma_hat(out, dptr(ua), _uint8_ptr(vis), dptr(Pa), dptr(Xa), m, n),
+          "projective_sigma_hat", _checks.sigma_hat_hint(m, n, vis))
+    return float(out[0])
 
 
-def _refine_projective_result(result, u, options):
+def _refine_projective_result(result, u, options, visible=None):
     """The refinement projective(refine=True) applies to a ProjectiveResult, in place:
-    P and X from subsfm.refine_projective, depths = (P_i X_j)_3, sigma_hat (41) of
-    the refined P, X (projective_sigma_hat: the squared distances, also when the
-    refinement used a robust loss). Returns the result."""
+    P and X from subsfm.refine_projective (over the mask `visible` when given),
+    depths = (P_i X_j)_3, sigma_hat (41) of the refined P, X as the library
+    computes it (subsfm_proj_sigma_hat: the squared distances over the counted
+    observations, also when the refinement used a robust loss). Returns the result."""
     kw = _options_kwargs(options, "projective")
+    if visible is not None:
+        kw["visible"] = visible
     out = refine_projective(u, result.P, result.X, **kw)
     result.P = out.P
     result.X = out.X
     result.depths = numpy.einsum("mk,kn->mn", out.P[:, 2, :], out.X)
-    result.sigma_hat = projective_sigma_hat(u, out.P, out.X)
+    result.sigma_hat = projective_sigma_hat(u, out.P, out.X, visible)
     return result

@@ -64,8 +64,10 @@ motion                "general", "planar", "linear" or "rotation" (translation n
 method                the method used ("general", "linear", "linear_motion", ...)
 singular_values (3,)  s1 >= s2 >= s3 of H D W at the last iteration
 iterations, converged outer iterations run, whether the tolerance was met
-residual              RMS re-projection distance in normalised units over frames 1..nf-1
-                      (subsfm.reprojection_rms, the C report's field), also after refine=True
+residual              RMS re-projection distance in normalised units over frames 1..nf-1:
+                      the C report's field (subsfm_sb_report.residual); after refine=True
+                      subsfm_reprojection_rms of the R, T, Z returned (the same definition,
+                      computed by the library: subsfm.reprojection_rms)
 noise_level           the noise level detection used (normalised units; 0 if none)
 status                the C status: 0 ok, 1 ROTATION_ONLY, 2 NOT_CONVERGED
 far_points            points whose inverse depth sits at the floor (no parallax within the
@@ -108,8 +110,9 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     refine=True: then minimise the re-projection error from the answer
     (subsfm.refine; the planar model with its normal for planar motion; the
     same mean depth), refine_options a dict of refine() keyword arguments;
-    residual is then the refined solution's (same definition). Not applied to
-    motion "rotation".
+    residual is then the library's measure of the refined R, T, Z (the same
+    definition as the report's). Not applied to motion "rotation" nor with
+    robust= or visible= (their C solve ends with the refinement already).
     select (motion and method "auto"): the default solve, every motion type fitted and
     the model chosen by its re-projection fit (subsfm_sb_solve); False: the paper's
     detection. refine_iterations: the default solve's refinement steps (0: the bare
