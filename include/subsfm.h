@@ -1356,15 +1356,20 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * sizeof ws as the workspace size. The query is the exact figure; these
  * bounds hold for every option set the name says, on every platform and
  * LAPACK build (the library's LAPACK workspace lengths are its own closed
- * forms, not LAPACK's lwork answers). Each is a polynomial in the sizes
- * whose coefficients cover the layout's terms (doubles of 8 bytes, 7% and a
- * constant of margin); tests/c/test_workspace.c checks bound >= query over a
- * grid of sizes and every method on x86-64, i386, armhf and arm64. Arguments
+ * forms, not LAPACK's lwork answers). Each is derived, not fitted: the sum of
+ * its layout function's carves, one SUBSFM_WS_* term per region rounded up to
+ * SUBSFM_WORKSPACE_ALIGNMENT as the arena does (docs/workspace.md names the
+ * layout function and region of every term); tests/c/test_workspace.c checks
+ * bound >= query over a grid of sizes and every method on x86-64, i386,
+ * armhf and arm64, and bound <= 1.25 x the largest query. Arguments
  * are evaluated more than once and must be constants for a static array;
  * the products are size_t (a 32-bit size_t wraps above 4 GiB, where no
  * static array fits anyway). README "Firmware" tabulates typical windows. */
 
-/* subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, or motion
+/* (The four small-baseline bounds below are still polynomials fitted to the
+ * queries with a margin; their derivation follows the small-baseline layout's
+ * restructure: docs/workspace.md.)
+ * subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, or motion
  * GENERAL or LINEAR (no planar method can run): O(np nf). */
 #define SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ((size_t)8 * ((size_t)10 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)69 * (size_t)(np) + (size_t)21 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)4348))
 /* The planar methods (SINGLE_B .. HYBRID, INTERSECTION included, and AUTO
@@ -1385,20 +1390,90 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * tracks, their fits and cameras, O(nf np). */
 #define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_SB_WORKSPACE_MAX(nf, np) + (size_t)8 * ((size_t)5 * (size_t)(nf) * (size_t)(np) + (size_t)36 * (size_t)(nf) + (size_t)7 * (size_t)(np) + (size_t)200))
 
-/* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the
- * default is SUBSFM_PROJ_ACCEL_DEFAULT), any depths: O((26 + 4 k) m n). */
-#define SUBSFM_PROJ_WORKSPACE_MAX(m, n, k) ((size_t)8 * ((size_t)(26 + 4 * (k)) * (size_t)(m) * (size_t)(n) + (size_t)11 * (size_t)(n) + (size_t)36 * (size_t)(k) + (size_t)3496))
-/* subsfm_proj_solve(), dual form (n <= SUBSFM_PROJ_DUAL_MAX_POINTS): O(n^2 + m n). */
-#define SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)4 * (size_t)(n) * (size_t)(n) + (size_t)38 * (size_t)(m) * (size_t)(n) + (size_t)69 * (size_t)(n) + (size_t)(m) * (size_t)(m) + (size_t)13 * (size_t)(m) + (size_t)1117))
-/* subsfm_proj_stream_state_size() for n points and `capacity` frames. */
-#define SUBSFM_PROJ_STREAM_STATE_MAX(n, capacity) ((size_t)8 * ((size_t)29 * (size_t)(capacity) * (size_t)(n) + (size_t)15 * (size_t)(n) + (size_t)3396))
-/* subsfm_proj_visible_workspace_size(), any acceleration depth and mask. */
-#define SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)22 * (size_t)(m) * (size_t)(n) + (size_t)15 * (size_t)(n) + (size_t)5 * (size_t)(m) + (size_t)2314))
+/* -- the pieces: one term per sf_arena carve, rounded up as the arena does
+ * (docs/workspace.md gives the layout functions term by term) -------------- */
+#define SUBSFM_WS_ALIGN(bytes) (((size_t)(bytes) + (size_t)(SUBSFM_WORKSPACE_ALIGNMENT - 1)) / (size_t)SUBSFM_WORKSPACE_ALIGNMENT * (size_t)SUBSFM_WORKSPACE_ALIGNMENT)
+#define SUBSFM_WS_D(count) SUBSFM_WS_ALIGN((size_t)(count) * sizeof(double))
+#define SUBSFM_WS_I(count) SUBSFM_WS_ALIGN((size_t)(count) * sizeof(int))
+#define SUBSFM_WS_Z(count) SUBSFM_WS_ALIGN((size_t)(count) * sizeof(size_t))
+#define SUBSFM_WS_MAX(a, b) ((a) > (b) ? (a) : (b))
+#define SUBSFM_WS_MIN(a, b) ((a) < (b) ? (a) : (b))
+#define SUBSFM_WS_MN(m, n) ((size_t)(m) * (size_t)(n))
 
-/* subsfm_refine_solve() and subsfm_refine_solve_visible(), planar or not. */
-#define SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)36 * (size_t)(np) * (size_t)(nf) + (size_t)41 * (size_t)(np) + (size_t)62 * (size_t)(nf) * (size_t)(nf) + (size_t)480 * (size_t)(nf) + (size_t)300))
-/* subsfm_refine_projective_solve(), and subsfm_refine_projective_solve_visible() with any mask. */
-#define SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n) ((size_t)8 * ((size_t)(n) * (size_t)(m) * (size_t)(m) + (size_t)105 * (size_t)(m) * (size_t)(n) + (size_t)259 * (size_t)(m) * (size_t)(m) + (size_t)672 * (size_t)(m) + (size_t)4279))
+/* projective: the depth update's scratch (proj_depth.c, sf_proj_depth_layout):
+ * G n x 12, h n, v n x 3, core/dlr.c's M 12 x 12, ev 12 and 12 x 12 eigensolver 34 * 12 */
+#define SUBSFM_WS_PROJ_DEPTH(n) (SUBSFM_WS_D(12 * (size_t)(n)) + SUBSFM_WS_D(n) + SUBSFM_WS_D(3 * (size_t)(n)) + SUBSFM_WS_D(144) + SUBSFM_WS_D(12) + SUBSFM_WS_D(408))
+/* the Gram matrix of the n x c stack's smaller side k = min(n, c)
+ * (proj_gram.c, sf_proj_gram_layout): G k x k, 5 values, Z k x 5, C 4 c,
+ * the eigensolver's 38 k doubles and 10 k ints, isuppz 10 */
+#define SUBSFM_WS_PROJ_GRAM_K(k, c) (SUBSFM_WS_D((size_t)(k) * (size_t)(k)) + SUBSFM_WS_D(5) + SUBSFM_WS_D(5 * (size_t)(k)) + SUBSFM_WS_D(4 * (size_t)(c)) + SUBSFM_WS_D(38 * (size_t)(k)) + SUBSFM_WS_I(10 * (size_t)(k)) + SUBSFM_WS_I(10))
+#define SUBSFM_WS_PROJ_GRAM(n, c) SUBSFM_WS_PROJ_GRAM_K(SUBSFM_WS_MIN((size_t)(n), (size_t)(c)), c)
+/* both forms of subsfm_proj_solve (proj_solve.c, solve_layout_compute): B and
+ * Wt 3 m n, lam and lam_new m n, E 4 n, hist `it` (max_iterations), Pw 12 m,
+ * idx n ints, the depth scratch, mu m */
+#define SUBSFM_WS_PROJ_COMMON(m, n, it) (2 * SUBSFM_WS_D(3 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + SUBSFM_WS_D(4 * (size_t)(n)) + SUBSFM_WS_D(it) + SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_I(n) + SUBSFM_WS_PROJ_DEPTH(n) + SUBSFM_WS_D(m))
+/* Anderson acceleration of depth k > 0 (core/anderson.c, sf_anderson_layout
+ * with the least-squares solver; then proj_solve.c's x_prev): rings f and g
+ * of (k + 1) m n, A of m n k, rhs m n, the m n x k least squares' 33 k,
+ * x_prev m n */
+#define SUBSFM_WS_PROJ_ACCEL(m, n, k) ((k) > 0 ? 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n) * ((size_t)(k) + 1)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n) * (size_t)(k)) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + SUBSFM_WS_D(33 * (size_t)(k)) : (size_t)0)
+/* robust = 1 (proj_robust.c, robust_layout_compute, the total rounded up to
+ * 64): u_sub 2 m n, P_hyp and P_best 12 m, X_sub 4 n, dep_sub m n, r and
+ * sorted n, pick n ints, two n-byte flag arrays */
+#define SUBSFM_WS_PROJ_ROBUST(m, n) ((SUBSFM_WS_D(2 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_D(4 * (size_t)(n)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(n) + SUBSFM_WS_I(n) + 2 * SUBSFM_WS_ALIGN(n) + 63) / 64 * 64)
+
+/* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the
+ * default is SUBSFM_PROJ_ACCEL_DEFAULT), any depths, robust or not,
+ * max_iterations <= it: the stack's Gram matrix and a 1-double LAPACK slot
+ * besides the common part. The _MAX form: max_iterations <= 200 (the
+ * default). */
+#define SUBSFM_PROJ_WORKSPACE_MAX_ITER(m, n, k, it) (SUBSFM_WS_PROJ_COMMON(m, n, it) + SUBSFM_WS_PROJ_GRAM(n, 3 * (size_t)(m)) + SUBSFM_WS_D(1) + SUBSFM_WS_PROJ_ACCEL(m, n, k) + SUBSFM_WS_PROJ_ROBUST(m, n))
+#define SUBSFM_PROJ_WORKSPACE_MAX(m, n, k) SUBSFM_PROJ_WORKSPACE_MAX_ITER(m, n, k, 200)
+/* subsfm_proj_solve(), dual form (n <= SUBSFM_PROJ_DUAL_MAX_POINTS),
+ * acceleration depth k, max_iterations <= it: three n x n matrices, n
+ * eigenvalues, the n x n eigensolver's 34 n. The 2-argument form: any
+ * depth (k = SUBSFM_PROJ_ACCEL_MAX_DEPTH), max_iterations <= 200. */
+#define SUBSFM_PROJ_DUAL_WORKSPACE_MAX_ITER(m, n, k, it) (SUBSFM_WS_PROJ_COMMON(m, n, it) + 3 * SUBSFM_WS_D(SUBSFM_WS_MN(n, n)) + SUBSFM_WS_D(n) + SUBSFM_WS_D(34 * (size_t)(n)) + SUBSFM_WS_PROJ_ACCEL(m, n, k))
+#define SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n) SUBSFM_PROJ_DUAL_WORKSPACE_MAX_ITER(m, n, SUBSFM_PROJ_ACCEL_MAX_DEPTH, 200)
+/* subsfm_proj_stream_state_size() for n points and `capacity` frames c
+ * (proj_stream.c, stream_layout_compute): the 104-byte header, u 2 c n, B and
+ * Wt 3 c n, lam, lam_out, lam_new, lam_prev, lam_eval c n, E and E_new 4 n,
+ * P and P_new 12 c, trace 2 c, mu, mu_out, mu_new, mu_out_new c, idx n ints,
+ * the depth scratch, the Gram matrix of min(n, 3 c) (its C 12 c). */
+#define SUBSFM_PROJ_STREAM_STATE_MAX(n, capacity) (SUBSFM_WS_ALIGN(104) + SUBSFM_WS_D(2 * SUBSFM_WS_MN(capacity, n)) + 2 * SUBSFM_WS_D(3 * SUBSFM_WS_MN(capacity, n)) + 5 * SUBSFM_WS_D(SUBSFM_WS_MN(capacity, n)) + 2 * SUBSFM_WS_D(4 * (size_t)(n)) + 2 * SUBSFM_WS_D(12 * (size_t)(capacity)) + SUBSFM_WS_D(2 * (size_t)(capacity)) + 4 * SUBSFM_WS_D(capacity) + SUBSFM_WS_I(n) + SUBSFM_WS_PROJ_DEPTH(n) + SUBSFM_WS_PROJ_GRAM(n, 3 * (size_t)(capacity)))
+/* subsfm_proj_visible_workspace_size(), any acceleration depth and mask,
+ * max_iterations <= it (proj_visible.c, visible_layout_compute): index lists
+ * m + 1, 3 x m n, n + 1 ints, uv 2 m n, Bu, Q, Wt 3 m n, lam and lam_new m n,
+ * E and Fi 4 n, A and Pw 12 m, mu m, hist `it`, the depth scratch, the Gram
+ * matrix. The _MAX form: max_iterations <= 200. */
+#define SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX_ITER(m, n, it) (SUBSFM_WS_I((size_t)(m) + 1) + 3 * SUBSFM_WS_I(SUBSFM_WS_MN(m, n)) + SUBSFM_WS_I((size_t)(n) + 1) + SUBSFM_WS_D(2 * SUBSFM_WS_MN(m, n)) + 3 * SUBSFM_WS_D(3 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(4 * (size_t)(n)) + 2 * SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_D(m) + SUBSFM_WS_D(it) + SUBSFM_WS_PROJ_DEPTH(n) + SUBSFM_WS_PROJ_GRAM(n, 3 * (size_t)(m)))
+#define SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n) SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX_ITER(m, n, 200)
+
+/* refinement: the observation lists (tracks.c, sf_lm_obs_layout) of np points
+ * and nobs observations: np + 1 size_t, nobs ints */
+#define SUBSFM_WS_REFINE_OBS(np, nobs) (SUBSFM_WS_Z((size_t)(np) + 1) + SUBSFM_WS_I(nobs))
+/* the Levenberg-Marquardt engine (lm.c, sf_lm_layout) for nf cameras of nnz
+ * slots, np points, nobs observations, nc camera unknowns, a state of
+ * `state` doubles: two states, r and r_new 2 nobs, weight nobs, Jc 2 nobs
+ * nnz, Jp and G 6 nobs, V and L 9 np, gp Dp h dp 3 np, four nf nnz, the
+ * block triangle nf (nf + 1) nnz^2 / 2, Ub nf nnz^2, the panel 48 nc
+ * (3 x SF_LM_PANEL_POINTS 16), S nc^2, five nc, free_cam nf ints */
+#define SUBSFM_WS_REFINE_LM(nf, np, nobs, nc, nnz, state) (2 * SUBSFM_WS_D(state) + 2 * SUBSFM_WS_D(2 * (size_t)(nobs)) + SUBSFM_WS_D(nobs) + SUBSFM_WS_D(2 * (size_t)(nobs) * (size_t)(nnz)) + 2 * SUBSFM_WS_D(6 * (size_t)(nobs)) + 2 * SUBSFM_WS_D(9 * (size_t)(np)) + 4 * SUBSFM_WS_D(3 * (size_t)(np)) + 4 * SUBSFM_WS_D((size_t)(nf) * (size_t)(nnz)) + SUBSFM_WS_D((size_t)(nf) * ((size_t)(nf) + 1) * (size_t)(nnz) * (size_t)(nnz) / 2) + SUBSFM_WS_D((size_t)(nf) * (size_t)(nnz) * (size_t)(nnz)) + SUBSFM_WS_D(48 * (size_t)(nc)) + SUBSFM_WS_D((size_t)(nc) * (size_t)(nc)) + 5 * SUBSFM_WS_D(nc) + SUBSFM_WS_I(nf))
+/* the calibrated problem (calibrated.c, calibrated_layout) with nnz slots
+ * and nc camera unknowns: cam_index nf nnz ints, order np ints, the 3 x 3
+ * eigensolver's 102 + 12, RQ and RQE 9 nf, the dense observation lists, the
+ * engine with a state of 14 nf + 3 np + 9 */
+#define SUBSFM_WS_REFINE_CALIBRATED(nf, np, nnz, nc) (SUBSFM_WS_I((size_t)(nf) * (size_t)(nnz)) + SUBSFM_WS_I(np) + SUBSFM_WS_D(114) + 2 * SUBSFM_WS_D(9 * (size_t)(nf)) + SUBSFM_WS_REFINE_OBS(np, SUBSFM_WS_MN(nf, np)) + SUBSFM_WS_REFINE_LM(nf, np, SUBSFM_WS_MN(nf, np), nc, nnz, 14 * (size_t)(nf) + 3 * (size_t)(np) + 9))
+
+/* subsfm_refine_solve() and subsfm_refine_solve_visible(), planar (8 slots,
+ * 5 nf - 4 unknowns) or not (6 slots, 6 nf - 7 unknowns), any mask. */
+#define SUBSFM_REFINE_WORKSPACE_MAX(nf, np) SUBSFM_WS_MAX(SUBSFM_WS_REFINE_CALIBRATED(nf, np, 6, 6 * (size_t)(nf) - 7), SUBSFM_WS_REFINE_CALIBRATED(nf, np, 8, 5 * (size_t)(nf) - 4))
+/* subsfm_refine_projective_solve(), and subsfm_refine_projective_solve_visible()
+ * with any mask (projective.c, sf_proj_layout): cam_index 12 m, order n, expP
+ * m, expX n ints, BP 132 m, BX 12 n, the gauge's 12 x 5, Q 144, tau 5, the
+ * gauge QR's 4544 (dormqr: 12 x 32 + 4160), the dense observation lists, the
+ * engine with 12 slots, 11 m - 15 unknowns and a state of 12 m + 4 n. */
+#define SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n) (SUBSFM_WS_I(12 * (size_t)(m)) + 2 * SUBSFM_WS_I(n) + SUBSFM_WS_I(m) + SUBSFM_WS_D(132 * (size_t)(m)) + SUBSFM_WS_D(12 * (size_t)(n)) + SUBSFM_WS_D(60) + SUBSFM_WS_D(144) + SUBSFM_WS_D(5) + SUBSFM_WS_D(4544) + SUBSFM_WS_REFINE_OBS(n, SUBSFM_WS_MN(m, n)) + SUBSFM_WS_REFINE_LM(m, n, SUBSFM_WS_MN(m, n), 11 * (size_t)(m) - 15, 12, 12 * (size_t)(m) + 4 * (size_t)(n)))
 
 /* ==== end workspace bounds ================================================= */
 

@@ -73,40 +73,91 @@ START_TEST(small_baseline_bounds_cover_every_method)
 }
 END_TEST
 
+/* A derived bound is the layout's own sum: >= every query of its option
+ * set, and not loose beyond TIGHT times the largest of them (a term counted
+ * twice or a wrong power of a size fails here, docs/workspace.md). */
+#define TIGHT 1.25
+static void check_tight(const char *what, int a, int b, int k, size_t largest, size_t bound)
+{
+    ck_assert_msg(largest > 0, "%s %d %d %d: no query answered", what, a, b, k);
+    ck_assert_msg((double)bound <= TIGHT * (double)largest, "%s %d %d %d: bound %zu > %.2f x the largest "
+                  "query %zu: the derivation is off", what, a, b, k, bound, TIGHT, largest);
+}
+
+static size_t max_size(size_t a, size_t b) { return a > b ? a : b; }
+
+/* subsfm_proj_solve (primal, robust or not; dual) and the visible form at
+ * depth k: each bound >= each query, and tight against the largest */
+static int check_projective_depth(int m, int n, int k)
+{
+    subsfm_proj_options o;
+    size_t q = 0, primal = 0, dual = 0, visible = 0;
+    const size_t primal_bound = SUBSFM_PROJ_WORKSPACE_MAX(m, n, k);
+    const size_t dual_bound = SUBSFM_PROJ_DUAL_WORKSPACE_MAX_ITER(m, n, k, 200);
+    const size_t visible_bound = SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n);
+    int depths, checked = 0;
+    for (depths = SUBSFM_PROJ_DEPTHS_BALANCED; depths <= SUBSFM_PROJ_DEPTHS_KINETIC; ++depths) {
+        subsfm_proj_options_init(&o);
+        o.acceleration = k;
+        o.depths = depths;
+        for (o.robust = 0; o.robust <= 1; ++o.robust) {
+            if (subsfm_proj_workspace_size(&q, m, n, &o) != SUBSFM_OK) continue;
+            ck_assert_msg(q <= primal_bound, "proj m %d n %d k %d depths %d robust %d: query %zu > bound %zu", m,
+                          n, k, depths, o.robust, q, primal_bound);
+            primal = max_size(primal, q);
+            ++checked;
+        }
+        o.robust = 0;
+        if (depths != SUBSFM_PROJ_DEPTHS_KINETIC && subsfm_proj_visible_workspace_size(&q, m, n, &o) == SUBSFM_OK) {
+            ck_assert_msg(q <= visible_bound, "proj visible m %d n %d k %d: %zu > %zu", m, n, k, q, visible_bound);
+            visible = max_size(visible, q);
+        }
+        if (depths == SUBSFM_PROJ_DEPTHS_KINETIC || n > SUBSFM_PROJ_DUAL_MAX_POINTS) continue;
+        o.dual = 1;
+        if (subsfm_proj_workspace_size(&q, m, n, &o) != SUBSFM_OK) continue;
+        ck_assert_msg(q <= dual_bound, "dual m %d n %d k %d: query %zu > bound %zu", m, n, k, q, dual_bound);
+        ck_assert_msg(q <= SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n), "dual m %d n %d k %d: query %zu > any-depth "
+                      "bound %zu", m, n, k, q, SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n));
+        dual = max_size(dual, q);
+    }
+    if (primal) check_tight("proj", m, n, k, primal, primal_bound);
+    if (dual) check_tight("dual", m, n, k, dual, dual_bound);
+    if (dual && k == SUBSFM_PROJ_ACCEL_MAX_DEPTH) check_tight("dual any depth", m, n, k, dual, SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n));
+    if (visible && k == 0) check_tight("proj visible", m, n, k, visible, visible_bound);
+    return checked;
+}
+
 START_TEST(projective_bounds_cover_every_form)
 {
     subsfm_proj_options o;
-    int a, b, k, depths, checked = 0;
+    int a, b, k, checked = 0;
     for (a = 0; a < COUNT(MS); ++a)
         for (b = 0; b < COUNT(NS); ++b) {
             const int m = MS[a], n = NS[b];
             size_t q = 0;
             if (!fits(8.0 * (60.0 * m * n + 4.0 * n * n + 1e4))) continue;
-            for (k = 0; k <= SUBSFM_PROJ_ACCEL_MAX_DEPTH; ++k)
-                for (depths = SUBSFM_PROJ_DEPTHS_BALANCED; depths <= SUBSFM_PROJ_DEPTHS_KINETIC; ++depths) {
-                    subsfm_proj_options_init(&o);
-                    o.acceleration = k;
-                    o.depths = depths;
-                    if (subsfm_proj_workspace_size(&q, m, n, &o) != SUBSFM_OK) continue;
-                    ck_assert_msg(q <= SUBSFM_PROJ_WORKSPACE_MAX(m, n, k), "proj m %d n %d k %d depths %d: "
-                                  "query %zu > bound %zu", m, n, k, depths, q, SUBSFM_PROJ_WORKSPACE_MAX(m, n, k));
-                    ++checked;
-                    if (depths != SUBSFM_PROJ_DEPTHS_KINETIC &&
-                        subsfm_proj_visible_workspace_size(&q, m, n, &o) == SUBSFM_OK)
-                        ck_assert_msg(q <= SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n), "proj visible m %d n %d "
-                                      "k %d: %zu > %zu", m, n, k, q, SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX(m, n));
-                    if (depths == SUBSFM_PROJ_DEPTHS_KINETIC || n > SUBSFM_PROJ_DUAL_MAX_POINTS) continue;
-                    o.dual = 1;
-                    if (subsfm_proj_workspace_size(&q, m, n, &o) != SUBSFM_OK) continue;
-                    ck_assert_msg(q <= SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n), "dual m %d n %d: query %zu > "
-                                  "bound %zu", m, n, q, SUBSFM_PROJ_DUAL_WORKSPACE_MAX(m, n));
-                }
+            for (k = 0; k <= SUBSFM_PROJ_ACCEL_MAX_DEPTH; ++k) checked += check_projective_depth(m, n, k);
             if (subsfm_proj_stream_state_size(&q, n, m) == SUBSFM_OK) {
                 ck_assert_msg(q <= SUBSFM_PROJ_STREAM_STATE_MAX(n, m), "stream n %d capacity %d: %zu > %zu",
                               n, m, q, SUBSFM_PROJ_STREAM_STATE_MAX(n, m));
+                check_tight("stream", n, m, 0, q, SUBSFM_PROJ_STREAM_STATE_MAX(n, m));
                 ++checked;
             }
         }
+    /* max_iterations beyond the default: the _ITER forms */
+    subsfm_proj_options_init(&o);
+    o.max_iterations = 5000;
+    {
+        size_t q = 0;
+        ck_assert_int_eq(subsfm_proj_workspace_size(&q, 10, 50, &o), SUBSFM_OK);
+        ck_assert_uint_gt(q, SUBSFM_PROJ_WORKSPACE_MAX(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT));
+        ck_assert_uint_le(q, SUBSFM_PROJ_WORKSPACE_MAX_ITER(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT, 5000));
+        ck_assert_int_eq(subsfm_proj_visible_workspace_size(&q, 10, 50, &o), SUBSFM_OK);
+        ck_assert_uint_le(q, SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX_ITER(10, 50, 5000));
+        o.dual = 1;
+        ck_assert_int_eq(subsfm_proj_workspace_size(&q, 10, 50, &o), SUBSFM_OK);
+        ck_assert_uint_le(q, SUBSFM_PROJ_DUAL_WORKSPACE_MAX_ITER(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT, 5000));
+    }
     ck_assert_int_gt(checked, 1000);
 }
 END_TEST
@@ -119,23 +170,27 @@ START_TEST(refine_bounds_cover_both_problems)
     for (a = 0; a < COUNT(NFS); ++a)
         for (b = 0; b < COUNT(NPS); ++b) {
             const int nf = NFS[a], np = NPS[b];
+            const size_t bound = SUBSFM_REFINE_WORKSPACE_MAX(nf, np);
+            size_t largest = 0;
             if (!fits(8.0 * (64.0 * np * nf + 77.0 * nf * nf + 1e4))) continue;
             for (planar = 0; planar <= 1; ++planar) {
                 subsfm_refine_options_init(&o);
                 o.planar = planar;
                 if (subsfm_refine_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
-                ck_assert_msg(q <= SUBSFM_REFINE_WORKSPACE_MAX(nf, np), "refine planar %d nf %d np %d: "
-                              "%zu > %zu", planar, nf, np, q, SUBSFM_REFINE_WORKSPACE_MAX(nf, np));
+                ck_assert_msg(q <= bound, "refine planar %d nf %d np %d: %zu > %zu", planar, nf, np, q, bound);
+                largest = max_size(largest, q);
                 ++checked;
             }
+            if (largest) check_tight("refine", nf, np, 0, largest, bound);
         }
     for (a = 0; a < COUNT(MS); ++a)
         for (b = 0; b < COUNT(NS); ++b) {
             const int m = MS[a], n = NS[b];
+            const size_t bound = SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n);
             if (!fits(8.0 * ((double)n * m * m + 105.0 * m * n + 259.0 * m * m + 1e4))) continue;
             if (subsfm_refine_projective_workspace_size(&q, m, n, NULL) != SUBSFM_OK) continue;
-            ck_assert_msg(q <= SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n), "refine projective m %d n %d: "
-                          "%zu > %zu", m, n, q, SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX(m, n));
+            ck_assert_msg(q <= bound, "refine projective m %d n %d: %zu > %zu", m, n, q, bound);
+            check_tight("refine projective", m, n, 0, q, bound);
             ++checked;
         }
     ck_assert_int_gt(checked, 300);
