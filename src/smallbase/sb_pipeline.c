@@ -21,7 +21,17 @@
 
 #define PIPE_DEFAULT_ROUNDS 10   /* alternation rounds of the linear and rotation fits */
 #define PIPE_MAX_COORDINATE 1e4  /* as subsfm_sb_solve: a ray at 90 degrees */
-#define PIPE_S2_FLOOR 1e-24      /* noise variance floor (noise-free data) */
+/* Noise variance floor (noise-free data). It must sit well above the rounding
+ * level of the candidates' fits, so that their residual terms e_p / s2 stay far
+ * below PIPE_GRIC_TIE and a tie is decided by the rule, not by rounding:
+ * noise-free fits after PIPE_SCOUT_STEPS steps cost 4e-27 .. 4e-21 (the 12
+ * windows of test_smallbase_select's noise_free case, x86-64), so at 1e-16
+ * all residual terms sum to < 4e-5; at 1e-24 they reached 0.004 .. 3600, and
+ * the planar-against-general difference of the 4-frame planar window (one
+ * parameter apart) less log(2 nf np) was 1.9e-6 on x86-64 and above the 1e-3
+ * band on arm64 (FMA rounding: general chosen); at 1e-16 it is -1.8e-15.
+ * 1e-16 is sigma 1e-8 in normalised units, 1e-5 px at f = 1000 px. */
+#define PIPE_S2_FLOOR 1e-16
 #define PIPE_GRIC_TIE 1e-3       /* GRIC differences this small are ties (rounding) */
 #define PIPE_HYBRID_MAX_POINTS 60 /* planar start by HYBRID up to this many points */
 #define PIPE_SCOUT_STEPS 4        /* refinement steps of every start before the best goes on */
