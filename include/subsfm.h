@@ -47,6 +47,15 @@
  *   with concurrent callers, pin it to one thread (OPENBLAS_NUM_THREADS=1 or
  *   openblas_set_num_threads(1) before the first call, or link the serial
  *   libopenblas); README, Determinism and threads.
+ * Documentation.  Every function's comment has one form: first what it
+ *   computes (the paper's equation numbers where it has them), then one
+ *   "@param name" line per parameter, saying in, out or in/out, the shape of
+ *   an array (x[nf][np][2]), when it may be NULL and who owns it (every
+ *   pointer is caller-owned and not kept after the call unless the line says
+ *   so; inputs are never modified), then "@return" and the statuses it can
+ *   return with their causes (SUBSFM_ERR_INTERNAL left out, see below), then
+ *   "Cost" in the sizes. Struct fields carry their range and (default). What
+ *   was measured (rates, timings, typical sizes) is in docs/, not here.
  */
 #ifndef SUBSFM_H
 #define SUBSFM_H
@@ -105,14 +114,18 @@ typedef enum subsfm_status {
  * means a broken internal invariant, never a property of the input); the
  * per-function status lists below leave it out. */
 
-/** Text naming a status code: a static string, never NULL. Unknown codes get
- *  "unknown subsfm status". */
+/** Text naming a status code.
+ *  @param status  any int (a subsfm_status or not)
+ *  @return a static string, never NULL: "unknown subsfm status" for a code
+ *  that is not a subsfm_status. Cost O(1). */
 SUBSFM_API const char *subsfm_status_string(int status);
 
-/** SUBSFM_VERSION_NUMBER of the library actually linked. */
+/** The version of the library actually linked.
+ *  @return its SUBSFM_VERSION_NUMBER (MAJOR*10000 + MINOR*100 + PATCH). Cost O(1). */
 SUBSFM_API int subsfm_version_number(void);
 
-/** "MAJOR.MINOR.PATCH" of the library actually linked: a static string. */
+/** The version of the library actually linked, as text.
+ *  @return "MAJOR.MINOR.PATCH", a static string. Cost O(1). */
 SUBSFM_API const char *subsfm_version_string(void);
 
 /* ==== eval: error measures and scene generators ============================ */
@@ -136,16 +149,20 @@ typedef enum subsfm_motion {
 /** Rotation error: the angle of R_true R_est^T in degrees, in [0, 180]; the
  *  paper's acos((trace(R_true R_est^T) - 1) / 2).
  *  @param err_deg  out: the angle
- *  @param R_true   [3][3] true rotation; R_est [3][3] estimate
- *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_NONFINITE. */
+ *  @param R_true   in [3][3]: the true rotation
+ *  @param R_est    in [3][3]: the estimate
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_NONFINITE. Cost O(1). */
 SUBSFM_API subsfm_status subsfm_rotation_error(double *err_deg, const double *R_true,
                                                const double *R_est);
 
-/** Mean rotation error over frames 1..nf-1 (frame 0 is the identity in both
- *  and is not read).
- *  @param R_true, R_est  [nf][3][3]
+/** Mean rotation error (subsfm_rotation_error) over frames 1..nf-1 (frame 0
+ *  is the identity in both and is not read).
+ *  @param mean_deg  out: the mean angle in degrees
+ *  @param R_true    in [nf][3][3]: the true rotations
+ *  @param R_est     in [nf][3][3]: the estimates
+ *  @param nf        frames, >= 2
  *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (nf < 2),
- *  SUBSFM_ERR_NONFINITE. */
+ *  SUBSFM_ERR_NONFINITE. Cost O(nf). */
 SUBSFM_API subsfm_status subsfm_rotation_error_mean(double *mean_deg, const double *R_true,
                                                     const double *R_est, int nf);
 
@@ -153,28 +170,45 @@ SUBSFM_API subsfm_status subsfm_rotation_error_mean(double *mean_deg, const doub
  *  paper's acos(a.b / (|a| |b|)), computed as 2 atan2(|u - v|, |u + v|) for
  *  the unit vectors u, v. Not invariant to sign: v and -v are 180 degrees
  *  apart. Any finite scale works (no overflow or underflow in the norms).
+ *  @param err_deg  out: the angle
+ *  @param v_true   in [n]: the true vector
+ *  @param v_est    in [n]: the estimate
+ *  @param n        their length, >= 1
  *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (n = 0),
- *  SUBSFM_ERR_NONFINITE, SUBSFM_ERR_DEGENERATE (a zero vector). */
+ *  SUBSFM_ERR_NONFINITE, SUBSFM_ERR_DEGENERATE (a zero vector). Cost O(n). */
 SUBSFM_API subsfm_status subsfm_vector_angle_error(double *err_deg, const double *v_true,
                                                    const double *v_est, size_t n);
 
 /** Translation error: the angle between the stacked translations of frames
  *  1..nf-1 (a vector of 3(nf-1) entries), which is invariant to the global
- *  scale but not to its sign. T_true[nf][3], T_est[nf][3] (row 0 not read).
- *  Statuses as subsfm_vector_angle_error; nf < 2 gives SUBSFM_ERR_BAD_SIZE. */
+ *  scale but not to its sign.
+ *  @param err_deg  out: the angle in degrees
+ *  @param T_true   in [nf][3]: the true camera centres (row 0 not read)
+ *  @param T_est    in [nf][3]: the estimates (row 0 not read)
+ *  @param nf       frames, >= 2
+ *  @return the statuses of subsfm_vector_angle_error(); nf < 2 gives
+ *  SUBSFM_ERR_BAD_SIZE. Cost O(nf). */
 SUBSFM_API subsfm_status subsfm_translation_error(double *err_deg, const double *T_true,
                                                   const double *T_est, int nf);
 
-/** Depth error: the angle between Z_true[np] and Z_est[np] (not sign
- *  invariant: depths of the wrong sign are a 180 degree error). Statuses as
- *  subsfm_vector_angle_error; np < 1 gives SUBSFM_ERR_BAD_SIZE. */
+/** Depth error: the angle between the depth vectors (not sign invariant:
+ *  depths of the wrong sign are a 180 degree error).
+ *  @param err_deg  out: the angle in degrees
+ *  @param Z_true   in [np]: the true depths
+ *  @param Z_est    in [np]: the estimates
+ *  @param np       points, >= 1
+ *  @return the statuses of subsfm_vector_angle_error(); np < 1 gives
+ *  SUBSFM_ERR_BAD_SIZE. Cost O(np). */
 SUBSFM_API subsfm_status subsfm_depth_error(double *err_deg, const double *Z_true,
                                             const double *Z_est, int np);
 
 /** Plane-normal error, invariant to the sign of either normal: the angle in
- *  [0, 90] degrees between the lines spanned by n_true[3] and n_est[3].
+ *  [0, 90] degrees between the lines spanned by the two normals.
+ *  @param err_deg  out: the angle in degrees
+ *  @param n_true   in [3]: the true normal, any length > 0
+ *  @param n_est    in [3]: the estimate, any length > 0
  *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_NONFINITE,
- *  SUBSFM_ERR_DEGENERATE (a zero vector). */
+ *  SUBSFM_ERR_DEGENERATE (a zero vector). Cost O(1). */
 SUBSFM_API subsfm_status subsfm_normal_error(double *err_deg, const double *n_true,
                                              const double *n_est);
 
@@ -184,11 +218,13 @@ SUBSFM_API subsfm_status subsfm_normal_error(double *err_deg, const double *n_tr
  *  entries of frames 1..nf-1 (frame 0 holds the rays). The figure
  *  subsfm_sb_report.residual reports, for any (R, T, Z), e.g. a refined one.
  *  @param rms      out: the RMS distance (written only on SUBSFM_OK)
- *  @param x        [nf][np][2] normalised image coordinates
- *  @param visible  [nf][np] 1 = observed, 0 = not (never read then), or NULL for
- *                  every entry; frame 0 must observe every point
- *  @param R        [nf][3][3] rotations; T [nf][3] camera centres in frame-0
- *                  coordinates (row 0 not read); Z [np] depths in frame 0
+ *  @param x        in [nf][np][2]: normalised image coordinates
+ *  @param visible  in [nf][np]: 1 = observed, 0 = not (x never read then), or
+ *                  NULL for every entry; frame 0 must observe every point
+ *  @param R        in [nf][3][3]: rotations
+ *  @param T        in [nf][3]: camera centres in frame-0 coordinates (row 0 not read)
+ *  @param Z        in [np]: depths in frame 0
+ *  @param nf, np   frames (>= 2) and points (>= 1)
  *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (nf < 2,
  *  np < 1, no observed entry past frame 0), SUBSFM_ERR_SIZE_OVERFLOW,
  *  SUBSFM_ERR_BAD_OPTION (a mask entry not 0 or 1, or 0 in frame 0),
@@ -210,9 +246,10 @@ SUBSFM_API subsfm_status subsfm_reprojection_rms(double *rms, const double *x,
  *  sqrt(n - 1) deviations: k_sigma = 8 can flag nothing below 66 trials.
  *  @param is_outlier  out [ntrials]: 0 or 1; may be NULL
  *  @param n_outliers  out: the number of outliers
- *  @param errors      [ntrials][nparams], for example one row of rotation,
+ *  @param errors      in [ntrials][nparams]: for example one row of rotation,
  *                     translation, depth and normal error per trial
- *  @param ntrials     >= 1; nparams in [1, SUBSFM_OUTLIERS_MAX_PARAMS]
+ *  @param ntrials     >= 1
+ *  @param nparams     in [1, SUBSFM_OUTLIERS_MAX_PARAMS]
  *  @param k_sigma     finite, >= 0
  *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
  *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_BAD_OPTION (k_sigma).
@@ -242,7 +279,8 @@ typedef struct subsfm_sb_scene_options {
     uint64_t seed;            /* seed of every draw (0) */
 } subsfm_sb_scene_options;
 
-/** Fills *opts with the defaults above and its struct_size (NULL: no-op). */
+/** Fills *opts with the defaults above and its struct_size.
+ *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_sb_scene_options_init(subsfm_sb_scene_options *opts);
 
 /** Draws one scene with ground truth (paper 000, section 4.1).
@@ -260,18 +298,19 @@ SUBSFM_API void subsfm_sb_scene_options_init(subsfm_sb_scene_options *opts);
  *  Deterministic: the same options give the same bits. The noise has its own
  *  random stream, so the same seed with a different noise_px gives the same
  *  geometry (R, T, Z, normal, tau and noise-free x).
- *  @param x       out [nf][np][2] normalised image coordinates, with Gaussian
+ *  Every output is fully written on success, untouched on error.
+ *  @param x       out [nf][np][2]: normalised image coordinates, with Gaussian
  *                 noise of std noise_px / f on every coordinate
- *  @param R       out [nf][3][3] rotations, R[0] = I
- *  @param T       out [nf][3] camera centres in frame-0 coordinates, T[0] = 0
- *  @param Z       out [np] true depths in frame 0
- *  @param normal  out [3] unit normal of the plane of motion (planar; linear:
+ *  @param R       out [nf][3][3]: rotations, R[0] = I
+ *  @param T       out [nf][3]: camera centres in frame-0 coordinates, T[0] = 0
+ *  @param Z       out [np]: true depths in frame 0
+ *  @param normal  out [3]: unit normal of the plane of motion (planar; linear:
  *                 a unit vector perpendicular to the line; general: zero);
  *                 may be NULL
  *  @param tau_out out: the tau drawn; may be NULL
- *  @param opts    options; struct_size must be sizeof(subsfm_sb_scene_options)
- *                 (the only layout so far)
- *  All outputs are caller-owned, fully written on success, untouched on error.
+ *  @param opts    in: the options (sizes, motion, ranges, noise, seed);
+ *                 struct_size must be sizeof(subsfm_sb_scene_options) (the
+ *                 only layout so far)
  *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE (np < 1, nf < 2), SUBSFM_ERR_SIZE_OVERFLOW (x does not
  *  fit in size_t bytes), SUBSFM_ERR_BAD_OPTION (a value out of range or not
