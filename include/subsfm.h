@@ -418,8 +418,8 @@ typedef struct subsfm_sb_options {
     double general_threshold;    /* detection: general when s3 > general_threshold * sigma_hat * e
                                     (see subsfm_sb_solve), > 0 (1.2) */
     double planar_threshold;     /* detection: planar when s2 > planar_threshold * sigma_hat * e,
-                                    else linear, > 0 (1.5). Both defaults are measured on the
-                                    Table 1 generator at 1 px (notes in the README). */
+                                    else linear, > 0 (1.5). Both defaults are read off the Table 1
+                                    generator at 1 px (docs/smallbase.md). */
     int use_known_normal;        /* planar methods: 1 when known_normal holds the plane normal (0) */
     double known_normal[3];      /* the plane normal of the camera centres, any length > 0 */
     int multiple_b_count;        /* multiple-b: number m of b vectors, in [1, 16] (3) */
@@ -496,22 +496,22 @@ SUBSFM_API void subsfm_sb_options_init(subsfm_sb_options *opts);
 SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
 
 /** Bytes of workspace subsfm_sb_solve() needs for nf frames of np points
- *  with the options' method and motion (opts may be NULL for the defaults):
- *  O(np (nf + m)) doubles (m = multiple_b_count, when a planar method can
- *  run: the system (10) has 10 m low-rank columns). With 8 frames and m = 3:
- *      np        GENERAL / LINEAR_MOTION    AUTO / HYBRID     INTERSECTION
- *      20        51 200                     60 944            54 784
- *      100       114 128                    188 864           204 224
- *      10^4      9.18 MB (918 B/point)      15.9 MB (1591)    18.8 MB (1878)
- *      10^5      91.6 MB (916 B/point)      159 MB (1588)     188 MB (1876)
- *  (HYBRID with m = 16: 516 464 bytes at 20 points, 2.6 KiB per point).
- *  That is the paper's path (select = 0); the default solve (select = 1,
- *  np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) adds its candidates and the
- *  refinement's workspace (about 4 KB per point at 8 frames).
- *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
+ *  with the options' method and motion: O(np (nf + m)) doubles on the
+ *  paper's path (select = 0; m = multiple_b_count when a planar method can
+ *  run: the system (10) has 10 m low-rank columns); the default solve
+ *  (select = 1, np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) adds its candidates
+ *  and the refinement's workspace, O(nf np + nf^2). Typical sizes:
+ *  docs/smallbase.md, "Workspace sizes"; compile-time bounds:
+ *  SUBSFM_SB_WORKSPACE_MAX below.
+ *  @param bytes  out: the byte count
+ *  @param nf     frames, >= 2
+ *  @param np     points, >= SUBSFM_SB_MIN_POINTS
+ *  @param opts   in: the options of the solve (method, motion, select,
+ *                multiple_b_count and robust matter); NULL for the defaults
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < SUBSFM_SB_MIN_POINTS, or beyond the
  *  upper limits above), SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW (the
- *  byte count does not fit in size_t). */
+ *  byte count does not fit in size_t). Cost O(1). */
 SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
                                                   const subsfm_sb_options *opts);
 
@@ -588,21 +588,25 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  by construction (the point is put at the floor), not a larger rotation or
  *  translation error (figures: docs/smallbase.md).
  *
- *  Outputs (caller-owned; fully written on success and on the positive
- *  statuses, untouched on error):
- *    R[nf][3][3]  rotations, R[0] = I (row-major)
- *    T[nf][3]     camera centres in frame-0 coordinates, T[0] = 0
- *    Z[np]        positive depths in frame 0; mean(Z) = 1 over the points that are not
- *                 far (T shares the scale)
- *    report       may be NULL
- *  Inputs (caller-owned, never modified):
- *    x[nf][np][2] normalised image coordinates (K^-1 applied)
- *    R_init       NULL, or R_init[nf][3][3] initial rotations (a gyroscope, the
- *                 previous window): they replace the T = 0 rotation step of the
- *                 first iteration. R_init[0] is ignored (frame 0 is the identity).
- *    opts         NULL for the defaults
- *    workspace    workspace_size bytes, aligned to SUBSFM_WORKSPACE_ALIGNMENT
- *  Statuses:
+ *  Outputs are fully written on success and on the positive statuses,
+ *  untouched on error.
+ *  @param R         out [nf][3][3]: rotations, R[0] = I
+ *  @param T         out [nf][3]: camera centres in frame-0 coordinates, T[0] = 0
+ *  @param Z         out [np]: positive depths in frame 0; mean(Z) = 1 over the
+ *                   points that are not far (T shares the scale)
+ *  @param report    out: what the solve found (subsfm_sb_report_init() first);
+ *                   may be NULL
+ *  @param x         in [nf][np][2]: normalised image coordinates (K^-1 applied)
+ *  @param nf, np    frames and points (see Sizes at the top of this section)
+ *  @param R_init    in [nf][3][3]: initial rotations (a gyroscope, the previous
+ *                   window) replacing the T = 0 rotation step of the first
+ *                   iteration, R_init[0] ignored (frame 0 is the identity); may
+ *                   be NULL
+ *  @param opts      in: the options; NULL for the defaults
+ *  @param workspace, workspace_size  in/out: scratch of workspace_size bytes (at least
+ *                   subsfm_sb_workspace_size()), aligned to
+ *                   SUBSFM_WORKSPACE_ALIGNMENT; not kept after the call
+ *  @return
  *    SUBSFM_OK
  *    SUBSFM_ROTATION_ONLY      the translation is not measurable: s1 of H D W at the
  *                              starting rotations (T = 0 step, or R_init) is below
@@ -634,8 +638,9 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  Cost per iteration O(nf np) for steps 1-3 and, for the general and linear
  *  methods, O(np (nf + 20^2)) for step 4 (the depths and the Gauss-Newton step
  *  are diagonal-minus-low-rank solves: no np x np matrix); the planar methods'
- *  step O(np m^2) (their systems are diagonal minus rank 10 m at most); about 10
- *  iterations at tau 0.1-0.2 (20 at tau 0.5); timings: docs/smallbase.md. */
+ *  step O(np m^2) (their systems are diagonal minus rank 10 m at most); the
+ *  default solve adds the refinements, O(refine_iterations (nf^2 np + nf^3))
+ *  per model; iteration counts and timings: docs/smallbase.md. */
 SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report *report,
                                          const double *x, int nf, int np, const double *R_init,
                                          const subsfm_sb_options *opts, void *workspace,
@@ -645,9 +650,10 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
  *  with opts->robust = 1, whose subsfm_sb_workspace_size() returns the same):
  *  subsfm_sb_workspace_size() of the plain solve or
  *  subsfm_refine_workspace_size() (planar), whichever is larger, plus
- *  O(nf np) for the compacted tracks (8 x 20: 104 432 bytes; bound:
- *  SUBSFM_SB_VISIBLE_WORKSPACE_MAX). Statuses as
- *  subsfm_sb_workspace_size(). */
+ *  O(nf np) for the compacted tracks (typical sizes: docs/smallbase.md,
+ *  "Workspace sizes"; bound: SUBSFM_SB_VISIBLE_WORKSPACE_MAX).
+ *  @param bytes, nf, np, opts  as subsfm_sb_workspace_size()
+ *  @return the statuses of subsfm_sb_workspace_size(). Cost O(1). */
 SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf, int np,
                                                           const subsfm_sb_options *opts);
 
@@ -680,26 +686,38 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *       again, repeated until the set is stable (at most 4 solves);
  *    4. refinement over the inliers with the Huber loss at 2 sigma, then
  *       step 2 once more for the reported mask.
- *  Worst case: robust_hypotheses solves of 8 tracks plus O(nf np) scoring each,
- *  4 solves of np tracks and one refinement (20 x 8 at 1 px: see
- *  docs/smallbase.md for the measured cost).
- *  Outputs (caller-owned; fully written on success and on the positive
- *  statuses, untouched on error): R, T as subsfm_sb_solve() (the refined
- *  cameras); Z[np] the refined depths of the inliers, mean 1 over them; a
- *  track outside the inliers gets its triangulation from the cameras when it
- *  is positive, else 0 (no depth); inliers[np] 1 = used, 0 = an outlier or a
- *  track not counted, may be NULL; report as subsfm_sb_solve() with
- *  residual the RMS over the observed moving entries of the inliers,
- *  inliers and hypotheses set; iterations, converged and singular_values
- *  are those of the last solve.
- *  Inputs: R_init is not used yet (every solve starts from its own T = 0
- *  rotation step). visible[nf][np] 1 = observed, 0 = not (x never read there), NULL
- *  for all; frame 0 must observe every track (entries 0 or 1, else
- *  SUBSFM_ERR_BAD_OPTION). Without a mask and with robust = 0 the result is
- *  subsfm_sb_solve()'s followed by the refinement.
- *  Statuses: those of subsfm_sb_solve() (of the stage-1 solve) and
+ *  Without a mask and with robust = 0 the result is subsfm_sb_solve()'s
+ *  followed by the refinement. Outputs are fully written on success and on
+ *  the positive statuses, untouched on error.
+ *  @param R, T      out: as subsfm_sb_solve() (the refined cameras)
+ *  @param Z         out [np]: the refined depths of the inliers, mean 1 over
+ *                   them; a track outside the inliers gets its triangulation
+ *                   from the cameras when it is positive, else 0 (no depth)
+ *  @param inliers   out [np]: 1 = used, 0 = an outlier or a track not counted;
+ *                   may be NULL
+ *  @param report    out: as subsfm_sb_solve(), with residual the RMS over the
+ *                   observed moving entries of the inliers, inliers and
+ *                   hypotheses set; iterations, converged and singular_values
+ *                   those of the last solve; may be NULL
+ *  @param x         in [nf][np][2]: normalised image coordinates (never read
+ *                   where visible is 0)
+ *  @param visible   in [nf][np]: 1 = observed, 0 = not; frame 0 must observe
+ *                   every track (entries 0 or 1, else SUBSFM_ERR_BAD_OPTION);
+ *                   NULL for every entry
+ *  @param nf, np    as subsfm_sb_solve()
+ *  @param R_init    not used yet (every solve starts from its own T = 0
+ *                   rotation step); may be NULL
+ *  @param opts      in: the options (robust, robust_hypotheses, seed and those
+ *                   of subsfm_sb_solve()); NULL for the defaults
+ *  @param workspace, workspace_size  in/out: scratch of workspace_size bytes (at least
+ *                   subsfm_sb_visible_workspace_size()), aligned to
+ *                   SUBSFM_WORKSPACE_ALIGNMENT
+ *  @return the statuses of subsfm_sb_solve() (of the stage-1 solve) and
  *  SUBSFM_ERR_DEGENERATE (fewer than SUBSFM_SB_MIN_POINTS complete tracks).
- *  A failed refinement leaves the stage-1 answer (status unchanged). */
+ *  A failed refinement leaves the stage-1 answer (status unchanged).
+ *  Cost: robust_hypotheses solves of 8 tracks plus O(nf np) scoring each,
+ *  4 solves of np tracks and one refinement in the worst case (measured:
+ *  docs/smallbase.md); without robust mode one solve and one refinement. */
 SUBSFM_API subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z,
                                                  unsigned char *inliers, subsfm_sb_report *report,
                                                  const double *x, const unsigned char *visible,
