@@ -765,10 +765,8 @@ SUBSFM_API subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z
  * the stopping rule) exceeds twice the previous step's, or that lose rank, are
  * replaced by the plain step; that costs an iteration and restarts the mix.
  * The fixed point, the stopping rule and sigma-hat are unchanged (to the
- * stopping tolerance); measured median iterations fall from 23-28 to 12-13
- * (section 5.1 set-up, n = 15) and from 64-200 to 15-36 (section 5.2), and
- * the share of slowly varying 5 px runs converged within 200 iterations
- * from 34-76% to 92-98% (bench/bench_projective.py accel).
+ * stopping tolerance); the iterations saved are measured in docs/projective.md
+ * (Acceleration).
  *
  * Sizes.  m >= 2 images, n >= 6 points and d = 2mn - 3n - 11m + 15 > 0 (the
  * degrees of freedom of (41)); for m = 2 that is n >= 8. LAPACK's int
@@ -869,31 +867,43 @@ typedef struct subsfm_proj_info {
  *  @param info  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_proj_info_init(subsfm_proj_info *info);
 
-/** Workspace bytes subsfm_proj_solve() needs for m images and n points with
- *  these options (NULL: defaults). O(n m) for the primal form: about
- *  96 n m bytes plain and 24 (k + 1) n m more for acceleration depth k
- *  (240 n m at the default k = 5; measured at n = 5000, m = 36); O(n^2) for
- *  the dual form.
- *  Statuses: SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_SIZE,
- *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW. */
+/** Workspace bytes subsfm_proj_solve() needs for m images and n points:
+ *  O(n m) for the primal form, growing linearly with the acceleration depth
+ *  k (bound: SUBSFM_PROJ_WORKSPACE_MAX(m, n, k)); O(n^2 + m n) for the dual
+ *  form. Typical sizes: docs/projective.md (Acceleration).
+ *  @param bytes  out: the byte count
+ *  @param m, n   images and points (see Sizes above)
+ *  @param opts   in: the options of the solve (dual, depths, acceleration,
+ *                robust and max_iterations matter); NULL for the defaults
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER (bytes), SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_SIZE_OVERFLOW.
+ *  Cost O(1). */
 SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
                                                     const subsfm_proj_options *opts);
 
-/** Batch projective reconstruction of n points tracked in m images.
- *  Outputs (caller-owned; fully written on success and on
- *  SUBSFM_NOT_CONVERGED, untouched on error; each may be NULL except info):
- *    P[m][3][4]          camera matrices P_i = U_i Lambda_i X^T (X^+ = X^T)
- *    X[4][n]             reconstruction, orthonormal rows spanning the depth space
- *    depths[m][n]        the depths lambda_ij of the final update (38), so that
- *                        depths[i][j] (u_ij, 1)^T ~= P_i X_j
- *    history[max_iterations]  proximity sigma_5(T) of every reconstruction step
- *                        (rejected extrapolations of the acceleration included);
- *                        entries past info->iterations are left untouched
- *    info                iterations, convergence, proximity, sigma-hat (required)
- *  Inputs: u[m][n][2] pixel coordinates (not modified), m, n (see Sizes above),
- *    opts (NULL: defaults), work / work_size: workspace of at least
- *    subsfm_proj_workspace_size() bytes, aligned to SUBSFM_WORKSPACE_ALIGNMENT.
- *  Statuses: SUBSFM_OK; SUBSFM_NOT_CONVERGED (max_iterations reached: outputs
+/** Batch projective reconstruction of n points tracked in m images (the
+ *  recipe at the top of this section). Outputs are fully written on success
+ *  and on SUBSFM_NOT_CONVERGED, untouched on error.
+ *  @param P        out [m][3][4]: cameras P_i = U_i Lambda_i X^T (X^+ = X^T);
+ *                  may be NULL
+ *  @param X        out [4][n]: the reconstruction, orthonormal rows spanning
+ *                  the depth space; may be NULL
+ *  @param depths   out [m][n]: the depths lambda_ij of the final update (38),
+ *                  so that depths[i][j] (u_ij, 1)^T ~= P_i X_j; may be NULL
+ *  @param history  out [max_iterations]: the proximity sigma_5(T) of every
+ *                  reconstruction step (rejected extrapolations of the
+ *                  acceleration included), entries past info->iterations left
+ *                  untouched; may be NULL
+ *  @param info     out: iterations, convergence, proximity, sigma-hat
+ *                  (required; subsfm_proj_info_init() first)
+ *  @param u        in [m][n][2]: pixel coordinates
+ *  @param m, n     images and points (see Sizes above)
+ *  @param opts     in: the options; NULL for the defaults (opts->inlier_mask,
+ *                  when set, is written: n bytes)
+ *  @param work, work_size  in/out: scratch of at least
+ *                  subsfm_proj_workspace_size() bytes, aligned to
+ *                  SUBSFM_WORKSPACE_ALIGNMENT
+ *  @return SUBSFM_OK; SUBSFM_NOT_CONVERGED (max_iterations reached: outputs
  *    hold the last iterate); SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
  *    SUBSFM_ERR_BAD_STRUCT_SIZE (opts or info), SUBSFM_ERR_BAD_OPTION,
  *    SUBSFM_ERR_NONFINITE, SUBSFM_ERR_DUPLICATE_POINTS (two tracks equal in every
@@ -915,8 +925,10 @@ SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths,
                                            size_t work_size);
 
 /** Workspace bytes subsfm_proj_solve_visible() needs for m images and n
- *  tracks (any mask): O(m n). Statuses as subsfm_proj_workspace_size(), and
- *  SUBSFM_ERR_BAD_OPTION for the depths KINETIC or the dual form. */
+ *  tracks, enough for any mask: O(m n) (bound: SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX).
+ *  @param bytes, m, n, opts  as subsfm_proj_workspace_size()
+ *  @return the statuses of subsfm_proj_workspace_size(), and
+ *  SUBSFM_ERR_BAD_OPTION for the depths KINETIC or the dual form. Cost O(1). */
 SUBSFM_API subsfm_status subsfm_proj_visible_workspace_size(size_t *bytes, int m, int n,
                                                             const subsfm_proj_options *opts);
 
@@ -926,22 +938,32 @@ SUBSFM_API subsfm_status subsfm_proj_visible_workspace_size(size_t *bytes, int m
  *  the rank-4 fit of the visible rows of every image's basis by alternating
  *  least squares (with every entry visible, a step of subspace iteration on
  *  T); the depth update (38) of each image runs on its visible rows.
- *    visible[m][n]  1 = u[i][j] observed, 0 = not (u[i][j] never read then;
- *                   it may be NaN). Other values: SUBSFM_ERR_BAD_OPTION.
  *  Which tracks count: those seen in at least 2 images; the others are left
  *  out (their X column and depths are 0). Every image must see at least 6
  *  counted tracks (else SUBSFM_ERR_DEGENERATE), and d = 2 n_obs - 3 n_used
  *  - 11 m + 15 > 0 over the counted observations (else SUBSFM_ERR_BAD_SIZE).
- *  Outputs as subsfm_proj_solve() (depths 0 where not counted); info:
- *  proximity is the objective sum_i |(I - P_{E_i}) Q_i|^2 / m (with every
- *  entry visible, sum_{k >= 5} sigma_k(T) rather than sigma_5), history the
- *  same per iteration, sigma4 and proximity_ratio 0, sigma_hat (41) over the
- *  counted observations. Options: as subsfm_proj_solve(), depths BALANCED or
- *  RELATIVE, primal only; acceleration is not applied (plain iteration).
- *  Statuses: those of subsfm_proj_solve() (no DUPLICATE_POINTS / NO_MOTION
- *  checks), SUBSFM_ERR_DEGENERATE also when an image's visible points or a
- *  point's cameras do not determine the least-squares fits. Cost per
- *  iteration O(n_obs) for the fits and depth updates, plus the first
+ *  @param P, X, history  out: as subsfm_proj_solve()
+ *  @param depths   out [m][n]: as subsfm_proj_solve(), 0 where not counted
+ *  @param info     out (required): proximity is the objective
+ *                  sum_i |(I - P_{E_i}) Q_i|^2 / m (with every entry visible,
+ *                  sum_{k >= 5} sigma_k(T) rather than sigma_5), history the
+ *                  same per iteration, sigma4 and proximity_ratio 0,
+ *                  sigma_hat (41) over the counted observations
+ *                  (subsfm_proj_sigma_hat() of the returned P, X)
+ *  @param u        in [m][n][2]: pixel coordinates, never read where visible is 0
+ *                  (NaN is fine there)
+ *  @param visible  in [m][n]: 1 = u[i][j] observed, 0 = not; other values:
+ *                  SUBSFM_ERR_BAD_OPTION; required
+ *  @param m, n     images and tracks
+ *  @param opts     in: as subsfm_proj_solve(), depths BALANCED or RELATIVE,
+ *                  primal only; acceleration and robust mode are not applied
+ *                  (plain iteration); NULL for the defaults
+ *  @param work, work_size  in/out: scratch of at least
+ *                  subsfm_proj_visible_workspace_size() bytes, aligned
+ *  @return the statuses of subsfm_proj_solve() (no DUPLICATE_POINTS /
+ *  NO_MOTION checks), SUBSFM_ERR_DEGENERATE also when an image's visible
+ *  points or a point's cameras do not determine the least-squares fits.
+ *  Cost per iteration O(n_obs) for the fits and depth updates, plus the first
  *  iteration's O(n m min(n, m)) start. */
 SUBSFM_API subsfm_status subsfm_proj_solve_visible(double *P, double *X, double *depths, double *history,
                                                    subsfm_proj_info *info, const double *u,
@@ -974,23 +996,36 @@ typedef struct subsfm_proj_stream_options {
  *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_proj_stream_options_init(subsfm_proj_stream_options *opts);
 
-/** Bytes of a stream state for n points (>= 6) and up to `capacity` frames
- *  (>= 2). O(n capacity). Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
- *  SUBSFM_ERR_SIZE_OVERFLOW. */
+/** Bytes of a stream state: O(n capacity) (bound: SUBSFM_PROJ_STREAM_STATE_MAX).
+ *  @param bytes     out: the byte count
+ *  @param n         points, >= 6
+ *  @param capacity  most frames the stream will hold, >= 2
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_SIZE_OVERFLOW. Cost O(1). */
 SUBSFM_API subsfm_status subsfm_proj_stream_state_size(size_t *bytes, int n, int capacity);
 
-/** Builds an empty stream in state[state_size] (aligned to
- *  SUBSFM_WORKSPACE_ALIGNMENT, at least subsfm_proj_stream_state_size()
- *  bytes). opts may be NULL (defaults). Statuses: SUBSFM_ERR_NULL_POINTER,
- *  SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION,
+/** Builds an empty stream.
+ *  @param state, state_size  out: the caller's buffer of at least
+ *                  subsfm_proj_stream_state_size() bytes, aligned to
+ *                  SUBSFM_WORKSPACE_ALIGNMENT; it holds the whole stream from
+ *                  now on (the library keeps no pointer to it: every stream
+ *                  call takes it again)
+ *  @param n, capacity  as subsfm_proj_stream_state_size()
+ *  @param opts     in: the stream options; NULL for the defaults
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION,
  *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
- *  SUBSFM_ERR_SIZE_OVERFLOW. */
+ *  SUBSFM_ERR_SIZE_OVERFLOW. Cost O(n capacity) (the state is zeroed). */
 SUBSFM_API subsfm_status subsfm_proj_stream_init(void *state, size_t state_size, int n,
                                                  int capacity,
                                                  const subsfm_proj_stream_options *opts);
 
-/** Adds frame u[n][2] (pixels; n must be the stream's) and updates depths and
- *  reconstruction. The first frame is only stored. Statuses: SUBSFM_OK;
+/** Adds a frame and updates depths and reconstruction. The first frame is
+ *  only stored.
+ *  @param state  in/out: a stream built by subsfm_proj_stream_init()
+ *  @param u      in [n][2]: the frame's pixel coordinates
+ *  @param n      points: the stream's
+ *  @return SUBSFM_OK;
  *  SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE, SUBSFM_ERR_BAD_SIZE (n is not
  *  the stream's), SUBSFM_ERR_STREAM_FULL, SUBSFM_ERR_NONFINITE,
  *  SUBSFM_ERR_DUPLICATE_POINTS (two tracks equal in every frame held),
@@ -1003,26 +1038,36 @@ SUBSFM_API subsfm_status subsfm_proj_stream_init(void *state, size_t state_size,
  *  for the result (so the cost per frame still grows with the frames held). */
 SUBSFM_API subsfm_status subsfm_proj_stream_add_frame(void *state, const double *u, int n);
 
-/** Frames held (0 .. capacity). Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE. */
+/** Frames a stream holds.
+ *  @param frames  out: 0 .. capacity
+ *  @param state   in: a stream built by subsfm_proj_stream_init()
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE. Cost O(1). */
 SUBSFM_API subsfm_status subsfm_proj_stream_frames(int *frames, const void *state);
 
-/** The current result of a stream holding k >= 2 frames: P[k][3][4], X[4][n],
- *  depths[k][n] (each may be NULL) and info (may be NULL). As in section 5.1,
+/** The current result of a stream holding k >= 2 frames. As in section 5.1,
  *  the result's depths are those of step 6 for the current X: the window's
  *  own, and for the older frames (whose depths the recursion keeps frozen) a
  *  re-estimate made for the result; P and sigma-hat follow from them, so
- *  depths[i][j] (u_ij, 1) ~= P_i X_j for every frame. sigma_hat is 0 while
- *  d = 2kn - 3n - 11k + 15 <= 0. Statuses: SUBSFM_ERR_NULL_POINTER,
- *  SUBSFM_ERR_BAD_STATE, SUBSFM_ERR_BAD_STRUCT_SIZE (info),
- *  SUBSFM_ERR_STREAM_TOO_SHORT (fewer than 2 frames). O(n k). */
+ *  depths[i][j] (u_ij, 1) ~= P_i X_j for every frame.
+ *  @param P       out [k][3][4]: cameras; may be NULL
+ *  @param X       out [4][n]: the reconstruction; may be NULL
+ *  @param depths  out [k][n]; may be NULL
+ *  @param info    out: as subsfm_proj_solve()'s (sigma_hat 0 while
+ *                 d = 2kn - 3n - 11k + 15 <= 0); may be NULL
+ *  @param state   in: the stream
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE,
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE (info), SUBSFM_ERR_STREAM_TOO_SHORT (fewer than
+ *  2 frames). Cost O(n k). */
 SUBSFM_API subsfm_status subsfm_proj_stream_result(double *P, double *X, double *depths,
                                                    subsfm_proj_info *info, const void *state);
 
 /** The proximity sigma_5(T) and sigma-hat (41) recorded after each frame of
- *  a stream holding k >= 2 frames: proximity[k-1] and sigma_hat[k-1] (entry i
- *  is after frame i + 2 arrived; each may be NULL) - Figs. 2 and 4 of the
- *  paper. Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE,
- *  SUBSFM_ERR_STREAM_TOO_SHORT. O(k). */
+ *  a stream holding k >= 2 frames (Figs. 2 and 4 of the paper).
+ *  @param proximity  out [k-1]: entry i after frame i + 2 arrived; may be NULL
+ *  @param sigma_hat  out [k-1]: likewise; may be NULL
+ *  @param state      in: the stream
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STATE,
+ *  SUBSFM_ERR_STREAM_TOO_SHORT. Cost O(k). */
 SUBSFM_API subsfm_status subsfm_proj_stream_history(double *proximity, double *sigma_hat,
                                                     const void *state);
 
@@ -1060,10 +1105,12 @@ SUBSFM_API void subsfm_proj_scene_options_init(subsfm_proj_scene_options *opts);
  *  Fourier harmonics over the sequence, scaled so that the rotation changes by
  *  about step_deg per image and the intrinsics by about 1% of their deviation
  *  per image (a few pixels of image motion).
- *  Outputs (caller-owned, fully written on success, untouched on error):
- *    u[m][n][2] pixel coordinates with noise; P[m][3][4] true cameras (may be
- *    NULL); X[4][n] true points, last row 1 (may be NULL).
- *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
+ *  Outputs are fully written on success, untouched on error.
+ *  @param u     out [m][n][2]: pixel coordinates with noise
+ *  @param P     out [m][3][4]: the true cameras; may be NULL
+ *  @param X     out [4][n]: the true points, last row 1; may be NULL
+ *  @param opts  in: the options (sizes, set-up, noise, seed); required
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION (non-finite or negative
  *  deviations, distance <= box diagonal / 2, a real option above 1e100 in
  *  magnitude (the pixels would overflow), ...). Cost O(m n). */
@@ -1075,10 +1122,13 @@ SUBSFM_API subsfm_status subsfm_proj_scene_generate(double *u, double *P, double
  *  scale; the smallest singular vector of the linear system, solved through the
  *  normal matrix of size 16), then the RMS distance between the Euclidean
  *  points and the mapped reconstruction dehomogenised.
- *  X_hat[4][n] reconstruction, X_E[4][n] true points (last row 1); n >= 5.
- *  Outputs: *rms (units of X_E); M[4][4] (may be NULL); X_fit[3][n] the mapped
- *  points (may be NULL).
- *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_NONFINITE,
+ *  @param rms    out: the RMS distance (units of X_E)
+ *  @param M      out [4][4]: the map; may be NULL
+ *  @param X_fit  out [3][n]: the mapped points; may be NULL
+ *  @param X_hat  in [4][n]: the reconstruction
+ *  @param X_E    in [4][n]: the true points (last row non-zero)
+ *  @param n      points, >= 5
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_NONFINITE,
  *  SUBSFM_ERR_POINT_AT_INFINITY (a true point's last coordinate is 0, or a
  *  mapped point lands at infinity), SUBSFM_ERR_DEGENERATE, SUBSFM_ERR_LAPACK.
  *  Cost O(n). */
@@ -1107,11 +1157,14 @@ SUBSFM_API subsfm_status subsfm_proj_sigma_hat(double *sigma_hat, const double *
                                                const double *X, int m, int n);
 
 /** The projective invariant of section 5.1: the projective map taking the
- *  first five points of X[4][n] (n >= 6) to (1,0,0,0), (0,1,0,0), (0,0,1,0),
- *  (0,0,0,1), (1,1,1,1), applied to point 6: *invariant = x6 / z6.
- *  Statuses: SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_NONFINITE,
+ *  first five points to (1,0,0,0), (0,1,0,0), (0,0,1,0), (0,0,0,1),
+ *  (1,1,1,1), applied to point 6: x6 / z6.
+ *  @param invariant  out: x6 / z6
+ *  @param X          in [4][n]: homogeneous points (the first six are read)
+ *  @param n          points, >= 6
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_NONFINITE,
  *  SUBSFM_ERR_DEGENERATE (four of the first five points coplanar, or z6 = 0),
- *  SUBSFM_ERR_LAPACK. */
+ *  SUBSFM_ERR_LAPACK. Cost O(1). */
 SUBSFM_API subsfm_status subsfm_proj_invariant(double *invariant, const double *X, int n);
 
 /* ==== end projective ======================================================= */
