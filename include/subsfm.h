@@ -1287,38 +1287,51 @@ typedef struct subsfm_refine_report {
  *  @param report  out, caller-owned; NULL: no-op. Cost O(1). */
 SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
 
-/** Bytes of workspace subsfm_refine_solve() needs for nf frames, np points
- *  and the options (only `planar` matters; NULL means the defaults): about
- *  30 nf np + 40 np + 54 nf^2 + 330 nf doubles (planar 34 nf np + 40 np +
- *  60 nf^2 + 330 nf; 20 points x 8 frames: 0.09 MB; 10^4 x 8: 21 MB): linear
- *  in np.
- *  Statuses: SUBSFM_ERR_NULL_POINTER (size), SUBSFM_ERR_BAD_STRUCT_SIZE,
+/** Bytes of workspace subsfm_refine_solve() needs: about 30 nf np + 40 np +
+ *  54 nf^2 + 330 nf doubles (planar 34 nf np + 40 np + 60 nf^2 + 330 nf):
+ *  linear in np (bound: SUBSFM_REFINE_WORKSPACE_MAX; typical sizes:
+ *  docs/refine.md).
+ *  @param size  out: the byte count
+ *  @param nf    frames, >= 2
+ *  @param np    points, >= 1
+ *  @param opts  in: the options (only `planar` and the validity of the others
+ *               matter); NULL for the defaults
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER (size), SUBSFM_ERR_BAD_STRUCT_SIZE,
  *  SUBSFM_ERR_BAD_OPTION (also the robust scale: top of this section),
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer
  *  residuals 2 nf np than unknowns 6 (nf - 1) - 1 + 3 np, planar
  *  5 (nf - 1) + 1 + 3 np; nf > 7724, planar 9268), SUBSFM_ERR_SIZE_OVERFLOW (the byte count does not
- *  fit in size_t, or nf > 10^6 or 2 nf np > 2 10^9, beyond the int indexing). */
+ *  fit in size_t, or nf > 10^6 or 2 nf np > 2 10^9, beyond the int indexing).
+ *  Cost O(1). */
 SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int np,
                                                       const subsfm_refine_options *opts);
 
-/** Calibrated refinement (see the top of this section).
- *  Outputs (caller-owned, fully written on success, untouched on error):
- *    R_out[nf][3][3], T_out[nf][3], Z_out[np] (= (X_p)_3);
- *    X_out[np][3] the points in frame-0 coordinates, may be NULL;
- *    normal_out[3] the unit plane normal (planar option), may be NULL;
- *    report, may be NULL; cost_history[max_iterations + 1], may be NULL:
- *      entry 0 the initial cost, entry k the cost after attempt k
- *      (entries past report->iterations are not written).
- *  Inputs (never modified; outputs may not alias them):
- *    x[nf][np][2]  normalised image coordinates, frame 0 included
- *    R[nf][3][3], T[nf][3]  start cameras; R[0] and T[0] are ignored (taken
- *                  as I and 0); each R^i is projected to the nearest rotation
- *    Z[np]         start depths: X_p = Z_p (x_p^0, y_p^0, 1); ignored when X is given
- *    X[np][3]      start points, may be NULL (then Z is required)
- *    normal[3]     start plane normal (planar option), may be NULL: then the
- *                  direction of least spread of T^1..T^{nf-1}; the start
- *                  centres are projected onto the plane through T^0 = 0
- *  Statuses: SUBSFM_OK (a tolerance was met or no step lowers the cost),
+/** Calibrated refinement (see the top of this section). Outputs are fully
+ *  written on success, untouched on error; they may not alias the inputs.
+ *  @param R_out, T_out  out [nf][3][3], [nf][3]: the refined cameras
+ *  @param Z_out         out [np]: the depths (X_p)_3
+ *  @param X_out         out [np][3]: the points in frame-0 coordinates; may be NULL
+ *  @param normal_out    out [3]: the unit plane normal (planar option); may be NULL
+ *  @param report        out: what the refinement did; may be NULL
+ *  @param cost_history  out [max_iterations + 1]: entry 0 the initial cost,
+ *                       entry k the cost after attempt k (entries past
+ *                       report->iterations are not written); may be NULL
+ *  @param x             in [nf][np][2]: normalised image coordinates, frame 0 included
+ *  @param R, T          in [nf][3][3], [nf][3]: the start cameras; R[0] and T[0]
+ *                       are ignored (taken as I and 0); each R^i is projected to
+ *                       the nearest rotation
+ *  @param Z             in [np]: start depths, X_p = Z_p (x_p^0, y_p^0, 1);
+ *                       ignored when X is given
+ *  @param X             in [np][3]: start points; may be NULL (then Z is required)
+ *  @param normal        in [3]: start plane normal (planar option); may be NULL:
+ *                       then the direction of least spread of T^1..T^{nf-1}; the
+ *                       start centres are projected onto the plane through T^0 = 0
+ *  @param nf, np        frames and points (as subsfm_refine_workspace_size())
+ *  @param opts          in: the options; NULL for the defaults
+ *  @param workspace, workspace_size  in/out: scratch of at least
+ *                       subsfm_refine_workspace_size() bytes, aligned to
+ *                       SUBSFM_WORKSPACE_ALIGNMENT
+ *  @return SUBSFM_OK (a tolerance was met or no step lowers the cost),
  *  SUBSFM_NOT_CONVERGED (max_iterations reached; outputs hold the best
  *  iterate), SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_STRUCT_SIZE (opts or
  *  report), SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION,
@@ -1346,11 +1359,12 @@ SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, doubl
  *  and Jacobian zero, weight 0 in the normal equations; the cost, cost_history and
  *  report sum over the observed entries only). subsfm_refine_solve() is this
  *  function with visible = NULL, bit for bit.
- *    visible[nf][np]  1 = x[i][p] observed, 0 = not; NULL: every entry observed.
- *                     Caller-owned, never modified. The mask has the layout of x
- *                     without its last axis (one byte per observation, the shape a
- *                     track table has) rather than a list of observations, so that
- *                     x keeps the dense layout of subsfm_refine_solve().
+ *  @param visible  in [nf][np]: 1 = x[i][p] observed, 0 = not; NULL: every
+ *                  entry observed. The mask has the layout of x without its
+ *                  last axis (one byte per observation, the shape a track
+ *                  table has) rather than a list of observations, so that x
+ *                  keeps the dense layout of subsfm_refine_solve().
+ *  @param (the others)  as subsfm_refine_solve()
  *  x[i][p] of an unobserved entry is never read (it may be NaN or garbage), and an
  *  unobserved point may lie behind that camera (at the start and at the result).
  *  Rules (points are parameterised in frame 0, so frame 0 holds their rays):
@@ -1364,6 +1378,7 @@ SUBSFM_API subsfm_status subsfm_refine_solve(double *R_out, double *T_out, doubl
  *      SUBSFM_ERR_BAD_SIZE.
  *  The rules are necessary, not sufficient (a frame's only 3 points on a line):
  *  a singular system is handled as by subsfm_refine_solve() (damping).
+ *  @return the statuses of subsfm_refine_solve() with the causes above.
  *  Cost: that of subsfm_refine_solve() plus O(nf np) for the mask checks. */
 SUBSFM_API subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *Z_out,
                                                      double *X_out, double *normal_out,
@@ -1376,24 +1391,35 @@ SUBSFM_API subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_ou
                                                      const subsfm_refine_options *opts,
                                                      void *workspace, size_t workspace_size);
 
-/** Bytes of workspace subsfm_refine_projective_solve() needs for m images
- *  and n points. opts may be NULL. Statuses: SUBSFM_ERR_NULL_POINTER,
+/** Bytes of workspace subsfm_refine_projective_solve() needs: about
+ *  42 m n + 52 n + 193 m^2 + 700 m doubles (bound:
+ *  SUBSFM_REFINE_PROJECTIVE_WORKSPACE_MAX).
+ *  @param size  out: the byte count
+ *  @param m     images, >= 2
+ *  @param n     points, >= 1
+ *  @param opts  in: the options (validated as by the solver); NULL for the defaults
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER,
  *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION (the options are
  *  validated as by the solver), SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
  *  residuals 2 m n than unknowns 11 m - 15 + 3 n; m > 4214), SUBSFM_ERR_SIZE_OVERFLOW
- *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Workspace: about
- *  42 m n + 52 n + 193 m^2 + 700 m doubles. */
+ *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Cost O(1). */
 SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
                                                                  const subsfm_refine_options *opts);
 
 /** Projective refinement (see the top of this section), residuals in pixels.
- *  Outputs (caller-owned, fully written on success, untouched on error):
- *    P_out[m][3][4] (P_out[0] = P[0]), X_out[4][n]; report and
- *    cost_history[max_iterations + 1] as for subsfm_refine_solve(), may be NULL.
- *  Inputs (never modified): u[m][n][2] pixel coordinates, P[m][3][4] start
- *    cameras, X[4][n] start homogeneous points.
- *  Options: loss, loss_scale_px, the tolerances; focal_px and planar are ignored.
- *  Statuses: SUBSFM_OK, SUBSFM_NOT_CONVERGED, SUBSFM_ERR_NULL_POINTER,
+ *  Outputs are fully written on success, untouched on error.
+ *  @param P_out         out [m][3][4]: the refined cameras, P_out[0] = P[0]
+ *  @param X_out         out [4][n]: the refined homogeneous points
+ *  @param report, cost_history  out: as for subsfm_refine_solve(); may be NULL
+ *  @param u             in [m][n][2]: pixel coordinates
+ *  @param P             in [m][3][4]: the start cameras
+ *  @param X             in [4][n]: the start homogeneous points
+ *  @param m, n          images and points
+ *  @param opts          in: loss, loss_scale_px, the tolerances, initial_damping
+ *                       (focal_px and planar are ignored); NULL for the defaults
+ *  @param workspace, workspace_size  in/out: scratch of at least
+ *                       subsfm_refine_projective_workspace_size() bytes, aligned
+ *  @return SUBSFM_OK, SUBSFM_NOT_CONVERGED, SUBSFM_ERR_NULL_POINTER,
  *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_SIZE, SUBSFM_ERR_BAD_OPTION,
  *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
  *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_NONFINITE (as for subsfm_refine_solve()),
@@ -1409,14 +1435,17 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve(double *P_out, double *X
                                                         int n, const subsfm_refine_options *opts,
                                                         void *workspace, size_t workspace_size);
 
-/** Bytes of workspace subsfm_refine_projective_solve_visible() needs for the
- *  mask visible[m][n] (NULL: every entry observed; then the same as
- *  subsfm_refine_projective_workspace_size()): about 42 n_obs + 52 n + 193 m^2
- *  + 700 m doubles for the n_obs observations the mask marks (the dinosaur,
- *  36 x 4983 with 16432 observations: 9.3 MB). The dense query's size is always enough
- *  for any mask of the same m, n. Statuses: those of
- *  subsfm_refine_projective_workspace_size(), and SUBSFM_ERR_BAD_OPTION for a
- *  mask entry other than 0 or 1. */
+/** Bytes of workspace subsfm_refine_projective_solve_visible() needs for a
+ *  mask: about 42 n_obs + 52 n + 193 m^2 + 700 m doubles for the n_obs
+ *  observations it marks (typical sizes: docs/refine.md). The dense query's
+ *  size is always enough for any mask of the same m, n.
+ *  @param size     out: the byte count
+ *  @param visible  in [m][n]: the mask of the solve; NULL: every entry
+ *                  observed (then the same as subsfm_refine_projective_workspace_size())
+ *  @param m, n, opts  as subsfm_refine_projective_workspace_size()
+ *  @return the statuses of subsfm_refine_projective_workspace_size(), and
+ *  SUBSFM_ERR_BAD_OPTION for a mask entry other than 0 or 1. Cost O(m n)
+ *  (the mask is read). */
 SUBSFM_API subsfm_status subsfm_refine_projective_visible_workspace_size(
     size_t *size, const unsigned char *visible, int m, int n, const subsfm_refine_options *opts);
 
@@ -1425,8 +1454,11 @@ SUBSFM_API subsfm_status subsfm_refine_projective_visible_workspace_size(
  *  marks, the others contributing nothing (the cost, cost_history and report
  *  sum over the observed entries only). subsfm_refine_projective_solve() is
  *  this function with visible = NULL, bit for bit.
- *    visible[m][n]  1 = u[i][j] observed, 0 = not; NULL: every entry observed.
- *                   Caller-owned, never modified.
+ *  @param visible  in [m][n]: 1 = u[i][j] observed, 0 = not; NULL: every
+ *                  entry observed
+ *  @param (the others)  as subsfm_refine_projective_solve(); the workspace of
+ *                  subsfm_refine_projective_visible_workspace_size() for this
+ *                  mask (or the dense query)
  *  u[i][j] of an unobserved entry is never read (it may be NaN or garbage), and
  *  an unobserved point may project to infinity in that image.
  *  Rules (P_0 and the 4 directions of P_1 fix the gauge, so every image counts):
@@ -1438,8 +1470,8 @@ SUBSFM_API subsfm_status subsfm_refine_projective_visible_workspace_size(
  *      11 m - 15 + 3 n, else SUBSFM_ERR_BAD_SIZE.
  *  The rules are necessary, not sufficient (images whose tracks form two sets
  *  that share no point): a singular system is handled by the damping.
- *  Workspace: subsfm_refine_projective_visible_workspace_size() for this mask
- *  (or the dense query). Cost per iteration O(sum_j n_j^2 + n_obs + m^3),
+ *  @return the statuses of subsfm_refine_projective_solve() with the causes
+ *  above. Cost per iteration O(sum_j n_j^2 + n_obs + m^3),
  *  n_j the images that see point j: linear in the observations for tracks of
  *  bounded length, plus O(m n) byte reads of the mask per solve. */
 SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
