@@ -116,7 +116,7 @@ START_TEST(options_adopt_older_layouts)
     ck_assert_int_eq(sf_options_adopt(&out, &defaults, sizeof out, NULL, sizeof(opts_v1)),
                      SUBSFM_ERR_NULL_POINTER);
     /* only the published sizes: one between the two layouts tears field c */
-    bogus = sizeof(opts_v1) + 4;
+    bogus = sizeof(opts_v1) + 1; /* no layout (on i386 v1 + 4 is sizeof(opts_v2)) */
     {
         const size_t sizes[2] = { sizeof(opts_v1), sizeof(opts_v2) };
         ck_assert_int_eq(sf_options_adopt_layouts(&out, &defaults, &bogus, sizes, 2), SUBSFM_ERR_BAD_STRUCT_SIZE);
