@@ -1,5 +1,5 @@
 """Small-baseline SfM on real data: the VGG corridor sequence (a camera moving forward
-down a corridor, 11 frames, ../shared/data/corridor), in windows of 3 to 6 consecutive
+down a corridor, 11 frames, $SUBSFM_DATA/corridor), in windows of 3 to 6 consecutive
 frames.
 
 For each window: the tracks complete in it, each frame normalised with its own K (from
@@ -37,7 +37,7 @@ def main():
     ap.add_argument("--frames", type=int, nargs="*", default=[3, 4, 5, 6])
     args = ap.parse_args()
     if datasets.data_dir() is None:
-        sys.exit("no data folder: put the data in ../shared/data or set SUBSFM_DATA")
+        sys.exit("no data folder: set SUBSFM_DATA to a folder holding the Oxford VGG data sets (bench/datasets.py names the files; without them the fixtures in tests/fixtures run: docs/examples.md)")
     seq = datasets.load("corridor")
     print("%s, ground-truth reprojection RMS %.3f px" % (seq, seq.reprojection_rms()))
     print()

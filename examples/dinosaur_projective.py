@@ -1,5 +1,5 @@
 """Projective structure and motion on real data: a window of the Oxford dinosaur
-turntable sequence (36 uncalibrated images, ../shared/data/dinosaur), with no initial
+turntable sequence (36 uncalibrated images, $SUBSFM_DATA/dinosaur), with no initial
 guess.
 
 1. subsfm.projective (paper 001's iterative factorization) on the pixel tracks complete in
@@ -43,7 +43,7 @@ def main():
     ap.add_argument("--frames", type=int, default=3, help="images in the window")
     args = ap.parse_args()
     if datasets.data_dir() is None:
-        sys.exit("no data folder: put the data in ../shared/data or set SUBSFM_DATA")
+        sys.exit("no data folder: set SUBSFM_DATA to a folder holding the Oxford VGG data sets (bench/datasets.py names the files; without them the fixtures in tests/fixtures run: docs/examples.md)")
     w = datasets.window("dinosaur", args.start, args.frames, min_points=8)
     m, n = w.u.shape[0], w.u.shape[1]
     print("dinosaur images %d-%d: %d tracks complete in all %d images"

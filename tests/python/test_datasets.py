@@ -1,5 +1,5 @@
 """The dataset loaders of bench/datasets.py (numpy only): they reproduce the counts and
-the ground-truth reprojection RMS of ../shared/data/INDEX.md, the mirror fix gives
+the ground-truth reprojection RMS of the data folder's INDEX.md, the mirror fix gives
 right-handed cameras, and the conversion to the subsfm convention satisfies equation (1)
 of paper 000 on the ground truth. Skipped when the data folder is absent."""
 import pathlib
@@ -12,7 +12,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
 import datasets  # noqa: E402
 
 needs_data = pytest.mark.skipif(datasets.data_dir() is None,
-                                reason="needs the full VGG data sets (SUBSFM_DATA=folder, or ../shared/data); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
+                                reason="needs the full Oxford VGG data sets: set SUBSFM_DATA to their folder (bench/datasets.py names the files); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
 
 # INDEX.md: frames, 3D points / tracks, observations, tracks complete over all frames.
 COUNTS = {"corridor": (11, 737, 4035, 104), "model_house": (10, 672, 2846, 7),

@@ -80,7 +80,7 @@ def test_dinosaur_projective_script():
     sys.path.insert(0, str(root / "bench"))
     import datasets
     if datasets.data_dir() is None:
-        pytest.skip("needs the full VGG data sets (SUBSFM_DATA=folder, or ../shared/data); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
+        pytest.skip("needs the full Oxford VGG data sets: set SUBSFM_DATA to their folder (bench/datasets.py names the files); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     proc = subprocess.run([sys.executable, str(root / "examples" / "dinosaur_projective.py")],
                           capture_output=True, text=True, timeout=120, env=env)

@@ -1,4 +1,4 @@
-"""Acceptance tests on real data (the Oxford VGG sets in ../shared/data, loaded by
+"""Acceptance tests on real data (the Oxford VGG sets in $SUBSFM_DATA, loaded by
 bench/datasets.py): the small-baseline solver on corridor windows against the provided
 ground truth, the projective factorization and its refinement on dinosaur and model-house
 windows against the provided cameras, and determinism. Skipped when the data folder is
@@ -25,7 +25,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
 import datasets  # noqa: E402
 
 pytestmark = pytest.mark.skipif(datasets.data_dir() is None,
-                                reason="needs the full VGG data sets (SUBSFM_DATA=folder, or ../shared/data); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
+                                reason="needs the full Oxford VGG data sets: set SUBSFM_DATA to their folder (bench/datasets.py names the files); tests/fixtures covers corridor 0-4 and dinosaur 21-23 without them")
 
 # Every window of 5 consecutive corridor frames (7 windows, 145-269 complete tracks, tau
 # 0.27-0.34). motion="auto" with the noise estimated from s4 (nf >= 5). Measured:
