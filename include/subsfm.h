@@ -1220,6 +1220,10 @@ SUBSFM_API subsfm_status subsfm_proj_invariant(double *invariant, const double *
  * scaled). Rules both solvers share:
  *   - an observed coordinate beyond 1e100 in magnitude (its squared residual
  *     could overflow) is SUBSFM_ERR_NONFINITE, like NaN and Inf;
+ *   - a result that does not fit a double in the units of the start (a
+ *     start near DBL_MAX: a calibrated T or X that grows past it, a
+ *     projective P_i or X_j whose norm exceeds it) is SUBSFM_ERR_NONFINITE,
+ *     the outputs untouched;
  *   - a robust loss whose squared scale c^2 (calibrated: c = loss_scale_px /
  *     focal_px, projective: c = loss_scale_px) is not a normal double (c
  *     outside about 1.5e-154 .. 1.3e154) is SUBSFM_ERR_BAD_OPTION;
@@ -1483,7 +1487,8 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * write anything; cost_history is written as the iterations proceed, so
  * only an error from inside an iteration (SUBSFM_ERR_LAPACK, which the
  * solvers' small QR and eigen-decompositions do not produce in practice)
- * can leave it partly written, with every other output untouched. */
+ * or a result beyond DBL_MAX (SUBSFM_ERR_NONFINITE, above) can leave it
+ * written, with every other output untouched. */
 
 /* ==== end refine =========================================================== */
 

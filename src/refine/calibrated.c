@@ -532,6 +532,8 @@ subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *
     run = sf_lm_run(&res, cost_history, &pb, &loss, &o, &w);
     if (run < 0) return run;
     s = res.state;
+    /* T and X in the caller's units: a start near DBL_MAX may end beyond it */
+    if (!sf_refine_fits_scaled(s + c.oT, c.oQ - c.oT, c.scale_exp)) return SUBSFM_ERR_NONFINITE;
     for (i = 0; i < 9 * nf; ++i) R_out[i] = s[c.oR + i];
     for (i = 0; i < 3 * nf; ++i) T_out[i] = ldexp(s[c.oT + i], c.scale_exp);
     for (p = 0; p < np; ++p) {

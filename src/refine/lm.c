@@ -82,6 +82,14 @@ subsfm_status sf_refine_check_report(const subsfm_refine_report *report)
     return SUBSFM_OK;
 }
 
+int sf_refine_fits_scaled(const double *v, size_t n, int e)
+{
+    size_t k;
+    for (k = 0; k < n; ++k)
+        if (!isfinite(ldexp(v[k], e))) return 0;
+    return 1;
+}
+
 void sf_refine_write_report(subsfm_refine_report *report, const sf_lm_result *res)
 {
     if (report == NULL) return;

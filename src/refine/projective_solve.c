@@ -126,6 +126,11 @@ subsfm_status subsfm_refine_projective_solve_visible(double *P_out, double *X_ou
     if (st != SUBSFM_OK) return st;
     run = sf_lm_run(&res, cost_history, &pb, &loss, &o, &w);
     if (run < 0) return run;
+    /* each P_i, X_j keeps its start norm, which may exceed DBL_MAX */
+    for (i = 0; i < m; ++i)
+        if (!sf_refine_fits_scaled(res.state + 12 * (size_t)i, 12, c.expP[i])) return SUBSFM_ERR_NONFINITE;
+    for (j = 0; j < n; ++j)
+        if (!sf_refine_fits_scaled(res.state + c.oX + 4 * (size_t)j, 4, c.expX[j])) return SUBSFM_ERR_NONFINITE;
     for (i = 0; i < m; ++i)
         for (q = 0; q < 12; ++q) P_out[12 * i + q] = ldexp(res.state[12 * (size_t)i + q], c.expP[i]);
     for (j = 0; j < n; ++j)

@@ -142,6 +142,10 @@ SF_INTERNAL subsfm_status sf_refine_check_distinct_tracks(int *order, const doub
  * `unknowns` the camera unknowns; SUBSFM_OK for visible = NULL. */
 SF_INTERNAL subsfm_status sf_refine_check_calibrated_mask(const unsigned char *visible, int nf,
                                                           int np, long unknowns);
+/* 1 when v[k] 2^e is finite for every k < n: the solvers work in units
+ * where the start's blocks have entries below 1 and multiply back by 2^e at
+ * the end; a result grown past DBL_MAX in the caller's units is refused. */
+SF_INTERNAL int sf_refine_fits_scaled(const double *v, size_t n, int e);
 /* 1 when every observed coordinate is finite and at most
  * SF_REFINE_MAX_OBSERVATION in magnitude. */
 SF_INTERNAL int sf_refine_observations_usable(const double *obs, const unsigned char *visible,

@@ -227,6 +227,135 @@ START_TEST(absurd_observation_is_nonfinite)
 }
 END_TEST
 
+static int all_bytes(const void *p, size_t n, unsigned char b)
+{
+    const unsigned char *c = (const unsigned char *)p;
+    size_t k;
+    for (k = 0; k < n; ++k)
+        if (c[k] != b) return 0;
+    return 1;
+}
+
+static int all_finite(const double *v, size_t n)
+{
+    size_t k;
+    for (k = 0; k < n; ++k)
+        if (!isfinite(v[k])) return 0;
+    return 1;
+}
+
+/* The cost of P[m][3][4], X[4][n] against u in pixels, each P_i and X_j
+ * first divided by the power of two that brings its largest entry into
+ * [0.5, 1) (exact; the projections do not change): P_i X_j itself may
+ * overflow when a start is near DBL_MAX. */
+static double projective_cost_scaled(const double *P, const double *X, const double *u, int m, int n)
+{
+    double cost = 0.0;
+    int i, j, r, c, eP, eX;
+    for (i = 0; i < m; ++i) {
+        double big = 0.0;
+        for (c = 0; c < 12; ++c) big = fmax(big, fabs(P[12 * i + c]));
+        frexp(big, &eP);
+        for (j = 0; j < n; ++j) {
+            double y[3], ex, ey;
+            big = 0.0;
+            for (c = 0; c < 4; ++c) big = fmax(big, fabs(X[c * n + j]));
+            frexp(big, &eX);
+            for (r = 0; r < 3; ++r) {
+                y[r] = 0.0;
+                for (c = 0; c < 4; ++c) y[r] += ldexp(P[12 * i + 4 * r + c], -eP) * ldexp(X[c * n + j], -eX);
+            }
+            ex = y[0] / y[2] - u[2 * (i * n + j)];
+            ey = y[1] / y[2] - u[2 * (i * n + j) + 1];
+            cost += ex * ex + ey * ey;
+        }
+    }
+    return cost;
+}
+
+/* The fuzzer's tests/fuzz/known/refine_projective_cost.crash, rebuilt: the
+ * generator's 5 x 7 scene (seed 255), the harness's start off the truth,
+ * u[27] and P[50] negated, X[6] = 1e4, X[10] = -1e308, X[22] = -0. The solve
+ * is right (NOT_CONVERGED after 100 iterations, final cost 17815 from
+ * 2.7e10, the cost of the returned P, X to rounding): the harness's own recomputation overflowed on X_3, whose
+ * norm 1e308 the result keeps, and read NaN. */
+START_TEST(projective_fuzz_start_near_dbl_max)
+{
+    enum { M = 5, N = 7 };
+    subsfm_proj_scene_options so;
+    subsfm_refine_report rep;
+    double u[M * N * 2], P[M * 12], X[4 * N], Po[M * 12], Xo[4 * N], nx = 0.0;
+    size_t sz;
+    tu_buffer ws;
+    int k;
+    subsfm_proj_scene_options_init(&so);
+    so.m = M;
+    so.n = N;
+    so.seed = 255;
+    ck_assert_int_eq(subsfm_proj_scene_generate(u, P, X, &so), SUBSFM_OK);
+    for (k = 12; k < M * 12; ++k) P[k] *= 1.0 + 1e-3 * (double)(k % 7 - 3);
+    for (k = 0; k < 3 * N; ++k) X[k] += (double)(k % 5 - 2);
+    u[27] = -u[27];
+    P[50] = -P[50];
+    X[6] = 1e4;
+    X[10] = -1e308;
+    X[22] = -0.0;
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, M, N, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    subsfm_refine_report_init(&rep);
+    ck_assert_int_eq(subsfm_refine_projective_solve(Po, Xo, &rep, NULL, u, P, X, M, N, NULL, ws.ptr, sz),
+                     SUBSFM_NOT_CONVERGED);
+    ck_assert_int_eq(rep.iterations, 100);
+    ck_assert_double_lt(rep.final_cost, 1e-5 * rep.initial_cost);
+    ck_assert_double_eq_tol(projective_cost_scaled(Po, Xo, u, M, N), rep.final_cost, 1e-12 * rep.initial_cost);
+    for (k = 0; k < 4; ++k) nx = fmax(nx, fabs(Xo[k * N + 3]));
+    ck_assert_double_gt(nx, 1e307); /* X_3 keeps its norm */
+    tu_free(&ws);
+}
+END_TEST
+
+/* A start so near DBL_MAX that the result, in its units, is beyond it:
+ * projective X_3 = 0.9 * 2^1024 (1, 1, 1, 1), whose norm 3.2e308 is not a
+ * double, and calibrated T 1.3 times too large with the farthest point at
+ * 1.7e308 (the points grow by 1.3). Both returned OK with Inf entries in
+ * X_out; now SUBSFM_ERR_NONFINITE, the outputs untouched. At 1e300 both
+ * refine. */
+START_TEST(result_beyond_dbl_max_is_nonfinite)
+{
+    pscene ps;
+    scene s;
+    proj_out po;
+    double P[PM * 12], X[4 * PN], R[NF * 9], T[NF * 3], Xc[NP * 3], T0[NF * 3], X0[NP * 3], big = 0.0, f;
+    subsfm_refine_options o;
+    run out;
+    int k;
+    subsfm_refine_options_init(&o);
+    o.focal_px = FOCAL;
+    draw_projective(&ps, 21, 1.0);
+    perturb_projective(P, X, &ps, 22, 1e-3);
+    for (k = 0; k < 4; ++k) X[k * PN + 3] = ldexp(0.9, 1024);
+    memset(po.X, 0x5A, sizeof po.X);
+    ck_assert_int_eq(solve_projective(&po, ps.u, P, X, NULL), SUBSFM_ERR_NONFINITE);
+    ck_assert(all_bytes(po.X, sizeof po.X, 0x5A));
+    for (k = 0; k < 4; ++k) X[k * PN + 3] = 1e300;
+    ck_assert_int_eq(solve_projective(&po, ps.u, P, X, NULL), SUBSFM_OK);
+    ck_assert(all_finite(po.X, 4 * PN));
+    draw_scene(&s, 11, 0, 0.15, 0.5);
+    perturb(R, T0, X0, &s, 12, 1.0, 0.03);
+    for (k = 0; k < NP * 3; ++k) big = fmax(big, fabs(X0[k]));
+    f = 1.7e308 / big;
+    scale_start(T, Xc, T0, X0, f);
+    for (k = 0; k < NF * 3; ++k) T[k] *= 1.3;
+    memset(out.X, 0x5A, sizeof out.X);
+    ck_assert_int_eq(calibrated(&out, s.x, NULL, R, T, Xc, &o), SUBSFM_ERR_NONFINITE);
+    ck_assert(all_bytes(out.X, sizeof out.X, 0x5A));
+    scale_start(T, Xc, T0, X0, 1e300 / big);
+    for (k = 0; k < NF * 3; ++k) T[k] *= 1.3;
+    ck_assert_int_eq(calibrated(&out, s.x, NULL, R, T, Xc, &o), SUBSFM_OK);
+    ck_assert(all_finite(out.X, NP * 3));
+}
+END_TEST
+
 static Suite *refine_contract_suite(void)
 {
     Suite *s = suite_create("refine_contract");
@@ -238,6 +367,8 @@ static Suite *refine_contract_suite(void)
     tcase_add_test(tc, identical_tracks_are_degenerate);
     tcase_add_test(tc, reduced_camera_system_size_limit);
     tcase_add_test(tc, absurd_observation_is_nonfinite);
+    tcase_add_test(tc, projective_fuzz_start_near_dbl_max);
+    tcase_add_test(tc, result_beyond_dbl_max_is_nonfinite);
     suite_add_tcase(s, tc);
     return s;
 }

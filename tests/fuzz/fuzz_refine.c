@@ -54,23 +54,39 @@ static double robust_rho(int loss, double s, double c)
 /* The refinements' accuracy contract: report->final_cost is the cost of the
  * returned cameras and points (to 1e-9 of the start cost) and not above
  * report->initial_cost. */
-static void cost_contract(const char *who, double cost, const subsfm_refine_report *rep, int known)
+static void cost_contract(const char *who, double cost, const subsfm_refine_report *rep)
 {
-    int ok = rep->final_cost <= rep->initial_cost &&
-             fabs(cost - rep->final_cost) <= 1e-9 * rep->initial_cost + 1e-300;
-    if (ok) return;
-    /* An open finding (tests/fuzz/known/README.md): the projective
-     * refinement's contract is counted, enforced with SUBSFM_FUZZ_SB_ACCURACY=1. */
-    if (known) known_violation(who, rep->initial_cost > 0 ? rep->final_cost / rep->initial_cost : 0.0);
-    else fail(who, SUBSFM_OK);
+    if (rep->final_cost <= rep->initial_cost && fabs(cost - rep->final_cost) <= 1e-9 * rep->initial_cost + 1e-300)
+        return;
+    fail(who, SUBSFM_OK);
+}
+
+/* 0, or for entries v[0], v[stride], .. (len of them) beyond 1e150, where
+ * a product or sum of two could overflow, the exponent e with max |v_k| 2^-e
+ * in [0.5, 1): dividing by 2^e is exact and leaves the projections as they
+ * are, and small values keep their bits. */
+static int overflow_exponent(const double *v, size_t len, size_t stride)
+{
+    double big = 0.0;
+    size_t k;
+    int e;
+    for (k = 0; k < len; ++k) big = fmax(big, fabs(v[k * stride]));
+    if (!(big > 1e150)) return 0;
+    frexp(big, &e);
+    return e;
 }
 
 /* Cost of calibrated R[nf][3][3], T[nf][3], X[np][3] against x (frame 0
- * included, as I and 0), over the observed entries. */
+ * included, as I and 0), over the observed entries. The projections do not
+ * change when T and X are scaled together, and a start near DBL_MAX keeps
+ * its units: then both are divided by a power of two first (as the solver
+ * does), so that X - T cannot overflow. */
 static double calibrated_cost(const double *R, const double *T, const double *X, const double *x,
                               const unsigned char *vis, int nf, int np, const subsfm_refine_options *o)
 {
     const double c = o->loss_scale_px / o->focal_px;
+    const int eT = overflow_exponent(T, (size_t)nf * 3, 1), eX = overflow_exponent(X, (size_t)np * 3, 1);
+    const int e = eT > eX ? eT : eX;
     double cost = 0.0;
     int i, p, a, b;
     for (i = 0; i < nf; ++i)
@@ -78,7 +94,7 @@ static double calibrated_cost(const double *R, const double *T, const double *X,
             double w[3], d[3], ex, ey;
             const double *u = x + ((size_t)i * np + p) * 2;
             if (vis != NULL && !vis[(size_t)i * np + p]) continue;
-            for (a = 0; a < 3; ++a) d[a] = X[3 * p + a] - (i == 0 ? 0.0 : T[3 * i + a]);
+            for (a = 0; a < 3; ++a) d[a] = ldexp(X[3 * p + a], -e) - (i == 0 ? 0.0 : ldexp(T[3 * i + a], -e));
             for (a = 0; a < 3; ++a) {
                 w[a] = 0.0;
                 for (b = 0; b < 3; ++b) w[a] += (i == 0 ? (a == b) : R[9 * i + 3 * a + b]) * d[b];
@@ -195,7 +211,7 @@ void fuzz_refine(reader *r)
             fail("refine returned non-finite outputs with a success status", st);
         } else {
             cost_contract("refine: final_cost is not the cost of the returned R, T, X or above initial_cost",
-                          calibrated_cost(R, T, Xo, x, vis, nf, np, &o), &rep, 0);
+                          calibrated_cost(R, T, Xo, x, vis, nf, np, &o), &rep);
         }
         free(ws); free(R); free(T); free(Z); free(Xo); free(copy);
     }
@@ -207,25 +223,32 @@ done:
 /* ---- projective refinement ---------------------------------------------- */
 
 /* Cost of P[m][3][4], X[4][n] against the pixels u, over the entries vis
- * marks (NULL: all). */
+ * marks (NULL: all). pi(P_i X_j) does not change when P_i or X_j is scaled,
+ * and the header keeps each at the norm of its start, which may be near
+ * DBL_MAX: then it is divided by a power of two before it is multiplied, as
+ * the solver does. */
 static double projective_cost(const double *P, const double *X, const double *u, const unsigned char *vis,
                               int m, int n, const subsfm_refine_options *o)
 {
     double cost = 0.0;
     int i, j, r, c;
-    for (i = 0; i < m; ++i)
+    for (i = 0; i < m; ++i) {
+        const int eP = overflow_exponent(P + 12 * i, 12, 1);
         for (j = 0; j < n; ++j) {
+            const int eX = overflow_exponent(X + j, 4, (size_t)n);
             double y[3], ex, ey;
             const double *uij = u + ((size_t)i * n + j) * 2;
             if (vis != NULL && !vis[(size_t)i * n + j]) continue;
             for (r = 0; r < 3; ++r) {
                 y[r] = 0.0;
-                for (c = 0; c < 4; ++c) y[r] += P[12 * i + 4 * r + c] * X[(size_t)c * n + j];
+                for (c = 0; c < 4; ++c)
+                    y[r] += ldexp(P[12 * i + 4 * r + c], -eP) * ldexp(X[(size_t)c * n + j], -eX);
             }
             ex = y[0] / y[2] - uij[0];
             ey = y[1] / y[2] - uij[1];
             cost += robust_rho(o->loss, ex * ex + ey * ey, o->loss_scale_px);
         }
+    }
     return cost;
 }
 
@@ -319,7 +342,7 @@ void fuzz_refine_projective(reader *r)
         fail("refine_projective returned non-finite outputs with a success status", st);
     } else {
         cost_contract("refine_projective: final_cost is not the cost of the returned P, X or above initial_cost",
-                      projective_cost(P, X, u, vis, m, n, &o), &rep, 1);
+                      projective_cost(P, X, u, vis, m, n, &o), &rep);
     }
     free(ws); free(P); free(X);
 done:
