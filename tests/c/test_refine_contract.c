@@ -236,14 +236,6 @@ static int all_bytes(const void *p, size_t n, unsigned char b)
     return 1;
 }
 
-static int all_finite(const double *v, size_t n)
-{
-    size_t k;
-    for (k = 0; k < n; ++k)
-        if (!isfinite(v[k])) return 0;
-    return 1;
-}
-
 /* The cost of P[m][3][4], X[4][n] against u in pixels, each P_i and X_j
  * first divided by the power of two that brings its largest entry into
  * [0.5, 1) (exact; the projections do not change): P_i X_j itself may
@@ -339,7 +331,7 @@ START_TEST(result_beyond_dbl_max_is_nonfinite)
     ck_assert(all_bytes(po.X, sizeof po.X, 0x5A));
     for (k = 0; k < 4; ++k) X[k * PN + 3] = 1e300;
     ck_assert_int_eq(solve_projective(&po, ps.u, P, X, NULL), SUBSFM_OK);
-    ck_assert(all_finite(po.X, 4 * PN));
+    ck_assert(sf_all_finite(po.X, 4 * PN));
     draw_scene(&s, 11, 0, 0.15, 0.5);
     perturb(R, T0, X0, &s, 12, 1.0, 0.03);
     for (k = 0; k < NP * 3; ++k) big = fmax(big, fabs(X0[k]));
@@ -352,7 +344,7 @@ START_TEST(result_beyond_dbl_max_is_nonfinite)
     scale_start(T, Xc, T0, X0, 1e300 / big);
     for (k = 0; k < NF * 3; ++k) T[k] *= 1.3;
     ck_assert_int_eq(calibrated(&out, s.x, NULL, R, T, Xc, &o), SUBSFM_OK);
-    ck_assert(all_finite(out.X, NP * 3));
+    ck_assert(sf_all_finite(out.X, NP * 3));
 }
 END_TEST
 
