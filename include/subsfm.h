@@ -1540,9 +1540,18 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
 /* -- the pieces: one term per sf_arena carve, rounded up as the arena does
  * (docs/workspace.md gives the layout functions term by term) -------------- */
 #define SUBSFM_WS_ALIGN(bytes) (((size_t)(bytes) + (size_t)(SUBSFM_WORKSPACE_ALIGNMENT - 1)) / (size_t)SUBSFM_WORKSPACE_ALIGNMENT * (size_t)SUBSFM_WORKSPACE_ALIGNMENT)
-#define SUBSFM_WS_D(count) SUBSFM_WS_ALIGN((size_t)(count) * sizeof(double))
-#define SUBSFM_WS_I(count) SUBSFM_WS_ALIGN((size_t)(count) * sizeof(int))
-#define SUBSFM_WS_Z(count) SUBSFM_WS_ALIGN((size_t)(count) * sizeof(size_t))
+/* an AddressSanitizer build of the library (make check-asan) puts a 32-byte
+ * redzone after every carve; the bounds follow when the caller is compiled
+ * the same way */
+#if defined(SUBSFM_ASAN) || defined(__SANITIZE_ADDRESS__)
+#define SUBSFM_WS_REDZONE ((size_t)32)
+#else
+#define SUBSFM_WS_REDZONE ((size_t)0)
+#endif
+#define SUBSFM_WS_CARVE(bytes) (SUBSFM_WS_ALIGN(bytes) + SUBSFM_WS_REDZONE)
+#define SUBSFM_WS_D(count) SUBSFM_WS_CARVE((size_t)(count) * sizeof(double))
+#define SUBSFM_WS_I(count) SUBSFM_WS_CARVE((size_t)(count) * sizeof(int))
+#define SUBSFM_WS_Z(count) SUBSFM_WS_CARVE((size_t)(count) * sizeof(size_t))
 #define SUBSFM_WS_MAX(a, b) ((a) > (b) ? (a) : (b))
 #define SUBSFM_WS_MIN(a, b) ((a) < (b) ? (a) : (b))
 #define SUBSFM_WS_MN(m, n) ((size_t)(m) * (size_t)(n))
@@ -1567,7 +1576,7 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
 /* robust = 1 (proj_robust.c, robust_layout_compute, the total rounded up to
  * 64): u_sub 2 m n, P_hyp and P_best 12 m, X_sub 4 n, dep_sub m n, r and
  * sorted n, pick n ints, two n-byte flag arrays */
-#define SUBSFM_WS_PROJ_ROBUST(m, n) ((SUBSFM_WS_D(2 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_D(4 * (size_t)(n)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(n) + SUBSFM_WS_I(n) + 2 * SUBSFM_WS_ALIGN(n) + 63) / 64 * 64)
+#define SUBSFM_WS_PROJ_ROBUST(m, n) ((SUBSFM_WS_D(2 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_D(4 * (size_t)(n)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(n) + SUBSFM_WS_I(n) + 2 * SUBSFM_WS_CARVE(n) + 63) / 64 * 64)
 
 /* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the
  * default is SUBSFM_PROJ_ACCEL_DEFAULT), any depths, robust or not,
@@ -1587,7 +1596,7 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * Wt 3 c n, lam, lam_out, lam_new, lam_prev, lam_eval c n, E and E_new 4 n,
  * P and P_new 12 c, trace 2 c, mu, mu_out, mu_new, mu_out_new c, idx n ints,
  * the depth scratch, the Gram matrix of min(n, 3 c) (its C 12 c). */
-#define SUBSFM_PROJ_STREAM_STATE_MAX(n, capacity) (SUBSFM_WS_ALIGN(104) + SUBSFM_WS_D(2 * SUBSFM_WS_MN(capacity, n)) + 2 * SUBSFM_WS_D(3 * SUBSFM_WS_MN(capacity, n)) + 5 * SUBSFM_WS_D(SUBSFM_WS_MN(capacity, n)) + 2 * SUBSFM_WS_D(4 * (size_t)(n)) + 2 * SUBSFM_WS_D(12 * (size_t)(capacity)) + SUBSFM_WS_D(2 * (size_t)(capacity)) + 4 * SUBSFM_WS_D(capacity) + SUBSFM_WS_I(n) + SUBSFM_WS_PROJ_DEPTH(n) + SUBSFM_WS_PROJ_GRAM(n, 3 * (size_t)(capacity)))
+#define SUBSFM_PROJ_STREAM_STATE_MAX(n, capacity) (SUBSFM_WS_CARVE(104) + SUBSFM_WS_D(2 * SUBSFM_WS_MN(capacity, n)) + 2 * SUBSFM_WS_D(3 * SUBSFM_WS_MN(capacity, n)) + 5 * SUBSFM_WS_D(SUBSFM_WS_MN(capacity, n)) + 2 * SUBSFM_WS_D(4 * (size_t)(n)) + 2 * SUBSFM_WS_D(12 * (size_t)(capacity)) + SUBSFM_WS_D(2 * (size_t)(capacity)) + 4 * SUBSFM_WS_D(capacity) + SUBSFM_WS_I(n) + SUBSFM_WS_PROJ_DEPTH(n) + SUBSFM_WS_PROJ_GRAM(n, 3 * (size_t)(capacity)))
 /* subsfm_proj_visible_workspace_size(), any acceleration depth and mask,
  * max_iterations <= it (proj_visible.c, visible_layout_compute): index lists
  * m + 1, 3 x m n, n + 1 ints, uv 2 m n, Bu, Q, Wt 3 m n, lam and lam_new m n,

@@ -147,16 +147,20 @@ START_TEST(projective_bounds_cover_every_form)
     /* max_iterations beyond the default: the _ITER forms */
     subsfm_proj_options_init(&o);
     o.max_iterations = 5000;
-    {
+    { /* (the bounds in variables: a stringified expansion passes C99's 4095 characters) */
+        const size_t plain = SUBSFM_PROJ_WORKSPACE_MAX(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT);
+        const size_t primal = SUBSFM_PROJ_WORKSPACE_MAX_ITER(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT, 5000);
+        const size_t visible = SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX_ITER(10, 50, 5000);
+        const size_t dual = SUBSFM_PROJ_DUAL_WORKSPACE_MAX_ITER(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT, 5000);
         size_t q = 0;
         ck_assert_int_eq(subsfm_proj_workspace_size(&q, 10, 50, &o), SUBSFM_OK);
-        ck_assert_uint_gt(q, SUBSFM_PROJ_WORKSPACE_MAX(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT));
-        ck_assert_uint_le(q, SUBSFM_PROJ_WORKSPACE_MAX_ITER(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT, 5000));
+        ck_assert_uint_gt(q, plain);
+        ck_assert_uint_le(q, primal);
         ck_assert_int_eq(subsfm_proj_visible_workspace_size(&q, 10, 50, &o), SUBSFM_OK);
-        ck_assert_uint_le(q, SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX_ITER(10, 50, 5000));
+        ck_assert_uint_le(q, visible);
         o.dual = 1;
         ck_assert_int_eq(subsfm_proj_workspace_size(&q, 10, 50, &o), SUBSFM_OK);
-        ck_assert_uint_le(q, SUBSFM_PROJ_DUAL_WORKSPACE_MAX_ITER(10, 50, SUBSFM_PROJ_ACCEL_DEFAULT, 5000));
+        ck_assert_uint_le(q, dual);
     }
     ck_assert_int_gt(checked, 1000);
 }
