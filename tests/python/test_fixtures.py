@@ -1,7 +1,8 @@
 """Real data on a fresh clone: the VGG windows of tests/fixtures (README there
 credits the source), checked against the provided cameras within the accuracy
 the README states (corridor 0-4: rotation < 0.05, translation < 0.5 degrees,
-residual < 1 px; measured 0.0198, 0.189, 0.558 px)."""
+residual < 1 px; measured with the default solve, which chooses planar: 0.0198, 0.194,
+0.562 px; forced general: 0.0198, 0.189, 0.558 px)."""
 import pathlib
 
 import numpy as np
