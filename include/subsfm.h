@@ -362,17 +362,15 @@ SUBSFM_API subsfm_status subsfm_sb_scene_generate(double *x, double *R, double *
 #define SUBSFM_SB_MIN_POINTS 8
 #define SUBSFM_SB_MAX_POINTS 100000000
 #define SUBSFM_SB_MAX_FRAMES 1000000
-/* Largest np for which the default solve runs (its refinement's workspace is
- * about 4 KB per point at 8 frames); above, motion AUTO takes the paper's
- * detection path, as with select = 0. */
+/* Largest np for which the default solve runs (it adds the refinements'
+ * workspace, O(nf np): docs/smallbase.md, Workspace sizes); above, motion
+ * AUTO takes the paper's detection path, as with select = 0. */
 #define SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS 1000
 /* Accuracy contract of subsfm_sb_solve: a SUBSFM_OK whose report has
  * noise_level > 0 re-projects its own input (report->residual, the RMS image
  * distance of (R, T, Z) under (1) over frames 1..nf-1) within this many times
  * report->noise_level (a correct fit gives about 1.5). Checked by make
- * check-fuzz; the known violations (motion AUTO falling back to a type that
- * does not fit, issue 11) are listed in tests/fuzz/known/README.md until
- * that lands. */
+ * check-fuzz; its known violations are listed in tests/fuzz/known/README.md. */
 #define SUBSFM_SB_OK_RESIDUAL_FACTOR 4.0
 
 /** Methods of the translation and depth step (explicit values, never reused). */
