@@ -1302,8 +1302,9 @@ SUBSFM_API void subsfm_refine_report_init(subsfm_refine_report *report);
  *  SUBSFM_ERR_BAD_OPTION (also the robust scale: top of this section),
  *  SUBSFM_ERR_BAD_SIZE (nf < 2, np < 1, or fewer
  *  residuals 2 nf np than unknowns 6 (nf - 1) - 1 + 3 np, planar
- *  5 (nf - 1) + 1 + 3 np; nf > 7724, planar 9268), SUBSFM_ERR_SIZE_OVERFLOW (the byte count does not
- *  fit in size_t, or nf > 10^6 or 2 nf np > 2 10^9, beyond the int indexing).
+ *  5 (nf - 1) + 1 + 3 np; nf > 7724, planar 9268; np > 10^8 or 2 nf np > 2 10^9,
+ *  the int indexing), SUBSFM_ERR_SIZE_OVERFLOW (the byte count does not fit in
+ *  size_t).
  *  Cost O(1). */
 SUBSFM_API subsfm_status subsfm_refine_workspace_size(size_t *size, int nf, int np,
                                                       const subsfm_refine_options *opts);
@@ -1403,8 +1404,9 @@ SUBSFM_API subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_ou
  *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER,
  *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION (the options are
  *  validated as by the solver), SUBSFM_ERR_BAD_SIZE (m < 2, n < 1, or fewer
- *  residuals 2 m n than unknowns 11 m - 15 + 3 n; m > 4214), SUBSFM_ERR_SIZE_OVERFLOW
- *  (as for the calibrated query; m > 10^5 or 2 m n > 2 10^9). Cost O(1). */
+ *  residuals 2 m n than unknowns 11 m - 15 + 3 n; m > 4214; n > 10^8 or
+ *  2 m n > 2 10^9, the int indexing), SUBSFM_ERR_SIZE_OVERFLOW (the byte count
+ *  does not fit in size_t). Cost O(1). */
 SUBSFM_API subsfm_status subsfm_refine_projective_workspace_size(size_t *size, int m, int n,
                                                                  const subsfm_refine_options *opts);
 

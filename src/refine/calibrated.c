@@ -79,8 +79,9 @@ static subsfm_status check_sizes(int nf, int np, int planar)
 {
     long unknowns;
     if (nf < 2 || np < 1) return SUBSFM_ERR_BAD_SIZE;
-    /* counts that make the index arithmetic overflow int are out of range too */
-    if (nf > 1000000 || np > 100000000 || (double)nf * np * 2.0 > 2e9) return SUBSFM_ERR_SIZE_OVERFLOW;
+    /* counts that make the index arithmetic overflow int are out of range
+     * too: a limit of the API, not a byte count beyond size_t */
+    if (nf > 1000000 || np > 100000000 || (double)nf * np * 2.0 > 2e9) return SUBSFM_ERR_BAD_SIZE;
     unknowns = camera_unknowns(nf, planar) + 3L * np;
     if (2L * nf * np < unknowns) return SUBSFM_ERR_BAD_SIZE;
     if (camera_unknowns(nf, planar) > SF_LM_MAX_CAMERA_UNKNOWNS) return SUBSFM_ERR_BAD_SIZE;

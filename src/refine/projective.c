@@ -44,7 +44,8 @@ void sf_proj_layout(sf_arena *a, int m, int n, size_t n_obs, sf_proj_slices *s, 
 subsfm_status sf_proj_check_sizes(int m, int n)
 {
     if (m < 2 || n < 1) return SUBSFM_ERR_BAD_SIZE;
-    if (m > 100000 || n > 100000000 || (double)m * n * 2.0 > 2e9) return SUBSFM_ERR_SIZE_OVERFLOW;
+    /* the int index limits: a count out of range, not a byte count beyond size_t */
+    if (m > 100000 || n > 100000000 || (double)m * n * 2.0 > 2e9) return SUBSFM_ERR_BAD_SIZE;
     if (2L * m * n < sf_proj_camera_unknowns(m) + 3L * n) return SUBSFM_ERR_BAD_SIZE;
     if (sf_proj_camera_unknowns(m) > SF_LM_MAX_CAMERA_UNKNOWNS) return SUBSFM_ERR_BAD_SIZE;
     return SUBSFM_OK;

@@ -34,8 +34,8 @@ typedef struct sf_proj_slices {
 
 /* Camera unknowns of the reduced system: 11 m less P_0's 11 and P_1's 4 gauge directions. */
 SF_INTERNAL long sf_proj_camera_unknowns(int m);
-/* SUBSFM_ERR_BAD_SIZE / SUBSFM_ERR_SIZE_OVERFLOW for counts out of range
- * (the dense residual count; a mask's own count is checked with it). */
+/* SUBSFM_ERR_BAD_SIZE for counts out of range, the int index limits among
+ * them (the dense residual count; a mask's own count is checked with it). */
 SF_INTERNAL subsfm_status sf_proj_check_sizes(int m, int n);
 /* Binds the slices for n_obs observations in ws (the size query measures the same layout). */
 SF_INTERNAL void sf_proj_layout(sf_arena *a, int m, int n, size_t n_obs, sf_proj_slices *s,

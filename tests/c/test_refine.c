@@ -263,8 +263,12 @@ START_TEST(calibrated_every_status)
     ck_assert_int_eq(subsfm_refine_workspace_size(&big, NF, 0, NULL), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(subsfm_refine_workspace_size(&big, 2, 4, NULL), SUBSFM_ERR_BAD_SIZE); /* 16 residuals < 17 unknowns */
     ck_assert_int_eq(subsfm_refine_workspace_size(&big, 2, 5, NULL), SUBSFM_OK);
-    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 1 << 30, 1000, NULL), SUBSFM_ERR_SIZE_OVERFLOW);
-    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 2000, 2000000, NULL), SUBSFM_ERR_SIZE_OVERFLOW);
+    /* the int index limits are counts out of range (issue 15), not byte counts */
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 1 << 30, 1000, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 2000, 2000000, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_workspace_size(&big, 4, 100000001, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_solve(Ro, To, Zo, NULL, NULL, NULL, NULL, s.x, R, T, NULL, X, NULL, 2000, 2000000,
+                                         NULL, ws.ptr, sz), SUBSFM_ERR_BAD_SIZE);
     /* NULL pointers */
     ck_assert_int_eq(SOLVE(NULL, R, T, X, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
     ck_assert_int_eq(SOLVE(s.x, NULL, T, X, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
@@ -878,7 +882,10 @@ START_TEST(projective_every_status)
     ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 1, PN, NULL), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 2, 6, NULL), SUBSFM_ERR_BAD_SIZE); /* 24 < 25 */
     ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 2, 7, NULL), SUBSFM_OK);
-    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 1 << 20, 1000, NULL), SUBSFM_ERR_SIZE_OVERFLOW);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 1 << 20, 1000, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_projective_workspace_size(&big, 2000, 2000000, NULL), SUBSFM_ERR_BAD_SIZE);
+    ck_assert_int_eq(subsfm_refine_projective_solve(Po, Xo, NULL, NULL, s.u, P, X, 2000, 2000000, NULL, ws.ptr,
+                                                    sz), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(PSOLVE(NULL, P, X, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
     ck_assert_int_eq(PSOLVE(s.u, NULL, X, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
     ck_assert_int_eq(PSOLVE(s.u, P, NULL, NULL, ws.ptr, sz), SUBSFM_ERR_NULL_POINTER);
