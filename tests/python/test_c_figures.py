@@ -161,3 +161,13 @@ def test_refine_projective_mask_statuses_name_the_rule():
     with pytest.raises(subsfm.Error, match="every entry must be 0 or 1") as e:
         subsfm.refine_projective(u, a.P, a.X, visible=bad)
     assert e.value.status == L.SUBSFM_ERR_BAD_OPTION
+
+
+def test_small_baseline_refuses_what_the_masked_solve_would_ignore():
+    s = subsfm.scene_small_baseline(seed=23, motion="general", noise_px=0.5)
+    vis = np.ones(s.x.shape[:2], bool)
+    for kw in ({"visible": vis}, {"robust": True}):
+        with pytest.raises(ValueError, match="initial_rotations is not used with visible= or "
+                                             "robust=True"):
+            subsfm.small_baseline(s.x, initial_rotations=s.R, **kw)
+    subsfm.small_baseline(s.x, initial_rotations=s.R)   # the plain solve uses them

@@ -123,7 +123,9 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     visible (nf, np) bool or 0/1: the observed entries (frame 0 must see every
     track; a track counts when it is seen in another frame too): the solve on the
     complete tracks, then the masked refinement over every counted track
-    (subsfm_sb_solve_visible). x is never read where visible is 0.
+    (subsfm_sb_solve_visible). x is never read where visible is 0. With
+    visible= or robust=True, initial_rotations is refused (the C solve does
+    not use it yet).
     Returns a SmallBaselineResult. Raises ValueError for an unknown name, a
     wrong shape or type, (-1, -1) missing-data markers and pixel coordinates
     (|x| > 10); subsfm.Error for every error status of the library, with a
@@ -174,6 +176,11 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
         for i in range(3):
             opts.known_normal[i] = n[i]
     R_init = ffi.NULL
+    if initial_rotations is not None and (robust or vis is not None):
+        # subsfm_sb_solve_visible() does not use R_init yet: it would be ignored silently
+        raise ValueError("small_baseline: initial_rotations is not used with visible= or "
+                         "robust=True yet (subsfm_sb_solve_visible starts every solve from its "
+                         "own rotation step); leave it out, or solve complete tracks")
     if initial_rotations is not None:
         Ri = as_array(initial_rotations, (("nf", nf), 3, 3), "initial_rotations")
         R_init = dptr(Ri)
