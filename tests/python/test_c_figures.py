@@ -116,6 +116,15 @@ def test_projective_refine_with_a_mask_measures_the_observed_entries():
     assert b.sigma_hat == pytest.approx(np.sqrt(np.sum((r * r)[vis & used]) / d), rel=1e-12)
     a = subsfm.projective(un, visible=vis, max_iterations=2000)
     assert b.sigma_hat < a.sigma_hat
+    # a track seen in one image: the solve leaves it out (X column 0), and so does the
+    # refinement (it had raised DEGENERATE: the refinement's mask rules refuse such a track)
+    vis1 = vis.copy()
+    vis1[1:, 5] = False
+    c = subsfm.projective(un, visible=vis1, max_iterations=2000, refine=True)
+    assert np.all(c.X[:, 5] == 0.0) and np.all(c.depths[:, 5] == 0.0)
+    assert c.sigma_hat == pytest.approx(subsfm.projective_sigma_hat(u, c.P, c.X, visible=vis1),
+                                        rel=0)
+    assert c.sigma_hat < subsfm.projective(un, visible=vis1, max_iterations=2000).sigma_hat
 
 
 # ---- mask rules: C statuses mapped to messages -------------------------------------------

@@ -91,8 +91,9 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     tracks; proximity is then the masked objective per image. The library
     decides the mask rules (its statuses raise subsfm.Error naming the
     rule); it takes no kinetic depths, dual form or robust mode with a mask.
-    refine=True with a mask refines over the observed entries and sigma_hat
-    is (41) over them (subsfm.projective_sigma_hat(..., visible=)).
+    refine=True with a mask refines the tracks the solve reconstructed over
+    their observed entries (the left-out ones keep X column and depths 0) and
+    sigma_hat is (41) over them (subsfm.projective_sigma_hat(..., visible=)).
     robust=True: outlier tracks found by consensus over `robust_subsets`
     random track subsets (seeded by robust_seed: deterministic) and left out
     (C: subsfm_proj_options.robust); `.inliers` is then the (n,) bool mask,

@@ -295,11 +295,16 @@ def _refine_projective_result(result, u, options, visible=None):
     computes it (subsfm_proj_sigma_hat: the squared distances over the counted
     observations, also when the refinement used a robust loss). Returns the result."""
     kw = _options_kwargs(options, "projective")
+    kept = slice(None)
     if visible is not None:
-        kw["visible"] = visible
-    out = refine_projective(u, result.P, result.X, **kw)
+        # the tracks the masked solve reconstructed: it leaves the others out with a zero
+        # X column (tracks seen in one image), which the refinement's rules would refuse
+        kept = numpy.any(result.X != 0.0, axis=0)
+        kw["visible"] = visible[:, kept]
+    out = refine_projective(u[:, kept], result.P, result.X[:, kept], **kw)
     result.P = out.P
-    result.X = out.X
-    result.depths = numpy.einsum("mk,kn->mn", out.P[:, 2, :], out.X)
-    result.sigma_hat = projective_sigma_hat(u, out.P, out.X, visible)
+    result.X = numpy.zeros_like(result.X)
+    result.X[:, kept] = out.X
+    result.depths = numpy.einsum("mk,kn->mn", out.P[:, 2, :], result.X)
+    result.sigma_hat = projective_sigma_hat(u, out.P, result.X, visible)
     return result
