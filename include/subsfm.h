@@ -477,6 +477,15 @@ typedef struct subsfm_sb_report {
     int inliers;                 /* tracks the answer rests on: np for a plain solve; in robust
                                     mode or with a mask the tracks kept (subsfm_sb_solve_visible) */
     int hypotheses;              /* robust mode: consensus subset solves made (0 otherwise) */
+    /* appended in 0.1.x (issue 11: the honest report) */
+    double data_noise_level;     /* the noise level the answer is judged against (normalised
+                                    units): the caller's noise_sigma, 0 when not given (then
+                                    misfit is 0; the s4.. estimate of noise_level is 2-3x low
+                                    on real windows, docs/smallbase.md) */
+    int misfit;                  /* 1 when residual > SUBSFM_SB_OK_RESIDUAL_FACTOR
+                                    data_noise_level: the best answer found does not fit the
+                                    data to their noise; the status is then
+                                    SUBSFM_NOT_CONVERGED (outputs hold that answer), never OK */
 } subsfm_sb_report;
 
 /* Stages of the default solve (subsfm_sb_report.stages). */
@@ -485,6 +494,7 @@ typedef struct subsfm_sb_report {
 #define SUBSFM_SB_STAGE_LINEAR 4     /* the linear-motion iteration ran */
 #define SUBSFM_SB_STAGE_ROTATION 8   /* the rotation-only fit (points at infinity) */
 #define SUBSFM_SB_STAGE_REFINE 16    /* the candidates were refined (refine_iterations > 0) */
+#define SUBSFM_SB_STAGE_WIDE 32      /* the wide-baseline start (two-view pose, resection) */
 
 /** Fills *opts with the defaults given above and its struct_size.
  *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
@@ -518,7 +528,9 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  Default solve (motion AUTO, method AUTO, select = 1, no known normal,
  *  np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS): the forced solves below for each
  *  motion type the window allows (general for nf >= 4, planar for nf >= 3,
- *  linear) and a rotation-only fit are the starts; each start is refined on
+ *  linear), a rotation-only fit and, for np >= 8, a wide-baseline start (the
+ *  eight-point essential matrix of the widest pair, cheirality, triangulation,
+ *  the other frames resected by DLT) are the starts; each start is refined on
  *  the re-projection error (subsfm_refine_solve, refine_iterations steps:
  *  unconstrained, and in the plane for the planar model; the linear and
  *  rotation-only models by alternating point and camera steps); the model
@@ -610,7 +622,11 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *                              starting rotations (T = 0 step, or R_init) is below
  *                              2 noise_sigma e (or below 1e-10 without noise_sigma). R holds
  *                              the rotations of the T = 0 step, T = 0, Z = 1.
- *    SUBSFM_NOT_CONVERGED      max_iterations reached: the outputs hold the last iterate
+ *    SUBSFM_NOT_CONVERGED      max_iterations reached: the outputs hold the last iterate;
+ *                              or (report->misfit = 1) the answer does not fit the data to
+ *                              the caller's noise_sigma (residual above
+ *                              SUBSFM_SB_OK_RESIDUAL_FACTOR noise_sigma, or 5% of the
+ *                              tracks beyond the noise's 0.999 quantile): qualified
  *    SUBSFM_ERR_NULL_POINTER   R, T, Z, x or workspace NULL
  *    SUBSFM_ERR_BAD_STRUCT_SIZE opts or report with an unknown struct_size
  *    SUBSFM_ERR_BAD_SIZE       nf < 2, np < SUBSFM_SB_MIN_POINTS, or too few frames for the
@@ -1529,9 +1545,10 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * multiple_b_count <= 3 (the default; more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
 #define SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) (SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) > SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) : SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np))
 /* subsfm_sb_solve() with any options but robust = 1 and multiple_b_count <= 3
- * (the default solve: its candidates, then one sub-workspace for the forced
- * solves and the refinement). */
-#define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)104 * (size_t)(nf) + (size_t)28 * (size_t)(np) + (size_t)64) + (SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) > SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np)))
+ * (the default solve: its 9 candidates, 12 nf + 3 np doubles each, the track
+ * costs, depths and the wide-baseline start's 552 + 2 np, then one
+ * sub-workspace for the forced solves and the refinement). */
+#define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)116 * (size_t)(nf) + (size_t)33 * (size_t)(np) + (size_t)800) + (SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) > SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np)))
 /* subsfm_sb_solve_visible() and subsfm_sb_solve() with robust = 1, any
  * options, multiple_b_count <= 3: the plain solve's bound plus the compacted
  * tracks, their fits and cameras, O(nf np). */

@@ -34,16 +34,18 @@
 #define PIPE_S2_FLOOR 1e-16
 #define PIPE_GRIC_TIE 1e-3       /* GRIC differences this small are ties (rounding) */
 #define PIPE_HYBRID_MAX_POINTS 60 /* planar start by HYBRID up to this many points */
+#define PIPE_UNEXPLAINED_SHARE 0.05 /* misfit: this share of the tracks (and 3) beyond the noise's 0.999 quantile */
 #define PIPE_SCOUT_STEPS 4        /* refinement steps of every start before the best goes on */
 
 /* Candidate slots. */
-enum { SLOT_GENERAL, SLOT_PLANAR, SLOT_LINEAR, SLOT_ROTATION, SLOT_WORK, SLOT_BEST_GENERAL,
-       SLOT_BEST_PLANAR, SLOT_BEST_LINEAR, SLOTS };
+enum { SLOT_GENERAL, SLOT_PLANAR, SLOT_LINEAR, SLOT_WIDE, SLOT_ROTATION, SLOT_WORK,
+       SLOT_BEST_GENERAL, SLOT_BEST_PLANAR, SLOT_BEST_LINEAR, SLOTS };
 
 typedef struct pipe_work {
     sf_sb_candidate c[SLOTS];
     double *e;        /* np track costs */
     double *Z;        /* np depths of a sub-solve */
+    double *wide;     /* the wide-baseline start's scratch */
     void *sub;        /* the sub-solves' and refinements' workspace */
     size_t sub_bytes;
 } pipe_work;
@@ -125,6 +127,7 @@ static subsfm_status pipe_layout(sf_arena *a, pipe_work *w, int nf, int np, size
     }
     w->e = sf_arena_doubles(a, (size_t)np);
     w->Z = sf_arena_doubles(a, (size_t)np);
+    w->wide = sf_arena_doubles(a, sf_sb_wide_scratch_doubles(np));
     w->sub = sf_arena_bytes(a, sub_bytes, 1);
     w->sub_bytes = sub_bytes;
     return a->overflow ? SUBSFM_ERR_SIZE_OVERFLOW : SUBSFM_OK;
@@ -235,11 +238,12 @@ static void fit_models(pipe_work *w, const double *x, int nf, int np, int iterat
         keep_better(bg, &w->c[SLOT_GENERAL], nf, np);
         keep_better(bp, &w->c[SLOT_PLANAR], nf, np);
         keep_better(bl, &w->c[SLOT_LINEAR], nf, np);
+        keep_better(bg, &w->c[SLOT_WIDE], nf, np);
         return;
     }
-    /* the general model from every start, a few steps each (the losers stop
-     * early), then the best one to the end */
-    for (k = 0; k < 3; ++k) {
+    /* the general model from every start (the wide-baseline one last), a few
+     * steps each (the losers stop early), then the best one to the end */
+    for (k = 0; k <= SLOT_WIDE; ++k) {
         refine_into_work(w, &w->c[k], 0, x, nf, np, iterations < PIPE_SCOUT_STEPS ? iterations : PIPE_SCOUT_STEPS);
         keep_better(bg, work, nf, np);
     }
@@ -322,6 +326,66 @@ static void select_model(pipe_choice *ch, pipe_work *w, const sf_sb_candidate *c
         }
 }
 
+/* The noise level an answer is judged against: the caller's noise_sigma, 0
+ * (no judgement) without it. Measured and not used (docs/smallbase.md): the
+ * RMS of s4.. of H D W at a small-baseline start is 2-3x below the noise the
+ * re-projection optimum leaves on real windows, and so is the robust level
+ * of the answer's own track costs (median_p e_p / median(chi2_{2nf-3})): the
+ * real windows' residuals are heavy-tailed, and either level would qualify
+ * 49 of the 56 corridor and model-house windows, correct answers among them. */
+static double data_noise_level(const subsfm_sb_options *o)
+{
+    return o->noise_sigma > 0.0 ? o->noise_sigma : 0.0;
+}
+
+/* Tracks whose cost e_p (any order) lies beyond the 0.999 quantile of
+ * level^2 chi2_q, q = 2 nf - 3 (Wilson-Hilferty: q (1 - 2/(9q) + z
+ * sqrt(2/(9q)))^3, z = 3.09): under the noise level, about one in a
+ * thousand tracks of a correct answer. */
+static int unexplained_tracks(const double *e, int nf, int np, double level)
+{
+    double q = 2.0 * nf - 3.0, h = 2.0 / (9.0 * q);
+    double c = 1.0 - h + 3.09 * sqrt(h), bound = level * level * q * c * c * c;
+    int p, count = 0;
+    for (p = 0; p < np; ++p) count += e[p] > bound;
+    return count;
+}
+
+/* A misfit by the tracks: at least 3 and PIPE_UNEXPLAINED_SHARE of them
+ * unexplained (under Gaussian noise 3 of 20 has probability ~1e-6). */
+static int too_many_unexplained(int count, int np)
+{
+    return count >= 3 && count >= PIPE_UNEXPLAINED_SHARE * np;
+}
+
+/* Whether candidate c leaves residuals above SUBSFM_SB_OK_RESIDUAL_FACTOR
+ * times the data's noise level (level > 0): its RMS image distance
+ * sqrt(F / (nf - 1) np), as the report's residual (frame 0's share of F
+ * counted: a bound from above). */
+static int misfits(const sf_sb_candidate *c, double level, int nf, int np)
+{
+    return level > 0.0 && !(sqrt(c->cost / ((double)(nf - 1) * np)) <= SUBSFM_SB_OK_RESIDUAL_FACTOR * level);
+}
+
+/* When every track misfits every model (all costs capped in GRIC), the
+ * simplest model wins the criterion by its structure count alone: rotation
+ * only is then no finding. The answer is the translation model of lowest F
+ * instead, reported as a misfit. */
+static void best_fitting_translation(pipe_choice *ch, const sf_sb_candidate *const best[SF_SB_MODELS])
+{
+    double lowest = INFINITY;
+    int m, pick = 0;
+    for (m = SUBSFM_MOTION_GENERAL; m < SUBSFM_MOTION_ROTATION; ++m)
+        if (best[m] != NULL && best[m]->status >= 0 && best[m]->cost < lowest) {
+            lowest = best[m]->cost;
+            pick = m;
+        }
+    if (pick == 0) return;
+    ch->runner_up = ch->motion;
+    ch->motion = pick;
+    ch->margin = 0.0;   /* the criterion does not support it */
+}
+
 /* The unit normal of a planar answer, its largest-magnitude component
  * positive (the report's convention): the refinement's, or for nf = 3 (the
  * unconstrained fit) T^1 x T^2. */
@@ -381,6 +445,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     size_t needed, sub;
     subsfm_status st, first_error = SUBSFM_OK;
     int k, stages = 0, iterations = o->refine_iterations, rotation_seen = 0;
+    double level;
 
     st = sub_bytes_needed(&sub, nf, np, o);
     if (st != SUBSFM_OK) return st;
@@ -393,6 +458,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     if (st != SUBSFM_OK || a.exhausted) return SUBSFM_ERR_INTERNAL;
 
     /* 1. starts */
+    for (k = 0; k < 3; ++k) subsfm_sb_report_init(&sub_rep[k]);
     for (k = 2; k >= 0; --k) {   /* linear first: its input checks are the cheapest */
         if (!start_allowed(start_motion[k], nf)) continue;
         st = run_start(&w, &sub_rep[k], start_motion[k], k, x, nf, np, R_init, o);
@@ -405,6 +471,11 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     if (!coordinates_in_range(x, nf, np)) return SUBSFM_ERR_POINT_AT_INFINITY;
     if (sf_sb_rotation_candidate(&w.c[SLOT_ROTATION], x, nf, np, PIPE_DEFAULT_ROUNDS) == SUBSFM_OK)
         stages |= SUBSFM_SB_STAGE_ROTATION;
+    if (np >= 8) {
+        sf_sb_wide_candidate(&w.c[SLOT_WIDE], x, nf, np,
+                             w.c[SLOT_ROTATION].status >= 0 ? w.c[SLOT_ROTATION].R : NULL, w.wide);
+        stages |= SUBSFM_SB_STAGE_WIDE;
+    }
 
     /* 2. fits */
     fit_models(&w, x, nf, np, iterations);
@@ -429,6 +500,9 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     /* 3. selection */
     select_model(&ch, &w, best, x, nf, np, o->noise_sigma);
     if (ch.motion == 0) return first_error != SUBSFM_OK ? first_error : SUBSFM_ERR_NO_CONVERGENCE;
+    level = data_noise_level(o);
+    if (ch.motion == SUBSFM_MOTION_ROTATION && misfits(best[ch.motion], level, nf, np))
+        best_fitting_translation(&ch, best);   /* rotation only does not fit either */
     chosen = best[ch.motion];
 
     /* 4. the answer, 5. the report */
@@ -471,6 +545,13 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
         for (p = 0; p < np; ++p) w.Z[p] = 1.0 / Z[p];
         rep.residual = sf_sb_reprojection_rms(x, np, nf, R, T + 3, w.Z);
     }
+    /* the honest report: an answer that does not fit the data to the noise
+     * they imply is qualified, never OK */
+    rep.data_noise_level = level;
+    sf_sb_track_costs(w.e, x, nf, np, chosen->R, chosen->T, chosen->X);
+    rep.misfit = rep.data_noise_level > 0.0 &&
+                 (!(rep.residual <= SUBSFM_SB_OK_RESIDUAL_FACTOR * rep.data_noise_level) ||
+                  too_many_unexplained(unexplained_tracks(w.e, nf, np, level), np));
     sf_sb_write_report(report, &rep);
-    return SUBSFM_OK;
+    return rep.misfit ? SUBSFM_NOT_CONVERGED : SUBSFM_OK;
 }

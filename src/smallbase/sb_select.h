@@ -86,6 +86,21 @@ SF_INTERNAL subsfm_status sf_sb_structure_check(const double *X, int np, double 
 /* The k-th smallest (k from 0) of v[0..n-1], v reordered (sb_robust.c). */
 SF_INTERNAL double sf_sb_kth_smallest(double *v, size_t n, size_t k);
 
+/* ---- The wide-baseline start (sb_wide.c) -------------------------------------- */
+
+/* Doubles of scratch sf_sb_wide_candidate needs for np points. */
+SF_INTERNAL size_t sf_sb_wide_scratch_doubles(int np);
+
+/* A general-motion candidate that does not rest on the small-baseline
+ * approximation: the eight-point essential matrix of the widest pair (0, j)
+ * (j by the median parallax under the rotations R_rotation, nf x 9, or the
+ * last frame when NULL), its pose by cheirality, the points triangulated from
+ * the pair, the other frames resected by the DLT. Exact on noise-free data.
+ * np >= 8. Statuses: SUBSFM_OK, or an error when the pair or a resection
+ * is degenerate or the points do not lie in front. Cost O(nf np). */
+SF_INTERNAL subsfm_status sf_sb_wide_candidate(sf_sb_candidate *c, const double *x, int nf, int np,
+                                               const double *R_rotation, double *scratch);
+
 /* ---- The default solve (sb_pipeline.c) ---------------------------------------- */
 
 /* Whether subsfm_sb_solve runs the default solve for these options (and,

@@ -17,18 +17,20 @@
 
 /* The published layouts of subsfm_sb_report: 0.1.0 (ends with noise_level),
  * far_points appended, the default solve's fields appended, inliers and
- * hypotheses appended (the current one). */
-static const size_t sb_report_layouts[4] = { SF_SB_REPORT_FIRST_SIZE, offsetof(subsfm_sb_report, stages),
-                                             offsetof(subsfm_sb_report, inliers), sizeof(subsfm_sb_report) };
+ * hypotheses appended, data_noise_level and misfit appended (the current one). */
+static const size_t sb_report_layouts[5] = { SF_SB_REPORT_FIRST_SIZE, offsetof(subsfm_sb_report, stages),
+                                             offsetof(subsfm_sb_report, inliers),
+                                             offsetof(subsfm_sb_report, data_noise_level),
+                                             sizeof(subsfm_sb_report) };
 
 subsfm_status sf_sb_check_report_size(const subsfm_sb_report *rep)
 {
-    return sf_struct_check_layouts(rep, sb_report_layouts, 4);
+    return sf_struct_check_layouts(rep, sb_report_layouts, 5);
 }
 
 void sf_sb_write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
 {
-    if (rep != NULL) (void)sf_struct_write_layouts(rep, full, sb_report_layouts, 4);
+    if (rep != NULL) (void)sf_struct_write_layouts(rep, full, sb_report_layouts, 5);
 }
 
 /* Every argument but the data and the workspace, before anything is computed. */
@@ -203,6 +205,9 @@ static void fill_report(subsfm_sb_report *rep, const sb_problem *pb, const sb_ca
     rep->noise_level = sigma;
     rep->far_points = far;
     rep->inliers = pb->np;
+    rep->data_noise_level = pb->o.noise_sigma;   /* the default solve's rule (sb_pipeline.c) */
+    rep->misfit = pb->o.noise_sigma > 0.0 &&
+                  !(rep->residual <= SUBSFM_SB_OK_RESIDUAL_FACTOR * pb->o.noise_sigma);
 }
 
 /* Z = 1/zeta with mean(Z) = 1 over the points that are not far, T with the
@@ -271,7 +276,7 @@ static subsfm_status solve_in_arena(sf_arena *arena, double *R, double *T, doubl
     fill_report(&rep, &pb, &best, sigma, far);
     write_outputs(R, T, Z, &pb, far);
     sf_sb_write_report(report, &rep);
-    return best.outcome.converged ? SUBSFM_OK : SUBSFM_NOT_CONVERGED;
+    return best.outcome.converged && !rep.misfit ? SUBSFM_OK : SUBSFM_NOT_CONVERGED;
 }
 
 /* The layers of subsfm_sb_solve, each calling only the layers below it (no

@@ -14,11 +14,13 @@ typedef struct window {
     double x[8 * 60 * 2], R[8 * 9], T[8 * 3], Z[60], tau;
 } window;
 
-static void make_window(window *s, int nf, int np, int motion, double tau_min, double tau_max,
-                        double noise_px, uint64_t seed)
+static void make_window_rotated(window *s, int nf, int np, int motion, double tau_min,
+                                double tau_max, double noise_px, double max_rotation_deg,
+                                uint64_t seed)
 {
     subsfm_sb_scene_options so;
     subsfm_sb_scene_options_init(&so);
+    if (max_rotation_deg > 0.0) so.max_rotation_deg = max_rotation_deg;
     so.np = s->np = np;
     so.nf = s->nf = nf;
     so.motion = motion;
@@ -27,6 +29,12 @@ static void make_window(window *s, int nf, int np, int motion, double tau_min, d
     so.noise_px = noise_px;
     so.seed = seed;
     ck_assert_int_eq(subsfm_sb_scene_generate(s->x, s->R, s->T, s->Z, NULL, &s->tau, &so), SUBSFM_OK);
+}
+
+static void make_window(window *s, int nf, int np, int motion, double tau_min, double tau_max,
+                        double noise_px, uint64_t seed)
+{
+    make_window_rotated(s, nf, np, motion, tau_min, tau_max, noise_px, 0.0, seed);
 }
 
 typedef struct answer {
@@ -82,6 +90,63 @@ START_TEST(noise_free_windows_exact_with_their_type)
                               1e-9 * (1.0 + fabs(a.T[3 * i]) + fabs(a.T[3 * i + 1]) + fabs(a.T[3 * i + 2])));
             }
         }
+}
+END_TEST
+
+START_TEST(wide_baselines_solved_by_the_two_view_start)
+{
+    /* noise-free windows at tau 0.6-0.95 with rotations up to 20 degrees: every
+     * small-baseline start failed on 1 or 2 of the 8 seeds of most cells
+     * (SUBSFM_ERR_NO_CONVERGENCE: general 3 and 6 frames seed 1, planar 3 and 4
+     * seed 6, linear 3, 4, 6 seeds 4 and 7); the two-view start of the widest
+     * pair, refined, recovers every one exactly */
+    static const int frames[] = { 3, 4, 6 };
+    int f, motion, seed;
+    for (f = 0; f < 3; ++f)
+        for (motion = SUBSFM_MOTION_GENERAL; motion <= SUBSFM_MOTION_LINEAR; ++motion)
+            for (seed = 0; seed < 8; ++seed) {
+                window s;
+                answer a;
+                make_window_rotated(&s, frames[f], 20, motion, 0.6, 0.95, 0.0, 20.0, (uint64_t)seed);
+                solve_default(&a, &s, NULL);
+                ck_assert_msg(a.status == SUBSFM_OK, "nf %d motion %d seed %d: status %d", frames[f],
+                              motion, seed, a.status);
+                ck_assert_msg(a.rot_deg < 1e-8 && a.tr_deg < 1e-6, "nf %d motion %d seed %d: %g %g deg",
+                              frames[f], motion, seed, a.rot_deg, a.tr_deg);
+                ck_assert(a.rep.stages & SUBSFM_SB_STAGE_WIDE);
+            }
+}
+END_TEST
+
+START_TEST(misfit_is_qualified_never_ok)
+{
+    /* the honest report: a window whose best answer leaves residuals far
+     * above the noise level the data imply (here the caller's noise_sigma,
+     * 0.1 px, against 2 px of noise) is SUBSFM_NOT_CONVERGED with misfit = 1
+     * (it was SUBSFM_OK, or SUBSFM_ROTATION_ONLY: every track capped in GRIC);
+     * with the true level, or without one, the same windows are OK */
+    const double px = 1.0 / 250.0;   /* the generator's focal length: 500 px, 90 degrees */
+    int seed;
+    for (seed = 0; seed < 5; ++seed) {
+        window s;
+        answer a, b, c;
+        subsfm_sb_options o;
+        make_window(&s, 8, 20, SUBSFM_MOTION_GENERAL, 0.1, 0.3, 2.0, (uint64_t)(40 + seed));
+        subsfm_sb_options_init(&o);
+        o.noise_sigma = 0.1 * px;
+        solve_default(&a, &s, &o);
+        ck_assert_msg(a.status == SUBSFM_NOT_CONVERGED && a.rep.misfit == 1, "seed %d: status %d misfit %d",
+                      seed, a.status, a.rep.misfit);
+        ck_assert(a.rep.data_noise_level == o.noise_sigma);
+        ck_assert(a.rep.residual > SUBSFM_SB_OK_RESIDUAL_FACTOR * a.rep.data_noise_level);
+        o.noise_sigma = 2.0 * px;
+        solve_default(&b, &s, &o);
+        ck_assert_msg(b.status == SUBSFM_OK && b.rep.misfit == 0, "seed %d: status %d", seed, b.status);
+        solve_default(&c, &s, NULL);
+        ck_assert_msg(c.status == SUBSFM_OK && c.rep.misfit == 0, "seed %d: status %d", seed, c.status);
+        ck_assert(c.rep.data_noise_level == 0.0);
+        ck_assert(a.rot_deg < 2.0 * b.rot_deg + 0.1);   /* the qualified answer: the best fit */
+    }
 }
 END_TEST
 
@@ -226,6 +291,8 @@ int main(void)
     TCase *tc = tcase_create("select");
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, noise_free_windows_exact_with_their_type);
+    tcase_add_test(tc, wide_baselines_solved_by_the_two_view_start);
+    tcase_add_test(tc, misfit_is_qualified_never_ok);
     tcase_add_test(tc, three_frames_are_not_called_linear);
     tcase_add_test(tc, tiny_translation_is_rotation_only);
     tcase_add_test(tc, collinear_points_are_degenerate);

@@ -27,8 +27,10 @@ def test_robust_marks_the_jumping_tracks():
     assert r.inliers.sum() >= 16 and r.hypotheses >= 3
     clean = subsfm.small_baseline(s.x)  # the same scene without the jumps
     assert subsfm.translation_error(s.T, r.T) < 1.5 * subsfm.translation_error(s.T, clean.T)
-    with pytest.raises(subsfm.Error):   # the plain solve cannot explain the jumps
-        subsfm.small_baseline(x)
+    # the plain solve cannot explain the jumps: with the noise level given, its best
+    # answer (the wide-baseline start's, issue 11) is qualified, never OK
+    plain = subsfm.small_baseline(x, noise_sigma=1.0 / F)
+    assert plain.misfit and plain.status == 2 and plain.data_noise_level == 1.0 / F
     again = subsfm.small_baseline(x, robust=True, seed=4)
     assert numpy.array_equal(again.T, r.T) and numpy.array_equal(again.inliers, r.inliers)
 

@@ -42,8 +42,8 @@ class SmallBaselineResult(collections.namedtuple(
         "SmallBaselineResult",
         "R T Z normal motion method singular_values iterations converged residual noise_level "
         "status far_points stages runner_up criterion_margin cost_before cost_after "
-        "inliers hypotheses",
-        defaults=(0, None, 0.0, 0.0, 0.0, None, 0))):
+        "inliers hypotheses data_noise_level misfit",
+        defaults=(0, None, 0.0, 0.0, 0.0, None, 0, 0.0, False))):
     __slots__ = ()
 
     def points(self, x: ArrayLike) -> numpy.ndarray:
@@ -80,7 +80,11 @@ cost_before, cost_after  sum of squared residuals (normalised, every frame) of t
                       model's start and of the answer
 inliers               (np,) bool: the tracks the answer rests on (robust=True or visible=:
                       outlier tracks and tracks not counted are False; all True otherwise)
-hypotheses            consensus subset solves made (robust=True), else 0"""
+hypotheses            consensus subset solves made (robust=True), else 0
+data_noise_level      the noise level the answer is judged against: noise_sigma, 0 when
+                      not given (then misfit is False)
+misfit                True when residual > SUBSFM_SB_OK_RESIDUAL_FACTOR x data_noise_level:
+                      the best answer found does not fit the data (status 2, NOT_CONVERGED)"""
 
 
 def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = None,
@@ -222,5 +226,6 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
         numpy.array([rep.singular_values[i] for i in range(3)]), int(rep.iterations),
         bool(rep.converged), residual, float(rep.noise_level), int(status), int(rep.far_points),
         int(rep.stages), MOTION_NAMES.get(rep.runner_up_motion), float(rep.criterion_margin),
-        float(rep.cost_before), float(rep.cost_after), inl[:np_].astype(bool), int(rep.hypotheses))
+        float(rep.cost_before), float(rep.cost_after), inl[:np_].astype(bool), int(rep.hypotheses),
+        float(rep.data_noise_level), bool(rep.misfit))
 
