@@ -1527,32 +1527,98 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * armhf and arm64, and bound <= 1.25 x the largest query. Arguments
  * are evaluated more than once and must be constants for a static array;
  * the products are size_t (a 32-bit size_t wraps above 4 GiB, where no
- * static array fits anyway). README "Firmware" tabulates typical windows. */
+ * static array fits anyway). README "Firmware" tabulates typical windows.
+ * The small-baseline bounds expand to about 0.5 MB of text (each maximum
+ * written out twice): docs/workspace.md. */
 
-/* (The four small-baseline bounds below are still polynomials fitted to the
- * queries with a margin; their derivation follows the small-baseline layout's
- * restructure: docs/workspace.md.)
- * subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, or motion
+/* Small baseline (src/smallbase; docs/workspace.md). np points, n = nf - 1;
+ * counts in doubles where a layout sizes one region by a maximum. */
+#define SUBSFM_WS_SB_NP(np) ((size_t)(np))
+#define SUBSFM_WS_SB_N(nf) ((size_t)(nf) - 1)
+/* sf_svd_lwork('S', 'S', M, N) (core/linalg.c): 5 k + 3 k 32 + 2 k^2 (k =
+ * min(M, N), K = max), at least 3 k + K, at least the own Jacobi SVD's */
+#define SUBSFM_WS_SB_SVD_SS_K(k, K, wide) SUBSFM_WS_MAX(SUBSFM_WS_MAX(101 * (k) + 2 * (k) * (k), 3 * (k) + (K)), ((wide) ? (k) * (K) : (size_t)0) + 2 * (k) + 2 * (k) * (k))
+#define SUBSFM_WS_SB_SVD_SS(M, N) SUBSFM_WS_SB_SVD_SS_K(SUBSFM_WS_MIN((size_t)(M), (size_t)(N)), SUBSFM_WS_MAX((size_t)(M), (size_t)(N)), (size_t)(M) < (size_t)(N))
+/* a refit's scratch (sb_refit.c sf_sb_refit_scratch, sb_refit_structured.c
+ * sf_sb_sg_doubles) with qm motion parameters: 31 np + 835 + 21 qm + 2 qm^2
+ * for the structured step, 3 (np + qm) + 2 np + 3 n besides */
+#define SUBSFM_WS_SB_REFIT(np, n, qm) (36 * (np) + 835 + 24 * (qm) + 2 * (qm) * (qm) + 3 * (n))
+/* the scratch every method shares (sb_layout.c scratch_need), the larger of:
+ * the annihilator's QR application 3 x 32 + 4160; the factorization's SVD or
+ * 34 n eigensolver plus a 2 np x n copy; the depth step 21 np + 1296
+ * (sb_depths.c: 18 columns); a flow direction 9 np + 90 + its SVD
+ * (sb_linear.c); the refits, free (qm 3 n), rank 1 (qm 3 + n) and, `planar`,
+ * rank 2 (qm 6 + 2 n): one term, the refit's scratch grows with qm; the
+ * layout's 6 np + 3 n is below every refit's */
+#define SUBSFM_WS_SB_DIRECTION(np) (9 * (np) + 90 + ((np) >= 9 ? SUBSFM_WS_MAX((size_t)909, (np) + 27) : 101 * (np) + 2 * (np) * (np) + 288))
+#define SUBSFM_WS_SB_REFIT_QM(n, planar) SUBSFM_WS_MAX(SUBSFM_WS_MAX(3 * (n), 3 + (n)), (planar) ? 6 + 2 * (n) : (size_t)0)
+#define SUBSFM_WS_SB_FACTOR(np, n) (SUBSFM_WS_MAX(SUBSFM_WS_SB_SVD_SS(2 * (np), n), 34 * (n)) + 2 * (np) * (n))
+#define SUBSFM_WS_SB_SCRATCH(np, n, planar) SUBSFM_WS_MAX(SUBSFM_WS_SB_FACTOR(np, n), SUBSFM_WS_MAX(SUBSFM_WS_MAX((size_t)4256, 21 * (np) + 1296), SUBSFM_WS_MAX(SUBSFM_WS_SB_DIRECTION(np), SUBSFM_WS_SB_REFIT(np, n, SUBSFM_WS_SB_REFIT_QM(n, planar)))))
+/* the planar system's structured solver (planar_structured.c sf_dlr_layout)
+ * for k unknowns and q low-rank columns: d, dh k; K k q; start, w, prev
+ * k + 3; C c^2 (c = max(min(k + 3, q + 3, 64), q)); M (q + 1)^2; ev, kp
+ * q + 1; its eigensolver max(34 (q + 1), 102) */
+#define SUBSFM_WS_SB_DLR_C(k, q) SUBSFM_WS_MAX(SUBSFM_WS_MIN(SUBSFM_WS_MIN((k) + 3, (q) + 3), (size_t)64), (q))
+#define SUBSFM_WS_SB_DLR(k, q) (2 * SUBSFM_WS_D(k) + SUBSFM_WS_D((k) * (q)) + 3 * SUBSFM_WS_D((k) + 3) + SUBSFM_WS_D(SUBSFM_WS_SB_DLR_C(k, q) * SUBSFM_WS_SB_DLR_C(k, q)) + SUBSFM_WS_D(((q) + 1) * ((q) + 1)) + 2 * SUBSFM_WS_D((q) + 1) + SUBSFM_WS_D(SUBSFM_WS_MAX(34 * ((q) + 1), (size_t)102)))
+/* a planar method's scratch in doubles (planar_method.c sf_sb_planar_sizes:
+ * S_full 4 np, then planar_algebra.c sf_planar_layout: s_full, s_h 4 np; qs
+ * 2 r, ls_a 6 r, ls_b 2 r (r = 2 np - 3); bbuf 12 np; rot 2 np; vecs 24 np;
+ * sol k + 3; zkeep, zeta1 np; w5 10 np; work max(2 np + 2, 12); the
+ * structured solver; one double more), k = np unknowns (3 np:
+ * INTERSECTION), q = 18 columns (10 m for MULTIPLE_B and HYBRID with m b's) */
+#define SUBSFM_WS_SB_PLANAR(np, k, q) ((3 * SUBSFM_WS_D(4 * (np)) + SUBSFM_WS_D(2 * (2 * (np) - 3)) + SUBSFM_WS_D(6 * (2 * (np) - 3)) + SUBSFM_WS_D(2 * (2 * (np) - 3)) + SUBSFM_WS_D(12 * (np)) + SUBSFM_WS_D(2 * (np)) + SUBSFM_WS_D(24 * (np)) + SUBSFM_WS_D((k) + 3) + 2 * SUBSFM_WS_D(np) + SUBSFM_WS_D(10 * (np)) + SUBSFM_WS_D(SUBSFM_WS_MAX(2 * (np) + 2, (size_t)12)) + SUBSFM_WS_SB_DLR(k, q)) / sizeof(double) + 1)
+#define SUBSFM_WS_SB_HYBRID(np, m) SUBSFM_WS_SB_PLANAR(np, np, SUBSFM_WS_MAX((size_t)18, 10 * (size_t)(m)))
+#define SUBSFM_WS_SB_ANY_PLANAR(np, m) SUBSFM_WS_MAX(SUBSFM_WS_SB_PLANAR(np, 3 * (np), (size_t)18), SUBSFM_WS_SB_HYBRID(np, m))
+/* the methods' persistent area in doubles, the largest of: the linear ones'
+ * (sb_linear.c sf_sb_linear_layout: its 32-byte persist struct, m, m_new n,
+ * zeta_new np, Tw_new 3 n, f 2 np), the general one's (sb_general.c:
+ * zeta_new np, Tw_new 3 n) and, `planar`, the planar one's (planar_method.c:
+ * the 10-double sf_planar_state + 21 + 19 n + 2 np) */
+#define SUBSFM_WS_SB_PERSIST(np, n, planar) SUBSFM_WS_MAX((SUBSFM_WS_CARVE(32) + 2 * SUBSFM_WS_D(n) + SUBSFM_WS_D(np) + SUBSFM_WS_D(3 * (n)) + SUBSFM_WS_D(2 * (np))) / sizeof(double), SUBSFM_WS_MAX((SUBSFM_WS_D(np) + SUBSFM_WS_D(3 * (n))) / sizeof(double), (planar) ? 31 + 19 * (n) + 2 * (np) : (size_t)0))
+/* the paper's path (sb_layout.c sf_sb_layout) with `scratch` and `persist`
+ * doubles: xs, ys, saved_zeta np; qr, q1 6 np; qtau 3; R, R_prev, saved_R
+ * 9 nf; D, A 2 np n; S 2 np k, Vt k n (k = min(2 np, n)); s max(n, 3); x,
+ * x_prev np + 3 n; Tw, saved_T 3 n; ray_weight nf np; the Anderson rings
+ * (core/anderson.c, depth 3, normal equations) 2 x 4 (np + 3 n); persist;
+ * scratch; order np ints */
+#define SUBSFM_WS_SB_PAPER(np, n, scratch, persist) (3 * SUBSFM_WS_D(np) + 2 * SUBSFM_WS_D(6 * (np)) + SUBSFM_WS_D(3) + 3 * SUBSFM_WS_D(9 * ((n) + 1)) + 2 * SUBSFM_WS_D(2 * (np) * (n)) + SUBSFM_WS_D(2 * (np) * SUBSFM_WS_MIN(2 * (np), (n))) + SUBSFM_WS_D(SUBSFM_WS_MIN(2 * (np), (n)) * (n)) + SUBSFM_WS_D(SUBSFM_WS_MAX((n), (size_t)3)) + 2 * SUBSFM_WS_D((np) + 3 * (n)) + 2 * SUBSFM_WS_D(3 * (n)) + SUBSFM_WS_D(((n) + 1) * (np)) + 2 * SUBSFM_WS_D(4 * ((np) + 3 * (n))) + SUBSFM_WS_D(persist) + SUBSFM_WS_D(scratch) + SUBSFM_WS_I(np))
+#define SUBSFM_WS_SB_PAPER_NONPLANAR(np, n) SUBSFM_WS_SB_PAPER(np, n, SUBSFM_WS_SB_SCRATCH(np, n, 0), SUBSFM_WS_SB_PERSIST(np, n, 0))
+#define SUBSFM_WS_SB_PAPER_HYBRID(np, n, m) SUBSFM_WS_SB_PAPER(np, n, SUBSFM_WS_MAX(SUBSFM_WS_SB_SCRATCH(np, n, 1), SUBSFM_WS_SB_HYBRID(np, m)), SUBSFM_WS_SB_PERSIST(np, n, 1))
+#define SUBSFM_WS_SB_PAPER_PLANAR(np, n, m) SUBSFM_WS_SB_PAPER(np, n, SUBSFM_WS_MAX(SUBSFM_WS_SB_SCRATCH(np, n, 1), SUBSFM_WS_SB_ANY_PLANAR(np, m)), SUBSFM_WS_SB_PERSIST(np, n, 1))
+/* the default solve (sb_pipeline.c pipe_layout, np <=
+ * SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS): 9 candidates of R 9 nf, T 3 nf, X
+ * 3 np; e, Z np; the wide-baseline start's 144 + 408 + 2 np (sb_wide.c
+ * sf_sb_wide_scratch_doubles); one sub-workspace for the larger of the forced starts'
+ * paper paths (the planar one by HYBRID for 9 <= np <= 60, else by
+ * LINEAR_MOTION: HYBRID's bounds both, the refinement's is the larger there)
+ * and the refinement of either model */
+#define SUBSFM_WS_SB_PIPELINE(nf, np) (9 * (SUBSFM_WS_D(9 * (size_t)(nf)) + SUBSFM_WS_D(3 * (size_t)(nf)) + SUBSFM_WS_D(3 * (size_t)(np))) + 2 * SUBSFM_WS_D(np) + SUBSFM_WS_D(552 + 2 * (size_t)(np)) + SUBSFM_WS_CARVE(SUBSFM_WS_MAX(SUBSFM_WS_SB_PAPER_HYBRID(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), 3), SUBSFM_REFINE_WORKSPACE_MAX(nf, np))))
+
+/* subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, or motion
  * GENERAL or LINEAR (no planar method can run): O(np nf). */
-#define SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ((size_t)8 * ((size_t)10 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)69 * (size_t)(np) + (size_t)21 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)4348))
+#define SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) SUBSFM_WS_SB_PAPER_NONPLANAR(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf))
 /* The planar methods (SINGLE_B .. HYBRID, INTERSECTION included, and AUTO
  * with planar motion possible) with multiple_b_count = m: O(np (nf + m))
  * (the system (10) has 10 m low-rank columns); the _PLANAR form for m <= 3
  * (the default). */
-#define SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, m) ((size_t)8 * ((size_t)10 * (size_t)(np) * ((size_t)(nf) - 1) + (size_t)(190 + 10 * (m)) * (size_t)(np) + (size_t)22 * ((size_t)(nf) - 1) * ((size_t)(nf) - 1) + (size_t)13 * (size_t)(nf) + (size_t)230 * (size_t)(m) * (size_t)(m) + (size_t)5000))
+#define SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, m) SUBSFM_WS_SB_PAPER_PLANAR(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), m)
 #define SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, 3)
 /* subsfm_sb_solve() with select = 0 (the paper's path), any other options and
  * multiple_b_count <= 3 (the default; more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
-#define SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) (SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) > SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) : SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np))
+#define SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np)
 /* subsfm_sb_solve() with any options but robust = 1 and multiple_b_count <= 3
- * (the default solve: its 9 candidates, 12 nf + 3 np doubles each, the track
- * costs, depths and the wide-baseline start's 552 + 2 np, then one
- * sub-workspace for the forced solves and the refinement). */
-#define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((size_t)8 * ((size_t)116 * (size_t)(nf) + (size_t)33 * (size_t)(np) + (size_t)800) + (SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) > SUBSFM_REFINE_WORKSPACE_MAX(nf, np) ? SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np)))
+ * (the default solve for np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS: its
+ * candidates, then one sub-workspace for the forced solves and the
+ * refinement; the paper's path otherwise). */
+#define SUBSFM_SB_WORKSPACE_MAX(nf, np) SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : (size_t)0)
 /* subsfm_sb_solve_visible() and subsfm_sb_solve() with robust = 1, any
- * options, multiple_b_count <= 3: the plain solve's bound plus the compacted
- * tracks, their fits and cameras, O(nf np). */
-#define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_SB_WORKSPACE_MAX(nf, np) + (size_t)8 * ((size_t)5 * (size_t)(nf) * (size_t)(np) + (size_t)36 * (size_t)(nf) + (size_t)7 * (size_t)(np) + (size_t)200))
+ * options, multiple_b_count <= 3 (sb_tracks.c tracks_layout): the compacted
+ * tracks xs 2 nf np and their nf np-byte mask; Rs, Rb, Rr 9 nf; Ts, Tb, Tr
+ * 3 nf; Zs, Zr, zeta, fit, worst np; dist, scratch nf np; complete, pick np
+ * ints; counted, inl, keep np bytes; the plain solve's or the refinement's
+ * workspace (the larger: up to SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS the default
+ * solve's holds the refinement's), O(nf np). */
+#define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_WS_D(2 * SUBSFM_WS_MN(nf, np)) + SUBSFM_WS_CARVE(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_D(9 * (size_t)(nf)) + 3 * SUBSFM_WS_D(3 * (size_t)(nf)) + 5 * SUBSFM_WS_D(np) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(nf, np)) + 2 * SUBSFM_WS_I(np) + 3 * SUBSFM_WS_CARVE(np) + SUBSFM_WS_CARVE(SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np))))
 
 /* -- the pieces: one term per sf_arena carve, rounded up as the arena does
  * (docs/workspace.md gives the layout functions term by term) -------------- */

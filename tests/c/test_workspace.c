@@ -21,58 +21,6 @@ static const int NS[] = {6, 7, 8, 9, 11, 15, 20, 33, 50, 100, 300, 999, 1000, 10
  * size_t arithmetic wraps beyond): the estimate is the bound in double. */
 static int fits(double bytes) { return bytes < 0.5 * (double)SIZE_MAX; }
 
-START_TEST(small_baseline_bounds_cover_every_method)
-{
-    subsfm_sb_options o;
-    int a, b, method, motion, checked = 0;
-    for (a = 0; a < COUNT(NFS); ++a)
-        for (b = 0; b < COUNT(NPS); ++b) {
-            const int nf = NFS[a], np = NPS[b];
-            const size_t nonplanar = SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np);
-            const size_t any = SUBSFM_SB_WORKSPACE_MAX(nf, np);
-            if (!fits(8.0 * (360.0 * np + 10.0 * np * nf + 22.0 * nf * nf + 7e4))) continue;
-            for (method = SUBSFM_SB_METHOD_AUTO; method <= SUBSFM_SB_METHOD_HYBRID; ++method)
-                for (motion = SUBSFM_MOTION_AUTO; motion <= SUBSFM_MOTION_LINEAR; ++motion) {
-                    size_t q = 0;
-                    int planar_possible;
-                    subsfm_sb_options_init(&o);
-                    o.method = method;
-                    o.motion = motion;
-                    for (o.robust = 0; o.robust <= 1; ++o.robust)
-                        if (subsfm_sb_visible_workspace_size(&q, nf, np, &o) == SUBSFM_OK)
-                            ck_assert_msg(q <= SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np), "sb visible method %d "
-                                          "motion %d nf %d np %d: %zu > %zu", method, motion, nf, np, q,
-                                          SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np));
-                    o.robust = 0;
-                    if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
-                    ck_assert_msg(q <= any, "sb method %d motion %d nf %d np %d: query %zu > bound %zu",
-                                  method, motion, nf, np, q, any);
-                    planar_possible = method >= SUBSFM_SB_METHOD_SINGLE_B ||
-                                      (method == SUBSFM_SB_METHOD_AUTO &&
-                                       (motion == SUBSFM_MOTION_AUTO || motion == SUBSFM_MOTION_PLANAR));
-                    if (!planar_possible)
-                        ck_assert_msg(q <= nonplanar, "sb method %d motion %d nf %d np %d: query %zu > "
-                                      "non-planar bound %zu", method, motion, nf, np, q, nonplanar);
-                    ++checked;
-                    if (!planar_possible) continue;
-                    { /* the planar systems grow with the number of b's (planar: 10 m columns) */
-                        static const int nbs[4] = { 1, 4, 8, 16 };
-                        int i;
-                        for (i = 0; i < 4; ++i) {
-                            const size_t bound = SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, nbs[i]);
-                            o.multiple_b_count = nbs[i];
-                            o.select = 0;   /* the paper's path: the default solve's is _MAX */
-                            if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
-                            ck_assert_msg(q <= bound, "sb method %d motion %d nf %d np %d m %d: query %zu > "
-                                          "bound %zu", method, motion, nf, np, nbs[i], q, bound);
-                        }
-                    }
-                }
-        }
-    ck_assert_int_gt(checked, 1000);
-}
-END_TEST
-
 /* A derived bound is the layout's own sum: >= every query of its option
  * set, and not loose beyond TIGHT times the largest of them (a term counted
  * twice or a wrong power of a size fails here, docs/workspace.md). */
@@ -85,6 +33,84 @@ static void check_tight(const char *what, int a, int b, int k, size_t largest, s
 }
 
 static size_t max_size(size_t a, size_t b) { return a > b ? a : b; }
+
+/* The small-baseline bounds at one window: each >= every query of its
+ * option set; tight against the largest for nf >= 3 (at nf = 2 the default
+ * solve refuses the planar methods that the bounds still cover). */
+static int check_small_baseline_window(int nf, int np)
+{
+    static const int nbs[4] = { 1, 4, 8, 16 };
+    const size_t any = SUBSFM_SB_WORKSPACE_MAX(nf, np), nonplanar = SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np);
+    const size_t paper = SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), visible = SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np);
+    size_t largest_any = 0, largest_nonplanar = 0, largest_paper = 0, largest_visible = 0, largest_m[4] = { 0, 0, 0, 0 };
+    subsfm_sb_options o;
+    int method, motion, i, checked = 0;
+    for (method = SUBSFM_SB_METHOD_AUTO; method <= SUBSFM_SB_METHOD_HYBRID; ++method)
+        for (motion = SUBSFM_MOTION_AUTO; motion <= SUBSFM_MOTION_LINEAR; ++motion) {
+            const int planar_possible = method >= SUBSFM_SB_METHOD_SINGLE_B ||
+                                        (method == SUBSFM_SB_METHOD_AUTO &&
+                                         (motion == SUBSFM_MOTION_AUTO || motion == SUBSFM_MOTION_PLANAR));
+            size_t q = 0;
+            subsfm_sb_options_init(&o);
+            o.method = method;
+            o.motion = motion;
+            o.robust = 1;
+            if (subsfm_sb_visible_workspace_size(&q, nf, np, &o) == SUBSFM_OK) {
+                ck_assert_msg(q <= visible, "sb visible method %d motion %d nf %d np %d: %zu > %zu", method,
+                              motion, nf, np, q, visible);
+                largest_visible = max_size(largest_visible, q);
+            }
+            o.robust = 0;
+            o.select = 0;
+            if (subsfm_sb_workspace_size(&q, nf, np, &o) == SUBSFM_OK) {
+                ck_assert_msg(q <= paper, "sb paper method %d motion %d nf %d np %d: %zu > %zu", method, motion,
+                              nf, np, q, paper);
+                largest_paper = max_size(largest_paper, q);
+            }
+            o.select = 1;
+            if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
+            ck_assert_msg(q <= any, "sb method %d motion %d nf %d np %d: query %zu > bound %zu", method, motion,
+                          nf, np, q, any);
+            largest_any = max_size(largest_any, q);
+            ++checked;
+            if (!planar_possible) {
+                ck_assert_msg(q <= nonplanar, "sb method %d motion %d nf %d np %d: query %zu > non-planar bound "
+                              "%zu", method, motion, nf, np, q, nonplanar);
+                largest_nonplanar = max_size(largest_nonplanar, q);
+                continue;
+            }
+            for (i = 0; i < 4; ++i) { /* the planar systems grow with the number of b's (10 m columns) */
+                const size_t bound = SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, nbs[i]);
+                o.multiple_b_count = nbs[i];
+                o.select = 0; /* the paper's path: the default solve's is _MAX */
+                if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
+                ck_assert_msg(q <= bound, "sb method %d motion %d nf %d np %d m %d: query %zu > bound %zu", method,
+                              motion, nf, np, nbs[i], q, bound);
+                largest_m[i] = max_size(largest_m[i], q);
+            }
+        }
+    if (nf < 3) return checked;
+    if (largest_any) check_tight("sb", nf, np, 0, largest_any, any);
+    if (largest_nonplanar) check_tight("sb non-planar", nf, np, 0, largest_nonplanar, nonplanar);
+    if (largest_paper) check_tight("sb paper", nf, np, 0, largest_paper, paper);
+    if (largest_visible) check_tight("sb visible", nf, np, 0, largest_visible, visible);
+    for (i = 0; i < 4; ++i)
+        if (largest_m[i]) check_tight("sb planar m", nf, np, nbs[i], largest_m[i], SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, nbs[i]));
+    return checked;
+}
+
+START_TEST(small_baseline_bounds_cover_every_method)
+{
+    int a, b, checked = 0;
+    for (a = 0; a < COUNT(NFS); ++a)
+        for (b = 0; b < COUNT(NPS); ++b) {
+            const int nf = NFS[a], np = NPS[b];
+            if (!fits(8.0 * (360.0 * np + 10.0 * np * nf + 22.0 * nf * nf + 7e4))) continue;
+            checked += check_small_baseline_window(nf, np);
+        }
+    ck_assert_int_gt(checked, 1000);
+}
+END_TEST
 
 /* subsfm_proj_solve (primal, robust or not; dual) and the visible form at
  * depth k: each bound >= each query, and tight against the largest */
