@@ -6,7 +6,9 @@
  * Markdown: the median CPU time of many solves (CLOCK_THREAD_CPUTIME_ID, one thread,
  * run with OPENBLAS_NUM_THREADS=1).
  *   bench_refine [quick]        the table
- *   bench_refine one NAME       one solve of the problem NAME (for callgrind, see
+ *   bench_refine time NAME REPS the median CPU time of REPS solves of NAME
+ *   bench_refine one NAME       one solve of the problem NAME, its final cost to 17 digits
+ *                               (for callgrind, see
  *                               bench/bench_refine_compare.sh, which builds this file
  *                               against a baseline commit's library and this one's) */
 #define _POSIX_C_SOURCE 200112L
@@ -43,7 +45,7 @@ static const problem PROBLEMS[] = {
 
 typedef struct measured {
     int status, iterations;
-    double median_ms, rms_px, mb;
+    double median_ms, rms_px, mb, final_cost;
 } measured;
 
 static double median_of(double *t, int n)
@@ -107,6 +109,7 @@ static measured calibrated(const problem *p, int reps)
     m.median_ms = 1e3 * median_of(t, reps);
     m.iterations = rep.iterations;
     m.rms_px = 250.0 * sqrt(rep.final_cost / (nf * np));
+    m.final_cost = rep.final_cost;
     m.mb = ws_size / 1048576.0;
     free(x); free(R); free(T); free(Z); free(Ro); free(To); free(Zo); free(t); free(ws);
     return m;
@@ -180,6 +183,7 @@ static measured projective(const problem *p, int reps)
     out.median_ms = 1e3 * median_of(t, reps);
     out.iterations = rep.iterations;
     out.rms_px = sqrt(rep.final_cost / (2.0 * m * n - 3.0 * n - 11.0 * m + 15.0));
+    out.final_cost = rep.final_cost;
     out.mb = ws_size / 1048576.0;
     free(u); free(P); free(X); free(Po); free(Xo); free(t); free(ws);
     return out;
@@ -197,7 +201,18 @@ int main(int argc, char **argv)
         for (k = 0; k < N_PROBLEMS; ++k)
             if (strcmp(argv[2], PROBLEMS[k].name) == 0) {
                 measured m = run(&PROBLEMS[k], 1);
-                printf("%s status %d iterations %d rms %.6f\n", argv[2], m.status, m.iterations, m.rms_px);
+                printf("%s status %d iterations %d rms %.6f cost %.17g\n", argv[2], m.status, m.iterations, m.rms_px,
+                       m.final_cost);
+                return 0;
+            }
+        printf("unknown problem %s\n", argv[2]);
+        return 1;
+    }
+    if (argc > 3 && strcmp(argv[1], "time") == 0) {
+        for (k = 0; k < N_PROBLEMS; ++k)
+            if (strcmp(argv[2], PROBLEMS[k].name) == 0) {
+                measured m = run(&PROBLEMS[k], atoi(argv[3]) > 0 ? atoi(argv[3]) : 1);
+                printf("%s median_ms %.4f iterations %d\n", argv[2], m.median_ms, m.iterations);
                 return 0;
             }
         printf("unknown problem %s\n", argv[2]);

@@ -231,7 +231,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
     subsfm_status st;
 
     mark_free_cameras(pb, w);
-    w->dense = pb->obs->n_obs == (size_t)pb->nf * pb->np;
+    w->dense = pb->obs->n_obs == (size_t)pb->nf * pb->np && sf_lm_panels_cheaper(pb);
     if (pb->residuals(pb->ctx, x, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     cost = robust_cost(loss, w->r, nobs);
     if (!isfinite(cost)) return SUBSFM_ERR_POINT_AT_INFINITY;

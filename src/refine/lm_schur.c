@@ -97,7 +97,7 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, s
             wss += wt * s;
             for (a = 0; a < 3; ++a) {
                 gp[a] += wt * (jp[a] * r[0] + jp[3 + a] * r[1]);
-                for (b = 0; b < 3; ++b) V[3 * a + b] += wt * (jp[a] * jp[b] + jp[3 + a] * jp[3 + b]);
+                for (b = 0; b <= a; ++b) V[3 * a + b] += wt * (jp[a] * jp[b] + jp[3 + a] * jp[3 + b]);
             }
             if (!w->free_cam[ob->cam[k]]) continue;
             for (a = 0; a < nnz; ++a) {
@@ -106,6 +106,9 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, s
             }
             if (w->dense) add_camera_gram(w->Ub + (size_t)ob->cam[k] * nnz * nnz, j0, wt, nnz);
         }
+        V[1] = V[3]; /* V_p is symmetric: its lower triangle summed, the upper copied */
+        V[2] = V[6];
+        V[5] = V[7];
     }
     zero(w->gc, (size_t)pb->nc);
     zero(w->Uc, (size_t)pb->nc);
@@ -346,12 +349,40 @@ static void gather_reduced_system(const sf_lm_problem *pb, sf_lm_work *w)
     }
 }
 
+/* Which form of the Schur term costs less when every camera sees every point
+ * (n_f free cameras): the pairs, n_f (n_f + 1) / 2 products Jc_k^T N Jc_l per
+ * point (2 nnz^2 + 4 nnz multiply-adds each, add_pair_block_v2), or the
+ * panels' rank-3 update of the lower triangle of S (3 nc (nc + 1) / 2 per
+ * point, core's fixed-order syrk kernel). Weights: instructions per
+ * multiply-add measured with callgrind at 20 x 8 (pairs 2.3, panels 4.3).
+ * The pairs win for the calibrated (nnz 6) and projective (12) problems at
+ * every size measured, the panels for the planar one (nnz 8, of which two
+ * are the normal's unknowns shared by every camera). */
+#define LM_PAIR_INSTR_PER_MAC 2.3
+#define LM_PANEL_INSTR_PER_MAC 4.3
+
+int sf_lm_panels_cheaper(const sf_lm_problem *pb)
+{
+    double free_cams = 0.0, pairs, panels;
+    int i, a;
+    for (i = 0; i < pb->nf; ++i)
+        for (a = 0; a < pb->nnz; ++a)
+            if (pb->cam_index[(size_t)i * pb->nnz + a] >= 0) {
+                free_cams += 1.0;
+                break;
+            }
+    pairs = free_cams * (free_cams + 1.0) / 2.0 * (2.0 * pb->nnz * pb->nnz + 4.0 * pb->nnz);
+    panels = 1.5 * (double)pb->nc * (pb->nc + 1.0);
+    return LM_PANEL_INSTR_PER_MAC * panels < LM_PAIR_INSTR_PER_MAC * pairs;
+}
+
 /* ---- dense visibility: S = U + mu Dc - A A^T by panels of points ----------
  * When every camera sees every point the pairs of observations of a point
- * cover the whole reduced system, and the Schur term is better formed as in
- * the dense Schur complement: A_p = sum_k Jc_k^T G_k (nc x 3, the camera slots
- * scattered through cam_index) for SF_LM_PANEL_POINTS points side by side,
- * and one rank-3B update S -= A A^T (dsyrk). Memory O(nc) for the panel;
+ * cover the whole reduced system, and the Schur term can be formed as in the
+ * dense Schur complement (where sf_lm_panels_cheaper says so): A_p = sum_k
+ * Jc_k^T G_k (nc x 3, the camera slots scattered through cam_index) for
+ * SF_LM_PANEL_POINTS points side by side, and one rank-3B update S -= A A^T
+ * (syrk). Memory O(nc) for the panel;
  * U, which does not depend on the damping, was summed by camera in
  * sf_lm_normal_equations. */
 

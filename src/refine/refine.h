@@ -77,7 +77,8 @@ typedef struct sf_lm_work {
     double *S;                      /* nc x nc (column-major, lower triangle) */
     double *gc, *Dc, *Uc, *dc, *rhs;/* nc each */
     int *free_cam;                  /* nf: 1 when the camera has unknowns */
-    int dense;                      /* every point observed by every camera (lm_schur.c) */
+    int dense;                      /* every point observed by every camera, and the panels
+                                       cheaper than the pairs (lm_schur.c) */
 } sf_lm_work;
 
 /* Points per panel of the dense Schur complement (lm_schur.c). */
@@ -98,6 +99,9 @@ SF_INTERNAL double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_l
                                           sf_lm_work *w);
 SF_INTERNAL subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *w);
 SF_INTERNAL double sf_lm_loss_weight(const sf_lm_loss *l, double s);
+/* 1 when, every point seen by every camera, the Schur term by panels of points
+ * costs fewer instructions than by pairs of observations (lm_schur.c). */
+SF_INTERNAL int sf_lm_panels_cheaper(const sf_lm_problem *pb);
 
 typedef struct sf_lm_result {
     double initial_cost, final_cost;
