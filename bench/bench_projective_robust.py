@@ -1,15 +1,16 @@
 """Issue 13, projective: gross outlier tracks (robust mode) and missing entries
 (subsfm.projective(u, visible=)), on section 5.1 scenes at 1 px.
 
-    .venv-bench/bin/python bench/bench_projective_robust.py [outliers|missing]
+    .venv-bench/bin/python bench/bench_projective_robust.py [outliers|few|missing]
 
 Outliers: a fraction of the tracks moved in every image by an independent
 5-50 px displacement (uniform length, uniform direction). Reported: the
 robust solve's sigma-hat on its inliers against the clean solve of the true
 inliers (same scene without the outliers), outliers found, false alarms, CPU
-time. Missing: each entry unobserved with the given probability (images 0 and
-1 keep every track so that each is seen twice); sigma-hat against the
-complete-track solve of the same scene. SUBSFM_BENCH_QUICK=1: 5 trials."""
+time. Few: the false alarms with 15-30 tracks over 50 fresh seeds. Missing:
+each entry unobserved with the given probability (images 0 and 1 keep every
+track so that each is seen twice); sigma-hat against the complete-track
+solve of the same scene. SUBSFM_BENCH_QUICK=1: 5 trials."""
 import os
 import sys
 import time
@@ -71,6 +72,36 @@ def run_outliers():
     print()
 
 
+def run_few_tracks():
+    """The false alarms with few tracks (issue 13's 1% target): fresh seeds (3000 + t,
+    robust_seed t), 50 trials per row (5 with SUBSFM_BENCH_QUICK)."""
+    trials = 5 if os.environ.get("SUBSFM_BENCH_QUICK") else 50
+    print("## Robust mode with few tracks: false alarms and outliers found (1 px, %d trials per row)" % trials)
+    print()
+    print("| n | m | outliers | false alarms | outliers found | sigma-hat robust / clean: worst | robust CPU median (ms) |")
+    print("|---|---|---|---|---|---|---|")
+    for n, m in ((15, 10), (15, 20), (30, 10)):
+        for fraction in (0.0, 0.05, 0.1, 0.2, 0.3):
+            alarms = total_in = found = total_out = 0
+            worst, ts = 1.0, []
+            for t in range(trials):
+                u, moved, bad = outlier_scene(n, m, fraction, 3000 + t)
+                clean = subsfm.projective(u[:, ~bad])
+                t0 = time.process_time()
+                r = subsfm.projective(moved, robust=True, robust_seed=t)
+                ts.append(time.process_time() - t0)
+                alarms += int(np.sum(~bad & ~r.inliers))
+                total_in += int((~bad).sum())
+                found += int(np.sum(bad & ~r.inliers))
+                total_out += int(bad.sum())
+                worst = max(worst, r.sigma_hat / clean.sigma_hat)
+            print("| %d | %d | %d%% | %.2f%% | %s | %.3f | %.1f |" % (
+                n, m, round(100 * fraction), 100.0 * alarms / total_in,
+                "%.1f%%" % (100.0 * found / total_out) if total_out else "-", worst, 1e3 * np.median(ts)))
+            sys.stdout.flush()
+    print()
+
+
 def run_missing():
     print("## Missing entries: subsfm.projective(u, visible=) (section 5.1, 1 px, %d trials per row)" % TRIALS)
     print()
@@ -101,9 +132,9 @@ def run_missing():
 
 
 def main(argv):
-    parts = argv[1:] or ["outliers", "missing"]
+    parts = argv[1:] or ["outliers", "few", "missing"]
     for p in parts:
-        {"outliers": run_outliers, "missing": run_missing}[p]()
+        {"outliers": run_outliers, "few": run_few_tracks, "missing": run_missing}[p]()
     return 0
 
 

@@ -21,11 +21,8 @@ maxnp=${SUBSFM_SPEED_MAXNP:-100000}
 cmaxnp=${SUBSFM_SPEED_COUNT_MAXNP:-10000}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-mkdir -p "$tmp/src"
-git -C "$root" archive "$base" | tar -x -C "$tmp/src"
-make -C "$tmp/src" --no-print-directory -s BUILD="$tmp/build" lib >/dev/null
-baselib="$tmp/build/libsubsfm.so"
-echo "baseline: $base ($(git -C "$root" log -1 --format='%h %cd' --date=short "$base")), new: $(git -C "$root" rev-parse --short HEAD)$(git -C "$root" diff --quiet HEAD -- src include || echo ' + local changes')"
+. "$root/bench/baseline_lib.sh"
+build_baseline "$root" "$base" "$tmp"
 echo
 OPENBLAS_NUM_THREADS=1 "$bin/bench_speed" time "$lib" "$baselib" "$maxnp" $quick > "$tmp/time.tsv"
 OPENBLAS_NUM_THREADS=1 valgrind -q --tool=callgrind --collect-atstart=no \

@@ -73,6 +73,7 @@ bench "planar C: median solve time of each planar method (paper Table 3 ratios) 
 bench "realwin: the default solve on the 56 corridor and model-house windows of 3-6 frames against the re-projection optimum, with PoseLib and OpenCV" "$PY" bench/realwin.py
 bench "planar corridor: the planar methods on the VGG corridor windows of 3-6 frames against the GT, with the peers" "$PY" bench/corridor_planar.py
 bench "speed: issue 12 table, C time (median, one core) and instructions (callgrind) of every solver row and size beside the baseline commit, output differences to it, log-log slope against np" sh bench/bench_speed.sh "$BIN" "$build/libsubsfm.so" ${SUBSFM_BENCH_QUICK:+quick}
+bench "projective speed: issue 12 projective rows, C time (median, one core) and instructions (callgrind) of the batch solver and the stream (5000 x 36, 15 x 20) beside the baseline commit" sh bench/bench_projective_speed.sh "$BIN" "$build/libsubsfm.so" ${SUBSFM_BENCH_QUICK:+quick}
 bench "smallbase linear statuses: linear scenes, statuses per 1000 windows (far points, failures)" "$PY" bench/linear_statuses.py
 bench "refine visible: missing observations, accuracy against the fraction missing (Table 1 scenes) and on real windows with incomplete tracks" "$PY" bench/bench_refine_visible.py
 bench "refine dinosaur: the whole dinosaur sequence refined projectively with its visibility mask (RMS, iterations, time)" "$PY" bench/bench_refine_dinosaur.py

@@ -1652,14 +1652,13 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * idx n ints, the depth scratch, mu m */
 #define SUBSFM_WS_PROJ_COMMON(m, n, it) (2 * SUBSFM_WS_D(3 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + SUBSFM_WS_D(4 * (size_t)(n)) + SUBSFM_WS_D(it) + SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_I(n) + SUBSFM_WS_PROJ_DEPTH(n) + SUBSFM_WS_D(m))
 /* Anderson acceleration of depth k > 0 (core/anderson.c, sf_anderson_layout
- * with the least-squares solver; then proj_solve.c's x_prev): rings f and g
- * of (k + 1) m n, A of m n k, rhs m n, the m n x k least squares' 33 k,
- * x_prev m n */
-#define SUBSFM_WS_PROJ_ACCEL(m, n, k) ((k) > 0 ? 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n) * ((size_t)(k) + 1)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n) * (size_t)(k)) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + SUBSFM_WS_D(33 * (size_t)(k)) : (size_t)0)
+ * with the normal-equation solver; then proj_solve.c's x_prev): rings f and g
+ * of (k + 1) m n, x_prev m n */
+#define SUBSFM_WS_PROJ_ACCEL(m, n, k) ((k) > 0 ? 2 * SUBSFM_WS_D(SUBSFM_WS_MN(m, n) * ((size_t)(k) + 1)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) : (size_t)0)
 /* robust = 1 (proj_robust.c, robust_layout_compute, the total rounded up to
- * 64): u_sub 2 m n, P_hyp and P_best 12 m, X_sub 4 n, dep_sub m n, r and
- * sorted n, pick n ints, two n-byte flag arrays */
-#define SUBSFM_WS_PROJ_ROBUST(m, n) ((SUBSFM_WS_D(2 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_D(4 * (size_t)(n)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(n) + SUBSFM_WS_I(n) + 2 * SUBSFM_WS_CARVE(n) + 63) / 64 * 64)
+ * 64): u_sub 2 m n, P_hyp and P_best 12 m, X_sub 4 n, dep_sub m n, r n,
+ * order and pick n ints each, two n-byte flag arrays */
+#define SUBSFM_WS_PROJ_ROBUST(m, n) ((SUBSFM_WS_D(2 * SUBSFM_WS_MN(m, n)) + 2 * SUBSFM_WS_D(12 * (size_t)(m)) + SUBSFM_WS_D(4 * (size_t)(n)) + SUBSFM_WS_D(SUBSFM_WS_MN(m, n)) + SUBSFM_WS_D(n) + 2 * SUBSFM_WS_I(n) + 2 * SUBSFM_WS_CARVE(n) + 63) / 64 * 64)
 
 /* subsfm_proj_solve(), primal form, acceleration depth k (0: off; the
  * default is SUBSFM_PROJ_ACCEL_DEFAULT), any depths, robust or not,

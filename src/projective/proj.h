@@ -58,6 +58,10 @@ typedef struct sf_proj_gram {
     int *isuppz;
 } sf_proj_gram;
 
+/* G (c x c, both triangles) := A^T A for A (n x c, ld n), each dot product
+ * of two columns summed in a fixed order (two lanes, proj_gram.c). */
+SF_INTERNAL void sf_proj_column_gram(double *G, const double *A, int n, int c);
+
 /* 1 when LAPACK's int indexing reaches every entry of the min(n, c)^2 Gram
  * matrix. */
 SF_INTERNAL int sf_proj_gram_size_ok(int n, int c);

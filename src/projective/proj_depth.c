@@ -49,51 +49,83 @@ static double depth_diagonal(const double *B, int n, const sf_proj_depth_scratch
 /* K = F^T diag(d) F with d_j = 1 / (h_j - mu), both triangles, through
  * G = diag(d)^(1/2) F, column 4k + c of G = b_k .* e_c .* d^(1/2) (one square
  * root per row); v column 0 is scratch. */
-static void shifted_gram(double mu, const double *B, const double *E, int n, const sf_proj_depth_scratch *s)
+/* g_c = b .* r .* e_c for the four columns e_c of E (the product b .* r
+ * first, as one factor), two rows per step for vector registers. */
+static void scaled_row_products(double *restrict g, const double *restrict b, const double *restrict r,
+                                const double *restrict E, int n)
 {
-    int j, k, c, r;
-    double *root = s->v;
-    for (j = 0; j < n; ++j) root[j] = 1.0 / sqrt(s->h[j] - mu);
-    for (k = 0; k < 3; ++k) {
-        const double *bk = B + (size_t)k * n;
-        double *bw = s->G + (size_t)(4 * k + 3) * n; /* b_k .* root, overwritten last */
-        for (j = 0; j < n; ++j) bw[j] = bk[j] * root[j];
-        for (c = 0; c < 4; ++c) {
-            const double *ec = E + (size_t)c * n;
-            double *g = s->G + (size_t)(4 * k + c) * n;
-            for (j = 0; j < n; ++j) g[j] = bw[j] * ec[j];
+    double *restrict g0 = g, *restrict g1 = g + n, *restrict g2 = g + 2 * (size_t)n, *restrict g3 = g + 3 * (size_t)n;
+    const double *restrict e0 = E, *restrict e1 = E + n, *restrict e2 = E + 2 * (size_t)n,
+                 *restrict e3 = E + 3 * (size_t)n;
+    int j, q;
+    for (j = 0; j + 1 < n; j += 2)
+        for (q = 0; q < 2; ++q) {
+            const double w = b[j + q] * r[j + q];
+            g0[j + q] = w * e0[j + q]; g1[j + q] = w * e1[j + q]; g2[j + q] = w * e2[j + q]; g3[j + q] = w * e3[j + q];
         }
+    for (; j < n; ++j) {
+        const double w = b[j] * r[j];
+        g0[j] = w * e0[j]; g1[j] = w * e1[j]; g2[j] = w * e2[j]; g3[j] = w * e3[j];
     }
-    sf_syrk_lower('T', 12, n, 1.0, s->G, n, 0.0, s->K, 12);
-    for (c = 0; c < 12; ++c)
-        for (r = c + 1; r < 12; ++r) s->K[(size_t)r * 12 + c] = s->K[(size_t)c * 12 + r];
 }
 
-/* t = F^T v (12): t[4k + c] = sum_j B_jk E_jc v_j, one pass over B and E. */
+static void shifted_gram(double mu, const double *B, const double *E, int n, const sf_proj_depth_scratch *s)
+{
+    int j, k;
+    double *root = s->v;
+    for (j = 0; j < n; ++j) root[j] = 1.0 / sqrt(s->h[j] - mu);
+    for (k = 0; k < 3; ++k) scaled_row_products(s->G + (size_t)(4 * k) * n, B + (size_t)k * n, root, E, n);
+    sf_proj_column_gram(s->K, s->G, n, 12);
+}
+
+/* The twelve products b_jk e_jc v_j of row j added to the sums a[.][q]. */
+#define F_ROW_PRODUCTS(a, q, j)                                                                  \
+    do {                                                                                         \
+        const double x0 = b0[j] * v[j], x1 = b1[j] * v[j], x2 = b2[j] * v[j];                    \
+        const double f0 = e0[j], f1 = e1[j], f2 = e2[j], f3 = e3[j];                             \
+        a[0][q] += x0 * f0; a[1][q] += x0 * f1; a[2][q] += x0 * f2; a[3][q] += x0 * f3;          \
+        a[4][q] += x1 * f0; a[5][q] += x1 * f1; a[6][q] += x1 * f2; a[7][q] += x1 * f3;          \
+        a[8][q] += x2 * f0; a[9][q] += x2 * f1; a[10][q] += x2 * f2; a[11][q] += x2 * f3;        \
+    } while (0)
+
+/* t = F^T v (12): t[4k + c] = sum_j B_jk E_jc v_j, one pass over B and E,
+ * each sum in two lanes (even and odd rows; an odd last row joins the even
+ * lane) so that the compiler keeps the pairs in vector registers. */
 static void f_transpose_times(double t[12], const double *v, const double *B, const double *E, int n)
 {
     const double *b0 = B, *b1 = B + n, *b2 = B + 2 * (size_t)n;
     const double *e0 = E, *e1 = E + n, *e2 = E + 2 * (size_t)n, *e3 = E + 3 * (size_t)n;
-    double a[12] = { 0.0 };
-    int j, c;
-    for (j = 0; j < n; ++j) {
-        const double x0 = b0[j] * v[j], x1 = b1[j] * v[j], x2 = b2[j] * v[j];
-        const double f0 = e0[j], f1 = e1[j], f2 = e2[j], f3 = e3[j];
-        a[0] += x0 * f0; a[1] += x0 * f1; a[2] += x0 * f2; a[3] += x0 * f3;
-        a[4] += x1 * f0; a[5] += x1 * f1; a[6] += x1 * f2; a[7] += x1 * f3;
-        a[8] += x2 * f0; a[9] += x2 * f1; a[10] += x2 * f2; a[11] += x2 * f3;
-    }
-    for (c = 0; c < 12; ++c) t[c] = a[c];
+    double a[12][2] = { { 0.0 } };
+    int j, c, q;
+    for (j = 0; j + 1 < n; j += 2)
+        for (q = 0; q < 2; ++q) F_ROW_PRODUCTS(a, q, j + q);
+    if (j < n) F_ROW_PRODUCTS(a, 0, j);
+    for (c = 0; c < 12; ++c) t[c] = a[c][0] + a[c][1];
 }
+#undef F_ROW_PRODUCTS
 
-/* (F z)_j = sum_k B_jk sum_c E_jc z[4k + c] */
-static double f_row_times(const double z[12], const double *B, const double *E, int n, int j)
+/* y_j += d_j (F z)_j, (F z)_j = sum_k B_jk sum_c E_jc z[4k + c]. */
+#define ADD_SCALED_F_ROW(j)                                                                      \
+    do {                                                                                         \
+        const double f0 = e0[j], f1 = e1[j], f2 = e2[j], f3 = e3[j];                             \
+        y[j] += d[j] * (b0[j] * (z[0] * f0 + z[1] * f1 + z[2] * f2 + z[3] * f3) +                \
+                        b1[j] * (z[4] * f0 + z[5] * f1 + z[6] * f2 + z[7] * f3) +                \
+                        b2[j] * (z[8] * f0 + z[9] * f1 + z[10] * f2 + z[11] * f3));              \
+    } while (0)
+
+/* y += d .* (F z), two rows per step (for vector registers). */
+static void add_scaled_f_times(double *restrict y, const double *restrict d, const double z[12],
+                               const double *restrict B, const double *restrict E, int n)
 {
-    const double f0 = E[j], f1 = E[(size_t)n + j], f2 = E[(size_t)2 * n + j], f3 = E[(size_t)3 * n + j];
-    return B[j] * (z[0] * f0 + z[1] * f1 + z[2] * f2 + z[3] * f3) +
-           B[(size_t)n + j] * (z[4] * f0 + z[5] * f1 + z[6] * f2 + z[7] * f3) +
-           B[(size_t)2 * n + j] * (z[8] * f0 + z[9] * f1 + z[10] * f2 + z[11] * f3);
+    const double *restrict b0 = B, *restrict b1 = B + n, *restrict b2 = B + 2 * (size_t)n;
+    const double *restrict e0 = E, *restrict e1 = E + n, *restrict e2 = E + 2 * (size_t)n,
+                 *restrict e3 = E + 3 * (size_t)n;
+    int j, q;
+    for (j = 0; j + 1 < n; j += 2)
+        for (q = 0; q < 2; ++q) ADD_SCALED_F_ROW(j + q);
+    if (j < n) ADD_SCALED_F_ROW(j);
 }
+#undef ADD_SCALED_F_ROW
 
 /* lam = v / |v| with a positive sum; SUBSFM_ERR_NO_CONVERGENCE for v = 0. */
 static subsfm_status unit_positive(double *lam, const double *v, int n)
@@ -190,8 +222,8 @@ static double inverse_step(double *y, const double *x, const double *d, const do
     for (j = 0; j < n; ++j) y[j] = x[j] * d[j];
     f_transpose_times(z, y, B, E, n);
     if (sf_cholesky_solve(12, 1, s->K, 12, z, 12) != SUBSFM_OK) return INFINITY;
+    add_scaled_f_times(y, d, z, B, E, n);
     for (j = 0; j < n; ++j) {
-        y[j] += d[j] * f_row_times(z, B, E, n, j);
         ss += y[j] * y[j];
         sum += y[j];
     }

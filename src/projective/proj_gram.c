@@ -27,7 +27,61 @@ static void mirror_lower(double *G, int k)
         for (r = c + 1; r < k; ++r) G[(size_t)r * k + c] = G[(size_t)c * k + r];
 }
 
-/* Lower-triangle Gram matrix of the smaller side of A (n x c) into G (k x k). */
+/* x . y summed in two lanes, the even and the odd rows (an odd last row
+ * joins the even lane), then added: the order of column_dots4x2 below. */
+static double dot2(const double *x, const double *y, int n)
+{
+    double s0 = 0.0, s1 = 0.0;
+    int l;
+    for (l = 0; l + 1 < n; l += 2) {
+        s0 += x[l] * y[l];
+        s1 += x[l + 1] * y[l + 1];
+    }
+    if (l < n) s0 += x[l] * y[l];
+    return s0 + s1;
+}
+
+/* The 4 x 2 block of dot products of columns a0..a0+3 with b0, b0+1 of A
+ * (ld n) into out[r + 4 q], the same sums in the same order as dot2: the
+ * two lanes map onto one vector register, eight of them hold the block. */
+static void column_dots4x2(double out[8], const double *A, int n, int a0, int b0)
+{
+    const double *x0 = A + (size_t)a0 * n, *x1 = x0 + n, *x2 = x1 + n, *x3 = x2 + n;
+    const double *y0 = A + (size_t)b0 * n, *y1 = y0 + n;
+    double s[8][2] = { { 0.0 } };
+    int l, q;
+    for (l = 0; l + 1 < n; l += 2)
+        for (q = 0; q < 2; ++q) {
+            const double u0 = x0[l + q], u1 = x1[l + q], u2 = x2[l + q], u3 = x3[l + q];
+            const double v0 = y0[l + q], v1 = y1[l + q];
+            s[0][q] += u0 * v0; s[1][q] += u1 * v0; s[2][q] += u2 * v0; s[3][q] += u3 * v0;
+            s[4][q] += u0 * v1; s[5][q] += u1 * v1; s[6][q] += u2 * v1; s[7][q] += u3 * v1;
+        }
+    if (l < n) {
+        s[0][0] += x0[l] * y0[l]; s[1][0] += x1[l] * y0[l]; s[2][0] += x2[l] * y0[l]; s[3][0] += x3[l] * y0[l];
+        s[4][0] += x0[l] * y1[l]; s[5][0] += x1[l] * y1[l]; s[6][0] += x2[l] * y1[l]; s[7][0] += x3[l] * y1[l];
+    }
+    for (q = 0; q < 8; ++q) out[q] = s[q][0] + s[q][1];
+}
+
+void sf_proj_column_gram(double *G, const double *A, int n, int c)
+{
+    int a, b, r, q;
+    for (a = 0; a + 3 < c; a += 4) {
+        for (b = 0; b + 1 < a + 4; b += 2) {
+            double out[8];
+            column_dots4x2(out, A, n, a, b);
+            for (q = 0; q < 2; ++q)
+                for (r = 0; r < 4; ++r)
+                    if (a + r >= b + q) G[(size_t)(b + q) * c + a + r] = out[r + 4 * q];
+        }
+    }
+    for (; a < c; ++a)
+        for (b = 0; b <= a; ++b) G[(size_t)b * c + a] = dot2(A + (size_t)a * n, A + (size_t)b * n, n);
+    mirror_lower(G, c);
+}
+
+/* Gram matrix of the smaller side of A (n x c) into G (k x k), both triangles. */
 static int gram_of_smaller_side(double *G, const double *A, int n, int c)
 {
     if (n <= c) {
@@ -35,8 +89,7 @@ static int gram_of_smaller_side(double *G, const double *A, int n, int c)
         mirror_lower(G, n);
         return n;
     }
-    sf_syrk_lower('T', c, n, 1.0, A, n, 0.0, G, c);
-    mirror_lower(G, c);
+    sf_proj_column_gram(G, A, n, c);
     return c;
 }
 
@@ -109,17 +162,17 @@ subsfm_status sf_proj_leading_subspace(double *E, double *gamma4, double *gamma5
     k = gram_of_smaller_side(g->G, A, n, c);
     if ((st = gram_top(k, 5, g)) != SUBSFM_OK) return st;
     /* ascending eigenvalues: the leading four are the last, E in descending order */
-    for (q = 0; q < 4; ++q) {
-        const double *v = g->Z + (size_t)(4 - q) * k;
-        double *e = E + (size_t)q * n;
-        if (k == n) {
-            memcpy(e, v, sizeof(double) * (size_t)n);
-        } else {
-            /* e = W^T v / s_q */
+    if (k == n) {
+        for (q = 0; q < 4; ++q) memcpy(E + (size_t)q * n, g->Z + (size_t)(4 - q) * k, sizeof(double) * (size_t)n);
+    } else {
+        /* e_q = W^T v_q / s_q: the four products in one pass over W^T, the
+         * vectors in descending order first (into C, 4 x c is room for c x 4) */
+        for (q = 0; q < 4; ++q) {
             double s = sqrt(g->ev[4 - q]);
             if (!(s > 0.0)) return SUBSFM_ERR_DEGENERATE;
-            sf_gemm('N', 'N', n, 1, c, 1.0 / s, A, n, v, c, 0.0, e, n);
+            for (j = 0; j < c; ++j) g->C[(size_t)q * c + j] = g->Z[(size_t)(4 - q) * k + j] / s;
         }
+        sf_gemm('N', 'N', n, 4, c, 1.0, A, n, g->C, c, 0.0, E, n);
     }
     gamma1 = g->ev[4];
     *gamma4 = g->ev[1];

@@ -12,8 +12,21 @@
  *    median r_j of the winner, then the inliers' sigma-hat (41)) are solved
  *    with the caller's options; the residuals are recomputed with the new
  *    cameras; repeated (at most 4 solves) until the inlier set is stable.
+ * 3. Re-admission: a track left out of the last solve is judged by cameras
+ *    fitted without it, an inlier by cameras fitted with it; with few tracks
+ *    the difference is large (n = 15, m = 10: left-out inliers at 3-11
+ *    times sigma-hat, the fitted ones below 1.1 times), and the inliers left
+ *    out were the false alarms. So the left-out tracks are tried once more
+ *    by the inliers' own rule, in increasing order of residual: solved with
+ *    the inliers, a track joins them when its residual is then below c times
+ *    the inliers' sigma-hat s (of the solve before any track joined: an
+ *    outlier let in raises the new one) and the sum of squared errors grew
+ *    by at most c^2 (2m - 3) s^2 (see readmit()); the new solve's outputs
+ *    are kept; the first that does not join ends the stage (the rest lie
+ *    further out).
  * Work is bounded by the options: robust_subsets solves of k tracks, as many
- * m n triangulations, and 4 full solves. */
+ * m n triangulations, 4 full solves and at most ROBUST_MAX_READMIT
+ * re-admission solves. */
 #include "projective/proj.h"
 #include "core/linalg.h"
 #include <math.h>
@@ -21,6 +34,7 @@
 
 #define ROBUST_SUBSET_ITERATIONS 50
 #define ROBUST_MAX_SOLVES 4
+#define ROBUST_MAX_READMIT 8
 
 typedef struct robust_layout {
     double *u_sub;        /* m x n x 2: the tracks of a subset or inlier set */
@@ -29,7 +43,7 @@ typedef struct robust_layout {
     double *X_sub;        /* 4 x n */
     double *dep_sub;      /* m x n */
     double *r;            /* n track residuals */
-    double *sorted;       /* n */
+    int *order;           /* n tracks in increasing order of residual */
     int *pick;            /* n chosen track indices */
     unsigned char *in;    /* n inlier flags */
     unsigned char *in_prev;
@@ -44,7 +58,7 @@ static void robust_layout_compute(sf_arena *a, robust_layout *R, int m, int n)
     R->X_sub = sf_arena_doubles(a, (size_t)n * 4);
     R->dep_sub = sf_arena_doubles(a, mn);
     R->r = sf_arena_doubles(a, (size_t)n);
-    R->sorted = sf_arena_doubles(a, (size_t)n);
+    R->order = sf_arena_ints(a, (size_t)n);
     R->pick = sf_arena_ints(a, (size_t)n);
     R->in = (unsigned char *)sf_arena_bytes(a, (size_t)n, 1);
     R->in_prev = (unsigned char *)sf_arena_bytes(a, (size_t)n, 1);
@@ -233,6 +247,64 @@ static void write_robust_outputs(double *P, double *X, double *depths, const rob
     }
 }
 
+/* The solve of the tracks flagged in R->in (P_hyp, X_sub, dep_sub, history,
+ * out); returns its status. */
+static subsfm_status solve_flagged(const robust_layout *R, double *history, subsfm_proj_info *out, const double *u,
+                                   int m, int n, const subsfm_proj_options *fo, void *dense, size_t dense_size)
+{
+    int j, count = 0;
+    for (j = 0; j < n; ++j)
+        if (R->in[j]) R->pick[count++] = j;
+    gather_tracks(R->u_sub, u, R->pick, count, m, n);
+    return sf_proj_solve_dense(R->P_hyp, R->X_sub, R->dep_sub, history, out, R->u_sub, m, count, fo, dense,
+                               dense_size);
+}
+
+/* The sum of squared errors behind sigma-hat (41) of a solve of k tracks. */
+static double solve_sse(double sigma_hat, int m, int k)
+{
+    return sigma_hat * sigma_hat * (2.0 * m * k - 3.0 * k - 11.0 * m + 15.0);
+}
+
+/* Stage 3 on the last solve (status st, its residuals in R->r, `count`
+ * tracks): the left-out tracks tried in increasing order of residual. A
+ * track joins when, solved with the inliers, its own residual is below c
+ * times the inliers' sigma-hat s and the sum of squared errors grows by at
+ * most c^2 (2m - 3) s^2 (an inlier adds 2m errors and 3 unknowns: (2m - 3)
+ * s^2 on average; an outlier fitted with few tracks bends the cameras
+ * towards itself, which its own residual alone hides). s is the scale before
+ * any track joined. On return the outputs in R are those of the last solve
+ * of R->in. */
+static subsfm_status readmit(const robust_layout *R, double *history, subsfm_proj_info *out, const double *u,
+                             int m, int n, int count, const subsfm_proj_options *fo, double c, subsfm_status st,
+                             void *dense, size_t dense_size)
+{
+    const double s = out->sigma_hat, limit = c * s, growth = c * c * (2.0 * m - 3.0) * s * s;
+    double sse = solve_sse(s, m, count);
+    int j, t, tried = 0;
+    for (j = 0; j < n; ++j) R->order[j] = j;
+    sf_sort_indices(R->order, n, less_double, R->r);
+    for (t = 0; t < n && tried < ROBUST_MAX_READMIT; ++t) {
+        subsfm_status trial;
+        j = R->order[t];
+        if (R->in[j]) continue;
+        ++tried;
+        R->in[j] = 1;
+        trial = solve_flagged(R, history, out, u, m, n, fo, dense, dense_size);
+        if (trial >= 0 && track_residual(NULL, R->P_hyp, u, m, n, j) < limit &&
+            solve_sse(out->sigma_hat, m, count + 1) - sse <= growth) {
+            st = trial;
+            sse = solve_sse(out->sigma_hat, m, ++count);
+            continue;
+        }
+        /* j stays out, and so do the tracks further out: the outputs of
+         * the inlier set again */
+        R->in[j] = 0;
+        return solve_flagged(R, history, out, u, m, n, fo, dense, dense_size);
+    }
+    return st;
+}
+
 subsfm_status sf_proj_solve_robust(double *P, double *X, double *depths, double *history,
                                    subsfm_proj_info *out, const double *u, int m, int n,
                                    const subsfm_proj_options *o, void *work, size_t work_size)
@@ -271,8 +343,11 @@ subsfm_status sf_proj_solve_robust(double *P, double *X, double *depths, double 
          * is about sqrt((2m - 3) / 2m) of it: the same scale */
         scale = out->sigma_hat > 0.0 ? out->sigma_hat : scale;
     }
-    /* the inlier set the last solve used */
+    /* the inlier set the last solve used, and its residuals */
     memcpy(R.in, R.in_prev, (size_t)n);
+    for (j = 0, count = 0; j < n; ++j) count += R.in[j];
+    st = readmit(&R, history, out, u, m, n, count, &fo, o->robust_threshold, st, dense, dense_size);
+    if (st < 0) return st;
     for (j = 0, count = 0; j < n; ++j) count += R.in[j];
     write_robust_outputs(P, X, depths, &R, u, m, n, count);
     if (o->inlier_mask) memcpy(o->inlier_mask, R.in, (size_t)n);

@@ -132,7 +132,7 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     if (L->depth > 0) {
         /* m n >= 2 n >= 12 > depth: the least-squares problem is
          * overdetermined, and check_sizes() kept m n within int */
-        if ((st = sf_anderson_layout(a, &L->an, L->depth, mn, SF_ANDERSON_LSTSQ)) != SUBSFM_OK) return st;
+        if ((st = sf_anderson_layout(a, &L->an, L->depth, mn, SF_ANDERSON_NORMAL)) != SUBSFM_OK) return st;
         L->x_prev = sf_arena_doubles(a, mn);
     }
     return SUBSFM_OK;

@@ -124,6 +124,64 @@ START_TEST(robust_mode_on_clean_tracks_keeps_every_track)
 }
 END_TEST
 
+/* The paper's 15 tracks in 10 images, 3 of them moved 5-50 px in every
+ * image: with so few tracks an inlier left out of a solve has a residual of
+ * 3-11 sigma-hat under cameras fitted without it (the earlier version left
+ * 1.4-2.9% of the inliers out); the re-admission stage judges it like the
+ * inliers. Every seed: the mask exact, sigma-hat the clean solve's. */
+START_TEST(robust_mode_keeps_every_inlier_of_fifteen)
+{
+    enum { n = 15, m = 10, nb = 3 };
+    static double u[m * n * 2], clean[m * (n - nb) * 2], P[m * 12];
+    static unsigned char mask[n];
+    subsfm_proj_scene_options so;
+    subsfm_proj_options o;
+    subsfm_proj_info info, ref;
+    size_t need = 0;
+    tu_buffer w;
+    uint64_t seed;
+    int i, j;
+    for (seed = 1; seed <= 12; ++seed) {
+        subsfm_proj_scene_options_init(&so);
+        so.n = n;
+        so.m = m;
+        so.noise_px = 1.0;
+        so.seed = 40 + seed;
+        ck_assert_int_eq(subsfm_proj_scene_generate(u, NULL, NULL, &so), SUBSFM_OK);
+        for (i = 0; i < m; ++i)
+            for (j = 0; j < n; ++j) {
+                double *p = u + (i * n + j) * 2, len = 5.0 + 45.0 * fabs(sin(3.1 * i + j + (double)seed));
+                if (j % 5 != 1) {
+                    int c = j - (j + 4) / 5; /* the inliers before j */
+                    clean[(i * (n - nb) + c) * 2] = p[0];
+                    clean[(i * (n - nb) + c) * 2 + 1] = p[1];
+                    continue;
+                }
+                p[0] += len * cos(1.7 * i * j + 0.3 * (double)seed);
+                p[1] += len * sin(1.7 * i * j + 0.3 * (double)seed);
+            }
+        subsfm_proj_options_init(&o);
+        ck_assert_int_eq(subsfm_proj_workspace_size(&need, m, n - nb, &o), SUBSFM_OK);
+        w = tu_alloc(need, 0);
+        ref.struct_size = sizeof ref;
+        ck_assert_int_eq(subsfm_proj_solve(NULL, NULL, NULL, NULL, &ref, clean, m, n - nb, &o, w.ptr, need), SUBSFM_OK);
+        tu_free(&w);
+        o.robust = 1;
+        o.robust_seed = seed;
+        o.inlier_mask = mask;
+        ck_assert_int_eq(subsfm_proj_workspace_size(&need, m, n, &o), SUBSFM_OK);
+        w = tu_alloc(need, 0);
+        info.struct_size = sizeof info;
+        ck_assert_int_eq(subsfm_proj_solve(P, NULL, NULL, NULL, &info, u, m, n, &o, w.ptr, need), SUBSFM_OK);
+        tu_free(&w);
+        for (j = 0; j < n; ++j)
+            ck_assert_msg(mask[j] == (j % 5 != 1), "seed %d: track %d's flag %d", (int)seed, j, mask[j]);
+        ck_assert_int_eq(info.inliers, n - nb);
+        ck_assert_double_eq_tol(info.sigma_hat, ref.sigma_hat, 1e-9 * ref.sigma_hat);
+    }
+}
+END_TEST
+
 START_TEST(robust_options_and_older_layouts)
 {
     static rscene s;
@@ -185,6 +243,7 @@ int main(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, robust_mode_finds_the_outlier_tracks);
     tcase_add_test(tc, robust_mode_on_clean_tracks_keeps_every_track);
+    tcase_add_test(tc, robust_mode_keeps_every_inlier_of_fifteen);
     tcase_add_test(tc, robust_options_and_older_layouts);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
