@@ -7,7 +7,9 @@ refinement (Huber 2 px, then least squares), then the tracks still worse than
 the provided cameras (points triangulated from the same observations) refined
 the same way, over a grid of starts (k, factorization iterations).
 
-    .venv-bench/bin/python bench/bench_projective_dinosaur.py
+    .venv-bench/bin/python bench/bench_projective_dinosaur.py [default]
+
+`default`: only the library's own chain with default options (no grid).
 
 Needs subsfm.refine_projective(..., visible=) (the refine helper's
 subsfm_refine_projective_solve_visible); without it prints what is missing."""
@@ -80,7 +82,27 @@ def ours(s, u0, k, iterations):
                 cost=float(np.sum(reprojection(f.P, f.X, u0, s.seen) ** 2)), polished=bad, iterations=r.iterations)
 
 
+def library_default():
+    """The library's own chain with default options: subsfm.projective(u, visible=) on every
+    track, then one masked least-squares refinement (no Huber stage, no re-triangulation)."""
+    s = datasets.load("dinosaur")
+    u0 = np.where(s.seen[..., None], s.uv, 0.0)
+    t0 = time.process_time()
+    r = subsfm.projective(s.uv, visible=s.seen)
+    t1 = time.process_time()
+    start = rms(r.P, r.X, u0, s.seen)
+    f = subsfm.refine_projective(u0, r.P, r.X, visible=s.seen, max_iterations=500)
+    t2 = time.process_time()
+    final = rms(f.P, f.X, u0, s.seen)
+    print("Library default chain: factorization %.2f s CPU (%d iterations, converged %s), start RMS %.3f / "
+          "median %.3f px, refined RMS %.4f / median %.4f px, refinement %.1f s, whole chain %.1f s"
+          % (t1 - t0, r.iterations, r.converged, start[0], start[1], final[0], final[1], t2 - t1, t2 - t0))
+    return 0
+
+
 def main():
+    if sys.argv[1:] == ["default"]:
+        return library_default()
     import inspect
     if "visible" not in inspect.signature(subsfm.refine_projective).parameters:
         print("subsfm.refine_projective(visible=) is not in this build: the masked projective refinement "
