@@ -41,6 +41,23 @@ static int projective_status(const double *u, const double *P, const double *X,
     return st;
 }
 
+/* The status of a projective solve through the mask entry point, every
+ * entry observed (the visible path's own distinct-track check). */
+static int projective_masked_status(const double *u, const double *P, const double *X)
+{
+    unsigned char vis[PM * PN];
+    proj_out o;
+    size_t sz = 0;
+    tu_buffer ws;
+    int st;
+    memset(vis, 1, sizeof vis);
+    ck_assert_int_eq(subsfm_refine_projective_visible_workspace_size(&sz, vis, PM, PN, NULL), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    st = subsfm_refine_projective_solve_visible(o.P, o.X, NULL, NULL, u, vis, P, X, PM, PN, NULL, ws.ptr, sz);
+    tu_free(&ws);
+    return st;
+}
+
 static void scale_start(double *T, double *X, const double *T0, const double *X0, double f)
 {
     int k;
@@ -175,6 +192,13 @@ START_TEST(identical_tracks_are_degenerate)
         for (p = 0; p < PN; ++p)
             for (a = 0; a < 2; ++a) u[2 * (i * PN + p) + a] = ps.u[2 * (i * PN) + a];
     ck_assert_int_eq(solve_projective(&pout, u, ps.P, ps.X, NULL), SUBSFM_ERR_DEGENERATE);
+    ck_assert_int_eq(projective_masked_status(u, ps.P, ps.X), SUBSFM_ERR_DEGENERATE);
+    /* projective, one track copied onto another: well posed */
+    memcpy(u, ps.u, sizeof u);
+    for (i = 0; i < PM; ++i)
+        for (a = 0; a < 2; ++a) u[2 * (i * PN + 5) + a] = u[2 * (i * PN + 4) + a];
+    ck_assert_int_eq(solve_projective(&pout, u, ps.P, ps.X, NULL), SUBSFM_OK);
+    ck_assert_int_eq(projective_masked_status(u, ps.P, ps.X), SUBSFM_OK);
 }
 END_TEST
 
@@ -195,6 +219,23 @@ START_TEST(reduced_camera_system_size_limit)
     ck_assert_int_eq(subsfm_refine_workspace_size(&sz, 9269, 4, &o), SUBSFM_ERR_BAD_SIZE);
     ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, 4214, 8, NULL), TU_OK_IF_64BIT);
     ck_assert_int_eq(subsfm_refine_projective_workspace_size(&sz, 4215, 8, NULL), SUBSFM_ERR_BAD_SIZE);
+    /* the solvers check the sizes before they read an array (these hold one
+     * small scene: a read would be past their ends, which ASan reports) */
+    {
+        scene s;
+        pscene ps;
+        double R[NF * 9], T[NF * 3], X[NP * 3];
+        run out;
+        proj_out pout;
+        char ws[64];
+        draw_scene(&s, 61, 0, 0.2, 1.0);
+        perturb(R, T, X, &s, 62, 1.0, 0.03);
+        ck_assert_int_eq(subsfm_refine_solve(out.R, out.T, out.Z, NULL, NULL, NULL, NULL, s.x, R, T, NULL, X, NULL,
+                                             7725, 4, NULL, ws, sizeof ws), SUBSFM_ERR_BAD_SIZE);
+        draw_projective(&ps, 63, 1.0);
+        ck_assert_int_eq(subsfm_refine_projective_solve(pout.P, pout.X, NULL, NULL, ps.u, ps.P, ps.X, 4215, 8, NULL,
+                                                        ws, sizeof ws), SUBSFM_ERR_BAD_SIZE);
+    }
 }
 END_TEST
 
