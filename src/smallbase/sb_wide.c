@@ -35,6 +35,7 @@
 #define PAIR_FAR_DEPTH 100.0    /* far points at this many median depths */
 #define PAIR_MIN_POINTS 8       /* the eight-point algorithm */
 #define RESECT_MIN_POINTS 6     /* the DLT of [R | t] */
+#define PAIR_NULL_GAP 1e-10     /* a second null vector: below this share of the largest eigenvalue */
 
 static double sq(double v) { return v * v; }
 
@@ -82,12 +83,16 @@ static int hartley(double h[3], const double *xi, int np)
 }
 
 /* The eigenvector of the smallest eigenvalue of the n x n symmetric A
- * (destroyed) into v. scratch: lwork doubles. */
+ * (destroyed) into v. scratch: lwork doubles. SUBSFM_ERR_DEGENERATE when the
+ * second-smallest eigenvalue is below PAIR_NULL_GAP times the largest: the
+ * null space is not one line (e.g. points on a 3-D line, or a plane seen
+ * without parallax: the constraints do not fix the matrix). */
 static subsfm_status smallest_eigenvector(double *v, double *A, int n, double *work, size_t lwork)
 {
     double w[12];
     subsfm_status st = sf_sym_eig('V', n, A, n, w, work, lwork);
     if (st != SUBSFM_OK) return st;
+    if (!(w[1] > PAIR_NULL_GAP * w[n - 1])) return SUBSFM_ERR_DEGENERATE;
     memcpy(v, A, sizeof(double) * (size_t)n);   /* column 0: ascending order */
     return SUBSFM_OK;
 }

@@ -187,15 +187,41 @@ START_TEST(tiny_translation_is_rotation_only)
 }
 END_TEST
 
+/* The images in one frame (R, T) of P points on the 3-D line
+ * (0.5, -0.2, 2.5) + t (1, 0.7, 0.8), t = -0.9 + 0.09 p: equation (1). */
+static void line_images(double *xi, const double R[9], const double T[3], int P)
+{
+    int p, k;
+    for (p = 0; p < P; ++p) {
+        const double t = -0.9 + 0.09 * p;
+        const double d[3] = { 0.5 + t - T[0], -0.2 + 0.7 * t - T[1], 2.5 + 0.8 * t - T[2] };
+        double y[3];
+        for (k = 0; k < 3; ++k) y[k] = R[3 * k] * d[0] + R[3 * k + 1] * d[1] + R[3 * k + 2] * d[2];
+        xi[2 * p] = y[0] / y[2];
+        xi[2 * p + 1] = y[1] / y[2];
+    }
+}
+
+/* The default solve of x (nf x np) is SUBSFM_ERR_DEGENERATE. */
+static void expect_degenerate(const double *x, int nf, int np)
+{
+    double R[8 * 9], T[8 * 3], Z[60];
+    size_t bytes;
+    tu_buffer ws;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, nf, np, NULL), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, x, nf, np, NULL, NULL, ws.ptr, bytes),
+                     SUBSFM_ERR_DEGENERATE);
+    tu_free(&ws);
+}
+
 START_TEST(collinear_points_are_degenerate)
 {
     /* D2 of the reliability probe: 20 points on one 3-D line, no noise; some
      * other motion re-projects them exactly */
     enum { F = 8, P = 20 };
-    double x[F * P * 2], Rt[F * 9], Tt[F * 3], R[F * 9], T[F * 3], Z[P];
-    size_t bytes;
-    tu_buffer ws;
-    int i, p, k;
+    double x[F * P * 2], Rt[F * 9], Tt[F * 3];
+    int i, k;
     for (i = 0; i < F; ++i) {
         /* a small rotation about a varying axis: I + [w]x + [w]x^2 / 2 with
          * w = (0.02 i, 0.01 i, 0.01 i), rows orthonormalised */
@@ -219,20 +245,33 @@ START_TEST(collinear_points_are_degenerate)
         Tt[3 * i] = i ? 0.3 * cos(1.3 * i) : 0;
         Tt[3 * i + 1] = i ? 0.3 * sin(0.7 * i) : 0;
         Tt[3 * i + 2] = i ? 0.1 * cos(2.1 * i) : 0;
-        for (p = 0; p < P; ++p) {   /* equation (1) */
-            double t = -0.9 + 0.09 * p;
-            double X[3] = { 0.5 + t, -0.2 + 0.7 * t, 2.5 + 0.8 * t }, d3[3], y[3];
-            for (k = 0; k < 3; ++k) d3[k] = X[k] - Tt[3 * i + k];
-            for (k = 0; k < 3; ++k) y[k] = Ri[3 * k] * d3[0] + Ri[3 * k + 1] * d3[1] + Ri[3 * k + 2] * d3[2];
-            x[(i * P + p) * 2] = y[0] / y[2];
-            x[(i * P + p) * 2 + 1] = y[1] / y[2];
-        }
+        line_images(x + (size_t)i * P * 2, Ri, Tt + 3 * i, P);
     }
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, F, P, NULL), SUBSFM_OK);
-    ws = tu_alloc(bytes, 0);
-    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, x, F, P, NULL, NULL, ws.ptr, bytes),
-                     SUBSFM_ERR_DEGENERATE);
-    tu_free(&ws);
+    expect_degenerate(x, F, P);
+}
+END_TEST
+
+START_TEST(collinear_points_defeat_the_two_view_start)
+{
+    /* D2 of tests/fuzz/known/sb_accuracy_repro.c: 20 points on one 3-D line, 8
+     * frames, rotations 0.02 i about (1 + i, 2 - i, 0.5 i), noise-free. The
+     * eight-point normal matrix has a null space of more than one line there;
+     * before that check the wide-baseline start won the scouts and the answer
+     * came back OK, residual 1e-3, off the line */
+    enum { F = 8, P = 20 };
+    double x[F * P * 2];
+    int i;
+    for (i = 0; i < F; ++i) {
+        const double Tt[3] = { i ? 0.3 * cos(1.3 * i) : 0, i ? 0.3 * sin(0.7 * i) : 0, i ? 0.1 * cos(2.1 * i) : 0 };
+        const double ax[3] = { 1.0 + i, 2.0 - i, 0.5 * i }, ang = 0.02 * i;
+        const double n = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+        const double u[3] = { ax[0] / n, ax[1] / n, ax[2] / n }, c = cos(ang), sn = sin(ang), v = 1 - c;
+        const double Ri[9] = { c + u[0] * u[0] * v, u[0] * u[1] * v - u[2] * sn, u[0] * u[2] * v + u[1] * sn,
+                               u[1] * u[0] * v + u[2] * sn, c + u[1] * u[1] * v, u[1] * u[2] * v - u[0] * sn,
+                               u[2] * u[0] * v - u[1] * sn, u[2] * u[1] * v + u[0] * sn, c + u[2] * u[2] * v };
+        line_images(x + (size_t)i * P * 2, Ri, Tt, P);
+    }
+    expect_degenerate(x, F, P);
 }
 END_TEST
 
@@ -296,6 +335,7 @@ int main(void)
     tcase_add_test(tc, three_frames_are_not_called_linear);
     tcase_add_test(tc, tiny_translation_is_rotation_only);
     tcase_add_test(tc, collinear_points_are_degenerate);
+    tcase_add_test(tc, collinear_points_defeat_the_two_view_start);
     tcase_add_test(tc, bare_algebraic_answer_and_the_old_detection);
     tcase_add_test(tc, workspace_rules_of_the_default_solve);
     suite_add_tcase(s, tc);
