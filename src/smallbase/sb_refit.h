@@ -22,7 +22,7 @@ SF_INTERNAL int sf_sb_motion_nparams(int n, int mode, int r);
 #define SG_Z 20 /* point-block columns: W' (9) | vec F (9) | u | g_z */
 
 typedef struct sg_system {
-    int np, n, qm, mode;
+    int np, n, qm, mode, r; /* r: the BASIS rank */
     double *Z;            /* np x 20: W' | vec F | u | g_z, rows scaled by dh */
     double *Dz, *w2, *dh; /* np: Dz_p, |W_p|^2, the current row scale of Z */
     double *phi, *f;      /* P Phi (2np x 3), a residual column (2np) */

@@ -60,6 +60,7 @@ void sf_sb_sg_layout(sg_system *s, double *work, size_t doubles, int np, int n, 
     s->n = n;
     s->qm = qm;
     s->mode = mode;
+    s->r = r;
     s->Z = work;
     s->Dz = s->Z + (size_t)np * SG_Z;
     s->w2 = s->Dz + np;
@@ -81,6 +82,21 @@ void sf_sb_sg_layout(sg_system *s, double *work, size_t doubles, int np, int n, 
     s->ev = s->R + 9;
     s->work = s->ev + 3;
     s->lwork = doubles - (size_t)(s->work - work);
+}
+
+/* The rows of column i of sf_sb_motion_jacobian's Dt that can be nonzero:
+ * FREE, row i; BASIS, the V_ba column (i = 3b + a) row a, the m_kb columns
+ * every row. */
+static int dt_row_lo(int i, int r, int mode)
+{
+    if (mode == SF_SB_REFIT_FREE) return i;
+    return i < 3 * r ? i % 3 : 0;
+}
+
+static int dt_row_hi(int i, int r, int mode)
+{
+    if (mode == SF_SB_REFIT_FREE) return i;
+    return i < 3 * r ? i % 3 : 2;
 }
 
 /* Z, Dz, |W_p|^2, Le, N_mm and g_m at theta (Tw its translations), undamped;
@@ -123,17 +139,22 @@ subsfm_status sf_sb_sg_assemble(sg_system *s, const double *theta, const double 
             gz[p] += al * f[p] + be * f[np + p]; /* B^T P r = B^T r */
         }
         for (i = 0; i < qk; ++i) {
+            /* the sums over the rows of Dt skip its structural zeros (a V
+             * column has one nonzero row): each accumulator starts at +0 and
+             * a zero term leaves it unchanged, so the bits are the dense sums' */
+            const int ilo = dt_row_lo(i, r, s->mode), ihi = dt_row_hi(i, r, s->mode);
             double acc = 0.0;
-            for (a = 0; a < 3; ++a) acc += Dt[a + 3 * i] * pr[a];
+            for (a = ilo; a <= ihi; ++a) acc += Dt[a + 3 * i] * pr[a];
             s->gm[idx[i] - np] += acc;
             if (s->mode == SF_SB_REFIT_FREE) continue; /* Le = T^T (x) I3, N_mm = I (x) PtP: implicit */
             /* E_p(idx_i) += (t_k^T F_p) Dt(:, i) = sum_ac t_a Dt(c, i) F_p(a, c) */
             for (a = 0; a < 3; ++a)
-                for (c = 0; c < 3; ++c) s->Le[(idx[i] - np) + (size_t)(3 * a + c) * qm] += t[a] * Dt[c + 3 * i];
+                for (c = ilo; c <= ihi; ++c) s->Le[(idx[i] - np) + (size_t)(3 * a + c) * qm] += t[a] * Dt[c + 3 * i];
             for (j = 0; j < qk; ++j) {
+                const int jlo = dt_row_lo(j, r, s->mode), jhi = dt_row_hi(j, r, s->mode);
                 double v = 0.0;
-                for (a = 0; a < 3; ++a)
-                    for (b = 0; b < 3; ++b) v += Dt[a + 3 * i] * s->PtP[a + 3 * b] * Dt[b + 3 * j];
+                for (a = ilo; a <= ihi; ++a)
+                    for (b = jlo; b <= jhi; ++b) v += Dt[a + 3 * i] * s->PtP[a + 3 * b] * Dt[b + 3 * j];
                 s->Nmm[(idx[i] - np) + (size_t)(idx[j] - np) * qm] += v;
             }
         }
@@ -362,13 +383,18 @@ subsfm_status sf_sb_sg_solve(sg_system *s, double *delta, double lambda)
         if (st != SUBSFM_OK) return st;
     } else {
         /* S = N_mm (damped) - Le Qn_FF Le^T (lower half), rhs = g_m - Le Qn_Fg; T1 = Le Qn_F. */
+        /* Le's V rows (3b + a) are zero outside its columns 3c + a (sg_assemble):
+         * those terms are skipped, each sum otherwise in the same order (an
+         * accumulator from +0 is unchanged by a zero term: the same bits) */
+        const int v_rows = 3 * s->r;
         memset(s->T1, 0, sizeof(double) * 10 * (size_t)qm);
         for (j = 0; j < 10; ++j) {
             double *tj = s->T1 + (size_t)j * qm;
             int k;
             for (k = 0; k < 9; ++k) {
                 const double *lk = s->Le + (size_t)k * qm, v = s->Q[k + RC * (j < 9 ? j : IG)];
-                for (i = 0; i < qm; ++i) tj[i] += lk[i] * v;
+                for (i = k % 3; i < v_rows; i += 3) tj[i] += lk[i] * v;
+                for (i = v_rows; i < qm; ++i) tj[i] += lk[i] * v;
             }
         }
         for (j = 0; j < qm; ++j) {
@@ -378,6 +404,7 @@ subsfm_status sf_sb_sg_solve(sg_system *s, double *delta, double lambda)
             sj[j] *= 1.0 + lambda;
             for (k = 0; k < 9; ++k) {
                 const double *tk = s->T1 + (size_t)k * qm, l = s->Le[j + (size_t)k * qm];
+                if (j < v_rows && j % 3 != k % 3) continue; /* l = 0 */
                 for (i = j; i < qm; ++i) sj[i] -= tk[i] * l;
             }
             s->dm[j] = s->gm[j] - s->T1[j + (size_t)9 * qm];
