@@ -18,6 +18,8 @@
  * (in the capacitance's slot, s->dense_max) when that is cheaper: the
  * plain-loop Cholesky's limit (SF_SMALL_CHOLESKY). */
 #define DLR_DENSE_MAX 64
+/* Solves again after leaving out barely observed coordinates (sf_dlr_smallest). */
+#define DLR_RESCUES 4
 
 void sf_dlr_layout(sf_arena *a, int kmax, int qmax, sf_dlr *s)
 {
@@ -156,6 +158,9 @@ static int inverse_iteration(sf_dlr *s, double shift, dlr_apply apply)
         double nrm, diff = 0.0, sgn;
         memcpy(prev, x, sizeof(double) * (size_t)n);
         apply(x, prev, s, shift);
+        if (s->dropped)
+            for (i = 0; i < s->k; ++i)
+                if (s->d[i] == 0.0) x[i] = 0.0; /* a left-out coordinate (G's row and column are 0) */
         nrm = sqrt(sf_dot(x, x, (size_t)n));
         if (!(nrm > 0.0) || !isfinite(nrm)) return 0;
         sgn = sf_dot(x, prev, (size_t)n) < 0.0 ? -1.0 : 1.0;
@@ -266,31 +271,89 @@ static subsfm_status secular_smallest(sf_dlr *s, int scaled, double shift)
     return SUBSFM_OK;
 }
 
+/* G_pp = d_p - |J_p|^2 from K as it is (scaled by woodbury_factor or not). */
+static double diagonal_entry(const sf_dlr *s, int p, int scaled, double shift)
+{
+    double g = 0.0;
+    int j;
+    for (j = 0; j < s->c; ++j) g += s->K[p + (size_t)j * s->k] * s->K[p + (size_t)j * s->k];
+    return s->d[p] - (scaled ? g * (s->d[p] + shift) : g);
+}
+
+/* The coordinate that a unit x (k entries, e = 0, no u) sits on when it is
+ * a barely observed one (see planar_structured.h), else -1; *g its G_pp. */
+static int localised_coordinate(const double *x, const sf_dlr *s, int scaled, double shift, double *g)
+{
+    double big = 0.0, mean = 0.0;
+    int p, at = -1;
+    if (s->e != 0 || s->u != NULL) return -1;
+    for (p = 0; p < s->k; ++p)
+        if (x[p] * x[p] > big) { big = x[p] * x[p]; at = p; }
+    if (!(big > 0.5)) return -1;
+    for (p = 0; p < s->k; ++p) mean += diagonal_entry(s, p, scaled, shift) / s->k;
+    *g = diagonal_entry(s, at, scaled, shift);
+    return *g < 1e-2 * mean ? at : -1;
+}
+
+/* Leaves out every coordinate with G_pp <= 10 g (d_p = 0, its row of K 0,
+ * its start 0) and undoes the Woodbury scaling of K (e = 0: one factor per
+ * row) for the next solve. */
+static void drop_weak_coordinates(sf_dlr *s, double g, int scaled, double shift)
+{
+    int p, j;
+    for (p = 0; p < s->k; ++p) {
+        const int drop = diagonal_entry(s, p, scaled, shift) <= 10.0 * g;
+        for (j = 0; j < s->c; ++j) {
+            double *kpj = s->K + p + (size_t)j * s->k;
+            *kpj = drop ? 0.0 : scaled ? *kpj / s->dh[p] : *kpj;
+        }
+        if (drop) {
+            s->d[p] = 0.0;
+            if (s->have_start) s->start[p] = 0.0;
+        }
+    }
+    s->dropped = 1;
+}
+
+/* One solve of sf_dlr_smallest into s->w; *scaled: K holds Y. */
+static subsfm_status smallest_once(sf_dlr *s, double shift, int *scaled)
+{
+    subsfm_status st;
+    int chol = 0;
+    *scaled = 0;
+    if (dense_is_cheaper(s)) {
+        if (s->secular_only || !dense_inverse_iteration(s, shift))
+            if ((st = secular_smallest(s, 0, shift)) != SUBSFM_OK) return st;
+    } else {
+        *scaled = woodbury_factor(s, shift, &chol);
+        if (!(*scaled && chol && !s->secular_only && inverse_iteration(s, shift, apply_shifted_inverse)))
+            if ((st = secular_smallest(s, *scaled, shift)) != SUBSFM_OK) return st;
+    }
+    return SUBSFM_OK;
+}
+
 subsfm_status sf_dlr_smallest(double *x, sf_dlr *s)
 {
     const int n = s->k + s->e;
-    double dmax, shift, nrm;
-    int i, scaled = 0, chol = 0;
+    double dmax, shift, nrm, g = 0.0;
+    int i, scaled = 0, round;
     subsfm_status st;
     if (s->k < 1 || s->k > s->kmax || s->c < 0 || s->e < 0 || s->e > 3 || s->c + s->e > s->qmax ||
         (s->u != NULL && s->e > 0))
         return SUBSFM_ERR_INTERNAL;
     if (s->rows < n - 1 - (s->u != NULL)) return SUBSFM_ERR_DEGENERATE;
+    s->dropped = 0;
     dmax = largest_diagonal(s);
     if (!(dmax > 0.0) || !isfinite(dmax)) return SUBSFM_ERR_DEGENERATE;
     shift = 1e-12 * dmax;
-    if (dense_is_cheaper(s)) {
-        if (s->secular_only || !dense_inverse_iteration(s, shift))
-            if ((st = secular_smallest(s, 0, shift)) != SUBSFM_OK) return st;
-    } else {
-        scaled = woodbury_factor(s, shift, &chol);
-        if (!(scaled && chol && !s->secular_only && inverse_iteration(s, shift, apply_shifted_inverse)))
-            if ((st = secular_smallest(s, scaled, shift)) != SUBSFM_OK) return st;
+    for (round = 0;; ++round) {
+        if ((st = smallest_once(s, shift, &scaled)) != SUBSFM_OK) return st;
+        nrm = sqrt(sf_dot(s->w, s->w, (size_t)n));
+        if (!(nrm > 0.0) || !isfinite(nrm)) return SUBSFM_ERR_DEGENERATE;
+        for (i = 0; i < n; ++i) x[i] = s->w[i] / nrm;
+        if (round == DLR_RESCUES || localised_coordinate(x, s, scaled, shift, &g) < 0) return SUBSFM_OK;
+        drop_weak_coordinates(s, g, scaled, shift);
     }
-    nrm = sqrt(sf_dot(s->w, s->w, (size_t)n));
-    if (!(nrm > 0.0) || !isfinite(nrm)) return SUBSFM_ERR_DEGENERATE;
-    for (i = 0; i < n; ++i) x[i] = s->w[i] / nrm;
-    return SUBSFM_OK;
 }
 
 /* ---- the planar systems ----------------------------------------------------------- */
@@ -303,6 +366,7 @@ static void system_start(sf_dlr *s, int k, int e)
     s->rows = 0;
     s->u = NULL;
     s->have_start = 0;
+    s->dropped = 0;
     memset(s->d, 0, sizeof(double) * (size_t)k);
 }
 

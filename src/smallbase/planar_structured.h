@@ -50,6 +50,8 @@ typedef struct sf_dlr {
     double *start;        /* k + e: the first iterate when have_start, else ones */
     int have_start;
     int secular_only;     /* tests: skip the inverse iteration (sf_dlr_layout sets 0) */
+    int dropped;          /* coordinates left out (d_p = 0, K row 0) by sf_dlr_smallest's
+                             rescue of a localised answer: kept at zero */
     /* scratch (sf_dlr_layout) */
     int kmax, qmax, dense_max;     /* dense_max: most unknowns of the dense small-system path */
     double *dh, *w, *prev, *C, *M, *ev, *kp, *work;
@@ -63,9 +65,14 @@ typedef subsfm_status (*sf_dlr_solver)(double *x, sf_dlr *s);
 SF_INTERNAL void sf_dlr_layout(sf_arena *a, int kmax, int qmax, sf_dlr *s);
 
 /* x[k + e] := a unit eigenvector of the smallest eigenvalue of G (off u when
- * given). Statuses: SUBSFM_OK, SUBSFM_ERR_DEGENERATE (too few rows, a zero or
+ * given). When that eigenvector sits on one coordinate that G barely
+ * observes (e = 0, no u: more than half its weight on a p with G_pp below
+ * 1e-2 of the mean diagonal; many points put one near where (15) loses
+ * Y_z), the coordinates with G_pp <= 10 G_pp of it are left out and the
+ * system solved again (up to 4 times): the answer then has zeros there.
+ * Never on the well-observed systems of the paper's tables (no bits change). Statuses: SUBSFM_OK, SUBSFM_ERR_DEGENERATE (too few rows, a zero or
  * non-finite G, no root), SUBSFM_ERR_LAPACK, SUBSFM_ERR_INTERNAL (sizes). K is
- * overwritten. */
+ * overwritten (and d where a rescue leaves coordinates out). */
 SF_INTERNAL subsfm_status sf_dlr_smallest(double *x, sf_dlr *s);
 
 /* ---- the planar systems ----------------------------------------------------------

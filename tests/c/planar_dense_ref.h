@@ -71,8 +71,8 @@ static subsfm_status planar_dense_ref_null_vector(double *x, double *G, int n, i
     return st;
 }
 
-/* An sf_dlr_solver: the dense path. */
-static subsfm_status planar_dense_ref_smallest(double *x, sf_dlr *s)
+/* The dense path without the rescue of a localised answer. */
+static subsfm_status planar_dense_ref_plain(double *x, sf_dlr *s)
 {
     const int k = s->k, n = k + s->e;
     double *G = malloc(sizeof(double) * (size_t)n * n);
@@ -106,6 +106,50 @@ static subsfm_status planar_dense_ref_smallest(double *x, sf_dlr *s)
         free(v); free(g); free(y);
     }
     free(G);
+    return st;
+}
+
+/* The rescue of sf_dlr_smallest on the dense G (e = 0, no u): while the
+ * answer has more than half its weight on a coordinate p with G_pp below 1e-2
+ * of the mean diagonal (up to 4 times), the coordinates with G_qq <= 10 G_pp
+ * are left out (G restricted to the others, zeros there). */
+static subsfm_status planar_dense_ref_smallest(double *x, sf_dlr *s)
+{
+    const int k = s->k;
+    double *G, *Gr, *xr, *gd;
+    int *keep, round, p, q, kept;
+    subsfm_status st = planar_dense_ref_plain(x, s);
+    if (st != SUBSFM_OK || s->e != 0 || s->u != NULL) return st;
+    G = malloc(sizeof(double) * (size_t)k * k);
+    Gr = malloc(sizeof(double) * (size_t)k * k);
+    xr = malloc(sizeof(double) * k);
+    gd = malloc(sizeof(double) * k);
+    keep = malloc(sizeof(int) * k);
+    planar_dense_ref_form(G, s);
+    for (p = 0; p < k; ++p) { keep[p] = 1; gd[p] = G[p + (size_t)p * k]; }
+    for (round = 0; round < 4 && st == SUBSFM_OK; ++round) {
+        double big = 0.0, mean = 0.0;
+        int at = 0;
+        for (p = 0; p < k; ++p) {
+            mean += gd[p] / k; /* the left-out coordinates count with G_pp = 0 */
+            if (x[p] * x[p] > big) { big = x[p] * x[p]; at = p; }
+        }
+        if (!(big > 0.5) || !(gd[at] < 1e-2 * mean)) break;
+        for (p = 0; p < k; ++p)
+            if (gd[p] <= 10.0 * gd[at]) { keep[p] = 0; gd[p] = 0.0; }
+        for (q = 0, kept = 0; q < k; ++q) {
+            int i, r = 0;
+            if (!keep[q]) continue;
+            for (i = 0; i < k; ++i)
+                if (keep[i]) Gr[r++ + (size_t)kept * k] = G[i + (size_t)q * k];
+            ++kept;
+        }
+        for (q = 0; q < kept; ++q) /* packed with ld kept */
+            for (p = 0; p < kept; ++p) Gr[p + (size_t)q * kept] = Gr[p + (size_t)q * k];
+        st = planar_dense_ref_null_vector(xr, Gr, kept, s->rows);
+        for (p = 0, q = 0; p < k && st == SUBSFM_OK; ++p) x[p] = keep[p] ? xr[q++] : 0.0;
+    }
+    free(G); free(Gr); free(xr); free(gd); free(keep);
     return st;
 }
 

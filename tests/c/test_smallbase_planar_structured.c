@@ -85,6 +85,7 @@ static void compare_solvers(sys_buf *b, int secular_only, double tol)
                   secular_only, dist);
     if (s->u != NULL) ck_assert(fabs(sf_dot(x, s->u, (size_t)s->k)) < 1e-12);
     memcpy(s->K, K0, sizeof(double) * kq);
+    memcpy(s->d, d0, sizeof(double) * s->k); /* a rescue leaves coordinates out of d */
     free(K0); free(d0); free(x); free(xd);
 }
 
@@ -129,6 +130,53 @@ START_TEST(known_eigenvector_is_left_out)
         }
     free(u);
     tu_free(&b.buf);
+}
+END_TEST
+
+START_TEST(barely_observed_coordinate_is_left_out)
+{
+    /* G with one coordinate p0 scaled down (S G S, S = I but sqrt(1e-7 / d_p0)
+     * at p0: still positive semi-definite) has its smallest eigenvector on
+     * e_p0 (eigenvalue <= 1e-7, below the genuine 2e-3): the localised answer
+     * that (15) gives at 10^4 points. sf_dlr_smallest leaves p0 out and
+     * returns the smallest eigenvector of the other k - 1 coordinates. */
+    const int k = 60, c = 30, p0 = 17;
+    sys_buf b, r;
+    double *x = malloc(sizeof(double) * k), *xr = malloc(sizeof(double) * k), f, big = 0.0;
+    int p, j, sec;
+    sys_alloc(&b, k, c);
+    sys_alloc(&r, k, c);
+    for (sec = 0; sec < 2; ++sec) {
+        random_system(&b.s, k, c, 0, 1e-3, 0.2, 41);
+        f = sqrt(1e-7 / b.s.d[p0]);
+        for (j = 0; j < c; ++j) b.s.K[p0 + (size_t)j * k] *= f;
+        b.s.d[p0] = 1e-7;
+        /* the reference: the k - 1 system without p0, by the dense path */
+        r.s.k = k - 1; r.s.c = c; r.s.e = 0; r.s.rows = 4 * k; r.s.u = NULL; r.s.have_start = 0;
+        for (p = 0; p < k - 1; ++p) {
+            const int q = p < p0 ? p : p + 1;
+            r.s.d[p] = b.s.d[q];
+            for (j = 0; j < c; ++j) r.s.K[p + (size_t)j * (k - 1)] = b.s.K[q + (size_t)j * k];
+        }
+        ck_assert_int_eq(planar_dense_ref_smallest(xr, &r.s), SUBSFM_OK);
+        ck_assert_int_eq(planar_dense_ref_plain(x, &b.s), SUBSFM_OK);
+        ck_assert(x[p0] * x[p0] > 0.99); /* what the plain problem gives */
+        compare_solvers(&b, sec, 1e-9);   /* the dense reference's rescue */
+        b.s.secular_only = sec;
+        ck_assert_int_eq(sf_dlr_smallest(x, &b.s), SUBSFM_OK);
+        b.s.secular_only = 0;
+        ck_assert(b.s.dropped);
+        ck_assert(x[p0] == 0.0);
+        memmove(x + p0, x + p0 + 1, sizeof(double) * (size_t)(k - 1 - p0));
+        for (p = 0; p < k - 1; ++p)
+            if (x[p] * x[p] > big) big = x[p] * x[p];
+        ck_assert(big < 0.5);
+        ck_assert_msg(sign_free_distance(x, xr, k - 1) < 1e-9, "secular %d: distance %g", sec,
+                      sign_free_distance(x, xr, k - 1));
+    }
+    free(x); free(xr);
+    tu_free(&b.buf);
+    tu_free(&r.buf);
 }
 END_TEST
 
@@ -506,6 +554,7 @@ static Suite *structured_suite(void)
     TCase *tc = tcase_create("systems");
     tcase_add_test(tc, smallest_eigenvector_matches_dense);
     tcase_add_test(tc, known_eigenvector_is_left_out);
+    tcase_add_test(tc, barely_observed_coordinate_is_left_out);
     tcase_add_test(tc, bases_system_is_the_projected_normal_equations);
     tcase_add_test(tc, intersection_system_is_15_rotated);
     tcase_add_test(tc, normal_system_is_13);
