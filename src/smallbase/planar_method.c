@@ -70,21 +70,24 @@ static subsfm_status rank2_basis(double V[6], double *M, const double *Tw, int n
     return SUBSFM_OK;
 }
 
-/* The start of the multiple-b iteration (Algorithm 2 step 1(c)): the paper
- * keeps the axis single-b solution with the smallest v1^2 + v2^2, which under
- * noise often picks an axis lying almost in the plane of motion and a normal
- * far off. Here each axis candidate (z, T) is scored by what the iteration
- * itself minimises next, the image residual of (1) after the rotation fit,
- * and the best one's normal starts the cone. tmp: 9 nf + 3 n + np doubles. */
-static subsfm_status start_normal_by_residual(sf_planar_state *ps, const sf_sb_state *st,
-                                              const double *S_full, const sf_planar_params *prm0,
-                                              sf_planar_ws *ws, double *tmp)
+/* The axis single-b candidate (z, A, normal) with the smallest image
+ * residual of (1) after the rotation fit, the residual the iteration itself
+ * minimises next. The paper (Algorithm 2 step 1(c), and single b's "best of
+ * X, Y, Z") keeps the smallest v1^2 + v2^2, which under noise often picks
+ * an axis lying almost in the plane of motion and a normal far off (at
+ * 10^5 points, tau 0.1-0.2, 1 px: Z with n_z = 0.018, v1^2 + v2^2 = 0.009
+ * against 0.054 for the right Y, normal 78 degrees off). *found 0 when no
+ * axis gives one. tmp: 9 nf + 3 n + np doubles; zbest np. */
+static subsfm_status best_axis_by_residual(double *zbest, double Abest[6], double nbest[3], int *found,
+                                           sf_planar_state *ps, const sf_sb_state *st, const double *S_full,
+                                           const sf_planar_params *prm0, sf_planar_ws *ws, double *tmp)
 {
     const int np = st->np, n = st->n, nf = st->nf;
-    double *R = tmp, *T = R + 9 * (size_t)nf, *z = T + 3 * (size_t)n, best = HUGE_VAL, best_n[3];
+    double *R = tmp, *T = R + 9 * (size_t)nf, *z = T + 3 * (size_t)n, best = HUGE_VAL;
     sf_planar_params prm = *prm0;
-    int axis, i, k, found = 0;
+    int axis, i, k;
     prm.method = SF_PLANAR_SINGLE_B;
+    *found = 0;
     for (axis = 0; axis < 3; ++axis) {
         sf_planar_state trial = *ps;
         double A[6], nrm[3], res;
@@ -105,11 +108,26 @@ static subsfm_status start_normal_by_residual(sf_planar_state *ps, const sf_sb_s
         res = sf_sb_reprojection_rms(st->x, np, nf, R, T, z);
         if (isfinite(res) && res < best) {
             best = res;
-            memcpy(best_n, nrm, sizeof best_n);
-            found = 1;
+            memcpy(nbest, nrm, sizeof(double) * 3);
+            if (Abest != NULL) memcpy(Abest, A, sizeof A);
+            if (zbest != NULL) memcpy(zbest, z, sizeof(double) * (size_t)np);
+            *found = 1;
         }
     }
-    if (!found) return SUBSFM_OK; /* the method's own start */
+    return SUBSFM_OK;
+}
+
+/* The start of the multiple-b iteration (Algorithm 2 step 1(c)): the normal
+ * of the axis single-b candidate with the smallest residual
+ * (best_axis_by_residual) starts the cone; none: the method's own start. */
+static subsfm_status start_normal_by_residual(sf_planar_state *ps, const sf_sb_state *st,
+                                              const double *S_full, const sf_planar_params *prm0,
+                                              sf_planar_ws *ws, double *tmp)
+{
+    double best_n[3];
+    int found;
+    subsfm_status s = best_axis_by_residual(NULL, NULL, best_n, &found, ps, st, S_full, prm0, ws, tmp);
+    if (s != SUBSFM_OK || !found) return s;
     memcpy(ps->normal, best_n, sizeof best_n);
     ps->have_normal = 1;
     return SUBSFM_OK;
@@ -194,7 +212,15 @@ static subsfm_status planar_candidate(subsfm_status *step, double *zc, double *V
         s = start_normal_by_residual(ps, st, S_full, &prm, &ws, Twc + 3 * (size_t)n);
         if (s != SUBSFM_OK) return s;
     }
-    *step = sf_planar_solve_system(zc, A, nrm, st->xs, st->ys, np, st->qr, st->qtau, S_full, &prm, ps, &ws);
+    if (pm == SF_PLANAR_SINGLE_B && prm.method != SF_PLANAR_KNOWN_NORMAL) {
+        /* single b's "best of X, Y, Z" by the residual, not v1^2 + v2^2 */
+        int found;
+        s = best_axis_by_residual(zc, A, nrm, &found, ps, st, S_full, &prm, &ws, Twc + 3 * (size_t)n);
+        if (s != SUBSFM_OK) return s;
+        *step = found ? SUBSFM_OK : SUBSFM_ERR_DEGENERATE;
+    } else {
+        *step = sf_planar_solve_system(zc, A, nrm, st->xs, st->ys, np, st->qr, st->qtau, S_full, &prm, ps, &ws);
+    }
     if (*step == SUBSFM_OK) {
         /* T W = A M^T: the candidate basis is A, its coefficients the right
          * singular vectors (Mc 2 x n). */

@@ -544,6 +544,28 @@ START_TEST(refit_through_zero_depth_keeps_iterating)
 }
 END_TEST
 
+START_TEST(single_b_picks_the_axis_by_residual)
+{
+    /* A Table 1 scene (1 px) whose plane of motion nearly contains X
+     * (n = (-0.987, 0.038, -0.158)): the paper's smallest v1^2 + v2^2 picked
+     * the wrong axis every iteration and ended 72.5 degrees off in the
+     * normal (at 20 points 21 of 1000 such scenes, 5 more failed; at 100
+     * points 8 of 300, all with a normal nearly perpendicular to an axis).
+     * Ranked by the image residual (as multiple b's start), 1.8 degrees. */
+    subsfm_sb_options o;
+    scene s;
+    solved r;
+    double e[4];
+    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 1.0, 164);
+    subsfm_sb_options_init(&o);
+    o.method = SUBSFM_SB_METHOD_SINGLE_B;
+    solve(&r, s.x, NF, NP, &o);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    max_error(e, &s, &r);
+    ck_assert_msg(e[3] < 5.0 && e[1] < 10.0, "errors %g %g %g %g", e[0], e[1], e[2], e[3]);
+}
+END_TEST
+
 static Suite *planar_suite(void)
 {
     Suite *s = suite_create("smallbase-planar");
@@ -563,6 +585,7 @@ static Suite *planar_suite(void)
     tcase_add_test(tc, planar_solve_allocates_nothing_and_is_deterministic);
     tcase_add_test(tc, seed_changes_the_b_but_not_the_noise_free_answer);
     tcase_add_test(tc, refit_through_zero_depth_keeps_iterating);
+    tcase_add_test(tc, single_b_picks_the_axis_by_residual);
     suite_add_tcase(s, tc);
     return s;
 }
