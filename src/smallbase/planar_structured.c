@@ -18,8 +18,9 @@
  * (in the capacitance's slot, s->dense_max) when that is cheaper: the
  * plain-loop Cholesky's limit (SF_SMALL_CHOLESKY). */
 #define DLR_DENSE_MAX 64
-/* Solves again after leaving out barely observed coordinates (sf_dlr_smallest). */
-#define DLR_RESCUES 4
+/* Solves again after leaving out barely observed coordinates (sf_dlr_smallest):
+ * after one, none is left that the test could find; the bound is a guard. */
+#define DLR_RESCUES 2
 
 void sf_dlr_layout(sf_arena *a, int kmax, int qmax, sf_dlr *s)
 {
@@ -281,8 +282,9 @@ static double diagonal_entry(const sf_dlr *s, int p, int scaled, double shift)
 }
 
 /* The coordinate that a unit x (k entries, e = 0, no u) sits on when it is
- * a barely observed one (see planar_structured.h), else -1; *g its G_pp. */
-static int localised_coordinate(const double *x, const sf_dlr *s, int scaled, double shift, double *g)
+ * a barely observed one (see planar_structured.h), else -1; *limit the
+ * G_pp below which a coordinate counts as barely observed (1e-2 of the mean). */
+static int localised_coordinate(const double *x, const sf_dlr *s, int scaled, double shift, double *limit)
 {
     double big = 0.0, mean = 0.0;
     int p, at = -1;
@@ -291,18 +293,21 @@ static int localised_coordinate(const double *x, const sf_dlr *s, int scaled, do
         if (x[p] * x[p] > big) { big = x[p] * x[p]; at = p; }
     if (!(big > 0.5)) return -1;
     for (p = 0; p < s->k; ++p) mean += diagonal_entry(s, p, scaled, shift) / s->k;
-    *g = diagonal_entry(s, at, scaled, shift);
-    return *g < 1e-2 * mean ? at : -1;
+    *limit = 1e-2 * mean;
+    return diagonal_entry(s, at, scaled, shift) < *limit ? at : -1;
 }
 
-/* Leaves out every coordinate with G_pp <= 10 g (d_p = 0, its row of K 0,
- * its start 0) and undoes the Woodbury scaling of K (e = 0: one factor per
- * row) for the next solve. */
-static void drop_weak_coordinates(sf_dlr *s, double g, int scaled, double shift)
+/* Leaves out every coordinate with G_pp below limit (d_p = 0, its row of K
+ * 0, its start 0) and undoes the Woodbury scaling of K (e = 0: one factor
+ * per row) for the next solve. All of them at once: left one by one, the
+ * next weakest takes the answer's place or, with a smallest eigenvalue
+ * near the answer's, the inverse iteration does not settle (measured at
+ * 10^4 points: 3 solves of 60 steps and the secular equation, against 2). */
+static void drop_weak_coordinates(sf_dlr *s, double limit, int scaled, double shift)
 {
     int p, j;
     for (p = 0; p < s->k; ++p) {
-        const int drop = diagonal_entry(s, p, scaled, shift) <= 10.0 * g;
+        const int drop = diagonal_entry(s, p, scaled, shift) < limit;
         for (j = 0; j < s->c; ++j) {
             double *kpj = s->K + p + (size_t)j * s->k;
             *kpj = drop ? 0.0 : scaled ? *kpj / s->dh[p] : *kpj;
@@ -335,7 +340,7 @@ static subsfm_status smallest_once(sf_dlr *s, double shift, int *scaled)
 subsfm_status sf_dlr_smallest(double *x, sf_dlr *s)
 {
     const int n = s->k + s->e;
-    double dmax, shift, nrm, g = 0.0;
+    double dmax, shift, nrm, limit = 0.0;
     int i, scaled = 0, round;
     subsfm_status st;
     if (s->k < 1 || s->k > s->kmax || s->c < 0 || s->e < 0 || s->e > 3 || s->c + s->e > s->qmax ||
@@ -351,8 +356,8 @@ subsfm_status sf_dlr_smallest(double *x, sf_dlr *s)
         nrm = sqrt(sf_dot(s->w, s->w, (size_t)n));
         if (!(nrm > 0.0) || !isfinite(nrm)) return SUBSFM_ERR_DEGENERATE;
         for (i = 0; i < n; ++i) x[i] = s->w[i] / nrm;
-        if (round == DLR_RESCUES || localised_coordinate(x, s, scaled, shift, &g) < 0) return SUBSFM_OK;
-        drop_weak_coordinates(s, g, scaled, shift);
+        if (round == DLR_RESCUES || localised_coordinate(x, s, scaled, shift, &limit) < 0) return SUBSFM_OK;
+        drop_weak_coordinates(s, limit, scaled, shift);
     }
 }
 

@@ -68,8 +68,8 @@ SF_INTERNAL void sf_dlr_layout(sf_arena *a, int kmax, int qmax, sf_dlr *s);
  * given). When that eigenvector sits on one coordinate that G barely
  * observes (e = 0, no u: more than half its weight on a p with G_pp below
  * 1e-2 of the mean diagonal; many points put one near where (15) loses
- * Y_z), the coordinates with G_pp <= 10 G_pp of it are left out and the
- * system solved again (up to 4 times): the answer then has zeros there.
+ * Y_z), every coordinate with G_pp below that bound is left out and the
+ * system solved again: the answer then has zeros there.
  * Never on the well-observed systems of the paper's tables (no bits change). Statuses: SUBSFM_OK, SUBSFM_ERR_DEGENERATE (too few rows, a zero or
  * non-finite G, no root), SUBSFM_ERR_LAPACK, SUBSFM_ERR_INTERNAL (sizes). K is
  * overwritten (and d where a rescue leaves coordinates out). */

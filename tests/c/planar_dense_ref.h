@@ -111,8 +111,8 @@ static subsfm_status planar_dense_ref_plain(double *x, sf_dlr *s)
 
 /* The rescue of sf_dlr_smallest on the dense G (e = 0, no u): while the
  * answer has more than half its weight on a coordinate p with G_pp below 1e-2
- * of the mean diagonal (up to 4 times), the coordinates with G_qq <= 10 G_pp
- * are left out (G restricted to the others, zeros there). */
+ * of the mean diagonal (at most twice), every coordinate with G_qq below that
+ * bound is left out (G restricted to the others, zeros there). */
 static subsfm_status planar_dense_ref_smallest(double *x, sf_dlr *s)
 {
     const int k = s->k;
@@ -127,7 +127,7 @@ static subsfm_status planar_dense_ref_smallest(double *x, sf_dlr *s)
     keep = malloc(sizeof(int) * k);
     planar_dense_ref_form(G, s);
     for (p = 0; p < k; ++p) { keep[p] = 1; gd[p] = G[p + (size_t)p * k]; }
-    for (round = 0; round < 4 && st == SUBSFM_OK; ++round) {
+    for (round = 0; round < 2 && st == SUBSFM_OK; ++round) {
         double big = 0.0, mean = 0.0;
         int at = 0;
         for (p = 0; p < k; ++p) {
@@ -136,7 +136,7 @@ static subsfm_status planar_dense_ref_smallest(double *x, sf_dlr *s)
         }
         if (!(big > 0.5) || !(gd[at] < 1e-2 * mean)) break;
         for (p = 0; p < k; ++p)
-            if (gd[p] <= 10.0 * gd[at]) { keep[p] = 0; gd[p] = 0.0; }
+            if (gd[p] < 1e-2 * mean) { keep[p] = 0; gd[p] = 0.0; }
         for (q = 0, kept = 0; q < k; ++q) {
             int i, r = 0;
             if (!keep[q]) continue;
