@@ -76,6 +76,7 @@ typedef struct sf_planar_state {
     sf_rng rng;                  /* draws of the cone of b's */
     double phase;                /* azimuth of the first b, drawn once */
     int have_phase;
+    int single_axis;             /* SINGLE_B: 1 + the axis picked at the first estimate, 0 none */
 } sf_planar_state;
 
 /* Workspace slices of one planar step (filled by sf_planar_layout): O(np m)

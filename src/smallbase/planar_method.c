@@ -76,8 +76,8 @@ static subsfm_status rank2_basis(double V[6], double *M, const double *Tw, int n
  * X, Y, Z") keeps the smallest v1^2 + v2^2, which under noise often picks
  * an axis lying almost in the plane of motion and a normal far off (at
  * 10^5 points, tau 0.1-0.2, 1 px: Z with n_z = 0.018, v1^2 + v2^2 = 0.009
- * against 0.054 for the right Y, normal 78 degrees off). *found 0 when no
- * axis gives one. tmp: 9 nf + 3 n + np doubles; zbest np. */
+ * against 0.054 for the right Y, normal 78 degrees off). *found 1 + the
+ * axis, 0 when no axis gives one. tmp: 9 nf + 3 n + np doubles; zbest np. */
 static subsfm_status best_axis_by_residual(double *zbest, double Abest[6], double nbest[3], int *found,
                                            sf_planar_state *ps, const sf_sb_state *st, const double *S_full,
                                            const sf_planar_params *prm0, sf_planar_ws *ws, double *tmp)
@@ -87,7 +87,7 @@ static subsfm_status best_axis_by_residual(double *zbest, double Abest[6], doubl
     sf_planar_params prm = *prm0;
     int axis, i, k;
     prm.method = SF_PLANAR_SINGLE_B;
-    *found = 0;
+    *found = 0; /* 1 + the best axis */
     for (axis = 0; axis < 3; ++axis) {
         sf_planar_state trial = *ps;
         double A[6], nrm[3], res;
@@ -111,7 +111,7 @@ static subsfm_status best_axis_by_residual(double *zbest, double Abest[6], doubl
             memcpy(nbest, nrm, sizeof(double) * 3);
             if (Abest != NULL) memcpy(Abest, A, sizeof A);
             if (zbest != NULL) memcpy(zbest, z, sizeof(double) * (size_t)np);
-            *found = 1;
+            *found = 1 + axis;
         }
     }
     return SUBSFM_OK;
@@ -212,13 +212,16 @@ static subsfm_status planar_candidate(subsfm_status *step, double *zc, double *V
         s = start_normal_by_residual(ps, st, S_full, &prm, &ws, Twc + 3 * (size_t)n);
         if (s != SUBSFM_OK) return s;
     }
-    if (pm == SF_PLANAR_SINGLE_B && prm.method != SF_PLANAR_KNOWN_NORMAL) {
-        /* single b's "best of X, Y, Z" by the residual, not v1^2 + v2^2 */
-        int found;
-        s = best_axis_by_residual(zc, A, nrm, &found, ps, st, S_full, &prm, &ws, Twc + 3 * (size_t)n);
+    if (pm == SF_PLANAR_SINGLE_B && prm.method != SF_PLANAR_KNOWN_NORMAL && !ps->single_axis) {
+        /* single b's "best of X, Y, Z" by the residual, not v1^2 + v2^2, at
+         * the first estimate; that axis is kept (re-ranked every iteration,
+         * 2 of the 4564 bits_compare solves alternated between axes to the
+         * iteration limit) */
+        s = best_axis_by_residual(zc, A, nrm, &ps->single_axis, ps, st, S_full, &prm, &ws, Twc + 3 * (size_t)n);
         if (s != SUBSFM_OK) return s;
-        *step = found ? SUBSFM_OK : SUBSFM_ERR_DEGENERATE;
+        *step = ps->single_axis ? SUBSFM_OK : SUBSFM_ERR_DEGENERATE;
     } else {
+        if (pm == SF_PLANAR_SINGLE_B && prm.method != SF_PLANAR_KNOWN_NORMAL) prm.axis = ps->single_axis - 1;
         *step = sf_planar_solve_system(zc, A, nrm, st->xs, st->ys, np, st->qr, st->qtau, S_full, &prm, ps, &ws);
     }
     if (*step == SUBSFM_OK) {
