@@ -521,6 +521,21 @@ START_TEST(seed_changes_the_b_but_not_the_noise_free_answer)
 }
 END_TEST
 
+/* The errors (degrees) of a forced planar solve of the Table 1 scene
+ * (tau 0.1-0.2) with this noise and seed; the solve must succeed. */
+static void forced_planar_errors(double e[4], int method, double noise_px, uint64_t seed)
+{
+    subsfm_sb_options o;
+    scene s;
+    solved r;
+    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, noise_px, seed);
+    subsfm_sb_options_init(&o);
+    o.method = method;
+    solve(&r, s.x, NF, NP, &o);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    max_error(e, &s, &r);
+}
+
 START_TEST(refit_through_zero_depth_keeps_iterating)
 {
     /* bench_planar.py's scene 686 of tau 0.1-0.2 at 2 px: at the third
@@ -530,16 +545,8 @@ START_TEST(refit_through_zero_depth_keeps_iterating)
      * the step shortened inside the positive depths the solve goes on to the
      * answer the data support (the optimal algorithm from the truth: 20.5 and
      * 14.4 degrees; the solve: 19.9 and 14.7). */
-    subsfm_sb_options o;
-    scene s;
-    solved r;
     double e[4];
-    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 2.0, 100000 + 686);
-    subsfm_sb_options_init(&o);
-    o.method = SUBSFM_SB_METHOD_HYBRID;
-    solve(&r, s.x, NF, NP, &o);
-    ck_assert_int_eq(r.status, SUBSFM_OK);
-    max_error(e, &s, &r);
+    forced_planar_errors(e, SUBSFM_SB_METHOD_HYBRID, 2.0, 100000 + 686);
     ck_assert_msg(e[1] < 25.0 && e[3] < 20.0, "errors %g %g %g %g", e[0], e[1], e[2], e[3]);
 }
 END_TEST
@@ -552,16 +559,8 @@ START_TEST(single_b_picks_the_axis_by_residual)
      * normal (at 20 points 21 of 1000 such scenes, 5 more failed; at 100
      * points 8 of 300, all with a normal nearly perpendicular to an axis).
      * Ranked by the image residual (as multiple b's start), 1.8 degrees. */
-    subsfm_sb_options o;
-    scene s;
-    solved r;
     double e[4];
-    make_scene(&s, SUBSFM_MOTION_PLANAR, 0.1, 0.2, 1.0, 164);
-    subsfm_sb_options_init(&o);
-    o.method = SUBSFM_SB_METHOD_SINGLE_B;
-    solve(&r, s.x, NF, NP, &o);
-    ck_assert_int_eq(r.status, SUBSFM_OK);
-    max_error(e, &s, &r);
+    forced_planar_errors(e, SUBSFM_SB_METHOD_SINGLE_B, 1.0, 164);
     ck_assert_msg(e[3] < 5.0 && e[1] < 10.0, "errors %g %g %g %g", e[0], e[1], e[2], e[3]);
 }
 END_TEST
