@@ -1,12 +1,14 @@
-/* bench_sb_robust_cost.c - the cost of subsfm_sb_solve's robust mode (issue 13):
+/* bench_sb_robust_cost.c - the cost of subsfm_sb_solve's outlier handling (issue 13):
  * Table 1 scenes (20 x 8, general, tau 0.1-0.2, 1 px), a fraction of the tracks
- * jumping 5-50 px from a random frame on, solved by the default solve and by the
- * robust mode. Prints the median CPU time per solve of each; for instruction
- * counts run one mode under callgrind and subtract the "none" run (scenes only):
+ * jumping 5-50 px from a random frame on, solved with robust = OFF (the default
+ * solve alone), AUTO (the default call: the default solve, the outlier test, the
+ * robust stage when it fires) and ALWAYS (the robust stage on every window).
+ * Prints the median CPU time per solve of each; for instruction counts run one
+ * mode under callgrind and subtract the "none" run (scenes only):
  *
- *   build/bench/bench_sb_robust_cost FRACTION [plain|robust|none] [scenes]
+ *   build/bench/bench_sb_robust_cost FRACTION [off|auto|always|none|all] [scenes]
  *   valgrind --tool=callgrind --callgrind-out-file=/dev/null \
- *       build/bench/bench_sb_robust_cost 0.2 robust 20
+ *       build/bench/bench_sb_robust_cost 0.2 auto 10
  */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
@@ -47,32 +49,36 @@ static void make(double *x, double *R, double *T, double *Z, int k, double frac)
 
 int main(int argc, char **argv)
 {
+    static const char *names[3] = { "off", "always", "auto" }; /* robust = 0, 1, 2 */
     double frac = argc > 1 ? atof(argv[1]) : 0.0;
-    const char *mode = argc > 2 ? argv[2] : "both";
+    const char *mode = argc > 2 ? argv[2] : "all";
     int n = argc > 3 ? atoi(argv[3]) : 50, k, r;
     double x[NF * NP * 2], R[NF * 9], T[NF * 3], Z[NP], Rs[NF * 9], Ts[NF * 3], Zs[NP];
     double *times = malloc(sizeof(double) * (size_t)n);
-    for (r = 0; r <= 1; ++r) {
+    for (r = 0; r < 3; ++r) {
         subsfm_sb_options o;
         size_t bytes = 0;
         void *ws;
-        if (strcmp(mode, "none") == 0 || (strcmp(mode, "both") != 0 && strcmp(mode, r ? "robust" : "plain") != 0))
-            continue;
+        int fired = 0;
+        if (strcmp(mode, "all") != 0 && strcmp(mode, names[r]) != 0) continue;
         subsfm_sb_options_init(&o);
         o.robust = r;
         subsfm_sb_workspace_size(&bytes, NF, NP, &o);
         ws = aligned(bytes);
         for (k = 0; k < n; ++k) {
+            subsfm_sb_report rep;
             double t0;
             make(x, R, T, Z, k, frac);
             o.seed = (uint64_t)k;
+            subsfm_sb_report_init(&rep);
             t0 = clock_s(CLOCK_THREAD_CPUTIME_ID);
-            (void)subsfm_sb_solve(Rs, Ts, Zs, NULL, x, NF, NP, NULL, &o, ws, bytes);
+            (void)subsfm_sb_solve(Rs, Ts, Zs, &rep, x, NF, NP, NULL, &o, ws, bytes);
             times[k] = clock_s(CLOCK_THREAD_CPUTIME_ID) - t0;
+            fired += (rep.stages & SUBSFM_SB_STAGE_OUTLIERS) != 0;
         }
         qsort(times, (size_t)n, sizeof(double), cmp_double);
-        printf("%s: %d scenes at %.0f%% outliers, median %.3f ms per solve, workspace %zu bytes\n",
-               r ? "robust" : "plain", n, 100.0 * frac, 1e3 * times[n / 2], bytes);
+        printf("%s: %d scenes at %.0f%% outliers, median %.3f ms per solve, robust stage's answer in %d, "
+               "workspace %zu bytes\n", names[r], n, 100.0 * frac, 1e3 * times[n / 2], fired, bytes);
         free(ws);
     }
     if (strcmp(mode, "none") == 0)

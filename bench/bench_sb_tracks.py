@@ -22,6 +22,7 @@ Table C (--real): the real windows of bench/realwin.py with their incomplete
 tracks added.
 
     .venv/bin/python bench/bench_sb_tracks.py [trials]      (default 200)
+    .venv/bin/python bench/bench_sb_tracks.py --clean [trials] (default 1000)
     .venv/bin/python bench/bench_sb_tracks.py --real
 """
 import sys
@@ -89,48 +90,68 @@ def fmt(m):
 def outlier_table(n):
     rows = []
     for frac in [0.0, 0.05, 0.10, 0.20, 0.30]:
-        clean, plain, rob, oracle = [], [], [], []
-        found = total = false = inl_total = 0
-        t_plain = t_rob = 0.0
+        clean, plain, dflt, oracle = [], [], [], []
+        found = total = false = inl_total = ran = 0
+        t_plain = t_dflt = 0.0
         for k in range(n):
             s = subsfm.scene_small_baseline(noise_px=1.0, seed=1000 + k)
             rng = np.random.default_rng(7000 + k)
             y, out = corrupt(s.x, frac, rng)
             keep = ~out
-            r0 = solve(s.x)
+            r0 = solve(s.x, seed=k)
             clean.append(errors(s, r0, keep) if r0 is not None and r0.motion != "rotation" else None)
-            ro = solve(s.x[:, keep])
+            ro = solve(s.x[:, keep], seed=k)
             oracle.append([subsfm.rotation_error_mean(s.R, ro.R), subsfm.translation_error(s.T, ro.T),
                            subsfm.depth_error(s.Z[keep], ro.Z)]
                           if ro is not None and ro.motion != "rotation" else None)
             t0 = time.process_time()
-            r1 = solve(y)
+            r1 = solve(y, robust=False, seed=k)
             t_plain += time.process_time() - t0
             plain.append(errors(s, r1, keep) if r1 is not None and r1.motion != "rotation" else None)
             t0 = time.process_time()
-            r2 = solve(y, robust=True, seed=k)
-            t_rob += time.process_time() - t0
+            r2 = solve(y, seed=k)  # the default call: robust="auto"
+            t_dflt += time.process_time() - t0
             if r2 is None or r2.motion == "rotation":
-                rob.append(None)
+                dflt.append(None)
                 continue
-            rob.append(errors(s, r2, keep))
+            ran += bool(r2.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS)
+            dflt.append(errors(s, r2, keep))
             found += int(np.sum(out & ~r2.inliers))
             total += int(out.sum())
             false += int(np.sum(~out & ~r2.inliers))
             inl_total += int((~out).sum())
         mc, oc = mean_errors(clean)
         mp, op = mean_errors(plain)
-        mr, orr = mean_errors(rob)
+        md, od = mean_errors(dflt)
         mo, _ = mean_errors(oracle)
-        ratio = np.max(mr / mc)
-        rows.append(["%d%%" % round(100 * frac), fmt(mc), fmt(mo), fmt(mp), fmt(mr), "%.2f" % ratio,
+        ratio = np.max(md / mc)
+        rows.append(["%d%%" % round(100 * frac), fmt(mc), fmt(mo), fmt(mp), fmt(md), "%.2f" % ratio,
+                     "%d / %d" % (ran, n),
                      "%.1f%%" % (100.0 * found / total) if total else "-",
-                     "%.2f%%" % (100.0 * false / inl_total), "%d / %d / %d" % (oc, op, orr),
-                     "%.2f / %.2f" % (1e3 * t_plain / n, 1e3 * t_rob / n)])
+                     "%.2f%%" % (100.0 * false / inl_total), "%d / %d / %d" % (oc, op, od),
+                     "%.2f / %.2f" % (1e3 * t_plain / n, 1e3 * t_dflt / n)])
     return common.markdown_table(
-        ["outliers", "clean plain R/T/Z (deg)", "clean, inlier tracks only", "corrupted plain", "corrupted robust",
-         "robust / clean (worst)", "outliers found", "false alarms", "8-sigma trials left out",
-         "ms plain / robust"], rows)
+        ["outliers", "clean default R/T/Z (deg)", "clean, inlier tracks only", "corrupted, robust=off",
+         "corrupted, default call", "default / clean (worst)", "robust stage ran", "outliers found",
+         "false alarms", "8-sigma trials left out", "ms off / default"], rows)
+
+
+def clean_triggers(n):
+    """Clean Table 1 scenes (1 px; general, planar, linear motion; 20 x 8 and 50 x 8):
+    how often the default call's outlier test fires."""
+    rows = []
+    for motion in ("general", "planar", "linear"):
+        for np_ in (20, 50):
+            fired = failed = 0
+            for k in range(n):
+                s = subsfm.scene_small_baseline(np=np_, motion=motion, noise_px=1.0, seed=20000 + k)
+                r = solve(s.x, seed=k)
+                if r is None:
+                    failed += 1
+                    continue
+                fired += bool(r.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS)
+            rows.append([motion, "%d x 8" % np_, n, fired, failed])
+    return common.markdown_table(["motion", "window", "scenes", "robust stage ran", "solve failed"], rows)
 
 
 def missing_table(n):
@@ -223,6 +244,11 @@ def main(argv):
     if len(argv) > 1 and argv[1] == "--real":
         print("## Real windows with incomplete tracks\n")
         print(real_windows())
+        return
+    if len(argv) > 1 and argv[1] == "--clean":
+        n = int(argv[2]) if len(argv) > 2 else common.trials(1000, 20)
+        print("## The outlier test on clean windows (%d scenes per row)\n" % n)
+        print(clean_triggers(n))
         return
     n = int(argv[1]) if len(argv) > 1 else common.trials(200, 10)
     print("## Outlier tracks (20 x 8, general, tau 0.1-0.2, 1 px; %d scenes per row)\n" % n)

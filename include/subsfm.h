@@ -438,9 +438,13 @@ typedef struct subsfm_sb_options {
                                     [0, 1000] (20); 0: the bare algebraic answers, selected by
                                     their own fits (a hard time budget) */
     /* appended in 0.1.x (robust mode, issue 13) */
-    int robust;                  /* 1: find gross outlier tracks by consensus over small track
-                                    subsets, solve again on the inliers and refine (see
-                                    subsfm_sb_solve_visible); 0: every track is used (0) */
+    int robust;                  /* gross outlier tracks (SUBSFM_SB_ROBUST_*, see
+                                    subsfm_sb_solve_visible): AUTO (2, the default) the
+                                    default solve, then a test of its per-track residuals;
+                                    the robust stage runs only when a track fails it;
+                                    ALWAYS (1) the robust stage on every window: consensus
+                                    over small track subsets, the solve on the inliers, the
+                                    refinement; OFF (0) every track is used, no test */
     int robust_hypotheses;       /* robust mode: most subset solves of the consensus, in
                                     [1, 10000] (200); fewer when the inlier fraction found
                                     makes more needless (99% confidence) */
@@ -495,6 +499,13 @@ typedef struct subsfm_sb_report {
 #define SUBSFM_SB_STAGE_ROTATION 8   /* the rotation-only fit (points at infinity) */
 #define SUBSFM_SB_STAGE_REFINE 16    /* the candidates were refined (refine_iterations > 0) */
 #define SUBSFM_SB_STAGE_WIDE 32      /* the wide-baseline start (two-view pose, resection) */
+#define SUBSFM_SB_STAGE_OUTLIERS 64  /* the robust stage ran and its answer was returned
+                                        (robust = ALWAYS, or AUTO when the test fired) */
+
+/* Values of subsfm_sb_options.robust (explicit, never reused). */
+#define SUBSFM_SB_ROBUST_OFF 0       /* every track used, no test */
+#define SUBSFM_SB_ROBUST_ALWAYS 1    /* the robust stage on every window */
+#define SUBSFM_SB_ROBUST_AUTO 2      /* the default: the robust stage when the outlier test fires */
 
 /** Fills *opts with the defaults given above and its struct_size.
  *  @param opts  out, caller-owned; NULL: no-op. Cost O(1). */
@@ -508,7 +519,10 @@ SUBSFM_API void subsfm_sb_report_init(subsfm_sb_report *report);
  *  paper's path (select = 0; m = multiple_b_count when a planar method can
  *  run: the system (10) has 10 m low-rank columns); the default solve
  *  (select = 1, np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) adds its candidates
- *  and the refinement's workspace, O(nf np + nf^2). Typical sizes:
+ *  and the refinement's workspace, O(nf np + nf^2), and with robust = AUTO
+ *  (the default) or ALWAYS the robust stage's O(nf np) on top (that is
+ *  subsfm_sb_visible_workspace_size(): 8 x 20 with the defaults 122 432 bytes
+ *  against 113 712 with robust = OFF). Typical sizes:
  *  docs/smallbase.md, "Workspace sizes"; compile-time bounds:
  *  SUBSFM_SB_WORKSPACE_MAX below.
  *  @param bytes  out: the byte count
@@ -661,7 +675,8 @@ SUBSFM_API subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm
                                          size_t workspace_size);
 
 /** Bytes of workspace subsfm_sb_solve_visible() needs (and subsfm_sb_solve()
- *  with opts->robust = 1, whose subsfm_sb_workspace_size() returns the same):
+ *  with opts->robust = ALWAYS, or AUTO (the default) where the default solve
+ *  runs, whose subsfm_sb_workspace_size() returns the same):
  *  subsfm_sb_workspace_size() of the plain solve or
  *  subsfm_refine_workspace_size() (planar), whichever is larger, plus
  *  O(nf np) for the compacted tracks (typical sizes: docs/smallbase.md,
@@ -672,8 +687,29 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
                                                           const subsfm_sb_options *opts);
 
 /** Small-baseline SfM of tracks that need not be seen in every frame, and
- *  (opts->robust = 1) that may hold gross outliers; subsfm_sb_solve() with
- *  opts->robust = 1 is this function with visible = NULL and inliers = NULL.
+ *  that may hold gross outliers (opts->robust); subsfm_sb_solve() with
+ *  robust = ALWAYS or AUTO is this function with visible = NULL and
+ *  inliers = NULL.
+ *  Auto mode (robust = SUBSFM_SB_ROBUST_AUTO, the default), visible = NULL:
+ *  the default solve (subsfm_sb_solve with robust = OFF), then a test of its
+ *  answer: each track's misfit m_p (the sum of its squared image residuals
+ *  over frames 1..nf-1 under (1), whitened for the frame-0 noise every frame
+ *  shares: sum |e_i|^2 - |sum e_i|^2 / nf) is compared with chi^2 of its
+ *  2(nf-1) residual coordinates at the scale sigma^2 = median_p(m_p) /
+ *  median(chi^2); the window is suspect when the smallest tail probability
+ *  is below 1e-3 / np (a clean window fires with about that chance; measured
+ *  in docs/smallbase.md), or when the default solve fails with
+ *  POINT_AT_INFINITY or NO_CONVERGENCE on input that passes the input checks.
+ *  Not suspect: the default answer, bit for bit as with robust = OFF (inliers
+ *  all 1). Suspect: the robust stage (steps 1-4 below); its answer is
+ *  returned (report stages |= SUBSFM_SB_STAGE_OUTLIERS) when it rejects a
+ *  track, else the default answer. With a mask: the stage-1 solve on the
+ *  complete tracks, the same test on every counted track's misfit from its
+ *  triangulation (2k coordinates for k observed moving frames), the robust
+ *  stage when it fires. Where the default solve does not run (select = 0,
+ *  a forced motion or method, np > SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) there
+ *  is no refined answer to test and AUTO is OFF (the workspace query then
+ *  returns the plain solve's size). Cost of the test: O(nf np) and a median.
  *  Missing entries (a two-stage method, not a per-equation weighting of
  *  Algorithm 1): a track counts when frame 0 and at least one other frame
  *  observe it. Stage 1 solves (subsfm_sb_solve) on the tracks observed in
@@ -684,7 +720,7 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  the solve's normal for planar motion). Why two stages: the SVD of H D W
  *  (steps 3-4) has no closed form with holes in D; the refinement's cost
  *  is the maximum-likelihood criterion the incomplete tracks add to.
- *  Robust mode (opts->robust = 1):
+ *  Robust stage (opts->robust = ALWAYS, or AUTO when its test fires):
  *    1. consensus: up to opts->robust_hypotheses solves of random subsets of
  *       SUBSFM_SB_MIN_POINTS complete tracks (generator seeded by opts->seed),
  *       each solved on the paper's path (select = 0, at most 30 iterations);
@@ -699,8 +735,12 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *    3. the inlier solve: subsfm_sb_solve on the complete inliers, then step 2
  *       again, repeated until the set is stable (at most 4 solves);
  *    4. refinement over the inliers with the Huber loss at 2 sigma, then
- *       step 2 once more for the reported mask.
- *  Without a mask and with robust = 0 the result is subsfm_sb_solve()'s
+ *       step 2 once more for the reported mask; an outlier track's longest
+ *       prefix of frames 0..j (at least 2 observed moving frames) that passes
+ *       the rule of step 2 on its own triangulation is refined with them as
+ *       an incomplete track (a tracker that jumped at frame j + 1) and stays
+ *       an outlier in the mask.
+ *  Without a mask and with robust = OFF the result is subsfm_sb_solve()'s
  *  followed by the refinement. Outputs are fully written on success and on
  *  the positive statuses, untouched on error.
  *  @param R, T      out: as subsfm_sb_solve() (the refined cameras)
@@ -1606,19 +1646,24 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
 /* subsfm_sb_solve() with select = 0 (the paper's path), any other options and
  * multiple_b_count <= 3 (the default; more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
 #define SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np)
-/* subsfm_sb_solve() with any options but robust = 1 and multiple_b_count <= 3
- * (the default solve for np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS: its
- * candidates, then one sub-workspace for the forced solves and the
- * refinement; the paper's path otherwise). */
-#define SUBSFM_SB_WORKSPACE_MAX(nf, np) SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : (size_t)0)
-/* subsfm_sb_solve_visible() and subsfm_sb_solve() with robust = 1, any
- * options, multiple_b_count <= 3 (sb_tracks.c tracks_layout): the compacted
+/* subsfm_sb_solve() with robust = SUBSFM_SB_ROBUST_OFF, any other options
+ * and multiple_b_count <= 3 (the default solve for np <=
+ * SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS: its candidates, then one sub-workspace
+ * for the forced solves and the refinement; the paper's path otherwise). */
+#define SUBSFM_SB_WORKSPACE_MAX_PLAIN(nf, np) SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : (size_t)0)
+/* subsfm_sb_solve_visible() and subsfm_sb_solve() with robust = ALWAYS or
+ * AUTO (the default), any options, multiple_b_count <= 3 (sb_tracks.c
+ * tracks_layout): the compacted
  * tracks xs 2 nf np and their nf np-byte mask; Rs, Rb, Rr 9 nf; Ts, Tb, Tr
- * 3 nf; Zs, Zr, zeta, fit, worst np; dist, scratch nf np; complete, pick np
- * ints; counted, inl, keep np bytes; the plain solve's or the refinement's
+ * 3 nf; Zs, Zr, zeta, fit, worst np; dist, scratch nf np; complete, pick,
+ * prefix np ints; counted, inl, keep np bytes; the plain solve's or the refinement's
  * workspace (the larger: up to SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS the default
  * solve's holds the refinement's), O(nf np). */
-#define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_WS_D(2 * SUBSFM_WS_MN(nf, np)) + SUBSFM_WS_CARVE(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_D(9 * (size_t)(nf)) + 3 * SUBSFM_WS_D(3 * (size_t)(nf)) + 5 * SUBSFM_WS_D(np) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(nf, np)) + 2 * SUBSFM_WS_I(np) + 3 * SUBSFM_WS_CARVE(np) + SUBSFM_WS_CARVE(SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np))))
+#define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_WS_D(2 * SUBSFM_WS_MN(nf, np)) + SUBSFM_WS_CARVE(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_D(9 * (size_t)(nf)) + 3 * SUBSFM_WS_D(3 * (size_t)(nf)) + 5 * SUBSFM_WS_D(np) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_I(np) + 3 * SUBSFM_WS_CARVE(np) + SUBSFM_WS_CARVE(SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np))))
+/* subsfm_sb_solve() with any options and multiple_b_count <= 3 (the default
+ * robust = AUTO needs the visible solve's workspace where the default solve
+ * runs; the plain one elsewhere, which the visible bound holds). */
+#define SUBSFM_SB_WORKSPACE_MAX(nf, np) SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np)
 
 /* -- the pieces: one term per sf_arena carve, rounded up as the arena does
  * (docs/workspace.md gives the layout functions term by term) -------------- */

@@ -160,6 +160,8 @@ subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np, const subs
     if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = adopt_and_check(&o, opts, nf, np);
     if (st != SUBSFM_OK) return st;
-    if (o.robust) return subsfm_sb_visible_workspace_size(bytes, nf, np, &o); /* sb_tracks.c */
+    if (o.robust == SUBSFM_SB_ROBUST_ALWAYS ||
+        (o.robust == SUBSFM_SB_ROBUST_AUTO && sf_sb_pipeline_applies_to(&o, np))) /* sb_tracks.c */
+        return subsfm_sb_visible_workspace_size(bytes, nf, np, &o);
     return sf_sb_complete_workspace_size(bytes, nf, np, &o);
 }

@@ -45,7 +45,7 @@ void subsfm_sb_options_init(subsfm_sb_options *o)
     o->planar_restarts = SB_PLANAR_RESTARTS;
     o->select = 1;
     o->refine_iterations = 20;
-    o->robust = 0;
+    o->robust = SUBSFM_SB_ROBUST_AUTO;
     o->robust_hypotheses = SB_ROBUST_HYPOTHESES;
 }
 
@@ -102,7 +102,7 @@ subsfm_status sf_sb_check_options(const subsfm_sb_options *o)
     if (o->planar_restarts < 0 || o->planar_restarts > 32) return SUBSFM_ERR_BAD_OPTION;
     if (o->select != 0 && o->select != 1) return SUBSFM_ERR_BAD_OPTION;
     if (o->refine_iterations < 0 || o->refine_iterations > 1000) return SUBSFM_ERR_BAD_OPTION;
-    if (o->robust != 0 && o->robust != 1) return SUBSFM_ERR_BAD_OPTION;
+    if (o->robust < SUBSFM_SB_ROBUST_OFF || o->robust > SUBSFM_SB_ROBUST_AUTO) return SUBSFM_ERR_BAD_OPTION;
     if (o->robust_hypotheses < 1 || o->robust_hypotheses > SB_ROBUST_HYPOTHESES_MAX) return SUBSFM_ERR_BAD_OPTION;
     implied = sf_sb_motion_of_method(o->method);
     if (implied != SUBSFM_MOTION_AUTO && o->motion != SUBSFM_MOTION_AUTO && o->motion != implied)

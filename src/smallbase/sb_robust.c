@@ -2,7 +2,8 @@
  * sb_robust.c - gross outlier tracks of a small-baseline window (issue 13):
  * the fit of every track to given cameras, the inlier rule, and the consensus
  * over small subsets of complete tracks (steps 1-3 of subsfm_sb_solve_visible
- * in include/subsfm.h).
+ * in include/subsfm.h), and the outlier test that decides whether the auto
+ * mode runs them.
  */
 #include "sb_tracks.h"
 #include "sb_select.h"
@@ -25,6 +26,14 @@
 /* Consensus: hypotheses at least, and the confidence of one clean subset. */
 #define SB_MIN_HYPOTHESES 3
 #define SB_CONFIDENCE 0.99
+/* The outlier test of the auto mode: the chance that a clean window triggers
+ * it (Bonferroni over its tracks), and Gamma(3/2) = sqrt(pi) / 2. */
+#define SB_TRIGGER_FALSE_ALARM 1e-3
+/* An outlier track's consistent prefix is kept when it spans this many
+ * observed moving frames at least (one frame: its depth fits any point on
+ * the epipolar line, little is checked). */
+#define SB_PREFIX_MIN_FRAMES 2
+#define SB_GAMMA_THREE_HALVES 0.88622692545275801
 
 static int observed(const sb_tracks *t, int i, int p)
 {
@@ -62,15 +71,15 @@ static void ray_and_baseline(double a[3], double b[3], const double *R, const do
  *     w (u b_3 - b_1) = u a_3 - a_1,  w (v b_3 - b_2) = v a_3 - a_2
  * of every observed moving frame, weighted by 1 / (a_3 - w b_3)^2 at the
  * previous estimate (the first pass at w = 0), so that the second pass
- * minimises image distances to first order. */
-static double triangulate(const sb_tracks *t, int p, const double *R, const double *T)
+ * minimises image distances to first order. Frames 1..last. */
+static double triangulate(const sb_tracks *t, int p, const double *R, const double *T, int last)
 {
     const double *x0 = t->x + 2 * (size_t)p;
     double w = 0.0;
     int pass, i;
     for (pass = 0; pass < 2; ++pass) {
         double num = 0.0, den = 0.0;
-        for (i = 1; i < t->nf; ++i) {
+        for (i = 1; i <= last; ++i) {
             const double *u = t->x + ((size_t)i * t->np + p) * 2;
             double a[3], b[3], c1, c2, d1, d2, s, g;
             if (!observed(t, i, p)) continue;
@@ -96,7 +105,7 @@ void sf_sbt_track_fit(sb_tracks *t, const double *R, const double *T)
         double sum = 0.0, big = 0.0, w;
         int k = 0;
         if (!t->counted[p]) { t->zeta[p] = 0.0; t->fit[p] = t->worst[p] = SB_FIT_BEHIND; continue; }
-        w = triangulate(t, p, R, T);
+        w = triangulate(t, p, R, T, t->nf - 1);
         for (i = 1; i < t->nf; ++i) {
             const double *u = t->x + ((size_t)i * t->np + p) * 2;
             double a[3], b[3], s, d;
@@ -191,6 +200,48 @@ int sf_sbt_classify(sb_tracks *t, const unsigned char *among, double *sigma)
     }
     *sigma = s;
     return count;
+}
+
+/* The largest residual distance of track p over its observed frames 1..last
+ * at its inverse depth triangulated from those frames (*w); *k their count. */
+static double prefix_worst(const sb_tracks *t, int p, const double *R, const double *T, int last, double *w,
+                           int *k)
+{
+    double big = 0.0;
+    int i;
+    *w = triangulate(t, p, R, T, last);
+    *k = 0;
+    for (i = 1; i <= last; ++i) {
+        double a[3], b[3], s, d;
+        const double *u = t->x + ((size_t)i * t->np + p) * 2;
+        if (!observed(t, i, p)) continue;
+        ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, t->x + 2 * (size_t)p);
+        s = a[2] - *w * b[2];
+        d = s > 0.0 ? hypot((a[0] - *w * b[0]) / s - u[0], (a[1] - *w * b[1]) / s - u[1]) : SB_FIT_BEHIND;
+        if (!(d <= big)) big = d;
+        ++*k;
+    }
+    return big;
+}
+
+void sf_sbt_salvage_prefixes(sb_tracks *t, const double *R, const double *T, double sigma)
+{
+    int p, last;
+    for (p = 0; p < t->np; ++p) {
+        t->prefix[p] = 0;
+        if (!t->counted[p] || t->inl[p]) continue;
+        for (last = t->nf - 2; last >= 1; --last) {
+            double w;
+            int k;
+            double worst = prefix_worst(t, p, R, T, last, &w, &k);
+            if (k < SB_PREFIX_MIN_FRAMES) break;
+            if (worst <= sigma * sqrt(2.0 * log(k / SB_FALSE_ALARM)) && w > 0.0) {
+                t->prefix[p] = last;
+                t->zeta[p] = w;
+                break;
+            }
+        }
+    }
 }
 
 /* Trimmed score of a hypothesis: the sum of the SB_TRIM smallest per-track
@@ -345,4 +396,121 @@ subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses
     sf_sbt_track_fit(t, t->Rs, t->Ts);
     sf_sbt_classify(t, NULL, sigma);
     return last;
+}
+
+/* ---- The outlier test of robust = SUBSFM_SB_ROBUST_AUTO ------------------------------ */
+
+/* log Q(x; 2m), Q the upper tail P(chi^2_2m > x) of the chi-square
+ * distribution with an even number 2m of degrees of freedom:
+ *     Q(x; 2m) = exp(-h) sum_{j<m} h^j / j!,  h = x / 2
+ * (Abramowitz and Stegun, "Handbook of Mathematical Functions", 26.4.21),
+ * summed forward for h < 1 and from its largest term h^(m-1) / (m-1)!
+ * down otherwise, so that nothing overflows (log is the one libm call). */
+static double chi2_log_upper_tail(double x, int m)
+{
+    const double h = 0.5 * x;
+    double sum = 1.0, term = 1.0, log_top = 0.0;
+    int j;
+    if (!(h > 0.0)) return 0.0;
+    if (h < 1.0) {
+        for (j = 1; j < m; ++j) {
+            term *= h / j;
+            sum += term;
+        }
+        return -h + log(sum);
+    }
+    for (j = m - 1; j >= 1; --j) {
+        log_top += log(h) - log((double)j);
+        term *= j / h;
+        sum += term;
+    }
+    return -h + log_top + log(sum);
+}
+
+/* The median of chi^2_2m: Q(x; 2m) = 1/2 by bisection (Q decreases). */
+static double chi2_median(int m)
+{
+    const double half = log(0.5);
+    double lo = 0.0, hi = 2.0 * m + 10.0 * sqrt(2.0 * m) + 10.0;
+    int it;
+    for (it = 0; it < 60; ++it) {
+        double mid = 0.5 * (lo + hi);
+        if (chi2_log_upper_tail(mid, m) > half) lo = mid;
+        else hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
+/* The misfit of track p with inverse depth w under the cameras R, T (public
+ * layouts): its image residuals e_i (frame-i observation minus the projection
+ * of the frame-0 ray point x_p - w T^i under (1)) over its k observed moving
+ * frames carry the noise of frame 0 in every frame, about with covariance
+ * sigma^2 (I + 1 1^T) (x 2 coordinates), as in the whitening of H D W; the
+ * misfit is their whitened sum of squares (Sherman-Morrison)
+ *     e^T (I + 1 1^T)^(-1) e = sum |e_i|^2 - |sum e_i|^2 / (k + 1),
+ * HUGE_VAL when the point is behind an observing camera. */
+static double whitened_misfit(const double *x, const unsigned char *visible, int nf, int np,
+                              const double *R, const double *T, double w, int p)
+{
+    const double *x0 = x + 2 * (size_t)p;
+    double sum = 0.0, e0 = 0.0, e1 = 0.0;
+    int i, k = 0;
+    for (i = 1; i < nf; ++i) {
+        const double *u = x + ((size_t)i * np + p) * 2;
+        double a[3], b[3], s, d0, d1;
+        if (visible != NULL && !visible[(size_t)i * np + p]) continue;
+        ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, x0);
+        s = a[2] - w * b[2];
+        if (!(s > 0.0)) return HUGE_VAL;
+        d0 = (a[0] - w * b[0]) / s - u[0];
+        d1 = (a[1] - w * b[1]) / s - u[1];
+        sum += d0 * d0 + d1 * d1;
+        e0 += d0;
+        e1 += d1;
+        ++k;
+    }
+    sum -= (e0 * e0 + e1 * e1) / (k + 1);
+    return sum == sum && sum < HUGE_VAL ? (sum > 0.0 ? sum : 0.0) : HUGE_VAL;
+}
+
+void sf_sbt_misfits(double *ss, const double *x, const unsigned char *visible, int nf, int np,
+                    const double *R, const double *T, const double *zeta)
+{
+    int p;
+    for (p = 0; p < np; ++p) ss[p] = whitened_misfit(x, visible, nf, np, R, T, zeta[p], p);
+}
+
+/* The test (include/subsfm.h, robust = SUBSFM_SB_ROBUST_AUTO): under the
+ * clean-track model with image noise sigma per coordinate, the whitened
+ * misfit ss[p] / sigma^2 of a track with k observed moving frames is about
+ * chi^2 with the 2k degrees of freedom of its residual coordinates (its
+ * fitted depth takes one: the test errs on the side of not firing). sigma^2
+ * is estimated robustly as the median over the tracks of ss[p] /
+ * median(chi^2_2k) (floored at SB_SIGMA_FLOOR^2: noise-free windows), and the
+ * window is suspected when the smallest tail probability Q(ss[p] / sigma^2;
+ * 2k) falls below SB_TRIGGER_FALSE_ALARM / n (a Bonferroni bound over the n
+ * counted tracks: a clean window fires with about that chance). */
+int sf_sbt_outliers_suspected(const double *ss, const int *frames, int np, int nf, double *scratch)
+{
+    double *median_of = scratch, *ratio = scratch + nf, sigma2, least = 0.0, limit;
+    int k, p, n = 0;
+    for (k = 1; k < nf; ++k) median_of[k] = chi2_median(k);
+    for (p = 0; p < np; ++p) {
+        k = frames != NULL ? frames[p] : nf - 1;
+        if (k >= 1) ratio[n++] = ss[p] / median_of[k];
+    }
+    if (n == 0) return 0;
+    sigma2 = sf_sb_kth_smallest(ratio, (size_t)n, (size_t)n / 2);
+    if (!(sigma2 > SB_SIGMA_FLOOR * SB_SIGMA_FLOOR)) sigma2 = SB_SIGMA_FLOOR * SB_SIGMA_FLOOR;
+    limit = log(SB_TRIGGER_FALSE_ALARM / n);
+    for (p = 0; p < np; ++p) {
+        k = frames != NULL ? frames[p] : nf - 1;
+        if (k < 1) continue;
+        if (!(ss[p] < HUGE_VAL)) return 1;
+        {
+            double lq = chi2_log_upper_tail(ss[p] / sigma2, k);
+            if (lq < least) least = lq;
+        }
+    }
+    return least < limit;
 }

@@ -320,8 +320,10 @@ subsfm_status subsfm_sb_solve(double *R, double *T, double *Z, subsfm_sb_report 
     if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = sf_sb_adopt_options(&o, opts);
     if (st != SUBSFM_OK) return st;
-    if (o.robust == 1) /* the robust mode (sb_tracks.c, sb_robust.c) */
+    if (o.robust == SUBSFM_SB_ROBUST_ALWAYS) /* the robust mode (sb_tracks.c, sb_robust.c) */
         return subsfm_sb_solve_visible(R, T, Z, NULL, report, x, NULL, nf, np, R_init, opts, workspace,
                                        workspace_size);
+    if (o.robust == SUBSFM_SB_ROBUST_AUTO) /* the default solve, its answer tested (sb_tracks.c) */
+        return sf_sbt_solve_auto(R, T, Z, NULL, report, x, nf, np, R_init, &o, workspace, workspace_size);
     return sf_sb_solve_complete(R, T, Z, report, x, nf, np, R_init, &o, workspace, workspace_size);
 }

@@ -59,6 +59,7 @@ static void tracks_layout(sf_arena *a, sb_tracks *t, int nf, int np, size_t inne
     t->pick = sf_arena_ints(a, np);
     t->counted = sf_arena_bytes(a, np, 1);
     t->inl = sf_arena_bytes(a, np, 1);
+    t->prefix = sf_arena_ints(a, np);
     t->keep = sf_arena_bytes(a, np, 1);
     t->inner = sf_arena_bytes(a, inner, 1);
     t->inner_bytes = inner;
@@ -84,7 +85,8 @@ subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf, int np, co
     if (bytes == NULL) return SUBSFM_ERR_NULL_POINTER;
     st = sf_sb_adopt_options(&o, opts);
     if (st != SUBSFM_OK) return st;
-    o.robust = 0;
+    if (o.robust < SUBSFM_SB_ROBUST_OFF || o.robust > SUBSFM_SB_ROBUST_AUTO) return SUBSFM_ERR_BAD_OPTION;
+    o.robust = SUBSFM_SB_ROBUST_OFF;
     return measure(bytes, &inner, nf, np, &o);
 }
 
@@ -109,6 +111,11 @@ static subsfm_status read_mask(sb_tracks *t)
     return t->ncomplete >= SUBSFM_SB_MIN_POINTS ? SUBSFM_OK : SUBSFM_ERR_DEGENERATE;
 }
 
+static int observed_entry(const sb_tracks *t, int i, int p)
+{
+    return t->visible == NULL || t->visible[(size_t)i * t->np + p];
+}
+
 /* Stage 1 without the robust mode: the solve on every complete track. */
 static subsfm_status solve_complete(sb_tracks *t, subsfm_sb_report *rep)
 {
@@ -119,8 +126,17 @@ static subsfm_status solve_complete(sb_tracks *t, subsfm_sb_report *rep)
     return st;
 }
 
-/* The kept tracks whose triangulated point lies in front of every camera that
- * observes it, in pick[0..k-1]; their start inverse depths floored. */
+/* The refinement's tracks: the inliers and the outlier tracks' consistent
+ * prefixes (sf_sbt_salvage_prefixes); its entries: their observed ones, of a
+ * salvaged track those of frames 0..prefix[p]. */
+static int refined_track(const sb_tracks *t, int p) { return t->inl[p] || t->prefix[p] > 0; }
+static int refined_entry(const sb_tracks *t, int i, int p)
+{
+    return observed_entry(t, i, p) && (t->inl[p] || i <= t->prefix[p]);
+}
+
+/* The refined tracks whose triangulated point lies in front of every camera
+ * that observes it, in pick[0..k-1]; their start inverse depths floored. */
 static int refinement_tracks(sb_tracks *t, const double *R, const double *T)
 {
     double mean = 0.0;
@@ -129,14 +145,14 @@ static int refinement_tracks(sb_tracks *t, const double *R, const double *T)
         if (t->inl[p] && t->zeta[p] > 0.0) { mean += t->zeta[p]; ++n; }
     mean = n > 0 ? mean / n : 1.0;
     for (p = 0; p < t->np; ++p) {
-        int front = t->inl[p];
+        int front = refined_track(t, p);
         double w;
         if (!front) continue;
         w = t->zeta[p] > SB_ZETA_FLOOR * mean ? t->zeta[p] : SB_ZETA_FLOOR * mean;
         for (i = 1; i < t->nf && front; ++i) {
             const double *Ri = R + 9 * (size_t)i, *Ti = T + 3 * (size_t)i, *x0 = t->x + 2 * (size_t)p;
             double X[3] = {x0[0] / w - Ti[0], x0[1] / w - Ti[1], 1.0 / w - Ti[2]};
-            if (t->visible != NULL && !t->visible[(size_t)i * t->np + p]) continue;
+            if (!refined_entry(t, i, p)) continue;
             front = Ri[6] * X[0] + Ri[7] * X[1] + Ri[8] * X[2] > 0.0;
         }
         if (!front) continue;
@@ -160,7 +176,7 @@ static subsfm_status refine_kept(sb_tracks *t, const double *R, const double *T,
     for (i = 0; i < t->nf; ++i)
         for (j = 0; j < k; ++j) {
             const size_t src = (size_t)i * t->np + t->pick[j], dst = (size_t)i * k + j;
-            unsigned char v = t->visible == NULL ? 1 : t->visible[src];
+            unsigned char v = (unsigned char)refined_entry(t, i, t->pick[j]);
             t->vis_s[dst] = v;
             t->xs[2 * dst] = v ? t->x[2 * src] : 0.0;
             t->xs[2 * dst + 1] = v ? t->x[2 * src + 1] : 0.0;
@@ -212,7 +228,7 @@ static void write_outputs(double *R, double *T, double *Z, unsigned char *inlier
     double mean = 0.0;
     int p, n = 0, i;
     for (p = 0; p < t->np; ++p) {
-        double z = t->inl[p] && Zf[p] > 0.0 ? Zf[p] : (t->zeta[p] > 0.0 ? 1.0 / t->zeta[p] : 0.0);
+        double z = refined_track(t, p) && Zf[p] > 0.0 ? Zf[p] : (t->zeta[p] > 0.0 ? 1.0 / t->zeta[p] : 0.0);
         t->scratch[p] = z;
         if (t->inl[p] && z > 0.0) { mean += z; ++n; }
     }
@@ -233,6 +249,22 @@ static void rotation_only(double *R, double *T, double *Z, unsigned char *inlier
     if (inliers != NULL) memcpy(inliers, t->counted, (size_t)t->np);
 }
 
+static int usable(subsfm_status st) { return st == SUBSFM_OK || st == SUBSFM_NOT_CONVERGED; }
+
+/* Auto mode with a mask: the outlier test on the stage-1 fit of every counted
+ * track (sum of squared distances over its observed moving frames). */
+static int stage1_suspect(sb_tracks *t)
+{
+    int p, i;
+    for (p = 0; p < t->np; ++p) {
+        int k = 0;
+        for (i = 1; i < t->nf && t->counted[p]; ++i) k += observed_entry(t, i, p);
+        t->pick[p] = k;
+    }
+    sf_sbt_misfits(t->Zs, t->x, t->visible, t->nf, t->np, t->Rs, t->Ts, t->zeta);
+    return sf_sbt_outliers_suspected(t->Zs, t->pick, t->np, t->nf, t->scratch);
+}
+
 static int count_ones(const unsigned char *v, int n)
 {
     int c = 0, p;
@@ -240,32 +272,68 @@ static int count_ones(const unsigned char *v, int n)
     return c;
 }
 
-subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z, unsigned char *inliers,
-                                      subsfm_sb_report *report, const double *x,
-                                      const unsigned char *visible, int nf, int np,
-                                      const double *R_init, const subsfm_sb_options *opts,
-                                      void *workspace, size_t workspace_size)
+/* 1 when the robust stage kept every counted track. */
+static int none_rejected(const sb_tracks *t)
 {
-    subsfm_sb_options o, plain;
+    return count_ones(t->inl, t->np) == count_ones(t->counted, t->np);
+}
+
+/* Stage 1 by the robust mode: OFF the plain solve on the complete tracks;
+ * ALWAYS the robust stage; AUTO (with a mask) the plain solve, and the
+ * robust stage when the test finds a suspect track; SB_ROBUST_CONFIRM (the
+ * auto mode without a mask, whose test fired on the default answer) the
+ * robust stage. In the last two, a robust stage that fails or rejects no
+ * track leaves the plain answer: AUTO solves it again, CONFIRM sets
+ * *keep_default (the caller has it). *ran: 1 when the robust stage's answer
+ * is the one kept. */
+static subsfm_status stage1(sb_tracks *t, int robust, subsfm_sb_report *rep, int *hypotheses,
+                            double *sigma, int *ran, int *keep_default)
+{
+    subsfm_sb_report r;
+    subsfm_status st = SUBSFM_OK, sr;
+    *ran = *keep_default = 0;
+    if (robust == SUBSFM_SB_ROBUST_OFF || robust == SUBSFM_SB_ROBUST_AUTO) {
+        st = solve_complete(t, rep);
+        if (robust == SUBSFM_SB_ROBUST_OFF || !usable(st) || !stage1_suspect(t)) return st;
+    }
+    subsfm_sb_report_init(&r);
+    sr = sf_sbt_robust(t, &r, hypotheses, sigma);
+    if (robust == SUBSFM_SB_ROBUST_ALWAYS || (usable(sr) && !none_rejected(t))) {
+        *rep = r;
+        rep->stages |= SUBSFM_SB_STAGE_OUTLIERS;
+        *ran = 1;
+        return sr;
+    }
+    *hypotheses = 0;
+    *sigma = 0.0;
+    if (robust == SB_ROBUST_CONFIRM) {
+        *keep_default = 1;
+        return sr;
+    }
+    return solve_complete(t, rep); /* AUTO: the plain answer again */
+}
+
+/* subsfm_sb_solve_visible past the argument checks of the public entry
+ * points (o adopted and checked). */
+static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char *inliers,
+                                  subsfm_sb_report *report, const double *x, const unsigned char *visible,
+                                  int nf, int np, const subsfm_sb_options *o, void *workspace,
+                                  size_t workspace_size, int *keep_default)
+{
+    subsfm_sb_options plain;
     subsfm_sb_report rep;
     sb_tracks t;
     sf_arena arena;
     size_t needed = 0, inner = 0;
     subsfm_status st, st1;
     double sigma = 0.0, normal[3] = {0.0, 0.0, 0.0};
-    int hypotheses = 0, p;
+    int hypotheses = 0, p, ran = 0;
     const double *Rf, *Tf, *Zf;
 
-    if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
-    st = sf_sb_adopt_options(&o, opts);
-    if (st != SUBSFM_OK) return st;
-    if (report != NULL && (st = sf_sb_check_report_size(report)) != SUBSFM_OK) return st;
-    plain = o;
-    plain.robust = 0;
-    if (o.robust != 0 && o.robust != 1) return SUBSFM_ERR_BAD_OPTION;
+    plain = *o;
+    plain.robust = SUBSFM_SB_ROBUST_OFF;
     st = measure(&needed, &inner, nf, np, &plain);
     if (st != SUBSFM_OK) return st;
-    (void)R_init; /* the subsets are solved from their own rotations */
     st = sf_workspace_check(workspace, workspace_size, needed);
     if (st != SUBSFM_OK) return st;
     sf_arena_init(&arena, workspace, workspace_size);
@@ -284,20 +352,24 @@ subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z, unsigned 
     t.o_local.select = 0;
     st = read_mask(&t);
     if (st != SUBSFM_OK) return st;
+    memset(t.prefix, 0, sizeof(int) * (size_t)np);
 
     subsfm_sb_report_init(&rep);
-    st1 = o.robust ? sf_sbt_robust(&t, &rep, &hypotheses, &sigma) : solve_complete(&t, &rep);
+    st1 = stage1(&t, o->robust, &rep, &hypotheses, &sigma, &ran, keep_default);
+    if (*keep_default) return st1; /* nothing written */
     if (st1 == SUBSFM_ROTATION_ONLY) {
         rotation_only(R, T, Z, inliers, &t);
         rep.inliers = count_ones(t.counted, np);
         sf_sb_write_report(report, &rep);
         return st1;
     }
-    if (st1 != SUBSFM_OK && st1 != SUBSFM_NOT_CONVERGED) return st1;
+    if (!usable(st1)) return st1;
 
-    /* Stage 2: refinement from the stage-1 cameras; on failure the stage-1 answer. */
-    st = refine_kept(&t, t.Rs, t.Ts, &rep, sigma, o.robust, normal);
-    if (st == SUBSFM_OK || st == SUBSFM_NOT_CONVERGED) {
+    /* Stage 2: refinement from the stage-1 cameras (with the outlier tracks'
+     * consistent prefixes after the robust stage); on failure the stage-1 answer. */
+    if (ran) sf_sbt_salvage_prefixes(&t, t.Rs, t.Ts, sigma);
+    st = refine_kept(&t, t.Rs, t.Ts, &rep, sigma, ran, normal);
+    if (usable(st)) {
         Rf = t.Rr;
         Tf = t.Tr;
         Zf = t.Zr;
@@ -309,11 +381,114 @@ subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z, unsigned 
         Zf = t.Zr;
     }
     sf_sbt_track_fit(&t, Rf, Tf);
-    if (o.robust) sf_sbt_classify(&t, NULL, &sigma);
+    if (ran) sf_sbt_classify(&t, NULL, &sigma);
     write_outputs(R, T, Z, inliers, &t, Rf, Tf, Zf);
     rep.residual = inlier_rms(&t, R, T, Z);
     rep.inliers = count_ones(t.inl, np);
     rep.hypotheses = hypotheses;
     sf_sb_write_report(report, &rep);
     return st1;
+}
+
+/* The outlier test on the default solve's answer, in the workspace the solve
+ * has left (3 np + nf doubles: far less than it used). */
+static int answer_suspect(const double *x, int nf, int np, const double *R, const double *T, const double *Z,
+                          void *workspace, size_t workspace_size)
+{
+    sf_arena arena;
+    double *ss, *zeta, *scratch;
+    int p;
+    sf_arena_init(&arena, workspace, workspace_size);
+    ss = sf_arena_doubles(&arena, np);
+    zeta = sf_arena_doubles(&arena, np);
+    scratch = sf_arena_doubles(&arena, (size_t)np + nf);
+    if (arena.exhausted || arena.overflow) return 1; /* cannot happen: the robust stage decides */
+    for (p = 0; p < np; ++p) zeta[p] = 1.0 / Z[p];
+    sf_sbt_misfits(ss, x, NULL, nf, np, R, T, zeta);
+    return sf_sbt_outliers_suspected(ss, NULL, np, nf, scratch);
+}
+
+/* The default solve's failures a gross outlier track can cause on valid input
+ * (a track that fits no positive depth, an iteration it sends astray): the
+ * auto mode then tries the robust stage. The input checks' failures (a
+ * coordinate beyond 1e4 is POINT_AT_INFINITY too) stay failures. */
+static int outlier_failure(subsfm_status st, const double *x, int nf, int np, void *workspace,
+                           size_t workspace_size)
+{
+    sf_arena arena;
+    int *order;
+    if (st != SUBSFM_ERR_POINT_AT_INFINITY && st != SUBSFM_ERR_NO_CONVERGENCE) return 0;
+    sf_arena_init(&arena, workspace, workspace_size);
+    order = sf_arena_ints(&arena, np);
+    if (arena.exhausted || arena.overflow) return 0;
+    return sf_sb_check_input(x, nf, np, NULL, order) == SUBSFM_OK;
+}
+
+subsfm_status sf_sbt_solve_auto(double *R, double *T, double *Z, unsigned char *inliers,
+                                subsfm_sb_report *report, const double *x, int nf, int np,
+                                const double *R_init, const subsfm_sb_options *o, void *workspace,
+                                size_t workspace_size)
+{
+    subsfm_sb_options plain = *o, confirm = *o;
+    subsfm_sb_report rep;
+    size_t needed = 0, inner = 0;
+    subsfm_status st;
+    int testable;
+    plain.robust = SUBSFM_SB_ROBUST_OFF;
+    confirm.robust = SB_ROBUST_CONFIRM;
+    if (report != NULL && (st = sf_sb_check_report_size(report)) != SUBSFM_OK) return st;
+    if ((st = sf_sb_check_options(o)) != SUBSFM_OK) return st;
+    /* the test needs the default solve's refined answer; elsewhere AUTO is OFF */
+    testable = sf_sb_pipeline_applies_to(o, np);
+    st = testable ? measure(&needed, &inner, nf, np, &plain)
+                  : sf_sb_complete_workspace_size(&needed, nf, np, &plain);
+    if (st != SUBSFM_OK) return st;
+    st = sf_workspace_check(workspace, workspace_size, needed);
+    if (st != SUBSFM_OK) return st;
+    subsfm_sb_report_init(&rep);
+    st = sf_sb_solve_complete(R, T, Z, &rep, x, nf, np, R_init, &plain, workspace, workspace_size);
+    if (st < 0 && !(testable && outlier_failure(st, x, nf, np, workspace, workspace_size))) return st;
+    if (testable && (st < 0 || answer_suspect(x, nf, np, R, T, Z, workspace, workspace_size))) {
+        subsfm_sb_report rr;
+        subsfm_status sr;
+        int keep_default = 0;
+        subsfm_sb_report_init(&rr);
+        sr = solve_tracks(R, T, Z, inliers, &rr, x, NULL, nf, np, &confirm, workspace, workspace_size,
+                          &keep_default);
+        if (!keep_default && (usable(sr) || sr == SUBSFM_ROTATION_ONLY)) { /* R, T, Z written */
+            sf_sb_write_report(report, &rr);
+            return sr;
+        }
+    }
+    /* no suspect, or the robust stage failed or rejected no track (R, T, Z
+     * untouched): the default answer */
+    if (st < 0) return st;
+    if (inliers != NULL) memset(inliers, 1, (size_t)np);
+    sf_sb_write_report(report, &rep);
+    return st;
+}
+
+subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z, unsigned char *inliers,
+                                      subsfm_sb_report *report, const double *x,
+                                      const unsigned char *visible, int nf, int np,
+                                      const double *R_init, const subsfm_sb_options *opts,
+                                      void *workspace, size_t workspace_size)
+{
+    subsfm_sb_options o;
+    subsfm_status st;
+    if (R == NULL || T == NULL || Z == NULL || x == NULL) return SUBSFM_ERR_NULL_POINTER;
+    st = sf_sb_adopt_options(&o, opts);
+    if (st != SUBSFM_OK) return st;
+    if (report != NULL && (st = sf_sb_check_report_size(report)) != SUBSFM_OK) return st;
+    if (o.robust < SUBSFM_SB_ROBUST_OFF || o.robust > SUBSFM_SB_ROBUST_AUTO) return SUBSFM_ERR_BAD_OPTION;
+    if (o.robust == SUBSFM_SB_ROBUST_AUTO && visible == NULL) /* subsfm_sb_solve's answer, tested */
+        return sf_sbt_solve_auto(R, T, Z, inliers, report, x, nf, np, R_init, &o, workspace, workspace_size);
+    if (o.robust == SUBSFM_SB_ROBUST_AUTO && !sf_sb_pipeline_applies_to(&o, np))
+        o.robust = SUBSFM_SB_ROBUST_OFF; /* the test needs the default solve's refined answer */
+    (void)R_init; /* the subsets and the complete tracks are solved from their own rotations */
+    {
+        int keep_default = 0; /* only SB_ROBUST_CONFIRM sets it */
+        return solve_tracks(R, T, Z, inliers, report, x, visible, nf, np, &o, workspace, workspace_size,
+                            &keep_default);
+    }
 }

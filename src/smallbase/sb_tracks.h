@@ -24,6 +24,10 @@
 #define SB_SUBSET_ITERATIONS 30
 /* Inlier solves of step 3 at most. */
 #define SB_ROBUST_MAX_SOLVES 4
+/* Internal robust mode (never an option value): the auto mode's test fired
+ * on the default answer; the robust stage, whose answer is kept only when it
+ * rejects a track. */
+#define SB_ROBUST_CONFIRM 3
 /* Default and largest robust_hypotheses. */
 #define SB_ROBUST_HYPOTHESES 200
 #define SB_ROBUST_HYPOTHESES_MAX 10000
@@ -55,6 +59,8 @@ typedef struct sb_tracks {
     int *pick;                    /* [np] a subset / a compaction order */
     unsigned char *counted;       /* [np] 1 = seen in frame 0 and another frame */
     unsigned char *inl;           /* [np] current inliers */
+    int *prefix;                  /* [np] an outlier track's consistent frames 1..prefix[p]
+                                     kept in the refinement (0: none) */
     void *inner;                  /* the plain solve's or the refinement's workspace */
     size_t inner_bytes;
     int ncomplete;
@@ -75,9 +81,38 @@ SF_INTERNAL void sf_sbt_track_fit(sb_tracks *t, const double *R, const double *T
  * `among`: the tracks the noise is estimated from (NULL: every counted one). */
 SF_INTERNAL int sf_sbt_classify(sb_tracks *t, const unsigned char *among, double *sigma);
 
+/* ss[p]: the misfit of track p with inverse depth zeta[p] under the cameras
+ * R, T (public layouts, model (1)): the whitened sum of squared image
+ * residuals over its observed moving frames (visible NULL: all); HUGE_VAL
+ * behind a camera that observes it. */
+SF_INTERNAL void sf_sbt_misfits(double *ss, const double *x, const unsigned char *visible, int nf, int np,
+                                const double *R, const double *T, const double *zeta);
+
+/* The outlier test of the auto mode (sb_robust.c): 1 when the largest of the
+ * per-track sums of squared residuals ss[np] is too large for the noise of
+ * the others. frames[p]: observed moving frames of track p (0: not counted),
+ * NULL for nf - 1 each; scratch: np + nf doubles. */
+SF_INTERNAL int sf_sbt_outliers_suspected(const double *ss, const int *frames, int np, int nf,
+                                          double *scratch);
+
+/* A jumping track (a tracker that latched onto another corner at frame j) is
+ * good in frames 0..j-1: for every counted outlier track, prefix[p] = the
+ * largest `last` whose frames 1..last (at least 2 observed) pass the inlier
+ * rule at sigma on their own triangulation (zeta[p] set to it), else 0. */
+SF_INTERNAL void sf_sbt_salvage_prefixes(sb_tracks *t, const double *R, const double *T, double sigma);
+
 /* Robust stage (steps 1-3): inl and the cameras Rs, Ts of the last inlier
  * solve, *rep of it, *hypotheses the subset solves made. */
 SF_INTERNAL subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses,
                                         double *sigma);
+
+/* subsfm_sb_solve and subsfm_sb_solve_visible (visible = NULL) with robust =
+ * SUBSFM_SB_ROBUST_AUTO (sb_tracks.c): the default solve (sf_sb_solve_complete),
+ * the outlier test on its answer, the robust stage when the test finds a
+ * suspect track. o adopted (not yet checked); inliers may be NULL. */
+SF_INTERNAL subsfm_status sf_sbt_solve_auto(double *R, double *T, double *Z, unsigned char *inliers,
+                                            subsfm_sb_report *report, const double *x, int nf, int np,
+                                            const double *R_init, const subsfm_sb_options *o,
+                                            void *workspace, size_t workspace_size);
 
 #endif

@@ -1,6 +1,7 @@
-/* test_smallbase_tracks.c - subsfm_sb_solve_visible and the robust mode of
+/* test_smallbase_tracks.c - subsfm_sb_solve_visible and the robust modes of
  * subsfm_sb_solve (issue 13): noise-free recovery with outlier tracks and with
- * tracks that leave the view, the inlier mask, determinism, every status. */
+ * tracks that leave the view, the inlier mask, determinism, every status; the
+ * default call (robust = AUTO): outliers found, clean windows' bits unchanged. */
 #include "testutil.h"
 #include "sb_scene_util.h"
 #ifndef SUBSFM_ASAN
@@ -208,12 +209,10 @@ START_TEST(statuses)
     int p, i;
     make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.5, 16);
     subsfm_sb_options_init(&o);
-    ck_assert_int_eq(o.robust, 0);
+    ck_assert_int_eq(o.robust, SUBSFM_SB_ROBUST_AUTO);
     ck_assert_int_eq(o.robust_hypotheses, 200);
     ck_assert_int_eq(subsfm_sb_visible_workspace_size(NULL, NF, NP, &o), SUBSFM_ERR_NULL_POINTER);
     ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, 7, &o), SUBSFM_ERR_BAD_SIZE);
-    o.robust = 2;
-    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
     o.robust = 1;
     o.robust_hypotheses = 0;
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
@@ -315,6 +314,189 @@ START_TEST(no_allocation_and_the_buffer_edges_untouched)
 }
 END_TEST
 
+/* ---- The default call (robust = SUBSFM_SB_ROBUST_AUTO) -------------------------------- */
+
+typedef struct defaulted {
+    double R[NF * 9], T[NF * 3], Z[NP];
+    unsigned char inl[NP];
+    subsfm_sb_report rep;
+    int status;
+} defaulted;
+
+/* subsfm_sb_solve with the options as initialised, robust set to `robust`;
+ * the mask from subsfm_sb_solve_visible (visible = NULL) with the same options,
+ * whose R, T, Z must be the same bits. */
+static void solve_default(defaulted *r, const double *x, int robust)
+{
+    subsfm_sb_options o;
+    double R[NF * 9], T[NF * 3], Z[NP];
+    size_t bytes = 0, vbytes = 0;
+    tu_buffer b;
+    subsfm_sb_options_init(&o);
+    o.robust = robust;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&vbytes, NF, NP, &o), SUBSFM_OK);
+    if (vbytes < bytes) vbytes = bytes;
+    b = tu_alloc(vbytes, 0);
+    subsfm_sb_report_init(&r->rep);
+    r->status = subsfm_sb_solve(r->R, r->T, r->Z, &r->rep, x, NF, NP, NULL, &o, b.ptr, bytes);
+    if (robust == SUBSFM_SB_ROBUST_AUTO && r->status >= 0) {
+        ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, r->inl, NULL, x, NULL, NF, NP, NULL, &o, b.ptr, vbytes),
+                         r->status);
+        ck_assert(memcmp(R, r->R, sizeof R) == 0 && memcmp(T, r->T, sizeof T) == 0 &&
+                  memcmp(Z, r->Z, sizeof Z) == 0);
+    }
+    tu_free(&b);
+}
+
+START_TEST(default_call_finds_the_outlier_tracks_noise_free)
+{
+    static const int bad[4] = {3, 8, 11, 17}; /* 20% of the tracks */
+    scene s;
+    defaulted r;
+    unsigned char keep[NP];
+    tracked t;
+    int p, k;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 21);
+    memset(keep, 1, sizeof keep);
+    for (k = 0; k < 4; ++k) {
+        jump(&s, bad[k], 2 + k, -7.0 - 9 * k, 4.0);
+        keep[bad[k]] = 0;
+    }
+    solve_default(&r, s.x, SUBSFM_SB_ROBUST_AUTO);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    ck_assert(r.rep.stages & SUBSFM_SB_STAGE_OUTLIERS);
+    ck_assert_int_eq(r.rep.inliers, NP - 4);
+    ck_assert_int_ge(r.rep.hypotheses, 3);
+    for (p = 0; p < NP; ++p) ck_assert_msg(r.inl[p] == keep[p], "track %d", p);
+    memcpy(t.R, r.R, sizeof t.R);
+    memcpy(t.T, r.T, sizeof t.T);
+    memcpy(t.Z, r.Z, sizeof t.Z);
+    ck_assert_msg(truth_gap(&t, &s, keep) < 1e-8, "gap %g", truth_gap(&t, &s, keep));
+}
+END_TEST
+
+/* Mean rotation and translation errors (degrees) of a default answer. */
+static void motion_errors(double e[2], const defaulted *r, const scene *s)
+{
+    ck_assert_int_eq(subsfm_rotation_error_mean(&e[0], s->R, r->R, NF), SUBSFM_OK);
+    ck_assert_int_eq(subsfm_translation_error(&e[1], s->T, r->T, NF), SUBSFM_OK);
+}
+
+/* The issue-13 criterion at 1 px through the default call: 4 of 20 tracks
+ * (20%) jump 5-50 px from a frame on; over 20 scenes the mean errors within
+ * 1.2x the clean scenes' default answers, >= 95% of the outliers marked at
+ * <= 1% false alarms. */
+START_TEST(default_call_with_20_percent_outliers_at_1px)
+{
+    double clean[2] = {0.0, 0.0}, dirty[2] = {0.0, 0.0};
+    uint64_t g = 99;
+    int k, found = 0, false_alarms = 0, q;
+    for (k = 0; k < 20; ++k) {
+        scene s;
+        defaulted a, b;
+        double e[2];
+        int bad[4];
+        make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 400 + k);
+        solve_default(&a, s.x, SUBSFM_SB_ROBUST_AUTO);
+        ck_assert_int_eq(a.status, SUBSFM_OK);
+        motion_errors(e, &a, &s);
+        clean[0] += e[0];
+        clean[1] += e[1];
+        for (q = 0; q < 4; ++q) {
+            double ang, mag;
+            g = g * 6364136223846793005ull + 1442695040888963407ull;
+            ang = 6.283185307179586 * (double)(g >> 11) / 9007199254740992.0;
+            g = g * 6364136223846793005ull + 1442695040888963407ull;
+            mag = 5.0 + 45.0 * (double)(g >> 11) / 9007199254740992.0;
+            bad[q] = (5 * q + k) % NP;
+            jump(&s, bad[q], 1 + (k + 2 * q) % (NF - 1), mag * cos(ang), mag * sin(ang));
+        }
+        solve_default(&b, s.x, SUBSFM_SB_ROBUST_AUTO);
+        ck_assert_int_eq(b.status, SUBSFM_OK);
+        motion_errors(e, &b, &s);
+        dirty[0] += e[0];
+        dirty[1] += e[1];
+        for (q = 0; q < NP; ++q) {
+            int outlier = q == bad[0] || q == bad[1] || q == bad[2] || q == bad[3];
+            found += outlier && !b.inl[q];
+            false_alarms += !outlier && !b.inl[q];
+        }
+    }
+    ck_assert_msg(dirty[0] <= 1.2 * clean[0] && dirty[1] <= 1.2 * clean[1], "R %g vs %g, T %g vs %g",
+                  dirty[0] / 20, clean[0] / 20, dirty[1] / 20, clean[1] / 20);
+    ck_assert_msg(found >= 76, "found %d of 80", found);          /* 95% */
+    ck_assert_msg(false_alarms <= 3, "false alarms %d of 320", false_alarms); /* 1% */
+}
+END_TEST
+
+/* Clean windows: the test does not fire and the default answer is the same
+ * bits as with the test off (robust = OFF), report included. */
+START_TEST(clean_default_is_the_answer_without_the_test)
+{
+    int k;
+    for (k = 0; k < 6; ++k) {
+        scene s;
+        defaulted a, b;
+        make_scene(&s, k % 3 == 2 ? SUBSFM_MOTION_PLANAR : SUBSFM_MOTION_GENERAL, 0.1, 0.2, k < 3 ? 1.0 : 0.0,
+                   500 + k);
+        solve_default(&a, s.x, SUBSFM_SB_ROBUST_AUTO);
+        solve_default(&b, s.x, SUBSFM_SB_ROBUST_OFF);
+        ck_assert_int_eq(a.status, SUBSFM_OK);
+        ck_assert_int_eq(a.status, b.status);
+        ck_assert(!(a.rep.stages & SUBSFM_SB_STAGE_OUTLIERS));
+        ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0 &&
+                  memcmp(a.Z, b.Z, sizeof a.Z) == 0 && memcmp(&a.rep, &b.rep, sizeof a.rep) == 0);
+        ck_assert_int_eq(a.rep.hypotheses, 0);
+        {
+            int p;
+            for (p = 0; p < NP; ++p) ck_assert_int_eq(a.inl[p], 1);
+        }
+    }
+}
+END_TEST
+
+START_TEST(robust_option_values)
+{
+    static const int bad[3] = {-1, 3, 1000};
+    scene s;
+    subsfm_sb_options o;
+    double R[NF * 9], T[NF * 3], Z[NP];
+    unsigned char inl[NP];
+    size_t bytes = 0, plain = 0, vis = 0;
+    tu_buffer w;
+    int k;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 23);
+    subsfm_sb_options_init(&o);
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&vis, NF, NP, &o), SUBSFM_OK);
+    w = tu_alloc(vis, 0);
+    for (k = 0; k < 3; ++k) {
+        o.robust = bad[k];
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+        ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+        ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, s.x, NF, NP, NULL, &o, w.ptr, vis), SUBSFM_ERR_BAD_OPTION);
+        ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, NULL, s.x, NULL, NF, NP, NULL, &o, w.ptr, vis),
+                         SUBSFM_ERR_BAD_OPTION);
+    }
+    /* the auto mode needs the robust stage's workspace; off, the plain solve's */
+    o.robust = SUBSFM_SB_ROBUST_OFF;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&plain, NF, NP, &o), SUBSFM_OK);
+    o.robust = SUBSFM_SB_ROBUST_AUTO;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    ck_assert_uint_eq(bytes, vis);
+    ck_assert_uint_gt(bytes, plain);
+    ck_assert_uint_le(bytes, SUBSFM_SB_WORKSPACE_MAX(NF, NP));
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, s.x, NF, NP, NULL, &o, w.ptr, bytes - 1),
+                     SUBSFM_ERR_WORKSPACE_TOO_SMALL);
+    o.select = 0; /* the paper's path: no refined answer to test, AUTO is OFF */
+    ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    o.robust = SUBSFM_SB_ROBUST_OFF;
+    ck_assert_int_eq(subsfm_sb_workspace_size(&plain, NF, NP, &o), SUBSFM_OK);
+    ck_assert_uint_eq(bytes, plain);
+    tu_free(&w);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("smallbase_tracks");
@@ -328,6 +510,10 @@ int main(void)
     tcase_add_test(tc, statuses);
     tcase_add_test(tc, workspace_bound_holds);
     tcase_add_test(tc, no_allocation_and_the_buffer_edges_untouched);
+    tcase_add_test(tc, default_call_finds_the_outlier_tracks_noise_free);
+    tcase_add_test(tc, default_call_with_20_percent_outliers_at_1px);
+    tcase_add_test(tc, clean_default_is_the_answer_without_the_test);
+    tcase_add_test(tc, robust_option_values);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
 }

@@ -21,7 +21,9 @@ def test_three_frames_are_planar_not_linear(first):
     x, Rg, Tg = window(first, first + 2)
     paper = subsfm.small_baseline(x, select=False)
     assert paper.motion == "linear"      # what the paper's path said (0.023-0.064 deg)
-    r = subsfm.small_baseline(x)
+    # the pipeline's candidates without the outlier stage (robust="auto" fires on these
+    # real windows: bench/bench_sb_tracks.py --real, docs/smallbase.md issue 13)
+    r = subsfm.small_baseline(x, robust=False)
     assert r.status == 0 and r.motion == "planar"
     assert r.runner_up is not None and r.criterion_margin > 0
     assert r.stages & subsfm.lib.SUBSFM_SB_STAGE_REFINE

@@ -14,6 +14,13 @@ def _scene(seed=21, noise=0.0):
 def test_plain_solve_keeps_every_track():
     r = subsfm.small_baseline(_scene().x)
     assert r.inliers.dtype == bool and r.inliers.all() and r.hypotheses == 0
+    assert not r.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS
+    off = subsfm.small_baseline(_scene(noise=1.0).x, robust=False)
+    auto = subsfm.small_baseline(_scene(noise=1.0).x)  # clean: the test does not fire, same bits
+    assert numpy.array_equal(off.R, auto.R) and numpy.array_equal(off.T, auto.T)
+    assert numpy.array_equal(off.Z, auto.Z)
+    with pytest.raises(ValueError):
+        subsfm.small_baseline(_scene().x, robust="sometimes")
 
 
 def test_robust_marks_the_jumping_tracks():
@@ -29,8 +36,10 @@ def test_robust_marks_the_jumping_tracks():
     assert subsfm.translation_error(s.T, r.T) < 1.5 * subsfm.translation_error(s.T, clean.T)
     # the plain solve cannot explain the jumps: with the noise level given, its best
     # answer (the wide-baseline start's, issue 11) is qualified, never OK
-    plain = subsfm.small_baseline(x, noise_sigma=1.0 / F)
+    plain = subsfm.small_baseline(x, noise_sigma=1.0 / F, robust=False)
     assert plain.misfit and plain.status == 2 and plain.data_noise_level == 1.0 / F
+    d = subsfm.small_baseline(x, seed=4)  # the default call: its test fires, the robust stage runs
+    assert d.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS and not d.inliers[bad].any()
     again = subsfm.small_baseline(x, robust=True, seed=4)
     assert numpy.array_equal(again.T, r.T) and numpy.array_equal(again.inliers, r.inliers)
 

@@ -78,9 +78,9 @@ runner_up             the motion type with the second-best criterion (None if no
 criterion_margin      the runner-up's criterion minus the chosen's (noise-variance units)
 cost_before, cost_after  sum of squared residuals (normalised, every frame) of the chosen
                       model's start and of the answer
-inliers               (np,) bool: the tracks the answer rests on (robust=True or visible=:
-                      outlier tracks and tracks not counted are False; all True otherwise)
-hypotheses            consensus subset solves made (robust=True), else 0
+inliers               (np,) bool: the tracks the answer rests on (outlier tracks found by
+                      the robust stage and tracks not counted are False; all True otherwise)
+hypotheses            consensus subset solves made by the robust stage, else 0
 data_noise_level      the noise level the answer is judged against: noise_sigma, 0 when
                       not given (then misfit is False)
 misfit                True when residual > SUBSFM_SB_OK_RESIDUAL_FACTOR x data_noise_level:
@@ -95,7 +95,7 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
                    multiple_b_count: int = 3, multiple_b_alpha_deg: float = 37.0,
                    refine: bool = False, refine_options: Optional[dict] = None,
                    planar_restarts: int = 6, select: bool = True,
-                   refine_iterations: int = 20, robust: bool = False, robust_hypotheses: int = 200,
+                   refine_iterations: int = 20, robust="auto", robust_hypotheses: int = 200,
                    visible: Optional[ArrayLike] = None) -> SmallBaselineResult:
     """Small-baseline SfM of x (nf, np, 2) normalised image coordinates, frame 0
     the reference (subsfm_sb_solve in include/subsfm.h documents every step).
@@ -121,9 +121,12 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     the model chosen by its re-projection fit (subsfm_sb_solve); False: the paper's
     detection. refine_iterations: the default solve's refinement steps (0: the bare
     algebraic answers).
-    robust=True: find gross outlier tracks (a consensus over subsets of 8 tracks,
-    at most robust_hypotheses solves, seeded by seed), solve on the inliers and
-    refine with the Huber loss; result.inliers marks the tracks kept.
+    robust="auto" (default): the default solve, then a test of its per-track
+    residuals; only when a track fails it, the robust stage: find gross outlier
+    tracks (a consensus over subsets of 8 tracks, at most robust_hypotheses
+    solves, seeded by seed), solve on the inliers and refine with the Huber loss
+    (result.stages has SUBSFM_SB_STAGE_OUTLIERS, 64); result.inliers marks the
+    tracks kept. robust=True: the robust stage on every window; False: no test.
     visible (nf, np) bool or 0/1: the observed entries (frame 0 must see every
     track; a track counts when it is seen in another frame too): the solve on the
     complete tracks, then the masked refinement over every counted track
@@ -146,7 +149,9 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     _checks.refuse_pixels(xa, "x", "small_baseline")
     _checks.warn_if_transposed(xa, "x", "small_baseline")
     refine = as_bool(refine, "refine")
-    robust = as_bool(robust, "robust")
+    if isinstance(robust, str) and robust != "auto":
+        raise ValueError("robust must be True, False or \"auto\", got %r" % (robust,))
+    robust = lib.SUBSFM_SB_ROBUST_AUTO if isinstance(robust, str) else as_bool(robust, "robust")
     if refine_options is not None and not isinstance(refine_options, dict):
         raise ValueError("small_baseline: refine_options must be a dict of refine() keyword "
                          "arguments, got %r" % (refine_options,))
@@ -170,7 +175,7 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     _set(opts, "planar_restarts", planar_restarts, int)
     set_flag(opts, "select", select)
     _set(opts, "refine_iterations", refine_iterations, int)
-    opts.robust = int(robust)
+    opts.robust = robust
     _set(opts, "robust_hypotheses", robust_hypotheses, int)
     _set(opts, "multiple_b_count", multiple_b_count, int)
     _set(opts, "multiple_b_alpha_deg", multiple_b_alpha_deg, float)
@@ -191,7 +196,8 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     size = ffi.new("size_t *")
     hint = _checks.track_hint(xa, "x", minimum=" (the solvers need nf >= 2, np >= %d; forced "
                               "general or planar motion more frames)" % lib.SUBSFM_SB_MIN_POINTS)
-    tracks = robust or vis is not None
+    masked = robust == 1 or vis is not None
+    tracks = masked or robust == lib.SUBSFM_SB_ROBUST_AUTO  # auto: for the inlier mask
     if tracks:
         check(lib.subsfm_sb_visible_workspace_size(size, nf, np_, opts), "small_baseline", hint)
     else:
@@ -218,7 +224,7 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     if motion_used == "planar":
         normal = numpy.array([rep.normal[i] for i in range(3)])
     residual = float(rep.residual)
-    if refine and motion_used != "rotation" and not tracks:
+    if refine and motion_used != "rotation" and not masked and not rep.stages & lib.SUBSFM_SB_STAGE_OUTLIERS:
         from .refine import _refine_small_baseline
         R, T, Z, normal, residual = _refine_small_baseline(xa, R, T, Z, normal, refine_options)
     return SmallBaselineResult(
