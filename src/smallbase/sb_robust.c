@@ -26,6 +26,9 @@
 /* Consensus: hypotheses at least, and the confidence of one clean subset. */
 #define SB_MIN_HYPOTHESES 3
 #define SB_CONFIDENCE 0.99
+/* Consensus runs at most, and the step between their seeds (2^64 / phi). */
+#define SB_ROBUST_ATTEMPTS 3
+#define SB_SEED_STRIDE 0x9E3779B97F4A7C15ull
 /* The outlier test of the auto mode: the chance that a clean window triggers
  * it (Bonferroni over its tracks), and Gamma(3/2) = sqrt(pi) / 2. */
 #define SB_TRIGGER_FALSE_ALARM 1e-3
@@ -334,13 +337,13 @@ static double locally_optimise(sb_tracks *t, double best)
 
 /* Step 1: the consensus; leaves the best hypothesis in Rb, Tb. Returns the
  * subset solves made; 0 when none succeeded. */
-static int consensus(sb_tracks *t, int *made)
+static int consensus(sb_tracks *t, uint64_t seed, int *made)
 {
     const size_t cam = sizeof(double) * 9 * (size_t)t->nf, tr = sizeof(double) * 3 * (size_t)t->nf;
     double best = HUGE_VAL;
     int h, found = 0;
     sf_rng rng;
-    sf_rng_seed(&rng, t->o->seed);
+    sf_rng_seed(&rng, seed);
     for (h = 0; h < t->o->robust_hypotheses; ++h) {
         double score;
         draw_subset(t, &rng);
@@ -360,12 +363,14 @@ static int consensus(sb_tracks *t, int *made)
     return found;
 }
 
-subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses, double *sigma)
+/* Steps 1-3 from the generator seeded by `seed`. */
+static subsfm_status robust_attempt(sb_tracks *t, uint64_t seed, subsfm_sb_report *rep, int *hypotheses,
+                                    double *sigma)
 {
     const size_t cam = sizeof(double) * 9 * (size_t)t->nf, tr = sizeof(double) * 3 * (size_t)t->nf;
     subsfm_status st, last = SUBSFM_ERR_NO_CONVERGENCE;
     int solves, k, have = 0;
-    if (consensus(t, hypotheses)) {
+    if (consensus(t, seed, hypotheses)) {
         sf_sbt_track_fit(t, t->Rb, t->Tb);
         sf_sbt_classify(t, NULL, sigma);
     } else {
@@ -376,6 +381,8 @@ subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses
         k = complete_inliers(t);
         if (k < SUBSFM_SB_MIN_POINTS) break;
         st = sf_sbt_solve_subset(t, t->pick, k, t->o, rep);
+        if (!usable(st) && !have) /* the paper's path, as the consensus solved them */
+            st = sf_sbt_solve_subset(t, t->pick, k, &t->o_local, rep);
         if (!usable(st)) {
             if (!have) last = st;
             break;
@@ -396,6 +403,23 @@ subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses
     sf_sbt_track_fit(t, t->Rs, t->Ts);
     sf_sbt_classify(t, NULL, sigma);
     return last;
+}
+
+/* A best hypothesis whose inliers cannot be solved (their set still holds a
+ * track that fits no positive depth, 3 of 100 windows at 30% outliers) is
+ * another draw's chance: up to SB_ROBUST_ATTEMPTS consensus runs from seeds
+ * derived from opts->seed (deterministic); *hypotheses counts them all. */
+subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses, double *sigma)
+{
+    subsfm_status st = SUBSFM_ERR_NO_CONVERGENCE;
+    int attempt, made = 0;
+    *hypotheses = 0;
+    for (attempt = 0; attempt < SB_ROBUST_ATTEMPTS; ++attempt) {
+        st = robust_attempt(t, t->o->seed + SB_SEED_STRIDE * (uint64_t)attempt, rep, &made, sigma);
+        *hypotheses += made;
+        if (usable(st)) break;
+    }
+    return st;
 }
 
 /* ---- The outlier test of robust = SUBSFM_SB_ROBUST_AUTO ------------------------------ */

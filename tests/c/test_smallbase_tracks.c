@@ -485,7 +485,10 @@ START_TEST(robust_option_values)
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
     ck_assert_uint_eq(bytes, vis);
     ck_assert_uint_gt(bytes, plain);
-    ck_assert_uint_le(bytes, SUBSFM_SB_WORKSPACE_MAX(NF, NP));
+    {
+        const size_t bound = SUBSFM_SB_WORKSPACE_MAX(NF, NP);
+        ck_assert_uint_le(bytes, bound);
+    }
     ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, s.x, NF, NP, NULL, &o, w.ptr, bytes - 1),
                      SUBSFM_ERR_WORKSPACE_TOO_SMALL);
     o.select = 0; /* the paper's path: no refined answer to test, AUTO is OFF */

@@ -42,7 +42,8 @@ static int check_small_baseline_window(int nf, int np)
     static const int nbs[4] = { 1, 4, 8, 16 };
     const size_t any = SUBSFM_SB_WORKSPACE_MAX(nf, np), nonplanar = SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np);
     const size_t paper = SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), visible = SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np);
-    size_t largest_any = 0, largest_nonplanar = 0, largest_paper = 0, largest_visible = 0, largest_m[4] = { 0, 0, 0, 0 };
+    const size_t plain = SUBSFM_SB_WORKSPACE_MAX_PLAIN(nf, np);
+    size_t largest_plain = 0, largest_any = 0, largest_nonplanar = 0, largest_paper = 0, largest_visible = 0, largest_m[4] = { 0, 0, 0, 0 };
     subsfm_sb_options o;
     int method, motion, i, checked = 0;
     for (method = SUBSFM_SB_METHOD_AUTO; method <= SUBSFM_SB_METHOD_HYBRID; ++method)
@@ -68,10 +69,17 @@ static int check_small_baseline_window(int nf, int np)
                 largest_paper = max_size(largest_paper, q);
             }
             o.select = 1;
+            o.robust = SUBSFM_SB_ROBUST_AUTO; /* the default: the robust stage's workspace where it can run */
+            if (subsfm_sb_workspace_size(&q, nf, np, &o) == SUBSFM_OK) {
+                ck_assert_msg(q <= any, "sb auto method %d motion %d nf %d np %d: query %zu > bound %zu", method,
+                              motion, nf, np, q, any);
+                largest_any = max_size(largest_any, q);
+            }
+            o.robust = 0;
             if (subsfm_sb_workspace_size(&q, nf, np, &o) != SUBSFM_OK) continue;
-            ck_assert_msg(q <= any, "sb method %d motion %d nf %d np %d: query %zu > bound %zu", method, motion,
-                          nf, np, q, any);
-            largest_any = max_size(largest_any, q);
+            ck_assert_msg(q <= plain, "sb method %d motion %d nf %d np %d: query %zu > bound %zu", method, motion,
+                          nf, np, q, plain);
+            largest_plain = max_size(largest_plain, q);
             ++checked;
             if (!planar_possible) {
                 ck_assert_msg(q <= nonplanar, "sb method %d motion %d nf %d np %d: query %zu > non-planar bound "
@@ -91,6 +99,7 @@ static int check_small_baseline_window(int nf, int np)
         }
     if (nf < 3) return checked;
     if (largest_any) check_tight("sb", nf, np, 0, largest_any, any);
+    if (largest_plain) check_tight("sb plain", nf, np, 0, largest_plain, plain);
     if (largest_nonplanar) check_tight("sb non-planar", nf, np, 0, largest_nonplanar, nonplanar);
     if (largest_paper) check_tight("sb paper", nf, np, 0, largest_paper, paper);
     if (largest_visible) check_tight("sb visible", nf, np, 0, largest_visible, visible);
