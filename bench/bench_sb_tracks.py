@@ -132,7 +132,7 @@ def outlier_table(n):
                      "%.2f / %.2f" % (1e3 * t_plain / n, 1e3 * t_dflt / n)])
     return common.markdown_table(
         ["outliers", "clean default R/T/Z (deg)", "clean, inlier tracks only", "corrupted, robust=off",
-         "corrupted, default call", "default / clean (worst)", "robust stage ran", "outliers found",
+         "corrupted, default call", "default / clean (worst)", "robust answer returned", "outliers found",
          "false alarms", "8-sigma trials left out", "ms off / default"], rows)
 
 
@@ -151,7 +151,7 @@ def clean_triggers(n):
                     continue
                 fired += bool(r.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS)
             rows.append([motion, "%d x 8" % np_, n, fired, failed])
-    return common.markdown_table(["motion", "window", "scenes", "robust stage ran", "solve failed"], rows)
+    return common.markdown_table(["motion", "window", "scenes", "robust answer returned", "solve failed"], rows)
 
 
 def missing_table(n):

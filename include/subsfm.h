@@ -727,7 +727,9 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *       each hypothesis triangulates every counted track from its cameras and
  *       is scored by the trimmed sum of the 60% smallest per-track mean squared
  *       residuals; the count stops early once 99% confidence of one clean
- *       subset is reached for the inlier fraction found (at least 3);
+ *       subset is reached for the inlier fraction found (at least 3); when
+ *       the inliers of the best hypothesis cannot be solved (step 3 fails),
+ *       up to 2 more consensus runs from seeds derived from opts->seed;
  *    2. classification: a track is an outlier when its largest residual
  *       distance over its observed frames exceeds sigma sqrt(2 ln(k / 1e-4))
  *       (k its observed moving frames; sigma = the median residual distance
@@ -769,8 +771,8 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  @return the statuses of subsfm_sb_solve() (of the stage-1 solve) and
  *  SUBSFM_ERR_DEGENERATE (fewer than SUBSFM_SB_MIN_POINTS complete tracks).
  *  A failed refinement leaves the stage-1 answer (status unchanged).
- *  Cost: robust_hypotheses solves of 8 tracks plus O(nf np) scoring each,
- *  4 solves of np tracks and one refinement in the worst case (measured:
+ *  Cost: 3 x (robust_hypotheses solves of 8 tracks plus O(nf np) scoring
+ *  each, 4 solves of np tracks) and one refinement in the worst case (measured:
  *  docs/smallbase.md); without robust mode one solve and one refinement. */
 SUBSFM_API subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z,
                                                  unsigned char *inliers, subsfm_sb_report *report,
