@@ -1662,10 +1662,11 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * workspace (the larger: up to SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS the default
  * solve's holds the refinement's), O(nf np). */
 #define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_WS_D(2 * SUBSFM_WS_MN(nf, np)) + SUBSFM_WS_CARVE(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_D(9 * (size_t)(nf)) + 3 * SUBSFM_WS_D(3 * (size_t)(nf)) + 5 * SUBSFM_WS_D(np) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_I(np) + 3 * SUBSFM_WS_CARVE(np) + SUBSFM_WS_CARVE(SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np))))
-/* subsfm_sb_solve() with any options and multiple_b_count <= 3 (the default
- * robust = AUTO needs the visible solve's workspace where the default solve
- * runs; the plain one elsewhere, which the visible bound holds). */
-#define SUBSFM_SB_WORKSPACE_MAX(nf, np) SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np)
+/* subsfm_sb_solve() with robust = AUTO (the default) or OFF, any other
+ * options and multiple_b_count <= 3: AUTO needs the visible solve's workspace
+ * where the default solve runs (np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS),
+ * the plain one elsewhere (robust = ALWAYS: SUBSFM_SB_VISIBLE_WORKSPACE_MAX). */
+#define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) : SUBSFM_SB_WORKSPACE_MAX_PLAIN(nf, np))
 
 /* -- the pieces: one term per sf_arena carve, rounded up as the arena does
  * (docs/workspace.md gives the layout functions term by term) -------------- */
