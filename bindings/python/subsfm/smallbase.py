@@ -185,7 +185,7 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
         for i in range(3):
             opts.known_normal[i] = n[i]
     R_init = ffi.NULL
-    if initial_rotations is not None and (robust or vis is not None):
+    if initial_rotations is not None and (robust == 1 or vis is not None):
         # subsfm_sb_solve_visible() does not use R_init yet: it would be ignored silently
         raise ValueError("small_baseline: initial_rotations is not used with visible= or "
                          "robust=True yet (subsfm_sb_solve_visible starts every solve from its "
