@@ -67,16 +67,20 @@ int sf_sb_pipeline_applies_to(const subsfm_sb_options *o, int np)
     return sf_sb_pipeline_applies(o) && np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS;
 }
 
-static void forced_options(subsfm_sb_options *f, const subsfm_sb_options *o, int motion, int np)
+static void forced_options(subsfm_sb_options *f, const subsfm_sb_options *o, int motion, int nf,
+                           int np)
 {
     *f = *o;
     f->select = 0;
     f->motion = motion;
-    /* the planar start: the dense hybrid method (O(np^3)) only for small
-     * windows; above, the linear-motion algorithm on the two leading singular
-     * vectors (O(np)), since the refinement in the plane follows; and with
-     * 8 points, below what the planar methods accept */
-    if (motion == SUBSFM_MOTION_PLANAR && (np > PIPE_HYBRID_MAX_POINTS || np < 9))
+    /* the planar start: the hybrid method only for 3-frame windows of 9-60
+     * points, where it is the main start of the (then planar) unconstrained
+     * model; else the linear-motion algorithm on the two leading singular
+     * vectors (O(np)), since the refinement in the plane follows (with
+     * nf >= 4 it starts from the best general answer): hybrid cost 21M of the
+     * 64.6M instructions of a 20 x 8 general scene; the same real-window,
+     * stress and confusion tables without it (docs/smallbase.md) */
+    if (motion == SUBSFM_MOTION_PLANAR && (np > PIPE_HYBRID_MAX_POINTS || np < 9 || nf >= 4))
         f->method = SUBSFM_SB_METHOD_LINEAR_MOTION;
 }
 
@@ -98,7 +102,7 @@ static subsfm_status sub_bytes_needed(size_t *bytes, int nf, int np, const subsf
     *bytes = 0;
     for (k = 0; k < 3; ++k) {
         if (!start_allowed(start_motion[k], nf)) continue;
-        forced_options(&f, o, start_motion[k], np);
+        forced_options(&f, o, start_motion[k], nf, np);
         st = sf_sb_paper_workspace_size(&b, nf, np, &f);
         if (st != SUBSFM_OK) return st;
         if (b > *bytes) *bytes = b;
@@ -180,7 +184,7 @@ static subsfm_status run_start(pipe_work *w, subsfm_sb_report *sub_rep, int moti
     subsfm_sb_options f;
     subsfm_status st;
     int p;
-    forced_options(&f, o, motion, np);
+    forced_options(&f, o, motion, nf, np);
     subsfm_sb_report_init(sub_rep);
     st = sf_sb_solve_paper(c->R, c->T, w->Z, sub_rep, x, nf, np, R_init, &f, w->sub, w->sub_bytes);
     c->motion = motion;

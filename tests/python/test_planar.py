@@ -40,8 +40,9 @@ def test_known_normal_and_auto():
     r = small_baseline(sc.x, method="hybrid", known_normal=-2.0 * sc.normal)
     assert max(errors(sc, r)) < 1e-6
     assert abs(abs(r.normal @ sc.normal) - 1.0) < 1e-12
-    r = small_baseline(sc.x)  # auto: planar detected, hybrid
-    assert r.motion == "planar" and r.method == "hybrid"
+    r = small_baseline(sc.x)  # default solve: planar chosen, started (nf >= 4) by linear_motion
+    assert r.motion == "planar" and r.method == "linear_motion"
+    assert small_baseline(sc.x, motion="planar").method == "hybrid"  # forced: method AUTO is hybrid
     assert max(errors(sc, r)) < 1e-6
 
 
