@@ -152,7 +152,7 @@ subsfm_status sf_sb_check_sizes(int nf, int np, const subsfm_sb_options *o)
      * stay below INT_MAX. These are limits of the API (SUBSFM_ERR_BAD_SIZE);
      * SUBSFM_ERR_SIZE_OVERFLOW is for byte counts that do not fit in size_t. */
     if (np > SUBSFM_SB_MAX_POINTS || nf > SUBSFM_SB_MAX_FRAMES) return SUBSFM_ERR_BAD_SIZE;
-    if (2 * (size_t)np * (size_t)nf > (size_t)INT_MAX) return SUBSFM_ERR_BAD_SIZE;
+    if (np > INT_MAX / 2 / nf) return SUBSFM_ERR_BAD_SIZE; /* 2 np nf > INT_MAX, without a product that wraps a 32-bit size_t */
     return SUBSFM_OK;
 }
 
