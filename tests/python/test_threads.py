@@ -10,6 +10,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import pytest
 
 import subsfm
 
@@ -61,10 +62,25 @@ def test_heartbeats_run_inside_a_solve():
 
 
 def test_the_heartbeat_sees_a_call_that_holds_the_gil():
-    # control: ctypes.PyDLL calls C without releasing the GIL; 0.1 s of usleep
+    # control: ctypes.PyDLL calls C without releasing the GIL; 0.1 s of usleep.
+    # The window judged is the middle third of the last 0.1 s of each call. After
+    # the C call returns, Python may hand the GIL to the heartbeat before the
+    # caller reads the clock; a gap delta between the C part's end and that
+    # reading moves the window out of the C part once delta > 0.1 / 3. A call
+    # that took at most 0.13 s has delta < 0.03 s: only such calls decide (a
+    # loaded machine makes some calls longer; they are measured again).
     libc = ctypes.PyDLL(None)
-    inside, durations = _heartbeats_inside(lambda: libc.usleep(100000), 3, c_seconds=0.1)
-    assert sum(inside) == 0, (inside, durations)
+    decisive, seen = [], []
+    for _ in range(30):
+        inside, durations = _heartbeats_inside(lambda: libc.usleep(100000), 1, c_seconds=0.1)
+        seen.append((inside[0], durations[0]))
+        if durations[0] <= 0.13:
+            decisive.append(inside[0])
+        if len(decisive) == 3:
+            break
+    if not decisive:
+        pytest.skip("every control call took over 0.13 s (machine overloaded): %s" % seen)
+    assert sum(decisive) == 0, seen
 
 
 def test_thread_pool_results_equal_serial_and_overlap():
