@@ -90,6 +90,7 @@ START_TEST(workspace_rules)
     tu_buffer ws;
     subsfm_sb_options_init(&o);
     make_scene(&s, SUBSFM_MOTION_GENERAL, 0.2, 0.3, 0.0, 7);
+    o.robust = SUBSFM_SB_ROBUST_OFF; /* the default call's robust stage adds O(nf np) (test_smallbase_tracks.c) */
     ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
     ck_assert_uint_le(bytes, 131072);   /* the default solve: candidates and refinement */
     o.select = 0;
