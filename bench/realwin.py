@@ -98,6 +98,7 @@ def peer_solver(fn):
 
 SOLVERS = [("subsfm default", subsfm_solver()),
            ("subsfm default + refine=True", subsfm_solver(refine=True)),
+           ("subsfm robust off", subsfm_solver(robust=False)),
            ("PoseLib per pair", peer_solver(peers.poselib_relative_poses)),
            ("OpenCV per pair", peer_solver(peers.opencv_relative_poses))]
 
