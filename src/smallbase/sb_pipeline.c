@@ -512,6 +512,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     /* 4. the answer, 5. the report */
     subsfm_sb_report_init(&rep);
     rep.motion = ch.motion;
+    rep.inliers = np;   /* a plain solve rests on every track (header) */
     rep.noise_level = sqrt(ch.s2);
     rep.stages = stages;
     rep.runner_up_motion = ch.runner_up;

@@ -77,6 +77,7 @@ START_TEST(noise_free_windows_exact_with_their_type)
             ck_assert_msg(a.rot_deg < 1e-8 && a.tr_deg < 1e-6, "nf %d motion %d: %g %g deg", nf,
                           motion, a.rot_deg, a.tr_deg);
             ck_assert(a.rep.stages & SUBSFM_SB_STAGE_REFINE);
+            ck_assert_int_eq(a.rep.inliers, 20); /* every track: a plain solve (was 0) */
             ck_assert(a.rep.stages & SUBSFM_SB_STAGE_LINEAR);
             ck_assert(!(a.rep.stages & SUBSFM_SB_STAGE_GENERAL) == (nf < 4));
             ck_assert(a.rep.criterion_margin > 0.0 && a.rep.runner_up_motion != a.rep.motion);
