@@ -461,7 +461,9 @@ typedef struct subsfm_sb_report {
     double singular_values[3];   /* s1 >= s2 >= s3 of H D W (of H D with whiten = 0), normalised
                                     image units, at the last iteration (0 past nf - 1) */
     double residual;             /* RMS distance (normalised units) between x_p^i and the
-                                    projection of the solution under (1), frames 1..nf-1 */
+                                    projection of the solution under (1), frames 1..nf-1;
+                                    an answer of the robust stage (inliers < np): over the
+                                    inlier tracks' observed entries */
     double normal[3];            /* planar: unit plane normal of the camera centres, its
                                     largest-magnitude component positive; else 0 */
     double noise_level;          /* sigma_hat used by detection (normalised units): noise_sigma,

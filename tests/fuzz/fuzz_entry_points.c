@@ -72,6 +72,11 @@ static void sb_accuracy_contract(const subsfm_sb_report *rep, const double *R, c
 {
     const double r = sb_residual(R, T, Z, x, nf, np);
     if (rep->motion == SUBSFM_MOTION_ROTATION) return;
+    /* an answer of the robust stage (inliers < np) reports the RMS over its
+     * inlier tracks (header, subsfm_sb_report.residual), which needs the mask
+     * subsfm_sb_solve does not return: the all-track comparison is for answers
+     * that rest on every track */
+    if (rep->inliers < np) return;
     if (!(fabs(r - rep->residual) <= 1e-6 * rep->residual + 1e-12))
         fail("sb_solve: report->residual is not the residual of the returned R, T, Z", SUBSFM_OK);
     if (rep->noise_level > 0.0 && !(r <= SUBSFM_SB_OK_RESIDUAL_FACTOR * rep->noise_level))
