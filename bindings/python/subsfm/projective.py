@@ -105,17 +105,8 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     m, n = u.shape[0], u.shape[1]
     _checks.refuse_missing_markers(u, "u", "projective")
     refine = as_bool(refine, "refine")
-    if refine_options is not None and not isinstance(refine_options, dict):
-        raise ValueError("projective: refine_options must be a dict of refine_projective() "
-                         "keyword arguments, got %r" % (refine_options,))
-    opts = ffi.new("subsfm_proj_options *")
-    lib.subsfm_proj_options_init(opts)
-    set_option(opts, "max_iterations", max_iterations, int)
-    set_option(opts, "tolerance", tolerance, float)
-    opts.depths = _depths_code(as_bool(kinetic, "kinetic"), depths)
-    set_flag(opts, "dual", dual)
-    if acceleration is not None:
-        set_option(opts, "acceleration", acceleration, int)
+    opts = _batch_options(refine_options, max_iterations, tolerance, kinetic, depths, dual,
+                          acceleration)
     mask = None
     if as_bool(robust, "robust"):
         opts.robust = 1
@@ -145,13 +136,8 @@ def projective(u: ArrayLike, max_iterations: int = 200, tolerance: float = 1e-10
     return result
 
 
-def _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options,
-                        dual, kinetic, acceleration, robust):
-    from .refine import _visibility
-    u = as_array(u, ("m", "n", 2), "u")
-    m, n = u.shape[0], u.shape[1]
-    vis8 = _visibility(visible, m, n)   # the library checks the rules (hints: _checks)
-    refine = as_bool(refine, "refine")
+def _batch_options(refine_options, max_iterations, tolerance, kinetic, depths, dual, acceleration):
+    """subsfm_proj_options from the keywords both batch entry points share."""
     if refine_options is not None and not isinstance(refine_options, dict):
         raise ValueError("projective: refine_options must be a dict of refine_projective() "
                          "keyword arguments, got %r" % (refine_options,))
@@ -163,6 +149,18 @@ def _projective_visible(u, visible, max_iterations, tolerance, depths, refine, r
     set_flag(opts, "dual", dual)
     if acceleration is not None:
         set_option(opts, "acceleration", acceleration, int)
+    return opts
+
+
+def _projective_visible(u, visible, max_iterations, tolerance, depths, refine, refine_options,
+                        dual, kinetic, acceleration, robust):
+    from .refine import _visibility
+    u = as_array(u, ("m", "n", 2), "u")
+    m, n = u.shape[0], u.shape[1]
+    vis8 = _visibility(visible, m, n)   # the library checks the rules (hints: _checks)
+    refine = as_bool(refine, "refine")
+    opts = _batch_options(refine_options, max_iterations, tolerance, kinetic, depths, dual,
+                          acceleration)
     if as_bool(robust, "robust"):
         # subsfm_proj_solve_visible() has no robust mode (it would ignore the flag)
         raise ValueError("projective: robust=True does not take a visibility mask yet; pass "
