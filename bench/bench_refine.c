@@ -24,13 +24,16 @@ static double cpu_now(void) { return clock_s(CLOCK_THREAD_CPUTIME_ID); }
 
 typedef struct problem {
     const char *name;
-    int projective, planar, converged_start; /* start: ground truth, or sb_solve's answer */
+    /* start: 0 the ground truth, 1 sb_solve's answer, 2 the refinement's own optimum
+     * (sb_solve's answer refined, its points X passed back: a converged start) */
+    int projective, planar, converged_start;
     int np, nf, reps;
 } problem;
 
 static const problem PROBLEMS[] = {
     { "cal20x8", 0, 0, 0, 20, 8, 200 },
     { "cal20x8conv", 0, 0, 1, 20, 8, 200 },
+    { "cal20x8opt", 0, 0, 2, 20, 8, 200 },
     { "planar20x8", 0, 1, 0, 20, 8, 200 },
     { "cal100x8", 0, 0, 0, 100, 8, 50 },
     { "cal1000x8", 0, 0, 0, 1000, 8, 9 },
@@ -82,7 +85,8 @@ static measured calibrated(const problem *p, int reps)
     double *x = malloc(sizeof(double) * 2 * nf * np), *R = malloc(sizeof(double) * 9 * nf),
            *T = malloc(sizeof(double) * 3 * nf), *Z = malloc(sizeof(double) * np),
            *Ro = malloc(sizeof(double) * 9 * nf), *To = malloc(sizeof(double) * 3 * nf),
-           *Zo = malloc(sizeof(double) * np), *t = malloc(sizeof(double) * reps), n[3];
+           *Zo = malloc(sizeof(double) * np), *t = malloc(sizeof(double) * reps), n[3],
+           *X = NULL;
     measured m;
     void *ws;
     int k;
@@ -100,9 +104,18 @@ static measured calibrated(const problem *p, int reps)
     subsfm_refine_workspace_size(&ws_size, nf, np, &ro);
     ws = aligned(ws_size);
     subsfm_refine_report_init(&rep);
+    if (p->converged_start == 2) {
+        /* the optimum: R, T, X of one refinement (through the _visible entry point,
+         * which the instruction counts of bench_refine_compare.sh leave out) */
+        X = malloc(sizeof(double) * 3 * np);
+        subsfm_refine_solve_visible(Ro, To, Zo, X, NULL, &rep, NULL, x, NULL, R, T, Z, NULL, NULL, nf,
+                                    np, &ro, ws, ws_size);
+        memcpy(R, Ro, sizeof(double) * 9 * nf);
+        memcpy(T, To, sizeof(double) * 3 * nf);
+    }
     for (k = 0; k < reps; ++k) {
         double t0 = cpu_now();
-        m.status = subsfm_refine_solve(Ro, To, Zo, NULL, NULL, &rep, NULL, x, R, T, Z, NULL,
+        m.status = subsfm_refine_solve(Ro, To, Zo, NULL, NULL, &rep, NULL, x, R, T, X ? NULL : Z, X,
                                        p->planar ? n : NULL, nf, np, &ro, ws, ws_size);
         t[k] = cpu_now() - t0;
     }
@@ -111,7 +124,7 @@ static measured calibrated(const problem *p, int reps)
     m.rms_px = 250.0 * sqrt(rep.final_cost / (nf * np));
     m.final_cost = rep.final_cost;
     m.mb = ws_size / 1048576.0;
-    free(x); free(R); free(T); free(Z); free(Ro); free(To); free(Zo); free(t); free(ws);
+    free(x); free(R); free(T); free(Z); free(Ro); free(To); free(Zo); free(t); free(ws); free(X);
     return m;
 }
 
@@ -230,7 +243,9 @@ int main(int argc, char **argv)
         measured m = run(p, reps);
         printf("| %s %s | %d x %d | %d | %d | %.3f | %.1f | %.3f | %.2f |\n",
                p->projective ? "projective" : p->planar ? "calibrated planar" : "calibrated general",
-               p->converged_start ? "(from the sb solve)" : "(from the GT)", p->np, p->nf, m.status,
+               p->converged_start == 2   ? "(from its own optimum)"
+               : p->converged_start == 1 ? "(from the sb solve)"
+                                         : "(from the GT)", p->np, p->nf, m.status,
                m.iterations, m.median_ms, 1e3 * m.median_ms / (m.iterations > 0 ? m.iterations : 1),
                m.rms_px, m.mb);
     }

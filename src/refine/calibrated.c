@@ -196,8 +196,9 @@ static void observation_jacobian(double *Jc, double *Jp, const calib_ctx *c, con
     const double iz = 1.0 / Y[2], xn = Y[0] * iz, yn = Y[1] * iz;
     int a, b;
     projection_times(Jp, s + c->oR + 9 * (size_t)i, xn, yn, iz); /* P R */
-    for (a = 0; a < 2 * nnz; ++a) Jc[a] = 0.0;
-    if (i == 0) return; /* frame 0 is fixed */
+    if (i == 0 || c->planar) /* frame 0 is fixed; the planar padding slot stays 0 */
+        for (a = 0; a < 2 * nnz; ++a) Jc[a] = 0.0;
+    if (i == 0) return;
     /* dr/dw = -P [Y]_x */
     Jc[0] = -xn * yn;
     Jc[1] = 1.0 + xn * xn;
@@ -221,12 +222,11 @@ static void observation_jacobian(double *Jc, double *Jp, const calib_ctx *c, con
     }
 }
 
-static subsfm_status calib_linearize(void *ctx, const double *s, double *r, double *Jc, double *Jp)
+static subsfm_status calib_linearize(void *ctx, const double *s, double *Jc, double *Jp)
 {
     calib_ctx *c = (calib_ctx *)ctx;
     const sf_lm_obs *ob = c->obs;
     int p;
-    if (calib_residuals(ctx, s, r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     if (c->planar) planar_products(c, s);
     for (p = 0; p < c->np; ++p) {
         size_t k;
@@ -455,8 +455,8 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, calib_sli
     pb->residuals = calib_residuals;
     pb->linearize = calib_linearize;
     pb->retract = calib_retract;
-    /* every start point in front of every camera that observes it */
-    if (calib_residuals(c, s, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
+    /* every start point in front of every camera that observes it: sf_lm_run's
+     * first residuals (SUBSFM_ERR_POINT_AT_INFINITY) */
     return SUBSFM_OK;
 }
 
@@ -577,10 +577,9 @@ subsfm_status sf_refine_calibrated_probe(double *r, double *J, int *n_unknowns, 
         calib_retract(&c, w.state_b, w.state_a, delta, delta + pb.nc);
         for (j = 0; j < pb.state_len; ++j) w.state_a[j] = w.state_b[j];
     }
-    if (J == NULL) {
-        if (calib_residuals(&c, w.state_a, w.r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
-    } else {
-        st = calib_linearize(&c, w.state_a, w.r, w.Jc, w.Jp);
+    if (calib_residuals(&c, w.state_a, w.r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
+    if (J != NULL) {
+        st = calib_linearize(&c, w.state_a, w.Jc, w.Jp);
         if (st != SUBSFM_OK) return st;
         for (i = 0; i < 2 * nf * np * nu; ++i) J[i] = 0.0;
     }

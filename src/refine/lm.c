@@ -244,7 +244,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
         double cost_new, pred, size;
         if (relinearize) {
             double wss;
-            st = pb->linearize(pb->ctx, x, w->r, w->Jc, w->Jp);
+            st = pb->linearize(pb->ctx, x, w->Jc, w->Jp); /* w->r: the residuals at x */
             if (st != SUBSFM_OK) return st;
             wss = sf_lm_normal_equations(pb, loss, w);
             relinearize = 0;
@@ -272,6 +272,9 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             double decrease = cost - cost_new, *tmp = x;
             x = xn;
             xn = tmp;
+            tmp = w->r;            /* the residuals at the new x, for its linearisation */
+            w->r = w->r_new;
+            w->r_new = tmp;
             mu *= fmax(1.0 / 3.0, 1.0 - t * t * t);
             nu = 2.0;
             relinearize = 1;

@@ -171,13 +171,12 @@ static void observation_jacobian(double *Jc, double *Jp, const double *P, const 
     Jc[NNZ_P] = Jc[NNZ_SLOTS + NNZ_P] = 0.0; /* the padding slot */
 }
 
-subsfm_status sf_proj_linearize(void *ctx, const double *s, double *r, double *Jc, double *Jp)
+subsfm_status sf_proj_linearize(void *ctx, const double *s, double *Jc, double *Jp)
 {
     sf_proj_ctx *c = (sf_proj_ctx *)ctx;
     const sf_lm_obs *ob = c->obs;
     subsfm_status st;
     int j;
-    if (proj_residuals(ctx, s, r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     st = update_bases(c, s);
     if (st != SUBSFM_OK) return st;
     for (j = 0; j < c->n; ++j) {

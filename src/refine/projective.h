@@ -48,7 +48,7 @@ SF_INTERNAL subsfm_status sf_proj_setup(sf_proj_ctx *c, sf_lm_problem *pb, sf_pr
                                         sf_lm_work *w, const double *u,
                                         const unsigned char *visible, const double *P,
                                         const double *X, int m, int n);
-SF_INTERNAL subsfm_status sf_proj_linearize(void *ctx, const double *s, double *r, double *Jc,
+SF_INTERNAL subsfm_status sf_proj_linearize(void *ctx, const double *s, double *Jc,
                                             double *Jp);
 SF_INTERNAL double sf_proj_retract(void *ctx, double *out, const double *in, const double *dc,
                                    const double *dp);

@@ -43,10 +43,11 @@ typedef struct sf_lm_problem {
     /* r[n_obs][2] at state; 0, or nonzero when the state is not admissible
      * (a point behind a camera or at infinity). */
     int (*residuals)(void *ctx, const double *state, double *r);
-    /* r, Jc[n_obs][2][nnz] (columns as cam_index of the camera), Jp[n_obs][2][3]
-     * at state; may update ctx (local bases) for the next retract. */
-    subsfm_status (*linearize)(void *ctx, const double *state, double *r, double *Jc,
-                               double *Jp);
+    /* Jc[n_obs][2][nnz] (columns as cam_index of the camera), Jp[n_obs][2][3]
+     * at a state that residuals() found admissible (the engine keeps the
+     * residuals it evaluated there: one pass over the observations less);
+     * may update ctx (local bases) for the next retract. */
+    subsfm_status (*linearize)(void *ctx, const double *state, double *Jc, double *Jp);
     /* out = in (+) step (camera part dc[nc], point part dp[np][3]) about the
      * last linearised state; returns a dimensionless size of the step (the
      * largest relative change of a parameter block). */
