@@ -492,6 +492,12 @@ typedef struct subsfm_sb_report {
                                     data_noise_level: the best answer found does not fit the
                                     data to their noise; the status is then
                                     SUBSFM_NOT_CONVERGED (outputs hold that answer), never OK */
+    /* appended in 0.1.x (issue 11: the answer's model beside the detected type) */
+    int answer_motion;           /* the model R, T were fitted under (subsfm_motion). The
+                                    default solve: `motion` is the type the criterion detects,
+                                    the answer the unconstrained re-projection optimum (GENERAL;
+                                    PLANAR at nf = 3, where it is the unconstrained model), or
+                                    ROTATION; the other paths: equal to motion */
 } subsfm_sb_report;
 
 /* Stages of the default solve (subsfm_sb_report.stages). */

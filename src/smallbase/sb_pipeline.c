@@ -7,9 +7,11 @@
  *      constraints (the general model; for nf = 3 it is the planar one), the
  *      planar starts and the best general answer refined in the plane, the
  *      linear and rotation-only models fitted by alternation (sb_select_fit.c);
- *   3. selection: the model with the smallest GRIC (sb_select_criterion.c),
- *      the noise variance estimated from the fits;
- *   4. the answer: that model's best fit (its re-projection optimum);
+ *   3. selection: the motion type with the smallest GRIC
+ *      (sb_select_criterion.c), the noise variance estimated from the fits;
+ *   4. the answer: rotation only when detected, else the unconstrained
+ *      re-projection optimum (the translation model of least F; the minimax
+ *      answer, sb_select_criterion.c);
  *   5. the report: the residual, the chosen type with its margin over the
  *      runner-up, the stages that ran, the cost before and after.
  * The forced sub-solves go through sf_sb_solve_paper (select = 0; no recursion) and
@@ -32,7 +34,6 @@
  * band on arm64 (FMA rounding: general chosen); at 1e-16 it is -1.8e-15.
  * 1e-16 is sigma 1e-8 in normalised units, 1e-5 px at f = 1000 px. */
 #define PIPE_S2_FLOOR 1e-16
-#define PIPE_GRIC_TIE 1e-3       /* GRIC differences this small are ties (rounding) */
 #define PIPE_HYBRID_MAX_POINTS 60 /* planar start by HYBRID up to this many points */
 #define PIPE_UNEXPLAINED_SHARE 0.05 /* misfit: this share of the tracks (and 3) beyond the noise's 0.999 quantile */
 #define PIPE_SCOUT_STEPS 4        /* refinement steps of every start before the best goes on */
@@ -283,51 +284,24 @@ static void model_fits(const sf_sb_candidate *const best[SF_SB_MODELS], double f
         fits[m] = best[m] != NULL && best[m]->status >= 0 ? best[m]->cost : INFINITY;
 }
 
-typedef struct pipe_choice {
-    int motion, runner_up;
-    double margin, s2;
-} pipe_choice;
-
-/* Stage 3: GRIC of every fitted model; the smallest wins. */
-static void select_model(pipe_choice *ch, pipe_work *w, const sf_sb_candidate *const best[SF_SB_MODELS],
+/* Stage 3: GRIC of every fitted model detects rotation only; among the
+ * translation models the answer is the one of least expected error
+ * (sf_sb_choose_model, sb_select_criterion.c). */
+static void select_model(sf_sb_choice *ch, pipe_work *w, const sf_sb_candidate *const best[SF_SB_MODELS],
                          const double *x, int nf, int np, double noise_sigma)
 {
-    double fits[SF_SB_MODELS], g[SF_SB_MODELS], first = INFINITY, second = INFINITY;
+    double fits[SF_SB_MODELS], g[SF_SB_MODELS];
     int m;
     model_fits(best, fits);
     ch->s2 = noise_sigma > 0.0 ? noise_sigma * noise_sigma : sf_sb_noise_variance(fits, nf, np);
     if (!(ch->s2 > PIPE_S2_FLOOR)) ch->s2 = PIPE_S2_FLOOR;
-    ch->motion = ch->runner_up = 0;
-    for (m = SUBSFM_MOTION_GENERAL; m < SF_SB_MODELS; ++m) {
+    for (m = 0; m < SF_SB_MODELS; ++m) {
         g[m] = INFINITY;
-        if (!isfinite(fits[m])) continue;
+        if (m < SUBSFM_MOTION_GENERAL || !isfinite(fits[m])) continue;
         sf_sb_track_costs(w->e, x, nf, np, best[m]->R, best[m]->T, best[m]->X);
         g[m] = sf_sb_gric(w->e, nf, np, m, ch->s2);
-        if (g[m] < first) {
-            second = first; ch->runner_up = ch->motion;
-            first = g[m]; ch->motion = m;
-        } else if (g[m] < second) {
-            second = g[m]; ch->runner_up = m;
-        }
     }
-    /* a constrained model displaces a richer fitted one only when it wins by
-     * more than the price of one motion parameter, log(r np): within that the
-     * data cannot tell them apart, and the richer model's optimum is the
-     * unbiased answer (nested order: rotation < linear < planar < general).
-     * A win by exactly that price (noise-free data that both models fit, e.g.
-     * planar against general at nf = 4: one parameter apart) is a tie that
-     * rounding would decide; PIPE_GRIC_TIE gives it to the simpler model. */
-    for (m = ch->motion - 1; m >= SUBSFM_MOTION_GENERAL; --m)
-        if (g[m] - g[ch->motion] < log(2.0 * nf * np) - PIPE_GRIC_TIE && isfinite(g[m])) {
-            ch->runner_up = ch->motion;
-            ch->motion = m;
-        }
-    ch->margin = 0.0;
-    for (m = SUBSFM_MOTION_GENERAL; m < SF_SB_MODELS; ++m)
-        if (m != ch->motion && isfinite(g[m]) && (ch->margin == 0.0 || g[m] - g[ch->motion] < ch->margin)) {
-            ch->margin = g[m] - g[ch->motion];
-            ch->runner_up = m;
-        }
+    sf_sb_choose_model(ch, g, fits, nf, np);
 }
 
 /* The noise level an answer is judged against: the caller's noise_sigma, 0
@@ -375,7 +349,7 @@ static int misfits(const sf_sb_candidate *c, double level, int nf, int np)
  * simplest model wins the criterion by its structure count alone: rotation
  * only is then no finding. The answer is the translation model of lowest F
  * instead, reported as a misfit. */
-static void best_fitting_translation(pipe_choice *ch, const sf_sb_candidate *const best[SF_SB_MODELS])
+static void best_fitting_translation(sf_sb_choice *ch, const sf_sb_candidate *const best[SF_SB_MODELS])
 {
     double lowest = INFINITY;
     int m, pick = 0;
@@ -386,7 +360,7 @@ static void best_fitting_translation(pipe_choice *ch, const sf_sb_candidate *con
         }
     if (pick == 0) return;
     ch->runner_up = ch->motion;
-    ch->motion = pick;
+    ch->motion = ch->answer = pick;
     ch->margin = 0.0;   /* the criterion does not support it */
 }
 
@@ -445,7 +419,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     subsfm_sb_report sub_rep[3], rep;
     const sf_sb_candidate *best[SF_SB_MODELS] = { NULL, NULL, NULL, NULL, NULL };
     const sf_sb_candidate *chosen, *start;
-    pipe_choice ch;
+    sf_sb_choice ch;
     size_t needed, sub;
     subsfm_status st, first_error = SUBSFM_OK;
     int k, stages = 0, iterations = o->refine_iterations, rotation_seen = 0;
@@ -507,11 +481,12 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     level = data_noise_level(o);
     if (ch.motion == SUBSFM_MOTION_ROTATION && misfits(best[ch.motion], level, nf, np))
         best_fitting_translation(&ch, best);   /* rotation only does not fit either */
-    chosen = best[ch.motion];
+    chosen = best[ch.answer];
 
     /* 4. the answer, 5. the report */
     subsfm_sb_report_init(&rep);
     rep.motion = ch.motion;
+    rep.answer_motion = ch.answer;
     rep.inliers = np;   /* a plain solve rests on every track (header) */
     rep.noise_level = sqrt(ch.s2);
     rep.stages = stages;
@@ -532,7 +507,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     if (st != SUBSFM_OK) return st;
     st = write_answer(R, T, Z, chosen, nf, np);
     if (st != SUBSFM_OK) return st;
-    k = ch.motion == SUBSFM_MOTION_GENERAL ? 0 : ch.motion == SUBSFM_MOTION_PLANAR ? 1 : 2;
+    k = ch.answer == SUBSFM_MOTION_GENERAL ? 0 : ch.answer == SUBSFM_MOTION_PLANAR ? 1 : 2;
     start = &w.c[k];
     rep.method = chosen->method;
     if (start->status >= 0) {   /* the model's own small-baseline start */
@@ -544,7 +519,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     }
     rep.cost_before = start->status >= 0 ? start->cost : chosen->cost;
     rep.converged = chosen->converged;
-    if (ch.motion == SUBSFM_MOTION_PLANAR) plane_normal(rep.normal, chosen, nf);
+    if (ch.motion == SUBSFM_MOTION_PLANAR) plane_normal(rep.normal, best[SUBSFM_MOTION_PLANAR], nf);
     {
         int p;
         for (p = 0; p < np; ++p) w.Z[p] = 1.0 / Z[p];

@@ -59,6 +59,23 @@ SF_INTERNAL double sf_sb_noise_variance(const double fits[SF_SB_MODELS], int nf,
  * + log(r np) k, r = 2 nf the dimension of one track, d and k as above. */
 SF_INTERNAL double sf_sb_gric(const double *e, int nf, int np, int motion, double s2);
 
+/* The selection's outcome: the detected model (GRIC), the model of the
+ * answer, the runner-up by GRIC and its margin (in units of s2), the noise
+ * variance used. */
+typedef struct sf_sb_choice {
+    int motion, answer, runner_up;
+    double margin, s2;
+} sf_sb_choice;
+
+/* Chooses from the fitted models' GRIC g[m] and costs fits[m] (+inf where
+ * none; m a subsfm_motion; s2 in ch->s2): ch->motion the model GRIC detects
+ * (sf_sb_gric, a simpler model displacing a richer one only by more than
+ * log(r np)); ch->answer ROTATION when that is detected, else the
+ * translation model of least F: the unconstrained optimum (docs/smallbase.md,
+ * "The answer: the unconstrained optimum"). ch->motion = 0 when no model fitted. */
+SF_INTERNAL void sf_sb_choose_model(sf_sb_choice *ch, const double g[SF_SB_MODELS],
+                                    const double fits[SF_SB_MODELS], int nf, int np);
+
 /* ---- Fits under a model (sb_select_fit.c) ------------------------------------- */
 
 /* Lowers F of a candidate under the models that the calibrated refinement

@@ -14,9 +14,31 @@
  * model: log(r) per structure parameter and log(r np) per motion parameter
  * (the BIC weights of parameters estimated from r resp. r np numbers). The
  * residual term is capped at 2 (r - d) per track so that a few bad tracks
- * cannot decide. */
+ * cannot decide.
+ *
+ * GRIC is a detector: its log(r np) per motion parameter makes it consistent
+ * (the true model's probability -> 1). The answer returned is another
+ * question: a restriction with q fewer parameters lowers the answer's
+ * variance by q s2 (fitted tracks, locally linear least squares) and adds its
+ * bias b^2, the truth's distance from the model; Mallows' Cp (the weak
+ * mean-square-error criterion of T. Toro-Vizcarrondo and T. D. Wallace, JASA
+ * 63, 1968) estimates b^2 by F_c - F_g - q s2 and keeps the restriction when
+ * (F_c - F_g) / s2 <= 2 q. But that estimate's spread, sqrt(2 q) s2, is as
+ * large as the effect it weighs, and a restricted (or pre-test) estimator's
+ * risk grows without bound in b while the unconstrained one's is constant:
+ * the unconstrained optimum is the minimax answer, and the one that does not
+ * lean on motion being exactly planar or linear, which real motion never is.
+ * Measured (docs/smallbase.md): Cp's answers on the 56 real windows were 48 at
+ * the optimum, and each of its 8 constrained answers not at the optimum was
+ * further from the provided cameras in translation than the unconstrained
+ * optimum (its 6 at the optimum were closer by up to 15%). So the answer is
+ * the unconstrained optimum (nf = 3: the planar model), the reported type is
+ * GRIC's, and rotation only (a different answer: no translation, no depths)
+ * is decided by GRIC. */
 #include "smallbase/sb_select.h"
 #include <math.h>
+
+#define CRIT_TIE 1e-3   /* criterion differences this small are ties (rounding) */
 
 int sf_sb_motion_parameters(int motion, int nf)
 {
@@ -79,4 +101,53 @@ double sf_sb_gric(const double *e, int nf, int np, int motion, double s2)
         sum += t < cap ? t : cap;
     }
     return sum + log(r) * d * np + log(r * np) * sf_sb_motion_parameters(motion, nf);
+}
+
+/* The model GRIC detects: the smallest g, then a constrained model displaces
+ * a richer fitted one only when it wins by more than the price of one motion
+ * parameter, log(r np) (nested order rotation < linear < planar < general): a
+ * win by exactly that price (noise-free data both fit) is a tie that rounding
+ * would decide; CRIT_TIE gives it to the simpler model. */
+static int gric_detected(const double g[SF_SB_MODELS], int nf, int np)
+{
+    double first = INFINITY;
+    int m, motion = 0;
+    for (m = SUBSFM_MOTION_GENERAL; m < SF_SB_MODELS; ++m)
+        if (g[m] < first) {
+            first = g[m];
+            motion = m;
+        }
+    for (m = motion - 1; m >= SUBSFM_MOTION_GENERAL; --m)
+        if (isfinite(g[m]) && g[m] - g[motion] < log(2.0 * nf * np) - CRIT_TIE) motion = m;
+    return motion;
+}
+
+/* The runner-up of `motion` by criterion c over models lo..hi and its margin. */
+static void runner_up(sf_sb_choice *ch, const double c[SF_SB_MODELS], int lo, int hi)
+{
+    int m;
+    ch->margin = 0.0;
+    ch->runner_up = 0;
+    for (m = lo; m <= hi; ++m)
+        if (m != ch->motion && isfinite(c[m]) &&
+            (ch->runner_up == 0 || c[m] - c[ch->motion] < ch->margin)) {
+            ch->margin = c[m] - c[ch->motion];
+            ch->runner_up = m;
+        }
+}
+
+void sf_sb_choose_model(sf_sb_choice *ch, const double g[SF_SB_MODELS],
+                        const double fits[SF_SB_MODELS], int nf, int np)
+{
+    int m;
+    ch->motion = gric_detected(g, nf, np);
+    runner_up(ch, g, SUBSFM_MOTION_GENERAL, SUBSFM_MOTION_ROTATION);
+    ch->answer = ch->motion;
+    if (ch->motion == SUBSFM_MOTION_ROTATION || ch->motion == 0) return;
+    /* the answer: the translation model of least F, i.e. the unconstrained
+     * optimum (a constrained fit below it means the unconstrained search
+     * ended in a worse basin); at a tie (within rounding: noise-free data
+     * that both fit) the detected model */
+    for (m = SUBSFM_MOTION_GENERAL; m < SUBSFM_MOTION_ROTATION; ++m)
+        if (isfinite(fits[m]) && fits[m] < fits[ch->answer] - CRIT_TIE * ch->s2) ch->answer = m;
 }

@@ -17,20 +17,26 @@
 
 /* The published layouts of subsfm_sb_report: 0.1.0 (ends with noise_level),
  * far_points appended, the default solve's fields appended, inliers and
- * hypotheses appended, data_noise_level and misfit appended (the current one). */
-static const size_t sb_report_layouts[5] = { SF_SB_REPORT_FIRST_SIZE, offsetof(subsfm_sb_report, stages),
+ * hypotheses appended, data_noise_level and misfit appended, answer_motion appended (the current
+ * one). The layout before answer_motion ends at its offset where doubles align
+ * to 4 (i386); where they align to 8 (x86-64) answer_motion took the tail
+ * padding after misfit and the size did not change. */
+static const size_t sb_report_layouts[6] = { SF_SB_REPORT_FIRST_SIZE, offsetof(subsfm_sb_report, stages),
                                              offsetof(subsfm_sb_report, inliers),
                                              offsetof(subsfm_sb_report, data_noise_level),
+                                             offsetof(subsfm_sb_report, answer_motion),
                                              sizeof(subsfm_sb_report) };
 
 subsfm_status sf_sb_check_report_size(const subsfm_sb_report *rep)
 {
-    return sf_struct_check_layouts(rep, sb_report_layouts, 5);
+    return sf_struct_check_layouts(rep, sb_report_layouts, 6);
 }
 
 void sf_sb_write_report(subsfm_sb_report *rep, const subsfm_sb_report *full)
 {
-    if (rep != NULL) (void)sf_struct_write_layouts(rep, full, sb_report_layouts, 5);
+    subsfm_sb_report r = *full;
+    if (r.answer_motion == 0) r.answer_motion = r.motion;   /* the paper's paths: one model */
+    if (rep != NULL) (void)sf_struct_write_layouts(rep, &r, sb_report_layouts, 6);
 }
 
 /* Every argument but the data and the workspace, before anything is computed. */

@@ -182,7 +182,7 @@ static subsfm_status refine_kept(sb_tracks *t, const double *R, const double *T,
             t->xs[2 * dst + 1] = v ? t->x[2 * src + 1] : 0.0;
         }
     subsfm_refine_options_init(&ro);
-    ro.planar = rep->motion == SUBSFM_MOTION_PLANAR;
+    ro.planar = rep->answer_motion == SUBSFM_MOTION_PLANAR;
     if (robust) {
         ro.loss = SUBSFM_LOSS_HUBER;
         ro.loss_scale_px = SB_HUBER_SIGMAS * sigma;
@@ -373,7 +373,7 @@ static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char
         Rf = t.Rr;
         Tf = t.Tr;
         Zf = t.Zr;
-        if (rep.motion == SUBSFM_MOTION_PLANAR) memcpy(rep.normal, normal, sizeof normal);
+        if (rep.answer_motion == SUBSFM_MOTION_PLANAR) memcpy(rep.normal, normal, sizeof normal);
     } else {
         Rf = t.Rs;
         Tf = t.Ts;

@@ -356,7 +356,8 @@ START_TEST(struct_sizes_only_published_layouts)
     subsfm_sb_options_init(&o);
     for (size = rep_first + 1; size < sizeof rep; ++size) {
         if (size == offsetof(subsfm_sb_report, stages) || size == offsetof(subsfm_sb_report, inliers) ||
-            size == offsetof(subsfm_sb_report, data_noise_level))
+            size == offsetof(subsfm_sb_report, data_noise_level) ||
+            size == offsetof(subsfm_sb_report, answer_motion))
             continue; /* published middle layouts */
         subsfm_sb_report_init(&rep);
         rep.struct_size = size;

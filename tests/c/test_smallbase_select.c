@@ -94,6 +94,56 @@ START_TEST(noise_free_windows_exact_with_their_type)
 }
 END_TEST
 
+/* The re-projection cost F (frames 0..nf-1) after refining the answer a of
+ * window s without constraints: an unconstrained optimum stays where it is. */
+static double refined_cost(const window *s, const answer *a)
+{
+    subsfm_refine_options ro;
+    subsfm_refine_report rr;
+    double R[8 * 9], T[8 * 3], Z[60];
+    size_t bytes;
+    tu_buffer ws;
+    subsfm_refine_options_init(&ro);
+    ro.max_iterations = 50;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&bytes, s->nf, s->np, &ro), SUBSFM_OK);
+    ws = tu_alloc(bytes, 0);
+    subsfm_refine_report_init(&rr);
+    ck_assert_int_eq(subsfm_refine_solve(R, T, Z, NULL, NULL, &rr, NULL, s->x, a->R, a->T, a->Z, NULL,
+                                         NULL, s->nf, s->np, &ro, ws.ptr, bytes), SUBSFM_OK);
+    tu_free(&ws);
+    return rr.final_cost;
+}
+
+START_TEST(the_answer_is_the_unconstrained_optimum)
+{
+    /* planar and linear scenes at 1 px, 4 and 6 frames: the type reported is
+     * the one GRIC detects, the answer the unconstrained re-projection
+     * optimum (answer_motion GENERAL): refining it without constraints lowers
+     * F by less than 1e-6 of it. The constrained fits returned before for
+     * the detected type were lowered by 2e-5 to 7% (10 of these 12 windows;
+     * the other two, planar at 4 frames, were reported general). */
+    static const int frames[] = { 4, 6 };
+    int f, motion, seed, detected = 0, cases = 0;
+    for (f = 0; f < 2; ++f)
+        for (motion = SUBSFM_MOTION_PLANAR; motion <= SUBSFM_MOTION_LINEAR; ++motion)
+            for (seed = 0; seed < 3; ++seed) {
+                window s;
+                answer a;
+                double F;
+                make_window(&s, frames[f], 30, motion, 0.15, 0.3, 1.0, (uint64_t)(70 + seed));
+                solve_default(&a, &s, NULL);
+                ck_assert_int_eq(a.status, SUBSFM_OK);
+                ck_assert_int_eq(a.rep.answer_motion, SUBSFM_MOTION_GENERAL);
+                F = refined_cost(&s, &a);
+                ck_assert_msg(F >= (1.0 - 1e-6) * a.rep.cost_after, "nf %d motion %d seed %d: %g -> %g",
+                              frames[f], motion, seed, a.rep.cost_after, F);
+                detected += a.rep.motion == motion;
+                ++cases;
+            }
+    ck_assert_msg(detected >= cases - 3, "type detected in %d of %d", detected, cases);
+}
+END_TEST
+
 START_TEST(wide_baselines_solved_by_the_two_view_start)
 {
     /* noise-free windows at tau 0.6-0.95 with rotations up to 20 degrees: every
@@ -331,6 +381,7 @@ int main(void)
     TCase *tc = tcase_create("select");
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, noise_free_windows_exact_with_their_type);
+    tcase_add_test(tc, the_answer_is_the_unconstrained_optimum);
     tcase_add_test(tc, wide_baselines_solved_by_the_two_view_start);
     tcase_add_test(tc, misfit_is_qualified_never_ok);
     tcase_add_test(tc, three_frames_are_not_called_linear);

@@ -40,3 +40,16 @@ def test_longer_windows_near_the_provided_cameras(first, last):
     assert subsfm.rotation_error_mean(Rg, r.R) < 0.05
     assert subsfm.translation_error(Tg, r.T) < 1.0
     assert r.cost_after <= r.cost_before
+
+
+@pytest.mark.parametrize("first,last", [(0, 3), (0, 4)])
+def test_the_answer_is_the_unconstrained_optimum(first, last):
+    # the answer is the unconstrained re-projection optimum whatever type is detected
+    # (corridor 0-4: planar detected; the planar fit was returned before and an
+    # unconstrained refinement from it lowered F by 0.2%): refining it without
+    # constraints leaves F where it is
+    x, Rg, Tg = window(first, last)
+    r = subsfm.small_baseline(x, robust=False)
+    assert r.status == 0 and r.answer_motion == "general"
+    out = subsfm.refine(x, r.R, r.T, Z=r.Z, max_iterations=50)
+    assert out.cost >= (1.0 - 1e-6) * r.cost_after

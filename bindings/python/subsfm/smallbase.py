@@ -42,8 +42,8 @@ class SmallBaselineResult(collections.namedtuple(
         "SmallBaselineResult",
         "R T Z normal motion method singular_values iterations converged residual noise_level "
         "status far_points stages runner_up criterion_margin cost_before cost_after "
-        "inliers hypotheses data_noise_level misfit",
-        defaults=(0, None, 0.0, 0.0, 0.0, None, 0, 0.0, False))):
+        "inliers hypotheses data_noise_level misfit answer_motion",
+        defaults=(0, None, 0.0, 0.0, 0.0, None, 0, 0.0, False, None))):
     __slots__ = ()
 
     def points(self, x: ArrayLike) -> numpy.ndarray:
@@ -84,7 +84,10 @@ hypotheses            consensus subset solves made by the robust stage, else 0
 data_noise_level      the noise level the answer is judged against: noise_sigma, 0 when
                       not given (then misfit is False)
 misfit                True when residual > SUBSFM_SB_OK_RESIDUAL_FACTOR x data_noise_level:
-                      the best answer found does not fit the data (status 2, NOT_CONVERGED)"""
+                      the best answer found does not fit the data (status 2, NOT_CONVERGED)
+answer_motion         the model R, T were fitted under: the default solve returns the
+                      unconstrained optimum ("general"; "planar" for 3 frames) whatever
+                      motion it detects, or "rotation"; other paths: equal to motion"""
 
 
 def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = None,
@@ -224,14 +227,18 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     if motion_used == "planar":
         normal = numpy.array([rep.normal[i] for i in range(3)])
     residual = float(rep.residual)
+    answer_motion = MOTION_NAMES.get(rep.answer_motion, motion_used)
     if refine and motion_used != "rotation" and not masked and not rep.stages & lib.SUBSFM_SB_STAGE_OUTLIERS:
         from .refine import _refine_small_baseline
-        R, T, Z, normal, residual = _refine_small_baseline(xa, R, T, Z, normal, refine_options)
+        R, T, Z, plane, residual = _refine_small_baseline(
+            xa, R, T, Z, normal if answer_motion == "planar" else None, refine_options)
+        if answer_motion == "planar":
+            normal = plane
     return SmallBaselineResult(
         R, T, Z, normal, motion_used, METHOD_NAMES.get(rep.method, "auto"),
         numpy.array([rep.singular_values[i] for i in range(3)]), int(rep.iterations),
         bool(rep.converged), residual, float(rep.noise_level), int(status), int(rep.far_points),
         int(rep.stages), MOTION_NAMES.get(rep.runner_up_motion), float(rep.criterion_margin),
         float(rep.cost_before), float(rep.cost_after), inl[:np_].astype(bool), int(rep.hypotheses),
-        float(rep.data_noise_level), bool(rep.misfit))
+        float(rep.data_noise_level), bool(rep.misfit), answer_motion)
 
