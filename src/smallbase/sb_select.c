@@ -9,8 +9,9 @@
  *                    show (with the planar restarts, solve_with_restarts);
  *   2. REDETECTED    the type the converged singular values show, when it
  *                    differs (or the first guess failed);
- *   3. LINEAR_RECHECK a planar answer re-solved as linear motion, kept when
- *                    its converged s2 is within the noise (method AUTO);
+ *   3. LINEAR_RECHECK a planar answer that misfits (or whose noise level is
+ *                    unknown) re-solved as linear motion, kept when its
+ *                    converged s2 is within the noise (method AUTO);
  *   4. ANY_TYPE      when the detected types failed: every type the frame
  *                    count allows, the smallest residual (method AUTO);
  *      OTHER_TYPE    else, when the answer misfits (residual above SB_MISFIT
@@ -29,7 +30,8 @@
  * the winner they leave in pb->w: it needs no change. Every candidate's
  * solution must be left in pb->w or restored from the saved slot
  * (save_solution), and sigma_hat is the one of the last detection (what the
- * report and the far-point check use). */
+ * report and the far-point check use; a rejected linear re-check restores the
+ * planar answer's). */
 #include "smallbase/sb_driver.h"
 #include <math.h>
 #include <string.h>
@@ -260,18 +262,42 @@ static subsfm_status any_type(sb_problem *pb, sb_candidate *best, subsfm_status 
 /* A planar answer may be linear motion whose first rotations left a second
  * direction in H D W (measured: 2% of linear scenes at tau 0.2-0.3, 1 px):
  * the linear solver's answer (LINEAR_RECHECK) is kept when its converged s2
- * is within the noise; else the planar answer is restored. */
+ * is within the noise; else the planar answer is restored.
+ * The re-check runs only when the planar answer does not fit: with a noise
+ * level known (noise_sigma, or s4.. at nf >= 5) and the planar residual
+ * within SB_MISFIT sigma_hat, s2 above the noise edge says the second
+ * direction is there and the residual that the planar model suffices. H
+ * removes the rotational flow to first order, so the linear solver's
+ * rotations move s2 only at second order: on 1200 planar scenes (20 points,
+ * nf 5 and 8) every re-check of a fitting planar answer was rejected, and on
+ * 7200 linear scenes (nf 3-8, tau 0.1-0.6, 1-2 px) the re-check changed the
+ * answer 11 times, 10 of them after a misfitting planar answer (residual
+ * 8-25 sigma_hat), once at s2 1.001x the edge (both answers fit). On planar
+ * scenes the linear solver does not converge: at 10^4 points it ran 100
+ * iterations (2.8 s, 4x the planar solve) before this test. */
+static int planar_answer_fits(const sb_candidate *best, double sigma)
+{
+    return sigma > 0.0 && best->residual <= SB_MISFIT * sigma;
+}
+
 static void linear_recheck(sb_problem *pb, sb_candidate *best, double *sigma)
 {
     sb_work *w = &pb->w;
     sb_candidate lin;
     int detected;
+    const double planar_sigma = *sigma;
+    if (planar_answer_fits(best, *sigma)) return;
     save_solution(w, pb->nf, pb->n, pb->np, 1);
     run_candidate(pb, &lin, SB_CAND_LINEAR_RECHECK, SUBSFM_MOTION_LINEAR, SUBSFM_SB_METHOD_LINEAR, 0);
     if (lin.status == SUBSFM_OK) lin.status = sf_sb_factor_current(pb, 1);
     detected = lin.status == SUBSFM_OK ? detect_current(pb, sigma) : SUBSFM_MOTION_AUTO;
-    if (detected == SUBSFM_MOTION_LINEAR) *best = lin;
-    else save_solution(w, pb->nf, pb->n, pb->np, 0);
+    if (detected == SUBSFM_MOTION_LINEAR) {
+        *best = lin;
+    } else {
+        /* the planar answer and its noise level (the report's, the far-point check's) */
+        save_solution(w, pb->nf, pb->n, pb->np, 0);
+        *sigma = planar_sigma;
+    }
 }
 
 subsfm_status sf_sb_choose_motion(sb_problem *pb, sb_candidate *best, double *sigma)

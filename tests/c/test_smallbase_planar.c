@@ -318,6 +318,10 @@ START_TEST(auto_uses_hybrid_for_planar_motion)
             ++planar;
             ck_assert_int_eq(r.rep.method, SUBSFM_SB_METHOD_HYBRID);
             ck_assert(max_error(e, &s, &r) < 1e-6);
+            /* the noise level reported is the planar answer's (noise-free: the
+             * 1e-7 s1 floor of sf_sb_noise_level), not that of a linear
+             * re-check it fits without (sb_select.c; that was 2e-5 here) */
+            ck_assert(r.rep.noise_level <= 1.001e-7 * r.rep.singular_values[0]);
         }
     }
     ck_assert_int_ge(planar, 9);
