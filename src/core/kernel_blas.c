@@ -13,7 +13,7 @@ typedef struct strided { const double *x; size_t sr, sc; } strided;
 static double at(strided s, int r, int c) { return s.x[(size_t)r * s.sr + (size_t)c * s.sc]; }
 
 /* C(i, j) := alpha sum_l A(i, l) B(l, j) + beta C(i, j); beta = 0 ignores C. */
-static void store(double *c, double alpha, double sum, double beta)
+static inline void store(double *c, double alpha, double sum, double beta)
 {
     *c = alpha * sum + (beta == 0.0 ? 0.0 : beta * *c);
 }
@@ -26,7 +26,7 @@ static void store(double *c, double alpha, double sum, double beta)
 enum { ALL = 0, LOWER = 1, MIRROR = 2 };
 
 /* C(i, j) and, with MIRROR, C(j, i) from one sum. */
-static void put(double *c, int ldc, int i, int j, double alpha, double sum, double beta, int mode)
+static inline void put(double *c, int ldc, int i, int j, double alpha, double sum, double beta, int mode)
 {
     store(c + (size_t)i + (size_t)j * ldc, alpha, sum, beta);
     if (mode == MIRROR && i != j) store(c + (size_t)j + (size_t)i * ldc, alpha, sum, beta);
@@ -138,4 +138,42 @@ void sf_kernel_syrk_lower(int trans, int n, int k, double alpha, const double *a
     if (n <= 0) return;
     if (trans) product(At, An, n, n, k, alpha, beta, c, ldc, LOWER);
     else product(An, At, n, n, k, alpha, beta, c, ldc, LOWER);
+}
+
+void sf_kernel_dots(double *y, int q, int k, const double *a, size_t lda, const double *t)
+{
+    int j, p;
+    for (j = 0; j + 4 <= q; j += 4) {
+        const double *a0 = a + (size_t)j * lda, *a1 = a0 + lda, *a2 = a1 + lda, *a3 = a2 + lda;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (p = 0; p < k; ++p) {
+            const double tp = t[p];
+            s0 += a0[p] * tp; s1 += a1[p] * tp; s2 += a2[p] * tp; s3 += a3[p] * tp;
+        }
+        y[j] = s0; y[j + 1] = s1; y[j + 2] = s2; y[j + 3] = s3;
+    }
+    for (; j < q; ++j) {
+        const double *aj = a + (size_t)j * lda;
+        double s0 = 0.0;
+        for (p = 0; p < k; ++p) s0 += aj[p] * t[p];
+        y[j] = s0;
+    }
+}
+
+void sf_kernel_add_columns(double *t, int k, int q, const double *a, size_t lda, const double *y)
+{
+    int j, p;
+    for (j = 0; j + 4 <= q; j += 4) {
+        const double *a0 = a + (size_t)j * lda, *a1 = a0 + lda, *a2 = a1 + lda, *a3 = a2 + lda;
+        const double y0 = y[j], y1 = y[j + 1], y2 = y[j + 2], y3 = y[j + 3];
+        for (p = 0; p < k; ++p) {
+            double tp = t[p];
+            tp += a0[p] * y0; tp += a1[p] * y1; tp += a2[p] * y2; tp += a3[p] * y3;
+            t[p] = tp;
+        }
+    }
+    for (; j < q; ++j) {
+        const double *aj = a + (size_t)j * lda, yj = y[j];
+        for (p = 0; p < k; ++p) t[p] += aj[p] * yj;
+    }
 }

@@ -23,6 +23,16 @@ SF_INTERNAL void sf_kernel_gemm(int transa, int transb, int m, int n, int k, dou
 SF_INTERNAL void sf_kernel_syrk_lower(int trans, int n, int k, double alpha, const double *a,
                                       int lda, double beta, double *c, int ldc);
 
+/* y[j] := sum_p a[p + j lda] t[p] over p = 0..k-1 in increasing order, for
+ * j < q: y = A^T t with each entry the bits of sf_dot(column j, t, k), four
+ * columns per pass over t (four independent sums instead of one chain). */
+SF_INTERNAL void sf_kernel_dots(double *y, int q, int k, const double *a, size_t lda, const double *t);
+
+/* t[p] := t[p] + a[p] y[0] + a[p + lda] y[1] + ... for p < k, each term added
+ * in increasing j (the bits of q column updates t += a_j y_j one after
+ * another), four columns per pass over t. */
+SF_INTERNAL void sf_kernel_add_columns(double *t, int k, int q, const double *a, size_t lda, const double *y);
+
 /* Eigenvalues w[n] ascending of the symmetric n x n matrix a (upper triangle
  * read), eigenvectors over a (column j for w[j]) when want_vectors:
  * Householder tridiagonalisation and the implicit QL iteration (EISPACK

@@ -4,6 +4,7 @@
  * the unknowns is formed: O(k (c + e)) memory, O(k (c + e)^2) time. */
 #include "planar.h"
 #include "core/linalg.h"
+#include "core/kernels.h"
 #include <math.h>
 #include <string.h>
 
@@ -110,12 +111,9 @@ static void apply_shifted_inverse(double *out, const double *r, const sf_dlr *s,
         for (p = 0; p < k; ++p) t[p] -= col[p] * a;
     }
     if (q > 0) {
-        for (j = 0; j < q; ++j) y[j] = sf_dot(s->K + (size_t)j * k, t, (size_t)k);
+        sf_kernel_dots(y, q, k, s->K, (size_t)k, t);
         (void)sf_cholesky_solve(q, 1, s->C, q, y, q);
-        for (j = 0; j < q; ++j) {
-            const double *col = s->K + (size_t)j * k, yj = y[j];
-            for (p = 0; p < k; ++p) t[p] += col[p] * yj;
-        }
+        sf_kernel_add_columns(t, k, q, s->K, (size_t)k, y);
     }
     for (j = 0; j < e; ++j)
         out[k + j] = (r[k + j] - sq * sf_dot(s->K + (size_t)(c + j) * k, t, (size_t)k)) / (1.0 + shift);
@@ -141,6 +139,19 @@ static void apply_dense_inverse(double *out, const double *r, const sf_dlr *s, d
     }
 }
 
+/* *xx := x . x and *xy := x . y in one pass (the bits of two sf_dot calls). */
+static void squared_norm_and_dot(double *xx, double *xy, const double *x, const double *y, int n)
+{
+    double a = 0.0, b = 0.0;
+    int i;
+    for (i = 0; i < n; ++i) {
+        a += x[i] * x[i];
+        b += x[i] * y[i];
+    }
+    *xx = a;
+    *xy = b;
+}
+
 typedef void (*dlr_apply)(double *out, const double *r, const sf_dlr *s, double shift);
 
 /* Inverse iteration from the start (or ones) with `apply` = (G + shift)^-1:
@@ -162,9 +173,10 @@ static int inverse_iteration(sf_dlr *s, double shift, dlr_apply apply)
         if (s->dropped)
             for (i = 0; i < s->k; ++i)
                 if (s->d[i] == 0.0) x[i] = 0.0; /* a left-out coordinate (G's row and column are 0) */
-        nrm = sqrt(sf_dot(x, x, (size_t)n));
+        squared_norm_and_dot(&nrm, &sgn, x, prev, n); /* |x|^2 and x . prev */
+        nrm = sqrt(nrm);
         if (!(nrm > 0.0) || !isfinite(nrm)) return 0;
-        sgn = sf_dot(x, prev, (size_t)n) < 0.0 ? -1.0 : 1.0;
+        sgn = sgn < 0.0 ? -1.0 : 1.0;
         for (i = 0; i < n; ++i) {
             double d;
             x[i] /= nrm;

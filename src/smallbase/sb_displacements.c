@@ -95,12 +95,29 @@ subsfm_status sf_sb_annihilator_factor(double *qr, double qtau[3], double *q1, c
 
 void sf_sb_project_rotation_out(double *V, int k, const double *q1, int np)
 {
-    /* one pass for the three dot products, one for the update */
+    /* one pass for the three dot products, one for the update; two columns
+     * at a time (six independent sums, each in the order of one column's) */
     const size_t m = (size_t)2 * np;
     const double *qa = q1, *qb = q1 + m, *qc = q1 + 2 * m;
     int j;
     size_t r;
-    for (j = 0; j < k; ++j) {
+    for (j = 0; j + 2 <= k; j += 2) {
+        double *v = V + (size_t)j * m, *u = v + m;
+        double pa = 0.0, pb = 0.0, pc = 0.0, ua = 0.0, ub = 0.0, uc = 0.0;
+        for (r = 0; r < m; ++r) {
+            pa += qa[r] * v[r];
+            pb += qb[r] * v[r];
+            pc += qc[r] * v[r];
+            ua += qa[r] * u[r];
+            ub += qb[r] * u[r];
+            uc += qc[r] * u[r];
+        }
+        for (r = 0; r < m; ++r) {
+            v[r] -= pa * qa[r] + pb * qb[r] + pc * qc[r];
+            u[r] -= ua * qa[r] + ub * qb[r] + uc * qc[r];
+        }
+    }
+    for (; j < k; ++j) {
         double *v = V + (size_t)j * m;
         double pa = 0.0, pb = 0.0, pc = 0.0;
         for (r = 0; r < m; ++r) {

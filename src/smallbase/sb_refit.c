@@ -75,15 +75,29 @@ double sf_sb_cost(const double *zeta, const double *Tw, const double *A, const d
     double total = 0.0;
     int k, p;
     size_t r;
+    /* per frame: f = Phi(zeta) t_k, its projection off Q1 (the dot products
+     * with Q1 taken while f is formed, in the order of
+     * sf_sb_project_rotation_out: the same bits), the squared residual */
+    const double *qa = q1, *qb = q1 + m, *qc = q1 + 2 * m;
     for (k = 0; k < n; ++k) {
         const double *t = Tw + 3 * k, *ak = A + (size_t)k * m;
+        double pa = 0.0, pb = 0.0, pc = 0.0;
         for (p = 0; p < np; ++p) {
-            scratch[p] = zeta[p] * (t[2] * xs[p] - t[0]);
-            scratch[np + p] = zeta[p] * (t[2] * ys[p] - t[1]);
+            const double f = zeta[p] * (t[2] * xs[p] - t[0]);
+            scratch[p] = f;
+            pa += qa[p] * f;
+            pb += qb[p] * f;
+            pc += qc[p] * f;
         }
-        sf_sb_project_rotation_out(scratch, 1, q1, np);
+        for (p = 0; p < np; ++p) {
+            const double f = zeta[p] * (t[2] * ys[p] - t[1]);
+            scratch[np + p] = f;
+            pa += qa[np + p] * f;
+            pb += qb[np + p] * f;
+            pc += qc[np + p] * f;
+        }
         for (r = 0; r < m; ++r) {
-            double d = ak[r] - scratch[r];
+            double d = ak[r] - (scratch[r] - (pa * qa[r] + pb * qb[r] + pc * qc[r]));
             total += d * d;
         }
     }
