@@ -32,6 +32,7 @@ void sf_anderson_reset(sf_anderson *an)
 {
     an->count = 0;
     an->newest = 0;
+    memset(an->known, 0, sizeof an->known);
 }
 
 void sf_anderson_push(sf_anderson *an, const double *x, const double *gx)
@@ -41,6 +42,9 @@ void sf_anderson_push(sf_anderson *an, const double *x, const double *gx)
     size_t i;
     an->newest = an->count == 0 ? 0 : (an->newest + 1) % slots;
     if (an->count < slots) ++an->count;
+    /* the slot's old pair leaves both differences it took part in */
+    an->known[an->newest] = 0;
+    an->known[(an->newest + 1) % slots] = 0;
     f = an->f + (size_t)an->newest * an->dim;
     g = an->g + (size_t)an->newest * an->dim;
     for (i = 0; i < an->dim; ++i) {
@@ -49,11 +53,16 @@ void sf_anderson_push(sf_anderson *an, const double *x, const double *gx)
     }
 }
 
-/* The pair of age `age` (0: the newest). */
-static size_t slot_of(const sf_anderson *an, int age)
+/* The ring slot of the pair of age `age` (0: the newest), and its offset. */
+static int slot_index(const sf_anderson *an, int age)
 {
     const int slots = an->depth + 1;
-    return (size_t)((an->newest - age + slots) % slots) * an->dim;
+    return (an->newest - age + slots) % slots;
+}
+
+static size_t slot_of(const sf_anderson *an, int age)
+{
+    return (size_t)slot_index(an, age) * an->dim;
 }
 
 const double *sf_anderson_newest_g(const sf_anderson *an)
@@ -100,26 +109,56 @@ static int solve_small(double *gamma, const double *M, const double *rhs, int m)
     return 1;
 }
 
-/* gamma from the normal equations of min |f_k - dF gamma|. */
-static int gamma_normal(double *gamma, const sf_anderson *an, int m)
+/* The inner product of the differences of ages a and b (a >= b): the factors
+ * in this order at every age, so that a kept product has the bits a fresh
+ * one would have. */
+static double difference_dot(const double *const *f, int a, int b, size_t dim)
 {
-    enum { L = SF_ANDERSON_MAX_DEPTH };
-    double M[L * L], rhs[L];
-    const double *fk = an->f + slot_of(an, 0);
+    double s = 0.0;
     size_t i;
-    int a, b;
-    for (a = 0; a < m; ++a) {
-        /* column a: the difference of the pairs of age a + 1 -> a */
-        const double *f1 = an->f + slot_of(an, a), *f0 = an->f + slot_of(an, a + 1);
-        double r = 0.0;
-        for (b = 0; b <= a; ++b) {
-            const double *h1 = an->f + slot_of(an, b), *h0 = an->f + slot_of(an, b + 1);
-            double s = 0.0;
-            for (i = 0; i < an->dim; ++i) s += (f1[i] - f0[i]) * (h1[i] - h0[i]);
-            M[a + L * b] = M[b + L * a] = s;
+    for (i = 0; i < dim; ++i) s += (f[a][i] - f[a + 1][i]) * (f[b][i] - f[b + 1][i]);
+    return s;
+}
+
+/* gamma from the normal equations of min |f_k - dF gamma|. The products of
+ * the differences come from an->M where both are known (every mix uses every
+ * difference held, so a known pair was computed together). After a push only
+ * the newest difference (age 0) is new: its products with every difference
+ * and the right-hand side (f_k is new at every mix) are summed in one pass,
+ * each sum over i in order with the factors as difference_dot has them. */
+static int gamma_normal(double *gamma, sf_anderson *an, int m)
+{
+    enum { L = SF_ANDERSON_MAX_DEPTH, S = SF_ANDERSON_MAX_DEPTH + 1 };
+    double M[L * L], rhs[L], col[L];
+    const double *f[L + 1];
+    int slot[L + 1], only_newest = 1, a, b;
+    size_t i;
+    for (a = 0; a <= m; ++a) {
+        slot[a] = slot_index(an, a);
+        f[a] = an->f + (size_t)slot[a] * an->dim;
+    }
+    for (a = 1; a < m; ++a) only_newest = only_newest && an->known[slot[a]];
+    for (a = 0; a < m; ++a) rhs[a] = col[a] = 0.0;
+    if (only_newest) {
+        for (i = 0; i < an->dim; ++i) {
+            const double d0 = f[0][i] - f[1][i], fk = f[0][i];
+            for (a = 0; a < m; ++a) {
+                const double da = f[a][i] - f[a + 1][i];
+                col[a] += da * d0;
+                rhs[a] += da * fk;
+            }
         }
-        for (i = 0; i < an->dim; ++i) r += (f1[i] - f0[i]) * fk[i];
-        rhs[a] = r;
+        for (a = 0; a < m; ++a) an->M[slot[a] + S * slot[0]] = an->M[slot[0] + S * slot[a]] = col[a];
+    } else {
+        for (a = 0; a < m; ++a) {
+            for (b = 0; b <= a; ++b)
+                an->M[slot[a] + S * slot[b]] = an->M[slot[b] + S * slot[a]] = difference_dot(f, a, b, an->dim);
+            for (i = 0; i < an->dim; ++i) rhs[a] += (f[a][i] - f[a + 1][i]) * f[0][i];
+        }
+    }
+    for (a = 0; a < m; ++a) {
+        for (b = 0; b <= a; ++b) M[a + L * b] = M[b + L * a] = an->M[slot[a] + S * slot[b]];
+        an->known[slot[a]] = 1;
     }
     return solve_small(gamma, M, rhs, m);
 }
@@ -146,19 +185,16 @@ int sf_anderson_mix(double *out, sf_anderson *an)
 {
     const int m = an->count - 1 < an->depth ? an->count - 1 : an->depth;
     double gamma[SF_ANDERSON_MAX_DEPTH];
-    const double *gk;
+    const double *g[SF_ANDERSON_MAX_DEPTH + 1];
     size_t i;
     int a, ok;
     if (m < 1) return 0;
     ok = an->solver == SF_ANDERSON_LSTSQ ? gamma_lstsq(gamma, an, m) : gamma_normal(gamma, an, m);
     if (!ok) return 0;
-    gk = an->g + slot_of(an, 0);
+    for (a = 0; a <= m; ++a) g[a] = an->g + slot_of(an, a);
     for (i = 0; i < an->dim; ++i) {
-        double v = gk[i];
-        for (a = 0; a < m; ++a) {
-            const double *g1 = an->g + slot_of(an, a), *g0 = an->g + slot_of(an, a + 1);
-            v -= gamma[a] * (g1[i] - g0[i]);
-        }
+        double v = g[0][i];
+        for (a = 0; a < m; ++a) v -= gamma[a] * (g[a][i] - g[a + 1][i]);
         out[i] = v;
     }
     return sf_all_finite(out, an->dim);

@@ -77,6 +77,14 @@ typedef struct sf_anderson {
     double *A, *rhs;      /* LSTSQ: dim x depth and dim */
     double *work;         /* LSTSQ: sf_lstsq work */
     size_t lwork;
+    /* NORMAL: the inner products of the differences, kept between mixes.
+     * A difference is named by the ring slot of its newer pair; M[s + L t]
+     * (L = SF_ANDERSON_MAX_DEPTH + 1) holds diff(s) . diff(t) while both
+     * known[s] and known[t] are set (a push clears the two differences its
+     * slot takes part in), so a mix computes only the newest difference's
+     * products: depth + 1 passes over dim instead of depth (depth + 3) / 2. */
+    double M[(SF_ANDERSON_MAX_DEPTH + 1) * (SF_ANDERSON_MAX_DEPTH + 1)];
+    unsigned char known[SF_ANDERSON_MAX_DEPTH + 1];
 } sf_anderson;
 
 /* Carves the history (and the least-squares scratch) from the arena; the
