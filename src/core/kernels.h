@@ -41,6 +41,15 @@ SF_INTERNAL void sf_kernel_add_columns(double *t, int k, int q, const double *a,
 SF_INTERNAL int sf_kernel_sym_eig(int want_vectors, int n, double *a, int lda, double *w,
                                   double *work);
 
+/* The `count` largest eigenvalues w[count] ascending of the symmetric n x n
+ * matrix a (upper triangle read; a is overwritten) and unit eigenvectors of
+ * the nvec largest (nvec <= count) in the last nvec columns of z (ldz >= n;
+ * column j for w[j], the other columns untouched): tridiagonalisation,
+ * bisection, inverse iteration and the reflectors applied to nvec vectors
+ * (kernel_eig.c). work holds 8 n doubles. Returns 0 when a is not finite. */
+SF_INTERNAL int sf_kernel_sym_eig_top(int n, int count, int nvec, double *a, int lda, double *w, double *z,
+                                      int ldz, double *work);
+
 /* Householder QR of the m x n matrix a, m >= n, stored as dgeqrf stores it
  * (R on and above the diagonal, v with v_1 = 1 implied below it, tau[n]). */
 SF_INTERNAL void sf_kernel_qr(int m, int n, double *a, int lda, double *tau);

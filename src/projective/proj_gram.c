@@ -13,6 +13,7 @@
  * (their absolute error is eps |R|^2). */
 #include "projective/proj.h"
 #include "core/linalg.h"
+#include "core/kernels.h"
 #include <limits.h>
 #include <math.h>
 #include <string.h>
@@ -132,9 +133,24 @@ subsfm_status sf_proj_gram_layout(sf_arena *a, sf_proj_gram *g, int n, int c)
     return SUBSFM_OK;
 }
 
-/* The `count` largest eigenpairs of the k x k Gram matrix in g->G. */
+/* Below this order the full tridiagonal QL is cheaper than the partial
+ * solver (its bisection costs about 60 Sturm sweeps per eigenvalue):
+ * measured crossover k = 28 (full / partial 15 / 31 us at k = 15, 99 / 86 at
+ * 30, 539 / 257 at 60). */
+#define GRAM_PARTIAL_MIN_ORDER 32
+
+/* The `count` largest eigenpairs of the k x k Gram matrix in g->G (for
+ * count = 5 only the four leading vectors are used): from k =
+ * GRAM_PARTIAL_MIN_ORDER the library's partial symmetric solver
+ * (core/kernel_eig.c: tridiagonalisation, bisection, inverse iteration; only
+ * those four vectors are formed), below it the full one. */
 static subsfm_status gram_top(int k, int count, const sf_proj_gram *g)
 {
+    if (k >= GRAM_PARTIAL_MIN_ORDER) {
+        if (!sf_kernel_sym_eig_top(k, count, count == 5 ? 4 : 0, g->G, k, g->ev, g->Z, k, g->work))
+            return SUBSFM_ERR_LAPACK;
+        return SUBSFM_OK;
+    }
     return sf_sym_eig_top(k, count, g->G, k, g->ev, g->Z, k, g->isuppz, g->work, g->lwork, g->iwork,
                           g->liwork);
 }

@@ -2,11 +2,13 @@
  * against their definitions: the warm depth update (inverse iteration) and
  * the cold one (secular equation) give the same smallest eigenvector of
  * (38); the Gram-matrix leading subspace equals the SVD's; the centred
- * Cholesky-QR image basis equals Gram-Schmidt's. */
+ * Cholesky-QR image basis equals Gram-Schmidt's; the partial eigen-solver
+ * of the Gram matrix gives the full solver's leading eigenpairs. */
 #include <check.h>
 #include "testutil.h"
 #include "projective/proj.h"
 #include "core/linalg.h"
+#include "core/kernels.h"
 #include <math.h>
 #include <string.h>
 
@@ -198,6 +200,51 @@ START_TEST(cholesky_qr_basis_equals_gram_schmidt)
 }
 END_TEST
 
+/* The five largest eigenvalues and four leading vectors of the partial
+ * solver against the full tridiagonal QL, on a rank-4-plus-noise Gram matrix
+ * (the solver's case) and on one whose four leading eigenvalues are equal
+ * (the inverse iteration must then re-orthogonalise). */
+START_TEST(partial_eigensolver_matches_the_full_one)
+{
+    enum { K = 60, C = 90 };
+    static double W[K * C], G[K * K], F[K * K], Z[K * 5], w[K], ev[5], work[8 * K];
+    int kind, i, j, l, q;
+    uint64_t state = 12345;
+    for (kind = 0; kind < 2; ++kind) {
+        for (i = 0; i < K * C; ++i) {
+            state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+            W[i] = ((double)(state >> 11) / 9007199254740992.0 - 0.5) * 1e-3;
+        }
+        for (q = 0; q < 4; ++q) /* four strong directions: orthogonal, equal norms in kind 1 */
+            for (l = 0; l < C; ++l) W[(q * 7) + K * l] += (kind ? (l % 4 == q ? 1.0 : 0.0) : (1.0 + q) * ((l * (q + 3)) % 5 - 2.0));
+        for (i = 0; i < K; ++i)
+            for (j = 0; j < K; ++j) {
+                double d = 0.0;
+                for (l = 0; l < C; ++l) d += W[i + K * l] * W[j + K * l];
+                G[i + K * j] = F[i + K * j] = d;
+            }
+        ck_assert(sf_kernel_sym_eig(1, K, F, K, w, work));
+        memcpy(W, G, sizeof(double) * K * K); /* keep G: the solver overwrites its input */
+        ck_assert(sf_kernel_sym_eig_top(K, 5, 4, W, K, ev, Z, K, work));
+        for (q = 0; q < 5; ++q) ck_assert_double_eq_tol(ev[q], w[K - 5 + q], 1e-13 * w[K - 1]);
+        for (q = 1; q < 5; ++q) {
+            double r = 0.0;
+            for (i = 0; i < K; ++i) { /* |G z - lambda z| */
+                double d = -ev[q] * Z[i + K * q];
+                for (j = 0; j < K; ++j) d += G[i + K * j] * Z[j + K * q];
+                r += d * d;
+            }
+            ck_assert_double_le(sqrt(r), 1e-12 * w[K - 1]);
+            for (l = 1; l < 5; ++l) {
+                double d = 0.0;
+                for (i = 0; i < K; ++i) d += Z[i + K * q] * Z[i + K * l];
+                ck_assert_double_eq_tol(d, q == l ? 1.0 : 0.0, 1e-12);
+            }
+        }
+    }
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("projective_steps");
@@ -205,6 +252,7 @@ int main(void)
     tcase_add_test(tc, warm_and_cold_depth_updates_agree);
     tcase_add_test(tc, gram_subspace_equals_the_svd);
     tcase_add_test(tc, cholesky_qr_basis_equals_gram_schmidt);
+    tcase_add_test(tc, partial_eigensolver_matches_the_full_one);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
 }
