@@ -10,6 +10,10 @@ the same way, over a grid of starts (k, factorization iterations).
     .venv-bench/bin/python bench/bench_projective_dinosaur.py [default]
 
 `default`: only the library's own chain with default options (no grid).
+`orders`: start orders for the library's chain (factorization, then one masked
+least-squares refinement of every track, 500 iterations): the tracks seen in >= 3
+images factorized, the 2-view tracks triangulated (DLT) with its cameras, with and
+without a refinement of the >= 3-view subset first (least squares or Huber 2 px).
 
 Needs subsfm.refine_projective(..., visible=) (the refine helper's
 subsfm_refine_projective_solve_visible); without it prints what is missing."""
@@ -100,9 +104,52 @@ def library_default():
     return 0
 
 
+def start_order(s, u0, iterations, core_refine):
+    """One start order: the factorization of the tracks seen in >= 3 images
+    (`iterations`), optionally a masked refinement of those tracks alone
+    (core_refine: None, "ls" or "huber", 100 iterations), every other track
+    triangulated (DLT) with those cameras, then the library chain's one
+    least-squares refinement of every track (500 iterations)."""
+    keep = s.seen.sum(0) >= 3
+    vis = s.seen & keep[None, :]
+    t0 = time.process_time()
+    r = subsfm.projective(s.uv[:, keep], visible=vis[:, keep], max_iterations=iterations)
+    P, Xk = r.P, r.X
+    if core_refine is not None:
+        kw = dict(loss="huber", loss_scale_px=2.0) if core_refine == "huber" else {}
+        c = subsfm.refine_projective(u0[:, keep], P, Xk, visible=vis[:, keep], max_iterations=100, **kw)
+        P, Xk = c.P, c.X
+    X = triangulate(P, u0, s.seen)
+    X[:, keep] = Xk
+    start = rms(P, X, u0, s.seen)
+    try:
+        f = subsfm.refine_projective(u0, P, X, visible=s.seen, max_iterations=500)
+        final = rms(f.P, f.X, u0, s.seen)
+    except subsfm.Error as e:
+        final = (np.nan, np.nan)
+        print("  (final refinement: %s)" % e)
+    return start, final, time.process_time() - t0
+
+
+def start_orders():
+    s = datasets.load("dinosaur")
+    u0 = np.where(s.seen[..., None], s.uv, 0.0)
+    print("| factorization iterations | refinement of the >= 3-view tracks first | start RMS / median (px) | "
+          "final RMS / median (px) | CPU (s) |")
+    print("|---|---|---|---|---|")
+    for iterations in (100, 200):
+        for core in (None, "ls", "huber"):
+            st, fi, t = start_order(s, u0, iterations, core)
+            print("| %d | %s | %.3f / %.3f | %.4f / %.4f | %.1f |" % (iterations, core or "none", st[0], st[1], fi[0],
+                                                                    fi[1], t), flush=True)
+    return 0
+
+
 def main():
     if sys.argv[1:] == ["default"]:
         return library_default()
+    if sys.argv[1:] == ["orders"]:
+        return start_orders()
     import inspect
     if "visible" not in inspect.signature(subsfm.refine_projective).parameters:
         print("subsfm.refine_projective(visible=) is not in this build: the masked projective refinement "
