@@ -9,6 +9,7 @@
 #include "projective/proj.h"
 #include "core/linalg.h"
 #include "core/kernels.h"
+#include "core/dlr.h"
 #include <math.h>
 #include <string.h>
 
@@ -245,6 +246,47 @@ START_TEST(partial_eigensolver_matches_the_full_one)
 }
 END_TEST
 
+/* Anderson's kept inner products (core/anderson.c): mixing after the pushes
+ * of a long sequence (the products carried from mix to mix, the ring
+ * wrapping around, two pushes without a mix between them, a reset in the
+ * middle) gives the same bits as a history rebuilt from scratch with the
+ * same pairs before each mix. */
+START_TEST(anderson_kept_products_equal_fresh_ones)
+{
+    enum { D = 37, STEPS = 19, DEPTH = 5 };
+    static double x[STEPS][D], gx[STEPS][D], out_kept[D], out_fresh[D];
+    static unsigned char ws_kept[1 << 14], ws_fresh[1 << 14];
+    sf_anderson kept, fresh;
+    sf_arena a;
+    uint64_t state = 99;
+    int t, i, first = 0;
+    for (t = 0; t < STEPS; ++t)
+        for (i = 0; i < D; ++i) {
+            state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+            x[t][i] = (double)(state >> 11) / 9007199254740992.0;
+            gx[t][i] = 0.5 * x[t][i] + 0.1 * sin((double)(i + t));
+        }
+    sf_arena_init(&a, ws_kept, sizeof ws_kept);
+    ck_assert_int_eq(sf_anderson_layout(&a, &kept, DEPTH, D, SF_ANDERSON_NORMAL), SUBSFM_OK);
+    sf_arena_init(&a, ws_fresh, sizeof ws_fresh);
+    ck_assert_int_eq(sf_anderson_layout(&a, &fresh, DEPTH, D, SF_ANDERSON_NORMAL), SUBSFM_OK);
+    ck_assert(!a.exhausted);
+    for (t = 0; t < STEPS; ++t) {
+        int r, ok_kept, ok_fresh;
+        if (t == 11) { sf_anderson_reset(&kept); first = t; } /* a restart, as after a rejected step */
+        sf_anderson_push(&kept, x[t], gx[t]);
+        if (t == 9) continue; /* no mix: the next mix finds two new differences */
+        sf_anderson_reset(&fresh);
+        for (r = (t - DEPTH > first ? t - DEPTH : first); r <= t; ++r) sf_anderson_push(&fresh, x[r], gx[r]);
+        ok_kept = sf_anderson_mix(out_kept, &kept);
+        ok_fresh = sf_anderson_mix(out_fresh, &fresh);
+        ck_assert_int_eq(ok_kept, ok_fresh);
+        ck_assert_int_eq(ok_kept, t > first);
+        if (ok_kept) ck_assert(memcmp(out_kept, out_fresh, sizeof out_kept) == 0);
+    }
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("projective_steps");
@@ -253,6 +295,7 @@ int main(void)
     tcase_add_test(tc, gram_subspace_equals_the_svd);
     tcase_add_test(tc, cholesky_qr_basis_equals_gram_schmidt);
     tcase_add_test(tc, partial_eigensolver_matches_the_full_one);
+    tcase_add_test(tc, anderson_kept_products_equal_fresh_ones);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
 }
