@@ -633,7 +633,8 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *  @param R_init    in [nf][3][3]: initial rotations (a gyroscope, the previous
  *                   window) replacing the T = 0 rotation step of the first
  *                   iteration, R_init[0] ignored (frame 0 is the identity); may
- *                   be NULL
+ *                   be NULL; must be NULL with robust = ALWAYS (its solves start
+ *                   from their own rotation steps: SUBSFM_ERR_BAD_OPTION)
  *  @param opts      in: the options; NULL for the defaults
  *  @param workspace, workspace_size  in/out: scratch of workspace_size bytes (at least
  *                   subsfm_sb_workspace_size()), aligned to
@@ -654,7 +655,7 @@ SUBSFM_API subsfm_status subsfm_sb_workspace_size(size_t *bytes, int nf, int np,
  *    SUBSFM_ERR_BAD_SIZE       nf < 2, np < SUBSFM_SB_MIN_POINTS, or too few frames for the
  *                              forced motion type
  *    SUBSFM_ERR_BAD_OPTION     an option out of range, a method contradicting `motion`,
- *                              or R_init not rotations
+ *                              or R_init not rotations (or given with robust = ALWAYS)
  *    SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED, SUBSFM_ERR_SIZE_OVERFLOW
  *    SUBSFM_ERR_NONFINITE      NaN or Inf in x or R_init
  *    SUBSFM_ERR_POINT_AT_INFINITY an image coordinate beyond 1e4 (a ray at 90 degrees), or a
@@ -769,15 +770,20 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *                   every track (entries 0 or 1, else SUBSFM_ERR_BAD_OPTION);
  *                   NULL for every entry
  *  @param nf, np    as subsfm_sb_solve()
- *  @param R_init    not used yet (every solve starts from its own T = 0
- *                   rotation step); may be NULL
+ *  @param R_init    in [nf][3][3]: as subsfm_sb_solve(), used only in auto
+ *                   mode without a mask (the default solve starts from it);
+ *                   elsewhere every solve starts from its own T = 0 rotation
+ *                   step and R_init must be NULL (else SUBSFM_ERR_BAD_OPTION,
+ *                   rather than ignored; so also subsfm_sb_solve() with
+ *                   robust = ALWAYS)
  *  @param opts      in: the options (robust, robust_hypotheses, seed and those
  *                   of subsfm_sb_solve()); NULL for the defaults
  *  @param workspace, workspace_size  in/out: scratch of workspace_size bytes (at least
  *                   subsfm_sb_visible_workspace_size()), aligned to
  *                   SUBSFM_WORKSPACE_ALIGNMENT
- *  @return the statuses of subsfm_sb_solve() (of the stage-1 solve) and
- *  SUBSFM_ERR_DEGENERATE (fewer than SUBSFM_SB_MIN_POINTS complete tracks).
+ *  @return the statuses of subsfm_sb_solve() (of the stage-1 solve),
+ *  SUBSFM_ERR_DEGENERATE (fewer than SUBSFM_SB_MIN_POINTS complete tracks) and
+ *  SUBSFM_ERR_BAD_OPTION (R_init given where it is not used, see R_init).
  *  A failed refinement leaves the stage-1 answer (status unchanged).
  *  Cost: 3 x (robust_hypotheses solves of 8 tracks plus O(nf np) scoring
  *  each, 4 solves of np tracks) and one refinement in the worst case (measured:
@@ -992,7 +998,8 @@ SUBSFM_API subsfm_status subsfm_proj_solve(double *P, double *X, double *depths,
  *  tracks, enough for any mask: O(m n) (bound: SUBSFM_PROJ_VISIBLE_WORKSPACE_MAX).
  *  @param bytes, m, n, opts  as subsfm_proj_workspace_size()
  *  @return the statuses of subsfm_proj_workspace_size(), and
- *  SUBSFM_ERR_BAD_OPTION for the depths KINETIC or the dual form. Cost O(1). */
+ *  SUBSFM_ERR_BAD_OPTION for the depths KINETIC, the dual form or robust
+ *  mode. Cost O(1). */
 SUBSFM_API subsfm_status subsfm_proj_visible_workspace_size(size_t *bytes, int m, int n,
                                                             const subsfm_proj_options *opts);
 
@@ -1020,8 +1027,9 @@ SUBSFM_API subsfm_status subsfm_proj_visible_workspace_size(size_t *bytes, int m
  *                  SUBSFM_ERR_BAD_OPTION; required
  *  @param m, n     images and tracks
  *  @param opts     in: as subsfm_proj_solve(), depths BALANCED or RELATIVE,
- *                  primal only; acceleration and robust mode are not applied
- *                  (plain iteration); NULL for the defaults
+ *                  primal only, robust = 0 (there is no robust mode with a
+ *                  mask: robust = 1 is SUBSFM_ERR_BAD_OPTION); acceleration is
+ *                  not applied (plain iteration); NULL for the defaults
  *  @param work, work_size  in/out: scratch of at least
  *                  subsfm_proj_visible_workspace_size() bytes, aligned
  *  @return the statuses of subsfm_proj_solve() (no DUPLICATE_POINTS /

@@ -92,7 +92,8 @@ static subsfm_status visible_layout_compute(sf_arena *a, visible_layout *L, int 
 }
 
 /* Options the masked form accepts: those of subsfm_proj_solve() with the
- * balanced or relative gauge, primal form (acceleration is ignored). */
+ * balanced or relative gauge, primal form, no robust mode (it has none: the
+ * flag is refused rather than ignored; acceleration is ignored). */
 static subsfm_status read_visible_options(subsfm_proj_options *o, const subsfm_proj_options *in)
 {
     subsfm_proj_options_init(o);
@@ -101,7 +102,7 @@ static subsfm_status read_visible_options(subsfm_proj_options *o, const subsfm_p
     *o = *in;
     if (o->max_iterations < 1 || !(o->tolerance > 0.0 && o->tolerance < 1.0) ||
         (o->depths != SUBSFM_PROJ_DEPTHS_BALANCED && o->depths != SUBSFM_PROJ_DEPTHS_RELATIVE) ||
-        o->dual != 0 || o->acceleration < 0 || o->acceleration > SUBSFM_PROJ_ACCEL_MAX_DEPTH)
+        o->dual != 0 || o->robust != 0 || o->acceleration < 0 || o->acceleration > SUBSFM_PROJ_ACCEL_MAX_DEPTH)
         return SUBSFM_ERR_BAD_OPTION;
     return SUBSFM_OK;
 }

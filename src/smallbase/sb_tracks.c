@@ -485,7 +485,8 @@ subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z, unsigned 
         return sf_sbt_solve_auto(R, T, Z, inliers, report, x, nf, np, R_init, &o, workspace, workspace_size);
     if (o.robust == SUBSFM_SB_ROBUST_AUTO && !sf_sb_pipeline_applies_to(&o, np))
         o.robust = SUBSFM_SB_ROBUST_OFF; /* the test needs the default solve's refined answer */
-    (void)R_init; /* the subsets and the complete tracks are solved from their own rotations */
+    if (R_init != NULL) /* the subsets and the complete tracks are solved from their own rotations */
+        return SUBSFM_ERR_BAD_OPTION;
     {
         int keep_default = 0; /* only SB_ROBUST_CONFIRM sets it */
         return solve_tracks(R, T, Z, inliers, report, x, visible, nf, np, &o, workspace, workspace_size,

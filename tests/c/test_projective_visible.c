@@ -187,7 +187,7 @@ START_TEST(visible_bad_inputs_get_their_statuses)
     static vsolved r;
     subsfm_proj_options o;
     subsfm_proj_info info;
-    size_t need = 0;
+    size_t need = 0, robust_bytes = 0;
     tu_buffer w;
     int j;
     make_vscene(&s, 6, 30, 0.5, 0.2, 51);
@@ -207,6 +207,12 @@ START_TEST(visible_bad_inputs_get_their_statuses)
     ck_assert_int_eq(subsfm_proj_visible_workspace_size(&need, 6, 30, NULL), SUBSFM_OK);
     w = tu_alloc(need + 64, 0);
     info.struct_size = sizeof info;
+    /* no robust mode with a mask: the flag is refused, not ignored */
+    subsfm_proj_options_init(&o);
+    o.robust = 1;
+    ck_assert_int_eq(subsfm_proj_visible_workspace_size(&robust_bytes, 6, 30, &o), SUBSFM_ERR_BAD_OPTION);
+    ck_assert_int_eq(subsfm_proj_solve_visible(r.P, NULL, NULL, NULL, &info, s.u, s.vis, 6, 30, &o, w.ptr, need),
+                     SUBSFM_ERR_BAD_OPTION);
     ck_assert_int_eq(subsfm_proj_solve_visible(NULL, NULL, NULL, NULL, &info, NULL, s.vis, 6, 30, NULL, w.ptr, need),
                      SUBSFM_ERR_NULL_POINTER);
     ck_assert_int_eq(subsfm_proj_solve_visible(NULL, NULL, NULL, NULL, &info, s.u, NULL, 6, 30, NULL, w.ptr, need),

@@ -500,6 +500,46 @@ START_TEST(robust_option_values)
 }
 END_TEST
 
+/* R_init where no solve starts from it (a mask, robust = ALWAYS or OFF in
+ * subsfm_sb_solve_visible) is refused, outputs untouched, rather than ignored;
+ * auto mode without a mask starts its default solve from it. */
+START_TEST(r_init_refused_where_not_used)
+{
+    static const int robust[3] = {SUBSFM_SB_ROBUST_OFF, SUBSFM_SB_ROBUST_ALWAYS, SUBSFM_SB_ROBUST_AUTO};
+    scene s;
+    subsfm_sb_options o;
+    double R[NF * 9], R0[NF * 9], T[NF * 3], Z[NP];
+    unsigned char inl[NP], all[NF * NP];
+    size_t bytes = 0;
+    tu_buffer w;
+    int k;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 29);
+    memset(all, 1, sizeof all);
+    memset(R0, 0x5a, sizeof R0);
+    subsfm_sb_options_init(&o);
+    o.robust = SUBSFM_SB_ROBUST_ALWAYS;
+    ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, NP, &o), SUBSFM_OK);
+    w = tu_alloc(bytes, 0);
+    for (k = 0; k < 3; ++k) {
+        o.robust = robust[k];
+        memcpy(R, R0, sizeof R);
+        ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, NULL, s.x, all, NF, NP, s.R, &o, w.ptr, bytes),
+                         SUBSFM_ERR_BAD_OPTION);
+        if (robust[k] != SUBSFM_SB_ROBUST_AUTO)
+            ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, NULL, s.x, NULL, NF, NP, s.R, &o, w.ptr, bytes),
+                             SUBSFM_ERR_BAD_OPTION);
+        ck_assert(memcmp(R, R0, sizeof R) == 0);
+    }
+    o.robust = SUBSFM_SB_ROBUST_ALWAYS;
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, s.x, NF, NP, s.R, &o, w.ptr, bytes), SUBSFM_ERR_BAD_OPTION);
+    o.robust = SUBSFM_SB_ROBUST_AUTO;
+    ck_assert_int_eq(subsfm_sb_solve_visible(R, T, Z, inl, NULL, s.x, NULL, NF, NP, s.R, &o, w.ptr, bytes),
+                     SUBSFM_OK);
+    ck_assert_int_eq(subsfm_sb_solve(R, T, Z, NULL, s.x, NF, NP, s.R, &o, w.ptr, bytes), SUBSFM_OK);
+    tu_free(&w);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("smallbase_tracks");
@@ -517,6 +557,7 @@ int main(void)
     tcase_add_test(tc, default_call_with_20_percent_outliers_at_1px);
     tcase_add_test(tc, clean_default_is_the_answer_without_the_test);
     tcase_add_test(tc, robust_option_values);
+    tcase_add_test(tc, r_init_refused_where_not_used);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
 }

@@ -180,3 +180,37 @@ def test_small_baseline_refuses_what_the_masked_solve_would_ignore():
                                              "robust=True"):
             subsfm.small_baseline(s.x, initial_rotations=s.R, **kw)
     subsfm.small_baseline(s.x, initial_rotations=s.R)   # the plain solve uses them
+
+
+def test_c_refuses_what_python_refuses_with_its_own_message():
+    """The options Python refuses above are refused by C too (BAD_OPTION, not
+    ignored): R_init where no solve starts from it, robust with a mask."""
+    s = subsfm.scene_small_baseline(seed=23, motion="general", noise_px=0.5)
+    nf, np_ = s.x.shape[:2]
+    x = np.ascontiguousarray(s.x)
+    R_init = np.ascontiguousarray(s.R)
+    opts = ffi.new("subsfm_sb_options *")
+    L.subsfm_sb_options_init(opts)
+    opts.robust = L.SUBSFM_SB_ROBUST_ALWAYS
+    size = ffi.new("size_t *")
+    assert L.subsfm_sb_visible_workspace_size(size, nf, np_, opts) == 0
+    buf, ws = workspace(size[0])
+    R, T, Z = np.empty((nf, 3, 3)), np.empty((nf, 3)), np.empty(np_)
+    vis = np.ones((nf, np_), np.uint8)
+    st = L.subsfm_sb_solve(dptr(R), dptr(T), dptr(Z), ffi.NULL, dptr(x), nf, np_, dptr(R_init), opts,
+                           ws, size[0])
+    assert st == L.SUBSFM_ERR_BAD_OPTION
+    opts.robust = L.SUBSFM_SB_ROBUST_AUTO
+    st = L.subsfm_sb_solve_visible(dptr(R), dptr(T), dptr(Z), ffi.NULL, ffi.NULL, dptr(x),
+                                   ffi.from_buffer("unsigned char[]", vis), nf, np_, dptr(R_init),
+                                   opts, ws, size[0])
+    assert st == L.SUBSFM_ERR_BAD_OPTION
+    del buf
+    u, pvis = _masked_scene(noise_px=0.0)
+    popts = ffi.new("subsfm_proj_options *")
+    L.subsfm_proj_options_init(popts)
+    popts.robust = 1
+    assert L.subsfm_proj_visible_workspace_size(size, u.shape[0], u.shape[1], popts) == \
+        L.SUBSFM_ERR_BAD_OPTION
+    with pytest.raises(ValueError, match="robust=True does not take a visibility mask"):
+        subsfm.projective(u, visible=pvis, robust=True)
