@@ -82,7 +82,44 @@ static int d2(void)
     return report("D2 collinear points", x);
 }
 
+/* F1, F2: check-fuzz inputs 31e88bb6 and 82d2801c of 10abc2f (seed 1, 60 s):
+ * a clean noise-free generator scene, general motion, 6 frames x 20 points,
+ * tau 0.05 / 0.13, seed 0, solved with motion = PLANAR forced (the paper's
+ * path: OK, residual 681 x / 277 x its own noise level). */
+static int forced_planar(double tau)
+{
+    enum { F = 6 };
+    double x[F * NP * 2], Rt[F * 9], Tt[F * 3], Zt[NP], R[F * 9], T[F * 3], Z[NP];
+    subsfm_sb_scene_options so;
+    subsfm_sb_options o;
+    subsfm_sb_report rep;
+    size_t bytes;
+    void *ws;
+    int st, broken;
+    subsfm_sb_scene_options_init(&so);
+    so.nf = F;
+    so.np = NP;
+    so.motion = SUBSFM_MOTION_GENERAL;
+    so.tau_min = so.tau_max = tau;
+    so.noise_px = 0.0;
+    so.seed = 0;
+    subsfm_sb_scene_generate(x, Rt, Tt, Zt, NULL, NULL, &so);
+    subsfm_sb_options_init(&o);
+    o.motion = SUBSFM_MOTION_PLANAR;
+    subsfm_sb_workspace_size(&bytes, F, NP, &o);
+    ws = malloc(bytes);
+    subsfm_sb_report_init(&rep);
+    st = subsfm_sb_solve(R, T, Z, &rep, x, F, NP, NULL, &o, ws, bytes);
+    free(ws);
+    broken = st == SUBSFM_OK && rep.noise_level > 0.0 &&
+             !(rep.residual <= SUBSFM_SB_OK_RESIDUAL_FACTOR * rep.noise_level);
+    printf("F forced planar on general, tau %-13.2f status %d residual %.3g noise_level %.3g ratio %.3g: %s\n", tau,
+           st, rep.residual, rep.noise_level, rep.noise_level > 0.0 ? rep.residual / rep.noise_level : 0.0,
+           broken ? "BREAKS the contract" : "holds");
+    return broken;
+}
+
 int main(void)
 {
-    return d1() + d2();
+    return d1() + d2() + forced_planar(0.05) + forced_planar(0.13);
 }
