@@ -1586,81 +1586,38 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * are evaluated more than once and must be constants for a static array;
  * the products are size_t (a 32-bit size_t wraps above 4 GiB, where no
  * static array fits anyway). README "Firmware" tabulates typical windows.
- * The small-baseline bounds expand to about 0.5 MB of text (each maximum
- * written out twice): docs/workspace.md. */
+ * The small-baseline bounds are compact polynomial forms (below). */
 
-/* Small baseline (src/smallbase; docs/workspace.md). np points, n = nf - 1;
- * counts in doubles where a layout sizes one region by a maximum. */
+/* Small baseline (src/smallbase; docs/workspace.md, "Small baseline" and
+ * "Compact form"). Each layout's per-carve sum is written as a polynomial in
+ * P = np, N = nf - 1, K = min(2 np, nf - 1), R = SUBSFM_WS_REDZONE and
+ * M = multiple_b_count, every carve's padding at its largest; a region sized
+ * by a maximum of layouts is the largest of at most 8 polynomials (beyond,
+ * two are merged into their coefficient-wise maximum, >= both). So each
+ * SUBSFM_WS_SBB_* is an upper bound at every size, derived, not fitted; the
+ * text is printed by scripts/workspace_bounds.py (--check finds a stale copy)
+ * and is not edited by hand. */
 #define SUBSFM_WS_SB_NP(np) ((size_t)(np))
 #define SUBSFM_WS_SB_N(nf) ((size_t)(nf) - 1)
-/* sf_svd_lwork('S', 'S', M, N) (core/linalg.c): 5 k + 3 k 32 + 2 k^2 (k =
- * min(M, N), K = max), at least 3 k + K, at least the own Jacobi SVD's */
-#define SUBSFM_WS_SB_SVD_SS_K(k, K, wide) SUBSFM_WS_MAX(SUBSFM_WS_MAX(101 * (k) + 2 * (k) * (k), 3 * (k) + (K)), ((wide) ? (k) * (K) : (size_t)0) + 2 * (k) + 2 * (k) * (k))
-#define SUBSFM_WS_SB_SVD_SS(M, N) SUBSFM_WS_SB_SVD_SS_K(SUBSFM_WS_MIN((size_t)(M), (size_t)(N)), SUBSFM_WS_MAX((size_t)(M), (size_t)(N)), (size_t)(M) < (size_t)(N))
-/* a refit's scratch (sb_refit.c sf_sb_refit_scratch, sb_refit_structured.c
- * sf_sb_sg_doubles) with qm motion parameters: 31 np + 835 + 21 qm + 2 qm^2
- * for the structured step, 3 (np + qm) + 2 np + 3 n besides */
-#define SUBSFM_WS_SB_REFIT(np, n, qm) (36 * (np) + 835 + 24 * (qm) + 2 * (qm) * (qm) + 3 * (n))
-/* the scratch every method shares (sb_layout.c scratch_need), the larger of:
- * the annihilator's QR application 3 x 32 + 4160; the factorization's SVD or
- * 34 n eigensolver plus a 2 np x n copy; the depth step 21 np + 1296
- * (sb_depths.c: 18 columns); a flow direction 9 np + 90 + its SVD
- * (sb_linear.c); the refits, free (qm 3 n), rank 1 (qm 3 + n) and, `planar`,
- * rank 2 (qm 6 + 2 n): one term, the refit's scratch grows with qm; the
- * layout's 6 np + 3 n is below every refit's */
-#define SUBSFM_WS_SB_DIRECTION(np) (9 * (np) + 90 + ((np) >= 9 ? SUBSFM_WS_MAX((size_t)909, (np) + 27) : 101 * (np) + 2 * (np) * (np) + 288))
-#define SUBSFM_WS_SB_REFIT_QM(n, planar) SUBSFM_WS_MAX(SUBSFM_WS_MAX(3 * (n), 3 + (n)), (planar) ? 6 + 2 * (n) : (size_t)0)
-#define SUBSFM_WS_SB_FACTOR(np, n) (SUBSFM_WS_MAX(SUBSFM_WS_SB_SVD_SS(2 * (np), n), 34 * (n)) + 2 * (np) * (n))
-#define SUBSFM_WS_SB_SCRATCH(np, n, planar) SUBSFM_WS_MAX(SUBSFM_WS_SB_FACTOR(np, n), SUBSFM_WS_MAX(SUBSFM_WS_MAX((size_t)4256, 21 * (np) + 1296), SUBSFM_WS_MAX(SUBSFM_WS_SB_DIRECTION(np), SUBSFM_WS_SB_REFIT(np, n, SUBSFM_WS_SB_REFIT_QM(n, planar)))))
-/* the planar system's structured solver (planar_structured.c sf_dlr_layout)
- * for k unknowns and q low-rank columns: d, dh k; K k q; start, w, prev
- * k + 3; C c^2 (c = max(min(k + 3, q + 3, 64), q)); M (q + 1)^2; ev, kp
- * q + 1; its eigensolver max(34 (q + 1), 102) */
-#define SUBSFM_WS_SB_DLR_C(k, q) SUBSFM_WS_MAX(SUBSFM_WS_MIN(SUBSFM_WS_MIN((k) + 3, (q) + 3), (size_t)64), (q))
-#define SUBSFM_WS_SB_DLR(k, q) (2 * SUBSFM_WS_D(k) + SUBSFM_WS_D((k) * (q)) + 3 * SUBSFM_WS_D((k) + 3) + SUBSFM_WS_D(SUBSFM_WS_SB_DLR_C(k, q) * SUBSFM_WS_SB_DLR_C(k, q)) + SUBSFM_WS_D(((q) + 1) * ((q) + 1)) + 2 * SUBSFM_WS_D((q) + 1) + SUBSFM_WS_D(SUBSFM_WS_MAX(34 * ((q) + 1), (size_t)102)))
-/* a planar method's scratch in doubles (planar_method.c sf_sb_planar_sizes:
- * S_full 4 np, then planar_algebra.c sf_planar_layout: s_full, s_h 4 np; qs
- * 2 r, ls_a 6 r, ls_b 2 r (r = 2 np - 3); bbuf 12 np; rot 2 np; vecs 24 np;
- * sol k + 3; zkeep, zeta1 np; w5 10 np; work max(2 np + 2, 12); the
- * structured solver; one double more), k = np unknowns (3 np:
- * INTERSECTION), q = 18 columns (10 m for MULTIPLE_B and HYBRID with m b's) */
-#define SUBSFM_WS_SB_PLANAR(np, k, q) ((3 * SUBSFM_WS_D(4 * (np)) + SUBSFM_WS_D(2 * (2 * (np) - 3)) + SUBSFM_WS_D(6 * (2 * (np) - 3)) + SUBSFM_WS_D(2 * (2 * (np) - 3)) + SUBSFM_WS_D(12 * (np)) + SUBSFM_WS_D(2 * (np)) + SUBSFM_WS_D(24 * (np)) + SUBSFM_WS_D((k) + 3) + 2 * SUBSFM_WS_D(np) + SUBSFM_WS_D(10 * (np)) + SUBSFM_WS_D(SUBSFM_WS_MAX(2 * (np) + 2, (size_t)12)) + SUBSFM_WS_SB_DLR(k, q)) / sizeof(double) + 1)
-#define SUBSFM_WS_SB_HYBRID(np, m) SUBSFM_WS_SB_PLANAR(np, np, SUBSFM_WS_MAX((size_t)18, 10 * (size_t)(m)))
-#define SUBSFM_WS_SB_ANY_PLANAR(np, m) SUBSFM_WS_MAX(SUBSFM_WS_SB_PLANAR(np, 3 * (np), (size_t)18), SUBSFM_WS_SB_HYBRID(np, m))
-/* the methods' persistent area in doubles, the largest of: the linear ones'
- * (sb_linear.c sf_sb_linear_layout: its 32-byte persist struct, m, m_new n,
- * zeta_new np, Tw_new 3 n, f 2 np), the general one's (sb_general.c:
- * zeta_new np, Tw_new 3 n) and, `planar`, the planar one's (planar_method.c:
- * the 10-double sf_planar_state + 21 + 19 n + 2 np) */
-#define SUBSFM_WS_SB_PERSIST(np, n, planar) SUBSFM_WS_MAX((SUBSFM_WS_CARVE(32) + 2 * SUBSFM_WS_D(n) + SUBSFM_WS_D(np) + SUBSFM_WS_D(3 * (n)) + SUBSFM_WS_D(2 * (np))) / sizeof(double), SUBSFM_WS_MAX((SUBSFM_WS_D(np) + SUBSFM_WS_D(3 * (n))) / sizeof(double), (planar) ? 31 + 19 * (n) + 2 * (np) : (size_t)0))
-/* the paper's path (sb_layout.c sf_sb_layout) with `scratch` and `persist`
- * doubles: xs, ys, saved_zeta np; qr, q1 6 np; qtau 3; R, R_prev, saved_R
- * 9 nf; D, A 2 np n; S 2 np k, Vt k n (k = min(2 np, n)); s max(n, 3); x,
- * x_prev np + 3 n; Tw, saved_T 3 n; ray_weight nf np; the Anderson rings
- * (core/anderson.c, depth 3, normal equations) 2 x 4 (np + 3 n); persist;
- * scratch; order np ints */
-#define SUBSFM_WS_SB_PAPER(np, n, scratch, persist) (3 * SUBSFM_WS_D(np) + 2 * SUBSFM_WS_D(6 * (np)) + SUBSFM_WS_D(3) + 3 * SUBSFM_WS_D(9 * ((n) + 1)) + 2 * SUBSFM_WS_D(2 * (np) * (n)) + SUBSFM_WS_D(2 * (np) * SUBSFM_WS_MIN(2 * (np), (n))) + SUBSFM_WS_D(SUBSFM_WS_MIN(2 * (np), (n)) * (n)) + SUBSFM_WS_D(SUBSFM_WS_MAX((n), (size_t)3)) + 2 * SUBSFM_WS_D((np) + 3 * (n)) + 2 * SUBSFM_WS_D(3 * (n)) + SUBSFM_WS_D(((n) + 1) * (np)) + 2 * SUBSFM_WS_D(4 * ((np) + 3 * (n))) + SUBSFM_WS_D(persist) + SUBSFM_WS_D(scratch) + SUBSFM_WS_I(np))
-#define SUBSFM_WS_SB_PAPER_NONPLANAR(np, n) SUBSFM_WS_SB_PAPER(np, n, SUBSFM_WS_SB_SCRATCH(np, n, 0), SUBSFM_WS_SB_PERSIST(np, n, 0))
-#define SUBSFM_WS_SB_PAPER_HYBRID(np, n, m) SUBSFM_WS_SB_PAPER(np, n, SUBSFM_WS_MAX(SUBSFM_WS_SB_SCRATCH(np, n, 1), SUBSFM_WS_SB_HYBRID(np, m)), SUBSFM_WS_SB_PERSIST(np, n, 1))
-#define SUBSFM_WS_SB_PAPER_PLANAR(np, n, m) SUBSFM_WS_SB_PAPER(np, n, SUBSFM_WS_MAX(SUBSFM_WS_SB_SCRATCH(np, n, 1), SUBSFM_WS_SB_ANY_PLANAR(np, m)), SUBSFM_WS_SB_PERSIST(np, n, 1))
-/* the default solve (sb_pipeline.c pipe_layout, np <=
- * SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS): 9 candidates of R 9 nf, T 3 nf, X
- * 3 np; e, Z np; the wide-baseline start's 144 + 408 + 2 np (sb_wide.c
- * sf_sb_wide_scratch_doubles); one sub-workspace for the larger of the forced starts'
- * paper paths (the planar one by HYBRID for 9 <= np <= 60, else by
- * LINEAR_MOTION: HYBRID's bounds both, the refinement's is the larger there)
- * and the refinement of either model */
-#define SUBSFM_WS_SB_PIPELINE(nf, np) (9 * (SUBSFM_WS_D(9 * (size_t)(nf)) + SUBSFM_WS_D(3 * (size_t)(nf)) + SUBSFM_WS_D(3 * (size_t)(np))) + 2 * SUBSFM_WS_D(np) + SUBSFM_WS_D(552 + 2 * (size_t)(np)) + SUBSFM_WS_CARVE(SUBSFM_WS_MAX(SUBSFM_WS_SB_PAPER_HYBRID(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), 3), SUBSFM_REFINE_WORKSPACE_MAX(nf, np))))
+#define SUBSFM_WS_SB_K(nf, np) SUBSFM_WS_MIN(2 * SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf))
+/* -- generated by scripts/workspace_bounds.py: begin */
+#define SUBSFM_WS_SBB_NONPLANAR(P, N, K, R) SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 404) + 552 * N + 30 * R + 11059), (K * (16 * K + 16 * P + 16 * N + 16) + P * (56 * N + 236) + 824 * N + 30 * R + 547)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 524) + N * (48 * N + 1296) + 30 * R + 7371), (K * (16 * P + 8 * N + 24) + P * (56 * N + 252) + 552 * N + 30 * R + 547))), SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * K + 16 * P + 8 * N + 808) + P * (56 * N + 236) + 552 * N + 30 * R + 547), (K * (16 * P + 8 * N) + P * (40 * N + 524) + N * (144 * N + 1152) + 30 * R + 7227)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 524) + N * (144 * N + 912) + 30 * R + 7947), (K * (16 * P + 8 * N) + P * (40 * N + 236) + 552 * N + 30 * R + 34595))))
+#define SUBSFM_WS_SBB_PLANAR_M(P, N, K, R, M) SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 1100) + 664 * N + M * (1600 * M + 800) + 55 * R + 6340), (K * (16 * P + 8 * N) + P * (40 * N + 524) + N * (96 * N + 1648) + 30 * R + 9116)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 1100) + 664 * N + 4560 * M + 55 * R + 7780), (K * (16 * P + 8 * N) + P * (40 * N + 1100) + 664 * N + M * (800 * M + 6080) + 55 * R + 2020))), SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 1100) + 664 * N + M * (1600 * M + 3520) + 55 * R + 1444), (K * (16 * P + 8 * N) + P * (40 * N + 1100) + 664 * N + M * (800 * M + 3360) + 55 * R + 9940)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 80 * M + 956) + 664 * N + 6080 * M + 55 * R + 7780), (K * (16 * P + 8 * N) + P * (40 * N + 80 * M + 956) + 664 * N + M * (800 * M + 1840) + 55 * R + 12676)))), SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 80 * M + 956) + 664 * N + M * (800 * M + 4880) + 55 * R + 6772), (K * (16 * P + 8 * N) + P * (40 * N + 80 * M + 956) + 664 * N + M * (1600 * M + 800) + 55 * R + 6340)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 1484) + 552 * N + 160 * M + 55 * R + 12515), (K * (16 * P + 8 * N) + P * (40 * N + 1476) + 664 * N + 160 * M + 49 * R + 12676))), SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * K + 16 * P + 16 * N + 808) + P * (56 * N + 252) + 936 * N + 30 * R + 708), (K * (16 * P + 8 * N) + P * (40 * N + 524) + N * (144 * N + 1264) + 30 * R + 8540)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 80 * M + 956) + 664 * N + M * (1600 * M + 3520) + 55 * R + 1444), (K * (16 * P + 8 * N) + P * (40 * N + 236) + 664 * N + 30 * R + 34756)))))
+#define SUBSFM_WS_SBB_PAPER(P, N, K, R) SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 524) + N * (96 * N + 1648) + 30 * R + 9116), (K * (16 * P + 8 * N) + P * (40 * N + 236) + 552 * N + 30 * R + 34595)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 1196) + 552 * N + 55 * R + 25955), (K * (16 * P + 8 * N) + P * (40 * N + 1188) + 664 * N + 49 * R + 26116))), SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 228) + 664 * N + 24 * R + 34756), (K * (16 * K + 16 * P + 16 * N + 808) + P * (56 * N + 252) + 936 * N + 30 * R + 708)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 524) + N * (144 * N + 1264) + 30 * R + 8540), (K * (16 * P + 8 * N) + P * (40 * N + 1484) + 664 * N + 55 * R + 12676))))
+#define SUBSFM_WS_SBB_PLAIN_SMALL(P, N, K, R) SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 1484) + 664 * N + 55 * R + 12676), (K * (16 * P + 8 * N) + P * (40 * N + 484) + 1416 * N + 61 * R + 40130)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 1444) + 1416 * N + 86 * R + 31490), (K * (16 * P + 8 * N) + P * (40 * N + 1436) + 1528 * N + 80 * R + 31651))), SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (40 * N + 476) + 1528 * N + 55 * R + 40291), (K * (16 * K + 16 * P + 16 * N + 808) + P * (56 * N + 500) + 1800 * N + 61 * R + 6243)), SUBSFM_WS_MAX((P * (268 * N + 816) + N * (456 * N + 5004) + 66 * R + 9011), (K * (16 * P + 8 * N) + P * (40 * N + 772) + N * (144 * N + 2512) + 61 * R + 14651))))
+#define SUBSFM_WS_SBB_VISIBLE_SMALL(P, N, K, R) SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (73 * N + 1572) + 952 * N + 77 * R + 13187), (K * (16 * P + 8 * N) + P * (73 * N + 572) + 1704 * N + 83 * R + 40641)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (73 * N + 1532) + 1704 * N + 108 * R + 32001), (K * (16 * P + 8 * N) + P * (73 * N + 1524) + 1816 * N + 102 * R + 32162))), SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (73 * N + 564) + 1816 * N + 77 * R + 40802), (K * (16 * K + 16 * P + 16 * N + 808) + P * (89 * N + 588) + 2088 * N + 83 * R + 6754)), SUBSFM_WS_MAX((P * (301 * N + 904) + N * (456 * N + 5292) + 88 * R + 9522), (K * (16 * P + 8 * N) + P * (73 * N + 860) + N * (144 * N + 2800) + 83 * R + 15162))))
+#define SUBSFM_WS_SBB_VISIBLE_LARGE(P, N, K, R) SUBSFM_WS_MAX(SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (73 * N + 324) + 840 * N + 52 * R + 35106), (K * (16 * P + 8 * N) + P * (73 * N + 1284) + 840 * N + 77 * R + 26466)), SUBSFM_WS_MAX((K * (16 * P + 8 * N) + P * (73 * N + 1276) + 952 * N + 71 * R + 26627), (K * (16 * P + 8 * N) + P * (73 * N + 316) + 952 * N + 46 * R + 35267))), SUBSFM_WS_MAX(SUBSFM_WS_MAX((K * (16 * K + 16 * P + 16 * N + 808) + P * (89 * N + 340) + 1224 * N + 52 * R + 1219), (K * (16 * P + 8 * N) + P * (73 * N + 1572) + 952 * N + 77 * R + 13187)), SUBSFM_WS_MAX((P * (301 * N + 656) + N * (456 * N + 4428) + 57 * R + 3987), (K * (16 * P + 8 * N) + P * (73 * N + 612) + N * (144 * N + 1936) + 52 * R + 9627))))
+/* -- generated by scripts/workspace_bounds.py: end */
 
 /* subsfm_sb_solve() with methods GENERAL, LINEAR or LINEAR_MOTION, or motion
  * GENERAL or LINEAR (no planar method can run): O(np nf). */
-#define SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) SUBSFM_WS_SB_PAPER_NONPLANAR(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf))
+#define SUBSFM_SB_WORKSPACE_MAX_NONPLANAR(nf, np) SUBSFM_WS_SBB_NONPLANAR(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE)
 /* The planar methods (SINGLE_B .. HYBRID, INTERSECTION included, and AUTO
  * with planar motion possible) with multiple_b_count = m: O(np (nf + m))
  * (the system (10) has 10 m low-rank columns); the _PLANAR form for m <= 3
  * (the default). */
-#define SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, m) SUBSFM_WS_SB_PAPER_PLANAR(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), m)
-#define SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, 3)
+#define SUBSFM_SB_WORKSPACE_MAX_PLANAR_M(nf, np, m) SUBSFM_WS_SBB_PLANAR_M(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE, (size_t)(m))
+#define SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np) SUBSFM_WS_SBB_PAPER(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE)
 /* subsfm_sb_solve() with select = 0 (the paper's path), any other options and
  * multiple_b_count <= 3 (the default; more b's: SUBSFM_SB_WORKSPACE_MAX_PLANAR_M). */
 #define SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np) SUBSFM_SB_WORKSPACE_MAX_PLANAR(nf, np)
@@ -1668,21 +1625,19 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * and multiple_b_count <= 3 (the default solve for np <=
  * SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS: its candidates, then one sub-workspace
  * for the forced solves and the refinement; the paper's path otherwise). */
-#define SUBSFM_SB_WORKSPACE_MAX_PLAIN(nf, np) SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : (size_t)0)
+#define SUBSFM_SB_WORKSPACE_MAX_PLAIN(nf, np) ((np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SBB_PLAIN_SMALL(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE) : SUBSFM_WS_SBB_PAPER(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE))
 /* subsfm_sb_solve_visible() and subsfm_sb_solve() with robust = ALWAYS or
  * AUTO (the default), any options, multiple_b_count <= 3 (sb_tracks.c
- * tracks_layout): the compacted
- * tracks xs 2 nf np and their nf np-byte mask; Rs, Rb, Rr 9 nf; Ts, Tb, Tr
- * 3 nf; Zs, Zr, zeta, fit, worst np; dist, scratch nf np; complete, pick,
- * prefix np ints; counted, inl, keep np bytes; the plain solve's or the refinement's
- * workspace (the larger: up to SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS the default
- * solve's holds the refinement's), O(nf np). */
-#define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) (SUBSFM_WS_D(2 * SUBSFM_WS_MN(nf, np)) + SUBSFM_WS_CARVE(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_D(9 * (size_t)(nf)) + 3 * SUBSFM_WS_D(3 * (size_t)(nf)) + 5 * SUBSFM_WS_D(np) + 2 * SUBSFM_WS_D(SUBSFM_WS_MN(nf, np)) + 3 * SUBSFM_WS_I(np) + 3 * SUBSFM_WS_CARVE(np) + SUBSFM_WS_CARVE(SUBSFM_WS_MAX(SUBSFM_SB_WORKSPACE_MAX_PAPER(nf, np), (np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SB_PIPELINE(nf, np) : SUBSFM_REFINE_WORKSPACE_MAX(nf, np))))
+ * tracks_layout: the compacted tracks and their mask, the stages' cameras,
+ * depths and flags around the plain solve's or the refinement's workspace,
+ * the larger: up to SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS the default solve's
+ * holds the refinement's), O(nf np). */
+#define SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) ((np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SBB_VISIBLE_SMALL(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE) : SUBSFM_WS_SBB_VISIBLE_LARGE(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE))
 /* subsfm_sb_solve() with robust = AUTO (the default) or OFF, any other
  * options and multiple_b_count <= 3: AUTO needs the visible solve's workspace
  * where the default solve runs (np <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS),
  * the plain one elsewhere (robust = ALWAYS: SUBSFM_SB_VISIBLE_WORKSPACE_MAX). */
-#define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_SB_VISIBLE_WORKSPACE_MAX(nf, np) : SUBSFM_SB_WORKSPACE_MAX_PLAIN(nf, np))
+#define SUBSFM_SB_WORKSPACE_MAX(nf, np) ((np) <= SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS ? SUBSFM_WS_SBB_VISIBLE_SMALL(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE) : SUBSFM_WS_SBB_PAPER(SUBSFM_WS_SB_NP(np), SUBSFM_WS_SB_N(nf), SUBSFM_WS_SB_K(nf, np), SUBSFM_WS_REDZONE))
 
 /* -- the pieces: one term per sf_arena carve, rounded up as the arena does
  * (docs/workspace.md gives the layout functions term by term) -------------- */

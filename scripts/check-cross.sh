@@ -1,7 +1,8 @@
 #!/bin/sh
 # Firmware check: compiles every file of src/ for a Cortex-M7 with hardware
 # double precision (arm-none-eabi-gcc + newlib, the strict warning set) and
-# prints the code size. Compile only: Debian has no LAPACK for bare metal, so
+# prints the code size; compiles examples/firmware_window.c there too (its
+# static workspaces sized by the header's bounds). Compile only: Debian has no LAPACK for bare metal, so
 # the robot's build links its own. LAPACKE's headers come from the host
 # (they are platform-independent); CBLAS gets prototypes of the functions used.
 # Installs gcc-arm-none-eabi and libnewlib-arm-none-eabi (without recommends)
@@ -42,6 +43,11 @@ for f in src/*/*.c; do
   o="$stage/$(echo "$f" | tr '/' '_').o"
   arm-none-eabi-gcc $flags -c "$f" -o "$o" || { echo "check-cross: FAIL: $f"; fail=1; }
 done
+# the header's compile-time bounds as static array sizes, as a firmware build
+# uses them (examples/firmware_window.c, compiled with -Iinclude alone)
+arm-none-eabi-gcc -std=c99 -Wall -Wextra -Wpedantic -Werror -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 \
+  -mfloat-abi=hard -Os -Iinclude -c examples/firmware_window.c -o "$stage/firmware_window.o" || \
+  { echo "check-cross: FAIL: examples/firmware_window.c (the SUBSFM_*_WORKSPACE_MAX bounds)"; fail=1; }
 [ $fail -eq 0 ] || exit 1
 bad=$(arm-none-eabi-nm -u "$stage"/*.o | awk '{print $NF}' | sort -u | \
   grep -E '^(malloc|calloc|realloc|free|printf|fprintf|puts|fopen|exit|abort|__assert_func)$')
