@@ -110,9 +110,11 @@ int main(int argc, char **argv)
         qsort(cpus, (size_t)repeats, sizeof cpus[0], by_value);
         rate[threads] = threads * windows / times[repeats / 2];
         cpu_ms[threads] = 1e3 * cpus[repeats / 2];
-        printf("%d thread%s: %8.1f windows/s wall, %.3f ms CPU per window (medians of %d runs of %d windows "
-               "per thread, %.3f s)\n", threads, threads == 1 ? " " : "s", rate[threads], cpu_ms[threads],
-               repeats, windows, times[repeats / 2]);
+        /* cores the run was given: CPU seconds per wall second (the machine's
+         * share, e.g. a scheduler group's, bounds the wall scaling) */
+        printf("%d thread%s: %8.1f windows/s wall, %.3f ms CPU per window, %.2f cores used (medians of %d "
+               "runs of %d windows per thread, %.3f s)\n", threads, threads == 1 ? " " : "s", rate[threads],
+               cpu_ms[threads], rate[threads] * cpu_ms[threads] / 1e3, repeats, windows, times[repeats / 2]);
     }
     /* the CPU time per window is what the library controls: equal with 1 and
      * 2 threads means no shared state slows the solves; the wall scaling adds
