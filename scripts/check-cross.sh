@@ -4,7 +4,7 @@
 # prints the code size; compiles examples/firmware_window.c there too (its
 # static workspaces sized by the header's bounds). Compile only: Debian has no LAPACK for bare metal, so
 # the robot's build links its own. LAPACKE's headers come from the host
-# (they are platform-independent); CBLAS gets prototypes of the functions used.
+# (they are platform-independent); no CBLAS is called (src/core/kernel_*.c).
 # Installs gcc-arm-none-eabi and libnewlib-arm-none-eabi (without recommends)
 # with apt-get when missing and run as root.
 set -u
@@ -25,16 +25,6 @@ for h in lapacke.h lapack.h lapacke_config.h lapacke_mangling.h; do
   [ -n "$src" ] || { echo "check-cross: FAIL: $h not found (liblapacke-dev)"; exit 1; }
   cp "$src" "$stage/$h"
 done
-cat > "$stage/cblas.h" <<'H'
-/* The CBLAS functions subsfm calls, for the compile-only firmware check. */
-enum CBLAS_ORDER { CblasRowMajor = 101, CblasColMajor = 102 };
-enum CBLAS_TRANSPOSE { CblasNoTrans = 111, CblasTrans = 112, CblasConjTrans = 113 };
-enum CBLAS_UPLO { CblasUpper = 121, CblasLower = 122 };
-void cblas_dgemm(enum CBLAS_ORDER, enum CBLAS_TRANSPOSE, enum CBLAS_TRANSPOSE, int, int, int,
-                 double, const double *, int, const double *, int, double, double *, int);
-void cblas_dsyrk(enum CBLAS_ORDER, enum CBLAS_UPLO, enum CBLAS_TRANSPOSE, int, int,
-                 double, const double *, int, double, double *, int);
-H
 flags="-std=c99 -Wall -Wextra -Wpedantic -Wshadow -Wvla -Werror -mcpu=cortex-m7 -mthumb \
  -mfpu=fpv5-d16 -mfloat-abi=hard -Os -ffunction-sections -fvisibility=hidden -fstack-usage -fcallgraph-info=su \
  -DSUBSFM_BUILDING_LIBRARY -Iinclude -Isrc -I$stage"
@@ -44,9 +34,11 @@ for f in src/*/*.c; do
   arm-none-eabi-gcc $flags -c "$f" -o "$o" || { echo "check-cross: FAIL: $f"; fail=1; }
 done
 # the header's compile-time bounds as static array sizes, as a firmware build
-# uses them (examples/firmware_window.c, compiled with -Iinclude alone)
+# uses them (examples/firmware_window.c, compiled with -Iinclude alone; its
+# object stays out of the library's checks below: it prints)
+mkdir -p "$stage/example"
 arm-none-eabi-gcc -std=c99 -Wall -Wextra -Wpedantic -Werror -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 \
-  -mfloat-abi=hard -Os -Iinclude -c examples/firmware_window.c -o "$stage/firmware_window.o" || \
+  -mfloat-abi=hard -Os -Iinclude -c examples/firmware_window.c -o "$stage/example/firmware_window.o" || \
   { echo "check-cross: FAIL: examples/firmware_window.c (the SUBSFM_*_WORKSPACE_MAX bounds)"; fail=1; }
 [ $fail -eq 0 ] || exit 1
 bad=$(arm-none-eabi-nm -u "$stage"/*.o | awk '{print $NF}' | sort -u | \
