@@ -336,3 +336,10 @@ subsfm_status sf_proj_bind_workspace(sf_proj_slices *sl, sf_lm_work *w, int m, i
     return a.exhausted || a.overflow ? SUBSFM_ERR_INTERNAL : SUBSFM_OK;
 }
 
+
+/* The residuals (2) at state s, called directly (not through sf_lm_problem's
+ * pointer) by the tests' probe, so that make check-stack sees no cycle. */
+int sf_proj_residuals(const sf_proj_ctx *c, const double *s, double *r)
+{
+    return proj_residuals((void *)c, s, r);
+}

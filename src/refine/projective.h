@@ -52,5 +52,7 @@ SF_INTERNAL subsfm_status sf_proj_linearize(void *ctx, const double *s, double *
                                             double *Jp);
 SF_INTERNAL double sf_proj_retract(void *ctx, double *out, const double *in, const double *dc,
                                    const double *dp);
+/* The residuals at state s (0, or nonzero when a projection is at infinity). */
+SF_INTERNAL int sf_proj_residuals(const sf_proj_ctx *c, const double *s, double *r);
 
 #endif /* SUBSFM_REFINE_PROJECTIVE_H */

@@ -162,14 +162,14 @@ subsfm_status sf_refine_projective_probe(double *r, double *J, int *n_unknowns, 
     if (st != SUBSFM_OK) return st;
     st = sf_proj_setup(&c, &pb, &sl, &w, u, NULL, P, X, m, n);
     if (st != SUBSFM_OK) return st;
-    if (pb.residuals(&c, w.state_a, w.r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
+    if (sf_proj_residuals(&c, w.state_a, w.r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     st = sf_proj_linearize(&c, w.state_a, w.Jc, w.Jp);
     if (st != SUBSFM_OK) return st;
     if (delta != NULL) {
         size_t k;
         sf_proj_retract(&c, w.state_b, w.state_a, delta, delta + pb.nc);
         for (k = 0; k < pb.state_len; ++k) w.state_a[k] = w.state_b[k];
-        if (pb.residuals(&c, w.state_a, w.r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
+        if (sf_proj_residuals(&c, w.state_a, w.r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
         st = sf_proj_linearize(&c, w.state_a, w.Jc, w.Jp);
         if (st != SUBSFM_OK) return st;
     }
