@@ -108,12 +108,16 @@ check_target() {
   built=$(date +%s)
   bits=$(file -L "$out/$t/build/tests/test_core" | cut -d, -f1,2 | sed 's/^[^:]*: *//')
   echo "check-targets: $t: built with $tr-gcc in $((built - start)) s ($bits)"
-  suites=0 cases=0 fail=0 rounds=200 nknown=0
-  [ -n "$run" ] && rounds=40
+  suites=0 cases=0 fail=0 rounds=200 nknown=0 multiplier=1
+  # under qemu (5-20x slower, more on a loaded machine) a case's own 120 s
+  # tcase timeout is scaled by Check's multiplier; the binary stays bounded by
+  # the outer timeout
+  [ -n "$run" ] && rounds=40 multiplier=8
   for bin in "$out/$t/build/tests"/test_*; do
     name=$(basename "$bin")
     s0=$(date +%s)
     OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 CK_DEFAULT_TIMEOUT=$run_timeout \
+      CK_TIMEOUT_MULTIPLIER=$multiplier \
       SUBSFM_THREAD_ROUNDS=$rounds \
       timeout "$run_timeout" $run "$bin" > "$out/$t/$name.log" 2>&1
     rc=$?
