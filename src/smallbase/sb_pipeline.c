@@ -37,6 +37,15 @@
 #define PIPE_HYBRID_MAX_POINTS 60 /* planar start by HYBRID up to this many points */
 #define PIPE_UNEXPLAINED_SHARE 0.05 /* misfit: this share of the tracks (and 3) beyond the noise's 0.999 quantile */
 #define PIPE_SCOUT_STEPS 4        /* refinement steps of every start before the best goes on */
+/* The starts only seed the refinement: iterated to a change of 1e-3 (rad, and
+ * relative in T and 1/Z), not to the caller's tolerance, when a refinement
+ * follows (20 x 8 scenes: 56.1M -> 40.9M instructions, the same answers). */
+#define PIPE_START_TOLERANCE 1e-3
+/* The answer's refinement stops at a relative decrease of 1e-10; the planar
+ * fit that only feeds GRIC (nf >= 4) at 1e-6: its F then sits within about
+ * 1e-6 F ~ 1e-6 N s2 of the optimum's, far below GRIC's unit s2. */
+#define PIPE_ANSWER_FTOL 1e-10
+#define PIPE_DETECTION_FTOL 1e-6
 
 /* Candidate slots. */
 enum { SLOT_GENERAL, SLOT_PLANAR, SLOT_LINEAR, SLOT_WIDE, SLOT_ROTATION, SLOT_WORK,
@@ -74,6 +83,8 @@ static void forced_options(subsfm_sb_options *f, const subsfm_sb_options *o, int
     *f = *o;
     f->select = 0;
     f->motion = motion;
+    if (o->refine_iterations > 0 && f->tolerance < PIPE_START_TOLERANCE)
+        f->tolerance = PIPE_START_TOLERANCE;
     /* the planar start: the hybrid method only for 3-frame windows of 9-60
      * points, where it is the main start of the (then planar) unconstrained
      * model; else the linear-motion algorithm on the two leading singular
@@ -207,7 +218,7 @@ static subsfm_status run_start(pipe_work *w, subsfm_sb_report *sub_rep, int moti
 /* Stage 2: the calibrated refinement of `from` (planar: in the plane) into
  * the work slot; its cost is the refinement's F. */
 static void refine_into_work(pipe_work *w, const sf_sb_candidate *from, int planar,
-                             const double *x, int nf, int np, int iterations)
+                             const double *x, int nf, int np, int iterations, double ftol)
 {
     sf_sb_candidate *c = &w->c[SLOT_WORK];
     subsfm_refine_options ro;
@@ -220,7 +231,7 @@ static void refine_into_work(pipe_work *w, const sf_sb_candidate *from, int plan
     subsfm_refine_report_init(&rr);
     ro.max_iterations = iterations;
     ro.planar = planar;
-    ro.function_tolerance = 1e-10;
+    ro.function_tolerance = ftol;
     st = subsfm_refine_solve(c->R, c->T, w->Z, c->X, planar ? c->normal : NULL, &rr, NULL, x,
                              from->R, from->T, NULL, from->X, planar && from->motion == SUBSFM_MOTION_PLANAR ? from->normal : NULL,
                              nf, np, &ro, w->sub, w->sub_bytes);
@@ -249,18 +260,19 @@ static void fit_models(pipe_work *w, const double *x, int nf, int np, int iterat
     /* the general model from every start (the wide-baseline one last), a few
      * steps each (the losers stop early), then the best one to the end */
     for (k = 0; k <= SLOT_WIDE; ++k) {
-        refine_into_work(w, &w->c[k], 0, x, nf, np, iterations < PIPE_SCOUT_STEPS ? iterations : PIPE_SCOUT_STEPS);
+        refine_into_work(w, &w->c[k], 0, x, nf, np,
+                         iterations < PIPE_SCOUT_STEPS ? iterations : PIPE_SCOUT_STEPS, PIPE_ANSWER_FTOL);
         keep_better(bg, work, nf, np);
     }
     if (iterations > PIPE_SCOUT_STEPS && bg->status >= 0) {
-        refine_into_work(w, bg, 0, x, nf, np, iterations);
+        refine_into_work(w, bg, 0, x, nf, np, iterations, PIPE_ANSWER_FTOL);
         keep_better(bg, work, nf, np);
     }
     if (nf >= 4) {               /* the planar model from the best general answer */
-        refine_into_work(w, bg, 1, x, nf, np, iterations);
+        refine_into_work(w, bg, 1, x, nf, np, iterations, PIPE_DETECTION_FTOL);
         keep_better(bp, work, nf, np);
         if (bp->status < 0) {     /* (or from its own start) */
-            refine_into_work(w, &w->c[SLOT_PLANAR], 1, x, nf, np, iterations);
+            refine_into_work(w, &w->c[SLOT_PLANAR], 1, x, nf, np, iterations, PIPE_DETECTION_FTOL);
             keep_better(bp, work, nf, np);
         }
     }
@@ -317,13 +329,11 @@ static double data_noise_level(const subsfm_sb_options *o)
 }
 
 /* Tracks whose cost e_p (any order) lies beyond the 0.999 quantile of
- * level^2 chi2_q, q = 2 nf - 3 (Wilson-Hilferty: q (1 - 2/(9q) + z
- * sqrt(2/(9q)))^3, z = 3.09): under the noise level, about one in a
+ * level^2 chi2_q, q = 2 nf - 3: under the noise level, about one in a
  * thousand tracks of a correct answer. */
 static int unexplained_tracks(const double *e, int nf, int np, double level)
 {
-    double q = 2.0 * nf - 3.0, h = 2.0 / (9.0 * q);
-    double c = 1.0 - h + 3.09 * sqrt(h), bound = level * level * q * c * c * c;
+    double bound = level * level * sf_sb_chi2_quantile_999(2.0 * nf - 3.0);
     int p, count = 0;
     for (p = 0; p < np; ++p) count += e[p] > bound;
     return count;
@@ -384,6 +394,22 @@ static void plane_normal(double n[3], const sf_sb_candidate *c, int nf)
     for (a = 0; a < 3; ++a) n[a] /= len;
 }
 
+/* The report's fields of the answer model's own small-baseline start
+ * (when it gave one) and of the answer. */
+static void report_start(subsfm_sb_report *rep, const sf_sb_candidate *start,
+                         const subsfm_sb_report *sr, const sf_sb_candidate *chosen)
+{
+    rep->method = chosen->method;
+    if (start->status >= 0) {
+        memcpy(rep->singular_values, sr->singular_values, sizeof rep->singular_values);
+        rep->iterations = sr->iterations;
+        rep->far_points = sr->far_points;
+        rep->method = sr->method;
+    }
+    rep->cost_before = start->status >= 0 ? start->cost : chosen->cost;
+    rep->converged = chosen->converged;
+}
+
 /* Outputs in the library's convention: mean(Z) = 1, T with that scale. */
 static subsfm_status write_answer(double *R, double *T, double *Z, const sf_sb_candidate *c,
                                   int nf, int np)
@@ -418,7 +444,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     sf_arena a;
     subsfm_sb_report sub_rep[3], rep;
     const sf_sb_candidate *best[SF_SB_MODELS] = { NULL, NULL, NULL, NULL, NULL };
-    const sf_sb_candidate *chosen, *start;
+    const sf_sb_candidate *chosen;
     sf_sb_choice ch;
     size_t needed, sub;
     subsfm_status st, first_error = SUBSFM_OK;
@@ -477,6 +503,12 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
 
     /* 3. selection */
     select_model(&ch, &w, best, x, nf, np, o->noise_sigma);
+    /* images on a line in every frame (collinear points): no answer, rotation
+     * only included, is right; the unbiased variance of the general model's
+     * 2 nf np - 3 np - k degrees of freedom (the floor when nothing fitted) */
+    st = sf_sb_collinear_check(x, nf, np, ch.s2, 2.0 * nf * np - 3.0 * np -
+                                                 sf_sb_motion_parameters(SUBSFM_MOTION_GENERAL, nf));
+    if (st != SUBSFM_OK) return st;
     if (ch.motion == 0) return first_error != SUBSFM_OK ? first_error : SUBSFM_ERR_NO_CONVERGENCE;
     level = data_noise_level(o);
     if (ch.motion == SUBSFM_MOTION_ROTATION && misfits(best[ch.motion], level, nf, np))
@@ -508,17 +540,7 @@ subsfm_status sf_sb_pipeline_solve(double *R, double *T, double *Z, subsfm_sb_re
     st = write_answer(R, T, Z, chosen, nf, np);
     if (st != SUBSFM_OK) return st;
     k = ch.answer == SUBSFM_MOTION_GENERAL ? 0 : ch.answer == SUBSFM_MOTION_PLANAR ? 1 : 2;
-    start = &w.c[k];
-    rep.method = chosen->method;
-    if (start->status >= 0) {   /* the model's own small-baseline start */
-        const subsfm_sb_report *sr = &sub_rep[k];
-        memcpy(rep.singular_values, sr->singular_values, sizeof rep.singular_values);
-        rep.iterations = sr->iterations;
-        rep.far_points = sr->far_points;
-        rep.method = sr->method;
-    }
-    rep.cost_before = start->status >= 0 ? start->cost : chosen->cost;
-    rep.converged = chosen->converged;
+    report_start(&rep, &w.c[k], &sub_rep[k], chosen);
     if (ch.motion == SUBSFM_MOTION_PLANAR) plane_normal(rep.normal, best[SUBSFM_MOTION_PLANAR], nf);
     {
         int p;

@@ -59,6 +59,14 @@ SF_INTERNAL double sf_sb_noise_variance(const double fits[SF_SB_MODELS], int nf,
  * + log(r np) k, r = 2 nf the dimension of one track, d and k as above. */
 SF_INTERNAL double sf_sb_gric(const double *e, int nf, int np, int motion, double s2);
 
+/* The 0.999 quantile of chi2 with q degrees of freedom (Wilson-Hilferty:
+ * q (1 - 2/(9q) + z sqrt(2/(9q)))^3, z = 3.09; within 1% from q = 3 on). */
+SF_INTERNAL double sf_sb_chi2_quantile_999(double q);
+
+/* The 0.999 quantile of the F distribution with d1, d2 degrees of freedom
+ * (Paulson's approximation; +inf when d2 is too small for it). */
+SF_INTERNAL double sf_sb_f_quantile_999(double d1, double d2);
+
 /* The selection's outcome: the detected model (GRIC), the model of the
  * answer, the runner-up by GRIC and its margin (in units of s2), the noise
  * variance used. */
@@ -99,6 +107,16 @@ SF_INTERNAL subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const dou
  * images then fix no rotation about that line. scratch: np doubles. */
 SF_INTERNAL subsfm_status sf_sb_structure_check(const double *X, int np, double sigma,
                                               double *scratch);
+
+/* DEGENERATE when the images of every frame lie on a 2-D line within the
+ * noise: the mean square distance of the images from each frame's best line
+ * (nf (np - 2) degrees of freedom) is at most the F distribution's 0.999
+ * quantile times s2, the fits' variance estimate of `dof` degrees of freedom
+ * (the ratio of two variance estimates). Then the points lie on one 3-D line
+ * (or on a plane through every camera centre) and fix no rotation about it:
+ * no answer is right. Cost O(nf np). */
+SF_INTERNAL subsfm_status sf_sb_collinear_check(const double *x, int nf, int np, double s2,
+                                                double dof);
 
 /* The k-th smallest (k from 0) of v[0..n-1], v reordered (sb_robust.c). */
 SF_INTERNAL double sf_sb_kth_smallest(double *v, size_t n, size_t k);

@@ -151,3 +151,23 @@ void sf_sb_choose_model(sf_sb_choice *ch, const double g[SF_SB_MODELS],
     for (m = SUBSFM_MOTION_GENERAL; m < SUBSFM_MOTION_ROTATION; ++m)
         if (isfinite(fits[m]) && fits[m] < fits[ch->answer] - CRIT_TIE * ch->s2) ch->answer = m;
 }
+
+double sf_sb_chi2_quantile_999(double q)
+{
+    double h = 2.0 / (9.0 * q), c = 1.0 - h + 3.09 * sqrt(h);
+    return q * c * c * c;
+}
+
+double sf_sb_f_quantile_999(double d1, double d2)
+{
+    /* Paulson's normal approximation: z = ((1 - b) u - (1 - a)) / sqrt(b u^2 + a),
+     * u = F^(1/3), a = 2 / (9 d1), b = 2 / (9 d2), z = 3.09; the larger root of
+     * the quadratic in u it squares to */
+    const double z2 = 3.09 * 3.09, a = 2.0 / (9.0 * d1), b = 2.0 / (9.0 * d2);
+    const double A = (1.0 - b) * (1.0 - b) - z2 * b, B = -2.0 * (1.0 - a) * (1.0 - b);
+    const double C = (1.0 - a) * (1.0 - a) - z2 * a, disc = B * B - 4.0 * A * C;
+    double u;
+    if (!(A > 0.0) || !(disc >= 0.0)) return INFINITY;   /* too few degrees of freedom */
+    u = (-B + sqrt(disc)) / (2.0 * A);
+    return u * u * u;
+}

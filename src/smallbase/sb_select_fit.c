@@ -220,21 +220,26 @@ subsfm_status sf_sb_rotation_candidate(sf_sb_candidate *c, const double *x, int 
     return c->status;
 }
 
-subsfm_status sf_sb_structure_check(const double *X, int np, double sigma, double *scratch)
+/* The best 3-D line through the points nearer than 10 median depths (far
+ * points carry no shape): their mean, the eigenvalues w (ascending) of their
+ * scatter and, with dir != NULL, its leading eigenvector. Returns the count
+ * used (< 3: none), or a negative status. scratch: np doubles. */
+static int best_line(double mean[3], double w[3], double *dir, const double *X, int np,
+                     double *scratch)
 {
-    double mean[3] = { 0, 0, 0 }, C[9] = { 0 }, w[3], work[256], depth, off_line;
+    double C[9] = { 0 }, work[256], depth;
     size_t lwork = 0;
     subsfm_status st;
     int p, a, b, used = 0;
-    /* far points (beyond 10 median depths: no parallax) carry no shape */
     for (p = 0; p < np; ++p) scratch[p] = X[3 * p + 2];
     depth = sf_sb_kth_smallest(scratch, (size_t)np, (size_t)np / 2);
+    mean[0] = mean[1] = mean[2] = 0.0;
     for (p = 0; p < np; ++p)
         if (X[3 * p + 2] <= 10.0 * depth) {
             for (a = 0; a < 3; ++a) mean[a] += X[3 * p + a];
             ++used;
         }
-    if (used < 3) return SUBSFM_ERR_DEGENERATE;
+    if (used < 3) return used;
     for (a = 0; a < 3; ++a) mean[a] /= used;
     for (p = 0; p < np; ++p) {
         double d[3] = { X[3 * p] - mean[0], X[3 * p + 1] - mean[1], X[3 * p + 2] - mean[2] };
@@ -242,11 +247,23 @@ subsfm_status sf_sb_structure_check(const double *X, int np, double sigma, doubl
         for (a = 0; a < 3; ++a)
             for (b = 0; b < 3; ++b) C[a * 3 + b] += d[a] * d[b];
     }
-    st = sf_sym_eig_lwork('N', 3, &lwork);
+    st = sf_sym_eig_lwork(dir != NULL ? 'V' : 'N', 3, &lwork);
     if (st != SUBSFM_OK) return st;
     if (lwork > sizeof work / sizeof work[0]) return SUBSFM_ERR_INTERNAL;
-    st = sf_sym_eig('N', 3, C, 3, w, work, lwork);
+    st = sf_sym_eig(dir != NULL ? 'V' : 'N', 3, C, 3, w, work, lwork);
     if (st != SUBSFM_OK) return st;
+    if (dir != NULL) memcpy(dir, C + 6, 3 * sizeof(double));   /* the largest eigenvalue's */
+    scratch[0] = depth;
+    return used;
+}
+
+subsfm_status sf_sb_structure_check(const double *X, int np, double sigma, double *scratch)
+{
+    double mean[3], w[3], depth, off_line;
+    int used = best_line(mean, w, NULL, X, np, scratch);
+    if (used < 0) return (subsfm_status)used;
+    if (used < 3) return SUBSFM_ERR_DEGENERATE;
+    depth = scratch[0];
     /* ascending: w[1] + w[0] is the spread off the best line; off the line
      * within the noise, or within 1e-6 of the spread along it (what the
      * refinement resolves on noise-free data: its cost stops near machine
@@ -256,4 +273,37 @@ subsfm_status sf_sb_structure_check(const double *X, int np, double sigma, doubl
         !(off_line > 1e-6 * sqrt((w[2] > 0.0 ? w[2] : 0.0) / used)))
         return SUBSFM_ERR_DEGENERATE;
     return SUBSFM_OK;
+}
+
+/* The sum of squared distances of frame i's image points from their best
+ * 2-D line (total least squares): the smaller eigenvalue of their scatter. */
+static double off_image_line(const double *xi, int np)
+{
+    double m[2] = { 0, 0 }, a = 0.0, b = 0.0, c = 0.0, half, diff;
+    int p;
+    for (p = 0; p < np; ++p) {
+        m[0] += xi[2 * p] / np;
+        m[1] += xi[2 * p + 1] / np;
+    }
+    for (p = 0; p < np; ++p) {
+        const double u = xi[2 * p] - m[0], v = xi[2 * p + 1] - m[1];
+        a += u * u;
+        b += u * v;
+        c += v * v;
+    }
+    half = 0.5 * (a + c);
+    diff = 0.5 * (a - c);
+    return half - sqrt(diff * diff + b * b);
+}
+
+subsfm_status sf_sb_collinear_check(const double *x, int nf, int np, double s2, double dof)
+{
+    double off = 0.0, q = (double)nf * (np - 2), bound = sf_sb_f_quantile_999(q, dof);
+    int i;
+    if (!isfinite(bound)) bound = sf_sb_chi2_quantile_999(q) / q;   /* s2 taken as exact */
+    for (i = 0; i < nf; ++i) off += off_image_line(x + (size_t)i * np * 2, np);
+    /* every frame's images on a line within the noise: the points lie on one
+     * 3-D line, or on a plane through every camera centre; either way they fix
+     * no rotation about it */
+    return off / q <= s2 * bound ? SUBSFM_ERR_DEGENERATE : SUBSFM_OK;
 }

@@ -302,6 +302,25 @@ START_TEST(collinear_points_are_degenerate)
 }
 END_TEST
 
+/* The images x (nf x P) of line_images' line under rotations 0.02 i about
+ * (1 + i, 2 - i, 0.5 i) and centres (0.3 cos(1.3 i + phase), 0.3 sin(0.7 i),
+ * 0.1 cos(2.1 i)), frame 0 the identity. */
+static void axis_line_window(double *x, int nf, int P, double phase)
+{
+    int i;
+    for (i = 0; i < nf; ++i) {
+        const double Tt[3] = { i ? 0.3 * cos(1.3 * i + phase) : 0, i ? 0.3 * sin(0.7 * i) : 0,
+                               i ? 0.1 * cos(2.1 * i) : 0 };
+        const double ax[3] = { 1.0 + i, 2.0 - i, 0.5 * i }, ang = 0.02 * i;
+        const double n = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
+        const double u[3] = { ax[0] / n, ax[1] / n, ax[2] / n }, c = cos(ang), sn = sin(ang), v = 1 - c;
+        const double Ri[9] = { c + u[0] * u[0] * v, u[0] * u[1] * v - u[2] * sn, u[0] * u[2] * v + u[1] * sn,
+                               u[1] * u[0] * v + u[2] * sn, c + u[1] * u[1] * v, u[1] * u[2] * v - u[0] * sn,
+                               u[2] * u[0] * v - u[1] * sn, u[2] * u[1] * v + u[0] * sn, c + u[2] * u[2] * v };
+        line_images(x + (size_t)i * P * 2, Ri, Tt, P);
+    }
+}
+
 START_TEST(collinear_points_defeat_the_two_view_start)
 {
     /* D2 of tests/fuzz/known/sb_accuracy_repro.c: 20 points on one 3-D line, 8
@@ -311,18 +330,80 @@ START_TEST(collinear_points_defeat_the_two_view_start)
      * came back OK, residual 1e-3, off the line */
     enum { F = 8, P = 20 };
     double x[F * P * 2];
-    int i;
-    for (i = 0; i < F; ++i) {
-        const double Tt[3] = { i ? 0.3 * cos(1.3 * i) : 0, i ? 0.3 * sin(0.7 * i) : 0, i ? 0.1 * cos(2.1 * i) : 0 };
-        const double ax[3] = { 1.0 + i, 2.0 - i, 0.5 * i }, ang = 0.02 * i;
-        const double n = sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2]);
-        const double u[3] = { ax[0] / n, ax[1] / n, ax[2] / n }, c = cos(ang), sn = sin(ang), v = 1 - c;
-        const double Ri[9] = { c + u[0] * u[0] * v, u[0] * u[1] * v - u[2] * sn, u[0] * u[2] * v + u[1] * sn,
-                               u[1] * u[0] * v + u[2] * sn, c + u[1] * u[1] * v, u[1] * u[2] * v - u[0] * sn,
-                               u[2] * u[0] * v - u[1] * sn, u[2] * u[1] * v + u[0] * sn, c + u[2] * u[2] * v };
-        line_images(x + (size_t)i * P * 2, Ri, Tt, P);
-    }
+    axis_line_window(x, F, P, 0.0);
     expect_degenerate(x, F, P);
+}
+END_TEST
+
+/* A deterministic standard normal deviate (12 uniforms of an LCG, less 6). */
+static double lcg_normal(uint64_t *state)
+{
+    double sum = 0.0;
+    int k;
+    for (k = 0; k < 12; ++k) {
+        *state = *state * 6364136223846793005ULL + 1442695040888963407ULL;
+        sum += (double)(*state >> 11) / 9007199254740992.0;
+    }
+    return sum - 6.0;
+}
+
+START_TEST(noisy_collinear_points_are_degenerate)
+{
+    /* the line of line_images seen by 4 and 8 frames (rotations 0.02 i about
+     * (1 + i, 2 - i, 0.5 i), centres as collinear_points_defeat_the_two_view_start)
+     * with 1 px of noise at f = 250 px: came back OK, 0.9-1.7 px residuals, in
+     * 16 of 16 such windows of bench/realwin_honest.py (4 and 8 frames); now every
+     * frame's images lie on a 2-D line within the noise: DEGENERATE */
+    static const int frames[] = { 4, 8 }, points[] = { 10, 20 };
+    int f, k, seed;
+    for (f = 0; f < 2; ++f)
+        for (k = 0; k < 2; ++k)
+            for (seed = 0; seed < 2; ++seed) {
+                const int nf = frames[f], P = points[k];
+                double x[8 * 20 * 2];
+                uint64_t state = (uint64_t)(1000 * nf + 10 * P + seed);
+                int j;
+                axis_line_window(x, nf, P, (double)seed);
+                for (j = 0; j < 2 * nf * P; ++j) x[j] += lcg_normal(&state) / 250.0;
+                {
+                    double R[8 * 9], T[8 * 3], Z[20];
+                    subsfm_sb_options o;
+                    size_t bytes;
+                    tu_buffer ws;
+                    int robust;
+                    for (robust = SUBSFM_SB_ROBUST_OFF; robust <= SUBSFM_SB_ROBUST_AUTO; robust += 2) {
+                        subsfm_status st;
+                        subsfm_sb_options_init(&o);
+                        o.robust = robust;
+                        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, nf, P, &o), SUBSFM_OK);
+                        ws = tu_alloc(bytes, 0);
+                        st = subsfm_sb_solve(R, T, Z, NULL, x, nf, P, NULL, &o, ws.ptr, bytes);
+                        tu_free(&ws);
+                        ck_assert_msg(st == SUBSFM_ERR_DEGENERATE, "nf %d np %d seed %d robust %d: status %d",
+                                      nf, P, seed, robust, st);
+                    }
+                }
+            }
+}
+END_TEST
+
+START_TEST(noise_free_wide_windows_exact_with_their_type)
+{
+    /* noise-free 8 x 20 windows at tau 0.5-0.9: the paper's detection path had
+     * returned OK as another motion type, 19 degrees off, in 1-9% of the seeds
+     * (issue 11); the default solve returns each exactly with its type */
+    int motion, seed;
+    for (motion = SUBSFM_MOTION_GENERAL; motion <= SUBSFM_MOTION_LINEAR; ++motion)
+        for (seed = 0; seed < 12; ++seed) {
+            window s;
+            answer a;
+            make_window(&s, 8, 20, motion, 0.5, 0.9, 0.0, (uint64_t)seed);
+            solve_default(&a, &s, NULL);
+            ck_assert_msg(a.status == SUBSFM_OK && a.rep.motion == motion, "motion %d seed %d: status %d type %d",
+                          motion, seed, a.status, a.rep.motion);
+            ck_assert_msg(a.rot_deg < 1e-8 && a.tr_deg < 1e-6, "motion %d seed %d: %g %g deg", motion,
+                          seed, a.rot_deg, a.tr_deg);
+        }
 }
 END_TEST
 
@@ -388,6 +469,8 @@ int main(void)
     tcase_add_test(tc, tiny_translation_is_rotation_only);
     tcase_add_test(tc, collinear_points_are_degenerate);
     tcase_add_test(tc, collinear_points_defeat_the_two_view_start);
+    tcase_add_test(tc, noisy_collinear_points_are_degenerate);
+    tcase_add_test(tc, noise_free_wide_windows_exact_with_their_type);
     tcase_add_test(tc, bare_algebraic_answer_and_the_old_detection);
     tcase_add_test(tc, workspace_rules_of_the_default_solve);
     suite_add_tcase(s, tc);
