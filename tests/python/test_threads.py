@@ -55,10 +55,20 @@ def _heartbeats_inside(call, rounds, c_seconds=None):
 
 
 def test_heartbeats_run_inside_a_solve():
+    # A solve that releases the GIL lets the heartbeat in whenever the OS runs
+    # it; on a loaded machine it may get no core during a few solves' middle
+    # thirds, so up to five rounds of four solves are tried. A solve that holds
+    # the GIL gives no heartbeat in any round (the control below).
     x = _long_scene()
-    inside, durations = _heartbeats_inside(lambda: subsfm.small_baseline(x, motion="general"), 4)
+    seen = []
+    for _ in range(5):
+        inside, durations = _heartbeats_inside(
+            lambda: subsfm.small_baseline(x, motion="general"), 4)
+        seen.append(durations)
+        if sum(inside) > 0:
+            break
     assert sum(inside) > 0, ("no heartbeat inside the middle thirds of solves of %s s: the "
-                             "solves held the GIL" % durations)
+                             "solves held the GIL" % seen)
 
 
 def test_the_heartbeat_sees_a_call_that_holds_the_gil():
