@@ -8,6 +8,7 @@
 #include <float.h>
 #include <limits.h>
 #include <math.h>
+#include <string.h>
 
 /* Fault injection, for test builds only (-DSUBSFM_FAULT_INJECTION, built by
  * make check-fuzz): while sf_fault_countdown > 0 every call of a kernel that
@@ -362,6 +363,41 @@ subsfm_status sf_lstsq(int m, int n, int nrhs, double *a, int lda, double *b, in
  * the earlier columns four at a time (one pass over column j per four
  * columns: contiguous loads, independent products), then is scaled by
  * 1 / l_jj. */
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+/* cj[i] -= (c0[i] l0 + c1[i] l1) + (c2[i] l2 + c3[i] l3) for i in [lo, n), two
+ * entries per step in GCC's two-lane vectors (SSE2, NEON; unaligned moves
+ * through memcpy): the same operations in the same order as the scalar loop,
+ * so the same bits, in about half the instructions. */
+typedef double sf_v2d __attribute__((vector_size(16)));
+
+static void update_column4(double *cj, const double *c0, const double *c1, const double *c2,
+                           const double *c3, double l0, double l1, double l2, double l3, int lo,
+                           int n)
+{
+    const sf_v2d v0 = { l0, l0 }, v1 = { l1, l1 }, v2 = { l2, l2 }, v3 = { l3, l3 };
+    int i;
+    for (i = lo; i + 2 <= n; i += 2) {
+        sf_v2d x, a0, a1, a2, a3;
+        memcpy(&x, cj + i, sizeof x);
+        memcpy(&a0, c0 + i, sizeof a0);
+        memcpy(&a1, c1 + i, sizeof a1);
+        memcpy(&a2, c2 + i, sizeof a2);
+        memcpy(&a3, c3 + i, sizeof a3);
+        x -= (a0 * v0 + a1 * v1) + (a2 * v2 + a3 * v3);
+        memcpy(cj + i, &x, sizeof x);
+    }
+    for (; i < n; ++i) cj[i] -= (c0[i] * l0 + c1[i] * l1) + (c2[i] * l2 + c3[i] * l3);
+}
+#else
+static void update_column4(double *cj, const double *c0, const double *c1, const double *c2,
+                           const double *c3, double l0, double l1, double l2, double l3, int lo,
+                           int n)
+{
+    int i;
+    for (i = lo; i < n; ++i) cj[i] -= (c0[i] * l0 + c1[i] * l1) + (c2[i] * l2 + c3[i] * l3);
+}
+#endif
+
 static subsfm_status cholesky_left_looking(int n, double *a, int lda)
 {
     int i, j, k;
@@ -369,8 +405,7 @@ static subsfm_status cholesky_left_looking(int n, double *a, int lda)
         double *cj = a + (size_t)j * lda, d;
         for (k = 0; k + 4 <= j; k += 4) {
             const double *c0 = a + (size_t)k * lda, *c1 = c0 + lda, *c2 = c1 + lda, *c3 = c2 + lda;
-            const double l0 = c0[j], l1 = c1[j], l2 = c2[j], l3 = c3[j];
-            for (i = j; i < n; ++i) cj[i] -= (c0[i] * l0 + c1[i] * l1) + (c2[i] * l2 + c3[i] * l3);
+            update_column4(cj, c0, c1, c2, c3, c0[j], c1[j], c2[j], c3[j], j, n);
         }
         for (; k < j; ++k) {
             const double *ck = a + (size_t)k * lda, lk = ck[j];

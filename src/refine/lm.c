@@ -204,6 +204,17 @@ static void mark_free_cameras(const sf_lm_problem *pb, sf_lm_work *w)
     }
 }
 
+/* 1 when no two camera slots share an unknown (the planar normal's do). */
+static int slots_injective(const sf_lm_problem *pb)
+{
+    const int n = pb->nf * pb->nnz;
+    int a, b;
+    for (a = 0; a < n; ++a)
+        for (b = a + 1; b < n && pb->cam_index[a] >= 0; ++b)
+            if (pb->cam_index[b] == pb->cam_index[a]) return 0;
+    return 1;
+}
+
 /* Decrease of the quadratic model: mu dx^T D dx - g^T dx (both terms >= 0). */
 static double predicted_decrease(const sf_lm_problem *pb, double mu, const sf_lm_work *w)
 {
@@ -232,6 +243,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
 
     mark_free_cameras(pb, w);
     w->dense = pb->obs->n_obs == (size_t)pb->nf * pb->np && sf_lm_panels_cheaper(pb);
+    w->injective = slots_injective(pb);
     if (pb->residuals(pb->ctx, x, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     cost = robust_cost(loss, w->r, nobs);
     if (!isfinite(cost)) return SUBSFM_ERR_POINT_AT_INFINITY;

@@ -80,6 +80,7 @@ typedef struct sf_lm_work {
     int *free_cam;                  /* nf: 1 when the camera has unknowns */
     int dense;                      /* every point observed by every camera, and the panels
                                        cheaper than the pairs (lm_schur.c) */
+    int injective;                  /* no two camera slots share an unknown */
 } sf_lm_work;
 
 /* Points per panel of the dense Schur complement (lm_schur.c). */
