@@ -1328,7 +1328,9 @@ typedef struct subsfm_refine_options {
     size_t struct_size;        /* sizeof(subsfm_refine_options), set by init */
     int max_iterations;        /* step attempts (accepted or not), >= 0 (100) */
     double function_tolerance; /* stop when an accepted step lowers the cost by less than
-                                  this fraction of it, >= 0 (1e-12) */
+                                  this fraction of it, or a rejected step's predicted and
+                                  actual changes are both at most this fraction (a
+                                  converged start), >= 0 (1e-12) */
     double step_tolerance;     /* stop when the largest relative change of a parameter block
                                   is <= tol: a rotation's angle (rad), |dT| / max |T|,
                                   |dX_p| / |X_p|, |dP_i| / |P_i|, |dX_j| / |X_j|, >= 0 (1e-12) */

@@ -360,10 +360,9 @@ static void frame_around_normal(double Q[9], const double n[3])
  * below the rotation columns, under the floor of Marquardt's scaling. */
 static void normalise_scale(calib_ctx *c, double *s, double big)
 {
-    size_t j;
     frexp(big, &c->scale_exp);
-    for (j = c->oT; j < c->oQ; ++j) s[j] = ldexp(s[j], -c->scale_exp); /* T and X */
-    for (j = c->oA; j < c->oA + 2 * (size_t)c->nf; ++j) s[j] = ldexp(s[j], -c->scale_exp);
+    sf_refine_scale_pow2(s + c->oT, s + c->oT, c->oQ - c->oT, -c->scale_exp); /* T and X */
+    sf_refine_scale_pow2(s + c->oA, s + c->oA, 2 * (size_t)c->nf, -c->scale_exp);
 }
 
 /* Fills ctx, the problem and the start state in w->state_a; indexes the camera
@@ -536,12 +535,10 @@ subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *
     /* T and X in the caller's units: a start near DBL_MAX may end beyond it */
     if (!sf_refine_fits_scaled(s + c.oT, c.oQ - c.oT, c.scale_exp)) return SUBSFM_ERR_NONFINITE;
     for (i = 0; i < 9 * nf; ++i) R_out[i] = s[c.oR + i];
-    for (i = 0; i < 3 * nf; ++i) T_out[i] = ldexp(s[c.oT + i], c.scale_exp);
-    for (p = 0; p < np; ++p) {
-        Z_out[p] = ldexp(s[c.oX + 3 * (size_t)p + 2], c.scale_exp);
-        if (X_out != NULL)
-            for (a = 0; a < 3; ++a) X_out[3 * p + a] = ldexp(s[c.oX + 3 * (size_t)p + a], c.scale_exp);
-    }
+    sf_refine_scale_pow2(T_out, s + c.oT, 3 * (size_t)nf, c.scale_exp);
+    if (X_out != NULL) sf_refine_scale_pow2(X_out, s + c.oX, 3 * (size_t)np, c.scale_exp);
+    for (p = 0; p < np; ++p)
+        sf_refine_scale_pow2(Z_out + p, s + c.oX + 3 * (size_t)p + 2, 1, c.scale_exp);
     if (normal_out != NULL) {
         for (a = 0; a < 3; ++a) normal_out[a] = o.planar ? s[c.oQ + 3 * a + 2] : 0.0;
     }

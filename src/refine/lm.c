@@ -84,10 +84,24 @@ subsfm_status sf_refine_check_report(const subsfm_refine_report *report)
 
 int sf_refine_fits_scaled(const double *v, size_t n, int e)
 {
+    double big = 0.0;
     size_t k;
-    for (k = 0; k < n; ++k)
-        if (!isfinite(ldexp(v[k], e))) return 0;
-    return 1;
+    for (k = 0; k < n; ++k) big = fmax(big, fabs(v[k]));
+    return isfinite(ldexp(big, e)); /* |v| 2^e grows with |v| */
+}
+
+void sf_refine_scale_pow2(double *out, const double *in, size_t n, int e)
+{
+    size_t k;
+    if (e >= -1000 && e <= 1000) {
+        /* a product with a power of two rounds as ldexp does (exactly, unless
+         * the result leaves the normal range): the same bits, without a
+         * library call per entry */
+        const double f = ldexp(1.0, e);
+        for (k = 0; k < n; ++k) out[k] = in[k] * f;
+    } else {
+        for (k = 0; k < n; ++k) out[k] = ldexp(in[k], e);
+    }
 }
 
 void sf_refine_write_report(subsfm_refine_report *report, const sf_lm_result *res)
@@ -296,6 +310,14 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             if (size <= opts->step_tolerance) stop = SUBSFM_REFINE_STOP_STEP;
         } else {
             if (size <= opts->step_tolerance) stop = SUBSFM_REFINE_STOP_STEP;
+            /* MINPACK's test on a rejected step: the model predicts, and the trial
+             * shows, a change of at most function_tolerance of the cost. At a
+             * minimum rounding rejects every step, and without this test the
+             * damping would be raised until the step test or LM_MU_MAX (8
+             * attempts from a converged planar start, issue 12) */
+            if (!stop && isfinite(cost_new) && pred <= opts->function_tolerance * cost &&
+                fabs(cost_new - cost) <= opts->function_tolerance * cost)
+                stop = SUBSFM_REFINE_STOP_COST;
             mu *= nu;
             nu *= 2.0;
             if (mu > LM_MU_MAX) stop = SUBSFM_REFINE_STOP_NO_DECREASE;

@@ -72,6 +72,68 @@ static void scaling_diagonal(const sf_lm_problem *pb, sf_lm_work *w)
         for (a = 0; a < 3; ++a) w->Dp[3 * p + a] = fmax(w->V[9 * (size_t)p + 4 * a], floor_v);
 }
 
+/* Forced inlining, so that the kernels below are compiled once per constant
+ * slot count (their loops then have fixed trip counts and vectorise). */
+#if defined(__GNUC__)
+#define SF_KERNEL static inline __attribute__((always_inline))
+#else
+#define SF_KERNEL static inline
+#endif
+
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+/* Two-lane vectors (GCC's vector extension: SSE2 on x86, NEON on aarch64;
+ * targets without two-lane double vectors (i686 without SSE2, armhf,
+ * Cortex-M) use the scalar loops). Each kernel below does the same
+ * operations in the same order in its vector and scalar forms, so the same
+ * bits. Loads and stores go through memcpy, which compiles to unaligned
+ * vector moves. */
+typedef double sf_v2 __attribute__((vector_size(16)));
+#define SF_HAVE_V2 1
+
+SF_KERNEL sf_v2 load2(const double *p)
+{
+    sf_v2 v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+
+SF_KERNEL void store2(double *p, sf_v2 v) { memcpy(p, &v, sizeof v); }
+#endif
+
+/* gc += w Jc^T r and uc += w diag(Jc^T Jc) for one observation (rows j0, j1). */
+SF_KERNEL void add_camera_gradient(double *restrict gc, double *restrict uc,
+                                   const double *restrict j0, const double *restrict j1,
+                                   const double r[2], double wt, const int nnz)
+{
+    int a;
+#ifdef SF_HAVE_V2
+    if (nnz % 2 == 0) {
+        const sf_v2 w2 = { wt, wt }, r0 = { r[0], r[0] }, r1 = { r[1], r[1] };
+        for (a = 0; a < nnz; a += 2) {
+            const sf_v2 a0 = load2(j0 + a), a1 = load2(j1 + a);
+            store2(gc + a, load2(gc + a) + w2 * (a0 * r0 + a1 * r1));
+            store2(uc + a, load2(uc + a) + w2 * (a0 * a0 + a1 * a1));
+        }
+        return;
+    }
+#endif
+    for (a = 0; a < nnz; ++a) {
+        gc[a] += wt * (j0[a] * r[0] + j1[a] * r[1]);
+        uc[a] += wt * (j0[a] * j0[a] + j1[a] * j1[a]);
+    }
+}
+
+static void camera_gradient(double *gc, double *uc, const double *j0, const double *j1,
+                            const double r[2], double wt, int nnz)
+{
+    switch (nnz) {
+    case 6: add_camera_gradient(gc, uc, j0, j1, r, wt, 6); break;
+    case 8: add_camera_gradient(gc, uc, j0, j1, r, wt, 8); break;
+    case 12: add_camera_gradient(gc, uc, j0, j1, r, wt, 12); break;
+    default: add_camera_gradient(gc, uc, j0, j1, r, wt, nnz); break;
+    }
+}
+
 static void add_camera_gram(double *U, const double *jc, double wt, int nnz);
 
 double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, sf_lm_work *w)
@@ -100,10 +162,7 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, s
                 for (b = 0; b <= a; ++b) V[3 * a + b] += wt * (jp[a] * jp[b] + jp[3 + a] * jp[3 + b]);
             }
             if (!w->free_cam[ob->cam[k]]) continue;
-            for (a = 0; a < nnz; ++a) {
-                gc[a] += wt * (j0[a] * r[0] + j1[a] * r[1]);
-                uc[a] += wt * (j0[a] * j0[a] + j1[a] * j1[a]);
-            }
+            camera_gradient(gc, uc, j0, j1, r, wt, nnz);
             if (w->dense) add_camera_gram(w->Ub + (size_t)ob->cam[k] * nnz * nnz, j0, wt, nnz);
         }
         V[1] = V[3]; /* V_p is symmetric: its lower triangle summed, the upper copied */
@@ -185,14 +244,6 @@ static int eliminate_point(const sf_lm_problem *pb, double mu, sf_lm_work *w, in
     return 1;
 }
 
-/* Forced inlining, so that the kernels below are compiled once per constant
- * slot count (their loops then have fixed trip counts and vectorise). */
-#if defined(__GNUC__)
-#define SF_KERNEL static inline __attribute__((always_inline))
-#else
-#define SF_KERNEL static inline
-#endif
-
 /* Block (i_k, i_l) += Jc_k^T N Jc_l, N the 2 x 2 matrix of the pair; rows of
  * nnz contiguous entries. */
 SF_KERNEL void add_pair_block(double *restrict B, const double *restrict jk,
@@ -211,23 +262,9 @@ SF_KERNEL void add_pair_block(double *restrict B, const double *restrict jk,
     }
 }
 
-#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
-/* The same for an even nnz with two-lane vectors (GCC's vector extension:
- * SSE2 on x86, NEON on aarch64; targets without two-lane double vectors
- * (i686 without SSE2, armhf, Cortex-M) use add_pair_block(); the same
- * operations in the same order as
- * add_pair_block(), so the same bits). Loads and stores go through memcpy,
- * which compiles to unaligned vector moves. */
-typedef double sf_v2 __attribute__((vector_size(16)));
-#define SF_HAVE_V2 1
-
-SF_KERNEL sf_v2 load2(const double *p)
-{
-    sf_v2 v;
-    memcpy(&v, p, sizeof v);
-    return v;
-}
-
+#ifdef SF_HAVE_V2
+/* add_pair_block() for an even nnz in two-lane vectors (the same operations
+ * in the same order, so the same bits). */
 SF_KERNEL void add_pair_block_v2(double *restrict B, const double *restrict jk,
                                  const double *restrict jl, const double N[4], const int nnz)
 {

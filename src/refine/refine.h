@@ -152,6 +152,8 @@ SF_INTERNAL subsfm_status sf_refine_check_calibrated_mask(const unsigned char *v
  * where the start's blocks have entries below 1 and multiply back by 2^e at
  * the end; a result grown past DBL_MAX in the caller's units is refused. */
 SF_INTERNAL int sf_refine_fits_scaled(const double *v, size_t n, int e);
+/* out[k] = ldexp(in[k], e) for k < n (out may be in), bit for bit. */
+SF_INTERNAL void sf_refine_scale_pow2(double *out, const double *in, size_t n, int e);
 /* 1 when every observed coordinate is finite and at most
  * SF_REFINE_MAX_OBSERVATION in magnitude. */
 SF_INTERNAL int sf_refine_observations_usable(const double *obs, const unsigned char *visible,
