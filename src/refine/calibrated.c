@@ -454,6 +454,7 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, calib_sli
     pb->residuals = calib_residuals;
     pb->linearize = calib_linearize;
     pb->retract = calib_retract;
+    pb->chord_steps = 1; /* rotations by left factors, T, X, a additive, Q by right factors */
     /* every start point in front of every camera that observes it: sf_lm_run's
      * first residuals (SUBSFM_ERR_POINT_AT_INFINITY) */
     return SUBSFM_OK;
@@ -498,6 +499,20 @@ subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *
                                           const subsfm_refine_options *opts, void *workspace,
                                           size_t workspace_size)
 {
+    return sf_refine_solve_calibrated(R_out, T_out, Z_out, X_out, normal_out, report, cost_history,
+                                      x, visible, R, T, Z, X, normal, nf, np, opts, workspace,
+                                      workspace_size, 1);
+}
+
+subsfm_status sf_refine_solve_calibrated(double *R_out, double *T_out, double *Z_out, double *X_out,
+                                         double *normal_out, subsfm_refine_report *report,
+                                         double *cost_history, const double *x,
+                                         const unsigned char *visible, const double *R,
+                                         const double *T, const double *Z, const double *X,
+                                         const double *normal, int nf, int np,
+                                         const subsfm_refine_options *opts, void *workspace,
+                                         size_t workspace_size, int chord_steps)
+{
     subsfm_refine_options o;
     subsfm_status st, run;
     calib_slices sl;
@@ -529,6 +544,7 @@ subsfm_status subsfm_refine_solve_visible(double *R_out, double *T_out, double *
     if (st != SUBSFM_OK) return st;
     st = calibrated_setup(&c, &pb, &sl, &w, x, visible, R, T, Z, X, normal, nf, np, o.planar);
     if (st != SUBSFM_OK) return st;
+    pb.chord_steps = chord_steps;
     run = sf_lm_run(&res, cost_history, &pb, &loss, &o, &w);
     if (run < 0) return run;
     s = res.state;

@@ -13,6 +13,23 @@
  * follows Nielsen's rule: after an accepted step with gain ratio rho,
  * mu *= max(1/3, 1 - (2 rho - 1)^3); after a rejected one mu *= nu, nu *= 2.
  *
+ * Chord steps (the simplified Newton method; Ortega and Rheinboldt, Iterative
+ * solution of nonlinear equations in several variables, 7.1): once an
+ * accepted step has lowered the cost by less than LM_CHORD_DECREASE of it,
+ * with a gain ratio of at least LM_CHORD_GAIN, the Jacobian moves little from
+ * one iterate to the next, and the next step solves with the system factored
+ * at the last damped step (L_p, G_k and the Cholesky factor of S) for the
+ * gradient at the new iterate, J(x)^T r(x) (its Jc in the point elimination's
+ * right-hand side and back-substitution): a Jacobian, a gradient and the
+ * triangular solves instead of a new Schur complement and factorisation.
+ * The step vanishes where the gradient does, so the minimum is the same; near
+ * it Gauss-Newton itself converges linearly (docs/refine.md, Limits), and the
+ * older factor adds only its drift. Another chord step follows only while each
+ * lowers the cost by at most LM_CHORD_RATE of the decrease before it; a chord
+ * step that does not lower the cost is followed by a damped step at the same
+ * iterate (the Jacobian already there). Issue 12: 20 x 8 from the small-baseline
+ * solve 2.86M -> 1.87M instructions, 7 -> 8 attempts, the same cost to 2e-14.
+ *
  * Robust losses use the weights rho'(s) alone, as Ceres does for rho'' <= 0. The
  * rank-one correction of Triggs et al. (Bundle adjustment - a modern synthesis,
  * 4.3) with its curvature floored was tried on the 10%-outlier scenes of
@@ -26,6 +43,15 @@
 
 /* A damping this large relative to diag(J^T J) moves nothing: no decrease. */
 #define LM_MU_MAX 1e20
+/* Chord steps (top of file): after an accepted step that lowered the cost by
+ * at most LM_CHORD_DECREASE of it with a gain ratio >= LM_CHORD_GAIN; a chord
+ * step follows a chord step that lowered the cost by at most LM_CHORD_RATE of
+ * the previous decrease. Chosen on bench_refine's problems (callgrind): 1e-3
+ * and 1e-2 the same for the calibrated ones, 0.2 for the rate took 12
+ * attempts instead of 8 at 20 x 8 from the small-baseline solve. */
+#define LM_CHORD_DECREASE 1e-2
+#define LM_CHORD_GAIN 0.75
+#define LM_CHORD_RATE 0.05
 
 void subsfm_refine_options_init(subsfm_refine_options *opts)
 {
@@ -252,7 +278,8 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
     const size_t nobs = pb->obs->n_obs;
     double *x = w->state_a, *xn = w->state_b;
     double cost, mu = opts->initial_damping, nu = 2.0;
-    int relinearize = 1, it, stop = 0;
+    double last_decrease = HUGE_VAL, mu_factored = mu;
+    int relinearize = 1, it, stop = 0, chord = 0;
     subsfm_status st;
 
     mark_free_cameras(pb, w);
@@ -272,7 +299,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             double wss;
             st = pb->linearize(pb->ctx, x, w->Jc, w->Jp); /* w->r: the residuals at x */
             if (st != SUBSFM_OK) return st;
-            wss = sf_lm_normal_equations(pb, loss, w);
+            wss = sf_lm_normal_equations(pb, loss, chord, w);
             relinearize = 0;
             if (cost == 0.0 || gradient_cosine(pb, w, wss) <= opts->gradient_tolerance) {
                 stop = SUBSFM_REFINE_STOP_GRADIENT;
@@ -280,7 +307,12 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             }
         }
         res->iterations = it + 1;
-        st = sf_lm_damped_step(pb, mu, w);
+        if (chord) {
+            st = sf_lm_chord_step(pb, w);
+        } else {
+            st = sf_lm_damped_step(pb, mu, w);
+            mu_factored = mu;
+        }
         if (st == SUBSFM_ERR_RANK_DEFICIENT || st == SUBSFM_ERR_LAPACK) {
             /* Not positive definite at this damping: raise it, as for a rejected step. */
             cost_new = HUGE_VAL;
@@ -292,7 +324,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             cost_new = pb->residuals(pb->ctx, xn, w->r_new) != 0 ? HUGE_VAL
                                                                   : robust_cost(loss, w->r_new, nobs);
         }
-        pred = isfinite(cost_new) ? predicted_decrease(pb, mu, w) : 0.0;
+        pred = isfinite(cost_new) ? predicted_decrease(pb, mu_factored, w) : 0.0;
         if (isfinite(cost_new) && cost_new < cost) {
             double rho = pred > 0.0 ? (cost - cost_new) / pred : 1.0, t = 2.0 * rho - 1.0;
             double decrease = cost - cost_new, *tmp = x;
@@ -304,10 +336,17 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             mu *= fmax(1.0 / 3.0, 1.0 - t * t * t);
             nu = 2.0;
             relinearize = 1;
+            chord = pb->chord_steps && rho >= LM_CHORD_GAIN && decrease <= LM_CHORD_DECREASE * cost &&
+                    (!chord || decrease <= LM_CHORD_RATE * last_decrease);
+            last_decrease = decrease;
             res->accepted++;
             if (decrease <= opts->function_tolerance * cost) stop = SUBSFM_REFINE_STOP_COST;
             cost = cost_new;
             if (size <= opts->step_tolerance) stop = SUBSFM_REFINE_STOP_STEP;
+        } else if (chord) {
+            /* the factored system no longer models the cost: a damped step at x */
+            chord = 0;
+            sf_lm_normal_equations(pb, loss, 0, w);
         } else {
             if (size <= opts->step_tolerance) stop = SUBSFM_REFINE_STOP_STEP;
             /* MINPACK's test on a rejected step: the model predicts, and the trial

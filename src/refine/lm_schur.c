@@ -136,15 +136,55 @@ static void camera_gradient(double *gc, double *uc, const double *j0, const doub
 
 static void add_camera_gram(double *U, const double *jc, double wt, int nnz);
 
-double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, sf_lm_work *w)
+/* gc from the camera slots' sums gcb. */
+static void gather_gradient(const sf_lm_problem *pb, sf_lm_work *w)
+{
+    int i;
+    zero(w->gc, (size_t)pb->nc);
+    for (i = 0; i < pb->nf; ++i)
+        scatter_slots(w->gc, pb->cam_index + (size_t)i * pb->nnz, w->gcb + (size_t)i * pb->nnz, pb->nnz);
+}
+
+/* The weights and the gradient alone (gp, gcb; zeroed by the caller), for a
+ * chord step (lm.c): the same sums as the full normal equations. */
+static void gradient_terms(const sf_lm_problem *pb, const sf_lm_loss *loss, sf_lm_work *w,
+                           double *wss)
+{
+    const int nnz = pb->nnz;
+    const sf_lm_obs *ob = pb->obs;
+    int p, a;
+    for (p = 0; p < pb->np; ++p) {
+        double *gp = w->gp + 3 * (size_t)p;
+        size_t k;
+        for (k = ob->first[p]; k < ob->first[p + 1]; ++k) {
+            const double *r = w->r + 2 * k, *jp = w->Jp + 6 * k;
+            const double *j0 = w->Jc + 2 * (size_t)nnz * k, *j1 = j0 + nnz;
+            double s = r[0] * r[0] + r[1] * r[1], wt = sf_lm_loss_weight(loss, s);
+            double *gc = w->gcb + (size_t)ob->cam[k] * nnz;
+            w->weight[k] = wt;
+            *wss += wt * s;
+            for (a = 0; a < 3; ++a) gp[a] += wt * (jp[a] * r[0] + jp[3 + a] * r[1]);
+            if (!w->free_cam[ob->cam[k]]) continue;
+            for (a = 0; a < nnz; ++a) gc[a] += wt * (j0[a] * r[0] + j1[a] * r[1]);
+        }
+    }
+}
+
+double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, int gradient_only,
+                               sf_lm_work *w)
 {
     const int nnz = pb->nnz, np = pb->np;
     const sf_lm_obs *ob = pb->obs;
     double wss = 0.0;
     int p, i, a, b;
-    zero(w->V, 9 * (size_t)np);
     zero(w->gp, 3 * (size_t)np);
     zero(w->gcb, (size_t)pb->nf * nnz);
+    if (gradient_only) {
+        gradient_terms(pb, loss, w, &wss);
+        gather_gradient(pb, w);
+        return wss;
+    }
+    zero(w->V, 9 * (size_t)np);
     zero(w->ucb, (size_t)pb->nf * nnz);
     if (w->dense) zero(w->Ub, (size_t)pb->nf * nnz * nnz);
     for (p = 0; p < np; ++p) {
@@ -169,13 +209,10 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, s
         V[2] = V[6];
         V[5] = V[7];
     }
-    zero(w->gc, (size_t)pb->nc);
+    gather_gradient(pb, w);
     zero(w->Uc, (size_t)pb->nc);
-    for (i = 0; i < pb->nf; ++i) {
-        const int *idx = pb->cam_index + (size_t)i * nnz;
-        scatter_slots(w->gc, idx, w->gcb + (size_t)i * nnz, nnz);
-        scatter_slots(w->Uc, idx, w->ucb + (size_t)i * nnz, nnz);
-    }
+    for (i = 0; i < pb->nf; ++i)
+        scatter_slots(w->Uc, pb->cam_index + (size_t)i * nnz, w->ucb + (size_t)i * nnz, nnz);
     scaling_diagonal(pb, w);
     return wss;
 }
@@ -216,31 +253,44 @@ static void lower_t_solve3(double y[3], const double L[9], const double b[3])
     y[0] = (b[0] - L[3] * y[1] - L[6] * y[2]) / L[0];
 }
 
-/* Point p's damped block factor L_p, h_p, the G_k of its observations and
- * their part of the right-hand side, sum_k Jc_k^T G_k h_p. 0 if the damped
- * block is not positive definite. */
-static int eliminate_point(const sf_lm_problem *pb, double mu, sf_lm_work *w, int p)
+/* h_p = L_p^{-1} gp_p and point p's part of the right-hand side, sum_k
+ * Jc_k^T G_k h_p, from the factor L_p and the G_k in the workspace. */
+static void point_rhs(const sf_lm_problem *pb, sf_lm_work *w, int p)
 {
     const int nnz = pb->nnz;
     const sf_lm_obs *ob = pb->obs;
-    double M[9], *L = w->L + 9 * (size_t)p, *h = w->h + 3 * (size_t)p;
+    double *h = w->h + 3 * (size_t)p;
     size_t k;
     int a;
-    for (a = 0; a < 9; ++a) M[a] = w->V[9 * (size_t)p + a];
-    for (a = 0; a < 3; ++a) M[4 * a] += mu * w->Dp[3 * p + a];
-    if (!cholesky3(L, M)) return 0;
-    lower_solve3(h, L, w->gp + 3 * (size_t)p, 1.0);
+    lower_solve3(h, w->L + 9 * (size_t)p, w->gp + 3 * (size_t)p, 1.0);
     for (k = ob->first[p]; k < ob->first[p + 1]; ++k) {
-        double *G = w->G + 6 * k, e0, e1, *rb;
-        const double *j0 = w->Jc + 2 * (size_t)nnz * k, *j1 = j0 + nnz;
-        lower_solve3(G, L, w->Jp + 6 * k, w->weight[k]);
-        lower_solve3(G + 3, L, w->Jp + 6 * k + 3, w->weight[k]);
+        const double *G = w->G + 6 * k, *j0 = w->Jc + 2 * (size_t)nnz * k, *j1 = j0 + nnz;
+        double e0, e1, *rb;
         if (!w->free_cam[ob->cam[k]]) continue;
         e0 = G[0] * h[0] + G[1] * h[1] + G[2] * h[2];
         e1 = G[3] * h[0] + G[4] * h[1] + G[5] * h[2];
         rb = w->rhsb + (size_t)ob->cam[k] * nnz;
         for (a = 0; a < nnz; ++a) rb[a] += j0[a] * e0 + j1[a] * e1;
     }
+}
+
+/* Point p's damped block factor L_p, the G_k of its observations and its
+ * part of the right-hand side (point_rhs). 0 if the damped block is not
+ * positive definite. */
+static int eliminate_point(const sf_lm_problem *pb, double mu, sf_lm_work *w, int p)
+{
+    const sf_lm_obs *ob = pb->obs;
+    double M[9], *L = w->L + 9 * (size_t)p;
+    size_t k;
+    int a;
+    for (a = 0; a < 9; ++a) M[a] = w->V[9 * (size_t)p + a];
+    for (a = 0; a < 3; ++a) M[4 * a] += mu * w->Dp[3 * p + a];
+    if (!cholesky3(L, M)) return 0;
+    for (k = ob->first[p]; k < ob->first[p + 1]; ++k) {
+        lower_solve3(w->G + 6 * k, L, w->Jp + 6 * k, w->weight[k]);
+        lower_solve3(w->G + 6 * k + 3, L, w->Jp + 6 * k + 3, w->weight[k]);
+    }
+    point_rhs(pb, w, p);
     return 1;
 }
 
@@ -517,12 +567,32 @@ static void back_substitute_point(const sf_lm_problem *pb, sf_lm_work *w, int p)
     lower_t_solve3(w->dp + 3 * (size_t)p, w->L + 9 * (size_t)p, b);
 }
 
+/* S dc = -gc + (the points' parts in rhsb) with S's Cholesky factor in
+ * place, then the points' steps. */
+static subsfm_status solve_factored_system(const sf_lm_problem *pb, sf_lm_work *w)
+{
+    const int nc = pb->nc, nnz = pb->nnz;
+    subsfm_status st;
+    int p, i, j, a;
+    for (j = 0; j < nc; ++j) w->rhs[j] = -w->gc[j];
+    for (i = 0; i < pb->nf; ++i) scatter_slots(w->rhs, pb->cam_index + (size_t)i * nnz, w->rhsb + (size_t)i * nnz, nnz);
+    st = sf_cholesky_solve(nc, 1, w->S, nc, w->rhs, nc);
+    if (st != SUBSFM_OK) return st;
+    for (j = 0; j < nc; ++j) w->dc[j] = w->rhs[j];
+    for (i = 0; i < pb->nf; ++i)
+        for (a = 0; a < nnz; ++a) {
+            int c = pb->cam_index[(size_t)i * nnz + a];
+            w->dcb[(size_t)i * nnz + a] = c < 0 ? 0.0 : w->dc[c];
+        }
+    for (p = 0; p < pb->np; ++p) back_substitute_point(pb, w, p);
+    return SUBSFM_OK;
+}
+
 subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *w)
 {
     const int nc = pb->nc, nnz = pb->nnz, nf = pb->nf;
     subsfm_status st;
-    int p, i, j, a;
-    int q = 0;
+    int p, j, q = 0;
     if (w->dense) gather_camera_grams(pb, w);
     else zero(w->Sb, (size_t)nf * (size_t)(nf + 1) / 2 * (size_t)nnz * nnz);
     zero(w->rhsb, (size_t)nf * nnz);
@@ -539,21 +609,16 @@ subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *
         }
     }
     if (!w->dense) gather_reduced_system(pb, w);
-    for (j = 0; j < nc; ++j) {
-        w->S[(size_t)j * nc + j] += mu * w->Dc[j];
-        w->rhs[j] = -w->gc[j];
-    }
-    for (i = 0; i < nf; ++i) scatter_slots(w->rhs, pb->cam_index + (size_t)i * nnz, w->rhsb + (size_t)i * nnz, nnz);
+    for (j = 0; j < nc; ++j) w->S[(size_t)j * nc + j] += mu * w->Dc[j];
     st = sf_cholesky(nc, w->S, nc);
     if (st != SUBSFM_OK) return st;
-    st = sf_cholesky_solve(nc, 1, w->S, nc, w->rhs, nc);
-    if (st != SUBSFM_OK) return st;
-    for (j = 0; j < nc; ++j) w->dc[j] = w->rhs[j];
-    for (i = 0; i < nf; ++i)
-        for (a = 0; a < nnz; ++a) {
-            int c = pb->cam_index[(size_t)i * nnz + a];
-            w->dcb[(size_t)i * nnz + a] = c < 0 ? 0.0 : w->dc[c];
-        }
-    for (p = 0; p < pb->np; ++p) back_substitute_point(pb, w, p);
-    return SUBSFM_OK;
+    return solve_factored_system(pb, w);
+}
+
+subsfm_status sf_lm_chord_step(const sf_lm_problem *pb, sf_lm_work *w)
+{
+    int p;
+    zero(w->rhsb, (size_t)pb->nf * pb->nnz);
+    for (p = 0; p < pb->np; ++p) point_rhs(pb, w, p);
+    return solve_factored_system(pb, w);
 }

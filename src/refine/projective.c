@@ -318,6 +318,7 @@ subsfm_status sf_proj_setup(sf_proj_ctx *c, sf_lm_problem *pb, sf_proj_slices *s
     pb->residuals = proj_residuals;
     pb->linearize = sf_proj_linearize;
     pb->retract = sf_proj_retract;
+    pb->chord_steps = 0; /* the tangent bases move with each linearisation */
     if (proj_residuals(c, s, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     return SUBSFM_OK;
 }

@@ -53,6 +53,10 @@ typedef struct sf_lm_problem {
      * largest relative change of a parameter block). */
     double (*retract)(void *ctx, double *out, const double *in, const double *dc,
                       const double *dp);
+    /* 1 when a step's coordinates mean the same about every state (retract
+     * does not depend on the last linearisation): the engine may then take
+     * chord steps (lm.c); 0 for the projective problem's tangent bases. */
+    int chord_steps;
 } sf_lm_problem;
 
 typedef struct sf_lm_loss {
@@ -96,10 +100,15 @@ SF_INTERNAL void sf_lm_obs_build(sf_lm_obs *o, const unsigned char *visible, int
 /* The number of entries visible marks (NULL: nf np). */
 SF_INTERNAL size_t sf_lm_obs_count(const unsigned char *visible, int nf, int np);
 
-/* The engine's normal equations and damped step (lm_schur.c). */
+/* The engine's normal equations (gradient_only: the weights and the
+ * gradient, leaving V, U and the scaling of the factored system), its damped
+ * step (forms and factors the reduced camera system) and its chord step (the
+ * factored system of the last damped step, the gradient now in the
+ * workspace) (lm_schur.c). */
 SF_INTERNAL double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss,
-                                          sf_lm_work *w);
+                                          int gradient_only, sf_lm_work *w);
 SF_INTERNAL subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *w);
+SF_INTERNAL subsfm_status sf_lm_chord_step(const sf_lm_problem *pb, sf_lm_work *w);
 SF_INTERNAL double sf_lm_loss_weight(const sf_lm_loss *l, double s);
 /* 1 when, every point seen by every camera, the Schur term by panels of points
  * costs fewer instructions than by pairs of observations (lm_schur.c). */
@@ -158,6 +167,21 @@ SF_INTERNAL void sf_refine_scale_pow2(double *out, const double *in, size_t n, i
  * SF_REFINE_MAX_OBSERVATION in magnitude. */
 SF_INTERNAL int sf_refine_observations_usable(const double *obs, const unsigned char *visible,
                                               int nf, int np);
+
+/* subsfm_refine_solve_visible() with the engine's chord steps (lm.c) on (1,
+ * what the public entry points do) or off (0: every step a damped step on a
+ * new Jacobian, the engine before issue 12's chord steps; for the tests that
+ * compare linear algebra against an older engine's outputs). */
+SF_INTERNAL subsfm_status sf_refine_solve_calibrated(double *R_out, double *T_out, double *Z_out,
+                                                     double *X_out, double *normal_out,
+                                                     subsfm_refine_report *report,
+                                                     double *cost_history, const double *x,
+                                                     const unsigned char *visible, const double *R,
+                                                     const double *T, const double *Z,
+                                                     const double *X, const double *normal, int nf,
+                                                     int np, const subsfm_refine_options *opts,
+                                                     void *workspace, size_t workspace_size,
+                                                     int chord_steps);
 
 /* Probes for the tests: build the problem exactly as the solver does, move
  * the start by delta (camera unknowns then point unknowns, n_unknowns in all;

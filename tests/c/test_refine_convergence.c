@@ -2,11 +2,13 @@
  * rules (issue 12): a start at the optimum is recognised in one Jacobian and
  * one damped step (the report's iterations <= 2), a start one small step
  * from the optimum still moves to it, calibrated (general and planar) and
- * projective. The optimum is the solver's own answer from a perturbed start
+ * projective; the engine's chord steps (lm.c) reach the minimum the damped
+ * steps alone reach. The optimum is the solver's own answer from a perturbed start
  * at 1 px noise; its points X are passed back (depths Z alone would put X_p
  * on frame 0's observed ray, not at the optimum). */
 #include "testutil.h"
 #include "test_refine_scenes.h"
+#include "refine/refine.h"
 
 typedef struct calib_out {
     double R[NF * 9], T[NF * 3], X[NP * 3], Z[NP], n[3];
@@ -89,6 +91,48 @@ START_TEST(calibrated_start_one_step_away_moves_to_the_optimum)
 }
 END_TEST
 
+/* Chord steps on (the public entry points) and off: the same minimum. Both
+ * stop once a step lowers the cost by less than function_tolerance (1e-12)
+ * of it, so their costs agree to about that; the rotations then differ by
+ * what so flat a minimum allows (measured on 20 scenes each: 1.2e-8 at most,
+ * masked planar; general 4.4e-9). _i: planar (bit 0), every third entry of
+ * frames 1.. unobserved (bit 1). */
+START_TEST(chord_steps_reach_the_same_minimum)
+{
+    const int planar = _i & 1, masked = _i >> 1;
+    int seed, k, c;
+    for (seed = 1; seed <= 5; ++seed) {
+        scene s;
+        double R[NF * 9], T[NF * 3], X[NP * 3], Ro[2][NF * 9], To[2][NF * 3], Zo[2][NP];
+        unsigned char vis[NF * NP];
+        subsfm_refine_options o;
+        subsfm_refine_report rep[2];
+        size_t sz = 0;
+        tu_buffer ws;
+        draw_scene(&s, 500 + (uint64_t)seed, planar, 0.2, 1.0);
+        perturb(R, T, X, &s, 900 + (uint64_t)seed, 2.0, 0.1);
+        memset(vis, 1, sizeof vis);
+        if (masked)
+            for (k = NP; k < NF * NP; ++k) vis[k] = (k % 3) != 0;
+        subsfm_refine_options_init(&o);
+        o.focal_px = FOCAL;
+        o.planar = planar;
+        ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_OK);
+        ws = tu_alloc(sz, 0);
+        for (c = 0; c < 2; ++c) {
+            subsfm_refine_report_init(&rep[c]);
+            ck_assert_int_eq(sf_refine_solve_calibrated(Ro[c], To[c], Zo[c], NULL, NULL, &rep[c], NULL, s.x,
+                                                        vis, R, T, NULL, X, planar ? s.n : NULL, NF, NP,
+                                                        &o, ws.ptr, sz, c),
+                             SUBSFM_OK);
+        }
+        tu_free(&ws);
+        ck_assert_double_le(fabs(rep[1].final_cost - rep[0].final_cost), 1e-12 * rep[0].final_cost);
+        ck_assert_double_le(tu_max_abs_diff(Ro[0], Ro[1], NF * 9), 1e-7);
+    }
+}
+END_TEST
+
 START_TEST(projective_converged_start_returns_at_once)
 {
     int seed;
@@ -122,6 +166,7 @@ static Suite *refine_convergence_suite(void)
     tcase_set_timeout(tc, 120);
     tcase_add_loop_test(tc, calibrated_converged_start_returns_at_once, 0, 2);
     tcase_add_loop_test(tc, calibrated_start_one_step_away_moves_to_the_optimum, 0, 2);
+    tcase_add_loop_test(tc, chord_steps_reach_the_same_minimum, 0, 4);
     tcase_add_test(tc, projective_converged_start_returns_at_once);
     suite_add_tcase(s, tc);
     return s;

@@ -4,12 +4,15 @@
  * robust; projective plain and robust) must equal, to 1e-9, those of the
  * dense-W engine they replaced (commit be25600; projective: the cost and the
  * re-projections, check_projective()), kept in
- * test_refine_reference.h. Running this binary with SUBSFM_PRINT_REFERENCE=1
+ * test_refine_reference.h; the calibrated cases with the chord steps of
+ * issue 12 off (sf_refine_solve_calibrated: those change the path, not the
+ * linear algebra; the projective problem takes none). Running this binary with SUBSFM_PRINT_REFERENCE=1
  * prints the current outputs in that header's format instead of checking
  * them (how the header was made, on be25600). */
 #include "testutil.h"
 #include "test_refine_scenes.h"
 #include "test_refine_reference.h"
+#include "refine/refine.h"
 
 #define N_CALIB (NF * 9 + NF * 3 + NP)
 #define N_PROJ (PM * 12 + 4 * PN)
@@ -41,8 +44,9 @@ static int calibrated_case(double *out, int which)
     ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_OK);
     ws = tu_alloc(sz, 0);
     subsfm_refine_report_init(&rep);
-    st = subsfm_refine_solve_visible(Ro, To, Zo, NULL, NULL, &rep, NULL, s.x, vis, R, T, NULL, X,
-                                     o.planar ? s.n : NULL, NF, NP, &o, ws.ptr, sz);
+    /* chord steps off: the same path as the dense engine (only the linear algebra differs) */
+    st = sf_refine_solve_calibrated(Ro, To, Zo, NULL, NULL, &rep, NULL, s.x, vis, R, T, NULL, X,
+                                    o.planar ? s.n : NULL, NF, NP, &o, ws.ptr, sz, 0);
     tu_free(&ws);
     out[0] = rep.final_cost;
     out[1] = rep.iterations;
