@@ -8,6 +8,8 @@
 #
 #   sh bench/bench_refine_compare.sh [BASE_COMMIT]     (after make; needs valgrind)
 #   SUBSFM_BENCH_QUICK=1: fewer repetitions of the timing runs.
+#   SUBSFM_BENCH_PROBLEMS="cal20x8 ...": the problems counted by callgrind (default: all
+#   but cal100000x8, whose count takes tens of minutes; the timing tables have it).
 set -eu
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -24,7 +26,7 @@ for side in base new; do
   cc -std=c99 -O2 -g -I"$inc" -Ibench bench/bench_refine.c -o "$tmp/bench_$side" "$lib" $libs -lm
 done
 export OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1
-problems="cal20x8 cal20x8conv cal20x8opt planar20x8 cal100x8 cal1000x8 cal10000x8 cal1000x30 proj30x10 proj100x10 proj1000x10 proj1000x30"
+problems=${SUBSFM_BENCH_PROBLEMS:-"cal20x8 cal20x8conv cal20x8opt planar20x8 cal100x8 cal1000x8 cal10000x8 cal1000x30 proj30x10 proj100x10 proj1000x10 proj1000x30"}
 echo "Refinement before ($base) and after (this checkout, on $(git rev-parse --short HEAD)), same run, $(date -u "+%Y-%m-%d %H:%M UTC"),"
 echo "load average $(cut -d' ' -f1-3 /proc/loadavg). Instructions: callgrind, one solve, refine entry points only."
 echo
