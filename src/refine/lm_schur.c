@@ -404,47 +404,18 @@ static void add_camera_gram(double *U, const double *jc, double wt, int nnz)
     }
 }
 
-/* The lower triangle of S from the camera blocks when every unknown has one
- * slot: each of its entries is one entry of one block, written once (no
- * zeroing of S; the upper triangle is never read). */
-static void gather_injective(const sf_lm_problem *pb, sf_lm_work *w)
-{
-    const int nnz = pb->nnz;
-    const size_t nc = (size_t)pb->nc;
-    int i, j, a, b;
-    for (i = 0; i < pb->nf; ++i) {
-        const int *ri = pb->cam_index + (size_t)i * nnz;
-        if (!w->free_cam[i]) continue;
-        for (j = 0; j <= i; ++j) {
-            const int *cj = pb->cam_index + (size_t)j * nnz;
-            const double *B = camera_block(w, nnz, i, j);
-            if (!w->free_cam[j]) continue;
-            for (a = 0; a < nnz; ++a) {
-                if (ri[a] < 0) continue;
-                for (b = 0; b < nnz; ++b) {
-                    const double v = B[(size_t)a * nnz + b];
-                    if (cj[b] < 0) continue;
-                    if (ri[a] >= cj[b]) w->S[(size_t)ri[a] + (size_t)cj[b] * nc] = v;
-                    else if (i != j) w->S[(size_t)cj[b] + (size_t)ri[a] * nc] = v;
-                }
-            }
-        }
-    }
-}
-
 /* The lower triangle of S (column-major) from the camera blocks, through
  * cam_index; a slot pair of two cameras that share an unknown (the planar
- * normal) lands on S's diagonal from both halves of the symmetric sum. */
+ * normal) lands on S's diagonal from both halves of the symmetric sum. When
+ * every unknown has one slot (w->injective) each entry of the lower triangle
+ * is one entry of one block: written once, S is not zeroed (its upper
+ * triangle is never read). */
 static void gather_reduced_system(const sf_lm_problem *pb, sf_lm_work *w)
 {
     const int nnz = pb->nnz;
     const size_t nc = (size_t)pb->nc;
     int i, j, a, b;
-    if (w->injective) {
-        gather_injective(pb, w);
-        return;
-    }
-    zero(w->S, nc * nc);
+    if (!w->injective) zero(w->S, nc * nc);
     for (i = 0; i < pb->nf; ++i) {
         const int *ri = pb->cam_index + (size_t)i * nnz;
         if (!w->free_cam[i]) continue;
@@ -457,11 +428,11 @@ static void gather_reduced_system(const sf_lm_problem *pb, sf_lm_work *w)
                 if (ri[a] < 0) continue;
                 for (b = 0; b < nnz; ++b) {
                     size_t c = (size_t)cj[b];
-                    double v = B[(size_t)a * nnz + b];
+                    double v = B[(size_t)a * nnz + b], *e;
                     if (cj[b] < 0 || (i == j && r < c)) continue; /* a diagonal block counts once */
-                    if (r > c) w->S[r + c * nc] += v;
-                    else if (r < c) w->S[c + r * nc] += v;
-                    else w->S[r + r * nc] += i == j ? v : 2.0 * v;
+                    e = r >= c ? w->S + r + c * nc : w->S + c + r * nc;
+                    if (w->injective) *e = v;
+                    else *e += r == c && i != j ? 2.0 * v : v;
                 }
             }
         }
