@@ -19,7 +19,8 @@ if ! command -v arm-none-eabi-gcc >/dev/null 2>&1 || [ ! -e /usr/include/newlib/
   fi
 fi
 stage=$(mktemp -d)
-trap 'rm -rf "$stage"' EXIT
+example=$(mktemp -d)
+trap 'rm -rf "$stage" "$example"' EXIT
 for h in lapacke.h lapack.h lapacke_config.h lapacke_mangling.h; do
   src=$(ls /usr/include/$h /usr/include/*/$h 2>/dev/null | head -n 1)
   [ -n "$src" ] || { echo "check-cross: FAIL: $h not found (liblapacke-dev)"; exit 1; }
@@ -35,10 +36,11 @@ for f in src/*/*.c; do
 done
 # the header's compile-time bounds as static array sizes, as a firmware build
 # uses them (examples/firmware_window.c, compiled with -Iinclude alone; its
-# object stays out of the library's checks below: it prints)
-mkdir -p "$stage/example"
+# object stays out of the library's checks below, in a folder of its own outside
+# $stage, which check-stack.py scans recursively: it prints, and its static
+# workspaces are .bss by design)
 arm-none-eabi-gcc -std=c99 -Wall -Wextra -Wpedantic -Werror -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 \
-  -mfloat-abi=hard -Os -Iinclude -c examples/firmware_window.c -o "$stage/example/firmware_window.o" || \
+  -mfloat-abi=hard -Os -Iinclude -c examples/firmware_window.c -o "$example/firmware_window.o" || \
   { echo "check-cross: FAIL: examples/firmware_window.c (the SUBSFM_*_WORKSPACE_MAX bounds)"; fail=1; }
 [ $fail -eq 0 ] || exit 1
 bad=$(arm-none-eabi-nm -u "$stage"/*.o | awk '{print $NF}' | sort -u | \
