@@ -10,6 +10,7 @@
 #include "core/linalg.h"
 #include "core/kernels.h"
 #include "core/dlr.h"
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
@@ -251,6 +252,23 @@ END_TEST
  * wrapping around, two pushes without a mix between them, a reset in the
  * middle) gives the same bits as a history rebuilt from scratch with the
  * same pairs before each mix. */
+/* The same bits where doubles are evaluated as doubles (FLT_EVAL_METHOD 0:
+ * x86-64, ARM); on an x87 target (i386, FLT_EVAL_METHOD 2) a product kept in
+ * memory is rounded to double while a fresh one may stay in an 80-bit
+ * register, so the two mixes agree to rounding only (measured on i386 by
+ * make check-targets). */
+static void expect_same_mix(const double *kept, const double *fresh, int d)
+{
+    int i;
+#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
+    (void)i;
+    ck_assert(memcmp(kept, fresh, (size_t)d * sizeof *kept) == 0);
+#else
+    for (i = 0; i < d; ++i)
+        ck_assert_double_eq_tol(kept[i], fresh[i], 1e-13 * (1.0 + fabs(fresh[i])));
+#endif
+}
+
 START_TEST(anderson_kept_products_equal_fresh_ones)
 {
     enum { D = 37, STEPS = 19, DEPTH = 5 };
@@ -282,7 +300,7 @@ START_TEST(anderson_kept_products_equal_fresh_ones)
         ok_fresh = sf_anderson_mix(out_fresh, &fresh);
         ck_assert_int_eq(ok_kept, ok_fresh);
         ck_assert_int_eq(ok_kept, t > first);
-        if (ok_kept) ck_assert(memcmp(out_kept, out_fresh, sizeof out_kept) == 0);
+        if (ok_kept) expect_same_mix(out_kept, out_fresh, D);
     }
 }
 END_TEST
