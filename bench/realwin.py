@@ -103,6 +103,31 @@ SOLVERS = [("subsfm default", subsfm_solver()),
            ("OpenCV per pair", peer_solver(peers.opencv_relative_poses))]
 
 
+def error_table(solvers, tally, opt_errors):
+    """Each solver's errors against the provided cameras over every window
+    (a failed window counts as missing), beside the optimum's, and on how many
+    windows it is closer to / further from the provided cameras than the
+    optimum by more than the at-optimum margin (1.05x): "at optimum" says only
+    whether an answer is the optimum, not whether it is worse."""
+    opt = np.array(opt_errors, dtype=float)
+    rows = [["optimum (reference)", "%.4f" % np.median(opt[:, 0]), "%.4f" % np.mean(opt[:, 0]),
+             "%.3f" % np.median(opt[:, 1]), "%.3f" % np.mean(opt[:, 1]), "-", "-", "0"]]
+    for name, _ in solvers:
+        e = np.array(tally[name][4], dtype=float)
+        ok = np.all(np.isfinite(e), axis=1)
+        better = ok[:, None] & (AT_OPT * e < opt)
+        worse = ok[:, None] & (e > AT_OPT * opt)
+        rows.append([name, "%.4f" % np.median(e[ok, 0]), "%.4f" % np.mean(e[ok, 0]),
+                     "%.3f" % np.median(e[ok, 1]), "%.3f" % np.mean(e[ok, 1]),
+                     "%d / %d" % (np.sum(better[:, 0]), np.sum(worse[:, 0])),
+                     "%d / %d" % (np.sum(better[:, 1]), np.sum(worse[:, 1])),
+                     "%d" % np.sum(~ok)])
+    return common.markdown_table(["solver", "rotation median", "rotation mean",
+                                  "translation median", "translation mean",
+                                  "rotation closer / further (> 5%)",
+                                  "translation closer / further (> 5%)", "no answer"], rows)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rows", action="store_true")
@@ -117,11 +142,13 @@ def main():
         print("(no ../shared/data: real windows skipped)")
         return
     t_all = time.perf_counter()
-    rows, tally = [], {name: [0, 0, [], []] for name, _ in solvers}
+    rows, tally = [], {name: [0, 0, [], [], []] for name, _ in solvers}
+    opt_errors = []
     count = 0
     for label, w in windows(args.only):
         count += 1
         opt = optimum(w)
+        opt_errors.append(opt)
         rows.append([label, "optimum", opt[0], opt[1], "", "", ""])
         for name, run in solvers:
             e, note, secs = run(w)
@@ -130,6 +157,7 @@ def main():
             t[0] += within
             t[1] += at
             t[2].append(secs)
+            t[4].append(e)
             if not within:
                 t[3].append(label.split(" (")[0])
             rows.append([label, name, e[0], e[1], "yes" if within else "NO",
@@ -145,13 +173,15 @@ def main():
     base = np.median(tally["PoseLib per pair"][2]) if "PoseLib per pair" in tally else np.nan
     srows = []
     for name, _ in solvers:
-        within, at, secs, missed = tally[name]
+        within, at, secs, missed = tally[name][:4]
         med = np.median(secs)
         srows.append(["%s" % name, "%d / %d" % (within, count), "%d / %d" % (at, count),
                       "%.2f" % (1e3 * med), "%.2f" % (1e3 * max(secs)),
                       "%.2f" % (base / med), ", ".join(missed) if missed else "-"])
     print(common.markdown_table(["solver", "within", "at optimum", "median ms", "worst ms",
                                  "PoseLib median / median", "missed"], srows))
+    print()
+    print(error_table(solvers, tally, opt_errors))
     print("\n(%.0f s)" % (time.perf_counter() - t_all))
 
 
