@@ -7,12 +7,15 @@
  * run with OPENBLAS_NUM_THREADS=1).
  *   bench_refine [quick]        the table
  *   bench_refine time NAME REPS the median CPU time of REPS solves of NAME
+ *   bench_refine history NAME   the cost after every attempt of one solve of NAME and its
+ *                               excess over the final cost, relative
  *   bench_refine one NAME       one solve of the problem NAME, its final cost to 17 digits
  *                               (for callgrind, see
  *                               bench/bench_refine_compare.sh, which builds this file
  *                               against a baseline commit's library and this one's) */
 #define _POSIX_C_SOURCE 200112L
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -48,7 +51,7 @@ static const problem PROBLEMS[] = {
 #define N_PROBLEMS (int)(sizeof PROBLEMS / sizeof PROBLEMS[0])
 
 typedef struct measured {
-    int status, iterations;
+    int status, iterations, termination;
     double median_ms, rms_px, mb, final_cost;
 } measured;
 
@@ -75,6 +78,9 @@ static void calibrated_start(double *R, double *T, double *Z, const double *x, c
     }
     free(ws);
 }
+
+/* The cost after every attempt of the last solve, when not NULL ("history" mode). */
+static double *g_history;
 
 static measured calibrated(const problem *p, int reps)
 {
@@ -107,21 +113,29 @@ static measured calibrated(const problem *p, int reps)
     subsfm_refine_report_init(&rep);
     if (p->converged_start == 2) {
         /* the optimum: R, T, X of one refinement (through the _visible entry point,
-         * which the instruction counts of bench_refine_compare.sh leave out) */
+         * which the instruction counts of bench_refine_compare.sh leave out) run to
+         * the exact minimum: uncertainty_tolerance 0 where the library has it
+         * (written by offset, so that this file also builds against the headers of
+         * baseline commits without the field) */
+        subsfm_refine_options exact = ro;
+        const size_t at = offsetof(subsfm_refine_options, initial_damping) + sizeof(double);
+        const double zero = 0.0;
+        if (sizeof exact >= at + sizeof zero) memcpy((char *)&exact + at, &zero, sizeof zero);
         X = malloc(sizeof(double) * 3 * np);
         subsfm_refine_solve_visible(Ro, To, Zo, X, NULL, &rep, NULL, x, NULL, R, T, Z, NULL, NULL, nf,
-                                    np, &ro, ws, ws_size);
+                                    np, &exact, ws, ws_size);
         memcpy(R, Ro, sizeof(double) * 9 * nf);
         memcpy(T, To, sizeof(double) * 3 * nf);
     }
     for (k = 0; k < reps; ++k) {
         double t0 = cpu_now();
-        m.status = subsfm_refine_solve(Ro, To, Zo, NULL, NULL, &rep, NULL, x, R, T, X ? NULL : Z, X,
+        m.status = subsfm_refine_solve(Ro, To, Zo, NULL, NULL, &rep, g_history, x, R, T, X ? NULL : Z, X,
                                        p->planar ? n : NULL, nf, np, &ro, ws, ws_size);
         t[k] = cpu_now() - t0;
     }
     m.median_ms = 1e3 * median_of(t, reps);
     m.iterations = rep.iterations;
+    m.termination = rep.termination;
     m.rms_px = 250.0 * sqrt(rep.final_cost / (nf * np));
     m.final_cost = rep.final_cost;
     m.mb = ws_size / 1048576.0;
@@ -191,11 +205,12 @@ static measured projective(const problem *p, int reps)
     subsfm_refine_report_init(&rep);
     for (k = 0; k < reps; ++k) {
         double t0 = cpu_now();
-        out.status = subsfm_refine_projective_solve(Po, Xo, &rep, NULL, u, P, X, m, n, NULL, ws, ws_size);
+        out.status = subsfm_refine_projective_solve(Po, Xo, &rep, g_history, u, P, X, m, n, NULL, ws, ws_size);
         t[k] = cpu_now() - t0;
     }
     out.median_ms = 1e3 * median_of(t, reps);
     out.iterations = rep.iterations;
+    out.termination = rep.termination;
     out.rms_px = sqrt(rep.final_cost / (2.0 * m * n - 3.0 * n - 11.0 * m + 15.0));
     out.final_cost = rep.final_cost;
     out.mb = ws_size / 1048576.0;
@@ -217,6 +232,22 @@ int main(int argc, char **argv)
                 measured m = run(&PROBLEMS[k], 1);
                 printf("%s status %d iterations %d rms %.6f cost %.17g\n", argv[2], m.status, m.iterations, m.rms_px,
                        m.final_cost);
+                return 0;
+            }
+        printf("unknown problem %s\n", argv[2]);
+        return 1;
+    }
+    if (argc > 2 && strcmp(argv[1], "history") == 0) {
+        static double h[1001];
+        g_history = h;
+        for (k = 0; k < N_PROBLEMS; ++k)
+            if (strcmp(argv[2], PROBLEMS[k].name) == 0) {
+                measured m = run(&PROBLEMS[k], 1);
+                int it;
+                printf("%s status %d iterations %d termination %d\n", argv[2], m.status, m.iterations,
+                       m.termination);
+                for (it = 0; it <= m.iterations && it < 1001; ++it)
+                    printf("%d %.17g %.3e\n", it, h[it], (h[it] - m.final_cost) / m.final_cost);
                 return 0;
             }
         printf("unknown problem %s\n", argv[2]);

@@ -62,6 +62,7 @@ bench "projective: paper 001 Tables 1-2, Figs. 2-5 (bench/figures), real data, n
 
 bench "refine: against scipy least_squares (same cost, speed ratio), robust loss, paper 000 hybrid + refine vs optimal, paper 001 sigma-hat after refinement, real windows" "$PY" bench/bench_refine.py
 bench "refine C: wall time of the refinement in C and its growth with the number of points" "$BIN/bench_refine" ${SUBSFM_BENCH_QUICK:+quick}
+bench "refine stop: the statistical stop against the exact minimum (attempts, distance in standard errors)" "$BIN/bench_refine_stop" ${SUBSFM_BENCH_QUICK:+10}
 
 bench "smallbase: accuracy against noise, against the optimal algorithm, motion detection, correction on/off (paper 000)" "$PY" bench/bench_smallbase.py
 bench "smallbase C: median solve time and workspace, 20 x 8 and 100 x 10" "$BIN/bench_smallbase" ${SUBSFM_BENCH_QUICK:+quick}

@@ -1320,7 +1320,9 @@ typedef enum subsfm_refine_stop {
     SUBSFM_REFINE_STOP_STEP = 2,       /* relative step below step_tolerance */
     SUBSFM_REFINE_STOP_GRADIENT = 3,   /* gradient below gradient_tolerance, or zero cost */
     SUBSFM_REFINE_STOP_NO_DECREASE = 4,/* no step lowers the cost at any damping: a numerical minimum */
-    SUBSFM_REFINE_STOP_MAX_ITERATIONS = 5
+    SUBSFM_REFINE_STOP_MAX_ITERATIONS = 5,
+    SUBSFM_REFINE_STOP_UNCERTAINTY = 6 /* calibrated, no loss: the step left is below
+                                          uncertainty_tolerance standard errors */
 } subsfm_refine_stop;
 
 /** Options of both refinements. Fill with subsfm_refine_options_init(). */
@@ -1342,6 +1344,17 @@ typedef struct subsfm_refine_options {
                                   convert loss_scale_px, > 0 (1; the Table 1 scenes: 250) */
     int planar;                /* calibrated only: 1 keeps the camera centres in a plane (0) */
     double initial_damping;    /* mu of the first step, relative to diag(J^T J), > 0 (1e-4) */
+    double uncertainty_tolerance; /* calibrated problem without a robust loss: stop after an
+                                  accepted step whose predicted decrease is at most tol^2
+                                  sigma^2 (sigma^2 = cost / (residuals - unknowns)): the
+                                  Gauss-Newton step left is then at most tol standard
+                                  errors of the estimate long in its covariance sigma^2
+                                  (J^T J)^{-1}, so every unknown is within about tol of its
+                                  standard error of the exact minimum (docs/refine.md,
+                                  "Statistical stop"); 0: off, the exact minimum to the
+                                  tolerances above; ignored by the projective refinement;
+                                  >= 0 (0.1). Appended (issue 12): a caller built with
+                                  the shorter struct gets the default */
 } subsfm_refine_options;
 
 /** Fills *opts with the defaults given above and its struct_size.

@@ -455,6 +455,7 @@ static subsfm_status calibrated_setup(calib_ctx *c, sf_lm_problem *pb, calib_sli
     pb->linearize = calib_linearize;
     pb->retract = calib_retract;
     pb->chord_steps = 1; /* rotations by left factors, T, X, a additive, Q by right factors */
+    pb->statistical_stop = 1;
     /* every start point in front of every camera that observes it: sf_lm_run's
      * first residuals (SUBSFM_ERR_POINT_AT_INFINITY) */
     return SUBSFM_OK;

@@ -30,6 +30,31 @@
  * iterate (the Jacobian already there). Issue 12: 20 x 8 from the small-baseline
  * solve 2.86M -> 1.87M instructions, 7 -> 8 attempts, the same cost to 2e-14.
  *
+ * Statistical stop (subsfm_refine_options.uncertainty_tolerance, docs/refine.md).
+ * For F = |r|^2 with independent residual errors of variance sigma^2, the
+ * estimate's covariance is C = sigma^2 H^{-1}, H = J^T J, and the Gauss-Newton
+ * step dx = -H^{-1} g (g = J^T r) lowers the model by
+ *     Delta = g^T H^{-1} g = dx^T H dx = sigma^2 dx^T C^{-1} dx,
+ * sigma^2 times the squared length of the step left in the metric of the
+ * estimate's own uncertainty; by Cauchy-Schwarz |dx_j| <= sqrt(Delta / sigma^2)
+ * sqrt(C_jj), so Delta <= tol^2 sigma^2 puts every unknown within tol standard
+ * errors of the model's minimum. sigma^2 is estimated as F / (2 n_obs - nc -
+ * 3 np), the chi^2 mean (its standard deviation, sqrt(2 dof) sigma^2, is far
+ * above tol^2 sigma^2: such a decrease is invisible in the cost's own noise).
+ * The test is made on an accepted step whose gain ratio shows the quadratic
+ * model holds (>= LM_MODEL_GAIN), on the cost's excess over the minimum before
+ * the step: for a damped step its predicted decrease (Delta's but for the
+ * damping, small there); a chord step predicts only what its older factor sees
+ * (100 x 30 scenes: chord steps from 0.13 and 0.17 standard errors predicted
+ * less than 0.1^2 sigma^2 and reached 0.09 and 0.12), so for a chord step the
+ * excess comes from the chain's contraction: with c = decrease / the previous
+ * chord step's decrease (linear convergence), excess = decrease / (1 - c),
+ * trusted for a fast chain only (c <= LM_CHORD_RATE: a slowing chain, 0.51
+ * then 0.72 of the excess per step on a 100 x 30 scene, made c = 0.29 read
+ * 0.006 sigma^2 for 0.015); the first chord step of a chain does not stop
+ * the solver. The step is taken, so the result is nearer still (by c). Noise-free data stop only
+ * at the other tests: there Delta is the whole cost, never below tol^2 F / dof.
+ *
  * Robust losses use the weights rho'(s) alone, as Ceres does for rho'' <= 0. The
  * rank-one correction of Triggs et al. (Bundle adjustment - a modern synthesis,
  * 4.3) with its curvature floored was tried on the 10%-outlier scenes of
@@ -40,6 +65,7 @@
 #include "core/linalg.h"
 #include <float.h>
 #include <math.h>
+#include <stddef.h>
 
 /* A damping this large relative to diag(J^T J) moves nothing: no decrease. */
 #define LM_MU_MAX 1e20
@@ -52,6 +78,9 @@
 #define LM_CHORD_DECREASE 1e-2
 #define LM_CHORD_GAIN 0.75
 #define LM_CHORD_RATE 0.05
+/* The statistical stop (top of file) trusts a step's predicted decrease
+ * when its gain ratio is at least this. */
+#define LM_MODEL_GAIN 0.75
 
 void subsfm_refine_options_init(subsfm_refine_options *opts)
 {
@@ -66,6 +95,7 @@ void subsfm_refine_options_init(subsfm_refine_options *opts)
     opts->focal_px = 1.0;
     opts->planar = 0;
     opts->initial_damping = 1e-4;
+    opts->uncertainty_tolerance = 0.1;
 }
 
 void subsfm_refine_report_init(subsfm_refine_report *report)
@@ -79,6 +109,11 @@ void subsfm_refine_report_init(subsfm_refine_report *report)
     report->termination = 0;
 }
 
+/* The published layouts of subsfm_refine_options: the first (ends with
+ * initial_damping), uncertainty_tolerance appended (the current one). */
+static const size_t refine_option_layouts[2] = { offsetof(subsfm_refine_options, uncertainty_tolerance),
+                                                 sizeof(subsfm_refine_options) };
+
 static int nonnegative_finite(double v) { return isfinite(v) && v >= 0.0; }
 static int positive_finite(double v) { return isfinite(v) && v > 0.0; }
 
@@ -89,14 +124,14 @@ subsfm_status sf_refine_read_options(subsfm_refine_options *out, const subsfm_re
     subsfm_refine_options_init(out);
     if (opts == NULL) return SUBSFM_OK;
     subsfm_refine_options_init(&defaults);
-    /* The first published layout is the current one. */
-    st = sf_options_adopt(out, &defaults, sizeof defaults, opts, sizeof defaults);
+    st = sf_options_adopt_layouts(out, &defaults, opts, refine_option_layouts, 2);
     if (st != SUBSFM_OK) return st;
     if (out->max_iterations < 0 || !nonnegative_finite(out->function_tolerance) ||
         !nonnegative_finite(out->step_tolerance) || !nonnegative_finite(out->gradient_tolerance) ||
         out->loss < SUBSFM_LOSS_NONE || out->loss > SUBSFM_LOSS_CAUCHY ||
         !positive_finite(out->loss_scale_px) || !positive_finite(out->focal_px) ||
-        (out->planar != 0 && out->planar != 1) || !positive_finite(out->initial_damping))
+        (out->planar != 0 && out->planar != 1) || !positive_finite(out->initial_damping) ||
+        !nonnegative_finite(out->uncertainty_tolerance))
         return SUBSFM_ERR_BAD_OPTION;
     return SUBSFM_OK;
 }
@@ -279,7 +314,12 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
     double *x = w->state_a, *xn = w->state_b;
     double cost, mu = opts->initial_damping, nu = 2.0;
     double last_decrease = HUGE_VAL, mu_factored = mu;
-    int relinearize = 1, it, stop = 0, chord = 0;
+    /* the statistical stop's sigma^2 = cost / dof and its bound tol^2 sigma^2 */
+    const double dof = 2.0 * (double)nobs - (double)pb->nc - 3.0 * (double)pb->np;
+    const double tol2 = opts->uncertainty_tolerance * opts->uncertainty_tolerance;
+    const int statistical = pb->statistical_stop && loss->type == SUBSFM_LOSS_NONE && tol2 > 0.0 &&
+                            dof > 0.0;
+    int relinearize = 1, it, stop = 0, chord = 0, chord_chain = 0; /* chord_chain: the last accepted step a chord step */
     subsfm_status st;
 
     mark_free_cameras(pb, w);
@@ -328,6 +368,15 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
         if (isfinite(cost_new) && cost_new < cost) {
             double rho = pred > 0.0 ? (cost - cost_new) / pred : 1.0, t = 2.0 * rho - 1.0;
             double decrease = cost - cost_new, *tmp = x;
+            /* the cost's excess over the minimum before this step (top of
+             * file): a damped step's predicted decrease, or from a chord step's
+             * decrease and the chain's rate c = decrease / last one <=
+             * LM_CHORD_RATE, decrease / (1 - c); unknown for the first chord
+             * step of a chain and for a slow one */
+            const double c_rate = decrease / last_decrease;
+            const double excess = !chord ? pred
+                                  : chord_chain && c_rate <= LM_CHORD_RATE ? decrease / (1.0 - c_rate)
+                                                                           : HUGE_VAL;
             x = xn;
             xn = tmp;
             tmp = w->r;            /* the residuals at the new x, for its linearisation */
@@ -336,6 +385,7 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             mu *= fmax(1.0 / 3.0, 1.0 - t * t * t);
             nu = 2.0;
             relinearize = 1;
+            chord_chain = chord;
             chord = pb->chord_steps && rho >= LM_CHORD_GAIN && decrease <= LM_CHORD_DECREASE * cost &&
                     (!chord || decrease <= LM_CHORD_RATE * last_decrease);
             last_decrease = decrease;
@@ -343,9 +393,12 @@ subsfm_status sf_lm_run(sf_lm_result *res, double *cost_history, const sf_lm_pro
             if (decrease <= opts->function_tolerance * cost) stop = SUBSFM_REFINE_STOP_COST;
             cost = cost_new;
             if (size <= opts->step_tolerance) stop = SUBSFM_REFINE_STOP_STEP;
+            if (!stop && statistical && rho >= LM_MODEL_GAIN && excess <= tol2 * cost / dof)
+                stop = SUBSFM_REFINE_STOP_UNCERTAINTY;
         } else if (chord) {
             /* the factored system no longer models the cost: a damped step at x */
             chord = 0;
+            chord_chain = 0;
             sf_lm_normal_equations(pb, loss, 0, w);
         } else {
             if (size <= opts->step_tolerance) stop = SUBSFM_REFINE_STOP_STEP;

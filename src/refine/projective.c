@@ -319,6 +319,7 @@ subsfm_status sf_proj_setup(sf_proj_ctx *c, sf_lm_problem *pb, sf_proj_slices *s
     pb->linearize = sf_proj_linearize;
     pb->retract = sf_proj_retract;
     pb->chord_steps = 0; /* the tangent bases move with each linearisation */
+    pb->statistical_stop = 0; /* the projective refinement stops at its tolerances */
     if (proj_residuals(c, s, w->r) != 0) return SUBSFM_ERR_POINT_AT_INFINITY;
     return SUBSFM_OK;
 }

@@ -57,6 +57,11 @@ typedef struct sf_lm_problem {
      * does not depend on the last linearisation): the engine may then take
      * chord steps (lm.c); 0 for the projective problem's tangent bases. */
     int chord_steps;
+    /* 1 when the engine may stop by the estimate's uncertainty
+     * (subsfm_refine_options.uncertainty_tolerance, lm.c): the residuals are
+     * the observations' errors, independent and of equal variance, so that
+     * sigma^2 (J^T J)^{-1} is the estimate's covariance; the calibrated problem. */
+    int statistical_stop;
 } sf_lm_problem;
 
 typedef struct sf_lm_loss {

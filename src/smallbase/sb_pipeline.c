@@ -232,6 +232,7 @@ static void refine_into_work(pipe_work *w, const sf_sb_candidate *from, int plan
     ro.max_iterations = iterations;
     ro.planar = planar;
     ro.function_tolerance = ftol;
+    ro.uncertainty_tolerance = 0.0; /* the exact optimum (the answer's contract, GRIC's fits) */
     st = subsfm_refine_solve(c->R, c->T, w->Z, c->X, planar ? c->normal : NULL, &rr, NULL, x,
                              from->R, from->T, NULL, from->X, planar && from->motion == SUBSFM_MOTION_PLANAR ? from->normal : NULL,
                              nf, np, &ro, w->sub, w->sub_bytes);

@@ -351,7 +351,8 @@ START_TEST(calibrated_every_status)
     subsfm_refine_options_init(&opts);
     ck_assert_int_eq(SOLVE(s.x, R, T, X, &opts, &rep, ws.ptr, sz), SUBSFM_OK);
     ck_assert_int_ge(rep.termination, SUBSFM_REFINE_STOP_COST);
-    ck_assert_int_le(rep.termination, SUBSFM_REFINE_STOP_NO_DECREASE);
+    ck_assert_int_ne(rep.termination, SUBSFM_REFINE_STOP_MAX_ITERATIONS);
+    ck_assert_int_le(rep.termination, SUBSFM_REFINE_STOP_UNCERTAINTY);
 #undef SOLVE
     tu_free(&ws);
     tu_free(&mis);

@@ -5,10 +5,13 @@
  * projective; the engine's chord steps (lm.c) reach the minimum the damped
  * steps alone reach. The optimum is the solver's own answer from a perturbed start
  * at 1 px noise; its points X are passed back (depths Z alone would put X_p
- * on frame 0's observed ray, not at the optimum). */
+ * on frame 0's observed ray, not at the optimum). Those cases ask for the
+ * exact minimum (uncertainty_tolerance 0); the statistical stop's own cases
+ * follow them. */
 #include "testutil.h"
 #include "test_refine_scenes.h"
 #include "refine/refine.h"
+#include <stddef.h>
 
 typedef struct calib_out {
     double R[NF * 9], T[NF * 3], X[NP * 3], Z[NP], n[3];
@@ -25,6 +28,7 @@ static int solve_calibrated(calib_out *o, const scene *s, const double *R, const
     subsfm_refine_options_init(&opt);
     opt.focal_px = FOCAL;
     opt.planar = planar;
+    opt.uncertainty_tolerance = 0.0; /* these cases are about the exact minimum */
     ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &opt), SUBSFM_OK);
     ws = tu_alloc(sz, 0);
     subsfm_refine_report_init(&o->rep);
@@ -117,6 +121,7 @@ START_TEST(chord_steps_reach_the_same_minimum)
         subsfm_refine_options_init(&o);
         o.focal_px = FOCAL;
         o.planar = planar;
+        o.uncertainty_tolerance = 0.0;
         ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_OK);
         ws = tu_alloc(sz, 0);
         for (c = 0; c < 2; ++c) {
@@ -159,6 +164,145 @@ START_TEST(projective_converged_start_returns_at_once)
 }
 END_TEST
 
+/* ---- the statistical stop (uncertainty_tolerance, lm.c top) ---------------- */
+
+/* The default solve (tol 0.1) and the exact one (tol 0) of one start. */
+static void solve_both(subsfm_refine_report rep[2], const scene *s, const unsigned char *vis,
+                       const double *R, const double *T, const double *X, int planar,
+                       subsfm_refine_options *o)
+{
+    size_t sz = 0;
+    tu_buffer ws;
+    double Ro[NF * 9], To[NF * 3], Zo[NP];
+    int c;
+    o->focal_px = FOCAL;
+    o->planar = planar;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, o), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    for (c = 0; c < 2; ++c) {
+        o->uncertainty_tolerance = c == 0 ? 0.1 : 0.0;
+        subsfm_refine_report_init(&rep[c]);
+        ck_assert_int_eq(subsfm_refine_solve_visible(Ro, To, Zo, NULL, NULL, &rep[c], NULL, s->x, vis, R, T,
+                                                     NULL, X, planar ? s->n : NULL, NF, NP, o, ws.ptr, sz),
+                         SUBSFM_OK);
+    }
+    tu_free(&ws);
+}
+
+/* The stop's promise: the result is within tol standard errors of the exact
+ * minimum in the metric of the estimate's covariance, d^2 = (F - F*) /
+ * sigma^2 with sigma^2 = F* / dof (for a quadratic cost F - F* = dx^T H dx,
+ * and d bounds |dx_j| / SE_j for every unknown j). General, planar and masked
+ * scenes at 0.3, 1 and 3 px; the stop fires and saves attempts. */
+START_TEST(statistical_stop_stays_within_its_tolerance)
+{
+    const int planar = _i & 1, masked = _i >> 1;
+    static const double noise[3] = { 0.3, 1.0, 3.0 };
+    int seed, k, fired = 0, saved = 0, cases = 0;
+    for (seed = 1; seed <= 4; ++seed)
+        for (k = 0; k < 3; ++k) {
+            scene s;
+            double R[NF * 9], T[NF * 3], X[NP * 3], dof, d2;
+            unsigned char vis[NF * NP];
+            subsfm_refine_options o;
+            subsfm_refine_report rep[2];
+            int e, observed = NF * NP;
+            draw_scene(&s, 700 + (uint64_t)seed, planar, 0.2, noise[k]);
+            perturb(R, T, X, &s, 800 + (uint64_t)seed, 2.0, 0.1);
+            memset(vis, 1, sizeof vis);
+            if (masked)
+                for (e = NP; e < NF * NP; ++e)
+                    if (e % 3 == 0) {
+                        vis[e] = 0;
+                        --observed;
+                    }
+            subsfm_refine_options_init(&o);
+            solve_both(rep, &s, vis, R, T, X, planar, &o);
+            dof = 2.0 * observed - (planar ? 5.0 * (NF - 1) + 1.0 : 6.0 * (NF - 1) - 1.0) - 3.0 * NP;
+            d2 = (rep[0].final_cost - rep[1].final_cost) / (rep[1].final_cost / dof);
+            ck_assert_msg(d2 >= -1e-9 && d2 <= 0.1 * 0.1, "seed %d noise %g: %g standard errors", seed,
+                          noise[k], sqrt(fabs(d2)));
+            ck_assert_int_le(rep[0].iterations, rep[1].iterations);
+            fired += rep[0].termination == SUBSFM_REFINE_STOP_UNCERTAINTY;
+            saved += rep[0].iterations < rep[1].iterations;
+            ++cases;
+        }
+    ck_assert_msg(fired >= cases - 1 && saved >= cases - 1, "fired %d saved %d of %d", fired, saved, cases);
+}
+END_TEST
+
+/* Noise-free data: the step left is the whole cost, never below tol^2 F /
+ * dof, so the default still reaches machine precision; a robust loss and
+ * tol = 0 never take the statistical stop. */
+START_TEST(statistical_stop_leaves_exact_fits_and_robust_losses)
+{
+    int seed;
+    for (seed = 1; seed <= 3; ++seed) {
+        scene s;
+        double R[NF * 9], T[NF * 3], X[NP * 3];
+        unsigned char vis[NF * NP];
+        subsfm_refine_options o;
+        subsfm_refine_report rep[2];
+        memset(vis, 1, sizeof vis);
+        draw_scene(&s, 600 + (uint64_t)seed, 0, 0.2, 0.0);
+        perturb(R, T, X, &s, 650 + (uint64_t)seed, 2.0, 0.1);
+        subsfm_refine_options_init(&o);
+        solve_both(rep, &s, vis, R, T, X, 0, &o);
+        ck_assert_int_ne(rep[0].termination, SUBSFM_REFINE_STOP_UNCERTAINTY);
+        ck_assert_double_le(FOCAL * sqrt(rep[0].final_cost / (NF * NP)), 1e-10); /* px */
+        draw_scene(&s, 600 + (uint64_t)seed, 0, 0.2, 1.0);
+        subsfm_refine_options_init(&o);
+        o.loss = SUBSFM_LOSS_HUBER;
+        o.loss_scale_px = 2.0;
+        solve_both(rep, &s, vis, R, T, X, 0, &o);
+        ck_assert_int_ne(rep[0].termination, SUBSFM_REFINE_STOP_UNCERTAINTY);
+        ck_assert_int_ne(rep[1].termination, SUBSFM_REFINE_STOP_UNCERTAINTY);
+        ck_assert(rep[0].final_cost == rep[1].final_cost); /* the same path */
+    }
+}
+END_TEST
+
+/* The option: negative or non-finite is BAD_OPTION; a struct of the first
+ * published layout (before uncertainty_tolerance) is accepted with the
+ * default 0.1. */
+START_TEST(uncertainty_tolerance_option)
+{
+    subsfm_refine_options o, old;
+    subsfm_refine_report rep[2];
+    scene s;
+    double R[NF * 9], T[NF * 3], X[NP * 3], Ro[NF * 9], To[NF * 3], Zo[NP];
+    size_t sz = 0;
+    tu_buffer ws;
+    int c;
+    subsfm_refine_options_init(&o);
+    ck_assert_double_eq(o.uncertainty_tolerance, 0.1);
+    o.uncertainty_tolerance = -1e-3;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+    o.uncertainty_tolerance = NAN;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+    o.uncertainty_tolerance = INFINITY;
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
+    subsfm_refine_options_init(&o);
+    o.focal_px = FOCAL;
+    old = o;
+    old.struct_size = offsetof(subsfm_refine_options, uncertainty_tolerance);
+    old.uncertainty_tolerance = -5.0; /* beyond the caller's struct: never read */
+    ck_assert_int_eq(subsfm_refine_workspace_size(&sz, NF, NP, &old), SUBSFM_OK);
+    ws = tu_alloc(sz, 0);
+    draw_scene(&s, 42, 0, 0.2, 1.0);
+    perturb(R, T, X, &s, 43, 2.0, 0.1);
+    for (c = 0; c < 2; ++c) {
+        subsfm_refine_report_init(&rep[c]);
+        ck_assert_int_eq(subsfm_refine_solve(Ro, To, Zo, NULL, NULL, &rep[c], NULL, s.x, R, T, NULL, X, NULL,
+                                             NF, NP, c ? &old : &o, ws.ptr, sz),
+                         SUBSFM_OK);
+    }
+    ck_assert(rep[0].final_cost == rep[1].final_cost);
+    ck_assert_int_eq(rep[1].termination, SUBSFM_REFINE_STOP_UNCERTAINTY);
+    tu_free(&ws);
+}
+END_TEST
+
 static Suite *refine_convergence_suite(void)
 {
     Suite *s = suite_create("refine_convergence");
@@ -168,6 +312,9 @@ static Suite *refine_convergence_suite(void)
     tcase_add_loop_test(tc, calibrated_start_one_step_away_moves_to_the_optimum, 0, 2);
     tcase_add_loop_test(tc, chord_steps_reach_the_same_minimum, 0, 4);
     tcase_add_test(tc, projective_converged_start_returns_at_once);
+    tcase_add_loop_test(tc, statistical_stop_stays_within_its_tolerance, 0, 4);
+    tcase_add_test(tc, statistical_stop_leaves_exact_fits_and_robust_losses);
+    tcase_add_test(tc, uncertainty_tolerance_option);
     suite_add_tcase(s, tc);
     return s;
 }

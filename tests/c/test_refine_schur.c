@@ -33,6 +33,7 @@ static int calibrated_case(double *out, int which)
     subsfm_refine_options_init(&o);
     o.focal_px = FOCAL;
     o.planar = which == 1;
+    o.uncertainty_tolerance = 0.0; /* the exact minimum, as the dense engine's */
     memset(vis, 1, sizeof vis);
     if (which == 2) /* every third entry of frames 1.. unobserved, each frame and point kept */
         for (k = NP; k < NF * NP; ++k) vis[k] = (k % 3) != 0;

@@ -121,6 +121,25 @@ def test_calibrated_bad_input():
 
 
 
+def test_uncertainty_tolerance_statistical_stop():
+    """1 px noise: the default stops by the estimate's uncertainty (fewer
+    attempts, within 0.1 standard errors of the exact minimum: the cost's
+    excess over it at most 0.1^2 of sigma^2 = F / dof); 0 runs to the exact
+    minimum; a negative tolerance is BAD_OPTION."""
+    x, R, T, X, _ = _scene(11, noise_px=1.0)
+    R1, T1, X1 = _perturb(R, T, X, 12)
+    fast = subsfm.refine(x, R1, T1, X=X1, focal_px=250.0)
+    exact = subsfm.refine(x, R1, T1, X=X1, focal_px=250.0, uncertainty_tolerance=0.0)
+    assert fast.termination == "uncertainty" and fast.converged
+    assert exact.termination != "uncertainty"
+    assert fast.iterations < exact.iterations
+    dof = x.size - (6 * 7 - 1) - 3 * 20
+    assert 0 <= fast.cost - exact.cost <= 0.1 ** 2 * exact.cost / dof
+    with pytest.raises(subsfm.Error) as e:
+        subsfm.refine(x, R1, T1, X=X1, uncertainty_tolerance=-1.0)
+    assert e.value.status == subsfm.lib.SUBSFM_ERR_BAD_OPTION
+
+
 def _mask(seed, nf, np_, fraction=0.3):
     """About `fraction` of the entries of frames 1.. missing, repaired so that
     every point is in some frame >= 1 and every such frame has >= 3 points."""

@@ -28,6 +28,7 @@ TERMINATIONS = {
     lib.SUBSFM_REFINE_STOP_GRADIENT: "gradient",
     lib.SUBSFM_REFINE_STOP_NO_DECREASE: "no_decrease",
     lib.SUBSFM_REFINE_STOP_MAX_ITERATIONS: "max_iterations",
+    lib.SUBSFM_REFINE_STOP_UNCERTAINTY: "uncertainty",
 }
 
 Refinement = collections.namedtuple(
@@ -41,7 +42,9 @@ normal (3,)              unit plane normal (planar=True), else None
 cost, initial_cost       sum of rho(||r||^2) over the observed entries at the result
                          and at the start, r in normalised units
 iterations, accepted     step attempts made and steps accepted
-termination              "cost", "step", "gradient", "no_decrease" or "max_iterations"
+termination              "cost", "step", "gradient", "no_decrease", "max_iterations" or
+                         "uncertainty" (the step left is below uncertainty_tolerance
+                         standard errors)
 converged                False only when max_iterations was reached
 history                  (iterations + 1,) cost after each attempt (history=True), else None
 observed                 entries the cost sums over (nf * np without a mask)
@@ -62,7 +65,7 @@ cost, ...     as Refinement, r in pixels"""
 
 
 def _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
-             loss_scale_px, focal_px, planar, initial_damping):
+             loss_scale_px, focal_px, planar, initial_damping, uncertainty_tolerance=0.0):
     if loss not in LOSSES:
         raise ValueError("loss must be one of %s, got %r" % (sorted(LOSSES), loss))
     opts = ffi.new("subsfm_refine_options *")
@@ -76,6 +79,7 @@ def _options(max_iterations, function_tolerance, step_tolerance, gradient_tolera
     set_option(opts, "focal_px", focal_px, float)
     set_flag(opts, "planar", planar)
     set_option(opts, "initial_damping", initial_damping, float)
+    set_option(opts, "uncertainty_tolerance", uncertainty_tolerance, float)
     return opts
 
 
@@ -130,7 +134,8 @@ def refine(x: ArrayLike, R: ArrayLike, T: ArrayLike, Z: Optional[ArrayLike] = No
            focal_px: float = 1.0, max_iterations: int = 100, function_tolerance: float = 1e-12,
            step_tolerance: float = 1e-12, gradient_tolerance: float = 1e-12,
            initial_damping: float = 1e-4, history: bool = False,
-           visible: Optional[ArrayLike] = None) -> Refinement:
+           visible: Optional[ArrayLike] = None,
+           uncertainty_tolerance: float = 0.1) -> Refinement:
     """Minimises the calibrated re-projection error of paper 000 (its
     "optimal" algorithm) from the start (R, T, Z) or (R, T, X).
 
@@ -145,6 +150,10 @@ def refine(x: ArrayLike, R: ArrayLike, T: ArrayLike, Z: Optional[ArrayLike] = No
     out); the others are never read (NaN is fine there) and contribute
     nothing. Frame 0 must observe every point, every point some other frame,
     every other frame at least 3 points (subsfm_refine_solve_visible()).
+    uncertainty_tolerance (loss "none"): stop once the Gauss-Newton step left
+    is at most this many standard errors of the estimate (every unknown then
+    within about that fraction of its standard error of the exact minimum);
+    0 runs to the exact minimum (the tolerances above).
     Returns a Refinement (the outputs are new arrays; the inputs are not
     modified). Raises ValueError for wrong shapes, an unknown loss or a bad
     mask and subsfm.Error for statuses the library returns (BAD_SIZE,
@@ -164,7 +173,7 @@ def refine(x: ArrayLike, R: ArrayLike, T: ArrayLike, Z: Optional[ArrayLike] = No
     Za = as_array(Z, (("np", np_),), "Z") if Xa is None else None
     na = as_array(normal, (3,), "normal") if normal is not None else None
     opts = _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, loss,
-                    loss_scale_px, focal_px, planar, initial_damping)
+                    loss_scale_px, focal_px, planar, initial_damping, uncertainty_tolerance)
     size = ffi.new("size_t *")
     check(lib.subsfm_refine_workspace_size(size, nf, np_, opts), "refine")
     buf, ptr = workspace(size[0])
