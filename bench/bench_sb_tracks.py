@@ -19,11 +19,21 @@ the depth error over the complete tracks (Z over all: a track seen in frames 0
 and 1 only has one small baseline, its depth is poorly fixed by any method).
 
 Table C (--real): the real windows of bench/realwin.py with their incomplete
-tracks added.
+tracks added: the default call on the complete tracks against the visible solve
+on every track seen in the window's first frame and another of its frames, and
+the re-projection optimum of each track set started at the provided cameras
+(subsfm.refine, least squares); medians and means of both errors per sequence
+and on how many windows the added tracks move the error by more than 5% either
+way (--rows: every window).
+
+Table B2 (--peripheral): clean windows whose complete tracks are the central
+ones and the others leave (forward motion): how often the auto mode's outlier
+test sends them to the robust stage, and what that costs in accuracy.
 
     .venv/bin/python bench/bench_sb_tracks.py [trials]      (default 200)
     .venv/bin/python bench/bench_sb_tracks.py --clean [trials] (default 1000)
-    .venv/bin/python bench/bench_sb_tracks.py --real
+    .venv/bin/python bench/bench_sb_tracks.py --peripheral [trials] (default 100)
+    .venv/bin/python bench/bench_sb_tracks.py --real [--rows]
 """
 import sys
 import time
@@ -191,22 +201,68 @@ def missing_table(n):
          "visible / complete scene R, T", "8-sigma left out"], rows)
 
 
+def leave_by_place(x0, keep, rng):
+    """Visibility (nf, np): the `keep` tracks nearest the frame-0 image centre stay
+    in view; every other track leaves from a frame j uniform in 1..nf-1 on (as
+    under forward motion, where the peripheral tracks leave first)."""
+    nf = x0.shape[0]
+    vis = np.ones(x0.shape[:2], np.uint8)
+    for p in np.argsort(np.linalg.norm(x0[0], axis=1))[keep:]:
+        vis[rng.integers(1, nf):, p] = 0
+    return vis
+
+
+def peripheral_table(n):
+    """Table B2: clean windows (1 px, general motion) whose complete tracks are the
+    central ones: the default call with the mask (robust = AUTO) against
+    robust = OFF (the two-stage answer) and the complete tracks alone."""
+    rows = []
+    for np_, keep in ((20, 8), (40, 10)):
+        auto, off, comp, fired = [], [], [], 0
+        for k in range(n):
+            s = subsfm.scene_small_baseline(np=np_, noise_px=1.0, seed=5000 + k)
+            vis = leave_by_place(s.x, keep, np.random.default_rng(11000 + k))
+            ra, ro = solve(s.x, visible=vis), solve(s.x, visible=vis, robust=False)
+            rc = solve(s.x[:, np.all(vis == 1, axis=0)])
+            for out, r in ((auto, ra), (off, ro), (comp, rc)):
+                out.append([subsfm.rotation_error_mean(s.R, r.R), subsfm.translation_error(s.T, r.T), 0.0]
+                           if r is not None and r.motion != "rotation" else None)
+            fired += ra is not None and bool(ra.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS)
+        (ma, oa), (mo, oo), (mc, oc) = mean_errors(auto), mean_errors(off), mean_errors(comp)
+        rows.append(["%d x 8, %d complete" % (np_, keep), n, "%d / %d" % (fired, n),
+                     "%.3f / %.3f" % tuple(ma[:2]), "%.3f / %.3f" % tuple(mo[:2]), "%.3f / %.3f" % tuple(mc[:2]),
+                     "%d / %d / %d" % (oa, oo, oc)])
+    return common.markdown_table(
+        ["window", "scenes", "robust answer returned", "default call (auto) R / T (deg)",
+         "robust = off (two-stage)", "complete tracks only", "8-sigma left out"], rows)
+
+
 def fmt4(m):
     return "%.3f / %.3f / %.2f / %.3f" % tuple(m)
 
 
-def real_windows():
+def optimum(x, R, T, Z, vis=None):
+    """The re-projection optimum of the track set (least squares over every
+    observed entry, subsfm.refine) started at the provided cameras and points;
+    None when the refinement fails."""
+    try:
+        return subsfm.refine(x, R, T, Z=Z, visible=vis, max_iterations=200)
+    except subsfm.Error:
+        return None
+
+
+def real_window_errors():
     """Every window of bench/realwin.py (corridor and model house, 3-6 frames, >= 8
     complete tracks): the default solve on the complete tracks, and
     subsfm_sb_solve_visible on every track seen in the window's first frame and
-    another of its frames. Errors against the provided cameras (degrees)."""
+    another of its frames; beside each, the re-projection optimum of the same
+    track set started at the provided cameras. Errors (rotation, translation
+    direction per frame, degrees) against the provided cameras; 90 for a failed
+    solve. Yields (sequence, label, n complete, n counted, errors (4, 2):
+    complete, incomplete added, their optima; robust stage bits)."""
     import datasets
-    if datasets.data_dir() is None:
-        return "(no data: real windows skipped)"
-    rows = []
     for name in ("corridor", "model_house"):
         seq = datasets.load(name)
-        ec, ev, better, n_c, n_v, count = [], [], 0, [], [], 0
         for nf in (3, 4, 5, 6):
             for start, _ in datasets.complete_windows(seq, nf, min_points=8):
                 f = np.arange(start, start + nf)
@@ -214,36 +270,77 @@ def real_windows():
                 pts = np.flatnonzero(seen[0] & (seen[1:].sum(axis=0) >= 1))
                 wc = datasets.window(seq, start, nf)
                 wv = datasets.Window(seq, start, nf, pts)
-                vis = seen[:, pts]
-                rc, rv = solve(wc.x, **COMPLETE_KW), solve(wv.x, visible=vis, **VISIBLE_KW)
-                count += 1
-                e1 = common.motion_errors(wc.R, wc.T, wc.Z, rc.R, rc.T) if rc else None
-                e2 = common.motion_errors(wv.R, wv.T, wv.Z, rv.R, rv.T) if rv else None
-                a = (e1["rotation"], e1["translation_per_frame"]) if e1 else (np.inf, np.inf)
-                b = (e2["rotation"], e2["translation_per_frame"]) if e2 else (np.inf, np.inf)
-                ec.append(a)
-                ev.append(b)
-                better += b[0] <= a[0] * 1.05 + 1e-6 and b[1] <= a[1] * 1.05 + 1e-6
-                n_c.append(wc.n_points)
-                n_v.append(len(pts))
-        ec, ev = np.array(ec), np.array(ev)
-        rows.append([name, count, "%d / %d" % (int(np.median(n_c)), int(np.median(n_v))),
-                     "%.3f / %.3f" % tuple(np.median(ec, axis=0)),
-                     "%.3f / %.3f" % tuple(np.median(ev, axis=0)),
-                     "%.3f / %.3f" % tuple(np.mean(np.minimum(ec, 90), axis=0)),
-                     "%.3f / %.3f" % tuple(np.mean(np.minimum(ev, 90), axis=0)),
-                     "%d / %d" % (better, count)])
-    return common.markdown_table(
-        ["sequence", "windows", "median tracks complete / counted",
+                vis = seen[:, pts].astype(np.uint8)
+                xv = np.where(vis[:, :, None] == 1, wv.x, 0.0)
+                rc, rv = solve(wc.x, **COMPLETE_KW), solve(xv, visible=vis, **VISIBLE_KW)
+                oc = optimum(wc.x, wc.R, wc.T, wc.Z)
+                ov = optimum(xv, wv.R, wv.T, wv.Z, vis)
+                e = []
+                for r in (rc, rv, oc, ov):
+                    m = common.motion_errors(wc.R, wc.T, wc.Z, r.R, r.T) if r is not None else None
+                    e.append((min(m["rotation"], 90.0), min(m["translation_per_frame"], 90.0))
+                             if m is not None else (90.0, 90.0))
+                robust = [bool(r.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS) if r is not None else None
+                          for r in (rc, rv)]
+                yield name, "%d-%d" % (start, start + nf - 1), wc.n_points, len(pts), np.array(e), robust
+
+
+def paired(a, b):
+    """'closer / further': windows where b is below a / 1.05 and above 1.05 a (+1e-6 deg)."""
+    return "%d / %d" % (int(np.sum(b * AT < a - 1e-6)), int(np.sum(b > AT * a + 1e-6)))
+
+
+AT = 1.05
+
+
+def real_windows(rows=False):
+    """Table C: per sequence the medians and means of both errors, complete
+    tracks only against incomplete tracks added, for the default call and for
+    the re-projection optimum of each track set; and on how many windows the
+    incomplete tracks bring the answer closer to / further from the provided
+    cameras by more than 5%."""
+    import datasets
+    if datasets.data_dir() is None:
+        return "(no data: real windows skipped)"
+    data = list(real_window_errors())
+    out, per = [], []
+    for name in ("corridor", "model_house"):
+        d = [r for r in data if r[0] == name]
+        e = np.array([r[4] for r in d])  # (windows, 4, 2)
+        nc = int(np.median([r[2] for r in d]))
+        nv = int(np.median([r[3] for r in d]))
+        for k, what in ((0, "default call"), (2, "optimum from the provided cameras")):
+            c, v = e[:, k], e[:, k + 1]
+            out.append([name, what, len(d), "%d / %d" % (nc, nv),
+                        "%.3f / %.3f" % tuple(np.median(c, axis=0)), "%.3f / %.3f" % tuple(np.median(v, axis=0)),
+                        "%.3f / %.3f" % tuple(np.mean(c, axis=0)), "%.3f / %.3f" % tuple(np.mean(v, axis=0)),
+                        paired(c[:, 0], v[:, 0]), paired(c[:, 1], v[:, 1])])
+        for r in d:
+            per.append([name, r[1], "%d / %d" % (r[2], r[3])] +
+                       ["%.3f / %.3f" % tuple(r[4][k]) for k in range(4)] +
+                       ["%s / %s" % tuple("-" if b is None else "yes" if b else "no" for b in r[5])])
+    text = common.markdown_table(
+        ["sequence", "solve", "windows", "median tracks complete / counted",
          "complete only: median R / T (deg)", "incomplete added: median R / T",
          "complete only: mean R / T", "incomplete added: mean R / T",
-         "incomplete as accurate (within 1.05x in both)"], rows)
+         "R: closer / further (1.05x)", "T: closer / further"], out)
+    if rows:
+        text += "\n\n" + common.markdown_table(
+            ["sequence", "frames", "tracks complete / counted", "complete only R / T",
+             "incomplete added R / T", "optimum, complete", "optimum, incomplete added",
+             "robust stage: complete / added"], per)
+    return text
 
 
 def main(argv):
     if len(argv) > 1 and argv[1] == "--real":
         print("## Real windows with incomplete tracks\n")
-        print(real_windows())
+        print(real_windows(rows="--rows" in argv))
+        return
+    if len(argv) > 1 and argv[1] == "--peripheral":
+        n = int(argv[2]) if len(argv) > 2 else common.trials(100, 10)
+        print("## Central complete tracks, peripheral ones leaving (%d scenes per row)\n" % n)
+        print(peripheral_table(n))
         return
     if len(argv) > 1 and argv[1] == "--clean":
         n = int(argv[2]) if len(argv) > 2 else common.trials(1000, 20)

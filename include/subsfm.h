@@ -712,10 +712,13 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  Not suspect: the default answer, bit for bit as with robust = OFF (inliers
  *  all 1). Suspect: the robust stage (steps 1-4 below); its answer is
  *  returned (report stages |= SUBSFM_SB_STAGE_OUTLIERS) when it rejects a
- *  track, else the default answer. With a mask: the stage-1 solve on the
- *  complete tracks, the same test on every counted track's misfit from its
- *  triangulation (2k coordinates for k observed moving frames), the robust
- *  stage when it fires. Where the default solve does not run (select = 0,
+ *  track, else the default answer. With a mask: the two-stage answer
+ *  (stages 1 and 2 below, robust = OFF), then the same test on every counted
+ *  track's misfit from its triangulation under those cameras (2k coordinates
+ *  for k observed moving frames; cameras fitted to every track, as the
+ *  test's chi^2 assumes, not stage 1's, which saw only the complete ones),
+ *  the robust stage when it fires, its answer returned when it rejects a
+ *  track, else the two-stage answer. Where the default solve does not run (select = 0,
  *  a forced motion or method, np > SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) there
  *  is no refined answer to test and AUTO is OFF (the workspace query then
  *  returns the plain solve's size). Cost of the test: O(nf np) and a median.
@@ -787,7 +790,9 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  A failed refinement leaves the stage-1 answer (status unchanged).
  *  Cost: 3 x (robust_hypotheses solves of 8 tracks plus O(nf np) scoring
  *  each, 4 solves of np tracks) and one refinement in the worst case (measured:
- *  docs/smallbase.md); without robust mode one solve and one refinement. */
+ *  docs/smallbase.md); without robust mode one solve and one refinement
+ *  (auto mode with a mask: and when the test fires, the robust stage and a
+ *  second refinement). */
 SUBSFM_API subsfm_status subsfm_sb_solve_visible(double *R, double *T, double *Z,
                                                  unsigned char *inliers, subsfm_sb_report *report,
                                                  const double *x, const unsigned char *visible,

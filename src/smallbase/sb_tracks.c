@@ -251,17 +251,23 @@ static void rotation_only(double *R, double *T, double *Z, unsigned char *inlier
 
 static int usable(subsfm_status st) { return st == SUBSFM_OK || st == SUBSFM_NOT_CONVERGED; }
 
-/* Auto mode with a mask: the outlier test on the stage-1 fit of every counted
- * track (sum of squared distances over its observed moving frames). */
-static int stage1_suspect(sb_tracks *t)
+/* Auto mode with a mask: the outlier test on the fit of every counted track
+ * to the cameras R, T (sum of squared distances over its observed moving
+ * frames). The test's null distribution (chi^2 of the track's coordinates at
+ * the median scale) holds for residuals at cameras fitted to the track: R, T
+ * are the two-stage answer over every counted track, never the stage-1
+ * cameras of the complete tracks alone, at which an incomplete track's
+ * residuals also carry the cameras' error with respect to its frames. */
+static int answer_suspect_masked(sb_tracks *t, const double *R, const double *T)
 {
     int p, i;
+    sf_sbt_track_fit(t, R, T);
     for (p = 0; p < t->np; ++p) {
         int k = 0;
         for (i = 1; i < t->nf && t->counted[p]; ++i) k += observed_entry(t, i, p);
         t->pick[p] = k;
     }
-    sf_sbt_misfits(t->Zs, t->x, t->visible, t->nf, t->np, t->Rs, t->Ts, t->zeta);
+    sf_sbt_misfits(t->Zs, t->x, t->visible, t->nf, t->np, R, T, t->zeta);
     return sf_sbt_outliers_suspected(t->Zs, t->pick, t->np, t->nf, t->scratch);
 }
 
@@ -278,43 +284,67 @@ static int none_rejected(const sb_tracks *t)
     return count_ones(t->inl, t->np) == count_ones(t->counted, t->np);
 }
 
-/* Stage 1 by the robust mode: OFF the plain solve on the complete tracks;
- * ALWAYS the robust stage; AUTO (with a mask) the plain solve, and the
- * robust stage when the test finds a suspect track; SB_ROBUST_CONFIRM (the
- * auto mode without a mask, whose test fired on the default answer) the
- * robust stage. In the last two, a robust stage that fails or rejects no
- * track leaves the plain answer: AUTO solves it again, CONFIRM sets
- * *keep_default (the caller has it). *ran: 1 when the robust stage's answer
- * is the one kept. */
-static subsfm_status stage1(sb_tracks *t, int robust, subsfm_sb_report *rep, int *hypotheses,
-                            double *sigma, int *ran, int *keep_default)
+/* The robust stage (sb_robust.c) on the tracks; its answer (inl, Rs, Ts,
+ * *rep with SUBSFM_SB_STAGE_OUTLIERS, *st) adopted when `always` or when it
+ * succeeds and rejects a track: returns 1 then, else 0 with *hypotheses and
+ * *sigma cleared and *rep, *st untouched. */
+static int robust_stage(sb_tracks *t, int always, subsfm_sb_report *rep, subsfm_status *st, int *hypotheses,
+                        double *sigma)
 {
     subsfm_sb_report r;
-    subsfm_status st = SUBSFM_OK, sr;
-    *ran = *keep_default = 0;
-    if (robust == SUBSFM_SB_ROBUST_OFF || robust == SUBSFM_SB_ROBUST_AUTO) {
-        st = solve_complete(t, rep);
-        if (robust == SUBSFM_SB_ROBUST_OFF || !usable(st) || !stage1_suspect(t)) return st;
-    }
+    subsfm_status sr;
     subsfm_sb_report_init(&r);
     sr = sf_sbt_robust(t, &r, hypotheses, sigma);
-    if (robust == SUBSFM_SB_ROBUST_ALWAYS || (usable(sr) && !none_rejected(t))) {
+    if (always || (usable(sr) && !none_rejected(t))) {
         *rep = r;
         rep->stages |= SUBSFM_SB_STAGE_OUTLIERS;
-        *ran = 1;
-        return sr;
+        *st = sr;
+        return 1;
     }
     *hypotheses = 0;
     *sigma = 0.0;
-    if (robust == SB_ROBUST_CONFIRM) {
-        *keep_default = 1;
-        return sr;
+    return 0;
+}
+
+/* Stage 1 by the robust mode: OFF the plain solve on the complete tracks;
+ * ALWAYS the robust stage; SB_ROBUST_CONFIRM (the auto mode without a mask,
+ * whose test fired on the default answer) the robust stage, and when it
+ * fails or rejects no track *keep_default (the caller has the answer). AUTO
+ * with a mask is OFF here: its test judges the two-stage answer
+ * (solve_tracks). *ran: 1 when the robust stage's answer is the one kept. */
+static subsfm_status stage1(sb_tracks *t, int robust, subsfm_sb_report *rep, int *hypotheses,
+                            double *sigma, int *ran, int *keep_default)
+{
+    subsfm_status st = SUBSFM_OK;
+    *ran = *keep_default = 0;
+    if (robust == SUBSFM_SB_ROBUST_OFF) return solve_complete(t, rep);
+    *ran = robust_stage(t, robust == SUBSFM_SB_ROBUST_ALWAYS, rep, &st, hypotheses, sigma);
+    *keep_default = !*ran;
+    return st;
+}
+
+/* Stage 2: the refinement from the stage-1 cameras Rs, Ts (with the outlier
+ * tracks' consistent prefixes after the robust stage) into Rr, Tr, Zr; when
+ * it fails, the stage-1 answer copied there. */
+static void stage2(sb_tracks *t, subsfm_sb_report *rep, double sigma, int ran)
+{
+    double normal[3] = {0.0, 0.0, 0.0};
+    int p;
+    if (ran) sf_sbt_salvage_prefixes(t, t->Rs, t->Ts, sigma);
+    if (usable(refine_kept(t, t->Rs, t->Ts, rep, sigma, ran, normal))) {
+        if (rep->answer_motion == SUBSFM_MOTION_PLANAR) memcpy(rep->normal, normal, sizeof normal);
+        return;
     }
-    return solve_complete(t, rep); /* AUTO: the plain answer again */
+    memcpy(t->Rr, t->Rs, sizeof(double) * 9 * (size_t)t->nf);
+    memcpy(t->Tr, t->Ts, sizeof(double) * 3 * (size_t)t->nf);
+    for (p = 0; p < t->np; ++p) t->Zr[p] = t->zeta[p] > 0.0 ? 1.0 / t->zeta[p] : 0.0;
 }
 
 /* subsfm_sb_solve_visible past the argument checks of the public entry
- * points (o adopted and checked). */
+ * points (o adopted and checked). AUTO (with a mask): the two-stage answer
+ * over every counted track, the outlier test on it, and only when a track
+ * fails the test the robust stage, whose answer is kept when it rejects a
+ * track (the auto mode's rule without a mask, sf_sbt_solve_auto). */
 static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char *inliers,
                                   subsfm_sb_report *report, const double *x, const unsigned char *visible,
                                   int nf, int np, const subsfm_sb_options *o, void *workspace,
@@ -326,9 +356,8 @@ static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char
     sf_arena arena;
     size_t needed = 0, inner = 0;
     subsfm_status st, st1;
-    double sigma = 0.0, normal[3] = {0.0, 0.0, 0.0};
-    int hypotheses = 0, p, ran = 0;
-    const double *Rf, *Tf, *Zf;
+    double sigma = 0.0;
+    int hypotheses = 0, ran = 0, automatic = o->robust == SUBSFM_SB_ROBUST_AUTO;
 
     plain = *o;
     plain.robust = SUBSFM_SB_ROBUST_OFF;
@@ -355,7 +384,8 @@ static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char
     memset(t.prefix, 0, sizeof(int) * (size_t)np);
 
     subsfm_sb_report_init(&rep);
-    st1 = stage1(&t, o->robust, &rep, &hypotheses, &sigma, &ran, keep_default);
+    st1 = stage1(&t, automatic ? SUBSFM_SB_ROBUST_OFF : o->robust, &rep, &hypotheses, &sigma, &ran,
+                 keep_default);
     if (*keep_default) return st1; /* nothing written */
     if (st1 == SUBSFM_ROTATION_ONLY) {
         rotation_only(R, T, Z, inliers, &t);
@@ -364,25 +394,18 @@ static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char
         return st1;
     }
     if (!usable(st1)) return st1;
-
-    /* Stage 2: refinement from the stage-1 cameras (with the outlier tracks'
-     * consistent prefixes after the robust stage); on failure the stage-1 answer. */
-    if (ran) sf_sbt_salvage_prefixes(&t, t.Rs, t.Ts, sigma);
-    st = refine_kept(&t, t.Rs, t.Ts, &rep, sigma, ran, normal);
-    if (usable(st)) {
-        Rf = t.Rr;
-        Tf = t.Tr;
-        Zf = t.Zr;
-        if (rep.answer_motion == SUBSFM_MOTION_PLANAR) memcpy(rep.normal, normal, sizeof normal);
-    } else {
-        Rf = t.Rs;
-        Tf = t.Ts;
-        for (p = 0; p < np; ++p) t.Zr[p] = t.zeta[p] > 0.0 ? 1.0 / t.zeta[p] : 0.0;
-        Zf = t.Zr;
+    stage2(&t, &rep, sigma, ran);
+    if (automatic && answer_suspect_masked(&t, t.Rr, t.Tr)) {
+        if (robust_stage(&t, 0, &rep, &st1, &hypotheses, &sigma)) {
+            ran = 1;
+            stage2(&t, &rep, sigma, 1);
+        } else {
+            memcpy(t.inl, t.counted, (size_t)np); /* the two-stage answer stays */
+        }
     }
-    sf_sbt_track_fit(&t, Rf, Tf);
+    sf_sbt_track_fit(&t, t.Rr, t.Tr);
     if (ran) sf_sbt_classify(&t, NULL, &sigma);
-    write_outputs(R, T, Z, inliers, &t, Rf, Tf, Zf);
+    write_outputs(R, T, Z, inliers, &t, t.Rr, t.Tr, t.Zr);
     rep.residual = inlier_rms(&t, R, T, Z);
     rep.inliers = count_ones(t.inl, np);
     rep.hypotheses = hypotheses;

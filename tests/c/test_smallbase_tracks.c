@@ -197,6 +197,76 @@ START_TEST(visible_track_seen_only_in_frame_0_is_not_counted)
 }
 END_TEST
 
+/* Tracks that leave the view by their place in the image, as under forward
+ * motion: the 8 tracks nearest the frame-0 centre stay; the other 12 leave
+ * from frames 2..7 on (outermost first). */
+static void peripheral_tracks_leave(unsigned char vis[NF * NP], const scene *s)
+{
+    double r2[NP];
+    int p, q, rank;
+    memset(vis, 1, NF * NP);
+    for (p = 0; p < NP; ++p) r2[p] = s->x[2 * p] * s->x[2 * p] + s->x[2 * p + 1] * s->x[2 * p + 1];
+    for (p = 0; p < NP; ++p) {
+        int i;
+        for (rank = 0, q = 0; q < NP; ++q) rank += r2[q] > r2[p] || (r2[q] == r2[p] && q < p);
+        if (rank >= NP - 8) continue; /* among the 8 innermost */
+        for (i = 2 + rank % (NF - 2); i < NF; ++i) vis[i * NP + p] = 0;
+    }
+}
+
+/* With a mask the auto mode tests the two-stage answer (every counted track
+ * refined), not the cameras of the complete tracks alone: central complete
+ * tracks fix those cameras poorly, and the peripheral tracks' residuals at
+ * them are not noise. On clean 1 px windows of that kind the answer is the
+ * robust = OFF answer bit for bit (the test at the stage-1 cameras fired on
+ * 5 of these 12 windows; on window 6 the robust stage's answer was returned
+ * with 2 clean tracks rejected: translation error 13.5 against 7.9 degrees). */
+START_TEST(visible_auto_tests_the_two_stage_answer)
+{
+    int k, p;
+    for (k = 0; k < 12; ++k) {
+        scene s;
+        tracked a, b;
+        unsigned char vis[NF * NP];
+        make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 600 + k);
+        peripheral_tracks_leave(vis, &s);
+        solve_tracks(&a, &s, vis, SUBSFM_SB_ROBUST_AUTO, 0);
+        solve_tracks(&b, &s, vis, SUBSFM_SB_ROBUST_OFF, 0);
+        ck_assert_int_eq(a.status, SUBSFM_OK);
+        ck_assert_int_eq(a.status, b.status);
+        ck_assert_msg(!(a.rep.stages & SUBSFM_SB_STAGE_OUTLIERS), "window %d: the robust stage ran", k);
+        ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0 &&
+                  memcmp(a.Z, b.Z, sizeof a.Z) == 0);
+        ck_assert_int_eq(a.rep.inliers, NP);
+        for (p = 0; p < NP; ++p) ck_assert_int_eq(a.inl[p], 1);
+    }
+}
+END_TEST
+
+/* ... and finds gross outliers there: tracks that leave and 2 complete
+ * tracks that jump, noise-free: the robust stage runs, the mask is exact and
+ * the answer the truth. */
+START_TEST(visible_auto_finds_the_outlier_tracks_noise_free)
+{
+    scene s;
+    tracked r;
+    unsigned char vis[NF * NP], keep[NP];
+    int p;
+    make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 0.0, 16);
+    leaving_tracks(vis, &s);
+    memset(keep, 1, sizeof keep);
+    jump(&s, 2, 3, 12.0, -5.0);
+    jump(&s, 7, 1, -6.0, 20.0);
+    keep[2] = keep[7] = 0;
+    solve_tracks(&r, &s, vis, SUBSFM_SB_ROBUST_AUTO, 0);
+    ck_assert_int_eq(r.status, SUBSFM_OK);
+    ck_assert(r.rep.stages & SUBSFM_SB_STAGE_OUTLIERS);
+    ck_assert_int_eq(r.rep.inliers, NP - 2);
+    for (p = 0; p < NP; ++p) ck_assert_msg(r.inl[p] == keep[p], "track %d", p);
+    ck_assert_msg(truth_gap(&r, &s, keep) < 1e-8, "gap %g", truth_gap(&r, &s, keep));
+}
+END_TEST
+
 START_TEST(statuses)
 {
     scene s;
@@ -550,6 +620,8 @@ int main(void)
     tcase_add_test(tc, robust_is_deterministic_and_the_solve_option_matches);
     tcase_add_test(tc, visible_noise_free_is_exact);
     tcase_add_test(tc, visible_track_seen_only_in_frame_0_is_not_counted);
+    tcase_add_test(tc, visible_auto_tests_the_two_stage_answer);
+    tcase_add_test(tc, visible_auto_finds_the_outlier_tracks_noise_free);
     tcase_add_test(tc, statuses);
     tcase_add_test(tc, workspace_bound_holds);
     tcase_add_test(tc, no_allocation_and_the_buffer_edges_untouched);
