@@ -22,7 +22,7 @@ def _long_scene():
 
 def _heartbeats_inside(call, rounds, c_seconds=None):
     """Heartbeats recorded inside the middle third of each of `rounds` calls
-    of call() in another thread, and the calls' durations. With c_seconds (the
+    of call() in another thread, and the calls' whole durations. With c_seconds (the
     known least duration of the C part) the window is the last c_seconds of each
     call: the Python steps before the C call may give the GIL away, for long on
     a loaded machine, which would move the middle third out of the C part."""
@@ -47,11 +47,12 @@ def _heartbeats_inside(call, rounds, c_seconds=None):
     sv.join()
     hb.join()
     beats = np.array(beats)
+    durations = [round(b - a, 3) for a, b in intervals]  # whole calls, before any clipping
     if c_seconds is not None:
         intervals = [(max(a, b - c_seconds), b) for a, b in intervals]
     inside = [int(np.sum((beats > a + (b - a) / 3) & (beats < b - (b - a) / 3)))
               for a, b in intervals]
-    return inside, [round(b - a, 3) for a, b in intervals]
+    return inside, durations
 
 
 def test_heartbeats_run_inside_a_solve():
