@@ -968,7 +968,9 @@ SUBSFM_API subsfm_status subsfm_proj_workspace_size(size_t *bytes, int m, int n,
  *  @param history  out [max_iterations]: the proximity sigma_5(T) of every
  *                  reconstruction step (rejected extrapolations of the
  *                  acceleration included), entries past info->iterations left
- *                  untouched; may be NULL
+ *                  untouched; where min(n, 3m) >= 64 the entries before the
+ *                  last are a lower bound (the block iteration's Ritz value,
+ *                  docs/projective.md), the last is exact; may be NULL
  *  @param info     out: iterations, convergence, proximity, sigma-hat
  *                  (required; subsfm_proj_info_init() first)
  *  @param u        in [m][n][2]: pixel coordinates
@@ -1686,6 +1688,8 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * the eigensolver's 38 k doubles and 10 k ints, isuppz 10 */
 #define SUBSFM_WS_PROJ_GRAM_K(k, c) (SUBSFM_WS_D((size_t)(k) * (size_t)(k)) + SUBSFM_WS_D(5) + SUBSFM_WS_D(5 * (size_t)(k)) + SUBSFM_WS_D(4 * (size_t)(c)) + SUBSFM_WS_D(38 * (size_t)(k)) + SUBSFM_WS_I(10 * (size_t)(k)) + SUBSFM_WS_I(10))
 #define SUBSFM_WS_PROJ_GRAM(n, c) SUBSFM_WS_PROJ_GRAM_K(SUBSFM_WS_MIN((size_t)(n), (size_t)(c)), c)
+/* the batch solve's block iteration: Q, Y (n x 5), Z, X (c x 5), from min(n, c) = 64 (proj_gram.c) */
+#define SUBSFM_WS_PROJ_BLOCK(n, c) (SUBSFM_WS_MIN((size_t)(n), (size_t)(c)) >= 64 ? 2 * SUBSFM_WS_D(5 * (size_t)(n)) + 2 * SUBSFM_WS_D(5 * (size_t)(c)) : 0)
 /* both forms of subsfm_proj_solve (proj_solve.c, solve_layout_compute): B and
  * Wt 3 m n, lam and lam_new m n, E 4 n, hist `it` (max_iterations), Pw 12 m,
  * idx n ints, the depth scratch, mu m */
@@ -1704,7 +1708,7 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
  * max_iterations <= it: the stack's Gram matrix and a 1-double LAPACK slot
  * besides the common part. The _MAX form: max_iterations <= 200 (the
  * default). */
-#define SUBSFM_PROJ_WORKSPACE_MAX_ITER(m, n, k, it) (SUBSFM_WS_PROJ_COMMON(m, n, it) + SUBSFM_WS_PROJ_GRAM(n, 3 * (size_t)(m)) + SUBSFM_WS_D(1) + SUBSFM_WS_PROJ_ACCEL(m, n, k) + SUBSFM_WS_PROJ_ROBUST(m, n))
+#define SUBSFM_PROJ_WORKSPACE_MAX_ITER(m, n, k, it) (SUBSFM_WS_PROJ_COMMON(m, n, it) + SUBSFM_WS_PROJ_GRAM(n, 3 * (size_t)(m)) + SUBSFM_WS_PROJ_BLOCK(n, 3 * (size_t)(m)) + SUBSFM_WS_D(1) + SUBSFM_WS_PROJ_ACCEL(m, n, k) + SUBSFM_WS_PROJ_ROBUST(m, n))
 #define SUBSFM_PROJ_WORKSPACE_MAX(m, n, k) SUBSFM_PROJ_WORKSPACE_MAX_ITER(m, n, k, 200)
 /* subsfm_proj_solve(), dual form (n <= SUBSFM_PROJ_DUAL_MAX_POINTS),
  * acceleration depth k, max_iterations <= it: three n x n matrices, n

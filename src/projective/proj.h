@@ -56,6 +56,12 @@ typedef struct sf_proj_gram {
     int *iwork;    /* liwork ints and the 10 of isuppz */
     size_t liwork;
     int *isuppz;
+    /* the warm-started block iteration (proj_subspace.c), NULL when the
+     * stack is too small for it to pay: */
+    double *Q;     /* n x 5: the orthonormal block, kept between calls */
+    double *Y;     /* n x 5 */
+    double *Zb;    /* c x 5: A^T Q */
+    double *X;     /* c x 5: Z V */
 } sf_proj_gram;
 
 /* G (c x c, both triangles) := A^T A for A (n x c, ld n), each dot product
@@ -66,15 +72,46 @@ SF_INTERNAL void sf_proj_column_gram(double *G, const double *A, int n, int c);
  * matrix. */
 SF_INTERNAL int sf_proj_gram_size_ok(int n, int c);
 
-/* Reserves the scratch of sf_proj_leading_subspace() for an n x c stack. */
+/* Reserves the scratch of sf_proj_leading_subspace() for an n x c stack
+ * (without the block iteration's: g->Q NULL). */
 SF_INTERNAL subsfm_status sf_proj_gram_layout(sf_arena *a, sf_proj_gram *g, int n, int c);
+
+/* Then the block iteration's scratch, when min(n, c) >=
+ * SF_PROJ_SUBSPACE_MIN_ORDER (g->Q stays NULL otherwise). */
+SF_INTERNAL void sf_proj_gram_layout_block(sf_arena *a, sf_proj_gram *g, int n, int c);
 
 /* The four leading left singular vectors of A (n x c, destroyed) into E
  * (n x 4, orthonormal, descending) and the squares gamma4, gamma5 of the
  * fourth and fifth singular values, through the Gram matrix of A's smaller
- * side (proj_gram.c, with its conditioning note). */
+ * side (proj_gram.c, with its conditioning note). With g->Q, the block of
+ * the five leading vectors is stored there for sf_proj_leading_subspace_warm. */
 SF_INTERNAL subsfm_status sf_proj_leading_subspace(double *E, double *gamma4, double *gamma5, double *A,
                                                    int n, int c, const sf_proj_gram *g);
+
+/* From this order of the smaller side of the stack the leading subspace
+ * is tracked by the warm-started block iteration (the Gram matrix costs
+ * about k / 20 of its steps; below, the Gram matrix with its partial or full
+ * eigen-solver is as cheap). */
+#define SF_PROJ_SUBSPACE_MIN_ORDER 64
+
+/* The same E, gamma4 and an estimate of gamma5 (the fifth Ritz value, a
+ * lower bound) by the block iteration from g->Q (n x 5, orthonormal: the
+ * previous call's block); A (n x c, its columns orthonormal in groups of
+ * three: the stacked image bases) is not changed. Returns 1 when the
+ * subspace of E is within the angle tol of the leading one (certified by
+ * the residual bound of proj_subspace.c), 0 otherwise (the caller then
+ * calls sf_proj_leading_subspace, which refills g->Q). */
+SF_INTERNAL int sf_proj_leading_subspace_warm(double *E, double *gamma4, double *gamma5, const double *A,
+                                              int n, int c, double tol, const sf_proj_gram *g);
+
+/* gamma5 exactly: the largest eigenvalue of the Gram matrix of A - E E^T A
+ * (A is overwritten; full relative accuracy, proj_gram.c). */
+SF_INTERNAL subsfm_status sf_proj_residual_largest(double *gamma5, double *A, const double *E, int n, int c,
+                                                   const sf_proj_gram *g);
+
+/* Columns of Y (n x k) orthonormalised in place (modified Gram-Schmidt,
+ * twice); 0 when a column vanishes. */
+SF_INTERNAL int sf_proj_orthonormalise(double *Y, int n, int k);
 
 /* Gauge of a depth array lam[m][n] (row i = image i), see subsfm_proj_depths.
  * Every image row has unit norm on entry. SUBSFM_ERR_NO_CONVERGENCE when a

@@ -112,6 +112,19 @@ static subsfm_status orthonormalise4(double *E, int n)
     return SUBSFM_OK;
 }
 
+/* The block of the warm iteration: E and the fifth vector (in Q's column 4),
+ * orthonormal; a fifth vector in span(E) (noise-free data) is replaced by
+ * an alternating one. A block that cannot be made orthonormal is marked
+ * with a NaN, so that the warm iteration declines it. */
+static void seed_block(double *Q, const double *E, int n)
+{
+    int j;
+    memcpy(Q, E, sizeof(double) * (size_t)n * 4);
+    if (sf_proj_orthonormalise(Q, n, 5)) return;
+    for (j = 0; j < n; ++j) Q[(size_t)4 * n + j] = (j & 1) ? -1.0 : 1.0 + 1.0 / (j + 1);
+    if (!sf_proj_orthonormalise(Q, n, 5)) Q[0] = NAN;
+}
+
 int sf_proj_gram_size_ok(int n, int c)
 {
     double k = n < c ? n : c;
@@ -130,7 +143,17 @@ subsfm_status sf_proj_gram_layout(sf_arena *a, sf_proj_gram *g, int n, int c)
     g->work = sf_arena_doubles(a, g->lwork);
     g->iwork = sf_arena_ints(a, g->liwork);
     g->isuppz = sf_arena_ints(a, 10);
+    g->Q = g->Y = g->Zb = g->X = NULL;
     return SUBSFM_OK;
+}
+
+void sf_proj_gram_layout_block(sf_arena *a, sf_proj_gram *g, int n, int c)
+{
+    if ((n < c ? n : c) < SF_PROJ_SUBSPACE_MIN_ORDER) return;
+    g->Q = sf_arena_doubles(a, (size_t)n * 5);
+    g->Y = sf_arena_doubles(a, (size_t)n * 5);
+    g->Zb = sf_arena_doubles(a, (size_t)c * 5);
+    g->X = sf_arena_doubles(a, (size_t)c * 5);
 }
 
 /* Below this order the full tridiagonal QL is cheaper than the partial
@@ -140,14 +163,14 @@ subsfm_status sf_proj_gram_layout(sf_arena *a, sf_proj_gram *g, int n, int c)
 #define GRAM_PARTIAL_MIN_ORDER 32
 
 /* The `count` largest eigenpairs of the k x k Gram matrix in g->G (for
- * count = 5 only the four leading vectors are used): from k =
+ * count = 5 only the four leading vectors are used, five with g->Q): from k =
  * GRAM_PARTIAL_MIN_ORDER the library's partial symmetric solver
  * (core/kernel_eig.c: tridiagonalisation, bisection, inverse iteration; only
  * those four vectors are formed), below it the full one. */
 static subsfm_status gram_top(int k, int count, const sf_proj_gram *g)
 {
     if (k >= GRAM_PARTIAL_MIN_ORDER) {
-        if (!sf_kernel_sym_eig_top(k, count, count == 5 ? 4 : 0, g->G, k, g->ev, g->Z, k, g->work))
+        if (!sf_kernel_sym_eig_top(k, count, count == 5 ? (g->Q ? 5 : 4) : 0, g->G, k, g->ev, g->Z, k, g->work))
             return SUBSFM_ERR_LAPACK;
         return SUBSFM_OK;
     }
@@ -156,8 +179,8 @@ static subsfm_status gram_top(int k, int count, const sf_proj_gram *g)
 }
 
 /* sigma_5 from the residual of W^T after removing span(E) (A is overwritten). */
-static subsfm_status residual_largest(double *gamma5, double *A, const double *E, int n, int c,
-                                      const sf_proj_gram *g)
+subsfm_status sf_proj_residual_largest(double *gamma5, double *A, const double *E, int n, int c,
+                                       const sf_proj_gram *g)
 {
     int k;
     subsfm_status st;
@@ -180,6 +203,7 @@ subsfm_status sf_proj_leading_subspace(double *E, double *gamma4, double *gamma5
     /* ascending eigenvalues: the leading four are the last, E in descending order */
     if (k == n) {
         for (q = 0; q < 4; ++q) memcpy(E + (size_t)q * n, g->Z + (size_t)(4 - q) * k, sizeof(double) * (size_t)n);
+        if (g->Q) memcpy(g->Q + (size_t)4 * n, g->Z, sizeof(double) * (size_t)n);
     } else {
         /* e_q = W^T v_q / s_q: the four products in one pass over W^T, the
          * vectors in descending order first (into C, 4 x c is room for c x 4) */
@@ -189,13 +213,19 @@ subsfm_status sf_proj_leading_subspace(double *E, double *gamma4, double *gamma5
             for (j = 0; j < c; ++j) g->C[(size_t)q * c + j] = g->Z[(size_t)(4 - q) * k + j] / s;
         }
         sf_gemm('N', 'N', n, 4, c, 1.0, A, n, g->C, c, 0.0, E, n);
+        if (g->Q) {
+            /* the fifth vector's direction for the block (its scale is
+             * irrelevant: the block is orthonormalised below) */
+            sf_gemm('N', 'N', n, 1, c, 1.0, A, n, g->Z, c, 0.0, g->Q + (size_t)4 * n, n);
+        }
     }
     gamma1 = g->ev[4];
     *gamma4 = g->ev[1];
     *gamma5 = g->ev[0] > 0.0 ? g->ev[0] : 0.0;
     if (k != n && (st = orthonormalise4(E, n)) != SUBSFM_OK) return st;
+    if (g->Q) seed_block(g->Q, E, n);
     for (j = 0; j < 4 * n; ++j)
         if (!isfinite(E[j])) return SUBSFM_ERR_NO_CONVERGENCE;
-    if (*gamma5 <= GRAM_ACCURATE_RATIO * gamma1) return residual_largest(gamma5, A, E, n, c, g);
+    if (*gamma5 <= GRAM_ACCURATE_RATIO * gamma1) return sf_proj_residual_largest(gamma5, A, E, n, c, g);
     return SUBSFM_OK;
 }

@@ -94,7 +94,17 @@ typedef struct solve_layout {
     int depth;
     sf_anderson an;
     double *x_prev;
+    /* the block iteration: a block from an earlier reconstruction is held
+     * (warm_ready), the last reconstruction used it (warm) */
+    int warm_ready, warm;
 } solve_layout;
+
+/* The block iteration's subspace within this multiple of the depth
+ * tolerance of the leading subspace: the depths then move by well under
+ * the stopping rule's threshold from the exact reconstruction's (the depth
+ * update (38) is Lipschitz in E with a constant of order 1 on these scenes,
+ * so the fixed point and every printed digit stay). */
+#define SUBSPACE_TOL 1e-3
 
 static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, int n,
                                           const subsfm_proj_options *o)
@@ -113,6 +123,7 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     L->mu = sf_arena_doubles(a, (size_t)m);
     if (!o->dual) {
         st = sf_proj_gram_layout(a, &L->gram, n, 3 * m);
+        sf_proj_gram_layout_block(a, &L->gram, n, 3 * m);
         L->lwork = 1;
         L->Mm = L->Cd = L->Ad = L->ev = NULL;
     } else {
@@ -128,6 +139,7 @@ static subsfm_status solve_layout_compute(sf_arena *a, solve_layout *L, int m, i
     L->lwork_buf = sf_arena_doubles(a, L->lwork);
     L->depth = acceleration_depth(o);
     L->x_prev = NULL;
+    L->warm_ready = L->warm = 0;
     memset(&L->an, 0, sizeof L->an);
     if (L->depth > 0) {
         /* m n >= 2 n >= 12 > depth: the least-squares problem is
@@ -189,15 +201,39 @@ static subsfm_status stack_depth_weighted_bases(double *Wt, const double *u, con
 /* Primal reconstruction (26)-(32): T = W^T W / m, so sigma_k(T) = s_k(W)^2 / m
  * and the eigenvectors of T are the left singular vectors of W^T (n x 3m).
  * Only four of them and sigma_5 are used, so no SVD: the eigenvectors of the
- * Gram matrix of the smaller side (proj_gram.c). */
-static subsfm_status reconstruct_primal(const solve_layout *L, const double *u, int m, int n,
+ * Gram matrix of the smaller side (proj_gram.c), or, for large stacks once
+ * a previous iteration's block exists, the warm-started block iteration
+ * (proj_subspace.c), whose subspace is certified within SUBSPACE_TOL times
+ * the depth tolerance of the leading one. L->warm says which ran: its
+ * sigma_5 is the fifth Ritz value (a lower bound), made exact by
+ * exact_proximity() where the solve reports it. */
+static subsfm_status reconstruct_primal(solve_layout *L, const double *u, int m, int n, double tol,
                                         double *sig4, double *sig5)
 {
-    subsfm_status st = stack_depth_weighted_bases(L->Wt, u, L->lam, m, n);
-    if (st != SUBSFM_OK) return st;
-    if ((st = sf_proj_leading_subspace(L->E, sig4, sig5, L->Wt, n, 3 * m, &L->gram)) != SUBSFM_OK) return st;
+    subsfm_status st;
+    L->warm = 0;
+    if ((st = stack_depth_weighted_bases(L->Wt, u, L->lam, m, n)) != SUBSFM_OK) return st;
+    L->warm = L->warm_ready &&
+              sf_proj_leading_subspace_warm(L->E, sig4, sig5, L->Wt, n, 3 * m, SUBSPACE_TOL * tol, &L->gram);
+    if (!L->warm) {
+        if ((st = sf_proj_leading_subspace(L->E, sig4, sig5, L->Wt, n, 3 * m, &L->gram)) != SUBSFM_OK) return st;
+        L->warm_ready = L->gram.Q != NULL;
+    }
     *sig4 /= m;
     *sig5 /= m;
+    return SUBSFM_OK;
+}
+
+/* sigma_5 of the last reconstruction at full accuracy when the block
+ * iteration gave it (Wt, still the stack of that reconstruction, is
+ * overwritten). */
+static subsfm_status exact_proximity(solve_layout *L, int m, int n, double *sig5)
+{
+    double gamma5;
+    subsfm_status st;
+    if (!L->warm) return SUBSFM_OK;
+    if ((st = sf_proj_residual_largest(&gamma5, L->Wt, L->E, n, 3 * m, &L->gram)) != SUBSFM_OK) return st;
+    *sig5 = gamma5 / m;
     return SUBSFM_OK;
 }
 
@@ -368,7 +404,7 @@ subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *
     for (it = 0; it < o.max_iterations; ++it) {
         /* steps 2-4: sum of projections, proximity measure, reconstruction */
         st = o.dual ? reconstruct_dual(&L, u, m, n, &sig4, &sig5)
-                    : reconstruct_primal(&L, u, m, n, &sig4, &sig5);
+                    : reconstruct_primal(&L, u, m, n, o.tolerance, &sig4, &sig5);
         /* (a failed reconstruction can only be of an extrapolation, it > 0) */
         L.hist[it] = st == SUBSFM_OK ? sig5 : it > 0 ? L.hist[it - 1] : 0.0;
         /* Safeguard of the acceleration: extrapolated depths that lose rank,
@@ -412,6 +448,8 @@ subsfm_status sf_proj_solve_dense(double *P, double *X, double *depths, double *
         }
     }
     if (!sf_all_finite(L.lam, mn)) return SUBSFM_ERR_NO_CONVERGENCE;
+    if ((st = exact_proximity(&L, m, n, &sig5)) != SUBSFM_OK) return st;
+    if (res.iterations > 0) L.hist[res.iterations - 1] = sig5;
     /* section 5.1: cameras by least squares from (7), then sigma-hat (41) */
     if ((st = sf_proj_cameras(L.Pw, &sse, u, L.lam, L.E, m, n)) != SUBSFM_OK) return st;
     res.struct_size = sizeof(res);

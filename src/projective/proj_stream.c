@@ -85,6 +85,7 @@ static void stream_layout_compute(sf_arena *a, stream_layout *L, int n, int cap,
     L->gram.work = sf_arena_doubles(a, lwork);
     L->gram.iwork = sf_arena_ints(a, liwork);
     L->gram.isuppz = sf_arena_ints(a, 10);
+    L->gram.Q = L->gram.Y = L->gram.Zb = L->gram.X = NULL; /* no block iteration */
 }
 
 static uint64_t header_checksum(const stream_header *h)

@@ -160,6 +160,55 @@ START_TEST(invariant_to_affine_image_changes_and_point_order)
 }
 END_TEST
 
+/* A stack wide enough for the warm block iteration (n = 120, 3m = 72):
+ * the batch solve equals the dual form's dense eigenproblems (the same
+ * iterations, depths and sigma-hat to 1e-9, the final proximity to 1e-9
+ * relative: exact, not the iteration's estimate; x87 doubles move it by
+ * more than 1e-12), and noise-free it recovers the scene to rounding. */
+#define BN 120
+#define BM 24
+START_TEST(block_iteration_solve_equals_dual)
+{
+    static double u[BM * BN * 2], dp[BM * BN], dd[BM * BN], hp[200], hd[200];
+    subsfm_proj_scene_options so;
+    subsfm_proj_options o;
+    subsfm_proj_info ip, id;
+    size_t need = 0;
+    tu_buffer w;
+    int dual, noisy;
+    for (noisy = 0; noisy < 2; ++noisy) {
+        subsfm_proj_scene_options_init(&so);
+        so.n = BN;
+        so.m = BM;
+        so.noise_px = noisy ? 1.0 : 0.0;
+        so.seed = 29;
+        ck_assert_int_eq(subsfm_proj_scene_generate(u, NULL, NULL, &so), SUBSFM_OK);
+        for (dual = 0; dual < 1 + noisy; ++dual) {
+            subsfm_proj_info *info = dual ? &id : &ip;
+            subsfm_proj_options_init(&o);
+            o.dual = dual;
+            ck_assert_int_eq(subsfm_proj_workspace_size(&need, BM, BN, &o), SUBSFM_OK);
+            w = tu_alloc(need, 0);
+            info->struct_size = sizeof *info;
+            ck_assert_int_eq(subsfm_proj_solve(NULL, NULL, dual ? dd : dp, dual ? hd : hp, info, u, BM, BN, &o,
+                                               w.ptr, need),
+                             SUBSFM_OK);
+            tu_free(&w);
+        }
+        ck_assert_double_eq(hp[ip.iterations - 1], ip.proximity);
+        if (!noisy) {
+            ck_assert_double_lt(ip.sigma_hat, 1e-8);
+            ck_assert_double_lt(ip.proximity, 1e-18);
+            continue;
+        }
+        ck_assert_int_eq(ip.iterations, id.iterations);
+        ck_assert_double_lt(tu_max_abs_diff(dp, dd, (size_t)BM * BN), 1e-9);
+        ck_assert_double_eq_tol(ip.sigma_hat, id.sigma_hat, 1e-9);
+        ck_assert_double_eq_tol(ip.proximity, id.proximity, 1e-9 * id.proximity);
+    }
+}
+END_TEST
+
 START_TEST(dual_form_equals_primal)
 {
     static scene s;
@@ -903,6 +952,7 @@ static Suite *projective_suite(void)
     tcase_add_test(tc, noisy_sigma_hat_close_to_sigma);
     tcase_add_test(tc, invariant_to_affine_image_changes_and_point_order);
     tcase_add_test(tc, dual_form_equals_primal);
+    tcase_add_test(tc, block_iteration_solve_equals_dual);
     tcase_add_test(tc, accelerated_and_plain_reach_the_same_reconstruction);
     tcase_add_test(tc, acceleration_option_and_layouts);
     tcase_add_test(tc, kinetic_and_relative_depths);

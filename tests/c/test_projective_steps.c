@@ -3,7 +3,8 @@
  * the cold one (secular equation) give the same smallest eigenvector of
  * (38); the Gram-matrix leading subspace equals the SVD's; the centred
  * Cholesky-QR image basis equals Gram-Schmidt's; the partial eigen-solver
- * of the Gram matrix gives the full solver's leading eigenpairs. */
+ * of the Gram matrix gives the full solver's leading eigenpairs; the warm
+ * block iteration certifies the Gram path's subspace. */
 #include <check.h>
 #include "testutil.h"
 #include "projective/proj.h"
@@ -162,6 +163,73 @@ START_TEST(gram_subspace_equals_the_svd)
 }
 END_TEST
 
+/* The warm block iteration (proj_subspace.c) on a stack wide enough for it
+ * (n = 300, c = 90): from the Gram path's block perturbed by 1e-3 it
+ * certifies the same leading subspace, gamma_4, a lower bound of gamma_5
+ * that the residual makes exact, and leaves the stack alone; on a stack
+ * without a rank-4 structure (random images) it declines. */
+#define WN 300
+#define WC 90
+START_TEST(warm_block_iteration_certifies_the_subspace)
+{
+    static double u[WC / 3 * WN * 2], A[WN * WC], A0[WN * WC], E[WN * 4], Eref[WN * 4];
+    tu_buffer ws = tu_alloc(1 << 21, 0);
+    subsfm_proj_scene_options o;
+    sf_proj_gram g;
+    sf_arena a;
+    double g4, g5, g4r, g5r, g5x, dist = 0.0;
+    int i, j, q, r, trial;
+    subsfm_proj_scene_options_init(&o);
+    o.n = WN;
+    o.m = WC / 3;
+    o.noise_px = 1.0;
+    o.seed = 17;
+    ck_assert_int_eq(subsfm_proj_scene_generate(u, NULL, NULL, &o), SUBSFM_OK);
+    for (trial = 0; trial < 2; ++trial) {
+        if (trial == 1) /* random images: no four-dimensional structure */
+            for (j = 0; j < WC / 3 * WN * 2; ++j) u[j] = 500.0 * sin(1.7 * j + 0.3 * j * j);
+        for (i = 0; i < WC / 3; ++i)
+            ck_assert_int_eq(sf_proj_image_basis(A + i * 3 * WN, u + i * WN * 2, NULL, WN), SUBSFM_OK);
+        memcpy(A0, A, sizeof A);
+        sf_arena_init(&a, ws.ptr, 1 << 21);
+        ck_assert_int_eq(sf_proj_gram_layout(&a, &g, WN, WC), SUBSFM_OK);
+        sf_proj_gram_layout_block(&a, &g, WN, WC);
+        ck_assert(!a.exhausted && g.Q != NULL);
+        ck_assert_int_eq(sf_proj_leading_subspace(Eref, &g4r, &g5r, A, WN, WC, &g), SUBSFM_OK);
+        memcpy(A, A0, sizeof A);
+        /* the stored block, perturbed */
+        for (q = 0; q < 5; ++q)
+            for (j = 0; j < WN; ++j) g.Q[q * WN + j] += 1e-3 * sin(3.0 * j + q) / sqrt((double)WN);
+        ck_assert(sf_proj_orthonormalise(g.Q, WN, 5));
+        if (trial == 1) {
+            ck_assert_int_eq(sf_proj_leading_subspace_warm(E, &g4, &g5, A, WN, WC, 1e-13, &g), 0);
+            continue;
+        }
+        ck_assert_int_eq(sf_proj_leading_subspace_warm(E, &g4, &g5, A, WN, WC, 1e-13, &g), 1);
+        ck_assert_int_eq(memcmp(A, A0, sizeof A), 0);
+        /* the same subspace: E - Eref Eref^T E vanishes */
+        for (q = 0; q < 4; ++q)
+            for (j = 0; j < WN; ++j) {
+                double v = E[q * WN + j];
+                for (r = 0; r < 4; ++r) {
+                    double d = 0.0;
+                    int l;
+                    for (l = 0; l < WN; ++l) d += Eref[r * WN + l] * E[q * WN + l];
+                    v -= d * Eref[r * WN + j];
+                }
+                dist += v * v;
+            }
+        ck_assert_double_lt(sqrt(dist), 1e-12);
+        ck_assert_double_eq_tol(g4, g4r, 1e-12 * g4r);
+        ck_assert_double_le(g5, g5r * (1.0 + 1e-12));
+        ck_assert_double_gt(g5, 0.5 * g5r);
+        ck_assert_int_eq(sf_proj_residual_largest(&g5x, A, E, WN, WC, &g), SUBSFM_OK);
+        ck_assert_double_eq_tol(g5x, g5r, 1e-10 * g5r);
+    }
+    tu_free(&ws);
+}
+END_TEST
+
 START_TEST(cholesky_qr_basis_equals_gram_schmidt)
 {
     static double u[N * 2], w[N], Q[N * 3], R[N * 3];
@@ -311,6 +379,7 @@ int main(void)
     TCase *tc = tcase_create("core");
     tcase_add_test(tc, warm_and_cold_depth_updates_agree);
     tcase_add_test(tc, gram_subspace_equals_the_svd);
+    tcase_add_test(tc, warm_block_iteration_certifies_the_subspace);
     tcase_add_test(tc, cholesky_qr_basis_equals_gram_schmidt);
     tcase_add_test(tc, partial_eigensolver_matches_the_full_one);
     tcase_add_test(tc, anderson_kept_products_equal_fresh_ones);
