@@ -8,7 +8,11 @@ corner). Columns: the plain solve on the clean scene (the reference), on the
 clean scene's inlier tracks alone (what a perfect mask could give), the plain
 solve on the corrupted one, the robust mode on it; mean errors (rotation,
 translation, depth in degrees, depth over the true inliers), paper 000's 8-sigma
-outlier trials left out; the mask's detection and false-alarm rates.
+outlier trials left out; the mask's detection and false-alarm rates (the mask
+of the default call: its outliers, or where it kept the all-track answer, its
+suspects, SUBSFM_SB_STAGE_SUSPECTS); windows where the robust answer was
+returned and, in brackets, where the robust stage ran but its answer did not
+move the inliers' fit beyond their noise (the all-track answer kept).
 
 Table B (missing entries): the same scenes with 50 points; tracks leave the
 view: each track, with probability q, is lost from a frame j uniform in
@@ -101,7 +105,7 @@ def outlier_table(n):
     rows = []
     for frac in [0.0, 0.05, 0.10, 0.20, 0.30]:
         clean, plain, dflt, oracle = [], [], [], []
-        found = total = false = inl_total = ran = 0
+        found = total = false = inl_total = ran = kept = 0
         t_plain = t_dflt = 0.0
         for k in range(n):
             s = subsfm.scene_small_baseline(noise_px=1.0, seed=1000 + k)
@@ -125,6 +129,7 @@ def outlier_table(n):
                 dflt.append(None)
                 continue
             ran += bool(r2.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS)
+            kept += bool(r2.stages & subsfm.lib.SUBSFM_SB_STAGE_SUSPECTS)
             dflt.append(errors(s, r2, keep))
             found += int(np.sum(out & ~r2.inliers))
             total += int(out.sum())
@@ -136,13 +141,13 @@ def outlier_table(n):
         mo, _ = mean_errors(oracle)
         ratio = np.max(md / mc)
         rows.append(["%d%%" % round(100 * frac), fmt(mc), fmt(mo), fmt(mp), fmt(md), "%.2f" % ratio,
-                     "%d / %d" % (ran, n),
+                     "%d / %d (%d)" % (ran, n, kept),
                      "%.1f%%" % (100.0 * found / total) if total else "-",
                      "%.2f%%" % (100.0 * false / inl_total), "%d / %d / %d" % (oc, op, od),
                      "%.2f / %.2f" % (1e3 * t_plain / n, 1e3 * t_dflt / n)])
     return common.markdown_table(
         ["outliers", "clean default R/T/Z (deg)", "clean, inlier tracks only", "corrupted, robust=off",
-         "corrupted, default call", "default / clean (worst)", "robust answer returned", "outliers found",
+         "corrupted, default call", "default / clean (worst)", "robust answer returned (all-track kept)", "outliers found",
          "false alarms", "8-sigma trials left out", "ms off / default"], rows)
 
 

@@ -441,7 +441,9 @@ typedef struct subsfm_sb_options {
     int robust;                  /* gross outlier tracks (SUBSFM_SB_ROBUST_*, see
                                     subsfm_sb_solve_visible): AUTO (2, the default) the
                                     default solve, then a test of its per-track residuals;
-                                    the robust stage runs only when a track fails it;
+                                    the robust stage runs only when a track fails it, and
+                                    its answer is kept only when the tracks it sets aside
+                                    move the answer beyond the inliers' noise;
                                     ALWAYS (1) the robust stage on every window: consensus
                                     over small track subsets, the solve on the inliers, the
                                     refinement; OFF (0) every track is used, no test */
@@ -481,7 +483,9 @@ typedef struct subsfm_sb_report {
     double cost_after;           /* ... and of its refinement (the answer returned) */
     /* appended in 0.1.x (issue 13) */
     int inliers;                 /* tracks the answer rests on: np for a plain solve; in robust
-                                    mode or with a mask the tracks kept (subsfm_sb_solve_visible) */
+                                    mode or with a mask the tracks kept (subsfm_sb_solve_visible);
+                                    with SUBSFM_SB_STAGE_SUSPECTS the tracks not suspected (the
+                                    answer then rests on all np) */
     int hypotheses;              /* robust mode: consensus subset solves made (0 otherwise) */
     /* appended in 0.1.x (issue 11: the honest report) */
     double data_noise_level;     /* the noise level the answer is judged against (normalised
@@ -509,6 +513,11 @@ typedef struct subsfm_sb_report {
 #define SUBSFM_SB_STAGE_WIDE 32      /* the wide-baseline start (two-view pose, resection) */
 #define SUBSFM_SB_STAGE_OUTLIERS 64  /* the robust stage ran and its answer was returned
                                         (robust = ALWAYS, or AUTO when the test fired) */
+#define SUBSFM_SB_STAGE_SUSPECTS 128 /* AUTO: the test fired and the robust stage ran, but
+                                        the tracks it set aside did not move the answer
+                                        beyond the inliers' noise: the all-track answer is
+                                        returned; inliers (count and mask) mark the tracks
+                                        not suspected */
 
 /* Values of subsfm_sb_options.robust (explicit, never reused). */
 #define SUBSFM_SB_ROBUST_OFF 0       /* every track used, no test */
@@ -712,7 +721,17 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  Not suspect: the default answer, bit for bit as with robust = OFF (inliers
  *  all 1). Suspect: the robust stage (steps 1-4 below); its answer is
  *  returned (report stages |= SUBSFM_SB_STAGE_OUTLIERS) when it rejects a
- *  track, else the default answer. With a mask: the two-stage answer
+ *  track and the tracks it sets aside move the answer beyond the inliers'
+ *  noise: the inliers' profile cost (each track's misfit minimised over its
+ *  depth) is lower under the robust answer than under the default answer by
+ *  more than the 0.999 quantile of chi^2 with the 6 (nf - 1) - 1 motion
+ *  parameters, in units of the inliers' residual variance (below that bound
+ *  with chance >= 0.999 when the set-aside tracks carry the inliers' noise;
+ *  docs/smallbase.md "Which answer"). Otherwise the default answer, bit for
+ *  bit as with robust = OFF, with stages |= SUBSFM_SB_STAGE_SUSPECTS and the
+ *  mask and report.inliers marking the tracks the robust stage set aside as
+ *  suspects (the answer rests on every track); when it rejects none, the
+ *  default answer with every track 1. With a mask: the two-stage answer
  *  (stages 1 and 2 below, robust = OFF), then the same test on every counted
  *  track's misfit from its triangulation under those cameras (2k coordinates
  *  for k observed moving frames; cameras fitted to every track, as the

@@ -60,7 +60,7 @@ subsfm_status sf_sbt_solve_subset(sb_tracks *t, const int *pick, int k, const su
 
 /* a = R^i x0 and b = R^i T^i: the frame-i point of inverse depth w is
  * proportional to a - w b (model (1) of paper 000 times w). */
-static void ray_and_baseline(double a[3], double b[3], const double *R, const double *T,
+void sf_sbt_ray_and_baseline(double a[3], double b[3], const double *R, const double *T,
                              const double x0[2])
 {
     int r;
@@ -86,7 +86,7 @@ static double triangulate(const sb_tracks *t, int p, const double *R, const doub
             const double *u = t->x + ((size_t)i * t->np + p) * 2;
             double a[3], b[3], c1, c2, d1, d2, s, g;
             if (!observed(t, i, p)) continue;
-            ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, x0);
+            sf_sbt_ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, x0);
             s = a[2] - w * b[2];
             g = s != 0.0 ? 1.0 / (s * s) : 0.0;
             c1 = u[0] * b[2] - b[0];
@@ -113,7 +113,7 @@ void sf_sbt_track_fit(sb_tracks *t, const double *R, const double *T)
             const double *u = t->x + ((size_t)i * t->np + p) * 2;
             double a[3], b[3], s, d;
             if (!observed(t, i, p)) continue;
-            ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, t->x + 2 * (size_t)p);
+            sf_sbt_ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, t->x + 2 * (size_t)p);
             s = a[2] - w * b[2];
             if (s > 0.0) d = hypot((a[0] - w * b[0]) / s - u[0], (a[1] - w * b[1]) / s - u[1]);
             else d = SB_FIT_BEHIND;
@@ -218,7 +218,7 @@ static double prefix_worst(const sb_tracks *t, int p, const double *R, const dou
         double a[3], b[3], s, d;
         const double *u = t->x + ((size_t)i * t->np + p) * 2;
         if (!observed(t, i, p)) continue;
-        ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, t->x + 2 * (size_t)p);
+        sf_sbt_ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, t->x + 2 * (size_t)p);
         s = a[2] - *w * b[2];
         d = s > 0.0 ? hypot((a[0] - *w * b[0]) / s - u[0], (a[1] - *w * b[1]) / s - u[1]) : SB_FIT_BEHIND;
         if (!(d <= big)) big = d;
@@ -483,7 +483,7 @@ static double whitened_misfit(const double *x, const unsigned char *visible, int
         const double *u = x + ((size_t)i * np + p) * 2;
         double a[3], b[3], s, d0, d1;
         if (visible != NULL && !visible[(size_t)i * np + p]) continue;
-        ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, x0);
+        sf_sbt_ray_and_baseline(a, b, R + 9 * (size_t)i, T + 3 * (size_t)i, x0);
         s = a[2] - w * b[2];
         if (!(s > 0.0)) return HUGE_VAL;
         d0 = (a[0] - w * b[0]) / s - u[0];

@@ -307,9 +307,10 @@ static int robust_stage(sb_tracks *t, int always, subsfm_sb_report *rep, subsfm_
 }
 
 /* Stage 1 by the robust mode: OFF the plain solve on the complete tracks;
- * ALWAYS the robust stage; SB_ROBUST_CONFIRM (the auto mode without a mask,
- * whose test fired on the default answer) the robust stage, and when it
- * fails or rejects no track *keep_default (the caller has the answer). AUTO
+ * ALWAYS the robust stage; SB_ROBUST_CONFIRM and SB_ROBUST_CONSEQUENCE (the
+ * auto mode without a mask, whose test fired on the default answer) the
+ * robust stage, and when it fails or rejects no track *keep_default (the
+ * caller has the answer). AUTO
  * with a mask is OFF here: its test judges the two-stage answer
  * (solve_tracks). *ran: 1 when the robust stage's answer is the one kept. */
 static subsfm_status stage1(sb_tracks *t, int robust, subsfm_sb_report *rep, int *hypotheses,
@@ -405,6 +406,16 @@ static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char
     }
     sf_sbt_track_fit(&t, t.Rr, t.Tr);
     if (ran) sf_sbt_classify(&t, NULL, &sigma);
+    if (ran && o->robust == SB_ROBUST_CONSEQUENCE &&
+        !sf_sbt_robust_answer_moves(x, nf, np, t.inl, R, T, Z, t.Rr, t.Tr, t.Zr)) {
+        /* the default answer in R, T, Z stays; the mask marks the suspects */
+        if (inliers != NULL) memcpy(inliers, t.inl, (size_t)np);
+        rep.inliers = count_ones(t.inl, np);
+        rep.hypotheses = hypotheses;
+        sf_sb_write_report(report, &rep);
+        *keep_default = 2;
+        return st1;
+    }
     write_outputs(R, T, Z, inliers, &t, t.Rr, t.Tr, t.Zr);
     rep.residual = inlier_rms(&t, R, T, Z);
     rep.inliers = count_ones(t.inl, np);
@@ -458,7 +469,6 @@ subsfm_status sf_sbt_solve_auto(double *R, double *T, double *Z, unsigned char *
     subsfm_status st;
     int testable;
     plain.robust = SUBSFM_SB_ROBUST_OFF;
-    confirm.robust = SB_ROBUST_CONFIRM;
     if (report != NULL && (st = sf_sb_check_report_size(report)) != SUBSFM_OK) return st;
     if ((st = sf_sb_check_options(o)) != SUBSFM_OK) return st;
     /* the test needs the default solve's refined answer; elsewhere AUTO is OFF */
@@ -475,12 +485,22 @@ subsfm_status sf_sbt_solve_auto(double *R, double *T, double *Z, unsigned char *
         subsfm_sb_report rr;
         subsfm_status sr;
         int keep_default = 0;
+        /* a default answer in R, T, Z: the robust answer must earn its place
+         * (sb_robust_keep.c); none: the robust answer if it has one */
+        confirm.robust = st < 0 ? SB_ROBUST_CONFIRM : SB_ROBUST_CONSEQUENCE;
         subsfm_sb_report_init(&rr);
         sr = solve_tracks(R, T, Z, inliers, &rr, x, NULL, nf, np, &confirm, workspace, workspace_size,
                           &keep_default);
         if (!keep_default && (usable(sr) || sr == SUBSFM_ROTATION_ONLY)) { /* R, T, Z written */
             sf_sb_write_report(report, &rr);
             return sr;
+        }
+        if (keep_default == 2) { /* the default answer; the mask (written) marks the suspects */
+            rep.stages |= SUBSFM_SB_STAGE_SUSPECTS;
+            rep.inliers = rr.inliers;
+            rep.hypotheses = rr.hypotheses;
+            sf_sb_write_report(report, &rep);
+            return st;
         }
     }
     /* no suspect, or the robust stage failed or rejected no track (R, T, Z

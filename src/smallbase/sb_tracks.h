@@ -10,6 +10,8 @@
  *   sb_robust.c   the consensus over small subsets, the per-track fit of given
  *                 cameras (triangulated inverse depth, residual distances) and
  *                 the inlier rule.
+ *   sb_robust_keep.c  the auto mode's choice between the robust answer and the
+ *                 all-track optimum.
  * Nothing here is exported.
  */
 #ifndef SUBSFM_SB_TRACKS_H
@@ -28,6 +30,12 @@
  * on the default answer; the robust stage, whose answer is kept only when it
  * rejects a track. */
 #define SB_ROBUST_CONFIRM 3
+/* Internal robust mode: the test fired on a default answer held in the
+ * outputs R, T, Z; the robust stage, whose answer is kept only when it rejects
+ * a track and moves the inliers' fit beyond their noise
+ * (sf_sbt_robust_answer_moves); else the default answer stays, the tracks set
+ * aside marked as suspects. */
+#define SB_ROBUST_CONSEQUENCE 4
 /* Default and largest robust_hypotheses. */
 #define SB_ROBUST_HYPOTHESES 200
 #define SB_ROBUST_HYPOTHESES_MAX 10000
@@ -87,6 +95,21 @@ SF_INTERNAL int sf_sbt_classify(sb_tracks *t, const unsigned char *among, double
  * behind a camera that observes it. */
 SF_INTERNAL void sf_sbt_misfits(double *ss, const double *x, const unsigned char *visible, int nf, int np,
                                 const double *R, const double *T, const double *zeta);
+
+/* a = R x0 and b = R T for the frame-0 ray x0 = (x, y, 1): the frame-i point
+ * of inverse depth w is proportional to a - w b (model (1) times w). */
+SF_INTERNAL void sf_sbt_ray_and_baseline(double a[3], double b[3], const double *R, const double *T,
+                                         const double x0[2]);
+
+/* The auto mode's choice (sb_robust_keep.c): 1 when the robust answer
+ * (R_in, T_in, Z_in) lowers the profile cost of the inliers inl[np] below
+ * that of the all-track optimum (R_all, T_all, Z_all) by more than the 0.999
+ * quantile of chi^2 with the general model's 6 (nf - 1) - 1 motion
+ * parameters, in units of the inliers' residual variance; complete tracks,
+ * public layouts (any scale: each depth is re-minimised). */
+SF_INTERNAL int sf_sbt_robust_answer_moves(const double *x, int nf, int np, const unsigned char *inl,
+                                           const double *R_all, const double *T_all, const double *Z_all,
+                                           const double *R_in, const double *T_in, const double *Z_in);
 
 /* The outlier test of the auto mode (sb_robust.c): 1 when the largest of the
  * per-track sums of squared residuals ss[np] is too large for the noise of

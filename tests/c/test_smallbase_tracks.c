@@ -526,9 +526,49 @@ START_TEST(clean_default_is_the_answer_without_the_test)
 }
 END_TEST
 
+/* The choice by consequence (sb_robust_keep.c): one track 10 px off in the
+ * last frame of a 1 px window has a whitened misfit of about (100 (1 - 1/8)
+ * + 14) sigma^2, far beyond the test's Bonferroni bound (about 44 sigma^2 for
+ * 14 degrees of freedom and 20 tracks): the robust stage runs and sets it
+ * aside, but one track of 20 off in one frame moves the cameras by less than
+ * the inliers' noise, so the all-track answer comes back, the same bits as
+ * with robust = OFF, with the track marked as a suspect. At 50 px the same
+ * track moves them beyond it and the robust answer is returned. */
+START_TEST(default_call_keeps_the_answer_a_suspect_track_does_not_move)
+{
+    int k, p;
+    for (k = 0; k < 4; ++k) {
+        scene s;
+        defaulted a, b;
+        int ones = 0;
+        make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 600 + k);
+        jump(&s, 5, NF - 1, 10.0, 0.0);
+        solve_default(&a, s.x, SUBSFM_SB_ROBUST_AUTO);
+        solve_default(&b, s.x, SUBSFM_SB_ROBUST_OFF);
+        ck_assert_int_eq(a.status, SUBSFM_OK);
+        ck_assert_int_eq(a.status, b.status);
+        ck_assert_msg(a.rep.stages & SUBSFM_SB_STAGE_SUSPECTS, "scene %d: stages %d", k, a.rep.stages);
+        ck_assert(!(a.rep.stages & SUBSFM_SB_STAGE_OUTLIERS));
+        ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0 &&
+                  memcmp(a.Z, b.Z, sizeof a.Z) == 0);
+        ck_assert(a.rep.residual == b.rep.residual && a.rep.cost_after == b.rep.cost_after);
+        ck_assert_int_eq(a.rep.stages & ~SUBSFM_SB_STAGE_SUSPECTS, b.rep.stages);
+        ck_assert_int_eq(a.inl[5], 0);
+        for (p = 0; p < NP; ++p) ones += a.inl[p];
+        ck_assert_int_eq(a.rep.inliers, ones);
+        ck_assert_int_ge(a.rep.hypotheses, 3);
+        jump(&s, 5, NF - 1, 40.0, 0.0);
+        solve_default(&a, s.x, SUBSFM_SB_ROBUST_AUTO);
+        ck_assert_int_eq(a.status, SUBSFM_OK);
+        ck_assert_msg(a.rep.stages & SUBSFM_SB_STAGE_OUTLIERS, "scene %d: stages %d", k, a.rep.stages);
+        ck_assert_int_eq(a.inl[5], 0);
+    }
+}
+END_TEST
+
 START_TEST(robust_option_values)
 {
-    static const int bad[3] = {-1, 3, 1000};
+    static const int bad[4] = {-1, 3, 4, 1000}; /* 3, 4: internal modes */
     scene s;
     subsfm_sb_options o;
     double R[NF * 9], T[NF * 3], Z[NP];
@@ -540,7 +580,7 @@ START_TEST(robust_option_values)
     subsfm_sb_options_init(&o);
     ck_assert_int_eq(subsfm_sb_visible_workspace_size(&vis, NF, NP, &o), SUBSFM_OK);
     w = tu_alloc(vis, 0);
-    for (k = 0; k < 3; ++k) {
+    for (k = 0; k < 4; ++k) {
         o.robust = bad[k];
         ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
         ck_assert_int_eq(subsfm_sb_visible_workspace_size(&bytes, NF, NP, &o), SUBSFM_ERR_BAD_OPTION);
@@ -628,6 +668,7 @@ int main(void)
     tcase_add_test(tc, default_call_finds_the_outlier_tracks_noise_free);
     tcase_add_test(tc, default_call_with_20_percent_outliers_at_1px);
     tcase_add_test(tc, clean_default_is_the_answer_without_the_test);
+    tcase_add_test(tc, default_call_keeps_the_answer_a_suspect_track_does_not_move);
     tcase_add_test(tc, robust_option_values);
     tcase_add_test(tc, r_init_refused_where_not_used);
     suite_add_tcase(s, tc);

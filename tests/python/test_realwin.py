@@ -53,3 +53,22 @@ def test_the_answer_is_the_unconstrained_optimum(first, last):
     assert r.status == 0 and r.answer_motion == "general"
     out = subsfm.refine(x, r.R, r.T, Z=r.Z, max_iterations=50)
     assert out.cost >= (1.0 - 1e-6) * r.cost_after
+
+
+@pytest.mark.parametrize("first,last", [(0, 2), (2, 4), (0, 4)])
+def test_suspects_that_do_not_move_the_answer_leave_the_all_track_optimum(first, last):
+    # the outlier test fires on these real windows (their residuals are heavier-tailed
+    # than Gaussian) and the robust stage sets 11-16% of the tracks aside, but without
+    # them the inliers' fit improves by less than their noise allows (sb_robust_keep.c):
+    # the default returns the all-track optimum, the same bits as robust=False, with the
+    # set-aside tracks marked as suspects (corridor 2-4 had been 0.021 deg off with the
+    # robust answer against the optimum's 0.009)
+    x, Rg, Tg = window(first, last)
+    d = subsfm.small_baseline(x)
+    o = subsfm.small_baseline(x, robust=False)
+    assert d.stages & subsfm.lib.SUBSFM_SB_STAGE_SUSPECTS
+    assert not d.stages & subsfm.lib.SUBSFM_SB_STAGE_OUTLIERS
+    for a, b in ((d.R, o.R), (d.T, o.T), (d.Z, o.Z)):
+        assert (a == b).all()
+    assert d.residual == o.residual and d.hypotheses >= 3
+    assert 0 < (~d.inliers).sum() < 0.2 * x.shape[1]

@@ -79,7 +79,10 @@ criterion_margin      the runner-up's criterion minus the chosen's (noise-varian
 cost_before, cost_after  sum of squared residuals (normalised, every frame) of the chosen
                       model's start and of the answer
 inliers               (np,) bool: the tracks the answer rests on (outlier tracks found by
-                      the robust stage and tracks not counted are False; all True otherwise)
+                      the robust stage and tracks not counted are False; all True otherwise);
+                      with stages & SUBSFM_SB_STAGE_SUSPECTS (128) the answer rests on every
+                      track and False marks the robust stage's suspects, which did not move
+                      the answer beyond the inliers' noise
 hypotheses            consensus subset solves made by the robust stage, else 0
 data_noise_level      the noise level the answer is judged against: noise_sigma, 0 when
                       not given (then misfit is False)
@@ -129,7 +132,10 @@ def small_baseline(x: ArrayLike, motion: str = "auto", method: Optional[str] = N
     tracks (a consensus over subsets of 8 tracks, at most robust_hypotheses
     solves, seeded by seed), solve on the inliers and refine with the Huber loss
     (result.stages has SUBSFM_SB_STAGE_OUTLIERS, 64); result.inliers marks the
-    tracks kept. robust=True: the robust stage on every window; False: no test.
+    tracks kept. That answer is returned only when the tracks it sets aside move
+    the inliers' fit beyond their noise; else the all-track answer, with
+    SUBSFM_SB_STAGE_SUSPECTS (128) and result.inliers marking the suspects.
+    robust=True: the robust stage on every window; False: no test.
     visible (nf, np) bool or 0/1: the observed entries (frame 0 must see every
     track; a track counts when it is seen in another frame too): the solve on the
     complete tracks, then the masked refinement over every counted track
