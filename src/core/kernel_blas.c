@@ -98,22 +98,40 @@ static void entry(strided A, strided B, int i, int j, int k, double alpha, doubl
     put(c, ldc, i, j, alpha, s, beta, mode);
 }
 
+/* C(i + r di, j + r dj) for r = 0..3, (di, dj) = (0, 1) or (1, 0): a row
+ * below the 4 x 4 blocks or a column right of them, four sums sharing the
+ * loads of op(A)'s row i or op(B)'s column j, each in the order of entry(). */
+static void strip4(strided A, strided B, int i, int j, int di, int dj, int k, double alpha, double beta,
+                   double *c, int ldc, int mode)
+{
+    double s[4], s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    int l, r;
+    for (l = 0; l < k; ++l) {
+        s0 += at(A, i, l) * at(B, l, j);
+        s1 += at(A, i + di, l) * at(B, l, j + dj);
+        s2 += at(A, i + 2 * di, l) * at(B, l, j + 2 * dj);
+        s3 += at(A, i + 3 * di, l) * at(B, l, j + 3 * dj);
+    }
+    s[0] = s0; s[1] = s1; s[2] = s2; s[3] = s3;
+    for (r = 0; r < 4; ++r)
+        if (mode == ALL || i + r * di >= j + r * dj) put(c, ldc, i + r * di, j + r * dj, alpha, s[r], beta, mode);
+}
+
 /* C (m x n) := alpha A B + beta C over the strided operands; with LOWER or
- * MIRROR (m = n) the blocks on and below the diagonal. */
+ * MIRROR (m = n) the blocks on and below the diagonal. The rows and columns
+ * left over by the 4 x 4 blocks go four sums at a time (strip4). */
 static void product(strided A, strided B, int m, int n, int k, double alpha, double beta, double *c, int ldc,
                     int mode)
 {
     int i, j;
     for (j = 0; j + 4 <= n; j += 4) {
         for (i = mode == ALL ? 0 : j; i + 4 <= m; i += 4) block4(A, B, i, j, k, alpha, beta, c, ldc, mode);
-        for (; i < m; ++i) {
-            int q;
-            for (q = 0; q < 4; ++q)
-                if (mode == ALL || i >= j + q) entry(A, B, i, j + q, k, alpha, beta, c, ldc, mode);
-        }
+        for (; i < m; ++i) strip4(A, B, i, j, 0, 1, k, alpha, beta, c, ldc, mode);
     }
-    for (; j < n; ++j)
-        for (i = mode == ALL ? 0 : j; i < m; ++i) entry(A, B, i, j, k, alpha, beta, c, ldc, mode);
+    for (; j < n; ++j) {
+        for (i = mode == ALL ? 0 : j; i + 4 <= m; i += 4) strip4(A, B, i, j, 1, 0, k, alpha, beta, c, ldc, mode);
+        for (; i < m; ++i) entry(A, B, i, j, k, alpha, beta, c, ldc, mode);
+    }
 }
 
 void sf_kernel_gemm(int transa, int transb, int m, int n, int k, double alpha, const double *a, int lda,

@@ -42,23 +42,49 @@ subsfm_status sf_planar_apply_h(sf_planar_ws *ws, double *c, int ncols)
     return sf_qr_apply('L', 'T', n2, ncols, 3, ws->qr, n2, ws->qtau, c, n2, ws->work, ws->lwork);
 }
 
+/* v := v - d u, and returns w . v of the updated v (w = NULL: v . v) in the
+ * same pass: the bits of the update followed by sf_dot. */
+static double update_then_dot(double *v, double d, const double *u, const double *w, int rows)
+{
+    double s = 0.0;
+    int i;
+    if (w != NULL) {
+        for (i = 0; i < rows; ++i) {
+            v[i] -= d * u[i];
+            s += w[i] * v[i];
+        }
+    } else {
+        for (i = 0; i < rows; ++i) {
+            v[i] -= d * u[i];
+            s += v[i] * v[i];
+        }
+    }
+    return s;
+}
+
 /* q (rows x ncols, ld ldq) := an orthonormal basis of the columns of src
- * (ld lds), by Gram-Schmidt applied twice. */
+ * (ld lds), by Gram-Schmidt applied twice (each projection's update and the
+ * next projection's dot product in one pass). */
 subsfm_status sf_planar_orthonormal_columns(double *q, int ldq, const double *src, int lds, int rows,
                                          int ncols)
 {
-    int i, j, c, pass;
+    int i, j, t;
     for (j = 0; j < ncols; ++j) {
-        double *v = q + (size_t)j * ldq, n0, n;
-        for (i = 0; i < rows; ++i) v[i] = src[i + (size_t)j * lds];
-        n0 = sqrt(sf_dot(v, v, rows));
-        for (pass = 0; pass < 2; ++pass)
-            for (c = 0; c < j; ++c) {
-                const double *u = q + (size_t)c * ldq;
-                double d = sf_dot(u, v, rows);
-                for (i = 0; i < rows; ++i) v[i] -= d * u[i];
-            }
-        n = sqrt(sf_dot(v, v, rows));
+        double *v = q + (size_t)j * ldq, n0 = 0.0, d = 0.0, n;
+        for (i = 0; i < rows; ++i) {
+            v[i] = src[i + (size_t)j * lds];
+            n0 += v[i] * v[i];
+        }
+        if (j > 0) d = sf_dot(q, v, rows);
+        n = n0; /* |v|^2 when there is nothing to project off */
+        for (t = 0; t < 2 * j; ++t) { /* the projections off u_0 .. u_{j-1}, twice */
+            const double *u = q + (size_t)(t % j) * ldq;
+            const double *next = t + 1 < 2 * j ? q + (size_t)((t + 1) % j) * ldq : NULL;
+            d = update_then_dot(v, d, u, next, rows);
+            if (next == NULL) n = d;
+        }
+        n0 = sqrt(n0);
+        n = sqrt(n);
         if (!(n > 1e-14 * n0) || !(n > 0.0)) return SUBSFM_ERR_DEGENERATE;
         for (i = 0; i < rows; ++i) v[i] /= n;
     }

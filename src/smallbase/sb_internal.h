@@ -72,6 +72,7 @@
 
 #include "core/core.h"
 #include "core/linalg.h"
+#include <float.h>
 
 /* The first published layouts (0.1.0) of subsfm_sb_options (it ends with
  * seed) and subsfm_sb_report (it ends with noise_level): callers built against
@@ -165,10 +166,22 @@ SF_INTERNAL subsfm_status sf_sb_factor_displacements(double *S, double *s, doubl
                                                      const double *A, int np, int n,
                                                      double *scratch, double *work, size_t lwork);
 
-/* D_p at or below this fraction of max D: the point sits at the focus of expansion
- * of every direction (to rounding), its row of J is zero as well, and its
- * coordinate of zeta is not observed (the depth steps and the refit leave it out). */
-#define SB_UNOBSERVED 1e-28
+/* D_p = sum_k |B(t_k) row p|^2 (the parallax energy of point p) at or below
+ * this fraction of max D: the point sits at the focus of expansion of every
+ * direction to the rounding of the computation, and its coordinate of zeta is
+ * not observed (the depth steps and the refit leave it out; it gets the mean).
+ * The bound: the depth matrix G = D - J J^T satisfies 0 <= G <= D, so
+ * ||G|| <= max D, and the zero eigenvalue of noise-free data is computed to
+ * within a few eps ||G|| per accumulated term (the Woodbury apply sums at most
+ * 18 columns, the refit's Gram matrix 20); e_p's Rayleigh quotient G_pp <= D_p
+ * is then inside that rounding and the smallest eigenvector's component on p
+ * is decided by rounding, not by the data. 64 eps (1.4e-14) covers the terms
+ * with a margin. Measured (test_smallbase_linear, the point at the focus,
+ * noise-free): with the former bound 1e-28 the eigenvector turned onto e_p
+ * once D_p fell to 4e-17 max D (i386, x87) or 5e-18 (x86-64), and the point's
+ * depth was whatever the rounding gave (on i386 behind a camera); at 1e-13 -
+ * 2e-16 max D the component is still the data's. */
+#define SB_UNOBSERVED (64.0 * DBL_EPSILON)
 
 /* ---- Translation and depth ----------------------------------------------------------- */
 

@@ -99,6 +99,52 @@ static int dt_row_hi(int i, int r, int mode)
     return i < 3 * r ? i % 3 : 2;
 }
 
+/* PtP := Phi^T Phi (3 x 3) of the m-row phi in one pass: each entry the
+ * bits of sf_dot of its two columns (a_i b_i and b_i a_i are the same). */
+static void phi_gram(double PtP[9], const double *phi, size_t m)
+{
+    const double *p0 = phi, *p1 = phi + m, *p2 = phi + 2 * m;
+    double s00 = 0.0, s10 = 0.0, s20 = 0.0, s11 = 0.0, s21 = 0.0, s22 = 0.0;
+    size_t i;
+    for (i = 0; i < m; ++i) {
+        s00 += p0[i] * p0[i]; s10 += p1[i] * p0[i]; s20 += p2[i] * p0[i];
+        s11 += p1[i] * p1[i]; s21 += p2[i] * p1[i]; s22 += p2[i] * p2[i];
+    }
+    PtP[0] = s00; PtP[1] = s10; PtP[2] = s20;
+    PtP[3] = s10; PtP[4] = s11; PtP[5] = s21;
+    PtP[6] = s20; PtP[7] = s21; PtP[8] = s22;
+}
+
+/* f := r_k = A_k - P B(t_k) zeta and pr := Phi^T f: the flow B(t_k) zeta
+ * with its dot products with Q1 taken as it is formed, then the projection,
+ * the residual and Phi^T r in one pass (every sum in the order of
+ * sf_sb_project_rotation_out and sf_dot: the same bits). */
+static void frame_residual(double *f, double pr[3], const double t[3], const double *theta, const double *ak,
+                           const double *phi, const double *q1, const double *xs, const double *ys, int np)
+{
+    const size_t m = (size_t)2 * np;
+    const double *qa = q1, *qb = q1 + m, *qc = q1 + 2 * m, *f0 = phi, *f1 = phi + m, *f2 = phi + 2 * m;
+    double pa = 0.0, pb = 0.0, pc = 0.0, r0 = 0.0, r1 = 0.0, r2 = 0.0;
+    size_t i;
+    int p;
+    for (p = 0; p < np; ++p) {
+        const double v = theta[p] * (t[2] * xs[p] - t[0]);
+        f[p] = v;
+        pa += qa[p] * v; pb += qb[p] * v; pc += qc[p] * v;
+    }
+    for (p = 0; p < np; ++p) {
+        const double v = theta[p] * (t[2] * ys[p] - t[1]);
+        f[np + p] = v;
+        pa += qa[np + p] * v; pb += qb[np + p] * v; pc += qc[np + p] * v;
+    }
+    for (i = 0; i < m; ++i) {
+        const double ri = ak[i] - (f[i] - (pa * qa[i] + pb * qb[i] + pc * qc[i]));
+        f[i] = ri;
+        r0 += f0[i] * ri; r1 += f1[i] * ri; r2 += f2[i] * ri;
+    }
+    pr[0] = r0; pr[1] = r1; pr[2] = r2;
+}
+
 /* Z, Dz, |W_p|^2, Le, N_mm and g_m at theta (Tw its translations), undamped;
  * the BASIS gauge weight and penalties (as the dense normal equations of the
  * test reference). */
@@ -117,22 +163,15 @@ subsfm_status sf_sb_sg_assemble(sg_system *s, const double *theta, const double 
     memset(s->gm, 0, sizeof(double) * qm);
     memset(s->Le, 0, sizeof(double) * 9 * (size_t)qm);
     sf_sb_projected_phi(s->phi, theta, q1, xs, ys, np);
-    for (a = 0; a < 3; ++a)
-        for (b = 0; b < 3; ++b) s->PtP[a + 3 * b] = sf_dot(s->phi + a * m, s->phi + b * m, m);
+    phi_gram(s->PtP, s->phi, m);
     for (k = 0; k < n; ++k) {
         const double *t = Tw + 3 * k, *ak = A + (size_t)k * m;
         double pr[3], *f = s->f;
         int qk = sf_sb_motion_jacobian(Dt, idx, theta, k, np, s->mode, r);
         for (a = 0; a < 3; ++a)
             for (b = 0; b < 3; ++b) TT[a + 3 * b] += t[a] * t[b];
-        /* residual r_k = A_k - P B(t_k) zeta */
-        for (p = 0; p < np; ++p) {
-            f[p] = theta[p] * (t[2] * xs[p] - t[0]);
-            f[np + p] = theta[p] * (t[2] * ys[p] - t[1]);
-        }
-        sf_sb_project_rotation_out(f, 1, q1, np);
-        for (i = 0; i < (int)m; ++i) f[i] = ak[i] - f[i];
-        for (c = 0; c < 3; ++c) pr[c] = sf_dot(s->phi + c * m, f, m);
+        /* residual r_k = A_k - P B(t_k) zeta, and pr = Phi^T r_k */
+        frame_residual(f, pr, t, theta, ak, s->phi, q1, xs, ys, np);
         for (p = 0; p < np; ++p) {
             double al = t[2] * xs[p] - t[0], be = t[2] * ys[p] - t[1];
             s->Dz[p] += al * al + be * be;
