@@ -32,6 +32,31 @@ static inline void put(double *c, int ldc, int i, int j, double alpha, double su
     if (mode == MIRROR && i != j) store(c + (size_t)j + (size_t)i * ldc, alpha, sum, beta);
 }
 
+/* The 4 x 4 block of sums at (i, j) into C as put() writes each entry (with
+ * LOWER or MIRROR those on and below the diagonal); with beta = 0 each value
+ * alpha s + 0 is formed once for both of its MIRROR places (store's bits). */
+static void put_block(double *c, int ldc, int i, int j, double alpha, const double sum[16], double beta, int mode)
+{
+    const int full = mode == ALL || i >= j + 3; /* every entry on or below the diagonal */
+    int r, q;
+    if (beta != 0.0) {
+        for (q = 0; q < 4; ++q)
+            for (r = 0; r < 4; ++r)
+                if (full || i + r >= j + q) put(c, ldc, i + r, j + q, alpha, sum[4 * q + r], beta, mode);
+        return;
+    }
+    for (q = 0; q < 4; ++q) {
+        double *cq = c + (size_t)(j + q) * ldc + i;
+        for (r = 0; r < 4; ++r) {
+            if (full || i + r >= j + q) {
+                const double v = alpha * sum[4 * q + r] + 0.0;
+                cq[r] = v;
+                if (mode == MIRROR && i + r != j + q) c[(size_t)(j + q) + (size_t)(i + r) * ldc] = v;
+            }
+        }
+    }
+}
+
 /* block4 for op(A) with unit row stride and op(B) with unit column stride
  * (A B^T, A A^T: the Schur complement's product), with the strides fixed at
  * compile time so that the pairs of rows map onto vector registers. The same
@@ -55,6 +80,39 @@ static void block4_nt(const double *a, size_t lda, const double *b, size_t ldb, 
     sum[12] = s03; sum[13] = s13; sum[14] = s23; sum[15] = s33;
 }
 
+#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
+/* block4 for op(A) with unit column stride and op(B) with unit row stride
+ * (A^T B with both stored column-major, A^T A: the Gram matrices of the
+ * structured refit and the capacitances), two entries of a row of the block
+ * per GCC two-lane vector (SSE2, NEON): lane q of s_r holds the sum of
+ * a_r(l) b_q(l) over l in increasing order, the products and the order of
+ * block4's scalar sums, so the same bits in about two thirds of the
+ * instructions (the pairs of b's are built once per l for four rows). */
+typedef double sf_v2d __attribute__((vector_size(16)));
+
+static void block4_tn(const double *a, size_t lda, const double *b, size_t ldb, int k, double sum[16])
+{
+    const double *a0 = a, *a1 = a + lda, *a2 = a1 + lda, *a3 = a2 + lda;
+    const double *b0 = b, *b1 = b + ldb, *b2 = b1 + ldb, *b3 = b2 + ldb;
+    sf_v2d s0l = { 0, 0 }, s0h = { 0, 0 }, s1l = { 0, 0 }, s1h = { 0, 0 };
+    sf_v2d s2l = { 0, 0 }, s2h = { 0, 0 }, s3l = { 0, 0 }, s3h = { 0, 0 };
+    int l;
+    for (l = 0; l < k; ++l) {
+        const sf_v2d bl = { b0[l], b1[l] }, bh = { b2[l], b3[l] };
+        const sf_v2d x0 = { a0[l], a0[l] }, x1 = { a1[l], a1[l] }, x2 = { a2[l], a2[l] }, x3 = { a3[l], a3[l] };
+        s0l += x0 * bl; s0h += x0 * bh;
+        s1l += x1 * bl; s1h += x1 * bh;
+        s2l += x2 * bl; s2h += x2 * bh;
+        s3l += x3 * bl; s3h += x3 * bh;
+    }
+    sum[0] = s0l[0]; sum[1] = s1l[0]; sum[2] = s2l[0]; sum[3] = s3l[0];
+    sum[4] = s0l[1]; sum[5] = s1l[1]; sum[6] = s2l[1]; sum[7] = s3l[1];
+    sum[8] = s0h[0]; sum[9] = s1h[0]; sum[10] = s2h[0]; sum[11] = s3h[0];
+    sum[12] = s0h[1]; sum[13] = s1h[1]; sum[14] = s2h[1]; sum[15] = s3h[1];
+}
+#define SF_HAVE_BLOCK4_TN 1
+#endif
+
 /* The 4 x 4 block of C at (i, j), with mode LOWER or MIRROR only its entries
  * on and below the diagonal. Sixteen named sums: an array would live in memory. */
 static void block4(strided A, strided B, int i, int j, int k, double alpha, double beta, double *c,
@@ -65,12 +123,18 @@ static void block4(strided A, strided B, int i, int j, int k, double alpha, doub
     const double *a = A.x + (size_t)i * A.sr, *b = B.x + (size_t)j * B.sc;
     const size_t ar = A.sr, bc = B.sc;
     double sum[16];
-    int l, r, q;
+    int l, done = 0; /* done: the sums are in */
     if (ar == 1 && bc == 1) {
         block4_nt(a, A.sc, b, B.sr, k, sum);
-        k = 0; /* the sums are in */
+        done = 1;
     }
-    for (l = 0; l < k; ++l, a += A.sc, b += B.sr) {
+#ifdef SF_HAVE_BLOCK4_TN
+    if (!done && A.sc == 1 && B.sr == 1) {
+        block4_tn(a, ar, b, bc, k, sum);
+        done = 1;
+    }
+#endif
+    for (l = 0; l < k && !done; ++l, a += A.sc, b += B.sr) {
         const double a0 = a[0], a1 = a[ar], a2 = a[2 * ar], a3 = a[3 * ar];
         const double b0 = b[0], b1 = b[bc], b2 = b[2 * bc], b3 = b[3 * bc];
         s00 += a0 * b0; s10 += a1 * b0; s20 += a2 * b0; s30 += a3 * b0;
@@ -78,15 +142,13 @@ static void block4(strided A, strided B, int i, int j, int k, double alpha, doub
         s02 += a0 * b2; s12 += a1 * b2; s22 += a2 * b2; s32 += a3 * b2;
         s03 += a0 * b3; s13 += a1 * b3; s23 += a2 * b3; s33 += a3 * b3;
     }
-    if (!(ar == 1 && bc == 1)) {
+    if (!done) {
         sum[0] = s00; sum[1] = s10; sum[2] = s20; sum[3] = s30;
         sum[4] = s01; sum[5] = s11; sum[6] = s21; sum[7] = s31;
         sum[8] = s02; sum[9] = s12; sum[10] = s22; sum[11] = s32;
         sum[12] = s03; sum[13] = s13; sum[14] = s23; sum[15] = s33;
     }
-    for (q = 0; q < 4; ++q)
-        for (r = 0; r < 4; ++r)
-            if (mode == ALL || i + r >= j + q) put(c, ldc, i + r, j + q, alpha, sum[4 * q + r], beta, mode);
+    put_block(c, ldc, i, j, alpha, sum, beta, mode);
 }
 
 static void entry(strided A, strided B, int i, int j, int k, double alpha, double beta, double *c, int ldc,

@@ -99,6 +99,8 @@ typedef struct sf_planar_ws {
     double *w5;                  /* 2np x 5: orthonormal [Q1, S~], H^T (I - P_S) H = I - W W^T */
     double *work;                /* LAPACK scratch, lwork doubles */
     sf_planar_frame frame;       /* np, xs, ys, w5 for the systems (set by sf_planar_solve_system) */
+    int structure_ready;         /* s_full, s_h, qs, w5 hold the structure of qr, qtau and s_full
+                                  * (sf_planar_solve_system; sf_planar_layout clears it) */
     sf_dlr sys;                  /* the system being solved (planar_structured.h) */
     sf_dlr_solver solve;         /* its solver: sf_dlr_smallest (the tests put a dense reference) */
 } sf_planar_ws;

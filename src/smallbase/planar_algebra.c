@@ -240,6 +240,8 @@ void sf_planar_layout(sf_arena *a, int np, int method, int m, sf_planar_ws *ws)
     ws->np = np;
     ws->kmax = kmax;
     ws->solve = NULL;
+    ws->structure_ready = 0;
+    ws->qr = ws->qtau = NULL;
     /* Minimal LAPACK scratch (the unblocked paths are as fast at these sizes):
      * dormqr ncols, dgeqrf ncols, dgels mn + max(mn, nrhs), dsyev of 3 x 3. */
     lw = (size_t)max_i(max_i(n2 + 2, SF_PLANAR_VEC_COLS), 9);

@@ -330,13 +330,22 @@ static subsfm_status best_axis_single_b(double A[6], double normal[3], sf_planar
 
 /* The normal equations of every planar system see H only through the
  * reflectors of Psi, S in H coordinates (ws->s_h, ws->qs) and W = [Q1, S~]
- * (ws->w5, orthonormal, 2np x 5: H^T (I - P_S) H = I - W W^T). */
+ * (ws->w5, orthonormal, 2np x 5: H^T (I - P_S) H = I - W W^T). A call with
+ * the factor of the previous call (the same qr and qtau, within one layout:
+ * the solve's QR of Psi) and the same S_full bits finds them in place: the
+ * axis starts of a planar estimate and its system share one structure. */
 static subsfm_status prepare_structure(const double *qr, const double *qtau, const double *S_full,
                                        sf_planar_ws *ws)
 {
     int n2 = 2 * ws->np, j;
     double *src = ws->ls_a; /* 2np x 5 (fits: ls_a has 6(2np-3) >= 10np doubles for np >= 9) */
     subsfm_status s;
+    ws->frame.np = ws->np;
+    ws->frame.xs = ws->xs;
+    ws->frame.ys = ws->ys;
+    ws->frame.w5 = ws->w5;
+    if (ws->structure_ready && memcmp(ws->s_full, S_full, sizeof(double) * (size_t)n2 * 2) == 0) return SUBSFM_OK;
+    ws->structure_ready = 0;
     memcpy(ws->s_full, S_full, sizeof(double) * (size_t)n2 * 2);
     memcpy(ws->s_h, S_full, sizeof(double) * (size_t)n2 * 2);
     if ((s = sf_planar_apply_h(ws, ws->s_h, 2)) != SUBSFM_OK) return s;
@@ -347,11 +356,9 @@ static subsfm_status prepare_structure(const double *qr, const double *qtau, con
     s = sf_qr_apply('L', 'N', n2, 3, 3, qr, n2, qtau, src, n2, ws->work, ws->lwork);
     if (s != SUBSFM_OK) return s;
     memcpy(src + (size_t)3 * n2, S_full, sizeof(double) * (size_t)n2 * 2);
-    ws->frame.np = ws->np;
-    ws->frame.xs = ws->xs;
-    ws->frame.ys = ws->ys;
-    ws->frame.w5 = ws->w5;
-    return sf_planar_orthonormal_columns(ws->w5, n2, src, n2, n2, 5);
+    s = sf_planar_orthonormal_columns(ws->w5, n2, src, n2, n2, 5);
+    ws->structure_ready = s == SUBSFM_OK;
+    return s;
 }
 
 /* V fixed by a caller's normal: (5) solved for z and U. */
@@ -447,6 +454,7 @@ subsfm_status sf_planar_solve_system(double *z, double A[6], double normal[3], c
         return SUBSFM_ERR_INTERNAL;
     ws->xs = xs;
     ws->ys = ys;
+    if (qr != ws->qr || qtau != ws->qtau) ws->structure_ready = 0;
     ws->qr = qr;
     ws->qtau = qtau;
     if ((s = prepare_structure(qr, qtau, S_full, ws)) != SUBSFM_OK) return s;

@@ -4,6 +4,7 @@
  * (core/dlr.c). */
 #include "smallbase/sb_internal.h"
 #include "core/dlr.h"
+#include "core/kernels.h"
 #include "core/linalg.h"
 #include <math.h>
 #include <string.h>
@@ -95,14 +96,13 @@ static subsfm_status smallest_projected_eigvec(double *zeta, const double *start
         for (p = 0; p < np; ++p) w[p] = n0 > 0.0 && isfinite(n0) ? start[p] / n0 : 1.0 / sqrt((double)np);
         for (it = 0; it < 40 && diff > 1e-10; ++it) {
             double nv = 0.0, d = 0.0, sgn = 0.0;
-            /* zeta = (G + shift)^-1 w */
+            /* zeta = (G + shift)^-1 w; Y^T zeta and zeta += Y y four columns per
+             * pass (each sum in the order of sf_dot and of the column loop: the
+             * same bits) */
             for (p = 0; p < np; ++p) zeta[p] = dh[p] * w[p];
-            for (c = 0; c < cols; ++c) y[c] = sf_dot(Y + (size_t)c * np, zeta, np);
+            sf_kernel_dots(y, cols, np, Y, (size_t)np, zeta);
             (void)sf_cholesky_solve(cols, 1, C, cols, y, cols);
-            for (c = 0; c < cols; ++c) {
-                const double *yc = Y + (size_t)c * np, yv = y[c];
-                for (p = 0; p < np; ++p) zeta[p] += yc[p] * yv;
-            }
+            sf_kernel_add_columns(zeta, np, cols, Y, (size_t)np, y);
             for (p = 0; p < np; ++p) {
                 zeta[p] *= dh[p];
                 nv += zeta[p] * zeta[p];
