@@ -14,7 +14,12 @@
  *     answers (mean over frames, subsfm_rotation_error_mean /
  *     subsfm_translation_error) as a fraction of the exact answer's own error
  *     against the ground truth (largest over the scenes).
- *   bench_refine_stop [SCENES]      (default 30 scenes per configuration)
+ *   bench_refine_stop [SCENES [ROW]]  (default 30 scenes per configuration; ROW: that
+ *                                     row only, 0-based)
+ * The default solves go through subsfm_refine_solve and the exact ones through
+ * subsfm_refine_solve_visible (no mask: the same solve), so that
+ *   valgrind --tool=callgrind --toggle-collect=subsfm_refine_solve bench_refine_stop 30 0
+ * counts the default solves of a row alone (the instructions / SCENES: their mean).
  * Start "sb": the forced small-baseline solve of the motion type (a converged
  * solve); "gt": the ground truth. Run with OPENBLAS_NUM_THREADS=1. */
 #define _POSIX_C_SOURCE 200112L
@@ -92,8 +97,11 @@ static outcome one_scene(const config *c, int seed)
     for (k = 0; k < 2; ++k) {
         ro.uncertainty_tolerance = k == 0 ? 0.1 : 0.0;
         subsfm_refine_report_init(&rep[k]);
-        if (subsfm_refine_solve(Ro + 9 * nf * k, To + 3 * nf * k, Zo + np * k, NULL, NULL, &rep[k], NULL, x,
-                                R, T, Z, NULL, c->planar ? n : NULL, nf, np, &ro, ws, bytes) < 0) {
+        if ((k == 0 ? subsfm_refine_solve(Ro, To, Zo, NULL, NULL, &rep[0], NULL, x, R, T, Z, NULL,
+                                          c->planar ? n : NULL, nf, np, &ro, ws, bytes)
+                    : subsfm_refine_solve_visible(Ro + 9 * nf, To + 3 * nf, Zo + np, NULL, NULL, &rep[1], NULL, x,
+                                                  NULL, R, T, Z, NULL, c->planar ? n : NULL, nf, np, &ro, ws,
+                                                  bytes)) < 0) {
             free(ws);
             goto done;
         }
@@ -121,6 +129,7 @@ done:
 int main(int argc, char **argv)
 {
     const int scenes = argc > 1 && atoi(argv[1]) > 0 ? atoi(argv[1]) : 30;
+    const int only = argc > 2 ? atoi(argv[2]) : -1;
     double *a0 = malloc(sizeof(double) * scenes), *a1 = malloc(sizeof(double) * scenes),
            *d = malloc(sizeof(double) * scenes);
     int k, s;
@@ -132,6 +141,7 @@ int main(int argc, char **argv)
     for (k = 0; k < N_CONFIGS; ++k) {
         const config *c = &CONFIGS[k];
         int n = 0, fired = 0;
+        if (only >= 0 && k != only) continue;
         double dmax = 0.0, rmax = 0.0, tmax = 0.0;
         for (s = 1; s <= scenes; ++s) {
             outcome o = one_scene(c, s);

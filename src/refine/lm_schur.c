@@ -19,6 +19,7 @@
  * (the loops over a block run over contiguous rows), and are gathered into
  * the nc x nc system once per step. */
 #include "refine.h"
+#include "lm_kernels.h"
 #include "core/linalg.h"
 #include <float.h>
 #include <math.h>
@@ -72,35 +73,8 @@ static void scaling_diagonal(const sf_lm_problem *pb, sf_lm_work *w)
         for (a = 0; a < 3; ++a) w->Dp[3 * p + a] = fmax(w->V[9 * (size_t)p + 4 * a], floor_v);
 }
 
-/* Forced inlining, so that the kernels below are compiled once per constant
- * slot count (their loops then have fixed trip counts and vectorise). */
-#if defined(__GNUC__)
-#define SF_KERNEL static inline __attribute__((always_inline))
-#else
-#define SF_KERNEL static inline
-#endif
-
-#if defined(__GNUC__) && (defined(__SSE2__) || defined(__aarch64__))
-/* Two-lane vectors (GCC's vector extension: SSE2 on x86, NEON on aarch64;
- * targets without two-lane double vectors (i686 without SSE2, armhf,
- * Cortex-M) use the scalar loops). Each kernel below does the same
- * operations in the same order in its vector and scalar forms, so the same
- * bits. Loads and stores go through memcpy, which compiles to unaligned
- * vector moves. */
-typedef double sf_v2 __attribute__((vector_size(16)));
-#define SF_HAVE_V2 1
-
-SF_KERNEL sf_v2 load2(const double *p)
-{
-    sf_v2 v;
-    memcpy(&v, p, sizeof v);
-    return v;
-}
-
-SF_KERNEL void store2(double *p, sf_v2 v) { memcpy(p, &v, sizeof v); }
-#endif
-
-/* gc += w Jc^T r and uc += w diag(Jc^T Jc) for one observation (rows j0, j1). */
+/* gc += w Jc^T r and (uc != NULL) uc += w diag(Jc^T Jc) for one observation
+ * (rows j0, j1). */
 SF_KERNEL void add_camera_gradient(double *restrict gc, double *restrict uc,
                                    const double *restrict j0, const double *restrict j1,
                                    const double r[2], double wt, const int nnz)
@@ -112,26 +86,36 @@ SF_KERNEL void add_camera_gradient(double *restrict gc, double *restrict uc,
         for (a = 0; a < nnz; a += 2) {
             const sf_v2 a0 = load2(j0 + a), a1 = load2(j1 + a);
             store2(gc + a, load2(gc + a) + w2 * (a0 * r0 + a1 * r1));
-            store2(uc + a, load2(uc + a) + w2 * (a0 * a0 + a1 * a1));
+            if (uc != NULL) store2(uc + a, load2(uc + a) + w2 * (a0 * a0 + a1 * a1));
         }
         return;
     }
 #endif
     for (a = 0; a < nnz; ++a) {
         gc[a] += wt * (j0[a] * r[0] + j1[a] * r[1]);
-        uc[a] += wt * (j0[a] * j0[a] + j1[a] * j1[a]);
+        if (uc != NULL) uc[a] += wt * (j0[a] * j0[a] + j1[a] * j1[a]);
     }
 }
 
+/* gc += w Jc^T r alone (a chord step's gradient). */
+SF_KERNEL void add_camera_gradient_only(double *restrict gc, const double *restrict j0,
+                                        const double *restrict j1, const double r[2], double wt,
+                                        const int nnz)
+{
+    add_camera_gradient(gc, NULL, j0, j1, r, wt, nnz);
+}
+
+/* The two for the problem's slot count. */
 static void camera_gradient(double *gc, double *uc, const double *j0, const double *j1,
                             const double r[2], double wt, int nnz)
 {
-    switch (nnz) {
-    case 6: add_camera_gradient(gc, uc, j0, j1, r, wt, 6); break;
-    case 8: add_camera_gradient(gc, uc, j0, j1, r, wt, 8); break;
-    case 12: add_camera_gradient(gc, uc, j0, j1, r, wt, 12); break;
-    default: add_camera_gradient(gc, uc, j0, j1, r, wt, nnz); break;
-    }
+    SF_BY_SLOT_COUNT(nnz, add_camera_gradient, gc, uc, j0, j1, r, wt)
+}
+
+static void camera_gradient_only(double *gc, const double *j0, const double *j1, const double r[2],
+                                 double wt, int nnz)
+{
+    SF_BY_SLOT_COUNT(nnz, add_camera_gradient_only, gc, j0, j1, r, wt)
 }
 
 static void add_camera_gram(double *U, const double *jc, double wt, int nnz);
@@ -165,7 +149,7 @@ static void gradient_terms(const sf_lm_problem *pb, const sf_lm_loss *loss, sf_l
             *wss += wt * s;
             for (a = 0; a < 3; ++a) gp[a] += wt * (jp[a] * r[0] + jp[3 + a] * r[1]);
             if (!w->free_cam[ob->cam[k]]) continue;
-            for (a = 0; a < nnz; ++a) gc[a] += wt * (j0[a] * r[0] + j1[a] * r[1]);
+            camera_gradient_only(gc, j0, j1, r, wt, nnz);
         }
     }
 }
@@ -176,7 +160,7 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, i
     const int nnz = pb->nnz, np = pb->np;
     const sf_lm_obs *ob = pb->obs;
     double wss = 0.0;
-    int p, i, a, b;
+    int p, i, a;
     zero(w->gp, 3 * (size_t)np);
     zero(w->gcb, (size_t)pb->nf * nnz);
     if (gradient_only) {
@@ -197,10 +181,12 @@ double sf_lm_normal_equations(const sf_lm_problem *pb, const sf_lm_loss *loss, i
             double *gc = w->gcb + (size_t)ob->cam[k] * nnz, *uc = w->ucb + (size_t)ob->cam[k] * nnz;
             w->weight[k] = wt;
             wss += wt * s;
-            for (a = 0; a < 3; ++a) {
-                gp[a] += wt * (jp[a] * r[0] + jp[3 + a] * r[1]);
-                for (b = 0; b <= a; ++b) V[3 * a + b] += wt * (jp[a] * jp[b] + jp[3 + a] * jp[3 + b]);
-            }
+            for (a = 0; a < 3; ++a) gp[a] += wt * (jp[a] * r[0] + jp[3 + a] * r[1]);
+            /* the lower triangle (a >= b), written out */
+#define SF_V_ENTRY(a, b) V[3 * (a) + (b)] += wt * (jp[a] * jp[b] + jp[3 + (a)] * jp[3 + (b)])
+            SF_V_ENTRY(0, 0); SF_V_ENTRY(1, 0); SF_V_ENTRY(1, 1);
+            SF_V_ENTRY(2, 0); SF_V_ENTRY(2, 1); SF_V_ENTRY(2, 2);
+#undef SF_V_ENTRY
             if (!w->free_cam[ob->cam[k]]) continue;
             camera_gradient(gc, uc, j0, j1, r, wt, nnz);
             if (w->dense) add_camera_gram(w->Ub + (size_t)ob->cam[k] * nnz * nnz, j0, wt, nnz);
@@ -255,9 +241,8 @@ static void lower_t_solve3(double y[3], const double L[9], const double b[3])
 
 /* h_p = L_p^{-1} gp_p and point p's part of the right-hand side, sum_k
  * Jc_k^T G_k h_p, from the factor L_p and the G_k in the workspace. */
-static void point_rhs(const sf_lm_problem *pb, sf_lm_work *w, int p)
+SF_KERNEL void point_rhs_n(const sf_lm_problem *pb, sf_lm_work *w, int p, const int nnz)
 {
-    const int nnz = pb->nnz;
     const sf_lm_obs *ob = pb->obs;
     double *h = w->h + 3 * (size_t)p;
     size_t k;
@@ -270,8 +255,22 @@ static void point_rhs(const sf_lm_problem *pb, sf_lm_work *w, int p)
         e0 = G[0] * h[0] + G[1] * h[1] + G[2] * h[2];
         e1 = G[3] * h[0] + G[4] * h[1] + G[5] * h[2];
         rb = w->rhsb + (size_t)ob->cam[k] * nnz;
+#ifdef SF_HAVE_V2
+        if (nnz % 2 == 0) {
+            const sf_v2 f0 = { e0, e0 }, f1 = { e1, e1 };
+            for (a = 0; a < nnz; a += 2)
+                store2(rb + a, load2(rb + a) + (load2(j0 + a) * f0 + load2(j1 + a) * f1));
+            continue;
+        }
+#endif
         for (a = 0; a < nnz; ++a) rb[a] += j0[a] * e0 + j1[a] * e1;
     }
+}
+
+/* point_rhs_n() for the problem's slot count (the same operations). */
+static void point_rhs(const sf_lm_problem *pb, sf_lm_work *w, int p)
+{
+    SF_BY_SLOT_COUNT(pb->nnz, point_rhs_n, pb, w, p)
 }
 
 /* Point p's damped block factor L_p, the G_k of its observations and its
@@ -295,9 +294,12 @@ static int eliminate_point(const sf_lm_problem *pb, double mu, sf_lm_work *w, in
 }
 
 /* Block (i_k, i_l) += Jc_k^T N Jc_l, N the 2 x 2 matrix of the pair; rows of
- * nnz contiguous entries. */
+ * nnz contiguous entries. lower: a block on the diagonal of S (k = l, or
+ * U_i), symmetric, of which only the lower triangle is read (the gathers):
+ * row a's entries up to a, rounded up to the two-lane pair, are formed. */
 SF_KERNEL void add_pair_block(double *restrict B, const double *restrict jk,
-                              const double *restrict jl, const double N[4], const int nnz)
+                              const double *restrict jl, const double N[4], const int nnz,
+                              const int lower)
 {
     double t0[SF_LM_MAX_CAM_NNZ], t1[SF_LM_MAX_CAM_NNZ];
     int a, b;
@@ -307,8 +309,9 @@ SF_KERNEL void add_pair_block(double *restrict B, const double *restrict jk,
     }
     for (a = 0; a < nnz; ++a) {
         const double u0 = jk[a], u1 = jk[nnz + a];
+        const int end = lower ? a + 1 : nnz;
         double *restrict row = B + (size_t)a * nnz;
-        for (b = 0; b < nnz; ++b) row[b] += u0 * t0[b] + u1 * t1[b];
+        for (b = 0; b < end; ++b) row[b] += u0 * t0[b] + u1 * t1[b];
     }
 }
 
@@ -316,30 +319,38 @@ SF_KERNEL void add_pair_block(double *restrict B, const double *restrict jk,
 /* add_pair_block() for an even nnz in two-lane vectors (the same operations
  * in the same order, so the same bits). */
 SF_KERNEL void add_pair_block_v2(double *restrict B, const double *restrict jk,
-                                 const double *restrict jl, const double N[4], const int nnz)
+                                 const double *restrict jl, const double N[4], const int nnz,
+                                 const int lower)
 {
     const int h = nnz / 2;
     const sf_v2 n0 = { N[0], N[0] }, n1 = { N[1], N[1] }, n2 = { N[2], N[2] }, n3 = { N[3], N[3] };
     sf_v2 t0[SF_LM_MAX_CAM_NNZ / 2], t1[SF_LM_MAX_CAM_NNZ / 2];
-    int a, q;
+    int q;
     for (q = 0; q < h; ++q) {
         const sf_v2 a0 = load2(jl + 2 * q), a1 = load2(jl + nnz + 2 * q);
         t0[q] = n0 * a0 + n1 * a1;
         t1[q] = n2 * a0 + n3 * a1;
     }
-    for (a = 0; a < nnz; ++a) {
-        const sf_v2 u0 = { jk[a], jk[a] }, u1 = { jk[nnz + a], jk[nnz + a] };
-        double *restrict row = B + (size_t)a * nnz;
-        /* written out (h is a constant after inlining): t0, t1 stay in registers */
-#define SF_ROW_PAIR(q)                                                                        \
-        if ((q) < h) {                                                                        \
-            sf_v2 r = load2(row + 2 * (q));                                                   \
-            r += u0 * t0[(q) < h ? (q) : 0] + u1 * t1[(q) < h ? (q) : 0];                     \
-            memcpy(row + 2 * (q), &r, sizeof r);                                              \
-        }
-        SF_ROW_PAIR(0) SF_ROW_PAIR(1) SF_ROW_PAIR(2) SF_ROW_PAIR(3) SF_ROW_PAIR(4) SF_ROW_PAIR(5)
-#undef SF_ROW_PAIR
+    /* written out (nnz and lower are constants after inlining): t0, t1 stay
+     * in registers and every test below folds away */
+#define SF_ROW_PAIR(a, q)                                                                     \
+    if ((q) < h && (!lower || 2 * (q) <= (a))) {                                              \
+        double *restrict row = B + (size_t)(a) * nnz;                                         \
+        sf_v2 r = load2(row + 2 * (q));                                                       \
+        r += u0 * t0[(q) < h ? (q) : 0] + u1 * t1[(q) < h ? (q) : 0];                         \
+        memcpy(row + 2 * (q), &r, sizeof r);                                                  \
     }
+#define SF_ROW(a)                                                                             \
+    if ((a) < nnz) {                                                                          \
+        const sf_v2 u0 = { jk[(a) < nnz ? (a) : 0], jk[(a) < nnz ? (a) : 0] };                \
+        const sf_v2 u1 = { jk[nnz + ((a) < nnz ? (a) : 0)], jk[nnz + ((a) < nnz ? (a) : 0)] };\
+        SF_ROW_PAIR(a, 0) SF_ROW_PAIR(a, 1) SF_ROW_PAIR(a, 2)                                 \
+        SF_ROW_PAIR(a, 3) SF_ROW_PAIR(a, 4) SF_ROW_PAIR(a, 5)                                 \
+    }
+    SF_ROW(0) SF_ROW(1) SF_ROW(2) SF_ROW(3) SF_ROW(4) SF_ROW(5)
+    SF_ROW(6) SF_ROW(7) SF_ROW(8) SF_ROW(9) SF_ROW(10) SF_ROW(11)
+#undef SF_ROW
+#undef SF_ROW_PAIR
 }
 #endif
 
@@ -367,27 +378,25 @@ SF_KERNEL void point_pairs(const sf_lm_problem *pb, sf_lm_work *w, int p, const 
                 N[3] += w->weight[k];
             }
 #ifdef SF_HAVE_V2
-            if (nnz % 2 == 0)
-                add_pair_block_v2(camera_block(w, nnz, ik, il), w->Jc + 2 * (size_t)nnz * k,
-                                  w->Jc + 2 * (size_t)nnz * l, N, nnz);
-            else
+            if (nnz % 2 == 0) {
+                if (l == k)
+                    add_pair_block_v2(camera_block(w, nnz, ik, il), w->Jc + 2 * (size_t)nnz * k,
+                                      w->Jc + 2 * (size_t)nnz * l, N, nnz, 1);
+                else
+                    add_pair_block_v2(camera_block(w, nnz, ik, il), w->Jc + 2 * (size_t)nnz * k,
+                                      w->Jc + 2 * (size_t)nnz * l, N, nnz, 0);
+            } else
 #endif
                 add_pair_block(camera_block(w, nnz, ik, il), w->Jc + 2 * (size_t)nnz * k,
-                               w->Jc + 2 * (size_t)nnz * l, N, nnz);
+                               w->Jc + 2 * (size_t)nnz * l, N, nnz, l == k);
         }
     }
 }
 
-/* point_pairs() for the slot counts of the problems: 6 (calibrated), 8
- * (planar, padded), 12 (projective, padded); any other count works too. */
+/* point_pairs() for the problem's slot count. */
 static void accumulate_point_pairs(const sf_lm_problem *pb, sf_lm_work *w, int p)
 {
-    switch (pb->nnz) {
-    case 6: point_pairs(pb, w, p, 6); break;
-    case 8: point_pairs(pb, w, p, 8); break;
-    case 12: point_pairs(pb, w, p, 12); break;
-    default: point_pairs(pb, w, p, pb->nnz); break;
-    }
+    SF_BY_SLOT_COUNT(pb->nnz, point_pairs, pb, w, p)
 }
 
 /* U_i += w Jc^T Jc for one observation of camera i: the pair kernel with N = w I. */
@@ -396,11 +405,11 @@ static void add_camera_gram(double *U, const double *jc, double wt, int nnz)
     const double N[4] = { wt, 0.0, 0.0, wt };
     switch (nnz) {
 #ifdef SF_HAVE_V2
-    case 6: add_pair_block_v2(U, jc, jc, N, 6); break;
-    case 8: add_pair_block_v2(U, jc, jc, N, 8); break;
-    case 12: add_pair_block_v2(U, jc, jc, N, 12); break;
+    case 6: add_pair_block_v2(U, jc, jc, N, 6, 1); break;
+    case 8: add_pair_block_v2(U, jc, jc, N, 8, 1); break;
+    case 12: add_pair_block_v2(U, jc, jc, N, 12, 1); break;
 #endif
-    default: add_pair_block(U, jc, jc, N, nnz); break;
+    default: add_pair_block(U, jc, jc, N, nnz, 1); break;
     }
 }
 
@@ -439,86 +448,9 @@ static void gather_reduced_system(const sf_lm_problem *pb, sf_lm_work *w)
     }
 }
 
-/* Which form of the Schur term costs less when every camera sees every point
- * (n_f free cameras): the pairs, n_f (n_f + 1) / 2 products Jc_k^T N Jc_l per
- * point (2 nnz^2 + 4 nnz multiply-adds each, add_pair_block_v2), or the
- * panels' rank-3 update of the lower triangle of S (3 nc (nc + 1) / 2 per
- * point, core's fixed-order syrk kernel). Weights: instructions per
- * multiply-add measured with callgrind at 20 x 8 (pairs 2.3, panels 4.3).
- * The pairs win for the calibrated (nnz 6) and projective (12) problems at
- * every size measured, the panels for the planar one (nnz 8, of which two
- * are the normal's unknowns shared by every camera). */
-#define LM_PAIR_INSTR_PER_MAC 2.3
-#define LM_PANEL_INSTR_PER_MAC 4.3
-
-int sf_lm_panels_cheaper(const sf_lm_problem *pb)
-{
-    double free_cams = 0.0, pairs, panels;
-    int i, a;
-    for (i = 0; i < pb->nf; ++i)
-        for (a = 0; a < pb->nnz; ++a)
-            if (pb->cam_index[(size_t)i * pb->nnz + a] >= 0) {
-                free_cams += 1.0;
-                break;
-            }
-    pairs = free_cams * (free_cams + 1.0) / 2.0 * (2.0 * pb->nnz * pb->nnz + 4.0 * pb->nnz);
-    panels = 1.5 * (double)pb->nc * (pb->nc + 1.0);
-    return LM_PANEL_INSTR_PER_MAC * panels < LM_PAIR_INSTR_PER_MAC * pairs;
-}
-
-/* ---- dense visibility: S = U + mu Dc - A A^T by panels of points ----------
- * When every camera sees every point the pairs of observations of a point
- * cover the whole reduced system, and the Schur term can be formed as in the
- * dense Schur complement (where sf_lm_panels_cheaper says so): A_p = sum_k
- * Jc_k^T G_k (nc x 3, the camera slots scattered through cam_index) for
- * SF_LM_PANEL_POINTS points side by side, and one rank-3B update S -= A A^T
- * (syrk). Memory O(nc) for the panel;
- * U, which does not depend on the damping, was summed by camera in
- * sf_lm_normal_equations. */
-
-/* S := U (lower triangle, gathered from the camera blocks Ub). */
-static void gather_camera_grams(const sf_lm_problem *pb, sf_lm_work *w)
-{
-    const int nnz = pb->nnz;
-    const size_t nc = (size_t)pb->nc;
-    int i, a, b;
-    zero(w->S, nc * nc);
-    for (i = 0; i < pb->nf; ++i) {
-        const int *idx = pb->cam_index + (size_t)i * nnz;
-        const double *U = w->Ub + (size_t)i * nnz * nnz;
-        if (!w->free_cam[i]) continue;
-        for (a = 0; a < nnz; ++a)
-            for (b = 0; b < nnz; ++b)
-                if (idx[a] >= 0 && idx[b] >= 0 && idx[a] >= idx[b])
-                    w->S[(size_t)idx[a] + (size_t)idx[b] * nc] += U[(size_t)a * nnz + b];
-    }
-}
-
-/* Columns 3q .. 3q + 2 of the panel := A_p = sum_k Jc_k^T G_k (nc x 3). */
-static void panel_columns(const sf_lm_problem *pb, sf_lm_work *w, int p, int q)
-{
-    const int nnz = pb->nnz;
-    const size_t nc = (size_t)pb->nc;
-    const sf_lm_obs *ob = pb->obs;
-    double *A = w->panel + 3 * (size_t)q * nc;
-    size_t k;
-    int a, c;
-    zero(A, 3 * nc);
-    for (k = ob->first[p]; k < ob->first[p + 1]; ++k) {
-        const int *idx = pb->cam_index + (size_t)ob->cam[k] * nnz;
-        const double *G = w->G + 6 * k, *j0 = w->Jc + 2 * (size_t)nnz * k, *j1 = j0 + nnz;
-        if (!w->free_cam[ob->cam[k]]) continue;
-        for (a = 0; a < nnz; ++a) {
-            if (idx[a] < 0) continue;
-            for (c = 0; c < 3; ++c) A[(size_t)c * nc + (size_t)idx[a]] += j0[a] * G[c] + j1[a] * G[3 + c];
-        }
-    }
-}
-
 /* dp_p = -L_p^{-T} (h_p + sum_k G_k^T Jc_k dc_k). */
-static void back_substitute_point(const sf_lm_problem *pb, sf_lm_work *w, int p)
+SF_KERNEL void back_substitute_point_n(const sf_lm_problem *pb, sf_lm_work *w, int p, const int nnz)
 {
-    const int nnz = pb->nnz;
     const sf_lm_obs *ob = pb->obs;
     double b[3];
     size_t k;
@@ -538,13 +470,22 @@ static void back_substitute_point(const sf_lm_problem *pb, sf_lm_work *w, int p)
     lower_t_solve3(w->dp + 3 * (size_t)p, w->L + 9 * (size_t)p, b);
 }
 
+/* The points' steps, back_substitute_point_n() with a constant slot count. */
+static void back_substitute_points(const sf_lm_problem *pb, sf_lm_work *w)
+{
+    int p;
+    for (p = 0; p < pb->np; ++p) {
+        SF_BY_SLOT_COUNT(pb->nnz, back_substitute_point_n, pb, w, p)
+    }
+}
+
 /* S dc = -gc + (the points' parts in rhsb) with S's Cholesky factor in
  * place, then the points' steps. */
 static subsfm_status solve_factored_system(const sf_lm_problem *pb, sf_lm_work *w)
 {
     const int nc = pb->nc, nnz = pb->nnz;
     subsfm_status st;
-    int p, i, j, a;
+    int i, j, a;
     for (j = 0; j < nc; ++j) w->rhs[j] = -w->gc[j];
     for (i = 0; i < pb->nf; ++i) scatter_slots(w->rhs, pb->cam_index + (size_t)i * nnz, w->rhsb + (size_t)i * nnz, nnz);
     st = sf_cholesky_solve(nc, 1, w->S, nc, w->rhs, nc);
@@ -555,7 +496,7 @@ static subsfm_status solve_factored_system(const sf_lm_problem *pb, sf_lm_work *
             int c = pb->cam_index[(size_t)i * nnz + a];
             w->dcb[(size_t)i * nnz + a] = c < 0 ? 0.0 : w->dc[c];
         }
-    for (p = 0; p < pb->np; ++p) back_substitute_point(pb, w, p);
+    back_substitute_points(pb, w);
     return SUBSFM_OK;
 }
 
@@ -564,7 +505,7 @@ subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *
     const int nc = pb->nc, nnz = pb->nnz, nf = pb->nf;
     subsfm_status st;
     int p, j, q = 0;
-    if (w->dense) gather_camera_grams(pb, w);
+    if (w->dense) sf_lm_panel_start(pb, w);
     else zero(w->Sb, (size_t)nf * (size_t)(nf + 1) / 2 * (size_t)nnz * nnz);
     zero(w->rhsb, (size_t)nf * nnz);
     for (p = 0; p < pb->np; ++p) {
@@ -573,9 +514,9 @@ subsfm_status sf_lm_damped_step(const sf_lm_problem *pb, double mu, sf_lm_work *
             accumulate_point_pairs(pb, w, p);
             continue;
         }
-        panel_columns(pb, w, p, q++);
+        sf_lm_panel_add(pb, w, p, q++);
         if (q == SF_LM_PANEL_POINTS || p == pb->np - 1) {
-            sf_syrk_lower('N', nc, 3 * q, -1.0, w->panel, nc, 1.0, w->S, nc);
+            sf_lm_panel_subtract(pb, w, q);
             q = 0;
         }
     }

@@ -118,6 +118,12 @@ SF_INTERNAL double sf_lm_loss_weight(const sf_lm_loss *l, double s);
 /* 1 when, every point seen by every camera, the Schur term by panels of points
  * costs fewer instructions than by pairs of observations (lm_schur.c). */
 SF_INTERNAL int sf_lm_panels_cheaper(const sf_lm_problem *pb);
+/* The Schur term by panels (lm_panels.c): S := U (lower triangle), point p
+ * as the panel's q-th column block (zeroed at q = 0), and S -= A A^T for the
+ * q points of the panel. */
+SF_INTERNAL void sf_lm_panel_start(const sf_lm_problem *pb, sf_lm_work *w);
+SF_INTERNAL void sf_lm_panel_add(const sf_lm_problem *pb, sf_lm_work *w, int p, int q);
+SF_INTERNAL void sf_lm_panel_subtract(const sf_lm_problem *pb, sf_lm_work *w, int q);
 
 typedef struct sf_lm_result {
     double initial_cost, final_cost;
