@@ -41,6 +41,19 @@
  * relative in T and 1/Z), not to the caller's tolerance, when a refinement
  * follows (20 x 8 scenes: 56.1M -> 40.9M instructions, the same answers). */
 #define PIPE_START_TOLERANCE 1e-3
+/* ... and for a bounded number of iterations, without the planar restarts
+ * (the other starts, the wide one among them, stand for other basins): a
+ * start that has not settled by then is still a seed. The unsettled starts
+ * were the cost of the real windows: the LINEAR_MOTION planar start of
+ * corridor 1-5 ran 300 iterations over 5 restarts, 1.9G of its 2.1G
+ * instructions. Generated windows settle in 5-7 iterations, so the bound of
+ * 10 binds only where a start does not settle. The planar start of a 3-frame
+ * window is the unconstrained model's own start: 30 (at 20 the answer's
+ * refinement of corridor 1-3 no longer converged in its 20 steps). With these
+ * bounds the 56 windows' answers and the 20 x 8 scenes' are those of the
+ * unbounded starts (docs/speed.md "The default solve"). */
+#define PIPE_SEED_MAX_ITERATIONS 10
+#define PIPE_START_MAX_ITERATIONS 30
 /* The answer's refinement stops at a relative decrease of 1e-10; the planar
  * fit that only feeds GRIC (nf >= 4) at 1e-6: its F then sits within about
  * 1e-6 F ~ 1e-6 N s2 of the optimum's, far below GRIC's unit s2. */
@@ -83,8 +96,13 @@ static void forced_options(subsfm_sb_options *f, const subsfm_sb_options *o, int
     *f = *o;
     f->select = 0;
     f->motion = motion;
-    if (o->refine_iterations > 0 && f->tolerance < PIPE_START_TOLERANCE)
-        f->tolerance = PIPE_START_TOLERANCE;
+    if (o->refine_iterations > 0) {
+        const int bound = nf == 3 && motion == SUBSFM_MOTION_PLANAR ? PIPE_START_MAX_ITERATIONS
+                                                                    : PIPE_SEED_MAX_ITERATIONS;
+        if (f->tolerance < PIPE_START_TOLERANCE) f->tolerance = PIPE_START_TOLERANCE;
+        if (f->max_iterations > bound) f->max_iterations = bound;
+        f->planar_restarts = 0;
+    }
     /* the planar start: the hybrid method only for 3-frame windows of 9-60
      * points, where it is the main start of the (then planar) unconstrained
      * model; else the linear-motion algorithm on the two leading singular
