@@ -15,23 +15,14 @@
  * iterations).
  * Instructions: valgrind --tool=callgrind --collect-atstart=no
  *   --callgrind-out-file=cg.out build/bench/bench_sb_default ...; each dump's
- *   "summary:" line is one solve (bench/bench_sb_default.sh sums them up). */
+ *   "summary:" line is the instruction count of one solve. */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "subsfm.h"
 #include "bench_util.h"
-
-#if defined(__has_include)
-#if __has_include(<valgrind/callgrind.h>)
-#include <valgrind/callgrind.h>
-#endif
-#endif
-#ifndef CALLGRIND_TOGGLE_COLLECT
-#define CALLGRIND_TOGGLE_COLLECT
-#define CALLGRIND_DUMP_STATS
-#endif
+#include "bench_callgrind.h"
 
 #define SCENE_FRAMES 8
 #define SCENES 5

@@ -13,16 +13,7 @@
 #include <string.h>
 #include "subsfm.h"
 #include "bench_util.h"
-
-#if defined(__has_include)
-#if __has_include(<valgrind/callgrind.h>)
-#include <valgrind/callgrind.h>
-#endif
-#endif
-#ifndef CALLGRIND_TOGGLE_COLLECT
-#define CALLGRIND_TOGGLE_COLLECT
-#define CALLGRIND_DUMP_STATS
-#endif
+#include "bench_callgrind.h"
 
 int main(int argc, char **argv)
 {
