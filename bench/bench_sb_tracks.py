@@ -248,10 +248,11 @@ def fmt4(m):
 
 def optimum(x, R, T, Z, vis=None):
     """The re-projection optimum of the track set (least squares over every
-    observed entry, subsfm.refine) started at the provided cameras and points;
+    observed entry, subsfm.refine to the exact minimum: uncertainty_tolerance 0)
+    started at the provided cameras and points;
     None when the refinement fails."""
     try:
-        return subsfm.refine(x, R, T, Z=Z, visible=vis, max_iterations=200)
+        return subsfm.refine(x, R, T, Z=Z, visible=vis, max_iterations=200, uncertainty_tolerance=0.0)
     except subsfm.Error:
         return None
 
