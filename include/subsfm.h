@@ -737,7 +737,10 @@ SUBSFM_API subsfm_status subsfm_sb_visible_workspace_size(size_t *bytes, int nf,
  *  for k observed moving frames; cameras fitted to every track, as the
  *  test's chi^2 assumes, not stage 1's, which saw only the complete ones),
  *  the robust stage when it fires, its answer returned when it rejects a
- *  track, else the two-stage answer. Where the default solve does not run (select = 0,
+ *  track and moves the inliers' fit beyond their noise (the rule without a
+ *  mask, each track over its observed frames), else the two-stage answer
+ *  (suspects marked, SUBSFM_SB_STAGE_SUSPECTS); a stage 1 of ROTATION_ONLY
+ *  gets the robust stage too (its answer when it rejects a track). Where the default solve does not run (select = 0,
  *  a forced motion or method, np > SUBSFM_SB_DEFAULT_SOLVE_MAX_POINTS) there
  *  is no refined answer to test and AUTO is OFF (the workspace query then
  *  returns the plain solve's size). Cost of the test: O(nf np) and a median.

@@ -341,11 +341,49 @@ static void stage2(sb_tracks *t, subsfm_sb_report *rep, double sigma, int ran)
     for (p = 0; p < t->np; ++p) t->Zr[p] = t->zeta[p] > 0.0 ? 1.0 / t->zeta[p] : 0.0;
 }
 
+/* Auto mode with a mask, past stage 2 (the two-stage answer in Rr, Tr, Zr):
+ * the outlier test on that answer; when it fires, the two-stage answer is
+ * written to R, T, Z and the robust stage runs, whose answer replaces it only
+ * when it rejects a track and moves the inliers' fit beyond their noise
+ * (sf_sbt_robust_answer_moves: the rule without a mask, each track over its
+ * observed frames). Returns 1: the robust answer (Rr, Tr, Zr, inl; *rep,
+ * *st its own) is to be written; 0: the two-stage answer (inl the counted
+ * tracks); 2: the two-stage answer stays in R, T, Z and inl marks the
+ * suspects (*rep the two-stage report with SUBSFM_SB_STAGE_SUSPECTS). */
+static int auto_masked(sb_tracks *t, double *R, double *T, double *Z, subsfm_sb_report *rep, subsfm_status *st,
+                       int *hypotheses, double *sigma)
+{
+    subsfm_sb_report robust_rep = *rep;
+    subsfm_status sr = *st;
+    double residual;
+    if (!answer_suspect_masked(t, t->Rr, t->Tr)) return 0;
+    memcpy(t->inl, t->counted, (size_t)t->np);
+    sf_sbt_track_fit(t, t->Rr, t->Tr);
+    write_outputs(R, T, Z, NULL, t, t->Rr, t->Tr, t->Zr);
+    residual = inlier_rms(t, R, T, Z);
+    if (!robust_stage(t, 0, &robust_rep, &sr, hypotheses, sigma)) {
+        memcpy(t->inl, t->counted, (size_t)t->np);
+        return 0;
+    }
+    stage2(t, &robust_rep, *sigma, 1);
+    sf_sbt_track_fit(t, t->Rr, t->Tr);
+    sf_sbt_classify(t, NULL, sigma);
+    if (sf_sbt_robust_answer_moves(t->x, t->visible, t->nf, t->np, t->inl, R, T, Z, t->Rr, t->Tr, t->Zr)) {
+        *rep = robust_rep;
+        *st = sr;
+        return 1;
+    }
+    rep->residual = residual;
+    rep->stages |= SUBSFM_SB_STAGE_SUSPECTS;
+    return 2;
+}
+
 /* subsfm_sb_solve_visible past the argument checks of the public entry
  * points (o adopted and checked). AUTO (with a mask): the two-stage answer
  * over every counted track, the outlier test on it, and only when a track
- * fails the test the robust stage, whose answer is kept when it rejects a
- * track (the auto mode's rule without a mask, sf_sbt_solve_auto). */
+ * fails the test the robust stage (auto_masked); when stage 1 finds no
+ * translation (ROTATION_ONLY), the robust stage, whose answer is returned
+ * when it rejects a track (as a failed default solve without a mask). */
 static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char *inliers,
                                   subsfm_sb_report *report, const double *x, const unsigned char *visible,
                                   int nf, int np, const subsfm_sb_options *o, void *workspace,
@@ -388,6 +426,11 @@ static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char
     st1 = stage1(&t, automatic ? SUBSFM_SB_ROBUST_OFF : o->robust, &rep, &hypotheses, &sigma, &ran,
                  keep_default);
     if (*keep_default) return st1; /* nothing written */
+    if (st1 == SUBSFM_ROTATION_ONLY && automatic) { /* a gross track can hide the translation */
+        memcpy(t.Rr, t.Rs, sizeof(double) * 9 * (size_t)nf);
+        ran = robust_stage(&t, 0, &rep, &st1, &hypotheses, &sigma);
+        if (!ran) memcpy(t.Rs, t.Rr, sizeof(double) * 9 * (size_t)nf);
+    }
     if (st1 == SUBSFM_ROTATION_ONLY) {
         rotation_only(R, T, Z, inliers, &t);
         rep.inliers = count_ones(t.counted, np);
@@ -396,18 +439,21 @@ static subsfm_status solve_tracks(double *R, double *T, double *Z, unsigned char
     }
     if (!usable(st1)) return st1;
     stage2(&t, &rep, sigma, ran);
-    if (automatic && answer_suspect_masked(&t, t.Rr, t.Tr)) {
-        if (robust_stage(&t, 0, &rep, &st1, &hypotheses, &sigma)) {
-            ran = 1;
-            stage2(&t, &rep, sigma, 1);
-        } else {
-            memcpy(t.inl, t.counted, (size_t)np); /* the two-stage answer stays */
+    if (automatic && !ran) {
+        int kept = auto_masked(&t, R, T, Z, &rep, &st1, &hypotheses, &sigma);
+        if (kept == 2) { /* the two-stage answer (written); the mask marks the suspects */
+            if (inliers != NULL) memcpy(inliers, t.inl, (size_t)np);
+            rep.inliers = count_ones(t.inl, np);
+            rep.hypotheses = hypotheses;
+            sf_sb_write_report(report, &rep);
+            return st1;
         }
+        ran = kept;
     }
     sf_sbt_track_fit(&t, t.Rr, t.Tr);
     if (ran) sf_sbt_classify(&t, NULL, &sigma);
     if (ran && o->robust == SB_ROBUST_CONSEQUENCE &&
-        !sf_sbt_robust_answer_moves(x, nf, np, t.inl, R, T, Z, t.Rr, t.Tr, t.Zr)) {
+        !sf_sbt_robust_answer_moves(x, NULL, nf, np, t.inl, R, T, Z, t.Rr, t.Tr, t.Zr)) {
         /* the default answer in R, T, Z stays; the mask marks the suspects */
         if (inliers != NULL) memcpy(inliers, t.inl, (size_t)np);
         rep.inliers = count_ones(t.inl, np);

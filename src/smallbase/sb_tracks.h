@@ -105,11 +105,13 @@ SF_INTERNAL void sf_sbt_ray_and_baseline(double a[3], double b[3], const double 
  * (R_in, T_in, Z_in) lowers the profile cost of the inliers inl[np] below
  * that of the all-track optimum (R_all, T_all, Z_all) by more than the 0.999
  * quantile of chi^2 with the general model's 6 (nf - 1) - 1 motion
- * parameters, in units of the inliers' residual variance; complete tracks,
- * public layouts (any scale: each depth is re-minimised). */
-SF_INTERNAL int sf_sbt_robust_answer_moves(const double *x, int nf, int np, const unsigned char *inl,
-                                           const double *R_all, const double *T_all, const double *Z_all,
-                                           const double *R_in, const double *T_in, const double *Z_in);
+ * parameters, in units of the inliers' residual variance; each track over its
+ * observed frames (visible [nf][np], NULL: all), public layouts (any scale:
+ * each depth is re-minimised). */
+SF_INTERNAL int sf_sbt_robust_answer_moves(const double *x, const unsigned char *visible, int nf, int np,
+                                           const unsigned char *inl, const double *R_all, const double *T_all,
+                                           const double *Z_all, const double *R_in, const double *T_in,
+                                           const double *Z_in);
 
 /* The outlier test of the auto mode (sb_robust.c): 1 when the largest of the
  * per-track sums of squared residuals ss[np] is too large for the noise of

@@ -566,6 +566,52 @@ START_TEST(default_call_keeps_the_answer_a_suspect_track_does_not_move)
 }
 END_TEST
 
+/* The same choice with a mask: tracks that leave and one complete track
+ * 10 px off in the last frame: the two-stage answer, robust = OFF's bits,
+ * whether the test fires on it or not (the frame that fewer tracks reach
+ * absorbs more of the offset: it fired on 2 of these 4 windows), the track a
+ * suspect where it fired; at 50 px the robust answer (also where stage 1
+ * found rotation only: a gross track can hide the translation). */
+START_TEST(visible_auto_keeps_the_answer_a_suspect_track_does_not_move)
+{
+    int k, p, suspects = 0, robust = 0;
+    for (k = 0; k < 4; ++k) {
+        scene s;
+        tracked a, b;
+        unsigned char vis[NF * NP];
+        int ones = 0;
+        make_scene(&s, SUBSFM_MOTION_GENERAL, 0.1, 0.2, 1.0, 600 + k);
+        leaving_tracks(vis, &s);
+        jump(&s, 5, NF - 1, 10.0, 0.0);
+        solve_tracks(&a, &s, vis, SUBSFM_SB_ROBUST_AUTO, 0);
+        solve_tracks(&b, &s, vis, SUBSFM_SB_ROBUST_OFF, 0);
+        ck_assert_int_eq(a.status, SUBSFM_OK);
+        ck_assert_int_eq(a.status, b.status);
+        ck_assert(!(a.rep.stages & SUBSFM_SB_STAGE_OUTLIERS));
+        ck_assert(memcmp(a.R, b.R, sizeof a.R) == 0 && memcmp(a.T, b.T, sizeof a.T) == 0 &&
+                  memcmp(a.Z, b.Z, sizeof a.Z) == 0);
+        ck_assert(a.rep.residual == b.rep.residual);
+        for (p = 0; p < NP; ++p) ones += a.inl[p];
+        ck_assert_int_eq(a.rep.inliers, ones);
+        if (a.rep.stages & SUBSFM_SB_STAGE_SUSPECTS) {
+            ++suspects;
+            ck_assert_int_eq(a.inl[5], 0);
+            ck_assert_int_ge(a.rep.hypotheses, 3);
+        } else {
+            ck_assert_int_eq(ones, NP);
+        }
+        jump(&s, 5, NF - 1, 40.0, 0.0);
+        solve_tracks(&a, &s, vis, SUBSFM_SB_ROBUST_AUTO, 0);
+        if (a.status < 0) continue; /* stage 1 on the complete tracks failed (window 2: DEGENERATE) */
+        ++robust;
+        ck_assert_msg(a.rep.stages & SUBSFM_SB_STAGE_OUTLIERS, "scene %d: stages %d", k, a.rep.stages);
+        ck_assert_int_eq(a.inl[5], 0);
+    }
+    ck_assert_int_ge(suspects, 2);
+    ck_assert_int_ge(robust, 3); /* window 1: stage 1 found rotation only, the robust stage the motion */
+}
+END_TEST
+
 START_TEST(robust_option_values)
 {
     static const int bad[4] = {-1, 3, 4, 1000}; /* 3, 4: internal modes */
@@ -669,6 +715,7 @@ int main(void)
     tcase_add_test(tc, default_call_with_20_percent_outliers_at_1px);
     tcase_add_test(tc, clean_default_is_the_answer_without_the_test);
     tcase_add_test(tc, default_call_keeps_the_answer_a_suspect_track_does_not_move);
+    tcase_add_test(tc, visible_auto_keeps_the_answer_a_suspect_track_does_not_move);
     tcase_add_test(tc, robust_option_values);
     tcase_add_test(tc, r_init_refused_where_not_used);
     suite_add_tcase(s, tc);
