@@ -49,24 +49,35 @@ static double depth_diagonal(const double *B, int n, const sf_proj_depth_scratch
 /* K = F^T diag(d) F with d_j = 1 / (h_j - mu), both triangles, through
  * G = diag(d)^(1/2) F, column 4k + c of G = b_k .* e_c .* d^(1/2) (one square
  * root per row); v column 0 is scratch. */
-/* g_c = b .* r .* e_c for the four columns e_c of E (the product b .* r
- * first, as one factor), two rows per step for vector registers. */
-static void scaled_row_products(double *restrict g, const double *restrict b, const double *restrict r,
-                                const double *restrict E, int n)
+/* g_c = w .* e_c for one column pair, two rows per step (vector registers;
+ * every pointer its own restrict parameter, which the vectoriser needs). */
+static void scaled_column(double *restrict g, const double *restrict w, const double *restrict e, int n)
 {
-    double *restrict g0 = g, *restrict g1 = g + n, *restrict g2 = g + 2 * (size_t)n, *restrict g3 = g + 3 * (size_t)n;
-    const double *restrict e0 = E, *restrict e1 = E + n, *restrict e2 = E + 2 * (size_t)n,
-                 *restrict e3 = E + 3 * (size_t)n;
     int j, q;
     for (j = 0; j + 1 < n; j += 2)
-        for (q = 0; q < 2; ++q) {
-            const double w = b[j + q] * r[j + q];
-            g0[j + q] = w * e0[j + q]; g1[j + q] = w * e1[j + q]; g2[j + q] = w * e2[j + q]; g3[j + q] = w * e3[j + q];
-        }
-    for (; j < n; ++j) {
-        const double w = b[j] * r[j];
-        g0[j] = w * e0[j]; g1[j] = w * e1[j]; g2[j] = w * e2[j]; g3[j] = w * e3[j];
-    }
+        for (q = 0; q < 2; ++q) g[j + q] = w[j + q] * e[j + q];
+    if (j < n) g[j] = w[j] * e[j];
+}
+
+/* g .*= e, in place (the same products as scaled_column's). */
+static void scale_column(double *restrict g, const double *restrict e, int n)
+{
+    int j, q;
+    for (j = 0; j + 1 < n; j += 2)
+        for (q = 0; q < 2; ++q) g[j + q] *= e[j + q];
+    if (j < n) g[j] *= e[j];
+}
+
+/* g_c = b .* r .* e_c for the four columns e_c of E (the product w = b .* r
+ * first, as one factor, kept in g_3 until the last product), g = G's
+ * columns 4k .. 4k + 3. */
+static void scaled_row_products(double *g, const double *b, const double *r, const double *E, int n)
+{
+    double *g3 = g + 3 * (size_t)n;
+    int c;
+    scaled_column(g3, b, r, n);
+    for (c = 0; c < 3; ++c) scaled_column(g + (size_t)c * n, g3, E + (size_t)c * n, n);
+    scale_column(g3, E + 3 * (size_t)n, n);
 }
 
 static void shifted_gram(double mu, const double *B, const double *E, int n, const sf_proj_depth_scratch *s)
@@ -219,7 +230,7 @@ static double inverse_step(double *y, const double *x, const double *d, const do
 {
     double z[12], ss = 0.0, sum = 0.0, change = 0.0, scale;
     int j;
-    for (j = 0; j < n; ++j) y[j] = x[j] * d[j];
+    scaled_column(y, x, d, n);
     f_transpose_times(z, y, B, E, n);
     if (sf_cholesky_solve(12, 1, s->K, 12, z, 12) != SUBSFM_OK) return INFINITY;
     add_scaled_f_times(y, d, z, B, E, n);

@@ -349,7 +349,11 @@ static subsfm_status add_frame_steps(const stream_layout *L, const double *u)
     double sig4 = 0.0, sig5 = 0.0, sse = 0.0, change = 0.0;
     subsfm_status st;
     memcpy(L->u + (size_t)k * n * 2, u, sizeof(double) * (size_t)n * 2);
-    if (sf_proj_has_duplicates(L->u, k + 1, n, L->idx)) return SUBSFM_ERR_DUPLICATE_POINTS;
+    /* two tracks are duplicates when they agree in every frame held: once
+     * the first frame's points are distinct no later frame can make two
+     * tracks equal, so only the first frame is checked (the check sorted
+     * all k frames' tracks at every frame before) */
+    if (k == 0 && sf_proj_has_duplicates(L->u, 1, n, L->idx)) return SUBSFM_ERR_DUPLICATE_POINTS;
     if ((st = sf_proj_image_basis(L->B + (size_t)k * n * 3, u, NULL, n)) != SUBSFM_OK) return st;
     if (k == 0) {
         for (j = 0; j < n; ++j) L->lam[j] = 1.0;
