@@ -9,7 +9,14 @@ the same way, over a grid of starts (k, factorization iterations).
 
     .venv-bench/bin/python bench/bench_projective_dinosaur.py [default]
 
-`default`: only the library's own chain with default options (no grid).
+`chain`: the library's chain for incomplete tracks, subsfm.reconstruct_projective
+(subsfm_proj_reconstruct_visible): its final RMS and CPU time for the sequence in
+its own order and with the images in other orders (rolled by 6, 12, ..., 30, and
+reversed: the same data, another first image), against the best cost from the
+provided cameras (every track triangulated optimally, then the least-squares
+refinement).
+`default`: the chain the docs measured before subsfm_proj_reconstruct_visible:
+subsfm.projective(u, visible=) on every track, then one refinement.
 `orders`: start orders for the library's chain (factorization, then one masked
 least-squares refinement of every track, 500 iterations): the tracks seen in >= 3
 images factorized, the 2-view tracks triangulated (DLT) with its cameras, with and
@@ -145,7 +152,43 @@ def start_orders():
     return 0
 
 
+def library_chain():
+    """subsfm.reconstruct_projective on the sequence in several image orders."""
+    s = datasets.load("dinosaur")
+    u0 = np.where(s.seen[..., None], s.uv, 0.0)
+    m = s.seen.shape[0]
+    t0 = time.process_time()
+    Xg, _ = subsfm.triangulate_projective(u0, s.P, visible=s.seen)
+    g = subsfm.refine_projective(u0, s.P, Xg, visible=s.seen, max_iterations=500)
+    best = rms(g.P, g.X, u0, s.seen)
+    print("Best cost from the provided cameras (optimal triangulation, then least squares): RMS %.4f / median "
+          "%.4f px (%.1f s CPU)" % (best[0], best[1], time.process_time() - t0))
+    print()
+    print("| image order | start RMS (px) | final RMS / median (px) | final / best | within 2% | refinement "
+          "iterations | converged | CPU (s) |")
+    print("|---|---|---|---|---|---|---|---|")
+    orders = [("as given", np.arange(m))] + [("rolled by %d" % k, np.roll(np.arange(m), -k)) for k in range(6, m, 6)]
+    orders.append(("reversed", np.arange(m)[::-1]))
+    reach = 0
+    for name, perm in orders:
+        t0 = time.process_time()
+        r = subsfm.reconstruct_projective(s.uv[perm], s.seen[perm])
+        t = time.process_time() - t0
+        fin = rms(r.P, r.X, u0[perm], s.seen[perm])
+        start = np.sqrt(r.initial_cost / s.seen.sum())
+        ok = fin[0] <= 1.02 * best[0]
+        reach += ok
+        print("| %s | %.3f | %.4f / %.4f | %.4f | %s | %d | %s | %.1f |" % (name, start, fin[0], fin[1], fin[0] / best[0],
+                                                                           "yes" if ok else "no", r.iterations,
+                                                                           r.converged, t), flush=True)
+    print()
+    print("The chain within 2%% of the best RMS in %d of %d orders." % (reach, len(orders)))
+    return 0
+
+
 def main():
+    if sys.argv[1:] == ["chain"]:
+        return library_chain()
     if sys.argv[1:] == ["default"]:
         return library_default()
     if sys.argv[1:] == ["orders"]:

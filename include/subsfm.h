@@ -1257,6 +1257,47 @@ SUBSFM_API subsfm_status subsfm_proj_sigma_hat(double *sigma_hat, const double *
                                                const unsigned char *visible, const double *P,
                                                const double *X, int m, int n);
 
+/** Workspace bytes subsfm_proj_triangulate_visible() needs: O(m + n)
+ *  (14 m + 5 n doubles and the 4 x 4 eigen-solver's few).
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (m < 2,
+ *  n < 1, m > 10^5, n > 10^8, m n > 2 10^9), SUBSFM_ERR_SIZE_OVERFLOW. Cost O(1). */
+SUBSFM_API subsfm_status subsfm_proj_triangulate_workspace_size(size_t *bytes, int m, int n);
+
+/** Optimal triangulation with the cameras fixed: for every track seen in at
+ *  least 2 images, the point of least re-projection error sum |pi(P_i X_j) -
+ *  u_ij|^2 over its observations (docs/projective.md, "The whole dinosaur").
+ *  Two views: the global optimum (Hartley and Sturm's degree-6 polynomial,
+ *  valid for any projective cameras). More views: the least cost reached by
+ *  Levenberg-Marquardt on the track's cost from X_start (if given), from the
+ *  linear (DLT) point and from the two-view optima of pairs of its views (all
+ *  pairs up to 45, else each view with its neighbour and with the view half
+ *  the track away); so the result's cost is never above X_start's.
+ *  Outputs are fully written on success, untouched on error.
+ *  @param X           out [4][n]: unit-norm homogeneous points; 0 for tracks
+ *                     seen in fewer than 2 images
+ *  @param track_cost  out [n] or NULL: each track's sum of squared errors
+ *                     (pixels^2) at X, 0 for the tracks left out
+ *  @param u           in [m][n][2]: pixels, never read where visible is 0
+ *  @param visible     in [m][n]: 1 observed, 0 not; NULL: every entry
+ *  @param P           in [m][3][4]: the cameras
+ *  @param X_start     in [4][n] or NULL: a start for every track
+ *  @param work, work_size  in/out: scratch of at least
+ *                     subsfm_proj_triangulate_workspace_size() bytes, aligned
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_BAD_OPTION (a mask entry not 0 or 1), SUBSFM_ERR_NONFINITE (P,
+ *  X_start or an observed u), SUBSFM_ERR_POINT_AT_INFINITY (a track with no
+ *  admissible point: every start projects onto the line at infinity of one
+ *  of its images), SUBSFM_ERR_WORKSPACE_TOO_SMALL,
+ *  SUBSFM_ERR_WORKSPACE_MISALIGNED, SUBSFM_ERR_SIZE_OVERFLOW.
+ *  Cost O(sum_j s_j k_j) for tracks of k_j views and s_j <= 47 starts (each a
+ *  few Levenberg-Marquardt steps of O(k_j)), plus O(m n) mask reads. */
+SUBSFM_API subsfm_status subsfm_proj_triangulate_visible(double *X, double *track_cost,
+                                                         const double *u,
+                                                         const unsigned char *visible,
+                                                         const double *P, const double *X_start,
+                                                         int m, int n, void *work,
+                                                         size_t work_size);
+
 /** The projective invariant of section 5.1: the projective map taking the
  *  first five points to (1,0,0,0), (0,1,0,0), (0,0,1,0), (0,0,0,1),
  *  (1,1,1,1), applied to point 6: x6 / z6.
@@ -1600,6 +1641,66 @@ SUBSFM_API subsfm_status subsfm_refine_projective_solve_visible(
     double *P_out, double *X_out, subsfm_refine_report *report, double *cost_history,
     const double *u, const unsigned char *visible, const double *P, const double *X, int m,
     int n, const subsfm_refine_options *opts, void *workspace, size_t workspace_size);
+
+/** Workspace bytes subsfm_proj_reconstruct_visible() needs for this mask:
+ *  O(m n) (the tracks with the images reordered, the masks) plus the largest
+ *  of the masked factorization's, the masked refinement's and the
+ *  triangulation's workspaces.
+ *  @param bytes    out: the byte count
+ *  @param visible  in [m][n]: the mask of the solve (NULL: every entry)
+ *  @return SUBSFM_OK, SUBSFM_ERR_NULL_POINTER, SUBSFM_ERR_BAD_SIZE (as
+ *  subsfm_proj_visible_workspace_size() and
+ *  subsfm_refine_projective_workspace_size()), SUBSFM_ERR_BAD_OPTION (a mask
+ *  entry not 0 or 1), SUBSFM_ERR_SIZE_OVERFLOW. Cost O(m n). */
+SUBSFM_API subsfm_status subsfm_proj_reconstruct_visible_workspace_size(size_t *bytes,
+                                                                        const unsigned char *visible,
+                                                                        int m, int n);
+
+/** The library's chain for incomplete tracks: projective cameras and points
+ *  from the tracks alone, at the re-projection optimum of every track seen
+ *  in at least 2 images (docs/projective.md, "The whole dinosaur", derives
+ *  and measures it). Stages: the masked factorization
+ *  (subsfm_proj_solve_visible, 100 iterations) of the tracks seen in >= 3
+ *  images (all tracks when an image would keep fewer than 6 of them); every
+ *  track triangulated optimally (subsfm_proj_triangulate_visible); a masked
+ *  refinement with Cauchy's loss at 2.0256 times the median observation
+ *  error, and the triangulation again; then rounds of least-squares
+ *  refinement (subsfm_refine_projective_solve_visible), each in another
+ *  gauge (a different image held fixed, the frame whitened) and followed by
+ *  the optimal triangulation, until the cost falls by less than 1e-6 of
+ *  itself in 2 rounds in a row (at most 12 rounds). Outputs are fully
+ *  written on SUBSFM_OK and SUBSFM_NOT_CONVERGED, untouched on error.
+ *  @param P        out [m][3][4]: unit-norm cameras (any projective frame)
+ *  @param X        out [4][n]: unit-norm points, 0 for tracks seen once or never
+ *  @param report   out or NULL: initial_cost (after the first triangulation)
+ *                  and final_cost (pixels^2, sums over the observed entries),
+ *                  iterations and accepted steps summed over the refinements,
+ *                  termination SUBSFM_REFINE_STOP_COST (the cost stalled) or
+ *                  SUBSFM_REFINE_STOP_MAX_ITERATIONS (12 rounds)
+ *  @param u        in [m][n][2]: pixels, never read where visible is 0
+ *  @param visible  in [m][n]: 1 observed, 0 not; required. The masks the
+ *                  stages accept: every image must see at least 6 tracks seen
+ *                  in >= 2 images, and d > 0 (subsfm_proj_solve_visible())
+ *  @param opts     in: the refinements' tolerances and max_iterations (loss
+ *                  and scale are the chain's own); NULL: the defaults with
+ *                  500 iterations per refinement
+ *  @param work, work_size  in/out: scratch of at least
+ *                  subsfm_proj_reconstruct_visible_workspace_size() bytes for
+ *                  this mask, aligned
+ *  @return SUBSFM_OK; SUBSFM_NOT_CONVERGED (12 rounds without the cost
+ *  settling: outputs hold the last); SUBSFM_ERR_NULL_POINTER,
+ *  SUBSFM_ERR_BAD_STRUCT_SIZE, SUBSFM_ERR_BAD_OPTION, SUBSFM_ERR_BAD_SIZE,
+ *  SUBSFM_ERR_NONFINITE, SUBSFM_ERR_DEGENERATE, SUBSFM_ERR_POINT_AT_INFINITY,
+ *  SUBSFM_ERR_WORKSPACE_TOO_SMALL, SUBSFM_ERR_WORKSPACE_MISALIGNED,
+ *  SUBSFM_ERR_SIZE_OVERFLOW, SUBSFM_ERR_LAPACK and the other statuses of the
+ *  stages. Cost: the factorization's, then up to 13 refinements and 14
+ *  triangulations of every track. */
+SUBSFM_API subsfm_status subsfm_proj_reconstruct_visible(double *P, double *X,
+                                                         subsfm_refine_report *report,
+                                                         const double *u,
+                                                         const unsigned char *visible, int m,
+                                                         int n, const subsfm_refine_options *opts,
+                                                         void *work, size_t work_size);
 
 /* Both solvers validate every argument and the whole input before they
  * write anything; cost_history is written as the iterations proceed, so

@@ -55,4 +55,13 @@ SF_INTERNAL double sf_proj_retract(void *ctx, double *out, const double *in, con
 /* The residuals at state s (0, or nonzero when a projection is at infinity). */
 SF_INTERNAL int sf_proj_residuals(const sf_proj_ctx *c, const double *s, double *r);
 
+/* projective_triangulate.c: the least-cost point of one track of k views
+ * (P[k][12], uv[k][2] gathered) with the cameras fixed, from the starts
+ * X_start (may be NULL), the DLT of all views and the two-view optima
+ * (Hartley-Sturm) of pairs of views; returns its sum of squared errors
+ * (INFINITY when no start is admissible, X then unwritten). work: the 4 x 4
+ * eigen-solver's lwork doubles (sf_sym_eig_lwork('V', 4)). */
+SF_INTERNAL double sf_proj_track_optimal(double X[4], const double *P, const double *uv, int k,
+                                         const double *X_start, double *work, size_t lwork);
+
 #endif /* SUBSFM_REFINE_PROJECTIVE_H */

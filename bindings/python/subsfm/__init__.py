@@ -24,4 +24,5 @@ from .projective import (ProjectiveResult, ProjectiveStream, euclidean_fit, proj
 
 # ---- refine ----
 from .refine import (Refinement, ProjectiveRefinement, projective_sigma_hat, refine,
-                     refine_projective)  # noqa: E402,F401
+                     reconstruct_projective, refine_projective,
+                     triangulate_projective)  # noqa: E402,F401

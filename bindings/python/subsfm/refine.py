@@ -297,6 +297,67 @@ def projective_sigma_hat(u: ArrayLike, P: ArrayLike, X: ArrayLike,
     return float(out[0])
 
 
+
+def triangulate_projective(u: ArrayLike, P: ArrayLike, visible: Optional[ArrayLike] = None,
+                           X_start: Optional[ArrayLike] = None):
+    """Optimal triangulation with the cameras P (m, 3, 4) fixed
+    (subsfm_proj_triangulate_visible): for every track of u (m, n, 2) seen in
+    >= 2 images (visible (m, n) bool or 0/1, None: all), the point of least
+    re-projection error: the global optimum for two views (Hartley-Sturm), the
+    best of several starts for more (never worse than X_start (4, n) when
+    given). Returns (X (4, n) unit-norm, zero for tracks left out;
+    track_cost (n,) sums of squared errors in pixels^2)."""
+    ua = as_array(u, ("m", "n", 2), "u")
+    m, n = ua.shape[0], ua.shape[1]
+    Pa = as_array(P, (("m", m), 3, 4), "P")
+    vis = _visibility(visible, m, n) if visible is not None else None
+    if vis is None:
+        _checks.refuse_missing_markers(ua, "u", "triangulate_projective")
+    Xs = as_array(X_start, (4, ("n", n)), "X_start") if X_start is not None else None
+    size = ffi.new("size_t *")
+    check(lib.subsfm_proj_triangulate_workspace_size(size, m, n), "triangulate_projective")
+    buf, ptr = workspace(size[0])
+    X = numpy.empty((4, n))
+    cost = numpy.empty(n)
+    check(lib.subsfm_proj_triangulate_visible(dptr(X), dptr(cost), dptr(ua), _uint8_ptr(vis), dptr(Pa),
+                                              dptr(Xs) if Xs is not None else ffi.NULL, m, n, ptr, size[0]),
+          "triangulate_projective")
+    del buf
+    return X, cost
+
+
+def reconstruct_projective(u: ArrayLike, visible: ArrayLike, max_iterations: int = 500,
+                           function_tolerance: float = 1e-12, step_tolerance: float = 1e-12,
+                           gradient_tolerance: float = 1e-12) -> ProjectiveRefinement:
+    """The library's chain for incomplete tracks (subsfm_proj_reconstruct_visible):
+    the masked factorization of the tracks seen in >= 3 images, every track
+    triangulated optimally, a Cauchy refinement, then least-squares rounds in
+    rotating gauges with the optimal triangulation after each, until the cost
+    stalls. u (m, n, 2) pixels, read only where visible (m, n) bool or 0/1.
+    Returns a ProjectiveRefinement (P, X, cost = the final sum of squared
+    errors in pixels^2, initial_cost after the first triangulation,
+    iterations and accepted summed over the refinements, converged False
+    when 12 rounds did not settle). max_iterations and the tolerances apply
+    to each refinement."""
+    ua = as_array(u, ("m", "n", 2), "u")
+    m, n = ua.shape[0], ua.shape[1]
+    vis = _visibility(visible, m, n)
+    opts = _options(max_iterations, function_tolerance, step_tolerance, gradient_tolerance, "none",
+                    1.0, 1.0, False, 1e-4)
+    size = ffi.new("size_t *")
+    hint = _checks.proj_visibility_hint(_checks.track_hint(ua, "u", ("m", "n")), vis)
+    check(lib.subsfm_proj_reconstruct_visible_workspace_size(size, _uint8_ptr(vis), m, n),
+          "reconstruct_projective", hint)
+    buf, ptr = workspace(size[0])
+    P = numpy.empty((m, 3, 4))
+    X = numpy.empty((4, n))
+    rep = _report()
+    status = check(lib.subsfm_proj_reconstruct_visible(dptr(P), dptr(X), rep, dptr(ua), _uint8_ptr(vis), m, n,
+                                                       opts, ptr, size[0]), "reconstruct_projective", hint)
+    del buf
+    return ProjectiveRefinement(P, X, rep.final_cost, rep.initial_cost, rep.iterations, rep.accepted,
+                                TERMINATIONS.get(rep.termination, "unknown"), status == lib.SUBSFM_OK, None)
+
 def _refine_projective_result(result, u, options, visible=None):
     """The refinement projective(refine=True) applies to a ProjectiveResult, in place:
     P and X from subsfm.refine_projective (over the mask `visible` when given),
