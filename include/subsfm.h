@@ -521,7 +521,9 @@ typedef struct subsfm_sb_report {
 
 /* Values of subsfm_sb_options.robust (explicit, never reused). */
 #define SUBSFM_SB_ROBUST_OFF 0       /* every track used, no test */
-#define SUBSFM_SB_ROBUST_ALWAYS 1    /* the robust stage on every window */
+#define SUBSFM_SB_ROBUST_ALWAYS 1    /* the robust stage on every window (SUBSFM_ERR_NO_CONVERGENCE
+                                        when its answer keeps fewer than SUBSFM_SB_MIN_POINTS
+                                        tracks; AUTO then returns the plain answer) */
 #define SUBSFM_SB_ROBUST_AUTO 2      /* the default: the robust stage when the outlier test fires */
 
 /** Fills *opts with the defaults given above and its struct_size.

@@ -29,6 +29,10 @@
 /* Consensus runs at most, and the step between their seeds (2^64 / phi). */
 #define SB_ROBUST_ATTEMPTS 3
 #define SB_SEED_STRIDE 0x9E3779B97F4A7C15ull
+/* robust_attempt's verdict when its inliers solved but the mask their answer
+ * gives holds fewer than SUBSFM_SB_MIN_POINTS complete tracks (never a public
+ * status: sf_sbt_robust reports SUBSFM_ERR_NO_CONVERGENCE and draws no more). */
+#define SB_NO_CONSENSUS ((subsfm_status)-1000)
 /* The outlier test of the auto mode: the chance that a clean window triggers
  * it (Bonferroni over its tracks), and Gamma(3/2) = sqrt(pi) / 2. */
 #define SB_TRIGGER_FALSE_ALARM 1e-3
@@ -402,6 +406,11 @@ static subsfm_status robust_attempt(sb_tracks *t, uint64_t seed, subsfm_sb_repor
     memcpy(t->Ts, t->Tb, tr);
     sf_sbt_track_fit(t, t->Rs, t->Ts);
     sf_sbt_classify(t, NULL, sigma);
+    /* an answer is only as good as the tracks it rests on: a final mask
+     * below the solver's floor is no consensus (a window with a stationary
+     * frame and one gross entry gave 1 inlier of 32 here, OK and residual
+     * 5.5e-5 over that one track) */
+    if (complete_inliers(t) < SUBSFM_SB_MIN_POINTS) return SB_NO_CONSENSUS;
     return last;
 }
 
@@ -417,6 +426,7 @@ subsfm_status sf_sbt_robust(sb_tracks *t, subsfm_sb_report *rep, int *hypotheses
     for (attempt = 0; attempt < SB_ROBUST_ATTEMPTS; ++attempt) {
         st = robust_attempt(t, t->o->seed + SB_SEED_STRIDE * (uint64_t)attempt, rep, &made, sigma);
         *hypotheses += made;
+        if (st == SB_NO_CONSENSUS) return SUBSFM_ERR_NO_CONVERGENCE; /* the inliers' own fit leaves too few */
         if (usable(st)) break;
     }
     return st;

@@ -526,6 +526,50 @@ START_TEST(clean_default_is_the_answer_without_the_test)
 }
 END_TEST
 
+/* A window whose frame 1 repeats frame 0 (the robot stood still) with one
+ * gross entry in it (the fuzzer's input "HRD%D": 3 x 32, linear motion, tau
+ * 0.55, 1.5 px): the robust stage's inliers once solved to an answer whose own
+ * mask kept 1 of 32 tracks, returned OK with the residual of that one track.
+ * An answer never rests on fewer than SUBSFM_SB_MIN_POINTS tracks: robust =
+ * ALWAYS fails with NO_CONVERGENCE or keeps that many, AUTO keeps the plain
+ * answer then (every track). */
+START_TEST(robust_answer_rests_on_enough_tracks)
+{
+    enum { F = 3, P = 32 };
+    subsfm_sb_scene_options so;
+    double x[F * P * 2], Rt[9 * F], Tt[3 * F], Zt[P], R[9 * F], T[3 * F], Z[P];
+    int mode;
+    subsfm_sb_scene_options_init(&so);
+    so.nf = F;
+    so.np = P;
+    so.motion = SUBSFM_MOTION_LINEAR;
+    so.tau_min = so.tau_max = 0.55;
+    so.noise_px = 1.5;
+    so.seed = 48;
+    ck_assert_int_eq(subsfm_sb_scene_generate(x, Rt, Tt, Zt, NULL, NULL, &so), SUBSFM_OK);
+    memcpy(x + 2 * P, x, sizeof(double) * 2 * P);
+    x[2 * P + 2 * 26] *= 1.0 + (21.0 - 128.0) / 16.0;
+    for (mode = SUBSFM_SB_ROBUST_ALWAYS; mode <= SUBSFM_SB_ROBUST_AUTO; ++mode) {
+        subsfm_sb_options o;
+        subsfm_sb_report rep;
+        size_t bytes = 0;
+        void *ws;
+        subsfm_status st;
+        subsfm_sb_options_init(&o);
+        o.robust = mode;
+        subsfm_sb_report_init(&rep);
+        ck_assert_int_eq(subsfm_sb_workspace_size(&bytes, F, P, &o), SUBSFM_OK);
+        ws = malloc(bytes);
+        ck_assert_ptr_nonnull(ws);
+        st = subsfm_sb_solve(R, T, Z, &rep, x, F, P, NULL, &o, ws, bytes);
+        free(ws);
+        ck_assert_msg(st < 0 || rep.inliers >= SUBSFM_SB_MIN_POINTS, "robust %d: status %d on %d inliers", mode, st,
+                      rep.inliers);
+        if (mode == SUBSFM_SB_ROBUST_AUTO) ck_assert_int_ge(st, 0);
+    }
+}
+END_TEST
+
 /* The choice by consequence (sb_robust_keep.c): one track 10 px off in the
  * last frame of a 1 px window has a whitened misfit of about (100 (1 - 1/8)
  * + 14) sigma^2, far beyond the test's Bonferroni bound (about 44 sigma^2 for
@@ -717,6 +761,7 @@ int main(void)
     tcase_add_test(tc, default_call_keeps_the_answer_a_suspect_track_does_not_move);
     tcase_add_test(tc, visible_auto_keeps_the_answer_a_suspect_track_does_not_move);
     tcase_add_test(tc, robust_option_values);
+    tcase_add_test(tc, robust_answer_rests_on_enough_tracks);
     tcase_add_test(tc, r_init_refused_where_not_used);
     suite_add_tcase(s, tc);
     return tu_run_suite(s);
