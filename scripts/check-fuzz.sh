@@ -3,9 +3,11 @@
 # AddressSanitizer and UBSan, and fuzzes every public function for SECONDS seconds
 # from a fixed seed; then a second build with -DSUBSFM_FAULT_INJECTION, where
 # the input also picks a numerical kernel call that fails (as LAPACK can), for
-# SECONDS / 2 seconds. Any crash, hang (30 s per input: a default small-baseline
-# solve under ASan with fault injection takes 2 s of CPU, 9 s of wall time on
-# the shared 2-core box), sanitizer report or
+# SECONDS / 2 seconds. Any crash, hang (120 s per input: the harness solves each
+# input twice, and ASan + UBSan at -O1 run the small-baseline robust stage about
+# 20x slower than the release build: the slowest input known, 10 frames x 10
+# tracks with 2 gross entries (base64 5BF+JA==), makes 175 consensus solves,
+# 1.07 s in the release build, 40 s here; 30 s failed it), sanitizer report or
 # broken contract (see the harness) fails; the executions per entry point are
 # printed. Installs clang with apt-get when missing and run as root.
 set -u
@@ -34,7 +36,7 @@ fuzz() {
   clang $flags $extra $san tests/fuzz/*.c "$out"/*.o -o "$out/fuzz_entry_points" $libs || \
     { echo "check-fuzz: FAIL: harness build ($what)"; exit 1; }
   echo "check-fuzz: fuzzing the public solvers for $secs s ($what, seed 1)"
-  OPENBLAS_NUM_THREADS=1 "$out/fuzz_entry_points" -seed=1 -max_total_time="$secs" -timeout=30 \
+  OPENBLAS_NUM_THREADS=1 "$out/fuzz_entry_points" -seed=1 -max_total_time="$secs" -timeout=120 \
     -rss_limit_mb=4096 -max_len=256 -len_control=0 -print_final_stats=1 "$out/corpus" > "$out/fuzz.log" 2>&1
   rc=$?
   grep -E 'stat::number_of_executed_units|stat::peak_rss_mb' "$out/fuzz.log"
