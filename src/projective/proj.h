@@ -109,6 +109,11 @@ SF_INTERNAL int sf_proj_leading_subspace_warm(double *E, double *gamma4, double 
 SF_INTERNAL subsfm_status sf_proj_residual_largest(double *gamma5, double *A, const double *E, int n, int c,
                                                    const sf_proj_gram *g);
 
+/* The linear (DLT) triangulation's normal matrix: adds to N (4 x 4, both
+ * triangles) one view's rows u P_3 - P_1 and v P_3 - P_2, each normalised to
+ * unit length (a row that vanishes adds nothing); proj_robust.c. */
+SF_INTERNAL void sf_proj_dlt_add_view(double N[16], const double P[12], const double u[2]);
+
 /* Columns of Y (n x k) orthonormalised in place (modified Gram-Schmidt,
  * twice); 0 when a column vanishes. */
 SF_INTERNAL int sf_proj_orthonormalise(double *Y, int n, int k);

@@ -103,6 +103,21 @@ static void gather_tracks(double *u_sub, const double *u, const int *idx, int k,
         }
 }
 
+void sf_proj_dlt_add_view(double N[16], const double P[12], const double u[2])
+{
+    int row, a, b;
+    for (row = 0; row < 2; ++row) {
+        double v[4], norm = 0.0;
+        for (a = 0; a < 4; ++a) {
+            v[a] = u[row] * P[8 + a] - P[4 * row + a];
+            norm += v[a] * v[a];
+        }
+        if (!(norm > 0.0)) continue;
+        for (a = 0; a < 4; ++a)
+            for (b = 0; b < 4; ++b) N[a * 4 + b] += v[a] * v[b] / norm;
+    }
+}
+
 /* Linear triangulation of track j with cameras P: X (4) the smallest
  * eigenvector of the normal matrix of the rows u P_3 - P_1, v P_3 - P_2
  * (each normalised), by inverse iteration; returns the track's RMS
@@ -110,21 +125,8 @@ static void gather_tracks(double *u_sub, const double *u, const int *idx, int k,
 static double track_residual(double Xj[4], const double *P, const double *u, int m, int n, int j)
 {
     double N[16] = { 0.0 }, x[4] = { 0.0, 0.0, 0.0, 1.0 }, tr = 0.0, ss = 0.0;
-    int i, a, b, it;
-    for (i = 0; i < m; ++i) {
-        const double *Pi = P + (size_t)12 * i, *uij = u + ((size_t)i * n + j) * 2;
-        int row;
-        for (row = 0; row < 2; ++row) {
-            double v[4], norm = 0.0;
-            for (a = 0; a < 4; ++a) {
-                v[a] = uij[row] * Pi[8 + a] - Pi[4 * row + a];
-                norm += v[a] * v[a];
-            }
-            if (!(norm > 0.0)) continue;
-            for (a = 0; a < 4; ++a)
-                for (b = a; b < 4; ++b) N[a * 4 + b] += v[a] * v[b] / norm;
-        }
-    }
+    int i, a, it;
+    for (i = 0; i < m; ++i) sf_proj_dlt_add_view(N, P + (size_t)12 * i, u + ((size_t)i * n + j) * 2);
     for (a = 0; a < 4; ++a) tr += N[a * 4 + a];
     /* a shift below 0 keeps the factor positive definite noise-free */
     for (a = 0; a < 4; ++a) N[a * 4 + a] += 1e-12 * tr;

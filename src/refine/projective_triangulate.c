@@ -30,6 +30,7 @@
  * neighbouring and the opposite pairs), each polished by Levenberg-Marquardt
  * on the track's own cost over all its views; the least cost wins. */
 #include "projective.h"
+#include "projective/proj.h"
 #include "core/linalg.h"
 #include <math.h>
 
@@ -188,20 +189,8 @@ static subsfm_status dlt_point(double X[4], const double *P, const double *uv, i
                                size_t lwork)
 {
     double N[16] = { 0.0 }, w[4];
-    int t, row, a, b;
-    for (t = 0; t < k; ++t) {
-        const double *Pi = P + 12 * (size_t)t, *ui = uv + 2 * (size_t)t;
-        for (row = 0; row < 2; ++row) {
-            double v[4], nn = 0.0;
-            for (a = 0; a < 4; ++a) {
-                v[a] = ui[row] * Pi[8 + a] - Pi[4 * row + a];
-                nn += v[a] * v[a];
-            }
-            if (!(nn > 0.0)) continue;
-            for (a = 0; a < 4; ++a)
-                for (b = 0; b < 4; ++b) N[4 * a + b] += v[a] * v[b] / nn;
-        }
-    }
+    int t, a;
+    for (t = 0; t < k; ++t) sf_proj_dlt_add_view(N, P + 12 * (size_t)t, uv + 2 * (size_t)t);
     if (sf_sym_eig('V', 4, N, 4, w, work, lwork) != SUBSFM_OK) return SUBSFM_ERR_LAPACK;
     for (a = 0; a < 4; ++a) X[a] = N[a];
     return SUBSFM_OK;
